@@ -1,0 +1,167 @@
+# tristim — one non-recursive Makefile.
+#
+#   make            release build (-O2 -g): build/libtristim.{a,so}, bin/tristim
+#   make render     install missing Debian packages, build, render scenes/cornell.yaml to out/
+#   make test       -O1 -g with AddressSanitizer + UBSan and -Werror, then run every test
+#   make bench      release build, then the benchmark (not a test)
+#   make debug      -O0 -g with ASSERT on, in build/debug/
+#   make headers    check that every header compiles on its own
+#   make install    PREFIX=/usr/local DESTDIR= : binary, libraries, headers, data, pkg-config file
+#   make deps       install missing Debian packages (apt-get; sudo when not root)
+#   make clean      remove build/, bin/ and out/
+#   make V=1 ...    print full command lines
+
+CC ?= cc
+PREFIX ?= /usr/local
+DESTDIR ?=
+
+Q := $(if $(V),,@)
+
+DEBIAN_PACKAGES := gcc make pkg-config libembree-dev libopenexr-dev libflann-dev libyaml-dev \
+                   libpng-dev libassimp-dev libcriterion-dev
+
+BASE_CFLAGS := -std=c99 -D_POSIX_C_SOURCE=200809L -Wall -Wextra -Wpedantic -Wshadow \
+               -Wstrict-prototypes -Wmissing-prototypes -Wdouble-promotion -Wswitch-enum \
+               -fPIC -pthread -isystem /usr/include/OpenEXR
+RELEASE_FLAGS := -O2 -g
+DEBUG_FLAGS := -O0 -g -DTRISTIM_ASSERTS
+SANITIZE := -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
+TEST_FLAGS := -O1 -g -DTRISTIM_ASSERTS -Werror $(SANITIZE)
+LIBS := -lembree3 -lOpenEXRCore -lflann -lyaml -lpng16 -lassimp -lpthread -lm -ldl
+
+LIB_SRCS := $(filter-out src/main.c,$(wildcard src/*.c))
+HEADERS := $(wildcard src/*.h)
+TEST_SRCS := $(wildcard tests/test_*.c)
+TEST_NAMES := $(patsubst tests/%.c,%,$(TEST_SRCS))
+
+REL := build/release
+TST := build/test
+DBG := build/debug
+
+REL_OBJS := $(patsubst src/%.c,$(REL)/%.o,$(LIB_SRCS))
+TST_OBJS := $(patsubst src/%.c,$(TST)/%.o,$(LIB_SRCS))
+DBG_OBJS := $(patsubst src/%.c,$(DBG)/%.o,$(LIB_SRCS))
+TEST_BINS := $(patsubst %,build/tests/%,$(TEST_NAMES))
+
+.PHONY: all render test bench debug headers install deps clean
+.DEFAULT_GOAL := all
+
+all: build/libtristim.a build/libtristim.so bin/tristim
+
+# ---- dependencies -----------------------------------------------------------------------------
+# Runs apt-get only when a package is missing; the check itself takes milliseconds.
+deps:
+	$(Q)missing=""; for p in $(DEBIAN_PACKAGES); do \
+	    dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "install ok installed" || \
+	        missing="$$missing $$p"; \
+	done; \
+	if [ -n "$$missing" ]; then \
+	    echo "deps: installing$$missing"; \
+	    if [ "$$(id -u)" -eq 0 ]; then sudo=""; else sudo="sudo"; fi; \
+	    $$sudo apt-get update -qq && \
+	    DEBIAN_FRONTEND=noninteractive $$sudo apt-get install -y -qq $$missing >/dev/null || exit 1; \
+	fi
+
+# ---- release build ----------------------------------------------------------------------------
+$(REL)/%.o: src/%.c | $(REL)
+	@echo "  CC      $@"
+	$(Q)$(CC) $(BASE_CFLAGS) $(RELEASE_FLAGS) -MMD -MP -c $< -o $@
+
+build/libtristim.a: $(REL_OBJS)
+	@echo "  AR      $@"
+	$(Q)rm -f $@ && ar rcs $@ $^
+
+build/libtristim.so: $(REL_OBJS)
+	@echo "  LD      $@"
+	$(Q)$(CC) -shared -pthread -o $@ $^ $(LIBS)
+
+bin/tristim: $(REL)/main.o build/libtristim.a | bin
+	@echo "  LD      $@"
+	$(Q)$(CC) -pthread -o $@ $(REL)/main.o build/libtristim.a $(LIBS)
+
+build/bench: $(REL)/bench.o build/libtristim.a
+	@echo "  LD      $@"
+	$(Q)$(CC) -pthread -o $@ $< build/libtristim.a $(LIBS)
+
+$(REL)/bench.o: tests/bench.c | $(REL)
+	@echo "  CC      $@"
+	$(Q)$(CC) $(BASE_CFLAGS) $(RELEASE_FLAGS) -Isrc -MMD -MP -c $< -o $@
+
+render: deps
+	$(Q)$(MAKE) --no-print-directory all
+	$(Q)mkdir -p out
+	./bin/tristim render scenes/cornell.yaml -o out/cornell.exr --png out/cornell.png
+
+bench: deps
+	$(Q)$(MAKE) --no-print-directory build/bench
+	./build/bench scenes/cornell.yaml
+
+# ---- debug build ------------------------------------------------------------------------------
+$(DBG)/%.o: src/%.c | $(DBG)
+	@echo "  CC      $@"
+	$(Q)$(CC) $(BASE_CFLAGS) $(DEBUG_FLAGS) -MMD -MP -c $< -o $@
+
+debug: $(DBG)/tristim
+
+$(DBG)/tristim: $(DBG_OBJS)
+	@echo "  LD      $@"
+	$(Q)$(CC) -pthread -o $@ $^ $(LIBS)
+
+# ---- tests ------------------------------------------------------------------------------------
+$(TST)/%.o: src/%.c | $(TST)
+	@echo "  CC      $@"
+	$(Q)$(CC) $(BASE_CFLAGS) $(TEST_FLAGS) -MMD -MP -c $< -o $@
+
+$(TST)/tristim: $(TST_OBJS)
+	@echo "  LD      $@"
+	$(Q)$(CC) $(SANITIZE) -pthread -o $@ $^ $(LIBS)
+
+build/tests/%.o: tests/%.c | build/tests
+	@echo "  CC      $@"
+	$(Q)$(CC) $(BASE_CFLAGS) $(TEST_FLAGS) -Isrc -Wno-missing-prototypes -MMD -MP -c $< -o $@
+
+build/tests/test_%: build/tests/test_%.o build/tests/testutil.o $(filter-out $(TST)/main.o,$(TST_OBJS))
+	@echo "  LD      $@"
+	$(Q)$(CC) $(SANITIZE) -pthread -o $@ $^ -lcriterion $(LIBS)
+
+# Test binaries run from the repository root; they write only under build/.
+test: deps
+	$(Q)$(MAKE) --no-print-directory headers test-binaries
+	$(Q)failed=""; for t in $(TEST_BINS); do \
+	    echo "== $$t"; \
+	    ASAN_OPTIONS=detect_leaks=1 LSAN_OPTIONS=suppressions=tests/lsan.supp:print_suppressions=0 \
+	        $$t --jobs=2 || failed="$$failed $$t"; \
+	done; \
+	if [ -n "$$failed" ]; then echo "FAILED:$$failed"; exit 1; fi; echo "all tests passed"
+
+.PHONY: test-binaries
+test-binaries: $(TST)/tristim $(TEST_BINS)
+
+# ---- header self-containment ------------------------------------------------------------------
+HEADER_CHECKS := $(patsubst src/%.h,build/headers/%.ok,$(HEADERS))
+
+headers: $(HEADER_CHECKS)
+
+build/headers/%.ok: src/%.h | build/headers
+	$(Q)echo '#include "$*.h"' | $(CC) $(BASE_CFLAGS) -Werror -Isrc -x c -fsyntax-only - && touch $@
+
+# ---- install ----------------------------------------------------------------------------------
+install: all
+	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/lib/pkgconfig \
+	    $(DESTDIR)$(PREFIX)/include/tristim $(DESTDIR)$(PREFIX)/share/tristim/cmf
+	install -m 755 bin/tristim $(DESTDIR)$(PREFIX)/bin/tristim
+	install -m 644 build/libtristim.a $(DESTDIR)$(PREFIX)/lib/libtristim.a
+	install -m 755 build/libtristim.so $(DESTDIR)$(PREFIX)/lib/libtristim.so
+	install -m 644 $(HEADERS) $(DESTDIR)$(PREFIX)/include/tristim/
+	install -m 644 cmf/*.csv $(DESTDIR)$(PREFIX)/share/tristim/cmf/
+	sed -e 's|@PREFIX@|$(PREFIX)|g' -e 's|@VERSION@|$(shell sed -n 's/^#define TRISTIM_VERSION "\(.*\)"/\1/p' src/common.h)|g' \
+	    -e 's|@LIBS@|$(LIBS)|g' src/tristim.pc.in > $(DESTDIR)$(PREFIX)/lib/pkgconfig/tristim.pc
+
+# ---- directories and cleaning -----------------------------------------------------------------
+$(REL) $(TST) $(DBG) build/tests build/headers bin:
+	$(Q)mkdir -p $@
+
+clean:
+	rm -rf build bin out
+
+-include $(wildcard $(REL)/*.d $(TST)/*.d $(DBG)/*.d build/tests/*.d)

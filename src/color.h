@@ -1,0 +1,76 @@
+/* color: colour-matching functions, built-in spectra and colour-space conversion.
+ *
+ * Contract: a Color holds the CIE 1931 2-degree CMFs loaded from `<data_dir>/cie1931_2deg_1nm.csv`
+ * (piecewise linear between the 1 nm table entries, 360-830 nm) and the sampling tables built
+ * from them. It owns its memory (color_destroy frees it) and is read-only, hence thread-safe,
+ * after color_create. The built-in spectrum registry is a constant table.
+ *
+ * Conventions: k = int_lo^hi ybar dl (paper eq. 2-4); XYZ of a radiance L is (1/k) int f_xi L;
+ * linear sRGB = M XYZ with M from paper eq. 5 (D65 white).
+ */
+#ifndef SRC_COLOR_H
+#define SRC_COLOR_H
+
+#include "arena.h"
+#include "common.h"
+#include "sampling.h"
+#include "spectrum.h"
+
+struct Diag;
+
+/* Component indices. */
+enum { COLOR_X = 0, COLOR_Y = 1, COLOR_Z = 2 };
+
+#define COLOR_CMF_FILE "cie1931_2deg_1nm.csv"
+
+typedef struct Color {
+    Arena arena;
+    Curve cmf[3];                /* xbar, ybar, zbar */
+    LinearDist cmf_dist[3];      /* pdfs proportional to each CMF over the whole table */
+    float table_lo, table_hi;    /* nm covered by the CMF table */
+} Color;
+
+/* Load the CMFs from data_dir. NULL with a Diag error when the table is missing or malformed. */
+Color *color_create(const char *data_dir, struct Diag *diag);
+void color_destroy(Color *color);
+
+/* Exact integral of CMF component c over [lo, hi] (the piecewise-linear model). */
+double color_cmf_integral(const Color *color, int c, float lo, float hi);
+
+/* CMF component c at lambda (0 outside the table). */
+float color_cmf(const Color *color, int c, float lambda_nm);
+
+/* XYZ of radiance `spectrum` over [lo, hi]: (1/k) int f_xi S, exact for piecewise curves. */
+void color_spectrum_to_xyz(const Color *color, const Curve *spectrum, float lo, float hi,
+                           double xyz[3]);
+
+/* Luminance Y (eq. 3) of `spectrum` over [lo, hi]. */
+double color_luminance(const Color *color, const Curve *spectrum, float lo, float hi);
+
+/* Paper eq. 5 and its inverse. */
+void color_xyz_to_linear_srgb(const double xyz[3], double rgb[3]);
+void color_linear_srgb_to_xyz(const double rgb[3], double xyz[3]);
+
+/* ---- built-in spectra -------------------------------------------------------------------- */
+
+typedef struct BuiltinSpectrum {
+    const char *name;            /* as written in scenes */
+    const char *file;            /* CSV in the data directory, NULL for a constant 1 */
+    const char *column;          /* column name in that file */
+    bool illuminant;             /* normalised to luminance Y = 1 at render setup */
+    const char *description;     /* one line, for --help and docs */
+} BuiltinSpectrum;
+
+/* The registry, and its length. */
+extern const BuiltinSpectrum color_builtins[];
+extern const int color_builtin_count;
+
+/* The built-in called `name` (exact match), or NULL. */
+const BuiltinSpectrum *color_find_builtin(const char *name);
+
+/* Load a built-in's data into `curve` (sample arrays in `arena`). `loc` is the scene position
+ * that named it, used when its file cannot be read. */
+bool color_load_builtin(const BuiltinSpectrum *builtin, const char *data_dir, const SrcLoc *loc,
+                        Arena *arena, Curve *curve, struct Diag *diag);
+
+#endif

@@ -1,0 +1,50 @@
+/* common: project-wide basic types and helpers.
+ *
+ * Contract: header-only, no state. ASSERT checks programmer errors; it aborts in debug and test
+ * builds (TRISTIM_ASSERTS defined) and compiles to nothing in release builds. SrcLoc is a 1-based
+ * position in an input file; its `file` pointer is borrowed (usually from the Scene's arena).
+ */
+#ifndef SRC_COMMON_H
+#define SRC_COMMON_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#define TRISTIM_VERSION "0.1.0"
+
+#define ARRAY_LEN(a) (sizeof(a) / sizeof((a)[0]))
+
+#ifdef TRISTIM_ASSERTS
+#include <stdio.h>
+#include <stdlib.h>
+#define ASSERT(cond)                                                                         \
+    do {                                                                                     \
+        if (!(cond)) {                                                                       \
+            fprintf(stderr, "%s:%d: assertion failed: %s\n", __FILE__, __LINE__, #cond);    \
+            abort();                                                                         \
+        }                                                                                    \
+    } while (0)
+#else
+#define ASSERT(cond) ((void)0)
+#endif
+
+/* A position in an input file, 1-based line and column; line 0 means "no position". */
+typedef struct SrcLoc {
+    const char *file;
+    int line;
+    int col;
+} SrcLoc;
+
+/* SrcLoc for a whole file (no line/column known). */
+static inline SrcLoc srcloc_file(const char *file)
+{
+    SrcLoc loc = {file, 0, 0};
+    return loc;
+}
+
+static inline int imin(int a, int b) { return a < b ? a : b; }
+static inline int imax(int a, int b) { return a > b ? a : b; }
+static inline float clampf(float x, float lo, float hi) { return x < lo ? lo : (x > hi ? hi : x); }
+
+#endif

@@ -1,0 +1,208 @@
+/* spectrum: the lane abstraction (wavelength bundles and per-lane values) and spectral curves.
+ *
+ * This is the only module that loops over lanes. A camera sample (PT) or a pass (PPM) draws one
+ * `Wavelengths` bundle: per lane a wavelength in nm (or, in the three-channel modes, a channel
+ * index) and the lane's weight toward X, Y and Z. Light transport carries `Spec` values (one float
+ * per lane: radiance, throughput, reflectance) and never looks at how the lanes were made; the
+ * film turns a radiance `Spec` into XYZ as  XYZ = sum_i L_i * weight_i  (spec_to_xyz).
+ *
+ * Wavelength modes differ only in how lanes are created and weighted (wl_sample):
+ *   spectral:N     N wavelengths stratified over [lo, hi) with one random offset per bundle,
+ *                  weight_i = cmf(lambda_i) * (hi - lo) / (N k).
+ *   tristimulus:K  the paper's method (eqs. 6-11): K lanes per component xi in {x, y, z}, each
+ *                  drawn independently from P_xi = f_xi / int f_xi by exact CDF inversion;
+ *                  a lane of component xi weighs (int f_xi / k) / K toward xi only.
+ * with k = int ybar over the range. CMFs are piecewise linear between their 1 nm table entries,
+ * so every integral above is exact for that model.
+ *
+ * A `Curve` is a spectral function of wavelength: constant, piecewise linear through samples
+ * (held constant outside them), Sellmeier or Cauchy. Piecewise sample arrays are borrowed: they
+ * belong to whoever built the curve (the Scene's arena) and must outlive it.
+ *
+ * Everything here is reentrant; nothing allocates. Wavelengths and Spec are large fixed arrays
+ * (SPEC_MAX_LANES); only the first `count` entries are meaningful, so a 3-lane path never pays
+ * for 400 lanes. Pass them by pointer.
+ */
+#ifndef SRC_SPECTRUM_H
+#define SRC_SPECTRUM_H
+
+#include <math.h>
+
+#include "common.h"
+
+struct Color;
+
+/* Upper bound on lanes per bundle (spectral:400 is the paper's densest mode). */
+#define SPEC_MAX_LANES 512
+
+/* ---- curves ---------------------------------------------------------------------------- */
+
+typedef enum CurveKind {
+    CURVE_CONSTANT,   /* value */
+    CURVE_PIECEWISE,  /* linear through (lambda[i], values[i]), constant outside */
+    CURVE_SELLMEIER,  /* n^2 = 1 + sum B_i l^2 / (l^2 - C_i), l in um, C_i in um^2 */
+    CURVE_CAUCHY,     /* n = A + B / l^2, l in um */
+    CURVE_KIND_COUNT
+} CurveKind;
+
+extern const char *const curve_kind_names[CURVE_KIND_COUNT];
+
+#define CURVE_SELLMEIER_TERMS 3
+
+typedef struct Curve {
+    CurveKind kind;
+    float value;                 /* CURVE_CONSTANT */
+    int count;                   /* CURVE_PIECEWISE: number of samples (>= 1) */
+    const float *lambda;         /* nm, strictly increasing; borrowed */
+    const float *values;         /* borrowed */
+    bool uniform;                /* samples evenly spaced: O(1) evaluation */
+    float inv_step;              /* 1 / spacing when uniform */
+    double sellmeier_b[CURVE_SELLMEIER_TERMS];
+    double sellmeier_c[CURVE_SELLMEIER_TERMS];   /* um^2 */
+    double cauchy_a, cauchy_b;   /* b in um^2 */
+    float scale;                 /* every evaluation is multiplied by this (1 unless set) */
+} Curve;
+
+/* Constant curve. */
+Curve curve_constant(float value);
+
+/* Piecewise-linear curve over borrowed arrays; lambda must be strictly increasing, count >= 1.
+ * Detects uniform spacing for O(1) evaluation. */
+Curve curve_piecewise(const float *lambda, const float *values, int count);
+
+/* Value at `lambda_nm` (scale applied). */
+float curve_eval(const Curve *curve, float lambda_nm);
+
+/* Smallest and largest value over [lo, hi] nm (exact for constant and piecewise curves; for the
+ * analytic dispersion formulas, sampled every 1 nm plus the ends). */
+void curve_range(const Curve *curve, float lo, float hi, float *min_value, float *max_value);
+
+/* Exact integral of curve * weight over [lo, hi] when both are piecewise linear (or constant),
+ * computed on the union of their knots; other kinds are integrated with 0.1 nm Simpson steps. */
+double curve_integrate_product(const Curve *curve, const Curve *weight, float lo, float hi);
+
+/* ---- wavelength modes and lane bundles ---------------------------------------------------- */
+
+typedef enum WavelengthModeKind {
+    WL_SPECTRAL,
+    WL_TRISTIMULUS,
+    WL_MODE_KIND_COUNT
+} WavelengthModeKind;
+
+extern const char *const wl_mode_kind_names[WL_MODE_KIND_COUNT];
+
+typedef struct WavelengthMode {
+    WavelengthModeKind kind;
+    int n;          /* spectral: lanes; tristimulus: lanes per component */
+} WavelengthMode;
+
+/* Parse "spectral:N" or "tristimulus:K". On failure writes a human-readable reason (what was
+ * expected) into `why` and returns false. */
+bool wl_mode_parse(const char *text, WavelengthMode *mode, char *why, size_t why_len);
+
+/* Canonical text of a mode, e.g. "tristimulus:1". */
+void wl_mode_format(const WavelengthMode *mode, char *out, size_t out_len);
+
+/* Lanes a bundle of this mode carries. */
+int wl_mode_lane_count(const WavelengthMode *mode);
+
+/* How many uniform random numbers wl_sample consumes for this mode. */
+int wl_mode_random_count(const WavelengthMode *mode);
+
+/* Everything needed to draw bundles of one mode over one range; built once per render and then
+ * shared read-only by all threads. Borrows `color`, which must outlive it. */
+typedef struct WavelengthSampler {
+    WavelengthMode mode;
+    float lo, hi;                 /* nm */
+    const struct Color *color;
+    int lane_count;
+} WavelengthSampler;
+
+/* Validate mode against range and color tables. Returns false with a reason in `why`. */
+bool wl_sampler_init(WavelengthSampler *sampler, const WavelengthMode *mode, float lo, float hi,
+                     const struct Color *color, char *why, size_t why_len);
+
+/* A lane bundle: lane i has wavelength lambda[i] (nm) and weight[i][0..2] toward X, Y, Z. */
+typedef struct Wavelengths {
+    int count;
+    float lambda[SPEC_MAX_LANES];
+    float weight[SPEC_MAX_LANES][3];
+} Wavelengths;
+
+/* Draw a bundle from `u`, wl_mode_random_count(mode) uniforms in [0, 1). */
+void wl_sample(const WavelengthSampler *sampler, const float *u, Wavelengths *out);
+
+/* Per-lane values (radiance, throughput, reflectance, ...). */
+typedef struct Spec {
+    int count;
+    float v[SPEC_MAX_LANES];
+} Spec;
+
+/* Evaluate `curve` at every lane of `wl`, times `scale`. */
+void spec_from_curve(Spec *out, const Wavelengths *wl, const Curve *curve, float scale);
+
+static inline void spec_fill(Spec *s, int count, float value)
+{
+    s->count = count;
+    for (int i = 0; i < count; i++) {
+        s->v[i] = value;
+    }
+}
+static inline void spec_copy(Spec *dst, const Spec *src)
+{
+    dst->count = src->count;
+    for (int i = 0; i < src->count; i++) {
+        dst->v[i] = src->v[i];
+    }
+}
+/* a *= b */
+static inline void spec_mul(Spec *a, const Spec *b)
+{
+    for (int i = 0; i < a->count; i++) {
+        a->v[i] *= b->v[i];
+    }
+}
+/* a *= s */
+static inline void spec_scale(Spec *a, float s)
+{
+    for (int i = 0; i < a->count; i++) {
+        a->v[i] *= s;
+    }
+}
+/* acc += a * b * s */
+static inline void spec_add_product(Spec *acc, const Spec *a, const Spec *b, float s)
+{
+    for (int i = 0; i < acc->count; i++) {
+        acc->v[i] += a->v[i] * b->v[i] * s;
+    }
+}
+static inline float spec_max(const Spec *s)
+{
+    float m = 0.0f;
+    for (int i = 0; i < s->count; i++) {
+        m = fmaxf(m, s->v[i]);
+    }
+    return m;
+}
+static inline float spec_average(const Spec *s)
+{
+    float sum = 0.0f;
+    for (int i = 0; i < s->count; i++) {
+        sum += s->v[i];
+    }
+    return s->count > 0 ? sum / (float)s->count : 0.0f;
+}
+static inline bool spec_is_black(const Spec *s)
+{
+    for (int i = 0; i < s->count; i++) {
+        if (s->v[i] != 0.0f) {
+            return false;
+        }
+    }
+    return true;
+}
+
+/* XYZ contribution of a radiance bundle: xyz[c] = sum_i L_i * weight_i[c] (double sums). */
+void spec_to_xyz(const Wavelengths *wl, const Spec *radiance, double xyz[3]);
+
+#endif
