@@ -18,7 +18,7 @@ DESTDIR ?=
 Q := $(if $(V),,@)
 
 DEBIAN_PACKAGES := gcc make pkg-config libembree-dev libopenexr-dev libflann-dev libyaml-dev \
-                   libpng-dev libassimp-dev libcriterion-dev
+                   libpng-dev libassimp-dev libcriterion-dev glmark2-data
 
 BASE_CFLAGS := -std=c99 -D_POSIX_C_SOURCE=200809L -Wall -Wextra -Wpedantic -Wshadow \
                -Wstrict-prototypes -Wmissing-prototypes -Wdouble-promotion -Wswitch-enum \
@@ -103,7 +103,7 @@ $(DBG)/%.o: src/%.c | $(DBG)
 
 debug: $(DBG)/tristim
 
-$(DBG)/tristim: $(DBG_OBJS)
+$(DBG)/tristim: $(DBG_OBJS) $(DBG)/main.o
 	@echo "  LD      $@"
 	$(Q)$(CC) -pthread -o $@ $^ $(LIBS)
 
@@ -112,7 +112,7 @@ $(TST)/%.o: src/%.c | $(TST)
 	@echo "  CC      $@"
 	$(Q)$(CC) $(BASE_CFLAGS) $(TEST_FLAGS) -MMD -MP -c $< -o $@
 
-$(TST)/tristim: $(TST_OBJS)
+$(TST)/tristim: $(TST_OBJS) $(TST)/main.o
 	@echo "  LD      $@"
 	$(Q)$(CC) $(SANITIZE) -pthread -o $@ $^ $(LIBS)
 
@@ -120,7 +120,7 @@ build/tests/%.o: tests/%.c | build/tests
 	@echo "  CC      $@"
 	$(Q)$(CC) $(BASE_CFLAGS) $(TEST_FLAGS) -Isrc -Wno-missing-prototypes -MMD -MP -c $< -o $@
 
-build/tests/test_%: build/tests/test_%.o build/tests/testutil.o $(filter-out $(TST)/main.o,$(TST_OBJS))
+build/tests/test_%: build/tests/test_%.o build/tests/testutil.o $(TST_OBJS)
 	@echo "  LD      $@"
 	$(Q)$(CC) $(SANITIZE) -pthread -o $@ $^ -lcriterion $(LIBS)
 

@@ -116,6 +116,9 @@ typedef struct WavelengthSampler {
     float lo, hi;                 /* nm */
     const struct Color *color;
     int lane_count;
+    double k;                     /* int ybar over [lo, hi] */
+    double integral_over_k[3];    /* int f_xi / k over [lo, hi] (the paper's exact constant) */
+    double cdf_lo[3], cdf_hi[3];  /* unnormalised CMF CDFs at lo and hi (range restriction) */
 } WavelengthSampler;
 
 /* Validate mode against range and color tables. Returns false with a reason in `why`. */

@@ -1,0 +1,191 @@
+#include "color.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "diag.h"
+#include "table.h"
+
+/* Paper eq. 5: linear sRGB from CIE XYZ (D65 white). */
+static const double XYZ_TO_SRGB[3][3] = {
+    {3.2404542, -1.5371385, -0.4985314},
+    {-0.9692660, 1.8760108, 0.0415560},
+    {0.0556434, -0.2040259, 1.0572252},
+};
+
+
+void color_xyz_to_linear_srgb(const double xyz[3], double rgb[3])
+{
+    for (int i = 0; i < 3; i++) {
+        rgb[i] = XYZ_TO_SRGB[i][0] * xyz[0] + XYZ_TO_SRGB[i][1] * xyz[1] +
+                 XYZ_TO_SRGB[i][2] * xyz[2];
+    }
+}
+
+/* The exact inverse of eq. 5's matrix (by cofactors), so rgb -> xyz -> rgb round-trips to
+ * rounding; the published 7-digit inverse tables are only approximately inverse. */
+void color_linear_srgb_to_xyz(const double rgb[3], double xyz[3])
+{
+    const double (*m)[3] = XYZ_TO_SRGB;
+    double inv[3][3];
+    for (int i = 0; i < 3; i++) {
+        for (int j = 0; j < 3; j++) {
+            /* Cofactor of m[j][i] (transposed), cyclic indices avoid sign bookkeeping. */
+            int r1 = (j + 1) % 3, r2 = (j + 2) % 3, c1 = (i + 1) % 3, c2 = (i + 2) % 3;
+            inv[i][j] = m[r1][c1] * m[r2][c2] - m[r1][c2] * m[r2][c1];
+        }
+    }
+    double det = m[0][0] * inv[0][0] + m[0][1] * inv[1][0] + m[0][2] * inv[2][0];
+    for (int i = 0; i < 3; i++) {
+        xyz[i] = (inv[i][0] * rgb[0] + inv[i][1] * rgb[1] + inv[i][2] * rgb[2]) / det;
+    }
+}
+
+/* ---- CMF tables ------------------------------------------------------------------------------ */
+
+Color *color_create(const char *data_dir, Diag *diag)
+{
+    Color *color = calloc(1, sizeof(*color));
+    if (!color) {
+        diag_runtime(diag, NULL, "out of memory");
+        return NULL;
+    }
+    char path[4096];
+    snprintf(path, sizeof(path), "%s/%s", data_dir, COLOR_CMF_FILE);
+    Table table;
+    if (!table_load(path, NULL, &color->arena, &table, diag)) {
+        color_destroy(color);
+        return NULL;
+    }
+    static const char *const columns[3] = {"xbar", "ybar", "zbar"};
+    for (int c = 0; c < 3; c++) {
+        int column = table_find_column(&table, columns[c]);
+        SrcLoc at = srcloc_file(table.path);
+        if (column < 0) {
+            diag_input(diag, &at, "no column '%s'", columns[c]);
+            color_destroy(color);
+            return NULL;
+        }
+        if (table.rows < 2) {
+            diag_input(diag, &at, "a colour-matching table needs at least two rows");
+            color_destroy(color);
+            return NULL;
+        }
+        float *lambda = NULL;
+        float *values = NULL;
+        if (!table_extract(&table, column, &color->arena, &lambda, &values, diag)) {
+            color_destroy(color);
+            return NULL;
+        }
+        for (int r = 0; r < table.rows; r++) {
+            if (values[r] < 0.0f) {
+                SrcLoc row = {table.path, 0, 0};
+                diag_input(diag, &row, "%s is negative (%g) at %g nm", columns[c],
+                           (double)values[r], (double)lambda[r]);
+                color_destroy(color);
+                return NULL;
+            }
+        }
+        color->cmf[c] = curve_piecewise(lambda, values, table.rows);
+        if (!lindist_init(&color->cmf_dist[c], lambda, values, table.rows, diag)) {
+            color_destroy(color);
+            return NULL;
+        }
+        color->table_lo = lambda[0];
+        color->table_hi = lambda[table.rows - 1];
+    }
+    return color;
+}
+
+void color_destroy(Color *color)
+{
+    if (!color) {
+        return;
+    }
+    for (int c = 0; c < 3; c++) {
+        lindist_free(&color->cmf_dist[c]);
+    }
+    arena_free(&color->arena);
+    free(color);
+}
+
+double color_cmf_integral(const Color *color, int c, float lo, float hi)
+{
+    Curve one = curve_constant(1.0f);
+    return curve_integrate_product(&color->cmf[c], &one, lo, hi);
+}
+
+float color_cmf(const Color *color, int c, float lambda_nm)
+{
+    if (lambda_nm < color->table_lo || lambda_nm > color->table_hi) {
+        return 0.0f;
+    }
+    return curve_eval(&color->cmf[c], lambda_nm);
+}
+
+void color_spectrum_to_xyz(const Color *color, const Curve *spectrum, float lo, float hi,
+                           double xyz[3])
+{
+    double k = color_cmf_integral(color, COLOR_Y, lo, hi);
+    for (int c = 0; c < 3; c++) {
+        xyz[c] = curve_integrate_product(spectrum, &color->cmf[c], lo, hi) / k;
+    }
+}
+
+double color_luminance(const Color *color, const Curve *spectrum, float lo, float hi)
+{
+    double k = color_cmf_integral(color, COLOR_Y, lo, hi);
+    return curve_integrate_product(spectrum, &color->cmf[COLOR_Y], lo, hi) / k;
+}
+
+/* ---- built-in spectra -------------------------------------------------------------------- */
+
+const BuiltinSpectrum color_builtins[] = {
+    {"E", NULL, NULL, true, "equal-energy illuminant (constant)"},
+    {"D65", "illuminant_d65.csv", "relative_power", true, "CIE standard illuminant D65 (daylight)"},
+    {"A", "illuminant_a.csv", "relative_power", true, "CIE standard illuminant A (tungsten)"},
+    {"F12", "illuminant_f12.csv", "relative_power", true,
+     "CIE illuminant F12 (narrow-band fluorescent, spiky)"},
+};
+
+const int color_builtin_count = (int)ARRAY_LEN(color_builtins);
+
+const BuiltinSpectrum *color_find_builtin(const char *name)
+{
+    for (int i = 0; i < color_builtin_count; i++) {
+        if (strcmp(color_builtins[i].name, name) == 0) {
+            return &color_builtins[i];
+        }
+    }
+    return NULL;
+}
+
+bool color_load_builtin(const BuiltinSpectrum *builtin, const char *data_dir, const SrcLoc *loc,
+                        Arena *arena, Curve *curve, Diag *diag)
+{
+    if (!builtin->file) {
+        *curve = curve_constant(1.0f);
+        return true;
+    }
+    char path[4096];
+    snprintf(path, sizeof(path), "%s/%s", data_dir, builtin->file);
+    Table table;
+    if (!table_load(path, loc, arena, &table, diag)) {
+        return false;
+    }
+    int column = table_find_column(&table, builtin->column);
+    if (column < 1) {
+        SrcLoc at = srcloc_file(table.path);
+        return diag_input(diag, &at, "no column '%s' (built-in spectrum %s)", builtin->column,
+                          builtin->name);
+    }
+    float *lambda = NULL;
+    float *values = NULL;
+    if (!table_extract(&table, column, arena, &lambda, &values, diag)) {
+        return false;
+    }
+    *curve = curve_piecewise(lambda, values, table.rows);
+    return true;
+}

@@ -1,0 +1,201 @@
+#include "light.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "color.h"
+#include "diag.h"
+#include "scene.h"
+
+/* Same relative spawn offset as geometry.c uses for surfaces. */
+#define LIGHT_OFFSET_RELATIVE 0x1p-16f
+
+bool light_set_init(LightSet *set, const Scene *scene, const Curve *curves, const Color *color,
+                    float lo, float hi, Diag *diag)
+{
+    memset(set, 0, sizeof(*set));
+    int n = scene->light_count;
+    set->count = n;
+    set->emitters = calloc((size_t)n + 1, sizeof(Emitter));
+    double *power = calloc((size_t)n + 1, sizeof(double));
+    if (!set->emitters || !power) {
+        free(power);
+        light_set_free(set);
+        return diag_runtime(diag, NULL, "out of memory");
+    }
+    for (int i = 0; i < n; i++) {
+        const Light *light = &scene->lights[i];
+        Emitter *e = &set->emitters[i];
+        e->spectrum = light->emission.spectrum;
+        e->scale = light->scale;
+        if (light->shape.kind == SHAPE_SPHERE) {
+            e->is_sphere = true;
+            e->center = light->shape.center;
+            e->radius = light->shape.radius;
+            e->area = 4.0f * PI_F * e->radius * e->radius;
+            e->offset = (v3_max_abs(e->center) + e->radius) * LIGHT_OFFSET_RELATIVE;
+        } else {
+            ASSERT(light->shape.kind == SHAPE_QUAD);
+            e->corner = light->shape.corner;
+            e->u = light->shape.u;
+            e->v = light->shape.v;
+            Vec3 c = v3_cross(e->u, e->v);
+            e->area = v3_length(c);
+            e->normal = v3_scale(c, 1.0f / e->area);
+            Vec3 far = v3_add(v3_add(e->corner, e->u), e->v);
+            float extent = fmaxf(fmaxf(v3_max_abs(e->corner), v3_max_abs(far)),
+                                 fmaxf(v3_max_abs(v3_add(e->corner, e->u)),
+                                       v3_max_abs(v3_add(e->corner, e->v))));
+            e->offset = extent * LIGHT_OFFSET_RELATIVE;
+        }
+        double luminance = color_luminance(color, &curves[e->spectrum], lo, hi);
+        power[i] = (double)PI_F * (double)e->area * (double)e->scale * fmax(luminance, 0.0);
+    }
+    int entries = n;
+    if (scene->background.emission.spectrum >= 0 && scene->background.scale > 0.0f) {
+        set->has_background = true;
+        set->background_spectrum = scene->background.emission.spectrum;
+        set->background_scale = scene->background.scale;
+        Vec3 lo3, hi3;
+        double radius = 1.0;
+        if (scene_bounds(scene, &lo3, &hi3)) {
+            radius = 0.5 * (double)v3_length(v3_sub(hi3, lo3));
+        }
+        double luminance = color_luminance(color, &curves[set->background_spectrum], lo, hi);
+        power[n] = 4.0 * (double)PI_F * (double)PI_F * radius * radius *
+                   (double)set->background_scale * fmax(luminance, 0.0);
+        entries = n + 1;
+    }
+    bool ok = discrete_init(&set->select, power, entries, diag);
+    free(power);
+    if (!ok) {
+        light_set_free(set);
+    }
+    return ok;
+}
+
+void light_set_free(LightSet *set)
+{
+    free(set->emitters);
+    discrete_free(&set->select);
+    memset(set, 0, sizeof(*set));
+}
+
+/* 1 - cos(theta_max) of the cone a sphere of radius r subtends at distance d > r, without
+ * cancellation: sin^2 / (1 + cos). */
+static float sphere_cone_one_minus_cos(float r, float d)
+{
+    float sin2 = (r / d) * (r / d);
+    float cos_max = sqrtf(fmaxf(0.0f, 1.0f - sin2));
+    return sin2 / (1.0f + cos_max);
+}
+
+bool light_sample(const LightSet *set, Vec3 p, float u_select, float u1, float u2,
+                  LightSample *sample)
+{
+    if (set->select.count == 0) {
+        return false;
+    }
+    float pmf;
+    int index = discrete_sample(&set->select, u_select, &pmf);
+    if (index == set->count) {
+        sample->emitter = -1;
+        sample->wi = smp_uniform_sphere(u1, u2);
+        sample->infinite = true;
+        sample->target = p;
+        sample->pdf = pmf * SMP_UNIFORM_SPHERE_PDF;
+        return true;
+    }
+    const Emitter *e = &set->emitters[index];
+    sample->emitter = index;
+    sample->infinite = false;
+    if (e->is_sphere) {
+        Vec3 to_center = v3_sub(e->center, p);
+        float d = v3_length(to_center);
+        if (!(d > e->radius * (1.0f + 1e-6f))) {
+            return false;  /* inside (or on) the sphere: it emits outward only */
+        }
+        float one_minus_cos = sphere_cone_one_minus_cos(e->radius, d);
+        Vec3 axis = v3_scale(to_center, 1.0f / d);
+        Frame frame = frame_from_normal(axis);
+        Vec3 wi = frame_to_world(&frame, smp_uniform_cone(u1, u2, one_minus_cos));
+        /* First intersection with the sphere along wi, in double: t = d cos - sqrt(r^2 -
+         * d^2 sin^2); clamp the discriminant for directions on the cone's rim. */
+        double cos_t = (double)v3_dot(wi, axis);
+        double dd = (double)d;
+        double rr = (double)e->radius;
+        double disc = rr * rr - dd * dd * (1.0 - cos_t * cos_t);
+        double t = dd * cos_t - sqrt(fmax(0.0, disc));
+        Vec3 q = v3_madd(p, wi, (float)t);
+        Vec3 n = v3_normalize(v3_sub(q, e->center));
+        sample->wi = wi;
+        sample->target = v3_madd(q, n, e->offset);
+        sample->pdf = pmf / (2.0f * PI_F * one_minus_cos);
+        return sample->pdf > 0.0f && isfinite(sample->pdf);
+    }
+    Vec3 q = v3_add(v3_add(e->corner, v3_scale(e->u, u1)), v3_scale(e->v, u2));
+    Vec3 to_light = v3_sub(q, p);
+    float dist2 = v3_dot(to_light, to_light);
+    if (!(dist2 > 0.0f)) {
+        return false;
+    }
+    float dist = sqrtf(dist2);
+    Vec3 wi = v3_scale(to_light, 1.0f / dist);
+    float cos_light = -v3_dot(wi, e->normal);
+    if (cos_light <= 0.0f) {
+        return false;  /* the back of a one-sided quad */
+    }
+    sample->wi = wi;
+    sample->target = v3_madd(q, e->normal, e->offset);
+    sample->pdf = pmf * dist2 / (e->area * cos_light);
+    return sample->pdf > 0.0f && isfinite(sample->pdf);
+}
+
+float light_pdf(const LightSet *set, int emitter, Vec3 p, Vec3 q)
+{
+    const Emitter *e = &set->emitters[emitter];
+    float pmf = discrete_pmf(&set->select, emitter);
+    if (pmf <= 0.0f) {
+        return 0.0f;
+    }
+    if (e->is_sphere) {
+        float d = v3_length(v3_sub(e->center, p));
+        if (!(d > e->radius * (1.0f + 1e-6f))) {
+            return 0.0f;
+        }
+        return pmf / (2.0f * PI_F * sphere_cone_one_minus_cos(e->radius, d));
+    }
+    Vec3 to_light = v3_sub(q, p);
+    float dist2 = v3_dot(to_light, to_light);
+    float cos_light = -v3_dot(to_light, e->normal) / sqrtf(dist2);
+    if (!(cos_light > 0.0f)) {
+        return 0.0f;
+    }
+    return pmf * dist2 / (e->area * cos_light);
+}
+
+float light_background_pdf(const LightSet *set)
+{
+    if (!set->has_background) {
+        return 0.0f;
+    }
+    return discrete_pmf(&set->select, set->count) * SMP_UNIFORM_SPHERE_PDF;
+}
+
+void light_emission(const LightSet *set, int emitter, const Curve *curves, const Wavelengths *wl,
+                    Spec *radiance)
+{
+    const Emitter *e = &set->emitters[emitter];
+    spec_from_curve(radiance, wl, &curves[e->spectrum], e->scale);
+}
+
+void light_background(const LightSet *set, const Curve *curves, const Wavelengths *wl,
+                      Spec *radiance)
+{
+    if (!set->has_background) {
+        spec_fill(radiance, wl->count, 0.0f);
+        return;
+    }
+    spec_from_curve(radiance, wl, &curves[set->background_spectrum], set->background_scale);
+}

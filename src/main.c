@@ -1,0 +1,566 @@
+/* cli: the `tristim` command — argument parsing, wiring of the library, progress output and
+ * exit codes (0 success, 2 bad input: scene or option, 1 failure while running). The only file
+ * that may call exit() and the only one with a mutable global: the SIGINT flag. */
+
+#include <errno.h>
+#include <math.h>
+#include <signal.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "atomicfile.h"
+#include "color.h"
+#include "datadir.h"
+#include "diag.h"
+#include "image.h"
+#include "render.h"
+#include "scene.h"
+
+#define EXIT_INPUT 2
+#define EXIT_RUNTIME 1
+
+/* Set by the SIGINT handler, read between passes: an interrupted render still writes its
+ * image. A second interrupt kills the process (the handler resets itself). */
+static volatile sig_atomic_t interrupted = 0;
+
+static void on_sigint(int sig)
+{
+    (void)sig;
+    interrupted = 1;
+    signal(SIGINT, SIG_DFL);
+}
+
+static const char USAGE[] =
+    "usage: tristim render SCENE.yaml [options]\n"
+    "       tristim --help | --version\n";
+
+static const char HELP[] =
+    "tristim " TRISTIM_VERSION " - a spectral renderer that samples wavelengths from the CIE\n"
+    "colour-matching functions (tristimulus value rendering) and writes CIE XYZ OpenEXR.\n"
+    "\n"
+    "usage: tristim render SCENE.yaml [options]\n"
+    "\n"
+    "Output\n"
+    "  -o, --output OUT.exr     EXR to write (default: the scene's name with .exr, in the\n"
+    "                           current directory). Float channels X, Y, Z hold the result;\n"
+    "                           half R, G, B hold linear sRGB for ordinary viewers.\n"
+    "  --png OUT.png            also write an 8-bit sRGB preview\n"
+    "  --exposure EV            preview exposure in stops (default 0)\n"
+    "  --tonemap clamp|reinhard preview tone mapping (default clamp; reinhard is the\n"
+    "                           photographic operator of Reinhard et al. 2002)\n"
+    "\n"
+    "Sampling (each overrides the scene's render: block)\n"
+    "  --spp N                  samples per pixel (default 64; 0 = no limit, needs --time)\n"
+    "  --time SEC               stop after about SEC seconds (whichever limit comes first)\n"
+    "  --wavelengths MODE       how each path's wavelengths are chosen:\n"
+    "                             tristimulus:K  the paper's method: K wavelengths per X, Y, Z\n"
+    "                                            drawn from the colour-matching functions\n"
+    "                                            (tristimulus:1 = 'Proposed(1)', the default)\n"
+    "                             spectral:N     N stratified wavelengths over the range\n"
+    "                                            (spectral:400 = the paper's 'Spectral')\n"
+    "  --range A:B              wavelength range in nm (default 380:780)\n"
+    "  --max-depth N            surface interactions per path (default 16)\n"
+    "  --seed S                 random seed (default 1); same seed = bit-identical image\n"
+    "  --resolution WxH         override the camera resolution\n"
+    "  --threads N              worker threads (default: all cores); never changes the image\n"
+    "\n"
+    "Other\n"
+    "  --quiet                  no progress line (the one-line summary is still printed)\n"
+    "  -h, --help               this text\n"
+    "  --version                version and library versions\n"
+    "\n"
+    "Environment\n"
+    "  TRISTIM_DATA_DIR         directory of the spectral tables (default: found beside the\n"
+    "                           program, installed or in the source tree)\n"
+    "\n"
+    "Exit status: 0 success, 2 bad scene or option (nothing is written), 1 failure while\n"
+    "running. Ctrl-C stops after the current pass and still writes the image.\n"
+    "\n"
+    "Examples\n"
+    "  tristim render scenes/cornell.yaml -o out/cornell.exr --png out/cornell.png\n"
+    "  tristim render scenes/cornell.yaml --wavelengths spectral:400 --time 60\n";
+
+typedef struct CliOptions {
+    const char *scene_path;
+    const char *output;
+    const char *png;
+    float exposure;
+    ToneMap tonemap;
+    bool quiet;
+    int threads;
+    bool has_spp;
+    int spp;
+    bool has_time;
+    double time_s;
+    bool has_seed;
+    uint64_t seed;
+    bool has_wavelengths;
+    WavelengthMode wavelengths;
+    bool has_range;
+    float range[2];
+    bool has_resolution;
+    int width, height;
+    bool has_max_depth;
+    int max_depth;
+} CliOptions;
+
+static int fail_option(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+
+/* Report a bad option (with the usage lines) and return the input-error exit status. */
+static int fail_option(const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    fprintf(stderr, "tristim: error: ");
+    vfprintf(stderr, fmt, ap);
+    fprintf(stderr, "\n%s", USAGE);
+    va_end(ap);
+    return EXIT_INPUT;
+}
+
+static bool parse_long(const char *text, long min, long max, long *out)
+{
+    char *end = NULL;
+    errno = 0;
+    long v = strtol(text, &end, 10);
+    if (end == text || *end != '\0' || errno == ERANGE || v < min || v > max) {
+        return false;
+    }
+    *out = v;
+    return true;
+}
+
+static bool parse_double(const char *text, double *out)
+{
+    char *end = NULL;
+    errno = 0;
+    double v = strtod(text, &end);
+    if (end == text || *end != '\0' || errno == ERANGE || !isfinite(v)) {
+        return false;
+    }
+    *out = v;
+    return true;
+}
+
+static const char *const OPTION_NAMES[] = {
+    "--output", "--png", "--exposure", "--tonemap", "--spp", "--time", "--wavelengths",
+    "--range", "--max-depth", "--seed", "--resolution", "--threads", "--quiet", "--help",
+    "--version",
+};
+
+/* Parse `tristim render ...` arguments (argv[0] is "render"). Returns 0 or an exit status. */
+static int parse_render_args(int argc, char **argv, CliOptions *o)
+{
+    memset(o, 0, sizeof(*o));
+    o->tonemap = TONEMAP_CLAMP;
+    for (int i = 1; i < argc; i++) {
+        const char *arg = argv[i];
+        const char *value = i + 1 < argc ? argv[i + 1] : NULL;
+        bool takes_value = true;
+        long n;
+        double d;
+        if (strcmp(arg, "-h") == 0 || strcmp(arg, "--help") == 0) {
+            fputs(HELP, stdout);
+            return -1;
+        } else if (strcmp(arg, "--quiet") == 0) {
+            o->quiet = true;
+            takes_value = false;
+        } else if (arg[0] != '-' || strcmp(arg, "-") == 0) {
+            if (o->scene_path) {
+                return fail_option("unexpected argument '%s' (the scene is '%s')", arg,
+                                   o->scene_path);
+            }
+            o->scene_path = arg;
+            takes_value = false;
+        } else if (!value) {
+            int known = strcmp(arg, "-o") == 0;
+            for (size_t k = 0; k < ARRAY_LEN(OPTION_NAMES); k++) {
+                known |= strcmp(arg, OPTION_NAMES[k]) == 0;
+            }
+            if (known) {
+                return fail_option("option %s needs a value", arg);
+            }
+            /* Unknown: reported below with a hint. */
+        }
+        if (!takes_value) {
+            continue;
+        }
+        if (strcmp(arg, "-o") == 0 || strcmp(arg, "--output") == 0) {
+            o->output = value;
+        } else if (strcmp(arg, "--png") == 0) {
+            o->png = value;
+        } else if (strcmp(arg, "--exposure") == 0) {
+            if (!parse_double(value, &d) || fabs(d) > 64.0) {
+                return fail_option("--exposure: expected stops in [-64, 64], got '%s'", value);
+            }
+            o->exposure = (float)d;
+        } else if (strcmp(arg, "--tonemap") == 0) {
+            int found = -1;
+            for (int t = 0; t < TONEMAP_COUNT; t++) {
+                if (strcmp(value, tonemap_names[t]) == 0) {
+                    found = t;
+                }
+            }
+            if (found < 0) {
+                return fail_option("--tonemap: expected clamp or reinhard, got '%s'", value);
+            }
+            o->tonemap = (ToneMap)found;
+        } else if (strcmp(arg, "--spp") == 0) {
+            if (!parse_long(value, 0, 1L << 30, &n)) {
+                return fail_option("--spp: expected a sample count >= 0, got '%s'", value);
+            }
+            o->has_spp = true;
+            o->spp = (int)n;
+        } else if (strcmp(arg, "--time") == 0) {
+            if (!parse_double(value, &d) || !(d > 0.0)) {
+                return fail_option("--time: expected seconds > 0, got '%s'", value);
+            }
+            o->has_time = true;
+            o->time_s = d;
+        } else if (strcmp(arg, "--wavelengths") == 0) {
+            char why[256];
+            if (!wl_mode_parse(value, &o->wavelengths, why, sizeof(why))) {
+                return fail_option("--wavelengths: %s", why);
+            }
+            o->has_wavelengths = true;
+        } else if (strcmp(arg, "--range") == 0) {
+            double lo, hi;
+            char extra;
+            if (sscanf(value, "%lf:%lf%c", &lo, &hi, &extra) != 2 || !isfinite(lo) ||
+                !isfinite(hi) || !(lo > 0.0) || !(lo < hi)) {
+                return fail_option("--range: expected A:B in nm with 0 < A < B, got '%s'",
+                                   value);
+            }
+            o->has_range = true;
+            o->range[0] = (float)lo;
+            o->range[1] = (float)hi;
+        } else if (strcmp(arg, "--max-depth") == 0) {
+            if (!parse_long(value, 1, 1 << 20, &n)) {
+                return fail_option("--max-depth: expected an integer >= 1, got '%s'", value);
+            }
+            o->has_max_depth = true;
+            o->max_depth = (int)n;
+        } else if (strcmp(arg, "--seed") == 0) {
+            char *end = NULL;
+            errno = 0;
+            unsigned long long s = strtoull(value, &end, 10);
+            if (end == value || *end != '\0' || errno == ERANGE || value[0] == '-') {
+                return fail_option("--seed: expected an integer >= 0, got '%s'", value);
+            }
+            o->has_seed = true;
+            o->seed = (uint64_t)s;
+        } else if (strcmp(arg, "--resolution") == 0) {
+            int w, h;
+            char extra;
+            if (sscanf(value, "%dx%d%c", &w, &h, &extra) != 2 || w < 1 || h < 1) {
+                return fail_option("--resolution: expected WxH with positive integers, got "
+                                   "'%s'", value);
+            }
+            o->has_resolution = true;
+            o->width = w;
+            o->height = h;
+        } else if (strcmp(arg, "--threads") == 0) {
+            if (!parse_long(value, 1, 4096, &n)) {
+                return fail_option("--threads: expected an integer in [1, 4096], got '%s'",
+                                   value);
+            }
+            o->threads = (int)n;
+        } else {
+            const char *hint = diag_closest(arg, OPTION_NAMES, (int)ARRAY_LEN(OPTION_NAMES));
+            char buf[128] = "";
+            if (hint) {
+                snprintf(buf, sizeof(buf), " (did you mean '%s'?)", hint);
+            }
+            return fail_option("unknown option '%s'%s", arg, buf);
+        }
+        i++;
+    }
+    if (!o->scene_path) {
+        return fail_option("no scene file given");
+    }
+    return 0;
+}
+
+/* ---- progress ------------------------------------------------------------------------------ */
+
+typedef struct ProgressState {
+    bool live;                 /* draw the live line (stderr is a terminal, not --quiet) */
+    double last_draw;
+    int last_length;
+} ProgressState;
+
+static double monotonic_seconds(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static void format_duration(double s, char *out, size_t len)
+{
+    if (!(s >= 0.0) || s > 1e8) {
+        snprintf(out, len, "--:--");
+        return;
+    }
+    long t = (long)(s + 0.5);
+    if (t >= 3600) {
+        snprintf(out, len, "%ld:%02ld:%02ld", t / 3600, (t / 60) % 60, t % 60);
+    } else {
+        snprintf(out, len, "%ld:%02ld", t / 60, t % 60);
+    }
+}
+
+/* Scale a rate to k/M/G for display. */
+static void format_rate(double rate, char *out, size_t len)
+{
+    if (rate >= 1e9) {
+        snprintf(out, len, "%.2f G", rate * 1e-9);
+    } else if (rate >= 1e6) {
+        snprintf(out, len, "%.2f M", rate * 1e-6);
+    } else if (rate >= 1e3) {
+        snprintf(out, len, "%.1f k", rate * 1e-3);
+    } else {
+        snprintf(out, len, "%.0f ", rate);
+    }
+}
+
+static void on_progress(const RenderProgress *p, void *user)
+{
+    ProgressState *state = user;
+    if (!state->live) {
+        return;
+    }
+    double now = monotonic_seconds();
+    bool last = p->passes_total > 0 && p->passes_done >= p->passes_total;
+    if (!last && now - state->last_draw < 0.1) {
+        return;
+    }
+    state->last_draw = now;
+    /* Fraction done by whichever limit is nearer. */
+    double by_passes = p->passes_total > 0 ? (double)p->passes_done / p->passes_total : 0.0;
+    double by_time = p->time_limit_s > 0.0 ? p->elapsed_s / p->time_limit_s : 0.0;
+    double done = fmin(1.0, fmax(by_passes, by_time));
+    double eta = done > 0.0 ? p->elapsed_s * (1.0 - done) / done : -1.0;
+    char rate[32], eta_text[32], elapsed[32], passes[48];
+    format_rate(p->samples_per_s, rate, sizeof(rate));
+    format_duration(eta, eta_text, sizeof(eta_text));
+    format_duration(p->elapsed_s, elapsed, sizeof(elapsed));
+    if (p->passes_total > 0) {
+        snprintf(passes, sizeof(passes), "%d/%d spp", p->passes_done, p->passes_total);
+    } else {
+        snprintf(passes, sizeof(passes), "%d spp", p->passes_done);
+    }
+    char line[160];
+    int len = snprintf(line, sizeof(line), "\r  %5.1f%%  %s  %ssamples/s  elapsed %s  ETA %s",
+                       100.0 * done, passes, rate, elapsed, eta_text);
+    fputs(line, stderr);
+    for (int i = len; i < state->last_length; i++) {
+        fputc(' ', stderr);
+    }
+    state->last_length = len;
+    fflush(stderr);
+}
+
+/* ---- the render command --------------------------------------------------------------------- */
+
+static int exit_status_of(const Diag *diag)
+{
+    return diag->kind == DIAG_INPUT ? EXIT_INPUT : EXIT_RUNTIME;
+}
+
+static void print_warnings(const Diag *diag)
+{
+    for (int i = 0; i < diag->warning_count && i < DIAG_MAX_WARNINGS; i++) {
+        fprintf(stderr, "%s\n", diag->warnings[i]);
+    }
+    if (diag->warning_count > DIAG_MAX_WARNINGS) {
+        fprintf(stderr, "(%d more warnings)\n", diag->warning_count - DIAG_MAX_WARNINGS);
+    }
+}
+
+static int report(const Diag *diag)
+{
+    print_warnings(diag);
+    fprintf(stderr, "%s\n", diag->error);
+    return exit_status_of(diag);
+}
+
+/* Default output: the scene file's base name with .exr, in the current directory. */
+static void default_output(const char *scene_path, char *out, size_t len)
+{
+    const char *base = strrchr(scene_path, '/');
+    base = base ? base + 1 : scene_path;
+    const char *dot = strrchr(base, '.');
+    int stem = dot && dot != base ? (int)(dot - base) : (int)strlen(base);
+    snprintf(out, len, "%.*s.exr", stem, base);
+}
+
+static void apply_overrides(const CliOptions *cli, const Scene *scene, RenderOptions *opt)
+{
+    if (cli->has_wavelengths) {
+        opt->wavelengths = cli->wavelengths;
+    }
+    if (cli->has_range) {
+        opt->range_lo = cli->range[0];
+        opt->range_hi = cli->range[1];
+    }
+    if (cli->has_time) {
+        opt->time_s = cli->time_s;
+        if (!cli->has_spp && !scene->render.has_spp) {
+            opt->spp = 0;  /* a time limit alone: no default sample count */
+        }
+    }
+    if (cli->has_spp) {
+        opt->spp = cli->spp;
+    }
+    if (cli->has_seed) {
+        opt->seed = cli->seed;
+    }
+    if (cli->has_max_depth) {
+        opt->max_depth = cli->max_depth;
+    }
+    if (cli->has_resolution) {
+        opt->width = cli->width;
+        opt->height = cli->height;
+    }
+}
+
+static int run_render(const CliOptions *cli)
+{
+    Diag diag;
+    diag_init(&diag);
+    char output[4096];
+    if (cli->output) {
+        snprintf(output, sizeof(output), "%s", cli->output);
+    } else {
+        default_output(cli->scene_path, output, sizeof(output));
+    }
+    char data_dir[4096];
+    if (!datadir_find(data_dir, sizeof(data_dir), &diag)) {
+        return report(&diag);
+    }
+    Scene *scene = scene_load(cli->scene_path, data_dir, &diag);
+    if (!scene) {
+        return report(&diag);
+    }
+    print_warnings(&diag);
+    int status = 0;
+    RenderContext *ctx = NULL;
+    RenderOptions opt;
+    Image image = {0, 0, NULL};
+    RenderStats stats;
+    diag_init(&diag);
+    if (!render_options_init(&opt, scene, &diag)) {
+        status = report(&diag);
+        goto done;
+    }
+    apply_overrides(cli, scene, &opt);
+    /* Reject unwritable outputs before spending any time rendering. */
+    if (!atomic_check_writable(output, &diag) ||
+        (cli->png && !atomic_check_writable(cli->png, &diag))) {
+        status = report(&diag);
+        goto done;
+    }
+    ctx = render_context_create(data_dir, cli->threads, &diag);
+    if (!ctx) {
+        status = report(&diag);
+        goto done;
+    }
+    if (!render_validate(ctx, scene, &opt, &diag)) {
+        status = report(&diag);
+        goto done;
+    }
+    ProgressState progress = {!cli->quiet && isatty(STDERR_FILENO), -1.0, 0};
+    opt.progress = on_progress;
+    opt.progress_user = &progress;
+    opt.stop = &interrupted;
+    signal(SIGINT, on_sigint);
+    bool rendered = render_image(ctx, scene, &opt, &image, &stats, &diag);
+    signal(SIGINT, SIG_DFL);
+    if (progress.live && progress.last_length > 0) {
+        fputc('\n', stderr);
+    }
+    if (!rendered) {
+        status = report(&diag);
+        goto done;
+    }
+
+    char mode[48], range[48], spp[32], seed[32], seconds[32], depth[32];
+    wl_mode_format(&opt.wavelengths, mode, sizeof(mode));
+    snprintf(range, sizeof(range), "%g:%g", (double)opt.range_lo, (double)opt.range_hi);
+    snprintf(spp, sizeof(spp), "%d", stats.passes);
+    snprintf(seed, sizeof(seed), "%llu", (unsigned long long)opt.seed);
+    snprintf(seconds, sizeof(seconds), "%.3f", stats.seconds);
+    snprintf(depth, sizeof(depth), "%d", opt.max_depth);
+    ImageMeta meta = {0};
+    image_meta_add(&meta, "tristim.version", TRISTIM_VERSION);
+    image_meta_add(&meta, "tristim.scene", cli->scene_path);
+    image_meta_add(&meta, "tristim.integrator", integrator_names[opt.integrator]);
+    image_meta_add(&meta, "tristim.wavelengths", mode);
+    image_meta_add(&meta, "tristim.range_nm", range);
+    image_meta_add(&meta, "tristim.spp", spp);
+    image_meta_add(&meta, "tristim.seed", seed);
+    image_meta_add(&meta, "tristim.max_depth", depth);
+    image_meta_add(&meta, "tristim.seconds", seconds);
+    if (!exr_write(output, &image, &meta, &diag)) {
+        status = report(&diag);
+        goto done;
+    }
+    if (cli->png && !png_write_preview(cli->png, &image, cli->exposure, cli->tonemap, &diag)) {
+        status = report(&diag);
+        goto done;
+    }
+    char sample_rate[32], ray_rate[32];
+    format_rate(stats.seconds > 0.0 ? (double)stats.paths / stats.seconds : 0.0, sample_rate,
+                sizeof(sample_rate));
+    format_rate(stats.seconds > 0.0 ? (double)stats.rays / stats.seconds : 0.0, ray_rate,
+                sizeof(ray_rate));
+    fprintf(stderr,
+            "tristim: %s: %dx%d, %s, %s, %d spp%s in %.2f s (%ssamples/s, %srays/s, %d lanes, "
+            "%d threads) -> %s%s%s\n",
+            cli->scene_path, opt.width, opt.height, integrator_names[opt.integrator], mode,
+            stats.passes, stats.stopped ? " (interrupted)" : "", stats.seconds, sample_rate,
+            ray_rate, stats.lanes, stats.threads, output, cli->png ? ", " : "",
+            cli->png ? cli->png : "");
+    if (stats.nonfinite > 0) {
+        fprintf(stderr, "tristim: warning: %llu samples with NaN or Inf values were dropped\n",
+                (unsigned long long)stats.nonfinite);
+    }
+done:
+    image_free(&image);
+    render_context_destroy(ctx);
+    scene_destroy(scene);
+    return status;
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 2) {
+        fputs(USAGE, stderr);
+        return EXIT_INPUT;
+    }
+    if (strcmp(argv[1], "-h") == 0 || strcmp(argv[1], "--help") == 0 ||
+        strcmp(argv[1], "help") == 0) {
+        fputs(HELP, stdout);
+        return 0;
+    }
+    if (strcmp(argv[1], "--version") == 0) {
+        printf("tristim %s (Embree 3, OpenEXR 3 C API, FLANN, libyaml, libpng, Assimp)\n",
+               TRISTIM_VERSION);
+        return 0;
+    }
+    if (strcmp(argv[1], "render") == 0) {
+        CliOptions cli;
+        int status = parse_render_args(argc - 1, argv + 1, &cli);
+        if (status != 0) {
+            return status < 0 ? 0 : status;
+        }
+        return run_render(&cli);
+    }
+    fprintf(stderr, "tristim: error: unknown command '%s'\n%s", argv[1], USAGE);
+    return EXIT_INPUT;
+}

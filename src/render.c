@@ -1,0 +1,240 @@
+#include "render.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "color.h"
+#include "diag.h"
+#include "film.h"
+#include "geometry.h"
+#include "image.h"
+#include "integrator.h"
+#include "light.h"
+#include "material.h"
+#include "parallel.h"
+#include "scene.h"
+
+/* Resolution limits shared with the scene loader's checks. */
+#define RENDER_MAX_SIDE 32768
+#define RENDER_MAX_PIXELS ((int64_t)1 << 27)
+
+struct RenderContext {
+    char data_dir[4096];
+    Color *color;
+    GeomDevice *device;
+    ParPool *pool;
+};
+
+RenderContext *render_context_create(const char *data_dir, int threads, Diag *diag)
+{
+    RenderContext *ctx = calloc(1, sizeof(*ctx));
+    if (!ctx) {
+        diag_runtime(diag, NULL, "out of memory");
+        return NULL;
+    }
+    snprintf(ctx->data_dir, sizeof(ctx->data_dir), "%s", data_dir);
+    if (threads <= 0) {
+        threads = par_cpu_count();
+    }
+    ctx->color = color_create(data_dir, diag);
+    if (ctx->color) {
+        ctx->device = geom_device_create(threads, diag);
+    }
+    if (ctx->device) {
+        ctx->pool = par_create(threads, diag);
+    }
+    if (!ctx->pool) {
+        render_context_destroy(ctx);
+        return NULL;
+    }
+    return ctx;
+}
+
+void render_context_destroy(RenderContext *ctx)
+{
+    if (!ctx) {
+        return;
+    }
+    par_destroy(ctx->pool);
+    geom_device_destroy(ctx->device);
+    color_destroy(ctx->color);
+    free(ctx);
+}
+
+const char *render_context_data_dir(const RenderContext *ctx)
+{
+    return ctx->data_dir;
+}
+
+const Color *render_context_color(const RenderContext *ctx)
+{
+    return ctx->color;
+}
+
+int render_context_threads(const RenderContext *ctx)
+{
+    return par_thread_count(ctx->pool);
+}
+
+bool render_options_init(RenderOptions *options, const Scene *scene, Diag *diag)
+{
+    memset(options, 0, sizeof(*options));
+    const RenderSettings *rs = &scene->render;
+    options->integrator = INTEGRATOR_PT;
+    if (rs->has_integrator) {
+        int found = -1;
+        for (int i = 0; i < INTEGRATOR_KIND_COUNT; i++) {
+            if (strcmp(rs->integrator, integrator_names[i]) == 0) {
+                found = i;
+            }
+        }
+        if (found < 0) {
+            return diag_input(diag, &rs->integrator_loc,
+                              "render.integrator: unknown integrator '%s' (expected pt or ppm)",
+                              rs->integrator);
+        }
+        options->integrator = (IntegratorKind)found;
+    }
+    char why[256];
+    const char *mode = rs->has_wavelengths ? rs->wavelengths : RENDER_DEFAULT_WAVELENGTHS;
+    if (!wl_mode_parse(mode, &options->wavelengths, why, sizeof(why))) {
+        return diag_input(diag, &rs->wavelengths_loc, "render.wavelengths: %s", why);
+    }
+    options->range_lo = rs->has_range ? rs->range[0] : RENDER_DEFAULT_RANGE_LO;
+    options->range_hi = rs->has_range ? rs->range[1] : RENDER_DEFAULT_RANGE_HI;
+    options->time_s = rs->has_time ? rs->time_s : 0.0;
+    /* Without any limit the render would never end: default to a sample count. */
+    options->spp = rs->has_spp ? rs->spp : (rs->has_time ? 0 : RENDER_DEFAULT_SPP);
+    options->max_depth = rs->has_max_depth ? rs->max_depth : RENDER_DEFAULT_MAX_DEPTH;
+    options->seed = rs->has_seed ? rs->seed : RENDER_DEFAULT_SEED;
+    options->width = scene->camera.width;
+    options->height = scene->camera.height;
+    return true;
+}
+
+bool render_validate(const RenderContext *ctx, const Scene *scene, const RenderOptions *options,
+                     Diag *diag)
+{
+    const RenderSettings *rs = &scene->render;
+    if (!integrator_find(options->integrator)) {
+        return diag_input(diag, rs->has_integrator ? &rs->integrator_loc : NULL,
+                          "integrator '%s' is not available yet (only 'pt' is implemented)",
+                          integrator_names[options->integrator]);
+    }
+    if (options->width < 1 || options->height < 1 || options->width > RENDER_MAX_SIDE ||
+        options->height > RENDER_MAX_SIDE ||
+        (int64_t)options->width * options->height > RENDER_MAX_PIXELS) {
+        return diag_input(diag, NULL,
+                          "resolution %dx%d is out of range (each side 1..%d, at most %lld "
+                          "pixels)", options->width, options->height, RENDER_MAX_SIDE,
+                          (long long)RENDER_MAX_PIXELS);
+    }
+    if (options->spp < 0 || (options->spp == 0 && !(options->time_s > 0.0))) {
+        return diag_input(diag, NULL, "a render needs a positive sample count or time limit");
+    }
+    if (!(options->time_s >= 0.0) || !isfinite(options->time_s)) {
+        return diag_input(diag, NULL, "time limit must be a finite number of seconds >= 0");
+    }
+    if (options->max_depth < 1) {
+        return diag_input(diag, NULL, "max_depth must be >= 1, got %d", options->max_depth);
+    }
+    WavelengthSampler sampler;
+    char why[256];
+    if (!wl_sampler_init(&sampler, &options->wavelengths, options->range_lo, options->range_hi,
+                         ctx->color, why, sizeof(why))) {
+        return diag_input(diag, rs->has_range ? &rs->range_loc : NULL, "%s", why);
+    }
+    for (int i = 0; i < scene->material_count; i++) {
+        const Material *m = &scene->materials[i];
+        if (!mat_is_supported(m->kind)) {
+            return diag_input(diag, &m->loc,
+                              "materials.%s: material type '%s' is not rendered yet (only "
+                              "diffuse is implemented)", m->name, material_kind_names[m->kind]);
+        }
+    }
+    return scene_check_range(scene, options->range_lo, options->range_hi, diag);
+}
+
+/* Copies of the scene's curves with built-in illuminants scaled to luminance Y = 1 over the
+ * render's range (paper eq. 3), so a light's `scale` is its luminance. */
+static Curve *prepare_curves(const Scene *scene, const Color *color, float lo, float hi,
+                             Diag *diag)
+{
+    Curve *curves = calloc((size_t)scene->spectrum_count + 1, sizeof(Curve));
+    if (!curves) {
+        diag_runtime(diag, NULL, "out of memory");
+        return NULL;
+    }
+    for (int i = 0; i < scene->spectrum_count; i++) {
+        const SceneSpectrum *s = &scene->spectra[i];
+        curves[i] = s->curve;
+        if (s->normalize_luminance) {
+            double y = color_luminance(color, &s->curve, lo, hi);
+            if (!(y > 0.0)) {
+                diag_input(diag, &s->loc,
+                           "spectrum '%s' has no luminance over %g-%g nm and cannot be "
+                           "normalised", s->name ? s->name : "(inline)", (double)lo, (double)hi);
+                free(curves);
+                return NULL;
+            }
+            curves[i].scale = (float)((double)s->curve.scale / y);
+        }
+    }
+    return curves;
+}
+
+bool render_image(RenderContext *ctx, const Scene *scene, const RenderOptions *options,
+                  Image *image, RenderStats *stats, Diag *diag)
+{
+    memset(stats, 0, sizeof(*stats));
+    memset(image, 0, sizeof(*image));
+    if (!render_validate(ctx, scene, options, diag)) {
+        return false;
+    }
+    RenderJob job;
+    memset(&job, 0, sizeof(job));
+    job.scene = scene;
+    job.options = options;
+    job.color = ctx->color;
+    job.pool = ctx->pool;
+    char why[256];
+    wl_sampler_init(&job.sampler, &options->wavelengths, options->range_lo, options->range_hi,
+                    ctx->color, why, sizeof(why));
+    job.camera = cam_create(&scene->camera, options->width, options->height);
+    Curve *curves = prepare_curves(scene, ctx->color, options->range_lo, options->range_hi, diag);
+    Geometry *geom = NULL;
+    Film film;
+    memset(&film, 0, sizeof(film));
+    bool lights_ready = false;
+    bool ok = curves != NULL;
+    if (ok) {
+        job.curves = curves;
+        geom = geom_create(ctx->device, scene, diag);
+        ok = geom != NULL;
+    }
+    if (ok) {
+        job.geom = geom;
+        ok = lights_ready = light_set_init(&job.lights, scene, curves, ctx->color,
+                                           options->range_lo, options->range_hi, diag);
+    }
+    if (ok) {
+        ok = film_init(&film, options->width, options->height, diag);
+    }
+    if (ok) {
+        stats->threads = par_thread_count(ctx->pool);
+        stats->lanes = job.sampler.lane_count;
+        ok = integrator_find(options->integrator)(&job, &film, stats, diag);
+    }
+    if (ok) {
+        ok = film_resolve(&film, image, diag);
+    }
+    film_free(&film);
+    if (lights_ready) {
+        light_set_free(&job.lights);
+    }
+    geom_destroy(geom);
+    free(curves);
+    return ok;
+}

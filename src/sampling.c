@@ -1,0 +1,232 @@
+#include "sampling.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "diag.h"
+
+Vec3 smp_cosine_hemisphere(float u1, float u2)
+{
+    /* Malley's method: uniform disk point lifted to the hemisphere. */
+    float r = sqrtf(u1);
+    float phi = 2.0f * PI_F * u2;
+    float z = sqrtf(fmaxf(0.0f, 1.0f - u1));
+    return v3(r * cosf(phi), r * sinf(phi), z);
+}
+
+Vec3 smp_uniform_sphere(float u1, float u2)
+{
+    float z = 1.0f - 2.0f * u1;
+    float r = sqrtf(fmaxf(0.0f, 1.0f - z * z));
+    float phi = 2.0f * PI_F * u2;
+    return v3(r * cosf(phi), r * sinf(phi), z);
+}
+
+Vec3 smp_uniform_cone(float u1, float u2, float one_minus_cos_max)
+{
+    /* 1 - cos(theta) is uniform in [0, one_minus_cos_max]; sin^2 = m (2 - m) keeps precision
+     * for tiny cones where cos(theta) rounds to 1. */
+    float m = u1 * one_minus_cos_max;
+    float cos_theta = 1.0f - m;
+    float sin_theta = sqrtf(fmaxf(0.0f, m * (2.0f - m)));
+    float phi = 2.0f * PI_F * u2;
+    return v3(sin_theta * cosf(phi), sin_theta * sinf(phi), cos_theta);
+}
+
+/* ---- continuous piecewise-linear distribution ------------------------------------------------ */
+
+bool lindist_init(LinearDist *dist, const float *x, const float *f, int count, Diag *diag)
+{
+    memset(dist, 0, sizeof(*dist));
+    if (count < 2) {
+        return diag_runtime(diag, NULL, "a distribution needs at least two knots");
+    }
+    dist->cdf = malloc(sizeof(double) * (size_t)count);
+    if (!dist->cdf) {
+        return diag_runtime(diag, NULL, "out of memory");
+    }
+    dist->count = count;
+    dist->x = x;
+    dist->f = f;
+    dist->cdf[0] = 0.0;
+    for (int i = 1; i < count; i++) {
+        if (!(f[i] >= 0.0f) || !(f[i - 1] >= 0.0f) || !(x[i] > x[i - 1])) {
+            lindist_free(dist);
+            return diag_runtime(diag, NULL, "invalid distribution knot %d", i);
+        }
+        dist->cdf[i] = dist->cdf[i - 1] +
+                       0.5 * ((double)x[i] - (double)x[i - 1]) * ((double)f[i - 1] + (double)f[i]);
+    }
+    dist->total = dist->cdf[count - 1];
+    if (!(dist->total > 0.0)) {
+        lindist_free(dist);
+        return diag_runtime(diag, NULL, "distribution has zero total");
+    }
+    return true;
+}
+
+void lindist_free(LinearDist *dist)
+{
+    free(dist->cdf);
+    memset(dist, 0, sizeof(*dist));
+}
+
+/* Segment i with x[i] <= t < x[i+1] (clamped to [0, count - 2]). */
+static int find_segment(const LinearDist *dist, double t)
+{
+    int lo = 0;
+    int hi = dist->count - 1;
+    while (hi - lo > 1) {
+        int mid = (lo + hi) / 2;
+        if ((double)dist->x[mid] <= t) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    return lo;
+}
+
+double lindist_cdf_at(const LinearDist *dist, double t)
+{
+    if (t <= (double)dist->x[0]) {
+        return 0.0;
+    }
+    if (t >= (double)dist->x[dist->count - 1]) {
+        return dist->total;
+    }
+    int i = find_segment(dist, t);
+    double h = (double)dist->x[i + 1] - (double)dist->x[i];
+    double s = t - (double)dist->x[i];
+    double f0 = (double)dist->f[i];
+    double slope = ((double)dist->f[i + 1] - f0) / h;
+    return dist->cdf[i] + s * (f0 + 0.5 * slope * s);
+}
+
+double lindist_invert(const LinearDist *dist, double target)
+{
+    int n = dist->count;
+    if (!(target > 0.0)) {
+        target = 0.0;
+    }
+    if (target > dist->total) {
+        target = dist->total;
+    }
+    /* First segment whose cumulative end strictly exceeds the target, so zero-mass segments
+     * (where the pdf vanishes) are skipped; target == total lands on the last massive one. */
+    int lo = 0;
+    int hi = n - 1;
+    while (hi - lo > 1) {
+        int mid = (lo + hi) / 2;
+        if (dist->cdf[mid] <= target) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    int i = lo;
+    while (i > 0 && dist->cdf[i + 1] <= dist->cdf[i]) {
+        i--;  /* only reached when target == total and the tail has zero mass */
+    }
+    double h = (double)dist->x[i + 1] - (double)dist->x[i];
+    double f0 = (double)dist->f[i];
+    double f1 = (double)dist->f[i + 1];
+    double m = target - dist->cdf[i];
+    double seg = dist->cdf[i + 1] - dist->cdf[i];
+    if (m > seg) {
+        m = seg;
+    }
+    /* Solve h (f0 t + (f1 - f0) t^2 / 2) = m for t in [0, 1] in the cancellation-free form
+     * t = 2 m / (h (f0 + sqrt(f0^2 + 2 (f1 - f0) m / h))). */
+    double disc = f0 * f0 + 2.0 * (f1 - f0) * m / h;
+    if (disc < 0.0) {
+        disc = 0.0;
+    }
+    double denom = h * (f0 + sqrt(disc));
+    double t = denom > 0.0 ? 2.0 * m / denom : 0.0;
+    if (t > 1.0) {
+        t = 1.0;
+    }
+    return (double)dist->x[i] + t * h;
+}
+
+double lindist_pdf(const LinearDist *dist, double t)
+{
+    if (t < (double)dist->x[0] || t > (double)dist->x[dist->count - 1]) {
+        return 0.0;
+    }
+    int i = find_segment(dist, t);
+    double h = (double)dist->x[i + 1] - (double)dist->x[i];
+    double s = (t - (double)dist->x[i]) / h;
+    double f = (double)dist->f[i] + ((double)dist->f[i + 1] - (double)dist->f[i]) * s;
+    return f / dist->total;
+}
+
+/* ---- discrete distribution ------------------------------------------------------------------- */
+
+bool discrete_init(DiscreteDist *dist, const double *weights, int count, Diag *diag)
+{
+    memset(dist, 0, sizeof(*dist));
+    double total = 0.0;
+    for (int i = 0; i < count; i++) {
+        if (!(weights[i] >= 0.0) || !isfinite(weights[i])) {
+            return diag_runtime(diag, NULL, "invalid weight %g at index %d", weights[i], i);
+        }
+        total += weights[i];
+    }
+    if (!(total > 0.0) || count == 0) {
+        return true;  /* empty distribution */
+    }
+    dist->cdf = malloc(sizeof(double) * ((size_t)count + 1));
+    if (!dist->cdf) {
+        return diag_runtime(diag, NULL, "out of memory");
+    }
+    dist->count = count;
+    dist->total = total;
+    dist->cdf[0] = 0.0;
+    double running = 0.0;
+    for (int i = 0; i < count; i++) {
+        running += weights[i];
+        dist->cdf[i + 1] = running / total;
+    }
+    dist->cdf[count] = 1.0;
+    return true;
+}
+
+void discrete_free(DiscreteDist *dist)
+{
+    free(dist->cdf);
+    memset(dist, 0, sizeof(*dist));
+}
+
+int discrete_sample(const DiscreteDist *dist, float u, float *pmf)
+{
+    ASSERT(dist->count > 0);
+    double target = u;
+    int lo = 0;
+    int hi = dist->count;
+    /* Largest i with cdf[i] <= target; then cdf[i + 1] > target, so entry i has weight. */
+    while (hi - lo > 1) {
+        int mid = (lo + hi) / 2;
+        if (dist->cdf[mid] <= target) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    int i = lo;
+    while (i > 0 && dist->cdf[i + 1] <= dist->cdf[i]) {
+        i--;  /* only for u >= 1, which callers never pass; keeps zero-weight entries unpicked */
+    }
+    *pmf = (float)(dist->cdf[i + 1] - dist->cdf[i]);
+    return i;
+}
+
+float discrete_pmf(const DiscreteDist *dist, int i)
+{
+    if (i < 0 || i >= dist->count) {
+        return 0.0f;
+    }
+    return (float)(dist->cdf[i + 1] - dist->cdf[i]);
+}

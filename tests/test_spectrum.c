@@ -1,0 +1,285 @@
+#include <criterion/criterion.h>
+#include <math.h>
+
+#include "arena.h"
+#include "color.h"
+#include "diag.h"
+#include "rng.h"
+#include "spectrum.h"
+#include "testutil.h"
+
+static Color *load_color(void)
+{
+    Diag diag;
+    diag_init(&diag);
+    Color *color = color_create(tu_data_dir(), &diag);
+    cr_assert_not_null(color, "%s", diag.error);
+    return color;
+}
+
+static WavelengthSampler make_sampler(const Color *color, const char *mode_text, float lo,
+                                      float hi)
+{
+    WavelengthMode mode;
+    char why[256];
+    cr_assert(wl_mode_parse(mode_text, &mode, why, sizeof(why)), "%s", why);
+    WavelengthSampler s;
+    cr_assert(wl_sampler_init(&s, &mode, lo, hi, color, why, sizeof(why)), "%s", why);
+    return s;
+}
+
+Test(spectrum, lane_arithmetic_at_3_and_400_lanes)
+{
+    const int counts[2] = {3, 400};
+    for (int k = 0; k < 2; k++) {
+        int n = counts[k];
+        Spec a, b, acc;
+        spec_fill(&a, n, 0.0f);
+        for (int i = 0; i < n; i++) {
+            a.v[i] = (float)(i + 1);
+        }
+        spec_fill(&b, n, 0.5f);
+        cr_assert_eq(a.count, n);
+        cr_assert_float_eq(spec_max(&a), (float)n, 0.0f);
+        cr_assert_float_eq(spec_average(&a), (float)(n + 1) / 2.0f, 1e-4f);
+        spec_mul(&a, &b);
+        cr_assert_float_eq(a.v[n - 1], 0.5f * (float)n, 0.0f);
+        spec_scale(&a, 4.0f);
+        cr_assert_float_eq(a.v[0], 2.0f, 0.0f);
+        spec_fill(&acc, n, 1.0f);
+        spec_add_product(&acc, &a, &b, 2.0f);     /* 1 + 2 (i+1) * 0.5 * 2 */
+        cr_assert_float_eq(acc.v[n - 1], 1.0f + 2.0f * (float)n, 1e-3f);
+        Spec c;
+        spec_copy(&c, &acc);
+        cr_assert_eq(c.count, n);
+        cr_assert_float_eq(c.v[1], acc.v[1], 0.0f);
+        cr_assert(!spec_is_black(&c));
+        spec_fill(&c, n, 0.0f);
+        cr_assert(spec_is_black(&c));
+    }
+}
+
+Test(spectrum, piecewise_curves)
+{
+    static const float uniform_l[4] = {400, 410, 420, 430};
+    static const float uniform_v[4] = {0.1f, 0.3f, 0.2f, 0.6f};
+    static const float ragged_l[3] = {400.5f, 403.0f, 500.0f};
+    static const float ragged_v[3] = {1.0f, 2.0f, 0.0f};
+    Curve u = curve_piecewise(uniform_l, uniform_v, 4);
+    Curve r = curve_piecewise(ragged_l, ragged_v, 3);
+    cr_assert(u.uniform);
+    cr_assert(!r.uniform);
+    /* Exact at knots, linear between, held constant outside. */
+    for (int i = 0; i < 4; i++) {
+        cr_assert_float_eq(curve_eval(&u, uniform_l[i]), uniform_v[i], 1e-7f);
+    }
+    cr_assert_float_eq(curve_eval(&u, 405.0f), 0.2f, 1e-6f);
+    cr_assert_float_eq(curve_eval(&u, 427.5f), 0.5f, 1e-6f);
+    cr_assert_float_eq(curve_eval(&u, 300.0f), 0.1f, 0.0f);
+    cr_assert_float_eq(curve_eval(&u, 900.0f), 0.6f, 0.0f);
+    cr_assert_float_eq(curve_eval(&r, 401.75f), 1.5f, 1e-6f);
+    cr_assert_float_eq(curve_eval(&r, 451.5f), 1.0f, 1e-6f);
+    float mn, mx;
+    curve_range(&r, 380.0f, 780.0f, &mn, &mx);
+    cr_assert_float_eq(mn, 0.0f, 0.0f);
+    cr_assert_float_eq(mx, 2.0f, 0.0f);
+    curve_range(&u, 405.0f, 415.0f, &mn, &mx);
+    cr_assert_float_eq(mn, 0.2f, 1e-6f);
+    cr_assert_float_eq(mx, 0.3f, 1e-6f);
+    Curve single = curve_piecewise(ragged_l, ragged_v, 1);
+    cr_assert_float_eq(curve_eval(&single, 700.0f), 1.0f, 0.0f);
+}
+
+Test(spectrum, exact_product_integral)
+{
+    /* (a + b l) (c + d l) over [0, 10] with knots only at the ends of one curve. */
+    static const float l1[2] = {0.0f, 10.0f};
+    static const float v1[2] = {1.0f, 3.0f};     /* 1 + 0.2 l */
+    static const float l2[3] = {2.0f, 4.0f, 8.0f};
+    static const float v2[3] = {5.0f, 1.0f, 1.0f};
+    Curve a = curve_piecewise(l1, v1, 2);
+    Curve b = curve_piecewise(l2, v2, 3);
+    /* b: 5 on [0,2], 5 - 2(l-2) on [2,4], 1 on [4,10]. Integrate by hand:
+     * [0,2]: 5 int (1 + .2l) = 5 (2 + .4) = 12
+     * [2,4]: int (1 + .2l)(9 - 2l) = int 9 - .2l - .4l^2 = [9l - .1l^2 - .4l^3/3]_2^4
+     *        = (36 - 1.6 - 25.6/3) - (18 - .4 - 3.2/3) = 16.8 - 22.4/3
+     * [4,10]: int (1 + .2l) = 6 + .1 (100 - 16) = 14.4 */
+    double expected = 12.0 + (16.8 - 22.4 / 3.0) + 14.4;
+    /* Lane values are floats (0.2 is inexact): 1e-6 relative. */
+    cr_assert_float_eq(curve_integrate_product(&a, &b, 0.0f, 10.0f), expected, 1e-6 * expected);
+    Curve one = curve_constant(1.0f);
+    cr_assert_float_eq(curve_integrate_product(&a, &one, 0.0f, 10.0f), 20.0, 1e-12);
+    cr_assert_float_eq(curve_integrate_product(&a, &one, 5.0f, 5.0f), 0.0, 0.0);
+}
+
+Test(spectrum, analytic_dispersion_curves)
+{
+    /* SCHOTT N-BK7 (REFERENCE.md): n(550 nm) = 1.518522, n(400) = 1.530849. */
+    Curve bk7 = curve_constant(0.0f);
+    bk7.kind = CURVE_SELLMEIER;
+    const double b[3] = {1.03961212, 0.231792344, 1.01046945};
+    const double c[3] = {0.00600069867, 0.0200179144, 103.560653};
+    for (int i = 0; i < 3; i++) {
+        bk7.sellmeier_b[i] = b[i];
+        bk7.sellmeier_c[i] = c[i];
+    }
+    cr_assert_float_eq(curve_eval(&bk7, 550.0f), 1.518522f, 2e-6f);
+    cr_assert_float_eq(curve_eval(&bk7, 400.0f), 1.530849f, 2e-6f);
+    Curve cauchy = curve_constant(0.0f);
+    cauchy.kind = CURVE_CAUCHY;
+    cauchy.cauchy_a = 1.5046;
+    cauchy.cauchy_b = 0.00420;
+    cr_assert_float_eq(curve_eval(&cauchy, 500.0f), 1.5046f + 0.0042f / 0.25f, 1e-6f);
+}
+
+Test(spectrum, mode_parsing)
+{
+    WavelengthMode m;
+    char why[256];
+    cr_assert(wl_mode_parse("tristimulus:5", &m, why, sizeof(why)));
+    cr_assert_eq(m.kind, WL_TRISTIMULUS);
+    cr_assert_eq(m.n, 5);
+    cr_assert_eq(wl_mode_lane_count(&m), 15);
+    cr_assert(wl_mode_parse("spectral:400", &m, why, sizeof(why)));
+    cr_assert_eq(wl_mode_lane_count(&m), 400);
+    char text[32];
+    wl_mode_format(&m, text, sizeof(text));
+    cr_assert_str_eq(text, "spectral:400");
+    const char *bad[] = {"spectral", "spectral:0", "spectral:-3", "spectral:x", "spectral:4x",
+                         "tristimulus:999", "rgbb", "", "spectral:513"};
+    for (size_t i = 0; i < ARRAY_LEN(bad); i++) {
+        cr_assert(!wl_mode_parse(bad[i], &m, why, sizeof(why)), "accepted '%s'", bad[i]);
+        cr_assert_gt(strlen(why), 10);
+    }
+}
+
+Test(spectrum, extreme_uniforms_give_finite_in_range_lanes)
+{
+    Color *color = load_color();
+    const char *modes[] = {"spectral:1", "spectral:16", "spectral:400", "tristimulus:1",
+                           "tristimulus:5"};
+    const float ranges[3][2] = {{380.0f, 780.0f}, {360.0f, 830.0f}, {500.0f, 501.0f}};
+    const float extremes[4] = {0.0f, 1.0f - 0x1p-24f, 1.0f, 0x1p-24f};
+    float u[SPEC_MAX_LANES];
+    Wavelengths wl;
+    for (size_t m = 0; m < ARRAY_LEN(modes); m++) {
+        for (int r = 0; r < 3; r++) {
+            WavelengthSampler s = make_sampler(color, modes[m], ranges[r][0], ranges[r][1]);
+            for (int e = 0; e < 4; e++) {
+                for (int i = 0; i < SPEC_MAX_LANES; i++) {
+                    u[i] = extremes[e];
+                }
+                wl_sample(&s, u, &wl);
+                cr_assert_eq(wl.count, s.lane_count);
+                for (int i = 0; i < wl.count; i++) {
+                    cr_assert(isfinite(wl.lambda[i]));
+                    cr_assert_geq(wl.lambda[i], ranges[r][0], "%s", modes[m]);
+                    cr_assert_leq(wl.lambda[i], ranges[r][1], "%s", modes[m]);
+                    for (int c = 0; c < 3; c++) {
+                        cr_assert(isfinite(wl.weight[i][c]) && wl.weight[i][c] >= 0.0f);
+                    }
+                }
+            }
+        }
+    }
+    color_destroy(color);
+}
+
+Test(spectrum, tristimulus_weights_are_the_papers_constants)
+{
+    /* Eq. 9-11: a constant radiance gives exactly (int xbar/k, 1, int zbar/k) for every
+     * bundle — zero variance, whatever the wavelengths drawn. */
+    Color *color = load_color();
+    WavelengthSampler s = make_sampler(color, "tristimulus:1", 380.0f, 780.0f);
+    double k = color_cmf_integral(color, COLOR_Y, 380.0f, 780.0f);
+    Rng rng = rng_seed(3, 0, 0, 0);
+    Wavelengths wl;
+    Spec one;
+    float u[3];
+    for (int trial = 0; trial < 1000; trial++) {
+        for (int i = 0; i < 3; i++) {
+            u[i] = rng_uniform(&rng);
+        }
+        wl_sample(&s, u, &wl);
+        spec_fill(&one, wl.count, 1.0f);
+        double xyz[3];
+        spec_to_xyz(&wl, &one, xyz);
+        cr_assert_float_eq(xyz[0], color_cmf_integral(color, COLOR_X, 380, 780) / k, 1e-6);
+        cr_assert_float_eq(xyz[1], 1.0, 1e-6);
+        cr_assert_float_eq(xyz[2], color_cmf_integral(color, COLOR_Z, 380, 780) / k, 1e-6);
+    }
+    color_destroy(color);
+}
+
+Test(spectrum, spectral_lanes_are_stratified)
+{
+    Color *color = load_color();
+    WavelengthSampler s = make_sampler(color, "spectral:400", 380.0f, 780.0f);
+    float u = 0.25f;
+    Wavelengths wl;
+    wl_sample(&s, &u, &wl);
+    for (int i = 0; i < 400; i++) {
+        cr_assert_float_eq(wl.lambda[i], 380.25f + (float)i, 1e-3f);
+    }
+    color_destroy(color);
+}
+
+/* Mean and standard error over `trials` bundles of the XYZ estimate of radiance `curve`,
+ * against the exact integral. */
+static void check_unbiased(const Color *color, const char *mode, const Curve *curve,
+                           uint64_t seed)
+{
+    WavelengthSampler s = make_sampler(color, mode, 380.0f, 780.0f);
+    int randoms = wl_mode_random_count(&s.mode);
+    Rng rng = rng_seed(seed, 0, 0, 0);
+    const int trials = 200000;
+    double sum[3] = {0}, sum2[3] = {0};
+    float u[SPEC_MAX_LANES];
+    Wavelengths wl;
+    Spec L;
+    for (int t = 0; t < trials; t++) {
+        for (int i = 0; i < randoms; i++) {
+            u[i] = rng_uniform(&rng);
+        }
+        wl_sample(&s, u, &wl);
+        spec_from_curve(&L, &wl, curve, 1.0f);
+        double xyz[3];
+        spec_to_xyz(&wl, &L, xyz);
+        for (int c = 0; c < 3; c++) {
+            sum[c] += xyz[c];
+            sum2[c] += xyz[c] * xyz[c];
+        }
+    }
+    double exact[3];
+    color_spectrum_to_xyz(color, curve, 380.0f, 780.0f, exact);
+    for (int c = 0; c < 3; c++) {
+        double mean = sum[c] / trials;
+        double var = fmax(sum2[c] / trials - mean * mean, 0.0);
+        double se = sqrt(var / trials);
+        /* 4.5 standard errors, plus float rounding of the lanes (1e-6 relative). */
+        cr_assert_leq(fabs(mean - exact[c]), 4.5 * se + 1e-6 * fabs(exact[c]),
+                      "%s %c: mean %.6g exact %.6g se %.3g", mode, "XYZ"[c], mean, exact[c], se);
+    }
+}
+
+Test(spectrum, estimators_are_unbiased_on_d65_and_f12, .timeout = 60)
+{
+    Color *color = load_color();
+    Arena arena;
+    arena_init(&arena);
+    Diag diag;
+    diag_init(&diag);
+    const char *names[2] = {"D65", "F12"};
+    const char *modes[4] = {"spectral:4", "spectral:16", "tristimulus:1", "tristimulus:5"};
+    for (int n = 0; n < 2; n++) {
+        Curve c;
+        cr_assert(color_load_builtin(color_find_builtin(names[n]), tu_data_dir(), NULL, &arena,
+                                     &c, &diag));
+        c.scale = 0.01f;
+        for (int m = 0; m < 4; m++) {
+            check_unbiased(color, modes[m], &c, 1000 + (uint64_t)(10 * n + m));
+        }
+    }
+    arena_free(&arena);
+    color_destroy(color);
+}
