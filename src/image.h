@@ -30,7 +30,9 @@ void image_free(Image *image);
 
 #define IMAGE_META_MAX 16
 
-/* String attributes stored in the EXR header (key -> value); pointers are borrowed. */
+/* String attributes stored in the EXR header (key -> value); pointers are borrowed. Keys are at
+ * most 31 bytes (OpenEXR's limit) and must not be a standard attribute name of another type
+ * (e.g. "compression"); exr_write fails otherwise. */
 typedef struct ImageMeta {
     int count;
     const char *keys[IMAGE_META_MAX];
@@ -40,7 +42,8 @@ typedef struct ImageMeta {
 /* Append a key/value pair (ignored beyond IMAGE_META_MAX). */
 void image_meta_add(ImageMeta *meta, const char *key, const char *value);
 
-/* Write `image` to `path` as OpenEXR (layout above). Runtime error on I/O failure. */
+/* Write `image` to `path` as OpenEXR (layout above); `meta` may be NULL. Runtime error on I/O
+ * failure or an invalid image or key. */
 bool exr_write(const char *path, const Image *image, const ImageMeta *meta, struct Diag *diag);
 
 /* Read an EXR holding float or half channels named X, Y and Z (any other channels are ignored).
@@ -48,12 +51,14 @@ bool exr_write(const char *path, const Image *image, const ImageMeta *meta, stru
  * On success `image` is initialised and owned by the caller. */
 bool exr_read(const char *path, Image *image, struct Diag *diag);
 
-/* Read one string attribute of an EXR file into `out` (false when absent or not a string). */
+/* Read one string attribute of an EXR file into `out` (false, with `out` empty, when absent,
+ * not a string, or longer than out_len - 1). */
 bool exr_read_string_attribute(const char *path, const char *key, char *out, size_t out_len);
 
 typedef enum ToneMap {
     TONEMAP_CLAMP,     /* linear sRGB x 2^exposure, clipped to [0, 1] */
-    TONEMAP_REINHARD,  /* Reinhard et al. 2002 photographic operator on luminance */
+    TONEMAP_REINHARD,  /* Reinhard et al. 2002 photographic operator on luminance, key
+                          0.18 x 2^exposure, brightest pixel to white */
     TONEMAP_COUNT
 } ToneMap;
 

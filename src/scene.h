@@ -186,7 +186,7 @@ bool scene_check_range(const Scene *scene, float lo, float hi, struct Diag *diag
 /* Axis-aligned bounds of all objects and lights (world space). False when the scene is empty. */
 bool scene_bounds(const Scene *scene, Vec3 *lo, Vec3 *hi);
 
-/* Load a scene file (format v1, see docs/SCENE-FORMAT.md). `data_dir` is the directory holding
+/* Load a scene file (format v1, see scenes/FORMAT.md). `data_dir` is the directory holding
  * the cmf/ tables (built-in spectra and the fallback for `file:` paths). Returns NULL with a
  * located Diag error on any problem; nothing is half-loaded. Warnings go to the Diag too. */
 Scene *scene_load(const char *path, const char *data_dir, struct Diag *diag);

@@ -1,0 +1,34 @@
+/* tristim: the public header for programs that embed the renderer.
+ *
+ *     #include <tristim.h>          (pkg-config --cflags --libs tristim)
+ *
+ *     Diag diag;  diag_init(&diag);
+ *     char data_dir[4096];
+ *     datadir_find(data_dir, sizeof(data_dir), &diag);        // cmf/ tables
+ *     RenderContext *ctx = render_context_create(data_dir, 0, &diag);
+ *     Scene *scene = scene_load("scene.yaml", data_dir, &diag);
+ *     RenderOptions opt;  render_options_init(&opt, scene, &diag);
+ *     opt.spp = 16;  opt.progress = my_callback;  opt.progress_user = me;
+ *     Image image;  RenderStats stats;
+ *     if (render_image(ctx, scene, &opt, &image, &stats, &diag)) {
+ *         // image.xyz: width * height * 3 floats, CIE XYZ, row-major from the top left
+ *         exr_write("out.exr", &image, NULL, &diag);
+ *     } else {
+ *         fprintf(stderr, "%s\n", diag.error);   // path:line:col: error: ...
+ *     }
+ *     image_free(&image);  scene_destroy(scene);  render_context_destroy(ctx);
+ *
+ * Every function reports failure by returning false/NULL with a Diag; the library never prints
+ * or exits. See each module's header for its full contract.
+ */
+#ifndef SRC_TRISTIM_H
+#define SRC_TRISTIM_H
+
+#include "datadir.h"
+#include "diag.h"
+#include "image.h"
+#include "render.h"
+#include "scene.h"
+#include "spectrum.h"
+
+#endif

@@ -1,0 +1,5 @@
+camera:
+  location: [0, 1, -3]
+  look_at: [0, 1, 0]
+  angle: 40
+  angle: 50

@@ -1,0 +1,7 @@
+camera:
+  location: [0, 1, -3]
+  look_at: [0, 1, 0]
+materials:
+  glass: {type: dielectric, ior: {cauchy: {A: -1.5, B: 0.0042}}}
+objects:
+  - {type: sphere, center: [0, 0.5, 0], radius: 0.5, material: glass}

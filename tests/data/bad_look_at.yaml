@@ -1,0 +1,3 @@
+camera:
+  location: [0, 1, -3]
+  look_at: [0, 1, -3]

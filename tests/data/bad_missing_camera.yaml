@@ -1,0 +1,5 @@
+# no camera at all
+materials:
+  white: {type: diffuse, reflectance: 0.8}
+objects:
+  - {type: sphere, center: [0, 0.5, 0], radius: 0.5, material: white}

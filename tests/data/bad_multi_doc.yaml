@@ -1,0 +1,7 @@
+camera:
+  location: [0, 1, -3]
+  look_at: [0, 1, 0]
+---
+camera:
+  location: [0, 1, -3]
+  look_at: [0, 1, 0]

@@ -1,0 +1,5 @@
+camera:
+  location: [0, 1, -3]
+  look_at: [0, 1, 0]
+render:
+  seed: -1

@@ -1,0 +1,6 @@
+camera:
+  location: [0, 1, -3]
+  look_at: [0, 1, 0]
+render:
+  integrator: pt
+  spp: 2.5

@@ -1,0 +1,262 @@
+/* The command line, end to end: bad options and bad scenes exit 2 with a clear message and
+ * write nothing; a good render writes an EXR with X, Y, Z and a PNG. */
+#include <criterion/criterion.h>
+#include <dirent.h>
+#include <stdio.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "diag.h"
+#include "image.h"
+#include "testutil.h"
+
+static char output[65536];
+
+/* Run `tristim ARGS`, return the exit status; output (stdout + stderr) lands in `output`. The
+ * data directory is given through the environment as the relative "cmf", so messages that name
+ * data files read the same as in the library tests, wherever the checkout lives. */
+static int run_cli(const char *args)
+{
+    char command[4096];
+    snprintf(command, sizeof(command), "TRISTIM_DATA_DIR=cmf %s %s", tu_cli(), args);
+    return tu_run(command, output, sizeof(output));
+}
+
+static void tmp(char *out, size_t len, const char *name)
+{
+    tu_tmp_path(out, len, name);
+    remove(out);
+}
+
+static const char *GOOD_SCENE =
+    "camera: {location: [0, 0, -4], look_at: [0, 0, 0], angle: 40, resolution: [12, 8]}\n"
+    "background: {emission: E, scale: 1}\n"
+    "materials: {grey: {type: diffuse, reflectance: 0.5}}\n"
+    "objects: [{type: sphere, center: [0, 0, 0], radius: 1, material: grey}]\n"
+    "render: {spp: 2}\n";
+
+/* Criterion runs tests in parallel processes: each test writes its own copy. */
+static void write_good_scene(char *path, size_t len, const char *name)
+{
+    tu_tmp_path(path, len, name);
+    cr_assert(tu_write_file(path, GOOD_SCENE));
+}
+
+Test(cli, help_and_version)
+{
+    cr_assert_eq(run_cli("--help"), 0);
+    cr_assert(strstr(output, "tristimulus:K") != NULL);
+    cr_assert(strstr(output, "spectral:N") != NULL);
+    cr_assert(strstr(output, "--wavelengths") != NULL);
+    cr_assert_eq(run_cli("render --help"), 0);
+    cr_assert(strstr(output, "Exit status") != NULL);
+    cr_assert_eq(run_cli("--version"), 0);
+    cr_assert(strncmp(output, "tristim ", 8) == 0, "%s", output);
+    cr_assert_eq(run_cli(""), 2);
+    cr_assert(strstr(output, "usage:") != NULL);
+}
+
+Test(cli, good_render_writes_exr_and_png, .timeout = 60)
+{
+    char scene[512], exr[512], png[512];
+    write_good_scene(scene, sizeof(scene), "cli_good.yaml");
+    tmp(exr, sizeof(exr), "cli_good.exr");
+    tmp(png, sizeof(png), "cli_good.png");
+    char args[2048];
+    snprintf(args, sizeof(args), "render %s -o %s --png %s --quiet", scene, exr, png);
+    cr_assert_eq(run_cli(args), 0, "%s", output);
+    /* The one-line summary names the outputs. */
+    cr_assert(strstr(output, "2 spp") != NULL, "%s", output);
+    cr_assert(strstr(output, exr) != NULL, "%s", output);
+    Image image;
+    Diag diag;
+    diag_init(&diag);
+    cr_assert(exr_read(exr, &image, &diag), "%s", diag.error);
+    cr_assert_eq(image.width, 12);
+    cr_assert_eq(image.height, 8);
+    /* Top-left pixel sees the background: Y = 1. */
+    cr_assert_float_eq(image.xyz[1], 1.0f, 1e-5f);
+    image_free(&image);
+    char value[256];
+    cr_assert(exr_read_string_attribute(exr, "tristim.wavelengths", value, sizeof(value)));
+    cr_assert_str_eq(value, "tristimulus:1");
+    cr_assert(exr_read_string_attribute(exr, "tristim.spp", value, sizeof(value)));
+    cr_assert_str_eq(value, "2");
+    cr_assert(tu_file_exists(png));
+}
+
+Test(cli, thread_count_never_changes_the_image, .timeout = 120)
+{
+    char exr1[512], exr2[512], args[2048];
+    tmp(exr1, sizeof(exr1), "cli_t1.exr");
+    tmp(exr2, sizeof(exr2), "cli_t2.exr");
+    snprintf(args, sizeof(args),
+             "render scenes/cornell.yaml --resolution 48x36 --spp 3 --threads 1 -o %s", exr1);
+    cr_assert_eq(run_cli(args), 0, "%s", output);
+    snprintf(args, sizeof(args),
+             "render scenes/cornell.yaml --resolution 48x36 --spp 3 --threads 2 -o %s", exr2);
+    cr_assert_eq(run_cli(args), 0, "%s", output);
+    Image a, b;
+    Diag diag;
+    diag_init(&diag);
+    cr_assert(exr_read(exr1, &a, &diag), "%s", diag.error);
+    cr_assert(exr_read(exr2, &b, &diag), "%s", diag.error);
+    cr_assert_eq(memcmp(a.xyz, b.xyz, sizeof(float) * 3 * 48 * 36), 0);
+    image_free(&a);
+    image_free(&b);
+}
+
+/* Each case: arguments after `render` (SCENE and OUT are substituted), the exit status, and a
+ * fragment the message must contain. */
+typedef struct BadCase {
+    const char *args;
+    int status;
+    const char *message;
+} BadCase;
+
+static const BadCase BAD_OPTIONS[] = {
+    {"SCENE -o OUT --spp abc", 2, "--spp: expected a sample count >= 0, got 'abc'"},
+    {"SCENE -o OUT --spp -1", 2, "--spp: expected"},
+    {"SCENE -o OUT --time 0", 2, "--time: expected seconds > 0, got '0'"},
+    {"SCENE -o OUT --time nan", 2, "--time: expected"},
+    {"SCENE -o OUT --threads 0", 2, "--threads: expected an integer in [1, 4096], got '0'"},
+    {"SCENE -o OUT --resolution 0x10", 2, "--resolution: expected WxH"},
+    {"SCENE -o OUT --resolution 100000x100000", 2, "resolution 100000x100000 is out of range"},
+    {"SCENE -o OUT --range 500:400", 2, "--range: expected A:B"},
+    {"SCENE -o OUT --range 200:900", 2, "outside the colour-matching functions"},
+    {"SCENE -o OUT --wavelengths bogus:3", 2, "unknown wavelength mode 'bogus:3'"},
+    {"SCENE -o OUT --wavelengths tristimulus:0", 2, "expected a count in [1, 170]"},
+    {"SCENE -o OUT --sp 3", 2, "unknown option '--sp' (did you mean '--spp'?)"},
+    {"SCENE -o OUT --tonemap filmic", 2, "--tonemap: expected clamp or reinhard"},
+    {"SCENE -o OUT --exposure x", 2, "--exposure: expected"},
+    {"SCENE -o OUT --seed -4", 2, "--seed: expected an integer >= 0"},
+    {"SCENE -o OUT --spp 0", 2, "needs a positive sample count or time limit"},
+    {"SCENE -o OUT --max-depth 0", 2, "--max-depth: expected an integer >= 1"},
+    {"SCENE -o OUT --spp", 2, "option --spp needs a value"},
+    {"SCENE SCENE -o OUT", 2, "unexpected argument"},
+    {"-o OUT", 2, "no scene file given"},
+    {"build/tests/tmp/no_such_scene.yaml -o OUT", 2,
+     "build/tests/tmp/no_such_scene.yaml: error: cannot read scene"},
+    {"SCENE -o build/tests/tmp/no_such_dir/out.exr", 2,
+     "directory 'build/tests/tmp/no_such_dir' does not exist"},
+    {"SCENE -o build/tests/tmp", 2, "is a directory"},
+    {"SCENE -o OUT --png build/tests/tmp/no_such_dir/x.png", 2, "does not exist"},
+};
+
+Test(cli, bad_options_exit_2_and_write_nothing, .timeout = 120)
+{
+    char scene[512], out[512];
+    write_good_scene(scene, sizeof(scene), "cli_bad_options.yaml");
+    tmp(out, sizeof(out), "cli_bad.exr");
+    for (size_t i = 0; i < ARRAY_LEN(BAD_OPTIONS); i++) {
+        char args[2048] = "render ";
+        const char *src = BAD_OPTIONS[i].args;
+        /* Substitute SCENE and OUT. */
+        while (*src) {
+            if (strncmp(src, "SCENE", 5) == 0) {
+                strcat(args, scene);
+                src += 5;
+            } else if (strncmp(src, "OUT", 3) == 0) {
+                strcat(args, out);
+                src += 3;
+            } else {
+                strncat(args, src, 1);
+                src++;
+            }
+        }
+        int status = run_cli(args);
+        cr_expect_eq(status, BAD_OPTIONS[i].status, "'%s' exited %d: %s", args, status, output);
+        cr_expect(strstr(output, BAD_OPTIONS[i].message) != NULL, "'%s': expected '%s' in: %s",
+                  args, BAD_OPTIONS[i].message, output);
+        cr_expect(!tu_file_exists(out), "'%s' wrote %s", args, out);
+    }
+}
+
+Test(cli, bad_scene_exits_2_with_location_and_writes_nothing, .timeout = 60)
+{
+    char scene[512], out[512], args[2048];
+    tu_tmp_path(scene, sizeof(scene), "cli_bad_scene.yaml");
+    cr_assert(tu_write_file(scene,
+                            "camera: {location: [0, 0, -4], look_at: [0, 0, 0]}\n"
+                            "materials: {grey: {type: diffuse, reflectance: 0.5}}\n"
+                            "objects: [{type: sphere, center: [0, 0, 0], radius: -1,"
+                            " material: grey}]\n"));
+    tmp(out, sizeof(out), "cli_bad_scene.exr");
+    snprintf(args, sizeof(args), "render %s -o %s", scene, out);
+    cr_assert_eq(run_cli(args), 2, "%s", output);
+    char expected[1024];
+    snprintf(expected, sizeof(expected), "%s:3:", scene);
+    cr_assert(strstr(output, expected) != NULL, "%s", output);
+    cr_assert(strstr(output, "radius") != NULL, "%s", output);
+    cr_assert(!tu_file_exists(out));
+}
+
+Test(cli, unrendered_material_is_an_input_error, .timeout = 60)
+{
+    char scene[512], out[512], args[2048];
+    tu_tmp_path(scene, sizeof(scene), "cli_glass.yaml");
+    cr_assert(tu_write_file(scene,
+                            "camera: {location: [0, 0, -4], look_at: [0, 0, 0]}\n"
+                            "materials: {glass: {type: dielectric, ior: 1.5}}\n"
+                            "objects: [{type: sphere, center: [0, 0, 0], radius: 1,"
+                            " material: glass}]\n"));
+    tmp(out, sizeof(out), "cli_glass.exr");
+    snprintf(args, sizeof(args), "render %s -o %s", scene, out);
+    cr_assert_eq(run_cli(args), 2, "%s", output);
+    cr_assert(strstr(output, "material type 'dielectric' is not rendered yet") != NULL, "%s",
+              output);
+    cr_assert(!tu_file_exists(out));
+}
+
+Test(cli, existing_output_survives_a_failed_run, .timeout = 60)
+{
+    char out[512], args[2048];
+    tu_tmp_path(out, sizeof(out), "cli_keep.exr");
+    cr_assert(tu_write_file(out, "previous contents"));
+    snprintf(args, sizeof(args), "render build/tests/tmp/no_such_scene.yaml -o %s", out);
+    cr_assert_eq(run_cli(args), 2);
+    FILE *f = fopen(out, "r");
+    char text[64] = "";
+    cr_assert(fgets(text, sizeof(text), f) != NULL);
+    fclose(f);
+    cr_assert_str_eq(text, "previous contents");
+}
+
+/* Every malformed scene of tests/data, through the command line: exit 2, exactly the expected
+ * message on stderr, no output file. */
+Test(cli, every_bad_scene_exits_2_without_output, .timeout = 300)
+{
+    DIR *dir = opendir("tests/data");
+    cr_assert_not_null(dir);
+    char out[512];
+    tmp(out, sizeof(out), "cli_bad_scene_loop.exr");
+    int cases = 0;
+    struct dirent *entry;
+    while ((entry = readdir(dir)) != NULL) {
+        const char *name = entry->d_name;
+        size_t len = strlen(name);
+        if (strncmp(name, "bad_", 4) != 0 || len < 6 || strcmp(name + len - 5, ".yaml") != 0) {
+            continue;
+        }
+        char scene[512], expected_path[512], args[2048];
+        snprintf(scene, sizeof(scene), "tests/data/%s", name);
+        snprintf(expected_path, sizeof(expected_path), "tests/data/%.*s.expected",
+                 (int)(len - 5), name);
+        FILE *f = fopen(expected_path, "r");
+        cr_assert_not_null(f, "%s", expected_path);
+        char expected[2048] = "";
+        cr_assert(fgets(expected, sizeof(expected), f) != NULL);
+        fclose(f);
+        expected[strcspn(expected, "\n")] = '\0';
+        snprintf(args, sizeof(args), "render %s -o %s", scene, out);
+        int status = run_cli(args);
+        cr_expect_eq(status, 2, "%s exited %d: %s", scene, status, output);
+        cr_expect(strstr(output, expected) != NULL, "%s: expected\n  %s\ngot\n  %s", scene,
+                  expected, output);
+        cr_expect(!tu_file_exists(out), "%s wrote output", scene);
+        cases++;
+    }
+    closedir(dir);
+    cr_assert_geq(cases, 30);
+}
