@@ -132,6 +132,27 @@ static void grow_bounds(Geometry *geom, Vec3 lo, Vec3 hi)
     geom->bounds_hi = v3_max(geom->bounds_hi, hi);
 }
 
+/* Commit `g`, attach it to the scene (which keeps the only reference) and start its PrimInfo.
+ * NULL when Embree reported an error. */
+static PrimInfo *commit_and_attach(Geometry *geom, RTCGeometry g, PrimKind kind, int object,
+                                   int light, Diag *diag)
+{
+    rtcCommitGeometry(g);
+    unsigned id = rtcAttachGeometry(geom->scene, g);
+    rtcReleaseGeometry(g);
+    if (diag_has_error(diag)) {
+        return NULL;
+    }
+    /* Ids count from 0 in attach order, so prims[] is indexed by geomID. */
+    ASSERT((int)id == geom->prim_count);
+    PrimInfo *info = &geom->prims[id];
+    geom->prim_count++;
+    info->kind = kind;
+    info->object = object;
+    info->light = light;
+    return info;
+}
+
 /* Attach a triangle geometry over (possibly shared) buffers; records its PrimInfo. */
 static bool attach_triangles(Geometry *geom, const float *positions, int vertex_count,
                              const uint32_t *indices, int triangle_count, int object, int light,
@@ -145,19 +166,10 @@ static bool attach_triangles(Geometry *geom, const float *positions, int vertex_
                                3 * sizeof(float), (size_t)vertex_count);
     rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, indices, 0,
                                3 * sizeof(uint32_t), (size_t)triangle_count);
-    rtcCommitGeometry(g);
-    unsigned id = rtcAttachGeometry(geom->scene, g);
-    rtcReleaseGeometry(g);
-    if (diag_has_error(diag)) {
+    PrimInfo *info = commit_and_attach(geom, g, PRIM_TRIANGLES, object, light, diag);
+    if (!info) {
         return false;
     }
-    /* Ids count from 0 in attach order, so prims[] is indexed by geomID. */
-    ASSERT((int)id == geom->prim_count);
-    PrimInfo *info = &geom->prims[id];
-    geom->prim_count++;
-    info->kind = PRIM_TRIANGLES;
-    info->object = object;
-    info->light = light;
     info->positions = positions;
     info->indices = indices;
     info->offset = fmaxf(max_abs_coordinate(positions, vertex_count), FLT_MIN) *
@@ -190,19 +202,10 @@ static bool attach_sphere(Geometry *geom, Vec3 center, float radius, int object,
     c[1] = center.y;
     c[2] = center.z;
     c[3] = radius;
-    rtcCommitGeometry(g);
-    unsigned id = rtcAttachGeometry(geom->scene, g);
-    rtcReleaseGeometry(g);
-    if (diag_has_error(diag)) {
+    PrimInfo *info = commit_and_attach(geom, g, PRIM_SPHERE, object, light, diag);
+    if (!info) {
         return false;
     }
-    /* Ids count from 0 in attach order, so prims[] is indexed by geomID. */
-    ASSERT((int)id == geom->prim_count);
-    PrimInfo *info = &geom->prims[id];
-    geom->prim_count++;
-    info->kind = PRIM_SPHERE;
-    info->object = object;
-    info->light = light;
     info->center = center;
     info->radius = radius;
     info->offset = (v3_max_abs(center) + radius) * GEOM_OFFSET_RELATIVE;

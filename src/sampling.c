@@ -34,6 +34,28 @@ Vec3 smp_uniform_cone(float u1, float u2, float one_minus_cos_max)
     return v3(sin_theta * cosf(phi), sin_theta * sinf(phi), cos_theta);
 }
 
+/* The segment i in [0, segments) of a non-decreasing table cdf[0..segments] that holds
+ * `target`: the largest i with cdf[i] <= target, so cdf[i + 1] > target and the segment has
+ * mass; at target >= cdf[segments] (the very top) it steps back over trailing zero-mass
+ * segments, so a segment where the density vanishes is never chosen. */
+static int cdf_segment(const double *cdf, int segments, double target)
+{
+    int lo = 0;
+    int hi = segments;
+    while (hi - lo > 1) {
+        int mid = (lo + hi) / 2;
+        if (cdf[mid] <= target) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    while (lo > 0 && cdf[lo + 1] <= cdf[lo]) {
+        lo--;
+    }
+    return lo;
+}
+
 /* ---- continuous piecewise-linear distribution ------------------------------------------------ */
 
 bool lindist_init(LinearDist *dist, const float *x, const float *f, int count, Diag *diag)
@@ -113,22 +135,7 @@ double lindist_invert(const LinearDist *dist, double target)
     if (target > dist->total) {
         target = dist->total;
     }
-    /* First segment whose cumulative end strictly exceeds the target, so zero-mass segments
-     * (where the pdf vanishes) are skipped; target == total lands on the last massive one. */
-    int lo = 0;
-    int hi = n - 1;
-    while (hi - lo > 1) {
-        int mid = (lo + hi) / 2;
-        if (dist->cdf[mid] <= target) {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    int i = lo;
-    while (i > 0 && dist->cdf[i + 1] <= dist->cdf[i]) {
-        i--;  /* only reached when target == total and the tail has zero mass */
-    }
+    int i = cdf_segment(dist->cdf, n - 1, target);
     double h = (double)dist->x[i + 1] - (double)dist->x[i];
     double f0 = (double)dist->f[i];
     double f1 = (double)dist->f[i + 1];
@@ -203,22 +210,7 @@ void discrete_free(DiscreteDist *dist)
 int discrete_sample(const DiscreteDist *dist, float u, float *pmf)
 {
     ASSERT(dist->count > 0);
-    double target = u;
-    int lo = 0;
-    int hi = dist->count;
-    /* Largest i with cdf[i] <= target; then cdf[i + 1] > target, so entry i has weight. */
-    while (hi - lo > 1) {
-        int mid = (lo + hi) / 2;
-        if (dist->cdf[mid] <= target) {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    int i = lo;
-    while (i > 0 && dist->cdf[i + 1] <= dist->cdf[i]) {
-        i--;  /* only for u >= 1, which callers never pass; keeps zero-weight entries unpicked */
-    }
+    int i = cdf_segment(dist->cdf, dist->count, (double)u);
     *pmf = (float)(dist->cdf[i + 1] - dist->cdf[i]);
     return i;
 }
