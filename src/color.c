@@ -89,6 +89,15 @@ Color *color_create(const char *data_dir, Diag *diag)
             }
         }
         color->cmf[c] = curve_piecewise(lambda, values, table.rows);
+        if (lambda[0] > (float)SPEC_GRID_LO ||
+            lambda[table.rows - 1] < (float)(SPEC_GRID_LO + SPEC_GRID_COUNT - 1) ||
+            !curve_tabulate(&color->cmf[c], color->cmf_grid[c])) {
+            diag_input(diag, &at, "the colour-matching table must cover %d-%d nm with rows on "
+                       "whole nanometres", SPEC_GRID_LO, SPEC_GRID_LO + SPEC_GRID_COUNT - 1);
+            color_destroy(color);
+            return NULL;
+        }
+        color->cmf[c].grid = color->cmf_grid[c];
         if (!lindist_init(&color->cmf_dist[c], lambda, values, table.rows, diag)) {
             color_destroy(color);
             return NULL;

@@ -27,10 +27,12 @@ typedef struct Color {
     Arena arena;
     Curve cmf[3];                /* xbar, ybar, zbar */
     LinearDist cmf_dist[3];      /* pdfs proportional to each CMF over the whole table */
+    float cmf_grid[3][SPEC_GRID_COUNT];   /* the CMFs on the lane grid (exact: 1 nm table) */
     float table_lo, table_hi;    /* nm covered by the CMF table */
 } Color;
 
-/* Load the CMFs from data_dir. NULL with a Diag error when the table is missing or malformed. */
+/* Load the CMFs from data_dir. NULL with a Diag error when the table is missing or malformed
+ * (it must cover the lane grid, 360-830 nm, with knots on whole nanometres). */
 Color *color_create(const char *data_dir, struct Diag *diag);
 void color_destroy(Color *color);
 

@@ -158,15 +158,19 @@ bool render_validate(const RenderContext *ctx, const Scene *scene, const RenderO
 }
 
 /* Copies of the scene's curves with built-in illuminants scaled to luminance Y = 1 over the
- * render's range (paper eq. 3), so a light's `scale` is its luminance. */
+ * render's range (paper eq. 3), so a light's `scale` is its luminance; each curve that the lane
+ * grid represents exactly gets its table there. One allocation: the curves, then the grids. */
 static Curve *prepare_curves(const Scene *scene, const Color *color, float lo, float hi,
                              Diag *diag)
 {
-    Curve *curves = calloc((size_t)scene->spectrum_count + 1, sizeof(Curve));
+    size_t n = (size_t)scene->spectrum_count;
+    size_t curve_bytes = (n + 1) * sizeof(Curve);
+    Curve *curves = calloc(1, curve_bytes + n * SPEC_GRID_COUNT * sizeof(float));
     if (!curves) {
         diag_runtime(diag, NULL, "out of memory");
         return NULL;
     }
+    float *grids = (float *)(void *)((unsigned char *)curves + curve_bytes);
     for (int i = 0; i < scene->spectrum_count; i++) {
         const SceneSpectrum *s = &scene->spectra[i];
         curves[i] = s->curve;
@@ -181,6 +185,8 @@ static Curve *prepare_curves(const Scene *scene, const Color *color, float lo, f
             }
             curves[i].scale = (float)((double)s->curve.scale / y);
         }
+        float *grid = grids + (size_t)i * SPEC_GRID_COUNT;
+        curves[i].grid = curve_tabulate(&curves[i], grid) ? grid : NULL;
     }
     return curves;
 }

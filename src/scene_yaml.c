@@ -1455,19 +1455,19 @@ static bool find_material(Loader *ld, const yaml_node_t *node, const char *path,
         *out = found->index;
         return true;
     }
-    if (count == 0) {
+    if (count <= 0) {
         return fail(ld, node, path, "unknown material '%s' (the scene defines no materials)",
                     name);
     }
-    const char **names = malloc((size_t)scene->material_count * sizeof(*names));
+    const char **names = malloc((size_t)count * sizeof(*names));
     if (!names) {
         return diag_runtime(ld->diag, NULL, "out of memory");
     }
-    for (int i = 0; i < scene->material_count; i++) {
+    for (int i = 0; i < count; i++) {
         names[i] = scene->materials[i].name;
     }
     char hint[600];
-    suggest(hint, sizeof(hint), name, names, scene->material_count, "materials");
+    suggest(hint, sizeof(hint), name, names, count, "materials");
     free(names);
     return fail(ld, node, path, "unknown material '%s'%s", name, hint);
 }

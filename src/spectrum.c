@@ -127,6 +127,23 @@ float curve_eval(const Curve *curve, float lambda_nm)
     return 0.0f;
 }
 
+bool curve_tabulate(const Curve *curve, float *grid)
+{
+    if (curve->kind == CURVE_PIECEWISE) {
+        for (int i = 0; i < curve->count; i++) {
+            if (curve->lambda[i] != roundf(curve->lambda[i])) {
+                return false;
+            }
+        }
+    } else if (curve->kind != CURVE_CONSTANT) {
+        return false;
+    }
+    for (int i = 0; i < SPEC_GRID_COUNT; i++) {
+        grid[i] = curve_eval(curve, (float)(SPEC_GRID_LO + i));
+    }
+    return true;
+}
+
 void curve_range(const Curve *curve, float lo, float hi, float *min_value, float *max_value)
 {
     float a = curve_eval(curve, lo);
@@ -344,14 +361,9 @@ void wl_sample(const WavelengthSampler *sampler, const float *u, Wavelengths *ou
         /* Stratified: lane i covers [lo + i w, lo + (i + 1) w), one shared random offset. */
         double width = ((double)sampler->hi - (double)sampler->lo) / n;
         double offset = (double)fminf(fmaxf(u[0], 0.0f), ONE_MINUS_EPS);
-        double scale = width / sampler->k;
         for (int i = 0; i < n; i++) {
             float lambda = (float)((double)sampler->lo + width * (i + offset));
-            lambda = fminf(lambda, sampler->hi);
-            out->lambda[i] = lambda;
-            for (int c = 0; c < 3; c++) {
-                out->weight[i][c] = (float)((double)color_cmf(color, c, lambda) * scale);
-            }
+            out->lambda[i] = lambda < sampler->hi ? lambda : sampler->hi;
         }
         break;
     }
@@ -379,6 +391,24 @@ void wl_sample(const WavelengthSampler *sampler, const float *u, Wavelengths *ou
         ASSERT(!"bad mode");
         break;
     }
+    for (int i = 0; i < n; i++) {
+        float x = out->lambda[i] - (float)SPEC_GRID_LO;
+        int j = imin(imax((int)x, 0), SPEC_GRID_COUNT - 2);
+        out->grid_index[i] = j;
+        out->grid_t[i] = clampf(x - (float)j, 0.0f, 1.0f);
+    }
+    if (sampler->mode.kind == WL_SPECTRAL) {
+        /* weight_i = cmf(lambda_i) (hi - lo) / (N k): the stratified estimate of eq. 2-4. */
+        double scale = ((double)sampler->hi - (double)sampler->lo) / n / sampler->k;
+        for (int c = 0; c < 3; c++) {
+            const float *g = color->cmf_grid[c];
+            for (int i = 0; i < n; i++) {
+                int j = out->grid_index[i];
+                float f = g[j] + (g[j + 1] - g[j]) * out->grid_t[i];
+                out->weight[i][c] = (float)((double)f * scale);
+            }
+        }
+    }
 }
 
 /* ---- lane values ------------------------------------------------------------------------- */
@@ -390,6 +420,14 @@ void spec_from_curve(Spec *out, const Wavelengths *wl, const Curve *curve, float
         float v = curve->value * curve->scale * scale;
         for (int i = 0; i < wl->count; i++) {
             out->v[i] = v;
+        }
+        return;
+    }
+    if (curve->grid) {
+        const float *g = curve->grid;
+        for (int i = 0; i < wl->count; i++) {
+            int j = wl->grid_index[i];
+            out->v[i] = (g[j] + (g[j + 1] - g[j]) * wl->grid_t[i]) * scale;
         }
         return;
     }

@@ -35,6 +35,12 @@ struct Color;
 /* Upper bound on lanes per bundle (spectral:400 is the paper's densest mode). */
 #define SPEC_MAX_LANES 512
 
+/* The lane grid: whole nanometres SPEC_GRID_LO .. SPEC_GRID_LO + SPEC_GRID_COUNT - 1, the span of
+ * the CIE tables. A curve whose knots all sit on whole nanometres is linear between grid points,
+ * so its values on the grid represent it exactly and a lane evaluates it with one lerp. */
+#define SPEC_GRID_LO 360
+#define SPEC_GRID_COUNT 471
+
 /* ---- curves ---------------------------------------------------------------------------- */
 
 typedef enum CurveKind {
@@ -61,6 +67,8 @@ typedef struct Curve {
     double sellmeier_c[CURVE_SELLMEIER_TERMS];   /* um^2 */
     double cauchy_a, cauchy_b;   /* b in um^2 */
     float scale;                 /* every evaluation is multiplied by this (1 unless set) */
+    const float *grid;           /* optional, borrowed: SPEC_GRID_COUNT values on the lane grid,
+                                    scale applied (see curve_tabulate); NULL = evaluate */
 } Curve;
 
 /* Constant curve. */
@@ -72,6 +80,11 @@ Curve curve_piecewise(const float *lambda, const float *values, int count);
 
 /* Value at `lambda_nm` (scale applied). */
 float curve_eval(const Curve *curve, float lambda_nm);
+
+/* Fill `grid` (SPEC_GRID_COUNT floats) with the curve on the lane grid, scale applied, when that
+ * represents it exactly (a constant, or piecewise with every knot on a whole nanometre); false
+ * otherwise. The caller then points curve->grid at it for fast lane evaluation. */
+bool curve_tabulate(const Curve *curve, float *grid);
 
 /* Smallest and largest value over [lo, hi] nm (exact for constant and piecewise curves; for the
  * analytic dispersion formulas, sampled every 1 nm plus the ends). */
@@ -125,11 +138,15 @@ typedef struct WavelengthSampler {
 bool wl_sampler_init(WavelengthSampler *sampler, const WavelengthMode *mode, float lo, float hi,
                      const struct Color *color, char *why, size_t why_len);
 
-/* A lane bundle: lane i has wavelength lambda[i] (nm) and weight[i][0..2] toward X, Y, Z. */
+/* A lane bundle: lane i has wavelength lambda[i] (nm) and weight[i][0..2] toward X, Y, Z;
+ * grid_index[i] and grid_t[i] place lambda[i] on the lane grid (lambda = SPEC_GRID_LO +
+ * grid_index + grid_t, t in [0, 1]) so tabulated curves evaluate without a search. */
 typedef struct Wavelengths {
     int count;
     float lambda[SPEC_MAX_LANES];
     float weight[SPEC_MAX_LANES][3];
+    int grid_index[SPEC_MAX_LANES];
+    float grid_t[SPEC_MAX_LANES];
 } Wavelengths;
 
 /* Draw a bundle from `u`, wl_mode_random_count(mode) uniforms in [0, 1). */
@@ -179,11 +196,13 @@ static inline void spec_add_product(Spec *acc, const Spec *a, const Spec *b, flo
         acc->v[i] += a->v[i] * b->v[i] * s;
     }
 }
+/* Largest lane value (>= 0). Written with a comparison, not fmaxf, which is a libm call in
+ * standard C mode; a NaN lane is skipped either way. */
 static inline float spec_max(const Spec *s)
 {
     float m = 0.0f;
     for (int i = 0; i < s->count; i++) {
-        m = fmaxf(m, s->v[i]);
+        m = s->v[i] > m ? s->v[i] : m;
     }
     return m;
 }

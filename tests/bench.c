@@ -55,7 +55,7 @@ int main(int argc, char **argv)
     struct {
         const char *mode;
         int spp;
-    } runs[] = {{"tristimulus:1", 16}, {"tristimulus:5", 8}, {"spectral:400", 2}};
+    } runs[] = {{"tristimulus:1", 16}, {"tristimulus:5", 8}, {"spectral:400", 6}};
     int status = 0;
     for (size_t i = 0; i < sizeof(runs) / sizeof(runs[0]); i++) {
         RenderOptions opt;

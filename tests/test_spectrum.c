@@ -283,3 +283,46 @@ Test(spectrum, estimators_are_unbiased_on_d65_and_f12, .timeout = 60)
     arena_free(&arena);
     color_destroy(color);
 }
+
+Test(spectrum, grid_tables_match_direct_evaluation)
+{
+    Color *color = load_color();
+    static const float whole_l[4] = {350, 400, 405, 900};
+    static const float whole_v[4] = {0.2f, 0.9f, 0.1f, 0.5f};
+    static const float ragged_l[2] = {400.5f, 600.0f};
+    static const float ragged_v[2] = {0.1f, 0.7f};
+    float grid[SPEC_GRID_COUNT];
+    Curve whole = curve_piecewise(whole_l, whole_v, 4);
+    whole.scale = 3.0f;
+    cr_assert(curve_tabulate(&whole, grid));
+    Curve ragged = curve_piecewise(ragged_l, ragged_v, 2);
+    cr_assert(!curve_tabulate(&ragged, grid + 0));
+    Curve sellmeier = curve_constant(0.0f);
+    sellmeier.kind = CURVE_SELLMEIER;
+    cr_assert(!curve_tabulate(&sellmeier, grid + 0));
+    cr_assert(curve_tabulate(&whole, grid));
+    Curve fast = whole;
+    fast.grid = grid;
+    /* Every mode and many bundles: lane values through the grid equal direct evaluation. */
+    const char *modes[3] = {"spectral:400", "tristimulus:5", "spectral:7"};
+    Rng rng = rng_seed(8, 0, 0, 0);
+    float u[SPEC_MAX_LANES];
+    Wavelengths wl;
+    Spec a, b;
+    for (int m = 0; m < 3; m++) {
+        WavelengthSampler s = make_sampler(color, modes[m], 360.0f, 830.0f);
+        for (int trial = 0; trial < 200; trial++) {
+            for (int i = 0; i < SPEC_MAX_LANES; i++) {
+                u[i] = rng_uniform(&rng);
+            }
+            wl_sample(&s, u, &wl);
+            spec_from_curve(&a, &wl, &whole, 0.5f);
+            spec_from_curve(&b, &wl, &fast, 0.5f);
+            for (int i = 0; i < wl.count; i++) {
+                cr_assert_float_eq(a.v[i], b.v[i], 2e-6f, "%s lane %g nm: %g vs %g", modes[m],
+                                   (double)wl.lambda[i], (double)a.v[i], (double)b.v[i]);
+            }
+        }
+    }
+    color_destroy(color);
+}
