@@ -55,6 +55,7 @@ def main():
         ("A", "A", "illuminant_a.csv", "CIE standard illuminant A (tungsten, 2856 K)"),
         ("F12", "FL12", "illuminant_f12.csv",
          "CIE illuminant F12 (FL12, narrow-band tri-phosphor fluorescent, 3000 K)"),
+        ("E", "E", "illuminant_e.csv", "CIE equal-energy illuminant E"),
     ]
     for name, key, fname, desc in illuminants:
         sd = colour.SDS_ILLUMINANTS[key]

@@ -152,7 +152,7 @@ double color_luminance(const Color *color, const Curve *spectrum, float lo, floa
 /* ---- built-in spectra -------------------------------------------------------------------- */
 
 const BuiltinSpectrum color_builtins[] = {
-    {"E", NULL, NULL, true, "equal-energy illuminant (constant)"},
+    {"E", "illuminant_e.csv", "relative_power", true, "CIE equal-energy illuminant E"},
     {"D65", "illuminant_d65.csv", "relative_power", true, "CIE standard illuminant D65 (daylight)"},
     {"A", "illuminant_a.csv", "relative_power", true, "CIE standard illuminant A (tungsten)"},
     {"F12", "illuminant_f12.csv", "relative_power", true,
@@ -174,10 +174,6 @@ const BuiltinSpectrum *color_find_builtin(const char *name)
 bool color_load_builtin(const BuiltinSpectrum *builtin, const char *data_dir, const SrcLoc *loc,
                         Arena *arena, Curve *curve, Diag *diag)
 {
-    if (!builtin->file) {
-        *curve = curve_constant(1.0f);
-        return true;
-    }
     char path[4096];
     snprintf(path, sizeof(path), "%s/%s", data_dir, builtin->file);
     Table table;

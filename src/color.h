@@ -57,7 +57,7 @@ void color_linear_srgb_to_xyz(const double rgb[3], double xyz[3]);
 
 typedef struct BuiltinSpectrum {
     const char *name;            /* as written in scenes */
-    const char *file;            /* CSV in the data directory, NULL for a constant 1 */
+    const char *file;            /* CSV in the data directory */
     const char *column;          /* column name in that file */
     bool illuminant;             /* normalised to luminance Y = 1 at render setup */
     const char *description;     /* one line, for --help and docs */

@@ -140,9 +140,11 @@ Test(color, luminance_normalisation_factors)
         double exact = 1.0 / color_luminance(color, &s, 380.0f, 780.0f);
         cr_assert_float_eq(exact / cases[i].factor, 1.0, 3e-5, "%s exact", cases[i].name);
     }
+    /* E is 100 at every wavelength: Y = 100, factor 1/100 (REFERENCE.md: "E is 1"). */
     Curve e;
     load_builtin("E", &arena, &e);
-    cr_assert_float_eq(color_luminance(color, &e, 380.0f, 780.0f), 1.0, 1e-12);
+    cr_assert_float_eq(color_luminance(color, &e, 380.0f, 780.0f), 100.0, 1e-9);
+    cr_assert_float_eq(curve_eval(&e, 412.3f), 100.0f, 0.0f);
     cr_assert_null(color_find_builtin("D66"));
     arena_free(&arena);
     color_destroy(color);

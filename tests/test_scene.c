@@ -141,7 +141,8 @@ Test(scene, shapes_lights_regions_render)
     const SceneSpectrum *e = spectrum_at(scene, &scene->background.emission);
     cr_assert_str_eq(e->name, "E");
     cr_assert(e->normalize_luminance);
-    assert_near(curve_eval(&e->curve, 500.0f), 1.0f);
+    /* Raw table data (cmf/illuminant_e.csv is 100 everywhere); the renderer normalises it. */
+    assert_near(curve_eval(&e->curve, 500.0f), 100.0f);
     assert_near(scene->background.scale, 0.25f);
 
     cr_assert_eq(scene->region_count, 2);
