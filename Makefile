@@ -18,16 +18,17 @@ DESTDIR ?=
 Q := $(if $(V),,@)
 
 DEBIAN_PACKAGES := gcc make pkg-config libembree-dev libopenexr-dev libflann-dev libyaml-dev \
-                   libpng-dev libassimp-dev libcriterion-dev glmark2-data
+                   libpng-dev libassimp-dev libcriterion-dev libcairo2-dev fonts-dejavu-core \
+                   glmark2-data
 
 BASE_CFLAGS := -std=c99 -D_POSIX_C_SOURCE=200809L -Wall -Wextra -Wpedantic -Wshadow \
                -Wstrict-prototypes -Wmissing-prototypes -Wdouble-promotion -Wswitch-enum \
-               -fPIC -pthread -isystem /usr/include/OpenEXR
+               -fPIC -pthread -isystem /usr/include/OpenEXR -isystem /usr/include/cairo
 RELEASE_FLAGS := -O2 -g
 DEBUG_FLAGS := -O0 -g -DTRISTIM_ASSERTS
 SANITIZE := -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
 TEST_FLAGS := -O1 -g -DTRISTIM_ASSERTS -Werror $(SANITIZE)
-LIBS := -lembree3 -lOpenEXRCore -lflann -lyaml -lpng16 -lassimp -lpthread -lm -ldl
+LIBS := -lembree3 -lOpenEXRCore -lflann -lyaml -lpng16 -lassimp -lcairo -lpthread -lm -ldl
 
 LIB_SRCS := $(filter-out src/main.c,$(wildcard src/*.c))
 HEADERS := $(wildcard src/*.h)
@@ -120,7 +121,9 @@ build/tests/%.o: tests/%.c | build/tests
 	@echo "  CC      $@"
 	$(Q)$(CC) $(BASE_CFLAGS) $(TEST_FLAGS) -Isrc -Wno-missing-prototypes -MMD -MP -c $< -o $@
 
-build/tests/test_%: build/tests/test_%.o build/tests/testutil.o $(TST_OBJS)
+TEST_SUPPORT := build/tests/testutil.o build/tests/render_util.o build/tests/exr_util.o
+
+build/tests/test_%: build/tests/test_%.o $(TEST_SUPPORT) $(TST_OBJS)
 	@echo "  LD      $@"
 	$(Q)$(CC) $(SANITIZE) -pthread -o $@ $^ -lcriterion $(LIBS)
 

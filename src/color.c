@@ -52,6 +52,9 @@ Color *color_create(const char *data_dir, Diag *diag)
         diag_runtime(diag, NULL, "out of memory");
         return NULL;
     }
+    for (int j = 0; j < SPEC_GRID_COUNT; j++) {
+        color->grid_lambda[j] = (float)(SPEC_GRID_LO + j);
+    }
     char path[4096];
     snprintf(path, sizeof(path), "%s/%s", data_dir, COLOR_CMF_FILE);
     Table table;
@@ -105,6 +108,11 @@ Color *color_create(const char *data_dir, Diag *diag)
         color->table_lo = lambda[0];
         color->table_hi = lambda[table.rows - 1];
     }
+    const BuiltinSpectrum *d65 = color_find_builtin("D65");
+    if (!color_load_builtin(d65, data_dir, NULL, &color->arena, &color->d65, diag)) {
+        color_destroy(color);
+        return NULL;
+    }
     return color;
 }
 
@@ -147,6 +155,58 @@ double color_luminance(const Color *color, const Curve *spectrum, float lo, floa
 {
     double k = color_cmf_integral(color, COLOR_Y, lo, hi);
     return curve_integrate_product(spectrum, &color->cmf[COLOR_Y], lo, hi) / k;
+}
+
+bool color_curve_channels(const Color *color, const Curve *curve, SpectrumRole role,
+                          WavelengthModeKind kind, float lo, float hi, float channels[3])
+{
+    double xyz[3];
+    switch (role) {
+    case ROLE_EMISSION:
+        /* A radiance's tristimulus values (eqs. 2-4), then eq. 5 for rgb. */
+        color_spectrum_to_xyz(color, curve, lo, hi, xyz);
+        if (kind == WL_RGB) {
+            double rgb[3];
+            color_xyz_to_linear_srgb(xyz, rgb);
+            for (int c = 0; c < 3; c++) {
+                channels[c] = (float)rgb[c];
+            }
+        } else {
+            for (int c = 0; c < 3; c++) {
+                channels[c] = (float)xyz[c];
+            }
+        }
+        return true;
+    case ROLE_REFLECTANCE: {
+        /* XYZ of the reflectance under D65 over XYZ of a perfect white under D65, per channel
+         * (after eq. 5 for rgb), so a perfect white is exactly (1, 1, 1); clamped to [0, 1]
+         * because an out-of-gamut colour would otherwise reflect negative or amplified light. */
+        Curve one = curve_constant(1.0f);
+        double white[3];
+        for (int c = 0; c < 3; c++) {
+            xyz[c] = curve_integrate_product3(curve, &color->d65, &color->cmf[c], lo, hi);
+            white[c] = curve_integrate_product3(&one, &color->d65, &color->cmf[c], lo, hi);
+        }
+        if (kind == WL_RGB) {
+            double a[3], b[3];
+            color_xyz_to_linear_srgb(xyz, a);
+            color_xyz_to_linear_srgb(white, b);
+            for (int c = 0; c < 3; c++) {
+                xyz[c] = a[c];
+                white[c] = b[c];
+            }
+        }
+        for (int c = 0; c < 3; c++) {
+            double v = white[c] != 0.0 ? xyz[c] / white[c] : 0.0;
+            channels[c] = (float)fmin(fmax(v, 0.0), 1.0);
+        }
+        return true;
+    }
+    case ROLE_VALUE:
+    case ROLE_COUNT:
+        break;
+    }
+    return false;
 }
 
 /* ---- built-in spectra -------------------------------------------------------------------- */

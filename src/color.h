@@ -28,6 +28,9 @@ typedef struct Color {
     Curve cmf[3];                /* xbar, ybar, zbar */
     LinearDist cmf_dist[3];      /* pdfs proportional to each CMF over the whole table */
     float cmf_grid[3][SPEC_GRID_COUNT];   /* the CMFs on the lane grid (exact: 1 nm table) */
+    float grid_lambda[SPEC_GRID_COUNT];   /* the lane grid's wavelengths, nm */
+    Curve d65;                   /* raw D65 table: the illuminant reflectances are seen under
+                                    when converted to rgb/xyz channels */
     float table_lo, table_hi;    /* nm covered by the CMF table */
 } Color;
 
@@ -48,6 +51,11 @@ void color_spectrum_to_xyz(const Color *color, const Curve *spectrum, float lo, 
 
 /* Luminance Y (eq. 3) of `spectrum` over [lo, hi]. */
 double color_luminance(const Color *color, const Curve *spectrum, float lo, float hi);
+
+/* Channel values (rgb or xyz mode `kind`) of `curve` used in `role`, over [lo, hi]; see
+ * SpectrumRole. Returns false for ROLE_VALUE, which keeps per-wavelength evaluation. */
+bool color_curve_channels(const Color *color, const Curve *curve, SpectrumRole role,
+                          WavelengthModeKind kind, float lo, float hi, float channels[3]);
 
 /* Paper eq. 5 and its inverse. */
 void color_xyz_to_linear_srgb(const double xyz[3], double rgb[3]);

@@ -36,10 +36,16 @@ bool film_resolve(const Film *film, Image *image, Diag *diag)
     if (!image_init(image, film->width, film->height, diag)) {
         return false;
     }
+    film_resolve_into(film, image);
+    return true;
+}
+
+void film_resolve_into(const Film *film, Image *image)
+{
+    ASSERT(image->width == film->width && image->height == film->height);
     double inv = film->samples_per_pixel > 0 ? 1.0 / (double)film->samples_per_pixel : 0.0;
     size_t n = 3 * (size_t)film->width * (size_t)film->height;
     for (size_t i = 0; i < n; i++) {
         image->xyz[i] = (float)(film->sum[i] * inv);
     }
-    return true;
 }

@@ -43,4 +43,7 @@ static inline bool film_add(Film *film, int x, int y, const double xyz[3])
  * samples resolves to black. */
 bool film_resolve(const Film *film, struct Image *image, struct Diag *diag);
 
+/* The same into an already initialised image of the film's size. */
+void film_resolve_into(const Film *film, struct Image *image);
+
 #endif

@@ -1,6 +1,10 @@
 #include "integrator.h"
 
+#include <math.h>
 #include <time.h>
+
+#include "diag.h"
+#include "image.h"
 
 const char *const integrator_names[INTEGRATOR_KIND_COUNT] = {
     [INTEGRATOR_PT] = "pt",
@@ -34,29 +38,39 @@ static double now_seconds(clockid_t clock)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-void integ_run_passes(const RenderJob *job, int pass_limit, PassFn fn, void *ctx,
-                      uint64_t samples_per_pass, RenderStats *stats)
+bool integ_run_passes(const RenderJob *job, int pass_limit, PassFn fn, ResolveFn resolve,
+                      void *ctx, uint64_t samples_per_pass, RenderStats *stats, Diag *diag)
 {
     const RenderOptions *opt = job->options;
+    Image estimate = {0, 0, NULL};
+    if (opt->checkpoint &&
+        !image_init(&estimate, job->camera.width, job->camera.height, diag)) {
+        return false;
+    }
     double start = now_seconds(CLOCK_MONOTONIC);
     double cpu_start = now_seconds(CLOCK_PROCESS_CPUTIME_ID);
+    double excluded = 0.0;       /* wall and CPU time spent in checkpoints */
+    double excluded_cpu = 0.0;
     double elapsed = 0.0;
+    double last_checkpoint = -INFINITY;
     int pass = 0;
     stats->stopped = false;
     for (;;) {
+        bool more = true;
         if (pass_limit > 0 && pass >= pass_limit) {
-            break;
-        }
-        if (pass > 0 && opt->time_s > 0.0 && elapsed + 0.5 * elapsed / pass >= opt->time_s) {
-            break;
-        }
-        if (opt->stop && *opt->stop) {
+            more = false;
+        } else if (pass > 0 && opt->time_s > 0.0 && elapsed + 0.5 * elapsed / pass >= opt->time_s) {
+            more = false;
+        } else if (opt->stop && *opt->stop) {
             stats->stopped = true;
+            more = false;
+        }
+        if (!more) {
             break;
         }
         fn(ctx, pass);
         pass++;
-        elapsed = now_seconds(CLOCK_MONOTONIC) - start;
+        elapsed = now_seconds(CLOCK_MONOTONIC) - start - excluded;
         if (opt->progress) {
             RenderProgress p;
             p.passes_done = pass;
@@ -66,8 +80,24 @@ void integ_run_passes(const RenderJob *job, int pass_limit, PassFn fn, void *ctx
             p.samples_per_s = elapsed > 0.0 ? (double)samples_per_pass * pass / elapsed : 0.0;
             opt->progress(&p, opt->progress_user);
         }
+        bool last = (pass_limit > 0 && pass >= pass_limit) ||
+                    (opt->time_s > 0.0 && elapsed + 0.5 * elapsed / pass >= opt->time_s) ||
+                    (opt->stop && *opt->stop);
+        if (opt->checkpoint &&
+            (last || pass == 1 || elapsed - last_checkpoint >= opt->checkpoint_every_s)) {
+            double t0 = now_seconds(CLOCK_MONOTONIC);
+            double c0 = now_seconds(CLOCK_PROCESS_CPUTIME_ID);
+            resolve(ctx, &estimate);
+            RenderCheckpoint cp = {pass, elapsed, &estimate, last};
+            opt->checkpoint(&cp, opt->checkpoint_user);
+            last_checkpoint = elapsed;
+            excluded += now_seconds(CLOCK_MONOTONIC) - t0;
+            excluded_cpu += now_seconds(CLOCK_PROCESS_CPUTIME_ID) - c0;
+        }
     }
     stats->passes = pass;
     stats->seconds = elapsed;
-    stats->cpu_seconds = now_seconds(CLOCK_PROCESS_CPUTIME_ID) - cpu_start;
+    stats->cpu_seconds = now_seconds(CLOCK_PROCESS_CPUTIME_ID) - cpu_start - excluded_cpu;
+    image_free(&estimate);
+    return true;
 }

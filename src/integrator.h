@@ -30,7 +30,7 @@ typedef struct RenderJob {
     WavelengthSampler sampler;
     Camera camera;
     LightSet lights;
-    const Curve *curves;         /* the scene's spectra prepared for this render */
+    CurveSet curves;             /* the scene's spectra prepared for this render, per role */
 } RenderJob;
 
 typedef bool (*IntegratorFn)(const RenderJob *job, struct Film *film, RenderStats *stats,
@@ -46,12 +46,18 @@ bool pt_render(const RenderJob *job, struct Film *film, RenderStats *stats, stru
  * from 0 and seeds the pass's random streams. */
 typedef void (*PassFn)(void *ctx, int pass);
 
+/* Write the integrator's current estimate into `image` (already sized to the output). */
+typedef void (*ResolveFn)(void *ctx, struct Image *image);
+
 /* The pass loop shared by all integrators: runs fn for pass 0, 1, ... until `pass_limit`
  * passes are done (0 = no limit), the time limit would be exceeded (a new pass starts only
  * while elapsed + half the mean pass time is below the limit; at least one pass always runs),
- * or the stop flag is set; reports progress after every pass. Fills stats->passes, seconds,
- * cpu_seconds and stopped. */
-void integ_run_passes(const RenderJob *job, int pass_limit, PassFn fn, void *ctx,
-                      uint64_t samples_per_pass, RenderStats *stats);
+ * or the stop flag is set; reports progress after every pass and calls the options' checkpoint
+ * (with the estimate from `resolve`) on its schedule, excluding the checkpoint's time from the
+ * render time. Fills stats->passes, seconds, cpu_seconds and stopped. False (Diag runtime
+ * error) only when the checkpoint image cannot be allocated. */
+bool integ_run_passes(const RenderJob *job, int pass_limit, PassFn fn, ResolveFn resolve,
+                      void *ctx, uint64_t samples_per_pass, RenderStats *stats,
+                      struct Diag *diag);
 
 #endif

@@ -183,19 +183,20 @@ float light_background_pdf(const LightSet *set)
     return discrete_pmf(&set->select, set->count) * SMP_UNIFORM_SPHERE_PDF;
 }
 
-void light_emission(const LightSet *set, int emitter, const Curve *curves, const Wavelengths *wl,
-                    Spec *radiance)
+void light_emission(const LightSet *set, int emitter, const CurveSet *curves,
+                    const Wavelengths *wl, Spec *radiance)
 {
     const Emitter *e = &set->emitters[emitter];
-    spec_from_curve(radiance, wl, &curves[e->spectrum], e->scale);
+    spec_from_curve(radiance, wl, &curves->by_role[ROLE_EMISSION][e->spectrum], e->scale);
 }
 
-void light_background(const LightSet *set, const Curve *curves, const Wavelengths *wl,
+void light_background(const LightSet *set, const CurveSet *curves, const Wavelengths *wl,
                       Spec *radiance)
 {
     if (!set->has_background) {
         spec_fill(radiance, wl->count, 0.0f);
         return;
     }
-    spec_from_curve(radiance, wl, &curves[set->background_spectrum], set->background_scale);
+    spec_from_curve(radiance, wl, &curves->by_role[ROLE_EMISSION][set->background_spectrum],
+                    set->background_scale);
 }

@@ -42,8 +42,8 @@ typedef struct LightSet {
     DiscreteDist select;     /* count (+1 with a background) entries; empty: nothing emits */
 } LightSet;
 
-/* Build from the scene; `curves` are the render's prepared spectra (used for luminance, over
- * [lo, hi] with `color`). */
+/* Build from the scene; `curves` are the render's prepared spectra evaluated per wavelength
+ * (ROLE_VALUE), used for the lights' luminance over [lo, hi] with `color`. */
 bool light_set_init(LightSet *set, const struct Scene *scene, const Curve *curves,
                     const struct Color *color, float lo, float hi, struct Diag *diag);
 void light_set_free(LightSet *set);
@@ -75,11 +75,11 @@ float light_pdf(const LightSet *set, int emitter, Vec3 p, Vec3 q);
 float light_background_pdf(const LightSet *set);
 
 /* Radiance of emitter `emitter` per lane (the caller checks the front side). */
-void light_emission(const LightSet *set, int emitter, const Curve *curves, const Wavelengths *wl,
-                    Spec *radiance);
+void light_emission(const LightSet *set, int emitter, const CurveSet *curves,
+                    const Wavelengths *wl, Spec *radiance);
 
 /* Radiance of the background per lane (black without one). */
-void light_background(const LightSet *set, const Curve *curves, const Wavelengths *wl,
+void light_background(const LightSet *set, const CurveSet *curves, const Wavelengths *wl,
                       Spec *radiance);
 
 /* True when a ray travelling along `dir` that hits an emitter with geometric normal `ng` (as

@@ -14,6 +14,7 @@
 
 #include "atomicfile.h"
 #include "color.h"
+#include "compare.h"
 #include "datadir.h"
 #include "diag.h"
 #include "image.h"
@@ -36,15 +37,20 @@ static void on_sigint(int sig)
 
 static const char USAGE[] =
     "usage: tristim render SCENE.yaml [options]\n"
+    "       tristim compare IMAGE.exr REFERENCE.exr [options]\n"
+    "       tristim merge OUT.exr IN.exr [IN.exr ...]\n"
     "       tristim --help | --version\n";
 
-static const char HELP[] =
+/* Split in parts: ISO C99 compilers need only support 4095-character literals. */
+static const char *const HELP[] = {
     "tristim " TRISTIM_VERSION " - a spectral renderer that samples wavelengths from the CIE\n"
     "colour-matching functions (tristimulus value rendering) and writes CIE XYZ OpenEXR.\n"
     "\n"
     "usage: tristim render SCENE.yaml [options]\n"
+    "       tristim compare IMAGE.exr REFERENCE.exr [options]\n"
+    "       tristim merge OUT.exr IN.exr [IN.exr ...]\n"
     "\n"
-    "Output\n"
+    "render: output\n"
     "  -o, --output OUT.exr     EXR to write (default: the scene's name with .exr, in the\n"
     "                           current directory). Float channels X, Y, Z hold the result;\n"
     "                           half R, G, B hold linear sRGB for ordinary viewers.\n"
@@ -53,20 +59,49 @@ static const char HELP[] =
     "  --tonemap clamp|reinhard preview tone mapping (default clamp; reinhard is the\n"
     "                           photographic operator of Reinhard et al. 2002)\n"
     "\n"
-    "Sampling (each overrides the scene's render: block)\n"
+    "render: sampling (each overrides the scene's render: block)\n"
     "  --spp N                  samples per pixel (default 64; 0 = no limit, needs --time)\n"
     "  --time SEC               stop after about SEC seconds (whichever limit comes first)\n"
     "  --wavelengths MODE       how each path's wavelengths are chosen:\n"
-    "                             tristimulus:K  the paper's method: K wavelengths per X, Y, Z\n"
-    "                                            drawn from the colour-matching functions\n"
-    "                                            (tristimulus:1 = 'Proposed(1)', the default)\n"
-    "                             spectral:N     N stratified wavelengths over the range\n"
-    "                                            (spectral:400 = the paper's 'Spectral')\n"
+    "                             tristimulus:K      the paper's method: K wavelengths per\n"
+    "                                                X, Y, Z drawn from the colour-matching\n"
+    "                                                functions (the default, tristimulus:1)\n"
+    "                             tristimulus-mis:K  the same wavelengths, each counted toward\n"
+    "                                                X, Y and Z (balance heuristic): better\n"
+    "                                                under spiky lights such as F12\n"
+    "                             hero:N             N wavelengths stratified over the sum of\n"
+    "                                                the three functions: best for smooth\n"
+    "                                                spectra and high sample counts\n"
+    "                             spectral:N         N stratified wavelengths over the range\n"
+    "                                                (spectral:400 = the paper's 'Spectral')\n"
+    "                             rgb, xyz           three channels, spectra converted before\n"
+    "                                                rendering: fast, but biased (the paper's\n"
+    "                                                'RGB' and 'XYZ')\n"
+    "  --wavelength-sequence S  qmc (default): each pixel's wavelength numbers follow a\n"
+    "                           randomised golden-ratio sequence over its samples; random:\n"
+    "                           independent numbers, as in the paper\n"
     "  --range A:B              wavelength range in nm (default 380:780)\n"
     "  --max-depth N            surface interactions per path (default 16)\n"
-    "  --seed S                 random seed (default 1); same seed = bit-identical image\n"
+    "  --seed S                 random seed (default 1); same seed = bit-identical image\n",
     "  --resolution WxH         override the camera resolution\n"
     "  --threads N              worker threads (default: all cores); never changes the image\n"
+    "\n"
+    "render: error while rendering\n"
+    "  --reference REF.exr      an image to measure the error against (same size)\n"
+    "  --curve OUT.csv          write rows seconds,samples,rmse,rmse_<region>... as the render\n"
+    "                           runs (RMSE of paper eq. 12; regions from the scene's regions:,\n"
+    "                           scaled to the output size); measuring time is excluded\n"
+    "  --curve-every SEC        seconds of rendering between rows (default 1)\n"
+    "\n"
+    "compare: RMSE (eq. 12) and mean XYZ of IMAGE against REFERENCE, whole image and regions\n"
+    "  --region NAME=x0,y0,x1,y1   a pixel rectangle (x1, y1 exclusive); may repeat\n"
+    "  --regions-from SCENE.yaml   the scene's regions: (scaled when the size differs)\n"
+    "  --error-map OUT.png         pseudo-colour map of the per-pixel error with a colour bar\n"
+    "  --error-max V               fix the map's scale (default: the largest pixel error)\n"
+    "  --json                      machine-readable output\n"
+    "\n"
+    "merge: the sample-weighted mean of renders of the same scene with different seeds (their\n"
+    "  tristim.spp attributes are the weights): a long reference can be built in pieces.\n"
     "\n"
     "Other\n"
     "  --quiet                  no progress line (the one-line summary is still printed)\n"
@@ -77,12 +112,23 @@ static const char HELP[] =
     "  TRISTIM_DATA_DIR         directory of the spectral tables (default: found beside the\n"
     "                           program, installed or in the source tree)\n"
     "\n"
-    "Exit status: 0 success, 2 bad scene or option (nothing is written), 1 failure while\n"
-    "running. Ctrl-C stops after the current pass and still writes the image.\n"
+    "Exit status: 0 success, 2 bad scene, image or option (nothing is written), 1 failure\n"
+    "while running. Ctrl-C stops after the current pass and still writes the image.\n"
     "\n"
     "Examples\n"
     "  tristim render scenes/cornell.yaml -o out/cornell.exr --png out/cornell.png\n"
-    "  tristim render scenes/cornell.yaml --wavelengths spectral:400 --time 60\n";
+    "  tristim render scenes/cornell.yaml --wavelengths spectral:400 --time 60\n"
+    "  tristim render scenes/cornell.yaml --time 30 --reference ref.exr --curve t1.csv\n"
+    "  tristim compare out/cornell.exr ref.exr --regions-from scenes/cornell.yaml \\\n"
+    "      --error-map out/error.png\n",
+};
+
+static void print_help(void)
+{
+    for (size_t i = 0; i < ARRAY_LEN(HELP); i++) {
+        fputs(HELP[i], stdout);
+    }
+}
 
 typedef struct CliOptions {
     const char *scene_path;
@@ -106,6 +152,11 @@ typedef struct CliOptions {
     int width, height;
     bool has_max_depth;
     int max_depth;
+    bool has_sequence;
+    WavelengthSequence sequence;
+    const char *reference;
+    const char *curve;
+    double curve_every_s;
 } CliOptions;
 
 static int fail_option(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
@@ -148,8 +199,8 @@ static bool parse_double(const char *text, double *out)
 
 static const char *const OPTION_NAMES[] = {
     "--output", "--png", "--exposure", "--tonemap", "--spp", "--time", "--wavelengths",
-    "--range", "--max-depth", "--seed", "--resolution", "--threads", "--quiet", "--help",
-    "--version",
+    "--wavelength-sequence", "--range", "--max-depth", "--seed", "--resolution", "--threads",
+    "--reference", "--curve", "--curve-every", "--quiet", "--help", "--version",
 };
 
 /* Parse `tristim render ...` arguments (argv[0] is "render"). Returns 0 or an exit status. */
@@ -157,6 +208,7 @@ static int parse_render_args(int argc, char **argv, CliOptions *o)
 {
     memset(o, 0, sizeof(*o));
     o->tonemap = TONEMAP_CLAMP;
+    o->curve_every_s = 1.0;
     for (int i = 1; i < argc; i++) {
         const char *arg = argv[i];
         const char *value = i + 1 < argc ? argv[i + 1] : NULL;
@@ -164,7 +216,7 @@ static int parse_render_args(int argc, char **argv, CliOptions *o)
         long n;
         double d;
         if (strcmp(arg, "-h") == 0 || strcmp(arg, "--help") == 0) {
-            fputs(HELP, stdout);
+            print_help();
             return -1;
         } else if (strcmp(arg, "--quiet") == 0) {
             o->quiet = true;
@@ -227,6 +279,28 @@ static int parse_render_args(int argc, char **argv, CliOptions *o)
                 return fail_option("--wavelengths: %s", why);
             }
             o->has_wavelengths = true;
+        } else if (strcmp(arg, "--wavelength-sequence") == 0) {
+            int found = -1;
+            for (int q = 0; q < WL_SEQ_COUNT; q++) {
+                if (strcmp(value, wl_sequence_names[q]) == 0) {
+                    found = q;
+                }
+            }
+            if (found < 0) {
+                return fail_option("--wavelength-sequence: expected random or qmc, got '%s'",
+                                   value);
+            }
+            o->has_sequence = true;
+            o->sequence = (WavelengthSequence)found;
+        } else if (strcmp(arg, "--reference") == 0) {
+            o->reference = value;
+        } else if (strcmp(arg, "--curve") == 0) {
+            o->curve = value;
+        } else if (strcmp(arg, "--curve-every") == 0) {
+            if (!parse_double(value, &d) || !(d >= 0.0)) {
+                return fail_option("--curve-every: expected seconds >= 0, got '%s'", value);
+            }
+            o->curve_every_s = d;
         } else if (strcmp(arg, "--range") == 0) {
             double lo, hi;
             char extra;
@@ -281,6 +355,9 @@ static int parse_render_args(int argc, char **argv, CliOptions *o)
     }
     if (!o->scene_path) {
         return fail_option("no scene file given");
+    }
+    if ((o->curve != NULL) != (o->reference != NULL)) {
+        return fail_option("--curve and --reference go together");
     }
     return 0;
 }
@@ -404,6 +481,9 @@ static void apply_overrides(const CliOptions *cli, const Scene *scene, RenderOpt
     if (cli->has_wavelengths) {
         opt->wavelengths = cli->wavelengths;
     }
+    if (cli->has_sequence) {
+        opt->sequence = cli->sequence;
+    }
     if (cli->has_range) {
         opt->range_lo = cli->range[0];
         opt->range_hi = cli->range[1];
@@ -427,6 +507,130 @@ static void apply_overrides(const CliOptions *cli, const Scene *scene, RenderOpt
         opt->width = cli->width;
         opt->height = cli->height;
     }
+}
+
+/* ---- the error curve written while rendering ------------------------------------------------ */
+
+/* Rows `seconds,samples,rmse,rmse_<region>...` against a reference, kept in memory and written
+ * whole (atomically) after every checkpoint, so the file is always complete and grows as the
+ * render runs. */
+typedef struct CurveWriter {
+    const char *path;
+    Image reference;
+    CmpRect regions[64];
+    int region_count;
+    char *text;                /* header and rows so far */
+    size_t length, capacity;
+    Diag diag;                 /* the first write failure, reported after the render */
+} CurveWriter;
+
+static bool curve_append(CurveWriter *w, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+
+static bool curve_append(CurveWriter *w, const char *fmt, ...)
+{
+    char line[4096];
+    va_list ap;
+    va_start(ap, fmt);
+    int len = vsnprintf(line, sizeof(line), fmt, ap);
+    va_end(ap);
+    if (len < 0 || (size_t)len >= sizeof(line)) {
+        return diag_runtime(&w->diag, NULL, "%s: curve row too long", w->path);
+    }
+    if (w->length + (size_t)len + 1 > w->capacity) {
+        size_t capacity = w->capacity ? 2 * w->capacity : 4096;
+        while (capacity < w->length + (size_t)len + 1) {
+            capacity *= 2;
+        }
+        char *grown = realloc(w->text, capacity);
+        if (!grown) {
+            return diag_runtime(&w->diag, NULL, "out of memory (curve)");
+        }
+        w->text = grown;
+        w->capacity = capacity;
+    }
+    memcpy(w->text + w->length, line, (size_t)len + 1);
+    w->length += (size_t)len;
+    return true;
+}
+
+static bool curve_flush(CurveWriter *w)
+{
+    AtomicFile file;
+    if (!atomic_begin(&file, w->path, &w->diag)) {
+        return false;
+    }
+    FILE *f = fopen(file.temp_path, "w");
+    bool ok = f && fwrite(w->text, 1, w->length, f) == w->length;
+    ok = (f && fclose(f) == 0) && ok;
+    if (!ok) {
+        atomic_abort(&file);
+        return diag_runtime(&w->diag, NULL, "cannot write '%s': %s", w->path, strerror(errno));
+    }
+    return atomic_commit(&file, &w->diag);
+}
+
+static void on_checkpoint(const RenderCheckpoint *cp, void *user)
+{
+    CurveWriter *w = user;
+    if (diag_has_error(&w->diag)) {
+        return;
+    }
+    CmpRect all = cmp_full_rect(w->reference.width, w->reference.height);
+    CmpStats st;
+    cmp_stats(cp->image, &w->reference, &all, &st);
+    bool ok = curve_append(w, "%.6f,%d,%.9g", cp->seconds, cp->passes, st.rmse);
+    for (int r = 0; ok && r < w->region_count; r++) {
+        cmp_stats(cp->image, &w->reference, &w->regions[r], &st);
+        ok = curve_append(w, ",%.9g", st.rmse);
+    }
+    if (ok && curve_append(w, "\n")) {
+        curve_flush(w);
+    }
+}
+
+/* Load the reference, check its size against the output and take the scene's regions. */
+static bool curve_init(CurveWriter *w, const CliOptions *cli, const Scene *scene,
+                       const RenderOptions *opt, Diag *diag)
+{
+    memset(w, 0, sizeof(*w));
+    diag_init(&w->diag);
+    w->path = cli->curve;
+    if (!atomic_check_writable(cli->curve, diag) || !exr_read(cli->reference, &w->reference, diag)) {
+        return false;
+    }
+    if (w->reference.width != opt->width || w->reference.height != opt->height) {
+        return diag_input(diag, NULL, "the reference '%s' is %dx%d but the render is %dx%d",
+                          cli->reference, w->reference.width, w->reference.height, opt->width,
+                          opt->height);
+    }
+    if (!curve_append(w, "seconds,samples,rmse")) {
+        *diag = w->diag;
+        return false;
+    }
+    for (int r = 0; r < scene->region_count && r < (int)ARRAY_LEN(w->regions); r++) {
+        const Region *region = &scene->regions[r];
+        CmpRect rect;
+        memset(&rect, 0, sizeof(rect));
+        snprintf(rect.name, sizeof(rect.name), "%s", region->name);
+        rect.x0 = region->x0;
+        rect.y0 = region->y0;
+        rect.x1 = region->x1;
+        rect.y1 = region->y1;
+        w->regions[w->region_count++] = cmp_scale_rect(&rect, scene->camera.width,
+                                                       scene->camera.height, opt->width,
+                                                       opt->height);
+        if (!curve_append(w, ",rmse_%s", rect.name)) {
+            *diag = w->diag;
+            return false;
+        }
+    }
+    return curve_append(w, "\n") || (*diag = w->diag, false);
+}
+
+static void curve_free(CurveWriter *w)
+{
+    image_free(&w->reference);
+    free(w->text);
 }
 
 static int run_render(const CliOptions *cli)
@@ -453,6 +657,8 @@ static int run_render(const CliOptions *cli)
     RenderOptions opt;
     Image image = {0, 0, NULL};
     RenderStats stats;
+    CurveWriter curve;
+    memset(&curve, 0, sizeof(curve));
     diag_init(&diag);
     if (!render_options_init(&opt, scene, &diag)) {
         status = report(&diag);
@@ -474,6 +680,15 @@ static int run_render(const CliOptions *cli)
         status = report(&diag);
         goto done;
     }
+    if (cli->curve) {
+        if (!curve_init(&curve, cli, scene, &opt, &diag)) {
+            status = report(&diag);
+            goto done;
+        }
+        opt.checkpoint = on_checkpoint;
+        opt.checkpoint_user = &curve;
+        opt.checkpoint_every_s = cli->curve_every_s;
+    }
     ProgressState progress = {!cli->quiet && isatty(STDERR_FILENO), -1.0, 0};
     opt.progress = on_progress;
     opt.progress_user = &progress;
@@ -486,6 +701,10 @@ static int run_render(const CliOptions *cli)
     }
     if (!rendered) {
         status = report(&diag);
+        goto done;
+    }
+    if (cli->curve && diag_has_error(&curve.diag)) {
+        status = report(&curve.diag);
         goto done;
     }
 
@@ -501,6 +720,7 @@ static int run_render(const CliOptions *cli)
     image_meta_add(&meta, "tristim.scene", cli->scene_path);
     image_meta_add(&meta, "tristim.integrator", integrator_names[opt.integrator]);
     image_meta_add(&meta, "tristim.wavelengths", mode);
+    image_meta_add(&meta, "tristim.sequence", wl_sequence_names[opt.sequence]);
     image_meta_add(&meta, "tristim.range_nm", range);
     image_meta_add(&meta, "tristim.spp", spp);
     image_meta_add(&meta, "tristim.seed", seed);
@@ -531,9 +751,299 @@ static int run_render(const CliOptions *cli)
                 (unsigned long long)stats.nonfinite);
     }
 done:
+    curve_free(&curve);
     image_free(&image);
     render_context_destroy(ctx);
     scene_destroy(scene);
+    return status;
+}
+
+/* ---- the compare command ------------------------------------------------------------------- */
+
+#define CLI_MAX_REGIONS 64
+
+typedef struct CompareArgs {
+    const char *image;
+    const char *reference;
+    const char *regions_from;
+    const char *error_map;
+    double error_max;
+    bool json;
+    CmpRect regions[CLI_MAX_REGIONS];
+    int region_count;
+} CompareArgs;
+
+static const char *const COMPARE_OPTIONS[] = {"--region", "--regions-from", "--error-map",
+                                              "--error-max", "--json", "--help"};
+
+static int parse_compare_args(int argc, char **argv, CompareArgs *a)
+{
+    memset(a, 0, sizeof(*a));
+    int positional = 0;
+    for (int i = 1; i < argc; i++) {
+        const char *arg = argv[i];
+        const char *value = i + 1 < argc ? argv[i + 1] : NULL;
+        if (strcmp(arg, "-h") == 0 || strcmp(arg, "--help") == 0) {
+            print_help();
+            return -1;
+        }
+        if (strcmp(arg, "--json") == 0) {
+            a->json = true;
+            continue;
+        }
+        if (arg[0] != '-') {
+            if (positional == 0) {
+                a->image = arg;
+            } else if (positional == 1) {
+                a->reference = arg;
+            } else {
+                return fail_option("compare: unexpected argument '%s'", arg);
+            }
+            positional++;
+            continue;
+        }
+        bool known = false;
+        for (size_t k = 0; k < ARRAY_LEN(COMPARE_OPTIONS); k++) {
+            known |= strcmp(arg, COMPARE_OPTIONS[k]) == 0;
+        }
+        if (!known) {
+            const char *hint = diag_closest(arg, COMPARE_OPTIONS, (int)ARRAY_LEN(COMPARE_OPTIONS));
+            return fail_option("compare: unknown option '%s'%s%s%s", arg,
+                               hint ? " (did you mean '" : "", hint ? hint : "",
+                               hint ? "'?)" : "");
+        }
+        if (!value) {
+            return fail_option("option %s needs a value", arg);
+        }
+        i++;
+        if (strcmp(arg, "--region") == 0) {
+            char why[256];
+            if (a->region_count == CLI_MAX_REGIONS) {
+                return fail_option("--region: at most %d regions", CLI_MAX_REGIONS);
+            }
+            if (!cmp_parse_rect(value, &a->regions[a->region_count], why, sizeof(why))) {
+                return fail_option("--region: %s", why);
+            }
+            a->region_count++;
+        } else if (strcmp(arg, "--regions-from") == 0) {
+            a->regions_from = value;
+        } else if (strcmp(arg, "--error-map") == 0) {
+            a->error_map = value;
+        } else {
+            if (!parse_double(value, &a->error_max) || !(a->error_max > 0.0)) {
+                return fail_option("--error-max: expected a number > 0, got '%s'", value);
+            }
+        }
+    }
+    if (positional < 2) {
+        return fail_option("compare needs IMAGE.exr and REFERENCE.exr");
+    }
+    return 0;
+}
+
+/* A JSON string literal of `text` (names and paths; control characters escaped). */
+static void print_json_string(const char *text)
+{
+    putchar('"');
+    for (const unsigned char *p = (const unsigned char *)text; *p; p++) {
+        if (*p == '"' || *p == '\\') {
+            printf("\\%c", *p);
+        } else if (*p < 0x20) {
+            printf("\\u%04x", *p);
+        } else {
+            putchar(*p);
+        }
+    }
+    putchar('"');
+}
+
+/* JSON has no infinity: print null for a relative error against a zero mean. */
+static void print_json_number(double v)
+{
+    if (isfinite(v)) {
+        printf("%.9g", v);
+    } else {
+        printf("null");
+    }
+}
+
+static int run_compare(const CompareArgs *a)
+{
+    Diag diag;
+    diag_init(&diag);
+    Image image = {0, 0, NULL};
+    Image reference = {0, 0, NULL};
+    Scene *scene = NULL;
+    int status = 0;
+    CmpRect rects[CLI_MAX_REGIONS * 2 + 1];
+    int count = 0;
+    if (!exr_read(a->image, &image, &diag) || !exr_read(a->reference, &reference, &diag) ||
+        !cmp_check_sizes(&image, &reference, a->image, a->reference, &diag) ||
+        (a->error_map && !atomic_check_writable(a->error_map, &diag))) {
+        status = report(&diag);
+        goto done;
+    }
+    rects[count++] = cmp_full_rect(image.width, image.height);
+    for (int r = 0; r < a->region_count; r++) {
+        rects[count++] = a->regions[r];
+    }
+    if (a->regions_from) {
+        char data_dir[4096];
+        if (!datadir_find(data_dir, sizeof(data_dir), &diag) ||
+            !(scene = scene_load(a->regions_from, data_dir, &diag))) {
+            status = report(&diag);
+            goto done;
+        }
+        for (int r = 0; r < scene->region_count && r < CLI_MAX_REGIONS; r++) {
+            const Region *region = &scene->regions[r];
+            CmpRect rect;
+            memset(&rect, 0, sizeof(rect));
+            snprintf(rect.name, sizeof(rect.name), "%s", region->name);
+            rect.x0 = region->x0;
+            rect.y0 = region->y0;
+            rect.x1 = region->x1;
+            rect.y1 = region->y1;
+            rects[count++] = cmp_scale_rect(&rect, scene->camera.width, scene->camera.height,
+                                            image.width, image.height);
+        }
+    }
+    for (int r = 0; r < count; r++) {
+        if (!cmp_check_rect(&rects[r], image.width, image.height, &diag)) {
+            status = report(&diag);
+            goto done;
+        }
+    }
+    if (a->error_map && !emap_write(a->error_map, &image, &reference, a->error_max, &diag)) {
+        status = report(&diag);
+        goto done;
+    }
+    if (a->json) {
+        printf("{\"image\": ");
+        print_json_string(a->image);
+        printf(", \"reference\": ");
+        print_json_string(a->reference);
+        printf(", \"width\": %d, \"height\": %d, \"regions\": [", image.width, image.height);
+    } else {
+        printf("image      %s (%dx%d)\nreference  %s\n", a->image, image.width, image.height,
+               a->reference);
+        printf("%-14s %9s %12s %11s %11s %11s %11s %11s %11s %9s %9s %9s\n", "region", "pixels",
+               "rmse", "X", "Y", "Z", "ref X", "ref Y", "ref Z", "rel.err X", "rel.err Y",
+               "rel.err Z");
+    }
+    for (int r = 0; r < count; r++) {
+        CmpStats st;
+        cmp_stats(&image, &reference, &rects[r], &st);
+        if (a->json) {
+            printf("%s{\"name\": ", r ? ", " : "");
+            print_json_string(rects[r].name);
+            printf(", \"rect\": [%d, %d, %d, %d], \"pixels\": %ld, \"rmse\": ", rects[r].x0,
+                   rects[r].y0, rects[r].x1, rects[r].y1, st.pixels);
+            print_json_number(st.rmse);
+            const char *keys[3] = {"mean", "reference_mean", "relative_error"};
+            const double *values[3] = {st.mean, st.mean_ref, st.rel_error};
+            for (int k = 0; k < 3; k++) {
+                printf(", \"%s\": [", keys[k]);
+                for (int c = 0; c < 3; c++) {
+                    printf("%s", c ? ", " : "");
+                    print_json_number(values[k][c]);
+                }
+                printf("]");
+            }
+            printf("}");
+        } else {
+            printf("%-14s %9ld %12.6g %11.5g %11.5g %11.5g %11.5g %11.5g %11.5g %9.3g %9.3g "
+                   "%9.3g\n", rects[r].name, st.pixels, st.rmse, st.mean[0], st.mean[1],
+                   st.mean[2], st.mean_ref[0], st.mean_ref[1], st.mean_ref[2], st.rel_error[0],
+                   st.rel_error[1], st.rel_error[2]);
+        }
+    }
+    if (a->json) {
+        printf("]}\n");
+    }
+done:
+    scene_destroy(scene);
+    image_free(&image);
+    image_free(&reference);
+    return status;
+}
+
+/* ---- the merge command ----------------------------------------------------------------------- */
+
+static int run_merge(int argc, char **argv)
+{
+    if (argc >= 2 && (strcmp(argv[1], "-h") == 0 || strcmp(argv[1], "--help") == 0)) {
+        print_help();
+        return 0;
+    }
+    if (argc < 3) {
+        return fail_option("merge needs OUT.exr and at least one IN.exr");
+    }
+    const char *out_path = argv[1];
+    int count = argc - 2;
+    Diag diag;
+    diag_init(&diag);
+    Image *images = calloc((size_t)count, sizeof(Image));
+    double *weights = calloc((size_t)count, sizeof(double));
+    Image merged = {0, 0, NULL};
+    int status = 0;
+    double total = 0.0;
+    if (!images || !weights) {
+        diag_runtime(&diag, NULL, "out of memory");
+        status = report(&diag);
+        goto done;
+    }
+    if (!atomic_check_writable(out_path, &diag)) {
+        status = report(&diag);
+        goto done;
+    }
+    for (int k = 0; k < count; k++) {
+        const char *path = argv[k + 2];
+        char spp[64];
+        double w = 0.0;
+        if (!exr_read(path, &images[k], &diag)) {
+            status = report(&diag);
+            goto done;
+        }
+        if (!exr_read_string_attribute(path, "tristim.spp", spp, sizeof(spp)) ||
+            !parse_double(spp, &w) || !(w > 0.0)) {
+            SrcLoc at = srcloc_file(path);
+            diag_input(&diag, &at, "no valid 'tristim.spp' attribute: only renders of tristim "
+                       "carry the sample count that weights a merge");
+            status = report(&diag);
+            goto done;
+        }
+        if (k > 0 && !cmp_check_sizes(&images[k], &images[0], path, argv[2], &diag)) {
+            status = report(&diag);
+            goto done;
+        }
+        weights[k] = w;
+        total += w;
+    }
+    if (!cmp_merge(images, weights, count, &merged, &diag)) {
+        status = report(&diag);
+        goto done;
+    }
+    char spp_text[64];
+    snprintf(spp_text, sizeof(spp_text), "%.17g", total);
+    ImageMeta meta = {0};
+    image_meta_add(&meta, "tristim.version", TRISTIM_VERSION);
+    image_meta_add(&meta, "tristim.spp", spp_text);
+    char merged_text[32];
+    snprintf(merged_text, sizeof(merged_text), "%d", count);
+    image_meta_add(&meta, "tristim.merged", merged_text);
+    if (!exr_write(out_path, &merged, &meta, &diag)) {
+        status = report(&diag);
+        goto done;
+    }
+    fprintf(stderr, "tristim: merged %d images (%s spp in all) -> %s\n", count, spp_text,
+            out_path);
+done:
+    for (int k = 0; images && k < count; k++) {
+        image_free(&images[k]);
+    }
+    free(images);
+    free(weights);
+    image_free(&merged);
     return status;
 }
 
@@ -545,7 +1055,7 @@ int main(int argc, char **argv)
     }
     if (strcmp(argv[1], "-h") == 0 || strcmp(argv[1], "--help") == 0 ||
         strcmp(argv[1], "help") == 0) {
-        fputs(HELP, stdout);
+        print_help();
         return 0;
     }
     if (strcmp(argv[1], "--version") == 0) {
@@ -560,6 +1070,17 @@ int main(int argc, char **argv)
             return status < 0 ? 0 : status;
         }
         return run_render(&cli);
+    }
+    if (strcmp(argv[1], "compare") == 0) {
+        CompareArgs args;
+        int status = parse_compare_args(argc - 1, argv + 1, &args);
+        if (status != 0) {
+            return status < 0 ? 0 : status;
+        }
+        return run_compare(&args);
+    }
+    if (strcmp(argv[1], "merge") == 0) {
+        return run_merge(argc - 1, argv + 1);
     }
     fprintf(stderr, "tristim: error: unknown command '%s'\n%s", argv[1], USAGE);
     return EXIT_INPUT;

@@ -18,7 +18,7 @@ bool mat_is_supported(MaterialKind kind)
     return false;
 }
 
-void mat_bsdf_init(Bsdf *bsdf, const Material *material, const Curve *curves,
+void mat_bsdf_init(Bsdf *bsdf, const Material *material, const CurveSet *curves,
                    const Wavelengths *wl, Vec3 ng, Vec3 wo)
 {
     bsdf->kind = material->kind;
@@ -26,7 +26,8 @@ void mat_bsdf_init(Bsdf *bsdf, const Material *material, const Curve *curves,
     bsdf->frame = frame_from_normal(n);
     switch (material->kind) {
     case MAT_DIFFUSE:
-        spec_from_curve(&bsdf->albedo, wl, &curves[material->reflectance.spectrum], 1.0f);
+        spec_from_curve(&bsdf->albedo, wl,
+                        &curves->by_role[ROLE_REFLECTANCE][material->reflectance.spectrum], 1.0f);
         break;
     case MAT_DIELECTRIC:
     case MAT_CONDUCTOR:

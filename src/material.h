@@ -28,8 +28,8 @@ typedef struct Bsdf {
 bool mat_is_supported(MaterialKind kind);
 
 /* Prepare the BSDF of `material` at a hit with geometric normal `ng`, seen from `wo`.
- * `curves` are the render's spectra, indexed like Scene.spectra. */
-void mat_bsdf_init(Bsdf *bsdf, const Material *material, const Curve *curves,
+ * `curves` are the render's prepared spectra, per role, indexed like Scene.spectra. */
+void mat_bsdf_init(Bsdf *bsdf, const Material *material, const CurveSet *curves,
                    const Wavelengths *wl, Vec3 ng, Vec3 wo);
 
 /* True when the BSDF is a Dirac delta (no NEE possible). */

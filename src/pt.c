@@ -11,6 +11,7 @@
 #include "diag.h"
 #include "film.h"
 #include "geometry.h"
+#include "image.h"
 #include "integrator.h"
 #include "material.h"
 #include "parallel.h"
@@ -60,7 +61,7 @@ static void trace_path(const RenderJob *job, const Wavelengths *wl, Vec3 origin,
             if (lights->has_background) {
                 float w = prev_delta ? 1.0f
                                      : smp_power_heuristic(prev_pdf, light_background_pdf(lights));
-                light_background(lights, job->curves, wl, &scratch);
+                light_background(lights, &job->curves, wl, &scratch);
                 spec_add_product(L, &beta, &scratch, w);
             }
             return;
@@ -72,7 +73,7 @@ static void trace_path(const RenderJob *job, const Wavelengths *wl, Vec3 origin,
                               ? 1.0f
                               : smp_power_heuristic(prev_pdf,
                                                     light_pdf(lights, hit.light, prev_p, hit.p));
-                light_emission(lights, hit.light, job->curves, wl, &scratch);
+                light_emission(lights, hit.light, &job->curves, wl, &scratch);
                 spec_add_product(L, &beta, &scratch, w);
             }
             return;
@@ -83,7 +84,7 @@ static void trace_path(const RenderJob *job, const Wavelengths *wl, Vec3 origin,
         const Material *material = &scene->materials[scene->objects[hit.object].material];
         Vec3 wo = v3_neg(dir);
         Bsdf bsdf;
-        mat_bsdf_init(&bsdf, material, job->curves, wl, hit.ng, wo);
+        mat_bsdf_init(&bsdf, material, &job->curves, wl, hit.ng, wo);
 
         /* Next-event estimation: one light sample, MIS-weighted against BSDF sampling. */
         float u_light = rng_uniform(rng);
@@ -104,9 +105,9 @@ static void trace_path(const RenderJob *job, const Wavelengths *wl, Vec3 origin,
                 }
                 if (!blocked) {
                     if (ls.emitter >= 0) {
-                        light_emission(lights, ls.emitter, job->curves, wl, &scratch);
+                        light_emission(lights, ls.emitter, &job->curves, wl, &scratch);
                     } else {
-                        light_background(lights, job->curves, wl, &scratch);
+                        light_background(lights, &job->curves, wl, &scratch);
                     }
                     float w = smp_power_heuristic(ls.pdf, bsdf_pdf);
                     spec_mul(&scratch, &f);
@@ -148,7 +149,6 @@ static void pt_rows(void *ctx, int begin, int end, int worker)
     const RenderJob *job = pass->job;
     PtCounters *counters = &pass->counters[worker];
     int width = job->camera.width;
-    int randoms = wl_mode_random_count(&job->sampler.mode);
     float u_wl[SPEC_MAX_LANES];
     Wavelengths wl;
     Spec L;
@@ -156,9 +156,8 @@ static void pt_rows(void *ctx, int begin, int end, int worker)
         for (int x = 0; x < width; x++) {
             uint64_t pixel = (uint64_t)y * (uint64_t)width + (uint64_t)x;
             Rng rng = rng_seed(job->options->seed, pixel, (uint64_t)pass->pass, 0);
-            for (int i = 0; i < randoms; i++) {
-                u_wl[i] = rng_uniform(&rng);
-            }
+            wl_uniforms(&job->sampler, job->options->seed, pixel, (uint64_t)pass->pass, &rng,
+                        u_wl);
             wl_sample(&job->sampler, u_wl, &wl);
             float px = (float)x + rng_uniform(&rng);
             float py = (float)y + rng_uniform(&rng);
@@ -172,6 +171,12 @@ static void pt_rows(void *ctx, int begin, int end, int worker)
             counters->paths++;
         }
     }
+}
+
+static void pt_resolve(void *ctx, Image *image)
+{
+    const PtPass *pass = ctx;
+    film_resolve_into(pass->film, image);
 }
 
 static void pt_pass(void *ctx, int pass_index)
@@ -191,12 +196,13 @@ bool pt_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag)
     }
     PtPass pass = {job, film, counters, 0};
     uint64_t per_pass = (uint64_t)job->camera.width * (uint64_t)job->camera.height;
-    integ_run_passes(job, job->options->spp, pt_pass, &pass, per_pass, stats);
+    bool ok = integ_run_passes(job, job->options->spp, pt_pass, pt_resolve, &pass, per_pass,
+                               stats, diag);
     for (int i = 0; i < workers; i++) {
         stats->rays += counters[i].rays;
         stats->paths += counters[i].paths;
         stats->nonfinite += counters[i].nonfinite;
     }
     free(counters);
-    return true;
+    return ok;
 }

@@ -102,6 +102,8 @@ bool render_options_init(RenderOptions *options, const Scene *scene, Diag *diag)
     if (!wl_mode_parse(mode, &options->wavelengths, why, sizeof(why))) {
         return diag_input(diag, &rs->wavelengths_loc, "render.wavelengths: %s", why);
     }
+    options->sequence = rs->has_wavelength_sequence ? rs->wavelength_sequence
+                                                    : RENDER_DEFAULT_SEQUENCE;
     options->range_lo = rs->has_range ? rs->range[0] : RENDER_DEFAULT_RANGE_LO;
     options->range_hi = rs->has_range ? rs->range[1] : RENDER_DEFAULT_RANGE_HI;
     options->time_s = rs->has_time ? rs->time_s : 0.0;
@@ -142,8 +144,8 @@ bool render_validate(const RenderContext *ctx, const Scene *scene, const RenderO
     }
     WavelengthSampler sampler;
     char why[256];
-    if (!wl_sampler_init(&sampler, &options->wavelengths, options->range_lo, options->range_hi,
-                         ctx->color, why, sizeof(why))) {
+    if (!wl_sampler_init(&sampler, &options->wavelengths, options->sequence, options->range_lo,
+                         options->range_hi, ctx->color, why, sizeof(why))) {
         return diag_input(diag, rs->has_range ? &rs->range_loc : NULL, "%s", why);
     }
     for (int i = 0; i < scene->material_count; i++) {
@@ -157,38 +159,70 @@ bool render_validate(const RenderContext *ctx, const Scene *scene, const RenderO
     return scene_check_range(scene, options->range_lo, options->range_hi, diag);
 }
 
-/* Copies of the scene's curves with built-in illuminants scaled to luminance Y = 1 over the
- * render's range (paper eq. 3), so a light's `scale` is its luminance; each curve that the lane
- * grid represents exactly gets its table there. One allocation: the curves, then the grids. */
-static Curve *prepare_curves(const Scene *scene, const Color *color, float lo, float hi,
-                             Diag *diag)
+/* The scene's curves prepared for one render, one array per role (see SpectrumRole). In the
+ * spectral modes the roles share one array; rgb and xyz get channel values per role. Built-in
+ * illuminants are scaled to luminance Y = 1 over the render's range (paper eq. 3), so a light's
+ * `scale` is its luminance; a curve the lane grid represents exactly gets its table there. One
+ * allocation holds everything (`block`, freed by the caller). */
+typedef struct PreparedCurves {
+    void *block;
+    Curve *plain;           /* ROLE_VALUE: evaluated per wavelength */
+    CurveSet set;
+} PreparedCurves;
+
+static bool prepare_curves(PreparedCurves *out, const Scene *scene, const Color *color,
+                           const RenderOptions *options, Diag *diag)
 {
+    float lo = options->range_lo;
+    float hi = options->range_hi;
+    bool channels = wl_mode_is_channels(&options->wavelengths);
     size_t n = (size_t)scene->spectrum_count;
-    size_t curve_bytes = (n + 1) * sizeof(Curve);
-    Curve *curves = calloc(1, curve_bytes + n * SPEC_GRID_COUNT * sizeof(float));
-    if (!curves) {
-        diag_runtime(diag, NULL, "out of memory");
-        return NULL;
+    /* Array 0 is the plain (per-wavelength) curves; channel modes add one converted array for
+     * each of ROLE_EMISSION and ROLE_REFLECTANCE. */
+    size_t arrays = channels ? 3 : 1;
+    size_t curve_bytes = arrays * (n + 1) * sizeof(Curve);
+    out->block = calloc(1, curve_bytes + n * SPEC_GRID_COUNT * sizeof(float));
+    if (!out->block) {
+        return diag_runtime(diag, NULL, "out of memory");
     }
-    float *grids = (float *)(void *)((unsigned char *)curves + curve_bytes);
-    for (int i = 0; i < scene->spectrum_count; i++) {
+    Curve *curves = out->block;
+    float *grids = (float *)(void *)((unsigned char *)out->block + curve_bytes);
+    out->plain = curves;
+    for (size_t i = 0; i < n; i++) {
         const SceneSpectrum *s = &scene->spectra[i];
         curves[i] = s->curve;
         if (s->normalize_luminance) {
             double y = color_luminance(color, &s->curve, lo, hi);
             if (!(y > 0.0)) {
-                diag_input(diag, &s->loc,
-                           "spectrum '%s' has no luminance over %g-%g nm and cannot be "
-                           "normalised", s->name ? s->name : "(inline)", (double)lo, (double)hi);
-                free(curves);
-                return NULL;
+                free(out->block);
+                return diag_input(diag, &s->loc,
+                                  "spectrum '%s' has no luminance over %g-%g nm and cannot be "
+                                  "normalised", s->name ? s->name : "(inline)", (double)lo,
+                                  (double)hi);
             }
             curves[i].scale = (float)((double)s->curve.scale / y);
         }
-        float *grid = grids + (size_t)i * SPEC_GRID_COUNT;
+        float *grid = grids + i * SPEC_GRID_COUNT;
         curves[i].grid = curve_tabulate(&curves[i], grid) ? grid : NULL;
     }
-    return curves;
+    for (int role = 0; role < ROLE_COUNT; role++) {
+        out->set.by_role[role] = curves;
+    }
+    if (channels) {
+        const SpectrumRole converted_roles[2] = {ROLE_EMISSION, ROLE_REFLECTANCE};
+        for (int r = 0; r < 2; r++) {
+            SpectrumRole role = converted_roles[r];
+            Curve *converted = curves + (size_t)(r + 1) * (n + 1);
+            for (size_t i = 0; i < n; i++) {
+                converted[i] = curves[i];
+                converted[i].has_channels =
+                    color_curve_channels(color, &curves[i], role, options->wavelengths.kind, lo,
+                                         hi, converted[i].channel);
+            }
+            out->set.by_role[role] = converted;
+        }
+    }
+    return true;
 }
 
 bool render_image(RenderContext *ctx, const Scene *scene, const RenderOptions *options,
@@ -206,23 +240,23 @@ bool render_image(RenderContext *ctx, const Scene *scene, const RenderOptions *o
     job.color = ctx->color;
     job.pool = ctx->pool;
     char why[256];
-    wl_sampler_init(&job.sampler, &options->wavelengths, options->range_lo, options->range_hi,
-                    ctx->color, why, sizeof(why));
+    wl_sampler_init(&job.sampler, &options->wavelengths, options->sequence, options->range_lo,
+                    options->range_hi, ctx->color, why, sizeof(why));
     job.camera = cam_create(&scene->camera, options->width, options->height);
-    Curve *curves = prepare_curves(scene, ctx->color, options->range_lo, options->range_hi, diag);
+    PreparedCurves curves = {NULL, NULL, {{NULL}}};
     Geometry *geom = NULL;
     Film film;
     memset(&film, 0, sizeof(film));
     bool lights_ready = false;
-    bool ok = curves != NULL;
+    bool ok = prepare_curves(&curves, scene, ctx->color, options, diag);
     if (ok) {
-        job.curves = curves;
+        job.curves = curves.set;
         geom = geom_create(ctx->device, scene, diag);
         ok = geom != NULL;
     }
     if (ok) {
         job.geom = geom;
-        ok = lights_ready = light_set_init(&job.lights, scene, curves, ctx->color,
+        ok = lights_ready = light_set_init(&job.lights, scene, curves.plain, ctx->color,
                                            options->range_lo, options->range_hi, diag);
     }
     if (ok) {
@@ -241,6 +275,6 @@ bool render_image(RenderContext *ctx, const Scene *scene, const RenderOptions *o
         light_set_free(&job.lights);
     }
     geom_destroy(geom);
-    free(curves);
+    free(curves.block);
     return ok;
 }

@@ -46,6 +46,7 @@ extern const char *const integrator_names[INTEGRATOR_KIND_COUNT];
 #define RENDER_DEFAULT_RANGE_LO 380.0f
 #define RENDER_DEFAULT_RANGE_HI 780.0f
 #define RENDER_DEFAULT_WAVELENGTHS "tristimulus:1"
+#define RENDER_DEFAULT_SEQUENCE WL_SEQ_QMC
 
 /* Snapshot passed to the progress callback after every pass. */
 typedef struct RenderProgress {
@@ -58,9 +59,21 @@ typedef struct RenderProgress {
 
 typedef void (*RenderProgressFn)(const RenderProgress *progress, void *user);
 
+/* The current estimate, handed to a checkpoint callback between passes (to measure the error
+ * against a reference while rendering). */
+typedef struct RenderCheckpoint {
+    int passes;                 /* samples per pixel so far (pt) */
+    double seconds;             /* rendering time so far; time spent in checkpoints excluded */
+    const struct Image *image;  /* mean XYZ per pixel so far (valid during the call only) */
+    bool last;                  /* the render ends after this call */
+} RenderCheckpoint;
+
+typedef void (*RenderCheckpointFn)(const RenderCheckpoint *checkpoint, void *user);
+
 typedef struct RenderOptions {
     IntegratorKind integrator;
     WavelengthMode wavelengths;
+    WavelengthSequence sequence;  /* where each bundle's uniforms come from (default qmc) */
     float range_lo, range_hi;   /* nm */
     int spp;                    /* samples per pixel; 0 = no sample limit (needs time_s) */
     double time_s;              /* seconds; 0 = no time limit */
@@ -69,6 +82,11 @@ typedef struct RenderOptions {
     int width, height;          /* output resolution */
     RenderProgressFn progress;  /* may be NULL */
     void *progress_user;
+    RenderCheckpointFn checkpoint;  /* may be NULL: called after the first pass, then once at
+                                       least checkpoint_every_s seconds of rendering have passed
+                                       since the last call, and after the last pass */
+    void *checkpoint_user;
+    double checkpoint_every_s;
     const volatile sig_atomic_t *stop;  /* non-zero: finish the current pass and return */
 } RenderOptions;
 

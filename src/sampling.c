@@ -64,23 +64,20 @@ bool lindist_init(LinearDist *dist, const float *x, const float *f, int count, D
     if (count < 2) {
         return diag_runtime(diag, NULL, "a distribution needs at least two knots");
     }
-    dist->cdf = malloc(sizeof(double) * (size_t)count);
-    if (!dist->cdf) {
+    double *cdf = malloc(sizeof(double) * (size_t)count);
+    if (!cdf) {
         return diag_runtime(diag, NULL, "out of memory");
     }
-    dist->count = count;
-    dist->x = x;
-    dist->f = f;
-    dist->cdf[0] = 0.0;
+    cdf[0] = 0.0;
     for (int i = 1; i < count; i++) {
         if (!(f[i] >= 0.0f) || !(f[i - 1] >= 0.0f) || !(x[i] > x[i - 1])) {
-            lindist_free(dist);
+            free(cdf);
             return diag_runtime(diag, NULL, "invalid distribution knot %d", i);
         }
-        dist->cdf[i] = dist->cdf[i - 1] +
-                       0.5 * ((double)x[i] - (double)x[i - 1]) * ((double)f[i - 1] + (double)f[i]);
+        cdf[i] = cdf[i - 1] +
+                 0.5 * ((double)x[i] - (double)x[i - 1]) * ((double)f[i - 1] + (double)f[i]);
     }
-    dist->total = dist->cdf[count - 1];
+    *dist = lindist_view(x, f, cdf, count);
     if (!(dist->total > 0.0)) {
         lindist_free(dist);
         return diag_runtime(diag, NULL, "distribution has zero total");
@@ -88,9 +85,15 @@ bool lindist_init(LinearDist *dist, const float *x, const float *f, int count, D
     return true;
 }
 
+LinearDist lindist_view(const float *x, const float *f, const double *cdf, int count)
+{
+    LinearDist dist = {count, x, f, cdf, cdf[count - 1]};
+    return dist;
+}
+
 void lindist_free(LinearDist *dist)
 {
-    free(dist->cdf);
+    free((void *)dist->cdf);
     memset(dist, 0, sizeof(*dist));
 }
 

@@ -50,7 +50,8 @@ typedef struct LinearDist {
     int count;                  /* knots */
     const float *x;             /* borrowed, strictly increasing */
     const float *f;             /* borrowed, >= 0 */
-    double *cdf;                /* owned: cdf[i] = int_{x0}^{x_i} f, cdf[0] = 0 */
+    const double *cdf;          /* cdf[i] = int_{x0}^{x_i} f, cdf[0] = 0; owned when built by
+                                   lindist_init, borrowed in a view (lindist_view) */
     double total;               /* cdf[count - 1] */
 } LinearDist;
 
@@ -58,6 +59,11 @@ typedef struct LinearDist {
 bool lindist_init(LinearDist *dist, const float *x, const float *f, int count,
                   struct Diag *diag);
 void lindist_free(LinearDist *dist);
+
+/* A distribution over caller-owned arrays, `cdf` precomputed by the caller (cumulative
+ * trapezoid sums of f over x, as lindist_init computes them). Never pass a view to
+ * lindist_free. */
+LinearDist lindist_view(const float *x, const float *f, const double *cdf, int count);
 
 /* Integral of the function from x[0] to t (t clamped to the knot range). */
 double lindist_cdf_at(const LinearDist *dist, double t);

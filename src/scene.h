@@ -130,6 +130,7 @@ typedef struct Region {
 typedef struct RenderSettings {
     bool has_integrator;   char integrator[16];      SrcLoc integrator_loc;
     bool has_wavelengths;  char wavelengths[32];     SrcLoc wavelengths_loc;
+    bool has_wavelength_sequence;  WavelengthSequence wavelength_sequence;
     bool has_range;        float range[2];           SrcLoc range_loc;
     bool has_spp;          int spp;
     bool has_passes;       int passes;

@@ -1622,9 +1622,9 @@ static bool parse_regions(Loader *ld, const yaml_node_t *node)
 
 static bool parse_render(Loader *ld, const yaml_node_t *node)
 {
-    static const char *const keys[] = {"integrator", "wavelengths", "range", "spp", "passes",
-                                       "time", "max_depth", "seed", "photons", "alpha",
-                                       "radius"};
+    static const char *const keys[] = {"integrator", "wavelengths", "wavelength_sequence",
+                                       "range", "spp", "passes", "time", "max_depth", "seed",
+                                       "photons", "alpha", "radius"};
     static const char *const integrators[] = {"pt", "ppm"};
     const char *path = "render";
     if (!check_map(ld, node, path, keys, (int)ARRAY_LEN(keys))) {
@@ -1657,6 +1657,14 @@ static bool parse_render(Loader *ld, const yaml_node_t *node)
                 wl_mode_format(&mode, r->wavelengths, sizeof(r->wavelengths));
                 r->has_wavelengths = true;
                 r->wavelengths_loc = loc_of(ld, value);
+            }
+        } else if (strcmp(key, "wavelength_sequence") == 0) {
+            int which = 0;
+            ok = get_choice(ld, value, sub, "wavelength sequence", wl_sequence_names, WL_SEQ_COUNT,
+                            &which);
+            if (ok) {
+                r->wavelength_sequence = (WavelengthSequence)which;
+                r->has_wavelength_sequence = true;
             }
         } else if (strcmp(key, "range") == 0) {
             if (!is_seq(value) || seq_len(value) != 2) {

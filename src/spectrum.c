@@ -6,6 +6,8 @@
 #include <string.h>
 
 #include "color.h"
+#include "rng.h"
+#include "sampling.h"
 
 const char *const curve_kind_names[CURVE_KIND_COUNT] = {
     [CURVE_CONSTANT] = "constant",
@@ -15,8 +17,17 @@ const char *const curve_kind_names[CURVE_KIND_COUNT] = {
 };
 
 const char *const wl_mode_kind_names[WL_MODE_KIND_COUNT] = {
+    [WL_RGB] = "rgb",
+    [WL_XYZ] = "xyz",
     [WL_SPECTRAL] = "spectral",
     [WL_TRISTIMULUS] = "tristimulus",
+    [WL_TRISTIMULUS_MIS] = "tristimulus-mis",
+    [WL_HERO] = "hero",
+};
+
+const char *const wl_sequence_names[WL_SEQ_COUNT] = {
+    [WL_SEQ_RANDOM] = "random",
+    [WL_SEQ_QMC] = "qmc",
 };
 
 /* ---- curves ---------------------------------------------------------------------------- */
@@ -195,55 +206,91 @@ static bool is_linear_between_knots(const Curve *c)
     return c->kind == CURVE_CONSTANT || c->kind == CURVE_PIECEWISE;
 }
 
-double curve_integrate_product(const Curve *curve, const Curve *weight, float lo, float hi)
+/* Integral over [lo, hi] of the product of `count` (1 to 3) curves. When all are constant or
+ * piecewise linear, the product is a polynomial of degree <= 3 between consecutive knots of the
+ * union, where Simpson's rule is exact; otherwise composite Simpson with 0.1 nm steps (the
+ * analytic dispersion formulas are smooth). */
+static double integrate_factors(const Curve *const *factors, int count, float lo, float hi)
 {
+    ASSERT(count >= 1 && count <= 3);
     if (!(hi > lo)) {
         return 0.0;
     }
-    if (is_linear_between_knots(curve) && is_linear_between_knots(weight)) {
-        /* Both linear between consecutive merged knots: integrate each segment's product of two
-         * linear functions exactly, h/6 (2 a0 b0 + a0 b1 + a1 b0 + 2 a1 b1). */
-        int cap = 2 + (curve->kind == CURVE_PIECEWISE ? curve->count : 0) +
-                  (weight->kind == CURVE_PIECEWISE ? weight->count : 0);
-        double *a = malloc(sizeof(double) * (size_t)cap);
-        if (a) {
-            int n = 0;
-            a[n++] = lo;
-            a[n++] = hi;
-            n = append_knots(curve, lo, hi, a, n);
-            n = append_knots(weight, lo, hi, a, n);
-            qsort(a, (size_t)n, sizeof(double), compare_doubles);
-            double sum = 0.0;
-            for (int i = 0; i + 1 < n; i++) {
-                double x0 = a[i];
-                double x1 = a[i + 1];
-                if (!(x1 > x0)) {
-                    continue;  /* a knot shared by both curves */
-                }
-                double f0 = curve_eval(curve, (float)x0);
-                double f1 = curve_eval(curve, (float)x1);
-                double g0 = curve_eval(weight, (float)x0);
-                double g1 = curve_eval(weight, (float)x1);
-                sum += (x1 - x0) / 6.0 * (2 * f0 * g0 + f0 * g1 + f1 * g0 + 2 * f1 * g1);
-            }
-            free(a);
-            return sum;
+    bool exact = true;
+    int cap = 2;
+    for (int f = 0; f < count; f++) {
+        exact = exact && is_linear_between_knots(factors[f]);
+        cap += factors[f]->kind == CURVE_PIECEWISE ? factors[f]->count : 0;
+    }
+    double *knots = exact ? malloc(sizeof(double) * (size_t)cap) : NULL;
+    int n = 0;
+    if (knots) {
+        knots[n++] = lo;
+        knots[n++] = hi;
+        for (int f = 0; f < count; f++) {
+            n = append_knots(factors[f], lo, hi, knots, n);
+        }
+        qsort(knots, (size_t)n, sizeof(double), compare_doubles);
+    } else {
+        /* Uniform 0.1 nm steps stand in for knots. */
+        static const double step = 0.1;
+        int steps = (int)ceil(((double)hi - (double)lo) / step);
+        knots = malloc(sizeof(double) * ((size_t)steps + 1));
+        if (!knots) {
+            return NAN;   /* out of memory: callers see a non-finite result */
+        }
+        for (int i = 0; i <= steps; i++) {
+            knots[n++] = i == steps ? (double)hi
+                                    : (double)lo + ((double)hi - (double)lo) * i / steps;
         }
     }
-    /* Composite Simpson with 0.1 nm steps (analytic dispersion formulas are smooth). */
-    int steps = (int)ceil(((double)hi - (double)lo) / 0.1);
-    steps += steps % 2;
-    double h = ((double)hi - (double)lo) / steps;
     double sum = 0.0;
-    for (int i = 0; i <= steps; i++) {
-        double x = (double)lo + h * i;
-        double w = (i == 0 || i == steps) ? 1.0 : (i % 2 ? 4.0 : 2.0);
-        sum += w * (double)curve_eval(curve, (float)x) * (double)curve_eval(weight, (float)x);
+    for (int i = 0; i + 1 < n; i++) {
+        double x0 = knots[i];
+        double x1 = knots[i + 1];
+        if (!(x1 > x0)) {
+            continue;   /* a knot shared by several curves */
+        }
+        double xs[3] = {x0, 0.5 * (x0 + x1), x1};
+        double v[3];
+        for (int k = 0; k < 3; k++) {
+            v[k] = 1.0;
+            for (int f = 0; f < count; f++) {
+                v[k] *= (double)curve_eval(factors[f], (float)xs[k]);
+            }
+        }
+        sum += (x1 - x0) / 6.0 * (v[0] + 4.0 * v[1] + v[2]);
     }
-    return sum * h / 3.0;
+    free(knots);
+    return sum;
+}
+
+double curve_integrate_product(const Curve *curve, const Curve *weight, float lo, float hi)
+{
+    const Curve *factors[2] = {curve, weight};
+    return integrate_factors(factors, 2, lo, hi);
+}
+
+double curve_integrate_product3(const Curve *a, const Curve *b, const Curve *c, float lo,
+                                float hi)
+{
+    const Curve *factors[3] = {a, b, c};
+    return integrate_factors(factors, 3, lo, hi);
 }
 
 /* ---- wavelength modes -------------------------------------------------------------------- */
+
+static bool mode_has_count(WavelengthModeKind kind)
+{
+    return kind != WL_RGB && kind != WL_XYZ;
+}
+
+/* Largest count a mode accepts: its lanes must fit SPEC_MAX_LANES. */
+static int mode_max_count(WavelengthModeKind kind)
+{
+    return kind == WL_TRISTIMULUS || kind == WL_TRISTIMULUS_MIS ? SPEC_MAX_LANES / 3
+                                                                : SPEC_MAX_LANES;
+}
 
 bool wl_mode_parse(const char *text, WavelengthMode *mode, char *why, size_t why_len)
 {
@@ -258,39 +305,59 @@ bool wl_mode_parse(const char *text, WavelengthMode *mode, char *why, size_t why
     }
     if (kind < 0) {
         snprintf(why, why_len,
-                 "unknown wavelength mode '%s' (expected spectral:N or tristimulus:K)", text);
+                 "unknown wavelength mode '%s' (expected rgb, xyz, spectral:N, tristimulus:K, "
+                 "tristimulus-mis:K or hero:N)", text);
         return false;
+    }
+    WavelengthModeKind k = (WavelengthModeKind)kind;
+    if (!mode_has_count(k)) {
+        if (colon) {
+            snprintf(why, why_len, "wavelength mode '%s' takes no count", wl_mode_kind_names[k]);
+            return false;
+        }
+        mode->kind = k;
+        mode->n = 0;
+        return true;
     }
     if (!colon) {
         snprintf(why, why_len, "wavelength mode '%s' needs a count, e.g. '%s:%d'", text,
-                 wl_mode_kind_names[kind], kind == WL_SPECTRAL ? 16 : 1);
+                 wl_mode_kind_names[k], k == WL_SPECTRAL ? 16 : (k == WL_HERO ? 4 : 1));
         return false;
     }
     char *end = NULL;
     errno = 0;
     long n = strtol(colon + 1, &end, 10);
-    int max_n = kind == WL_SPECTRAL ? SPEC_MAX_LANES : SPEC_MAX_LANES / 3;
+    int max_n = mode_max_count(k);
     if (end == colon + 1 || *end != '\0' || errno == ERANGE || n < 1 || n > max_n) {
         snprintf(why, why_len, "wavelength mode '%s': expected a count in [1, %d] after '%s:'",
-                 text, max_n, wl_mode_kind_names[kind]);
+                 text, max_n, wl_mode_kind_names[k]);
         return false;
     }
-    mode->kind = (WavelengthModeKind)kind;
+    mode->kind = k;
     mode->n = (int)n;
     return true;
 }
 
 void wl_mode_format(const WavelengthMode *mode, char *out, size_t out_len)
 {
-    snprintf(out, out_len, "%s:%d", wl_mode_kind_names[mode->kind], mode->n);
+    if (mode_has_count(mode->kind)) {
+        snprintf(out, out_len, "%s:%d", wl_mode_kind_names[mode->kind], mode->n);
+    } else {
+        snprintf(out, out_len, "%s", wl_mode_kind_names[mode->kind]);
+    }
 }
 
 int wl_mode_lane_count(const WavelengthMode *mode)
 {
     switch (mode->kind) {
+    case WL_RGB:
+    case WL_XYZ:
+        return 3;
     case WL_SPECTRAL:
+    case WL_HERO:
         return mode->n;
     case WL_TRISTIMULUS:
+    case WL_TRISTIMULUS_MIS:
         return 3 * mode->n;
     case WL_MODE_KIND_COUNT:
         break;
@@ -302,10 +369,15 @@ int wl_mode_lane_count(const WavelengthMode *mode)
 int wl_mode_random_count(const WavelengthMode *mode)
 {
     switch (mode->kind) {
+    case WL_RGB:
+    case WL_XYZ:
+        return 0;
     case WL_SPECTRAL:
-        return 1;
+    case WL_HERO:
+        return 1;       /* one offset; the lanes are stratified around it */
     case WL_TRISTIMULUS:
-        return 3 * mode->n;
+    case WL_TRISTIMULUS_MIS:
+        return 3 * mode->n;   /* the paper's independent samples */
     case WL_MODE_KIND_COUNT:
         break;
     }
@@ -313,8 +385,21 @@ int wl_mode_random_count(const WavelengthMode *mode)
     return 0;
 }
 
-bool wl_sampler_init(WavelengthSampler *sampler, const WavelengthMode *mode, float lo, float hi,
-                     const Color *color, char *why, size_t why_len)
+bool wl_mode_is_channels(const WavelengthMode *mode)
+{
+    return !mode_has_count(mode->kind);
+}
+
+float wl_channel_wavelength(WavelengthModeKind kind, int channel)
+{
+    static const float rgb[3] = {611.3f, 549.1f, 464.3f};
+    static const float xyz[3] = {599.0f, 555.0f, 446.0f};
+    return kind == WL_RGB ? rgb[channel] : xyz[channel];
+}
+
+bool wl_sampler_init(WavelengthSampler *sampler, const WavelengthMode *mode,
+                     WavelengthSequence sequence, float lo, float hi, const Color *color,
+                     char *why, size_t why_len)
 {
     if (!(lo < hi) || !isfinite(lo) || !isfinite(hi)) {
         snprintf(why, why_len, "wavelength range %g:%g is empty", (double)lo, (double)hi);
@@ -326,8 +411,10 @@ bool wl_sampler_init(WavelengthSampler *sampler, const WavelengthMode *mode, flo
                  (double)lo, (double)hi, (double)color->table_lo, (double)color->table_hi);
         return false;
     }
+    double integral[3];
     for (int c = 0; c < 3; c++) {
-        if (!(color_cmf_integral(color, c, lo, hi) > 0.0)) {
+        integral[c] = color_cmf_integral(color, c, lo, hi);
+        if (!(integral[c] > 0.0)) {
             snprintf(why, why_len, "colour-matching function %c is zero over %g:%g nm",
                      "xyz"[c], (double)lo, (double)hi);
             return false;
@@ -335,15 +422,45 @@ bool wl_sampler_init(WavelengthSampler *sampler, const WavelengthMode *mode, flo
     }
     memset(sampler, 0, sizeof(*sampler));
     sampler->mode = *mode;
+    sampler->sequence = sequence;
     sampler->lo = lo;
     sampler->hi = hi;
     sampler->color = color;
     sampler->lane_count = wl_mode_lane_count(mode);
-    sampler->k = color_cmf_integral(color, COLOR_Y, lo, hi);
+    sampler->k = integral[COLOR_Y];
     for (int c = 0; c < 3; c++) {
         sampler->cdf_lo[c] = lindist_cdf_at(&color->cmf_dist[c], lo);
         sampler->cdf_hi[c] = lindist_cdf_at(&color->cmf_dist[c], hi);
-        sampler->integral_over_k[c] = color_cmf_integral(color, c, lo, hi) / sampler->k;
+        sampler->integral_over_k[c] = integral[c] / sampler->k;
+    }
+    /* The mixture pdf and its cumulative integral on the lane grid. */
+    sampler->mix_cdf[0] = 0.0;
+    for (int j = 0; j < SPEC_GRID_COUNT; j++) {
+        double f = 0.0;
+        for (int c = 0; c < 3; c++) {
+            f += (double)color->cmf_grid[c][j] / (3.0 * integral[c]);
+        }
+        sampler->mix_f[j] = (float)f;
+        if (j > 0) {
+            sampler->mix_cdf[j] = sampler->mix_cdf[j - 1] +
+                                  0.5 * ((double)sampler->mix_f[j - 1] + (double)sampler->mix_f[j]);
+        }
+    }
+    LinearDist mix = lindist_view(color->grid_lambda, sampler->mix_f, sampler->mix_cdf,
+                                  SPEC_GRID_COUNT);
+    sampler->mix_cdf_lo = lindist_cdf_at(&mix, lo);
+    sampler->mix_cdf_hi = lindist_cdf_at(&mix, hi);
+    /* Channel lanes: rgb lane c carries linear sRGB channel c, which contributes column c of
+     * the inverse of eq. 5 to XYZ; xyz lane c is XYZ component c itself. */
+    for (int c = 0; c < 3; c++) {
+        double unit[3] = {0.0, 0.0, 0.0};
+        double xyz[3];
+        unit[c] = 1.0;
+        color_linear_srgb_to_xyz(unit, xyz);
+        for (int r = 0; r < 3; r++) {
+            sampler->channel_weight[c][r] =
+                mode->kind == WL_RGB ? (float)xyz[r] : (float)unit[r];
+        }
     }
     return true;
 }
@@ -351,64 +468,148 @@ bool wl_sampler_init(WavelengthSampler *sampler, const WavelengthMode *mode, flo
 /* Largest float below 1: uniform inputs are clamped to [0, ONE_MINUS_EPS]. */
 #define ONE_MINUS_EPS 0x1.fffffep-1f
 
+/* 2^64 / golden ratio: adding it modulo 2^64 is the golden-ratio (Weyl) recurrence
+ * u_i = frac(shift + i / phi) in exact integer arithmetic. */
+#define GOLDEN_STEP_64 0x9E3779B97F4A7C15ull
+
+void wl_uniforms(const WavelengthSampler *sampler, uint64_t seed, uint64_t stream,
+                 uint64_t index, Rng *rng, float *u)
+{
+    int n = wl_mode_random_count(&sampler->mode);
+    switch (sampler->sequence) {
+    case WL_SEQ_RANDOM:
+        for (int d = 0; d < n; d++) {
+            u[d] = rng_uniform(rng);
+        }
+        return;
+    case WL_SEQ_QMC:
+        for (int d = 0; d < n; d++) {
+            /* A random shift per (seed, stream, dimension) randomises the sequence, so the
+             * estimate stays unbiased; consecutive indices then cover [0, 1) evenly. */
+            uint64_t shift = rng_mix64(rng_mix64(seed ^ 0x51ED270B5F4D3C1Full) ^
+                                       rng_mix64(stream) ^ ((uint64_t)d << 32));
+            uint64_t x = shift + index * GOLDEN_STEP_64;
+            u[d] = (float)(x >> 40) * 0x1p-24f;
+        }
+        return;
+    case WL_SEQ_COUNT:
+        break;
+    }
+    ASSERT(!"bad sequence");
+}
+
+/* Lane grid position of a wavelength. */
+static void place_on_grid(Wavelengths *out, int i)
+{
+    float x = out->lambda[i] - (float)SPEC_GRID_LO;
+    int j = imin(imax((int)x, 0), SPEC_GRID_COUNT - 2);
+    out->grid_index[i] = j;
+    out->grid_t[i] = clampf(x - (float)j, 0.0f, 1.0f);
+}
+
+static float grid_lerp(const float *grid, const Wavelengths *wl, int i)
+{
+    int j = wl->grid_index[i];
+    return grid[j] + (grid[j + 1] - grid[j]) * wl->grid_t[i];
+}
+
+/* Invert the CDF of component c restricted to [lo, hi] at uniform u. */
+static float invert_cmf(const WavelengthSampler *s, int c, float u)
+{
+    double uu = (double)fminf(fmaxf(u, 0.0f), ONE_MINUS_EPS);
+    double target = s->cdf_lo[c] + uu * (s->cdf_hi[c] - s->cdf_lo[c]);
+    double lambda = lindist_invert(&s->color->cmf_dist[c], target);
+    return (float)fmin(fmax(lambda, (double)s->lo), (double)s->hi);
+}
+
 void wl_sample(const WavelengthSampler *sampler, const float *u, Wavelengths *out)
 {
     const Color *color = sampler->color;
     int n = sampler->lane_count;
     out->count = n;
+    out->channels = false;
     switch (sampler->mode.kind) {
+    case WL_RGB:
+    case WL_XYZ:
+        out->channels = true;
+        for (int c = 0; c < 3; c++) {
+            out->lambda[c] = wl_channel_wavelength(sampler->mode.kind, c);
+            for (int r = 0; r < 3; r++) {
+                out->weight[c][r] = sampler->channel_weight[c][r];
+            }
+            place_on_grid(out, c);
+        }
+        return;
     case WL_SPECTRAL: {
         /* Stratified: lane i covers [lo + i w, lo + (i + 1) w), one shared random offset. */
         double width = ((double)sampler->hi - (double)sampler->lo) / n;
         double offset = (double)fminf(fmaxf(u[0], 0.0f), ONE_MINUS_EPS);
+        double scale = width / sampler->k;
         for (int i = 0; i < n; i++) {
             float lambda = (float)((double)sampler->lo + width * (i + offset));
             out->lambda[i] = lambda < sampler->hi ? lambda : sampler->hi;
+            place_on_grid(out, i);
+            for (int c = 0; c < 3; c++) {
+                out->weight[i][c] = (float)((double)grid_lerp(color->cmf_grid[c], out, i) * scale);
+            }
         }
-        break;
+        return;
     }
-    case WL_TRISTIMULUS: {
-        /* Eq. 6-8: lambda = C_xi^-1(u) restricted to [lo, hi]; eq. 9-11: each lane of component
-         * xi contributes (int f_xi / k) / K of its radiance to xi alone. */
+    case WL_TRISTIMULUS:
+    case WL_TRISTIMULUS_MIS: {
+        /* Eq. 6-8: lambda = C_xi^-1(u) restricted to [lo, hi]. */
         int per = sampler->mode.n;
+        bool mis = sampler->mode.kind == WL_TRISTIMULUS_MIS;
         for (int c = 0; c < 3; c++) {
             float w = (float)(sampler->integral_over_k[c] / per);
             for (int j = 0; j < per; j++) {
                 int i = c * per + j;
-                double uu = (double)fminf(fmaxf(u[i], 0.0f), ONE_MINUS_EPS);
-                double target = sampler->cdf_lo[c] + uu * (sampler->cdf_hi[c] - sampler->cdf_lo[c]);
-                double lambda = lindist_invert(&color->cmf_dist[c], target);
-                lambda = fmin(fmax(lambda, (double)sampler->lo), (double)sampler->hi);
-                out->lambda[i] = (float)lambda;
-                out->weight[i][0] = c == 0 ? w : 0.0f;
-                out->weight[i][1] = c == 1 ? w : 0.0f;
-                out->weight[i][2] = c == 2 ? w : 0.0f;
+                out->lambda[i] = invert_cmf(sampler, c, u[i]);
+                place_on_grid(out, i);
+                if (mis) {
+                    /* Balance heuristic over the three strategies, K samples each:
+                     * w_xi = f_xi / (k 3K p_mix); p_mix >= f_xi / (3 int f_xi) bounds it. */
+                    float p = grid_lerp(sampler->mix_f, out, i);
+                    double scale = p > 0.0f ? 1.0 / (sampler->k * 3.0 * per * (double)p) : 0.0;
+                    for (int r = 0; r < 3; r++) {
+                        out->weight[i][r] =
+                            (float)((double)grid_lerp(color->cmf_grid[r], out, i) * scale);
+                    }
+                } else {
+                    /* Eq. 9-11: (int f_xi / k) / K toward xi alone. */
+                    out->weight[i][0] = c == 0 ? w : 0.0f;
+                    out->weight[i][1] = c == 1 ? w : 0.0f;
+                    out->weight[i][2] = c == 2 ? w : 0.0f;
+                }
             }
         }
-        break;
+        return;
+    }
+    case WL_HERO: {
+        /* u_i = frac(u + i/N) through the mixture's CDF (restricted to [lo, hi]); the restricted
+         * pdf is mix_f / (C(hi) - C(lo)). */
+        LinearDist mix = lindist_view(color->grid_lambda, sampler->mix_f, sampler->mix_cdf,
+                                      SPEC_GRID_COUNT);
+        double mass = sampler->mix_cdf_hi - sampler->mix_cdf_lo;
+        double u0 = (double)fminf(fmaxf(u[0], 0.0f), ONE_MINUS_EPS);
+        for (int i = 0; i < n; i++) {
+            double ui = u0 + (double)i / n;
+            ui -= floor(ui);
+            double lambda = lindist_invert(&mix, sampler->mix_cdf_lo + ui * mass);
+            out->lambda[i] = (float)fmin(fmax(lambda, (double)sampler->lo), (double)sampler->hi);
+            place_on_grid(out, i);
+            float p = grid_lerp(sampler->mix_f, out, i);
+            double scale = p > 0.0f ? mass / (n * sampler->k * (double)p) : 0.0;
+            for (int r = 0; r < 3; r++) {
+                out->weight[i][r] = (float)((double)grid_lerp(color->cmf_grid[r], out, i) * scale);
+            }
+        }
+        return;
     }
     case WL_MODE_KIND_COUNT:
-        ASSERT(!"bad mode");
         break;
     }
-    for (int i = 0; i < n; i++) {
-        float x = out->lambda[i] - (float)SPEC_GRID_LO;
-        int j = imin(imax((int)x, 0), SPEC_GRID_COUNT - 2);
-        out->grid_index[i] = j;
-        out->grid_t[i] = clampf(x - (float)j, 0.0f, 1.0f);
-    }
-    if (sampler->mode.kind == WL_SPECTRAL) {
-        /* weight_i = cmf(lambda_i) (hi - lo) / (N k): the stratified estimate of eq. 2-4. */
-        double scale = ((double)sampler->hi - (double)sampler->lo) / n / sampler->k;
-        for (int c = 0; c < 3; c++) {
-            const float *g = color->cmf_grid[c];
-            for (int i = 0; i < n; i++) {
-                int j = out->grid_index[i];
-                float f = g[j] + (g[j + 1] - g[j]) * out->grid_t[i];
-                out->weight[i][c] = (float)((double)f * scale);
-            }
-        }
-    }
+    ASSERT(!"bad mode");
 }
 
 /* ---- lane values ------------------------------------------------------------------------- */
@@ -416,6 +617,12 @@ void wl_sample(const WavelengthSampler *sampler, const float *u, Wavelengths *ou
 void spec_from_curve(Spec *out, const Wavelengths *wl, const Curve *curve, float scale)
 {
     out->count = wl->count;
+    if (wl->channels && curve->has_channels) {
+        for (int i = 0; i < wl->count; i++) {
+            out->v[i] = curve->channel[i] * scale;
+        }
+        return;
+    }
     if (curve->kind == CURVE_CONSTANT) {
         float v = curve->value * curve->scale * scale;
         for (int i = 0; i < wl->count; i++) {

@@ -7,11 +7,18 @@
  * film turns a radiance `Spec` into XYZ as  XYZ = sum_i L_i * weight_i  (spec_to_xyz).
  *
  * Wavelength modes differ only in how lanes are created and weighted (wl_sample):
+ *   rgb, xyz       three channel lanes; every spectrum was converted to channel values before
+ *                  rendering (SpectrumRole); lane c weighs column c of M^-1 (rgb, the inverse of
+ *                  paper eq. 5) or the unit vector e_c (xyz).
  *   spectral:N     N wavelengths stratified over [lo, hi) with one random offset per bundle,
- *                  weight_i = cmf(lambda_i) * (hi - lo) / (N k).
+ *                  weight_i = f(lambda_i) (hi - lo) / (N k).
  *   tristimulus:K  the paper's method (eqs. 6-11): K lanes per component xi in {x, y, z}, each
  *                  drawn independently from P_xi = f_xi / int f_xi by exact CDF inversion;
  *                  a lane of component xi weighs (int f_xi / k) / K toward xi only.
+ *   tristimulus-mis:K  the same 3K lanes, each weighing f_xi(l) / (k 3K p_mix(l)) toward every
+ *                  xi: the balance heuristic over the three CMF pdfs, p_mix = (P_x+P_y+P_z)/3.
+ *   hero:N         N lanes stratified in the CDF of p_mix, u_i = frac(u + i/N), each weighing
+ *                  f_xi(l_i) / (N k p_mix(l_i)) toward every xi.
  * with k = int ybar over the range. CMFs are piecewise linear between their 1 nm table entries,
  * so every integral above is exact for that model.
  *
@@ -31,6 +38,7 @@
 #include "common.h"
 
 struct Color;
+struct Rng;
 
 /* Upper bound on lanes per bundle (spectral:400 is the paper's densest mode). */
 #define SPEC_MAX_LANES 512
@@ -69,6 +77,8 @@ typedef struct Curve {
     float scale;                 /* every evaluation is multiplied by this (1 unless set) */
     const float *grid;           /* optional, borrowed: SPEC_GRID_COUNT values on the lane grid,
                                     scale applied (see curve_tabulate); NULL = evaluate */
+    bool has_channels;           /* rgb/xyz: lanes that are channels read channel[] instead */
+    float channel[3];            /* scale applied */
 } Curve;
 
 /* Constant curve. */
@@ -94,11 +104,19 @@ void curve_range(const Curve *curve, float lo, float hi, float *min_value, float
  * computed on the union of their knots; other kinds are integrated with 0.1 nm Simpson steps. */
 double curve_integrate_product(const Curve *curve, const Curve *weight, float lo, float hi);
 
+/* The same for a product of three curves (exact for three piecewise-linear ones). */
+double curve_integrate_product3(const Curve *a, const Curve *b, const Curve *c, float lo,
+                                float hi);
+
 /* ---- wavelength modes and lane bundles ---------------------------------------------------- */
 
 typedef enum WavelengthModeKind {
-    WL_SPECTRAL,
-    WL_TRISTIMULUS,
+    WL_RGB,              /* three channel lanes: linear sRGB (the paper's "RGB") */
+    WL_XYZ,              /* three channel lanes: CIE XYZ (the paper's "XYZ") */
+    WL_SPECTRAL,         /* spectral:N */
+    WL_TRISTIMULUS,      /* tristimulus:K, the paper's method */
+    WL_TRISTIMULUS_MIS,  /* tristimulus-mis:K: the same lanes, balance-heuristic weights */
+    WL_HERO,             /* hero:N: N lanes stratified in the CDF of the CMF mixture */
     WL_MODE_KIND_COUNT
 } WavelengthModeKind;
 
@@ -106,51 +124,105 @@ extern const char *const wl_mode_kind_names[WL_MODE_KIND_COUNT];
 
 typedef struct WavelengthMode {
     WavelengthModeKind kind;
-    int n;          /* spectral: lanes; tristimulus: lanes per component */
+    int n;          /* spectral, hero: lanes; tristimulus(-mis): lanes per component; else 0 */
 } WavelengthMode;
 
-/* Parse "spectral:N" or "tristimulus:K". On failure writes a human-readable reason (what was
- * expected) into `why` and returns false. */
+/* Parse "rgb", "xyz", "spectral:N", "tristimulus:K", "tristimulus-mis:K" or "hero:N". On
+ * failure writes a human-readable reason (what was expected) into `why` and returns false. */
 bool wl_mode_parse(const char *text, WavelengthMode *mode, char *why, size_t why_len);
 
-/* Canonical text of a mode, e.g. "tristimulus:1". */
+/* Canonical text of a mode, e.g. "tristimulus:1", "rgb". */
 void wl_mode_format(const WavelengthMode *mode, char *out, size_t out_len);
 
 /* Lanes a bundle of this mode carries. */
 int wl_mode_lane_count(const WavelengthMode *mode);
 
-/* How many uniform random numbers wl_sample consumes for this mode. */
+/* How many uniform numbers wl_sample consumes for this mode (0 for rgb and xyz). */
 int wl_mode_random_count(const WavelengthMode *mode);
 
+/* True for the three-channel modes, whose lanes carry channels rather than wavelengths and
+ * which are not spectrally correct. */
+bool wl_mode_is_channels(const WavelengthMode *mode);
+
+/* Where each bundle's uniforms come from (wl_uniforms). */
+typedef enum WavelengthSequence {
+    WL_SEQ_RANDOM,   /* independent uniforms from the sample's PCG stream (the paper) */
+    WL_SEQ_QMC,      /* per dimension a golden-ratio (Weyl) sequence over the sample index,
+                        with a random shift per pixel (or pass) and dimension */
+    WL_SEQ_COUNT
+} WavelengthSequence;
+
+extern const char *const wl_sequence_names[WL_SEQ_COUNT];
+
 /* Everything needed to draw bundles of one mode over one range; built once per render and then
- * shared read-only by all threads. Borrows `color`, which must outlive it. */
+ * shared read-only by all threads. Borrows `color`, which must outlive it. Plain data: it may be
+ * copied. */
 typedef struct WavelengthSampler {
     WavelengthMode mode;
+    WavelengthSequence sequence;
     float lo, hi;                 /* nm */
     const struct Color *color;
     int lane_count;
     double k;                     /* int ybar over [lo, hi] */
     double integral_over_k[3];    /* int f_xi / k over [lo, hi] (the paper's exact constant) */
     double cdf_lo[3], cdf_hi[3];  /* unnormalised CMF CDFs at lo and hi (range restriction) */
+    /* p_mix = (P_x + P_y + P_z) / 3 with P_xi = f_xi / int_lo^hi f_xi, on the lane grid (exact:
+     * the CMFs are linear between whole nanometres), and its cumulative integral. */
+    float mix_f[SPEC_GRID_COUNT];
+    double mix_cdf[SPEC_GRID_COUNT];
+    double mix_cdf_lo, mix_cdf_hi;
+    float channel_weight[3][3];   /* rgb/xyz: weight of channel lane c toward X, Y, Z */
 } WavelengthSampler;
 
 /* Validate mode against range and color tables. Returns false with a reason in `why`. */
-bool wl_sampler_init(WavelengthSampler *sampler, const WavelengthMode *mode, float lo, float hi,
-                     const struct Color *color, char *why, size_t why_len);
+bool wl_sampler_init(WavelengthSampler *sampler, const WavelengthMode *mode,
+                     WavelengthSequence sequence, float lo, float hi, const struct Color *color,
+                     char *why, size_t why_len);
+
+/* Representative wavelength (nm) of channel lane c in rgb and xyz modes, where a curve that is
+ * not converted to channels (e.g. an index of refraction) is evaluated: rgb uses the dominant
+ * wavelengths of the sRGB primaries (611, 549, 464 nm), xyz the peaks of x, y, z bar (599, 555,
+ * 446 nm). */
+float wl_channel_wavelength(WavelengthModeKind kind, int channel);
 
 /* A lane bundle: lane i has wavelength lambda[i] (nm) and weight[i][0..2] toward X, Y, Z;
  * grid_index[i] and grid_t[i] place lambda[i] on the lane grid (lambda = SPEC_GRID_LO +
- * grid_index + grid_t, t in [0, 1]) so tabulated curves evaluate without a search. */
+ * grid_index + grid_t, t in [0, 1]) so tabulated curves evaluate without a search. In channel
+ * modes (`channels`), lane c is channel c and lambda[c] its representative wavelength. */
 typedef struct Wavelengths {
     int count;
+    bool channels;
     float lambda[SPEC_MAX_LANES];
     float weight[SPEC_MAX_LANES][3];
     int grid_index[SPEC_MAX_LANES];
     float grid_t[SPEC_MAX_LANES];
 } Wavelengths;
 
-/* Draw a bundle from `u`, wl_mode_random_count(mode) uniforms in [0, 1). */
+/* The uniforms of bundle number `index` (the pixel's sample, or the pass) of stream `stream`
+ * (the pixel, or 0 for a pass-wide bundle): wl_mode_random_count of them into u. RANDOM draws
+ * them from `rng`; QMC derives them from (seed, stream, dimension) and `index` alone and leaves
+ * `rng` untouched. */
+void wl_uniforms(const WavelengthSampler *sampler, uint64_t seed, uint64_t stream,
+                 uint64_t index, struct Rng *rng, float *u);
+
+/* Draw a bundle from `u` (wl_mode_random_count(mode) uniforms in [0, 1)). */
 void wl_sample(const WavelengthSampler *sampler, const float *u, Wavelengths *out);
+
+/* How a spectrum is turned into channel values in the rgb and xyz modes (render setup prepares
+ * one curve set per role; in the spectral modes all roles share the same curves). */
+typedef enum SpectrumRole {
+    ROLE_EMISSION,     /* radiance: its XYZ (1/k) int f S, then M XYZ for rgb (paper eq. 5) */
+    ROLE_REFLECTANCE,  /* reflectance: XYZ of R under D65 divided per channel by that of a
+                          perfect white, so R = 1 stays (1, 1, 1); clamped to [0, 1] */
+    ROLE_VALUE,        /* any other pointwise quantity (index of refraction, ...): evaluated
+                          at the channel's representative wavelength */
+    ROLE_COUNT
+} SpectrumRole;
+
+/* The render's prepared spectra: for each role, an array indexed like Scene.spectra. */
+typedef struct CurveSet {
+    const Curve *by_role[ROLE_COUNT];
+} CurveSet;
 
 /* Per-lane values (radiance, throughput, reflectance, ...). */
 typedef struct Spec {
@@ -158,7 +230,8 @@ typedef struct Spec {
     float v[SPEC_MAX_LANES];
 } Spec;
 
-/* Evaluate `curve` at every lane of `wl`, times `scale`. */
+/* Evaluate `curve` at every lane of `wl`, times `scale` (channel lanes read curve->channel
+ * when the curve has channel values). */
 void spec_from_curve(Spec *out, const Wavelengths *wl, const Curve *curve, float scale);
 
 static inline void spec_fill(Spec *s, int count, float value)

@@ -18,6 +18,7 @@
 
 #include "diag.h"
 #include "image.h"
+#include "exr_util.h"
 #include "testutil.h"
 
 /* Paper eq. 5, typed in again so the test does not depend on color.c's table. */
@@ -109,68 +110,6 @@ static int srgb8(double linear)
     return (int)floor(v * 255.0 + 0.5);
 }
 
-static void exr_quiet(exr_const_context_t ctxt, exr_result_t code, const char *msg)
-{
-    (void)ctxt;
-    (void)code;
-    (void)msg;
-}
-
-/* Write a scanline EXR with the raw API: `nch` float channels named `names` (any order),
- * `types` their file types, data interleaved (nch floats per pixel). */
-static void raw_write(const char *path, int w, int h, int nch, const char *const *names,
-                      const exr_pixel_type_t *types, const float *data)
-{
-    exr_context_t ctx;
-    exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
-    init.error_handler_fn = &exr_quiet;
-    int part = 0;
-    cr_assert_eq(exr_start_write(&ctx, path, EXR_WRITE_FILE_DIRECTLY, &init), EXR_ERR_SUCCESS);
-    cr_assert_eq(exr_add_part(ctx, NULL, EXR_STORAGE_SCANLINE, &part), EXR_ERR_SUCCESS);
-    cr_assert_eq(exr_initialize_required_attr_simple(ctx, part, w, h, EXR_COMPRESSION_ZIP),
-                 EXR_ERR_SUCCESS);
-    for (int c = 0; c < nch; c++) {
-        cr_assert_eq(exr_add_channel(ctx, part, names[c], types[c], EXR_PERCEPTUALLY_LOGARITHMIC,
-                                     1, 1),
-                     EXR_ERR_SUCCESS);
-    }
-    cr_assert_eq(exr_write_header(ctx), EXR_ERR_SUCCESS);
-    int32_t lines = 0;
-    cr_assert_eq(exr_get_scanlines_per_chunk(ctx, part, &lines), EXR_ERR_SUCCESS);
-    exr_encode_pipeline_t enc = EXR_ENCODE_PIPELINE_INITIALIZER;
-    for (int y = 0; y < h; y += lines) {
-        exr_chunk_info_t ci;
-        cr_assert_eq(exr_write_scanline_chunk_info(ctx, part, y, &ci), EXR_ERR_SUCCESS);
-        if (y == 0) {
-            cr_assert_eq(exr_encoding_initialize(ctx, part, &ci, &enc), EXR_ERR_SUCCESS);
-        } else {
-            cr_assert_eq(exr_encoding_update(ctx, part, &ci, &enc), EXR_ERR_SUCCESS);
-        }
-        for (int c = 0; c < enc.channel_count; c++) {
-            exr_coding_channel_info_t *ch = &enc.channels[c];
-            int k = -1;
-            for (int i = 0; i < nch; i++) {
-                if (strcmp(names[i], ch->channel_name) == 0) {
-                    k = i;
-                }
-            }
-            cr_assert(k >= 0);
-            ch->encode_from_ptr = (const uint8_t *)(data + ((size_t)ci.start_y * (size_t)w) *
-                                                               (size_t)nch + (size_t)k);
-            ch->user_pixel_stride = (int32_t)(sizeof(float) * (size_t)nch);
-            ch->user_line_stride = (int32_t)(sizeof(float) * (size_t)nch * (size_t)w);
-            ch->user_bytes_per_element = sizeof(float);
-            ch->user_data_type = EXR_PIXEL_FLOAT;
-        }
-        if (y == 0) {
-            cr_assert_eq(exr_encoding_choose_default_routines(ctx, part, &enc), EXR_ERR_SUCCESS);
-        }
-        cr_assert_eq(exr_encoding_run(ctx, part, &enc), EXR_ERR_SUCCESS);
-    }
-    cr_assert_eq(exr_encoding_destroy(ctx, &enc), EXR_ERR_SUCCESS);
-    cr_assert_eq(exr_finish(&ctx), EXR_ERR_SUCCESS);
-}
-
 /* Write a 2 x 2 file with float X, Y, Z in each of `nparts` parts, scanline (ZIP, so one
  * 16-line chunk per part) or tiled (one 16 x 16 tile), to check that exr_read rejects the
  * structures it does not support. */
@@ -181,7 +120,7 @@ static void raw_write_structure(const char *path, int nparts, bool tiled)
     float data[3 * 2 * 2] = {0};
     exr_context_t ctx;
     exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
-    init.error_handler_fn = &exr_quiet;
+    init.error_handler_fn = &eu_quiet;
     cr_assert_eq(exr_start_write(&ctx, path, EXR_WRITE_FILE_DIRECTLY, &init), EXR_ERR_SUCCESS);
     exr_storage_t storage = tiled ? EXR_STORAGE_TILED : EXR_STORAGE_SCANLINE;
     for (int p = 0; p < nparts; p++) {
@@ -394,7 +333,7 @@ Test(image, exr_layout_checked_with_raw_api)
 
     exr_context_t ctx;
     exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
-    init.error_handler_fn = &exr_quiet;
+    init.error_handler_fn = &eu_quiet;
     cr_assert_eq(exr_start_read(&ctx, path, &init), EXR_ERR_SUCCESS);
     int parts = 0;
     cr_assert_eq(exr_get_count(ctx, &parts), EXR_ERR_SUCCESS);
@@ -624,7 +563,7 @@ Test(image, exr_read_rejects_missing_xyz)
     for (size_t i = 0; i < ARRAY_LEN(data); i++) {
         data[i] = 0.25f * (float)i;
     }
-    raw_write(path, 4, 2, 3, names, types, data);
+    eu_write_raw(path, 4, 2, 3, names, types, data);
     Diag diag;
     diag_init(&diag);
     Image image;
@@ -725,7 +664,7 @@ Test(image, exr_read_accepts_half_channels)
     for (int i = 0; i < 4 * W * H; i++) {
         data[i] = 0.5f + 0.125f * (float)(i % 37);   /* exactly representable in half */
     }
-    raw_write(path, W, H, 4, names, types, data);
+    eu_write_raw(path, W, H, 4, names, types, data);
     Diag diag;
     diag_init(&diag);
     Image image;

@@ -9,70 +9,8 @@
 #include "image.h"
 #include "render.h"
 #include "scene.h"
+#include "render_util.h"
 #include "testutil.h"
-
-static RenderContext *make_context(int threads)
-{
-    Diag diag;
-    diag_init(&diag);
-    RenderContext *ctx = render_context_create(tu_data_dir(), threads, &diag);
-    cr_assert_not_null(ctx, "%s", diag.error);
-    return ctx;
-}
-
-static Scene *load_text(const char *name, const char *yaml)
-{
-    char path[512];
-    tu_tmp_path(path, sizeof(path), name);
-    cr_assert(tu_write_file(path, yaml));
-    Diag diag;
-    diag_init(&diag);
-    Scene *scene = scene_load(path, tu_data_dir(), &diag);
-    cr_assert_not_null(scene, "%s", diag.error);
-    cr_assert_eq(diag.warning_count, 0, "%s", diag.warnings[0]);
-    return scene;
-}
-
-static Scene *load_file(const char *path)
-{
-    Diag diag;
-    diag_init(&diag);
-    Scene *scene = scene_load(path, tu_data_dir(), &diag);
-    cr_assert_not_null(scene, "%s", diag.error);
-    return scene;
-}
-
-/* Render with the scene's options overridden by mode / spp / seed / resolution (0 = keep). */
-static void render(RenderContext *ctx, const Scene *scene, const char *mode, int spp,
-                   uint64_t seed, int width, int height, Image *image)
-{
-    Diag diag;
-    diag_init(&diag);
-    RenderOptions opt;
-    cr_assert(render_options_init(&opt, scene, &diag), "%s", diag.error);
-    char why[256];
-    if (mode) {
-        cr_assert(wl_mode_parse(mode, &opt.wavelengths, why, sizeof(why)), "%s", why);
-    }
-    if (spp) {
-        opt.spp = spp;
-    }
-    opt.seed = seed;
-    if (width) {
-        opt.width = width;
-        opt.height = height;
-    }
-    RenderStats stats;
-    cr_assert(render_image(ctx, scene, &opt, image, &stats, &diag), "%s", diag.error);
-    cr_assert_eq(stats.nonfinite, 0, "%llu non-finite samples",
-                 (unsigned long long)stats.nonfinite);
-    cr_assert_eq(stats.passes, opt.spp);
-}
-
-static const float *pixel(const Image *image, int x, int y)
-{
-    return image->xyz + 3 * ((size_t)y * (size_t)image->width + (size_t)x);
-}
 
 /* ---- white furnace ------------------------------------------------------------------------ */
 
@@ -128,7 +66,7 @@ static void check_furnace(const Image *image, const char *mode, double *sphere_m
     for (int y = 0; y < image->height; y++) {
         for (int x = 0; x < image->width; x++) {
             int cls = furnace_pixel_class(x, y, image->width, image->height);
-            const float *p = pixel(image, x, y);
+            const float *p = ru_pixel(image, x, y);
             if (cls == 1) {
                 sum += (double)p[1];
                 count++;
@@ -155,12 +93,12 @@ static void check_furnace(const Image *image, const char *mode, double *sphere_m
 
 Test(render, white_furnace, .timeout = 120)
 {
-    RenderContext *ctx = make_context(2);
-    Scene *scene = load_text("furnace.yaml", furnace_yaml(1.0));
+    RenderContext *ctx = ru_context(2);
+    Scene *scene = ru_load_text("furnace.yaml", furnace_yaml(1.0));
     const char *modes[2] = {"spectral:16", "tristimulus:1"};
     for (int m = 0; m < 2; m++) {
         Image image;
-        render(ctx, scene, modes[m], 256, 7, 0, 0, &image);
+        ru_render(ctx, scene, modes[m], -1, 256, 7, 0, 0, &image);
         double mean;
         check_furnace(&image, modes[m], &mean);
         printf("furnace %s: sphere Y = %.5f\n", modes[m], mean);
@@ -172,10 +110,10 @@ Test(render, white_furnace, .timeout = 120)
 
 Test(render, shipped_furnace_scene, .timeout = 120)
 {
-    RenderContext *ctx = make_context(2);
-    Scene *scene = load_file("scenes/furnace.yaml");
+    RenderContext *ctx = ru_context(2);
+    Scene *scene = ru_load_file("scenes/furnace.yaml");
     Image image;
-    render(ctx, scene, NULL, 64, 1, 32, 24, &image);
+    ru_render(ctx, scene, NULL, -1, 64, 1, 32, 24, &image);
     check_furnace(&image, "scenes/furnace.yaml", NULL);
     image_free(&image);
     scene_destroy(scene);
@@ -186,13 +124,13 @@ Test(render, shipped_furnace_scene, .timeout = 120)
  * noise: spawn offsets scale with the geometry, nothing self-intersects. */
 Test(render, furnace_scale_robustness, .timeout = 120)
 {
-    RenderContext *ctx = make_context(2);
+    RenderContext *ctx = ru_context(2);
     const double scales[3] = {1.0, 1e-3, 1e4};
     double means[3];
     for (int i = 0; i < 3; i++) {
-        Scene *scene = load_text("furnace_scaled.yaml", furnace_yaml(scales[i]));
+        Scene *scene = ru_load_text("furnace_scaled.yaml", furnace_yaml(scales[i]));
         Image image;
-        render(ctx, scene, "tristimulus:1", 128, 3, 0, 0, &image);
+        ru_render(ctx, scene, "tristimulus:1", -1, 128, 3, 0, 0, &image);
         check_furnace(&image, "scaled", &means[i]);
         image_free(&image);
         scene_destroy(scene);
@@ -230,14 +168,14 @@ static const char *closed_sphere_yaml(double scale)
 
 Test(render, closed_sphere_interreflection_at_three_scales, .timeout = 180)
 {
-    RenderContext *ctx = make_context(2);
+    RenderContext *ctx = ru_context(2);
     const double expected = closed_sphere_radiance(0.5, 1.0, 0.25);
     const double scales[3] = {1.0, 1e-3, 1e4};
     const char *modes[3] = {"tristimulus:1", "spectral:8", "tristimulus:1"};
     for (int i = 0; i < 3; i++) {
-        Scene *scene = load_text("closed_sphere.yaml", closed_sphere_yaml(scales[i]));
+        Scene *scene = ru_load_text("closed_sphere.yaml", closed_sphere_yaml(scales[i]));
         Image image;
-        render(ctx, scene, modes[i], 128, 11, 0, 0, &image);
+        ru_render(ctx, scene, modes[i], -1, 128, 11, 0, 0, &image);
         double sum = 0.0;
         double sum2 = 0.0;
         int n = image.width * image.height;
@@ -262,9 +200,9 @@ Test(render, closed_sphere_interreflection_at_three_scales, .timeout = 180)
 
 Test(render, uniform_emitter_has_its_luminance_and_d65_chromaticity, .timeout = 60)
 {
-    RenderContext *ctx = make_context(2);
+    RenderContext *ctx = ru_context(2);
     /* A D65 quad light, scale 3, filling the view and facing the camera (u x v = -z). */
-    Scene *scene = load_text("emitter.yaml",
+    Scene *scene = ru_load_text("emitter.yaml",
                              "camera: {location: [0, 0, -1], look_at: [0, 0, 0], angle: 30,"
                              " resolution: [16, 16]}\n"
                              "lights: [{type: quad, corner: [-5, -5, 0], u: [0, 10, 0],"
@@ -272,7 +210,7 @@ Test(render, uniform_emitter_has_its_luminance_and_d65_chromaticity, .timeout = 
     const char *modes[3] = {"tristimulus:1", "tristimulus:5", "spectral:16"};
     for (int m = 0; m < 3; m++) {
         Image image;
-        render(ctx, scene, modes[m], 256, 5, 0, 0, &image);
+        ru_render(ctx, scene, modes[m], -1, 256, 5, 0, 0, &image);
         double mean[3] = {0, 0, 0};
         int n = image.width * image.height;
         for (int p = 0; p < n; p++) {
@@ -290,13 +228,13 @@ Test(render, uniform_emitter_has_its_luminance_and_d65_chromaticity, .timeout = 
     }
     scene_destroy(scene);
     /* Seen from behind, the one-sided quad is black. */
-    scene = load_text("emitter_back.yaml",
+    scene = ru_load_text("emitter_back.yaml",
                       "camera: {location: [0, 0, 1], look_at: [0, 0, 0], angle: 30,"
                       " resolution: [8, 8]}\n"
                       "lights: [{type: quad, corner: [-5, -5, 0], u: [0, 10, 0],"
                       " v: [10, 0, 0], emission: D65, scale: 3}]\n");
     Image image;
-    render(ctx, scene, "tristimulus:1", 4, 5, 0, 0, &image);
+    ru_render(ctx, scene, "tristimulus:1", -1, 4, 5, 0, 0, &image);
     for (int p = 0; p < 3 * image.width * image.height; p++) {
         cr_assert_eq(image.xyz[p], 0.0f);
     }
@@ -309,21 +247,21 @@ Test(render, uniform_emitter_has_its_luminance_and_d65_chromaticity, .timeout = 
 
 Test(render, bit_identical_for_any_thread_count, .timeout = 120)
 {
-    Scene *scene = load_file("scenes/cornell.yaml");
+    Scene *scene = ru_load_file("scenes/cornell.yaml");
     Image images[3];
     const int threads[3] = {1, 2, 3};
     for (int i = 0; i < 3; i++) {
-        RenderContext *ctx = make_context(threads[i]);
-        render(ctx, scene, "tristimulus:1", 4, 42, 40, 30, &images[i]);
+        RenderContext *ctx = ru_context(threads[i]);
+        ru_render(ctx, scene, "tristimulus:1", -1, 4, 42, 40, 30, &images[i]);
         render_context_destroy(ctx);
     }
     size_t bytes = 3 * sizeof(float) * 40 * 30;
     cr_assert_eq(memcmp(images[0].xyz, images[1].xyz, bytes), 0, "1 vs 2 threads differ");
     cr_assert_eq(memcmp(images[0].xyz, images[2].xyz, bytes), 0, "1 vs 3 threads differ");
     /* A different seed gives a different image (the test above could not pass vacuously). */
-    RenderContext *ctx = make_context(2);
+    RenderContext *ctx = ru_context(2);
     Image other;
-    render(ctx, scene, "tristimulus:1", 4, 43, 40, 30, &other);
+    ru_render(ctx, scene, "tristimulus:1", -1, 4, 43, 40, 30, &other);
     cr_assert_neq(memcmp(images[0].xyz, other.xyz, bytes), 0);
     image_free(&other);
     render_context_destroy(ctx);
@@ -335,82 +273,16 @@ Test(render, bit_identical_for_any_thread_count, .timeout = 120)
 
 /* ---- unbiasedness of the paper's estimator against spectral:400 --------------------------------- */
 
-#define BLOCK 8
-#define RUNS 8
-
-typedef struct BlockStats {
-    int bx, by;
-    double mean[64][3];    /* per block, per component: mean over runs */
-    double se[64][3];      /* standard error of that mean */
-} BlockStats;
-
-/* 8x8-block means of RUNS independent renders (seeds base .. base + RUNS - 1). */
-static void block_stats(RenderContext *ctx, const Scene *scene, const char *mode, int spp,
-                        uint64_t seed_base, int w, int h, BlockStats *out)
-{
-    out->bx = w / BLOCK;
-    out->by = h / BLOCK;
-    int blocks = out->bx * out->by;
-    cr_assert_leq(blocks, 64);
-    double sum[64][3] = {{0}};
-    double sum2[64][3] = {{0}};
-    for (int r = 0; r < RUNS; r++) {
-        Image image;
-        render(ctx, scene, mode, spp, seed_base + (uint64_t)r, w, h, &image);
-        for (int b = 0; b < blocks; b++) {
-            int x0 = (b % out->bx) * BLOCK;
-            int y0 = (b / out->bx) * BLOCK;
-            double m[3] = {0, 0, 0};
-            for (int y = y0; y < y0 + BLOCK; y++) {
-                for (int x = x0; x < x0 + BLOCK; x++) {
-                    for (int c = 0; c < 3; c++) {
-                        m[c] += (double)pixel(&image, x, y)[c] / (BLOCK * BLOCK);
-                    }
-                }
-            }
-            for (int c = 0; c < 3; c++) {
-                sum[b][c] += m[c];
-                sum2[b][c] += m[c] * m[c];
-            }
-        }
-        image_free(&image);
-    }
-    for (int b = 0; b < blocks; b++) {
-        for (int c = 0; c < 3; c++) {
-            double mean = sum[b][c] / RUNS;
-            double var = fmax(sum2[b][c] / RUNS - mean * mean, 0.0) * RUNS / (RUNS - 1);
-            out->mean[b][c] = mean;
-            out->se[b][c] = sqrt(var / RUNS);
-        }
-    }
-}
-
-static void assert_blocks_agree(const BlockStats *a, const BlockStats *ref, const char *what)
-{
-    int blocks = a->bx * a->by;
-    double worst = 0.0;
-    for (int b = 0; b < blocks; b++) {
-        for (int c = 0; c < 3; c++) {
-            double se = sqrt(a->se[b][c] * a->se[b][c] + ref->se[b][c] * ref->se[b][c]);
-            double z = fabs(a->mean[b][c] - ref->mean[b][c]) / fmax(se, 1e-12);
-            worst = fmax(worst, z);
-            cr_assert_lt(z, 4.0, "%s block %d %c: %.5f vs %.5f (se %.2g)", what, b, "XYZ"[c],
-                         a->mean[b][c], ref->mean[b][c], se);
-        }
-    }
-    printf("%s: largest block deviation %.2f standard errors\n", what, worst);
-}
-
 Test(render, tristimulus_matches_spectral400_on_cornell, .timeout = 600)
 {
-    RenderContext *ctx = make_context(2);
-    Scene *scene = load_file("scenes/cornell.yaml");
-    static BlockStats ref, t1, t5;
-    block_stats(ctx, scene, "spectral:400", 16, 1000, 32, 24, &ref);
-    block_stats(ctx, scene, "tristimulus:1", 32, 2000, 32, 24, &t1);
-    block_stats(ctx, scene, "tristimulus:5", 16, 3000, 32, 24, &t5);
-    assert_blocks_agree(&t1, &ref, "tristimulus:1 vs spectral:400");
-    assert_blocks_agree(&t5, &ref, "tristimulus:5 vs spectral:400");
+    RenderContext *ctx = ru_context(2);
+    Scene *scene = ru_load_file("scenes/cornell.yaml");
+    static RuBlocks ref, t1, t5;
+    ru_blocks(ctx, scene, "spectral:400", WL_SEQ_RANDOM, 4, 32, 1000, 32, 24, &ref);
+    ru_blocks(ctx, scene, "tristimulus:1", WL_SEQ_RANDOM, 8, 32, 2000, 32, 24, &t1);
+    ru_blocks(ctx, scene, "tristimulus:5", WL_SEQ_RANDOM, 4, 32, 3000, 32, 24, &t5);
+    ru_assert_blocks_agree(&t1, &ref, 4.0, "tristimulus:1 vs spectral:400");
+    ru_assert_blocks_agree(&t5, &ref, 4.0, "tristimulus:5 vs spectral:400");
     scene_destroy(scene);
     render_context_destroy(ctx);
 }

@@ -1,0 +1,71 @@
+/* compare: error of an XYZ image against a reference — the paper's RMSE (eq. 12) over the whole
+ * image or a pixel rectangle, mean tristimulus values and their relative error — plus the
+ * per-pixel error used for pseudo-colour maps and the merge of independent renders.
+ *
+ * Contract: pure functions over caller-owned Images (image.h); nothing is allocated except by
+ * cmp_merge, whose result the caller owns. Rectangles are [x0, x1) x [y0, y1) in pixels, pixel
+ * (0, 0) top left. Thread-safe.
+ */
+#ifndef SRC_COMPARE_H
+#define SRC_COMPARE_H
+
+#include "common.h"
+
+struct Diag;
+struct Image;
+
+#define CMP_NAME_LEN 64
+
+typedef struct CmpRect {
+    char name[CMP_NAME_LEN];
+    int x0, y0, x1, y1;
+} CmpRect;
+
+typedef struct CmpStats {
+    long pixels;
+    double rmse;              /* eq. 12: sqrt(1/(3 Np) sum_i sum_xi (L - L_ref)^2) */
+    double mean[3];           /* mean X, Y, Z of the image over the rectangle */
+    double mean_ref[3];       /* ... of the reference */
+    double rel_error[3];      /* |mean - mean_ref| / |mean_ref| (0 when both are 0, inf when
+                                 only the reference mean is 0) */
+} CmpStats;
+
+/* Input error unless both images have the same size. */
+bool cmp_check_sizes(const struct Image *image, const struct Image *reference,
+                     const char *image_name, const char *reference_name, struct Diag *diag);
+
+/* Input error unless the rectangle is non-empty and inside a width x height image. */
+bool cmp_check_rect(const CmpRect *rect, int width, int height, struct Diag *diag);
+
+/* Statistics over `rect` (already checked) of two images of equal size. */
+void cmp_stats(const struct Image *image, const struct Image *reference, const CmpRect *rect,
+               CmpStats *stats);
+
+/* The whole-image rectangle, named "all". */
+CmpRect cmp_full_rect(int width, int height);
+
+/* Per-pixel error sqrt((1/3) sum_xi (L - L_ref)^2) of pixel i. */
+double cmp_pixel_error(const struct Image *image, const struct Image *reference, size_t i);
+
+/* Parse "NAME=x0,y0,x1,y1" (a --region option). False with a reason in `why`. */
+bool cmp_parse_rect(const char *text, CmpRect *rect, char *why, size_t why_len);
+
+/* Scale a rectangle given for a `from_w` x `from_h` image to a `to_w` x `to_h` one (regions of
+ * a scene rendered at another resolution), rounding to whole pixels and keeping it non-empty. */
+CmpRect cmp_scale_rect(const CmpRect *rect, int from_w, int from_h, int to_w, int to_h);
+
+/* Sample-weighted mean of `count` images of equal size: out = sum w_i img_i / sum w_i, the
+ * combined estimate of independent renders with w_i samples each. `out` is initialised here. */
+bool cmp_merge(const struct Image *images, const double *weights, int count, struct Image *out,
+               struct Diag *diag);
+
+/* ---- pseudo-colour error maps (errormap.c, the only cairo user) -------------------------- */
+
+/* Write a PNG of the per-pixel error of `image` against `reference` in pseudo-colour, linear
+ * from 0 to `max_error` (<= 0: the largest pixel error), with a colour bar labelled with its
+ * numeric range (the paper's fig. 9). Small images are enlarged by a whole factor. Atomic like
+ * every output. */
+bool emap_write(const char *path, const struct Image *image, const struct Image *reference,
+                double max_error, struct Diag *diag);
+
+#endif

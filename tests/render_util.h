@@ -1,0 +1,55 @@
+/* render_util: helpers for the statistical render tests (tests only).
+ *
+ * All functions assert with Criterion on failure. Renders are deterministic for a given seed,
+ * so every statistical test here gives the same verdict on every run.
+ */
+#ifndef TESTS_RENDER_UTIL_H
+#define TESTS_RENDER_UTIL_H
+
+#include "image.h"
+#include "render.h"
+#include "scene.h"
+
+RenderContext *ru_context(int threads);
+
+/* Load a scene from text (written to build/tests/tmp/<name>) or from a file; zero warnings. */
+Scene *ru_load_text(const char *name, const char *yaml);
+Scene *ru_load_file(const char *path);
+
+/* Render with the scene's options overridden: mode (NULL keeps), sequence (-1 keeps), spp
+ * (0 keeps), seed, resolution (0 keeps). Asserts success and no dropped samples. */
+void ru_render(RenderContext *ctx, const Scene *scene, const char *mode, int sequence, int spp,
+               uint64_t seed, int width, int height, Image *image);
+
+static inline const float *ru_pixel(const Image *image, int x, int y)
+{
+    return image->xyz + 3 * ((size_t)y * (size_t)image->width + (size_t)x);
+}
+
+#define RU_BLOCK 8
+#define RU_MAX_BLOCKS 64
+
+/* Per 8x8 block and component: the mean over `runs` independent renders (seeds base,
+ * base + 1, ...) and the standard error of that mean. */
+typedef struct RuBlocks {
+    int bx, by, runs;
+    double mean[RU_MAX_BLOCKS][3];
+    double se[RU_MAX_BLOCKS][3];
+} RuBlocks;
+
+void ru_blocks(RenderContext *ctx, const Scene *scene, const char *mode, int sequence, int spp,
+               int runs, uint64_t seed_base, int width, int height, RuBlocks *out);
+
+/* Largest |a - b| / sqrt(se_a^2 + se_b^2) over blocks and components. */
+double ru_blocks_max_z(const RuBlocks *a, const RuBlocks *b, int *worst_block, int *worst_c);
+
+/* Assert every block and component agree within `z_limit` standard errors; prints the worst. */
+void ru_assert_blocks_agree(const RuBlocks *a, const RuBlocks *b, double z_limit,
+                            const char *what);
+
+/* Mean per-pixel variance (over the three components) across `runs` renders: the expected
+ * squared error of one render for an unbiased estimator. */
+double ru_mean_variance(RenderContext *ctx, const Scene *scene, const char *mode, int sequence,
+                        int spp, int runs, uint64_t seed_base, int width, int height);
+
+#endif
