@@ -612,6 +612,44 @@ void wl_sample(const WavelengthSampler *sampler, const float *u, Wavelengths *ou
     ASSERT(!"bad mode");
 }
 
+double wl_measure_error(const WavelengthSampler *sampler, const Curve *curve, int samples,
+                        int pixels, uint64_t seed, double mean[3], double standard_error[3])
+{
+    double exact[3];
+    color_spectrum_to_xyz(sampler->color, curve, sampler->lo, sampler->hi, exact);
+    float u[SPEC_MAX_LANES];
+    Wavelengths wl;
+    Spec radiance;
+    double squared = 0.0;
+    double sum[3] = {0.0, 0.0, 0.0};
+    double sum2[3] = {0.0, 0.0, 0.0};
+    for (int p = 0; p < pixels; p++) {
+        Rng rng = rng_seed(seed, (uint64_t)p, 0, 0);
+        double estimate[3] = {0.0, 0.0, 0.0};
+        for (int i = 0; i < samples; i++) {
+            wl_uniforms(sampler, seed, (uint64_t)p, (uint64_t)i, &rng, u);
+            wl_sample(sampler, u, &wl);
+            spec_from_curve(&radiance, &wl, curve, 1.0f);
+            double xyz[3];
+            spec_to_xyz(&wl, &radiance, xyz);
+            for (int c = 0; c < 3; c++) {
+                estimate[c] += xyz[c] / samples;
+            }
+        }
+        for (int c = 0; c < 3; c++) {
+            squared += (estimate[c] - exact[c]) * (estimate[c] - exact[c]);
+            sum[c] += estimate[c];
+            sum2[c] += estimate[c] * estimate[c];
+        }
+    }
+    for (int c = 0; c < 3; c++) {
+        mean[c] = sum[c] / pixels;
+        double var = fmax(sum2[c] / pixels - mean[c] * mean[c], 0.0);
+        standard_error[c] = pixels > 1 ? sqrt(var / (pixels - 1)) : 0.0;
+    }
+    return sqrt(squared / (3.0 * pixels));
+}
+
 /* ---- lane values ------------------------------------------------------------------------- */
 
 void spec_from_curve(Spec *out, const Wavelengths *wl, const Curve *curve, float scale)

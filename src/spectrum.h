@@ -208,6 +208,14 @@ void wl_uniforms(const WavelengthSampler *sampler, uint64_t seed, uint64_t strea
 /* Draw a bundle from `u` (wl_mode_random_count(mode) uniforms in [0, 1)). */
 void wl_sample(const WavelengthSampler *sampler, const float *u, Wavelengths *out);
 
+/* The spectral part of the error alone, measured in the wavelength domain: `pixels`
+ * independent pixels (streams) each average `samples` bundles of the XYZ estimate of radiance
+ * `curve`; returns the RMSE (eq. 12) of those pixel estimates against the exact XYZ and stores
+ * the pixels' mean XYZ and its standard error (for unbiasedness checks). The bench and the
+ * tests use it to rank the modes on real spectra. */
+double wl_measure_error(const WavelengthSampler *sampler, const Curve *curve, int samples,
+                        int pixels, uint64_t seed, double mean[3], double standard_error[3]);
+
 /* How a spectrum is turned into channel values in the rgb and xyz modes (render setup prepares
  * one curve set per role; in the spectral modes all roles share the same curves). */
 typedef enum SpectrumRole {

@@ -436,47 +436,21 @@ Test(spectrum, channel_conversion_by_role)
     color_destroy(color);
 }
 
-/* The spectral part of the error alone: per "pixel" (stream), the mean of `samples` bundles of
- * the XYZ estimate of `curve`; returns the RMSE of those pixel estimates against the exact
- * value (eq. 12 over `pixels` pixels), and checks that the pixels' mean is unbiased. */
+/* wl_measure_error with an unbiasedness check: the pixels' mean matches the exact XYZ within
+ * 4.5 standard errors. */
 static double spectral_rmse(const Color *color, const char *mode, WavelengthSequence seq,
                             const Curve *curve, int samples, int pixels, uint64_t seed)
 {
     WavelengthSampler s = make_sampler_seq(color, mode, 380.0f, 780.0f, seq);
-    double exact[3];
+    double exact[3], mean[3], se[3];
     color_spectrum_to_xyz(color, curve, 380.0f, 780.0f, exact);
-    float u[SPEC_MAX_LANES];
-    Wavelengths wl;
-    Spec L;
-    double squared = 0.0;
-    double sum[3] = {0, 0, 0}, sum2[3] = {0, 0, 0};
-    for (int p = 0; p < pixels; p++) {
-        Rng rng = rng_seed(seed, (uint64_t)p, 0, 0);
-        double est[3] = {0, 0, 0};
-        for (int i = 0; i < samples; i++) {
-            wl_uniforms(&s, seed, (uint64_t)p, (uint64_t)i, &rng, u);
-            wl_sample(&s, u, &wl);
-            spec_from_curve(&L, &wl, curve, 1.0f);
-            double xyz[3];
-            spec_to_xyz(&wl, &L, xyz);
-            for (int c = 0; c < 3; c++) {
-                est[c] += xyz[c] / samples;
-            }
-        }
-        for (int c = 0; c < 3; c++) {
-            squared += (est[c] - exact[c]) * (est[c] - exact[c]);
-            sum[c] += est[c];
-            sum2[c] += est[c] * est[c];
-        }
-    }
+    double rmse = wl_measure_error(&s, curve, samples, pixels, seed, mean, se);
     for (int c = 0; c < 3; c++) {
-        double mean = sum[c] / pixels;
-        double se = sqrt(fmax(sum2[c] / pixels - mean * mean, 0.0) / pixels);
-        cr_assert_leq(fabs(mean - exact[c]), 4.5 * se + 1e-6 * fabs(exact[c]),
+        cr_assert_leq(fabs(mean[c] - exact[c]), 4.5 * se[c] + 1e-6 * fabs(exact[c]),
                       "%s (%s) %c: mean %.7g exact %.7g se %.2g", mode, wl_sequence_names[seq],
-                      "XYZ"[c], mean, exact[c], se);
+                      "XYZ"[c], mean[c], exact[c], se[c]);
     }
-    return sqrt(squared / (3.0 * pixels));
+    return rmse;
 }
 
 static Curve product_curve(const Curve *a, const Curve *b, float *lambda, float *values)
