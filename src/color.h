@@ -63,10 +63,18 @@ void color_linear_srgb_to_xyz(const double rgb[3], double xyz[3]);
 
 /* ---- built-in spectra -------------------------------------------------------------------- */
 
+typedef enum BuiltinForm {
+    BUILTIN_TABLE,               /* a column of a wavelength table: piecewise linear */
+    BUILTIN_SELLMEIER,           /* Sellmeier coefficients: columns <column>_B and <column>_C
+                                    (um^2) of a table indexed by term 1, 2, 3 */
+    BUILTIN_FORM_COUNT
+} BuiltinForm;
+
 typedef struct BuiltinSpectrum {
     const char *name;            /* as written in scenes */
+    BuiltinForm form;
     const char *file;            /* CSV in the data directory */
-    const char *column;          /* column name in that file */
+    const char *column;          /* column name (or column prefix) in that file */
     bool illuminant;             /* normalised to luminance Y = 1 at render setup */
     const char *description;     /* one line, for --help and docs */
 } BuiltinSpectrum;

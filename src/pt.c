@@ -26,7 +26,8 @@ typedef struct PtCounters {
     uint64_t rays;
     uint64_t paths;
     uint64_t nonfinite;
-    char pad[40];
+    uint64_t splits;
+    char pad[32];
 } PtCounters;
 
 typedef struct PtPass {
@@ -36,57 +37,126 @@ typedef struct PtPass {
     int pass;
 } PtPass;
 
-/* Radiance arriving along the camera ray (origin, dir) for the lanes of `wl`, into L. */
-static void trace_path(const RenderJob *job, const Wavelengths *wl, Vec3 origin, Vec3 dir,
-                       Rng *rng, Spec *L, PtCounters *counters)
+/* Where a path stands between two vertices. */
+typedef struct PathState {
+    Vec3 origin, dir;           /* the next ray */
+    int depth;                  /* surface interactions so far */
+    bool prev_delta;            /* the last vertex was a delta event (or the camera) */
+    float prev_pdf;             /* solid-angle pdf of the BSDF sample that made `dir` */
+    Vec3 prev_p;                /* that vertex, for the light pdf of MIS */
+    float eta_scale;            /* product of eta^2 over the refractions so far: Russian
+                                   roulette looks at throughput * eta_scale, the physical
+                                   attenuation, not at the 1/eta^2 radiance scaling inside a
+                                   medium (which leaving it undoes) */
+} PathState;
+
+static void trace_path(const RenderJob *job, const Wavelengths *wl, PathState st, Spec *beta,
+                       const Hit *known, Rng *rng, PtCounters *counters, double xyz[3]);
+
+/* Add a radiance bundle's XYZ to `xyz`. */
+static void flush(const Wavelengths *wl, const Spec *L, double xyz[3])
+{
+    double add[3];
+    spec_to_xyz(wl, L, add);
+    for (int c = 0; c < 3; c++) {
+        xyz[c] += add[c];
+    }
+}
+
+/* The bundle has reached a dispersive interface (`hit`), where its lanes would leave in
+ * different directions: it goes on as one single-lane path per lane, or as one lane chosen by
+ * its contribution for big bundles (spectrum.h's split policy), each resuming at `hit` with its
+ * own Fresnel choice. */
+static void split_bundle(const RenderJob *job, const Wavelengths *wl, const Hit *hit,
+                         const PathState *st, const Spec *beta, Rng *rng, PtCounters *counters,
+                         double xyz[3])
+{
+    counters->splits++;
+    int first = 0;
+    int last = wl->count - 1;
+    float scale = 1.0f;
+    if (wl->count > SPEC_SPLIT_ALL_LIMIT) {
+        float pdf;
+        first = last = wl_pick_lane(wl, beta, rng_uniform(rng), &pdf);
+        if (first < 0) {
+            return;
+        }
+        scale = 1.0f / pdf;
+    }
+    Wavelengths one;
+    Spec beta_one;
+    for (int lane = first; lane <= last; lane++) {
+        if (beta->v[lane] == 0.0f) {
+            continue;
+        }
+        wl_single_lane(wl, lane, scale, &one);
+        spec_single_lane(&beta_one, beta, lane, 1.0f);
+        trace_path(job, &one, *st, &beta_one, hit, rng, counters, xyz);
+    }
+}
+
+/* Radiance arriving along st.dir for the lanes of `wl` (throughput `beta`, consumed), as XYZ
+ * added to `xyz`. `known`, when not NULL, is the hit of the first ray (a split bundle resumes
+ * at the vertex where it split). */
+static void trace_path(const RenderJob *job, const Wavelengths *wl, PathState st, Spec *beta,
+                       const Hit *known, Rng *rng, PtCounters *counters, double xyz[3])
 {
     const Scene *scene = job->scene;
     const LightSet *lights = &job->lights;
-    int n = wl->count;
     int max_depth = job->options->max_depth;
-    Spec beta;
+    Spec L;
     Spec scratch;
     Spec f;
-    spec_fill(&beta, n, 1.0f);
-    spec_fill(L, n, 0.0f);
-    /* The previous vertex, for MIS weights of emission found by BSDF sampling. */
-    bool prev_delta = true;     /* the camera ray counts as a delta strategy */
-    float prev_pdf = 0.0f;
-    Vec3 prev_p = origin;
+    spec_fill(&L, wl->count, 0.0f);
 
-    for (int depth = 0;; depth++) {
+    for (;; st.depth++) {
         Hit hit;
-        counters->rays++;
-        if (!geom_intersect(job->geom, origin, dir, INFINITY, &hit)) {
+        bool found;
+        if (known) {
+            hit = *known;
+            found = true;
+            known = NULL;
+        } else {
+            counters->rays++;
+            found = geom_intersect(job->geom, st.origin, st.dir, INFINITY, &hit);
+        }
+        if (!found) {
             if (lights->has_background) {
-                float w = prev_delta ? 1.0f
-                                     : smp_power_heuristic(prev_pdf, light_background_pdf(lights));
+                float w = st.prev_delta
+                              ? 1.0f
+                              : smp_power_heuristic(st.prev_pdf, light_background_pdf(lights));
                 light_background(lights, &job->curves, wl, &scratch);
-                spec_add_product(L, &beta, &scratch, w);
+                spec_add_product(&L, beta, &scratch, w);
             }
-            return;
+            break;
         }
         if (hit.light >= 0) {
             /* Lights emit and absorb; they do not reflect. */
-            if (light_is_front(dir, hit.ng)) {
-                float w = prev_delta
+            if (light_is_front(st.dir, hit.ng)) {
+                float w = st.prev_delta
                               ? 1.0f
-                              : smp_power_heuristic(prev_pdf,
-                                                    light_pdf(lights, hit.light, prev_p, hit.p));
+                              : smp_power_heuristic(st.prev_pdf,
+                                                    light_pdf(lights, hit.light, st.prev_p, hit.p));
                 light_emission(lights, hit.light, &job->curves, wl, &scratch);
-                spec_add_product(L, &beta, &scratch, w);
+                spec_add_product(&L, beta, &scratch, w);
             }
-            return;
+            break;
         }
-        if (depth >= max_depth) {
-            return;
+        if (st.depth >= max_depth) {
+            break;
         }
         const Material *material = &scene->materials[scene->objects[hit.object].material];
-        Vec3 wo = v3_neg(dir);
+        Vec3 wo = v3_neg(st.dir);
         Bsdf bsdf;
         mat_bsdf_init(&bsdf, material, &job->curves, wl, hit.ng, wo);
+        if (bsdf.dispersive) {
+            flush(wl, &L, xyz);
+            split_bundle(job, wl, &hit, &st, beta, rng, counters, xyz);
+            return;
+        }
 
-        /* Next-event estimation: one light sample, MIS-weighted against BSDF sampling. */
+        /* Next-event estimation: one light sample, MIS-weighted against BSDF sampling. The
+         * three numbers are drawn for every vertex so the streams stay aligned. */
         float u_light = rng_uniform(rng);
         float u_l1 = rng_uniform(rng);
         float u_l2 = rng_uniform(rng);
@@ -111,7 +181,7 @@ static void trace_path(const RenderJob *job, const Wavelengths *wl, Vec3 origin,
                     }
                     float w = smp_power_heuristic(ls.pdf, bsdf_pdf);
                     spec_mul(&scratch, &f);
-                    spec_add_product(L, &beta, &scratch, w / ls.pdf);
+                    spec_add_product(&L, beta, &scratch, w / ls.pdf);
                 }
             }
         }
@@ -120,27 +190,29 @@ static void trace_path(const RenderJob *job, const Wavelengths *wl, Vec3 origin,
         float u1 = rng_uniform(rng);
         float u2 = rng_uniform(rng);
         BsdfSample bs;
-        if (!mat_sample(&bsdf, wo, u1, u2, &bs, &scratch)) {
-            return;
+        if (!mat_sample(&bsdf, wo, u1, u2, TRANSPORT_RADIANCE, &bs, &scratch)) {
+            break;
         }
-        spec_mul(&beta, &scratch);
-        prev_delta = bs.is_delta;
-        prev_pdf = bs.pdf;
-        prev_p = hit.p;
-        origin = geom_spawn(&hit, bs.wi);
-        dir = bs.wi;
+        spec_mul(beta, &scratch);
+        st.eta_scale *= bs.eta_scale;
+        st.prev_delta = bs.is_delta;
+        st.prev_pdf = bs.pdf;
+        st.prev_p = hit.p;
+        st.origin = geom_spawn(&hit, bs.wi);
+        st.dir = bs.wi;
 
-        if (depth + 1 >= PT_RR_START_DEPTH) {
-            float q = fminf(1.0f, spec_max(&beta));
+        if (st.depth + 1 >= PT_RR_START_DEPTH) {
+            float q = fminf(1.0f, spec_max(beta) * st.eta_scale);
             if (!(rng_uniform(rng) < q)) {
-                return;
+                break;
             }
-            spec_scale(&beta, 1.0f / q);
+            spec_scale(beta, 1.0f / q);
         }
-        if (spec_is_black(&beta)) {
-            return;
+        if (spec_is_black(beta)) {
+            break;
         }
     }
+    flush(wl, &L, xyz);
 }
 
 static void pt_rows(void *ctx, int begin, int end, int worker)
@@ -151,7 +223,7 @@ static void pt_rows(void *ctx, int begin, int end, int worker)
     int width = job->camera.width;
     float u_wl[SPEC_MAX_LANES];
     Wavelengths wl;
-    Spec L;
+    Spec beta;
     for (int y = begin; y < end; y++) {
         for (int x = 0; x < width; x++) {
             uint64_t pixel = (uint64_t)y * (uint64_t)width + (uint64_t)x;
@@ -161,10 +233,11 @@ static void pt_rows(void *ctx, int begin, int end, int worker)
             wl_sample(&job->sampler, u_wl, &wl);
             float px = (float)x + rng_uniform(&rng);
             float py = (float)y + rng_uniform(&rng);
-            Vec3 dir = cam_direction(&job->camera, px, py);
-            trace_path(job, &wl, job->camera.origin, dir, &rng, &L, counters);
-            double xyz[3];
-            spec_to_xyz(&wl, &L, xyz);
+            PathState st = {job->camera.origin, cam_direction(&job->camera, px, py), 0, true,
+                            0.0f, job->camera.origin, 1.0f};
+            spec_fill(&beta, wl.count, 1.0f);
+            double xyz[3] = {0.0, 0.0, 0.0};
+            trace_path(job, &wl, st, &beta, NULL, &rng, counters, xyz);
             if (!film_add(pass->film, x, y, xyz)) {
                 counters->nonfinite++;
             }
@@ -202,6 +275,7 @@ bool pt_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag)
         stats->rays += counters[i].rays;
         stats->paths += counters[i].paths;
         stats->nonfinite += counters[i].nonfinite;
+        stats->splits += counters[i].splits;
     }
     free(counters);
     return ok;

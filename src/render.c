@@ -148,14 +148,6 @@ bool render_validate(const RenderContext *ctx, const Scene *scene, const RenderO
                          options->range_hi, ctx->color, why, sizeof(why))) {
         return diag_input(diag, rs->has_range ? &rs->range_loc : NULL, "%s", why);
     }
-    for (int i = 0; i < scene->material_count; i++) {
-        const Material *m = &scene->materials[i];
-        if (!mat_is_supported(m->kind)) {
-            return diag_input(diag, &m->loc,
-                              "materials.%s: material type '%s' is not rendered yet (only "
-                              "diffuse is implemented)", m->name, material_kind_names[m->kind]);
-        }
-    }
     return scene_check_range(scene, options->range_lo, options->range_hi, diag);
 }
 

@@ -97,6 +97,7 @@ typedef struct RenderStats {
     uint64_t paths;             /* camera samples traced */
     uint64_t rays;              /* closest-hit plus shadow rays */
     uint64_t nonfinite;         /* samples dropped because a value was NaN or Inf */
+    uint64_t splits;            /* lane bundles split at dispersive refractions */
     int threads;
     int lanes;                  /* lanes per bundle */
     bool stopped;               /* ended by the stop flag */

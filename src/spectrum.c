@@ -533,6 +533,7 @@ void wl_sample(const WavelengthSampler *sampler, const float *u, Wavelengths *ou
     case WL_XYZ:
         out->channels = true;
         for (int c = 0; c < 3; c++) {
+            out->channel[c] = c;
             out->lambda[c] = wl_channel_wavelength(sampler->mode.kind, c);
             for (int r = 0; r < 3; r++) {
                 out->weight[c][r] = sampler->channel_weight[c][r];
@@ -650,6 +651,50 @@ double wl_measure_error(const WavelengthSampler *sampler, const Curve *curve, in
     return sqrt(squared / (3.0 * pixels));
 }
 
+void wl_single_lane(const Wavelengths *wl, int lane, float scale, Wavelengths *out)
+{
+    out->count = 1;
+    out->channels = wl->channels;
+    out->channel[0] = wl->channels ? wl->channel[lane] : 0;
+    out->lambda[0] = wl->lambda[lane];
+    for (int c = 0; c < 3; c++) {
+        out->weight[0][c] = wl->weight[lane][c] * scale;
+    }
+    out->grid_index[0] = wl->grid_index[lane];
+    out->grid_t[0] = wl->grid_t[lane];
+}
+
+/* A lane's share in the split choice: |throughput (w_X + w_Y + w_Z)|. */
+static double lane_contribution(const Wavelengths *wl, const Spec *throughput, int i)
+{
+    return fabs((double)throughput->v[i] *
+                ((double)wl->weight[i][0] + (double)wl->weight[i][1] + (double)wl->weight[i][2]));
+}
+
+int wl_pick_lane(const Wavelengths *wl, const Spec *throughput, float u, float *pick_pdf)
+{
+    double total = 0.0;
+    for (int i = 0; i < wl->count; i++) {
+        total += lane_contribution(wl, throughput, i);
+    }
+    *pick_pdf = 0.0f;
+    if (!(total > 0.0)) {
+        return -1;
+    }
+    double target = (double)u * total;
+    double running = 0.0;
+    int pick = -1;
+    for (int i = 0; i < wl->count && running <= target; i++) {
+        double c = lane_contribution(wl, throughput, i);
+        if (c > 0.0) {
+            pick = i;     /* the last lane with a share absorbs rounding at u -> 1 */
+            running += c;
+        }
+    }
+    *pick_pdf = (float)(lane_contribution(wl, throughput, pick) / total);
+    return pick;
+}
+
 /* ---- lane values ------------------------------------------------------------------------- */
 
 void spec_from_curve(Spec *out, const Wavelengths *wl, const Curve *curve, float scale)
@@ -657,7 +702,7 @@ void spec_from_curve(Spec *out, const Wavelengths *wl, const Curve *curve, float
     out->count = wl->count;
     if (wl->channels && curve->has_channels) {
         for (int i = 0; i < wl->count; i++) {
-            out->v[i] = curve->channel[i] * scale;
+            out->v[i] = curve->channel[wl->channel[i]] * scale;
         }
         return;
     }

@@ -188,10 +188,12 @@ float wl_channel_wavelength(WavelengthModeKind kind, int channel);
 /* A lane bundle: lane i has wavelength lambda[i] (nm) and weight[i][0..2] toward X, Y, Z;
  * grid_index[i] and grid_t[i] place lambda[i] on the lane grid (lambda = SPEC_GRID_LO +
  * grid_index + grid_t, t in [0, 1]) so tabulated curves evaluate without a search. In channel
- * modes (`channels`), lane c is channel c and lambda[c] its representative wavelength. */
+ * modes (`channels`), lane i is channel channel[i] (i itself, until a split) and lambda[i] its
+ * representative wavelength. */
 typedef struct Wavelengths {
     int count;
     bool channels;
+    int channel[3];               /* channel modes: lane i carries channel channel[i] */
     float lambda[SPEC_MAX_LANES];
     float weight[SPEC_MAX_LANES][3];
     int grid_index[SPEC_MAX_LANES];
@@ -237,6 +239,33 @@ typedef struct Spec {
     int count;
     float v[SPEC_MAX_LANES];
 } Spec;
+
+/* The one-lane Spec holding lane `lane` of `s` times `scale`. */
+static inline void spec_single_lane(Spec *out, const Spec *s, int lane, float scale)
+{
+    out->count = 1;
+    out->v[0] = s->v[lane] * scale;
+}
+
+/* ---- splitting a bundle at a dispersive event ----------------------------------------------
+ *
+ * Where the lanes' refracted directions differ, a bundle cannot stay together. Policy:
+ *   - up to SPEC_SPLIT_ALL_LIMIT lanes (every tristimulus:K up to K = 5, rgb, xyz, hero:N and
+ *     spectral:N up to N = 16): the path splits into one single-lane path per lane, each with
+ *     its own weights (exact: no added variance, costs one path per lane from there on);
+ *   - more lanes (spectral:400): one lane is kept, chosen with probability proportional to its
+ *     contribution s_i = throughput_i (w_iX + w_iY + w_iZ), and its weights are divided by
+ *     that probability (unbiased; the others end).
+ * A single-lane bundle never splits again. */
+#define SPEC_SPLIT_ALL_LIMIT 16
+
+/* The single-lane bundle of lane `lane` of `wl`, its X, Y, Z weights multiplied by `scale`. */
+void wl_single_lane(const Wavelengths *wl, int lane, float scale, Wavelengths *out);
+
+/* Choose the lane to keep when a bundle of more than SPEC_SPLIT_ALL_LIMIT lanes splits, from
+ * uniform u, with probability proportional to throughput_i (w_iX + w_iY + w_iZ); *pick_pdf
+ * receives that probability. -1 when every lane's contribution is zero. */
+int wl_pick_lane(const Wavelengths *wl, const Spec *throughput, float u, float *pick_pdf);
 
 /* Evaluate `curve` at every lane of `wl`, times `scale` (channel lanes read curve->channel
  * when the curve has channel values). */

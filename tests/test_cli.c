@@ -192,23 +192,6 @@ Test(cli, bad_scene_exits_2_with_location_and_writes_nothing, .timeout = 60)
     cr_assert(!tu_file_exists(out));
 }
 
-Test(cli, unrendered_material_is_an_input_error, .timeout = 60)
-{
-    char scene[512], out[512], args[2048];
-    tu_tmp_path(scene, sizeof(scene), "cli_glass.yaml");
-    cr_assert(tu_write_file(scene,
-                            "camera: {location: [0, 0, -4], look_at: [0, 0, 0]}\n"
-                            "materials: {glass: {type: dielectric, ior: 1.5}}\n"
-                            "objects: [{type: sphere, center: [0, 0, 0], radius: 1,"
-                            " material: glass}]\n"));
-    tmp(out, sizeof(out), "cli_glass.exr");
-    snprintf(args, sizeof(args), "render %s -o %s", scene, out);
-    cr_assert_eq(run_cli(args), 2, "%s", output);
-    cr_assert(strstr(output, "material type 'dielectric' is not rendered yet") != NULL, "%s",
-              output);
-    cr_assert(!tu_file_exists(out));
-}
-
 Test(cli, existing_output_survives_a_failed_run, .timeout = 60)
 {
     char out[512], args[2048];
