@@ -15,7 +15,8 @@
 # The films are smooth, so the objects mirror what surrounds them. Two F12 lights: a panel over
 # the objects that lights the floor and shows in the tops of the objects, and a wide panel
 # behind the camera that shows in their fronts, giving each object a large area of interference
-# colour. The camera sees neither light directly.
+# colour; a dim F12 sky (the background) fills the rest of every reflection. The camera sees
+# neither light directly.
 #
 # To use another mesh (e.g. the Stanford dragon, as in the paper), change `file:` on the bunny's
 # line below and adjust its scale/translate so it stands on the floor (y = 0) at x = 1.55.
@@ -30,6 +31,8 @@ camera:
   look_at: [0, 0.72, 0.2]
   angle: 45
   resolution: [640, 480]
+
+background: {emission: F12, scale: 0.35}
 
 materials:
   # film_ior and substrate_eta/k are the built-in tables for SiO2 and crystalline silicon.
