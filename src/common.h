@@ -43,8 +43,15 @@ static inline SrcLoc srcloc_file(const char *file)
     return loc;
 }
 
+/* min/max/clamp by comparison: in standard C mode fminf and fmaxf are libm calls (they must
+ * handle NaN operands), too slow for per-ray code. With a NaN operand these return b. */
+static inline float minf(float a, float b) { return a < b ? a : b; }
+static inline float maxf(float a, float b) { return a > b ? a : b; }
 static inline int imin(int a, int b) { return a < b ? a : b; }
 static inline int imax(int a, int b) { return a > b ? a : b; }
-static inline float clampf(float x, float lo, float hi) { return x < lo ? lo : (x > hi ? hi : x); }
+static inline float clampf(float x, float lo, float hi)
+{
+    return x < lo ? lo : (x > hi ? hi : x);
+}
 
 #endif

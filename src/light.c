@@ -87,7 +87,7 @@ void light_set_free(LightSet *set)
 static float sphere_cone_one_minus_cos(float r, float d)
 {
     float sin2 = (r / d) * (r / d);
-    float cos_max = sqrtf(fmaxf(0.0f, 1.0f - sin2));
+    float cos_max = sqrtf(maxf(1.0f - sin2, 0.0f));
     return sin2 / (1.0f + cos_max);
 }
 

@@ -44,7 +44,9 @@ typedef struct Bsdf {
     Frame frame;          /* frame.n: shading normal on wo's side */
     float cos_o;          /* |wo . n| */
     Spec albedo;          /* diffuse: reflectance; smooth kinds: Fresnel reflectance per lane */
-    Spec eta;             /* dielectric: relative index eta_t / eta_i per lane (wo's side is i) */
+    Spec eta;             /* dielectric: relative index eta_t / eta_i per lane (wo's side is i);
+                             conductor, thin film: the (substrate) index eta */
+    Spec aux;             /* conductor, thin film: k (kept here so setup needs no large locals) */
     bool dispersive;      /* dielectric: the lanes' indices differ: split before sampling */
 } Bsdf;
 

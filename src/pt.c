@@ -202,7 +202,7 @@ static void trace_path(const RenderJob *job, const Wavelengths *wl, PathState st
         st.dir = bs.wi;
 
         if (st.depth + 1 >= PT_RR_START_DEPTH) {
-            float q = fminf(1.0f, spec_max(beta) * st.eta_scale);
+            float q = minf(spec_max(beta) * st.eta_scale, 1.0f);
             if (!(rng_uniform(rng) < q)) {
                 break;
             }

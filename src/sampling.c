@@ -11,14 +11,14 @@ Vec3 smp_cosine_hemisphere(float u1, float u2)
     /* Malley's method: uniform disk point lifted to the hemisphere. */
     float r = sqrtf(u1);
     float phi = 2.0f * PI_F * u2;
-    float z = sqrtf(fmaxf(0.0f, 1.0f - u1));
+    float z = sqrtf(maxf(1.0f - u1, 0.0f));
     return v3(r * cosf(phi), r * sinf(phi), z);
 }
 
 Vec3 smp_uniform_sphere(float u1, float u2)
 {
     float z = 1.0f - 2.0f * u1;
-    float r = sqrtf(fmaxf(0.0f, 1.0f - z * z));
+    float r = sqrtf(maxf(1.0f - z * z, 0.0f));
     float phi = 2.0f * PI_F * u2;
     return v3(r * cosf(phi), r * sinf(phi), z);
 }
@@ -29,7 +29,7 @@ Vec3 smp_uniform_cone(float u1, float u2, float one_minus_cos_max)
      * for tiny cones where cos(theta) rounds to 1. */
     float m = u1 * one_minus_cos_max;
     float cos_theta = 1.0f - m;
-    float sin_theta = sqrtf(fmaxf(0.0f, m * (2.0f - m)));
+    float sin_theta = sqrtf(maxf(m * (2.0f - m), 0.0f));
     float phi = 2.0f * PI_F * u2;
     return v3(sin_theta * cosf(phi), sin_theta * sinf(phi), cos_theta);
 }

@@ -516,7 +516,7 @@ static float grid_lerp(const float *grid, const Wavelengths *wl, int i)
 /* Invert the CDF of component c restricted to [lo, hi] at uniform u. */
 static float invert_cmf(const WavelengthSampler *s, int c, float u)
 {
-    double uu = (double)fminf(fmaxf(u, 0.0f), ONE_MINUS_EPS);
+    double uu = (double)clampf(u, 0.0f, ONE_MINUS_EPS);
     double target = s->cdf_lo[c] + uu * (s->cdf_hi[c] - s->cdf_lo[c]);
     double lambda = lindist_invert(&s->color->cmf_dist[c], target);
     return (float)fmin(fmax(lambda, (double)s->lo), (double)s->hi);
@@ -544,7 +544,7 @@ void wl_sample(const WavelengthSampler *sampler, const float *u, Wavelengths *ou
     case WL_SPECTRAL: {
         /* Stratified: lane i covers [lo + i w, lo + (i + 1) w), one shared random offset. */
         double width = ((double)sampler->hi - (double)sampler->lo) / n;
-        double offset = (double)fminf(fmaxf(u[0], 0.0f), ONE_MINUS_EPS);
+        double offset = (double)clampf(u[0], 0.0f, ONE_MINUS_EPS);
         double scale = width / sampler->k;
         for (int i = 0; i < n; i++) {
             float lambda = (float)((double)sampler->lo + width * (i + offset));
@@ -592,7 +592,7 @@ void wl_sample(const WavelengthSampler *sampler, const float *u, Wavelengths *ou
         LinearDist mix = lindist_view(color->grid_lambda, sampler->mix_f, sampler->mix_cdf,
                                       SPEC_GRID_COUNT);
         double mass = sampler->mix_cdf_hi - sampler->mix_cdf_lo;
-        double u0 = (double)fminf(fmaxf(u[0], 0.0f), ONE_MINUS_EPS);
+        double u0 = (double)clampf(u[0], 0.0f, ONE_MINUS_EPS);
         for (int i = 0; i < n; i++) {
             double ui = u0 + (double)i / n;
             ui -= floor(ui);

@@ -44,16 +44,16 @@ static inline Vec3 v3_madd(Vec3 a, Vec3 b, float s)
 }
 static inline Vec3 v3_min(Vec3 a, Vec3 b)
 {
-    return v3(fminf(a.x, b.x), fminf(a.y, b.y), fminf(a.z, b.z));
+    return v3(minf(a.x, b.x), minf(a.y, b.y), minf(a.z, b.z));
 }
 static inline Vec3 v3_max(Vec3 a, Vec3 b)
 {
-    return v3(fmaxf(a.x, b.x), fmaxf(a.y, b.y), fmaxf(a.z, b.z));
+    return v3(maxf(a.x, b.x), maxf(a.y, b.y), maxf(a.z, b.z));
 }
 /* Largest absolute component. */
 static inline float v3_max_abs(Vec3 a)
 {
-    return fmaxf(fabsf(a.x), fmaxf(fabsf(a.y), fabsf(a.z)));
+    return maxf(fabsf(a.x), maxf(fabsf(a.y), fabsf(a.z)));
 }
 static inline bool v3_is_finite(Vec3 a)
 {
