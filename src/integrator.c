@@ -5,6 +5,8 @@
 
 #include "diag.h"
 #include "image.h"
+#include "rng.h"
+#include "scene.h"
 
 const char *const integrator_names[INTEGRATOR_KIND_COUNT] = {
     [INTEGRATOR_PT] = "pt",
@@ -29,6 +31,97 @@ IntegratorFn integrator_find(IntegratorKind kind)
         }
     }
     return NULL;
+}
+
+/* Interactions before Russian roulette may end a path. */
+#define INTEG_RR_START_DEPTH 3
+
+PathState integ_path_start(Vec3 origin, Vec3 dir)
+{
+    PathState st = {origin, dir, 0, true, 0.0f, origin, 1.0f};
+    return st;
+}
+
+bool integ_continue(PathState *st, Spec *beta, const Hit *hit, const BsdfSample *bs,
+                    const Spec *weight, Rng *rng)
+{
+    spec_mul(beta, weight);
+    st->eta_scale *= bs->eta_scale;
+    st->prev_delta = bs->is_delta;
+    st->prev_pdf = bs->pdf;
+    st->prev_p = hit->p;
+    st->origin = geom_spawn(hit, bs->wi);
+    st->dir = bs->wi;
+    st->depth++;
+    if (st->depth >= INTEG_RR_START_DEPTH) {
+        float q = minf(spec_max(beta) * st->eta_scale, 1.0f);
+        if (!(rng_uniform(rng) < q)) {
+            return false;
+        }
+        spec_scale(beta, 1.0f / q);
+    }
+    return !spec_is_black(beta);
+}
+
+PathEvent integ_follow(const RenderJob *job, const Wavelengths *wl, PathState *st, Spec *beta,
+                       const Hit *known, TransportMode mode, Rng *rng, Hit *hit, Bsdf *bsdf,
+                       Spec *L, PathCounters *counters)
+{
+    const Scene *scene = job->scene;
+    const LightSet *lights = &job->lights;
+    Spec scratch;
+    for (;;) {
+        bool found;
+        if (known) {
+            *hit = *known;
+            found = true;
+            known = NULL;
+        } else {
+            counters->rays++;
+            found = geom_intersect(job->geom, st->origin, st->dir, INFINITY, hit);
+        }
+        if (!found) {
+            if (L && lights->has_background) {
+                float w = st->prev_delta
+                              ? 1.0f
+                              : smp_power_heuristic(st->prev_pdf, light_background_pdf(lights));
+                light_background(lights, &job->curves, wl, &scratch);
+                spec_add_product(L, beta, &scratch, w);
+            }
+            return PATH_END;
+        }
+        if (hit->light >= 0) {
+            /* Lights emit and absorb; they do not reflect. */
+            if (L && light_is_front(st->dir, hit->ng)) {
+                float w = st->prev_delta ? 1.0f
+                                         : smp_power_heuristic(st->prev_pdf,
+                                                               light_pdf(lights, hit->light,
+                                                                         st->prev_p, hit->p));
+                light_emission(lights, hit->light, &job->curves, wl, &scratch);
+                spec_add_product(L, beta, &scratch, w);
+            }
+            return PATH_END;
+        }
+        if (st->depth >= job->options->max_depth) {
+            return PATH_END;
+        }
+        const Material *material = &scene->materials[scene->objects[hit->object].material];
+        Vec3 wo = v3_neg(st->dir);
+        mat_bsdf_init(bsdf, material, &job->curves, wl, hit->ng, wo);
+        if (bsdf->dispersive) {
+            return PATH_SPLIT;
+        }
+        if (!mat_is_delta(bsdf)) {
+            return PATH_SURFACE;
+        }
+        float u1 = rng_uniform(rng);
+        float u2 = rng_uniform(rng);
+        BsdfSample bs;
+        if (!mat_sample(bsdf, wo, u1, u2, mode, &bs, &scratch) ||
+            !integ_continue(st, beta, hit, &bs, &scratch, rng)) {
+            return PATH_END;
+        }
+    }
 }
 
 static double now_seconds(clockid_t clock)

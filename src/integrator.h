@@ -10,14 +10,16 @@
 
 #include "camera.h"
 #include "common.h"
+#include "geometry.h"
 #include "light.h"
+#include "material.h"
+#include "rng.h"
 #include "render.h"
 #include "spectrum.h"
 
 struct Color;
 struct Diag;
 struct Film;
-struct Geometry;
 struct ParPool;
 struct Scene;
 
@@ -35,6 +37,57 @@ typedef struct RenderJob {
 
 typedef bool (*IntegratorFn)(const RenderJob *job, struct Film *film, RenderStats *stats,
                              struct Diag *diag);
+
+/* ---- the path machinery shared by the integrators ------------------------------------------ */
+
+/* Per-worker counters, padded so workers never share a cache line. */
+typedef struct PathCounters {
+    uint64_t rays;              /* closest-hit and shadow rays */
+    uint64_t paths;             /* camera samples (pt) or eye paths (ppm) */
+    uint64_t nonfinite;         /* samples dropped as NaN or Inf */
+    uint64_t splits;            /* bundles split at dispersive interfaces */
+    char pad[32];
+} PathCounters;
+
+/* Where a path stands between two vertices. */
+typedef struct PathState {
+    Vec3 origin, dir;           /* the next ray */
+    int depth;                  /* surface interactions so far */
+    bool prev_delta;            /* the last vertex was a delta event (or the camera) */
+    float prev_pdf;             /* solid-angle pdf of the BSDF sample that made `dir` */
+    Vec3 prev_p;                /* that vertex, for the light pdf of MIS */
+    float eta_scale;            /* product of eta^2 over radiance refractions so far: Russian
+                                   roulette looks at throughput * eta_scale, the physical
+                                   attenuation, not at the 1/eta^2 radiance scaling inside a
+                                   medium (which leaving it undoes) */
+} PathState;
+
+/* A path starting at `origin` along unit `dir` (a camera ray or an emitted photon). */
+PathState integ_path_start(Vec3 origin, Vec3 dir);
+
+typedef enum PathEvent {
+    PATH_END,        /* escaped, absorbed by a light, max_depth, Russian roulette */
+    PATH_SURFACE,    /* at a non-delta surface: `hit` and `bsdf` are set up for `st` */
+    PATH_SPLIT,      /* at a dispersive interface: `hit` is set; split the bundle there */
+    PATH_EVENT_COUNT
+} PathEvent;
+
+/* Follow the path from st's next ray through delta interactions (specular reflection and
+ * refraction, Russian roulette included) until one of the events above. `known`, when not
+ * NULL, is the first ray's hit (a split bundle resumes where it split). When `L` is not NULL,
+ * emission found on the way (the background, the front of a light) is added to it with its MIS
+ * weight against light sampling at the last non-delta vertex (1 after a delta one). This is
+ * the camera path up to the first non-specular hit shared by pt and ppm, and the photon path
+ * between two stored photons. */
+PathEvent integ_follow(const RenderJob *job, const Wavelengths *wl, PathState *st, Spec *beta,
+                       const Hit *known, TransportMode mode, Rng *rng, Hit *hit, Bsdf *bsdf,
+                       Spec *L, PathCounters *counters);
+
+/* Continue from the vertex at `hit` along a BSDF sample with throughput weight `weight`:
+ * updates beta and st, applies Russian roulette (after PT_RR_START_DEPTH interactions).
+ * False when the path ends. */
+bool integ_continue(PathState *st, Spec *beta, const Hit *hit, const BsdfSample *bs,
+                    const Spec *weight, Rng *rng);
 
 /* The integrator for `kind`, or NULL when it is not available in this build. */
 IntegratorFn integrator_find(IntegratorKind kind);

@@ -1,7 +1,8 @@
 /* Path tracing (Kajiya's rendering equation, paper eq. 1) with next-event estimation and
  * multiple importance sampling between BSDF sampling and light sampling (Veach 1997, power
  * heuristic), Russian roulette after three bounces. One camera sample draws one wavelength
- * bundle; all of its lanes follow the same geometric path. */
+ * bundle; all of its lanes follow the same geometric path until a dispersive interface splits
+ * it (spectrum.h). The walk through specular chains is integ_follow, shared with ppm. */
 
 #include <math.h>
 #include <stdlib.h>
@@ -18,40 +19,15 @@
 #include "rng.h"
 #include "scene.h"
 
-/* Bounces before Russian roulette may end a path. */
-#define PT_RR_START_DEPTH 3
-
-/* Per-worker counters, padded so workers never share a cache line. */
-typedef struct PtCounters {
-    uint64_t rays;
-    uint64_t paths;
-    uint64_t nonfinite;
-    uint64_t splits;
-    char pad[32];
-} PtCounters;
-
 typedef struct PtPass {
     const RenderJob *job;
     Film *film;
-    PtCounters *counters;       /* one per worker */
+    PathCounters *counters;     /* one per worker */
     int pass;
 } PtPass;
 
-/* Where a path stands between two vertices. */
-typedef struct PathState {
-    Vec3 origin, dir;           /* the next ray */
-    int depth;                  /* surface interactions so far */
-    bool prev_delta;            /* the last vertex was a delta event (or the camera) */
-    float prev_pdf;             /* solid-angle pdf of the BSDF sample that made `dir` */
-    Vec3 prev_p;                /* that vertex, for the light pdf of MIS */
-    float eta_scale;            /* product of eta^2 over the refractions so far: Russian
-                                   roulette looks at throughput * eta_scale, the physical
-                                   attenuation, not at the 1/eta^2 radiance scaling inside a
-                                   medium (which leaving it undoes) */
-} PathState;
-
 static void trace_path(const RenderJob *job, const Wavelengths *wl, PathState st, Spec *beta,
-                       const Hit *known, Rng *rng, PtCounters *counters, double xyz[3]);
+                       const Hit *known, Rng *rng, PathCounters *counters, double xyz[3]);
 
 /* Add a radiance bundle's XYZ to `xyz`. */
 static void flush(const Wavelengths *wl, const Spec *L, double xyz[3])
@@ -68,8 +44,8 @@ static void flush(const Wavelengths *wl, const Spec *L, double xyz[3])
  * its contribution for big bundles (spectrum.h's split policy), each resuming at `hit` with its
  * own Fresnel choice. */
 static void split_bundle(const RenderJob *job, const Wavelengths *wl, const Hit *hit,
-                         const PathState *st, const Spec *beta, Rng *rng, PtCounters *counters,
-                         double xyz[3])
+                         const PathState *st, const Spec *beta, Rng *rng,
+                         PathCounters *counters, double xyz[3])
 {
     counters->splits++;
     int first = 0;
@@ -95,120 +71,72 @@ static void split_bundle(const RenderJob *job, const Wavelengths *wl, const Hit 
     }
 }
 
+/* Next-event estimation at a non-delta vertex: one light sample, MIS-weighted against BSDF
+ * sampling, added to L. The three numbers are drawn at every such vertex. */
+static void sample_light(const RenderJob *job, const Wavelengths *wl, const Hit *hit,
+                         const Bsdf *bsdf, Vec3 wo, const Spec *beta, Rng *rng,
+                         PathCounters *counters, Spec *L)
+{
+    const LightSet *lights = &job->lights;
+    float u_light = rng_uniform(rng);
+    float u1 = rng_uniform(rng);
+    float u2 = rng_uniform(rng);
+    LightSample ls;
+    if (!light_sample(lights, hit->p, u_light, u1, u2, &ls)) {
+        return;
+    }
+    Spec f;
+    float bsdf_pdf = mat_eval(bsdf, wo, ls.wi, &f);
+    if (!(bsdf_pdf > 0.0f) || spec_is_black(&f)) {
+        return;
+    }
+    Vec3 origin = geom_spawn(hit, ls.wi);
+    counters->rays++;
+    bool blocked = ls.infinite ? geom_occluded(job->geom, origin, ls.wi, INFINITY)
+                               : geom_occluded(job->geom, origin, v3_sub(ls.target, origin), 1.0f);
+    if (blocked) {
+        return;
+    }
+    Spec le;
+    if (ls.emitter >= 0) {
+        light_emission(lights, ls.emitter, &job->curves, wl, &le);
+    } else {
+        light_background(lights, &job->curves, wl, &le);
+    }
+    spec_mul(&le, &f);
+    spec_add_product(L, beta, &le, smp_power_heuristic(ls.pdf, bsdf_pdf) / ls.pdf);
+}
+
 /* Radiance arriving along st.dir for the lanes of `wl` (throughput `beta`, consumed), as XYZ
  * added to `xyz`. `known`, when not NULL, is the hit of the first ray (a split bundle resumes
  * at the vertex where it split). */
 static void trace_path(const RenderJob *job, const Wavelengths *wl, PathState st, Spec *beta,
-                       const Hit *known, Rng *rng, PtCounters *counters, double xyz[3])
+                       const Hit *known, Rng *rng, PathCounters *counters, double xyz[3])
 {
-    const Scene *scene = job->scene;
-    const LightSet *lights = &job->lights;
-    int max_depth = job->options->max_depth;
     Spec L;
-    Spec scratch;
-    Spec f;
+    Spec weight;
     spec_fill(&L, wl->count, 0.0f);
-
-    for (;; st.depth++) {
+    for (;;) {
         Hit hit;
-        bool found;
-        if (known) {
-            hit = *known;
-            found = true;
-            known = NULL;
-        } else {
-            counters->rays++;
-            found = geom_intersect(job->geom, st.origin, st.dir, INFINITY, &hit);
-        }
-        if (!found) {
-            if (lights->has_background) {
-                float w = st.prev_delta
-                              ? 1.0f
-                              : smp_power_heuristic(st.prev_pdf, light_background_pdf(lights));
-                light_background(lights, &job->curves, wl, &scratch);
-                spec_add_product(&L, beta, &scratch, w);
-            }
-            break;
-        }
-        if (hit.light >= 0) {
-            /* Lights emit and absorb; they do not reflect. */
-            if (light_is_front(st.dir, hit.ng)) {
-                float w = st.prev_delta
-                              ? 1.0f
-                              : smp_power_heuristic(st.prev_pdf,
-                                                    light_pdf(lights, hit.light, st.prev_p, hit.p));
-                light_emission(lights, hit.light, &job->curves, wl, &scratch);
-                spec_add_product(&L, beta, &scratch, w);
-            }
-            break;
-        }
-        if (st.depth >= max_depth) {
-            break;
-        }
-        const Material *material = &scene->materials[scene->objects[hit.object].material];
-        Vec3 wo = v3_neg(st.dir);
         Bsdf bsdf;
-        mat_bsdf_init(&bsdf, material, &job->curves, wl, hit.ng, wo);
-        if (bsdf.dispersive) {
+        PathEvent event = integ_follow(job, wl, &st, beta, known, TRANSPORT_RADIANCE, rng, &hit,
+                                       &bsdf, &L, counters);
+        known = NULL;
+        if (event == PATH_SPLIT) {
             flush(wl, &L, xyz);
             split_bundle(job, wl, &hit, &st, beta, rng, counters, xyz);
             return;
         }
-
-        /* Next-event estimation: one light sample, MIS-weighted against BSDF sampling. The
-         * three numbers are drawn for every vertex so the streams stay aligned. */
-        float u_light = rng_uniform(rng);
-        float u_l1 = rng_uniform(rng);
-        float u_l2 = rng_uniform(rng);
-        LightSample ls;
-        if (!mat_is_delta(&bsdf) && light_sample(lights, hit.p, u_light, u_l1, u_l2, &ls)) {
-            float bsdf_pdf = mat_eval(&bsdf, wo, ls.wi, &f);
-            if (bsdf_pdf > 0.0f && !spec_is_black(&f)) {
-                Vec3 shadow_origin = geom_spawn(&hit, ls.wi);
-                bool blocked;
-                counters->rays++;
-                if (ls.infinite) {
-                    blocked = geom_occluded(job->geom, shadow_origin, ls.wi, INFINITY);
-                } else {
-                    blocked = geom_occluded(job->geom, shadow_origin,
-                                            v3_sub(ls.target, shadow_origin), 1.0f);
-                }
-                if (!blocked) {
-                    if (ls.emitter >= 0) {
-                        light_emission(lights, ls.emitter, &job->curves, wl, &scratch);
-                    } else {
-                        light_background(lights, &job->curves, wl, &scratch);
-                    }
-                    float w = smp_power_heuristic(ls.pdf, bsdf_pdf);
-                    spec_mul(&scratch, &f);
-                    spec_add_product(&L, beta, &scratch, w / ls.pdf);
-                }
-            }
+        if (event == PATH_END) {
+            break;
         }
-
-        /* Continue the path by sampling the BSDF. */
+        Vec3 wo = v3_neg(st.dir);
+        sample_light(job, wl, &hit, &bsdf, wo, beta, rng, counters, &L);
         float u1 = rng_uniform(rng);
         float u2 = rng_uniform(rng);
         BsdfSample bs;
-        if (!mat_sample(&bsdf, wo, u1, u2, TRANSPORT_RADIANCE, &bs, &scratch)) {
-            break;
-        }
-        spec_mul(beta, &scratch);
-        st.eta_scale *= bs.eta_scale;
-        st.prev_delta = bs.is_delta;
-        st.prev_pdf = bs.pdf;
-        st.prev_p = hit.p;
-        st.origin = geom_spawn(&hit, bs.wi);
-        st.dir = bs.wi;
-
-        if (st.depth + 1 >= PT_RR_START_DEPTH) {
-            float q = minf(spec_max(beta) * st.eta_scale, 1.0f);
-            if (!(rng_uniform(rng) < q)) {
-                break;
-            }
-            spec_scale(beta, 1.0f / q);
-        }
-        if (spec_is_black(beta)) {
+        if (!mat_sample(&bsdf, wo, u1, u2, TRANSPORT_RADIANCE, &bs, &weight) ||
+            !integ_continue(&st, beta, &hit, &bs, &weight, rng)) {
             break;
         }
     }
@@ -219,7 +147,7 @@ static void pt_rows(void *ctx, int begin, int end, int worker)
 {
     const PtPass *pass = ctx;
     const RenderJob *job = pass->job;
-    PtCounters *counters = &pass->counters[worker];
+    PathCounters *counters = &pass->counters[worker];
     int width = job->camera.width;
     float u_wl[SPEC_MAX_LANES];
     Wavelengths wl;
@@ -233,8 +161,8 @@ static void pt_rows(void *ctx, int begin, int end, int worker)
             wl_sample(&job->sampler, u_wl, &wl);
             float px = (float)x + rng_uniform(&rng);
             float py = (float)y + rng_uniform(&rng);
-            PathState st = {job->camera.origin, cam_direction(&job->camera, px, py), 0, true,
-                            0.0f, job->camera.origin, 1.0f};
+            PathState st =
+                integ_path_start(job->camera.origin, cam_direction(&job->camera, px, py));
             spec_fill(&beta, wl.count, 1.0f);
             double xyz[3] = {0.0, 0.0, 0.0};
             trace_path(job, &wl, st, &beta, NULL, &rng, counters, xyz);
@@ -263,7 +191,7 @@ static void pt_pass(void *ctx, int pass_index)
 bool pt_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag)
 {
     int workers = par_thread_count(job->pool);
-    PtCounters *counters = calloc((size_t)workers, sizeof(PtCounters));
+    PathCounters *counters = calloc((size_t)workers, sizeof(PathCounters));
     if (!counters) {
         return diag_runtime(diag, NULL, "out of memory");
     }
