@@ -18,9 +18,9 @@ typedef struct IntegratorEntry {
     IntegratorFn render;
 } IntegratorEntry;
 
-/* ppm is parsed (it is part of scene format v1) but has no entry until its issue lands. */
 static const IntegratorEntry INTEGRATORS[] = {
     {INTEGRATOR_PT, pt_render},
+    {INTEGRATOR_PPM, ppm_render},
 };
 
 IntegratorFn integrator_find(IntegratorKind kind)
@@ -132,7 +132,8 @@ static double now_seconds(clockid_t clock)
 }
 
 bool integ_run_passes(const RenderJob *job, int pass_limit, PassFn fn, ResolveFn resolve,
-                      void *ctx, uint64_t samples_per_pass, RenderStats *stats, Diag *diag)
+                      void *ctx, uint64_t samples_per_pass, uint64_t photons_per_pass,
+                      RenderStats *stats, Diag *diag)
 {
     const RenderOptions *opt = job->options;
     Image estimate = {0, 0, NULL};
@@ -171,6 +172,7 @@ bool integ_run_passes(const RenderJob *job, int pass_limit, PassFn fn, ResolveFn
             p.elapsed_s = elapsed;
             p.time_limit_s = opt->time_s;
             p.samples_per_s = elapsed > 0.0 ? (double)samples_per_pass * pass / elapsed : 0.0;
+            p.photons_per_s = elapsed > 0.0 ? (double)photons_per_pass * pass / elapsed : 0.0;
             opt->progress(&p, opt->progress_user);
         }
         bool last = (pass_limit > 0 && pass >= pass_limit) ||

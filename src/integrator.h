@@ -95,6 +95,9 @@ IntegratorFn integrator_find(IntegratorKind kind);
 /* Path tracing with next-event estimation and MIS (Veach 1997, power heuristic). */
 bool pt_render(const RenderJob *job, struct Film *film, RenderStats *stats, struct Diag *diag);
 
+/* Progressive photon mapping (Hachisuka, Ogaki and Jensen 2008), ppm.c. */
+bool ppm_render(const RenderJob *job, struct Film *film, RenderStats *stats, struct Diag *diag);
+
 /* One rendering pass (every pixel gets one more sample, or one photon pass); `pass` counts
  * from 0 and seeds the pass's random streams. */
 typedef void (*PassFn)(void *ctx, int pass);
@@ -110,7 +113,7 @@ typedef void (*ResolveFn)(void *ctx, struct Image *image);
  * render time. Fills stats->passes, seconds, cpu_seconds and stopped. False (Diag runtime
  * error) only when the checkpoint image cannot be allocated. */
 bool integ_run_passes(const RenderJob *job, int pass_limit, PassFn fn, ResolveFn resolve,
-                      void *ctx, uint64_t samples_per_pass, RenderStats *stats,
-                      struct Diag *diag);
+                      void *ctx, uint64_t samples_per_pass, uint64_t photons_per_pass,
+                      RenderStats *stats, struct Diag *diag);
 
 #endif

@@ -53,15 +53,18 @@ bool light_set_init(LightSet *set, const Scene *scene, const Curve *curves, cons
         power[i] = (double)PI_F * (double)e->area * (double)e->scale * fmax(luminance, 0.0);
     }
     int entries = n;
+    Vec3 lo3, hi3;
+    double radius = 1.0;
+    set->scene_center = v3(0, 0, 0);
+    if (scene_bounds(scene, &lo3, &hi3)) {
+        radius = fmax(0.5 * (double)v3_length(v3_sub(hi3, lo3)), 1e-30);
+        set->scene_center = v3_scale(v3_add(lo3, hi3), 0.5f);
+    }
+    set->scene_radius = (float)radius;
     if (scene->background.emission.spectrum >= 0 && scene->background.scale > 0.0f) {
         set->has_background = true;
         set->background_spectrum = scene->background.emission.spectrum;
         set->background_scale = scene->background.scale;
-        Vec3 lo3, hi3;
-        double radius = 1.0;
-        if (scene_bounds(scene, &lo3, &hi3)) {
-            radius = 0.5 * (double)v3_length(v3_sub(hi3, lo3));
-        }
         double luminance = color_luminance(color, &curves[set->background_spectrum], lo, hi);
         power[n] = 4.0 * (double)PI_F * (double)PI_F * radius * radius *
                    (double)set->background_scale * fmax(luminance, 0.0);
@@ -150,6 +153,55 @@ bool light_sample(const LightSet *set, Vec3 p, float u_select, float u1, float u
     sample->target = v3_madd(q, e->normal, e->offset);
     sample->pdf = pmf * dist2 / (e->area * cos_light);
     return sample->pdf > 0.0f && isfinite(sample->pdf);
+}
+
+double light_set_power(const LightSet *set)
+{
+    return set->select.total;
+}
+
+bool light_sample_emission(const LightSet *set, float u_select, float u1, float u2, float u3,
+                           float u4, EmissionSample *sample)
+{
+    if (set->select.count == 0) {
+        return false;
+    }
+    float pmf;
+    int index = discrete_sample(&set->select, u_select, &pmf);
+    if (index == set->count) {
+        /* The background: a uniform direction of travel, entering through the disk of the
+         * scene's bounding sphere that faces it; pdf 1/(4 pi) x 1/(pi R^2). */
+        Vec3 dir = smp_uniform_sphere(u1, u2);
+        Frame frame = frame_from_normal(dir);
+        float r = set->scene_radius * sqrtf(u3);
+        float phi = 2.0f * PI_F * u4;
+        Vec3 disk = v3_add(v3_scale(frame.s, r * cosf(phi)), v3_scale(frame.t, r * sinf(phi)));
+        sample->emitter = -1;
+        sample->dir = dir;
+        sample->normal = dir;
+        sample->origin = v3_add(v3_madd(set->scene_center, dir, -set->scene_radius), disk);
+        sample->offset = 0.0f;
+        sample->power_scale = 4.0f * PI_F * PI_F * set->scene_radius * set->scene_radius / pmf;
+        return true;
+    }
+    const Emitter *e = &set->emitters[index];
+    Vec3 n;
+    if (e->is_sphere) {
+        n = smp_uniform_sphere(u1, u2);
+        sample->origin = v3_madd(e->center, n, e->radius);
+    } else {
+        n = e->normal;
+        sample->origin = v3_add(v3_add(e->corner, v3_scale(e->u, u1)), v3_scale(e->v, u2));
+    }
+    /* Lambertian emission: cosine-weighted about the normal; with the uniform area pdf 1/A the
+     * weight L cos / (pdf_A pdf_w) is L A pi. */
+    Frame frame = frame_from_normal(n);
+    sample->emitter = index;
+    sample->normal = n;
+    sample->dir = frame_to_world(&frame, smp_cosine_hemisphere(u3, u4));
+    sample->offset = e->offset;
+    sample->power_scale = PI_F * e->area / pmf;
+    return true;
 }
 
 float light_pdf(const LightSet *set, int emitter, Vec3 p, Vec3 q)

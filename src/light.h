@@ -40,6 +40,8 @@ typedef struct LightSet {
     int background_spectrum;
     float background_scale;
     DiscreteDist select;     /* count (+1 with a background) entries; empty: nothing emits */
+    Vec3 scene_center;       /* bounding sphere of the scene, for photons from the background */
+    float scene_radius;
 } LightSet;
 
 /* Build from the scene; `curves` are the render's prepared spectra evaluated per wavelength
@@ -66,6 +68,29 @@ typedef struct LightSample {
  * no light (back side of a quad, point inside a sphere light, nothing to sample). */
 bool light_sample(const LightSet *set, Vec3 p, float u_select, float u1, float u2,
                   LightSample *sample);
+
+/* A photon leaving a light (photon mapping): where it starts, where it goes, and the factor
+ * that makes its power: per lane, power = emission(lambda) * power_scale, with emission the
+ * light's radiance (light_emission / light_background). */
+typedef struct EmissionSample {
+    int emitter;             /* index, or -1 for the background */
+    Vec3 origin;             /* on the light (or outside the scene, for the background) */
+    Vec3 normal;             /* the light's surface normal at origin (dir for the background) */
+    Vec3 dir;                /* unit direction of travel */
+    float offset;            /* spawn distance off the light's surface */
+    float power_scale;       /* area lights: pi A / p_select; background: 4 pi^2 R^2 / p_select */
+} EmissionSample;
+
+/* Sample a photon: light by power (u_select), point (u1, u2), cosine-weighted direction about
+ * the light's normal (u3, u4) — Lambertian emitters — or, for the background, a uniform
+ * direction and a point on the disk of the scene's bounding sphere facing it. With selection by
+ * power the luminance carried by every photon is the same: the lights' total luminous power
+ * (light_set_power). False when nothing emits. */
+bool light_sample_emission(const LightSet *set, float u_select, float u1, float u2, float u3,
+                           float u4, EmissionSample *sample);
+
+/* The total power of all emitters, luminance-weighted (the weights of light selection). */
+double light_set_power(const LightSet *set);
 
 /* Pdf that light_sample from `p` picks emitter `emitter` at surface point `q` (on the front),
  * per unit solid angle. */

@@ -86,6 +86,16 @@ static const char *const HELP[] = {
     "  --resolution WxH         override the camera resolution\n"
     "  --threads N              worker threads (default: all cores); never changes the image\n"
     "\n"
+    "render: photon mapping (--integrator ppm)\n"
+    "  --integrator pt|ppm      path tracing (default) or progressive photon mapping\n"
+    "  --passes N               photon passes (default 100; 0 = no limit, needs --time)\n"
+    "  --photons N              photons per pass (default 200000)\n"
+    "  --alpha A                radius reduction in (0, 1) (default 0.7)\n"
+    "  --radius R               initial gather radius in scene units (default: 3 pixel\n"
+    "                           footprints at the scene's centre)\n"
+    "  --radius-schedule S      progressive (per pixel, Hachisuka 2008; default) or global\n"
+    "                           (one radius per pass, Knaus and Zwicker 2011)\n"
+    "\n"
     "render: error while rendering\n"
     "  --reference REF.exr      an image to measure the error against (same size)\n"
     "  --curve OUT.csv          write rows seconds,samples,rmse,rmse_<region>... as the render\n"
@@ -157,6 +167,18 @@ typedef struct CliOptions {
     const char *reference;
     const char *curve;
     double curve_every_s;
+    bool has_integrator;
+    IntegratorKind integrator;
+    bool has_passes;
+    int passes;
+    bool has_photons;
+    int64_t photons;
+    bool has_alpha;
+    float alpha;
+    bool has_radius;
+    float radius;
+    bool has_radius_schedule;
+    RadiusSchedule radius_schedule;
 } CliOptions;
 
 static int fail_option(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
@@ -200,7 +222,8 @@ static bool parse_double(const char *text, double *out)
 static const char *const OPTION_NAMES[] = {
     "--output", "--png", "--exposure", "--tonemap", "--spp", "--time", "--wavelengths",
     "--wavelength-sequence", "--range", "--max-depth", "--seed", "--resolution", "--threads",
-    "--reference", "--curve", "--curve-every", "--quiet", "--help", "--version",
+    "--reference", "--curve", "--curve-every", "--integrator", "--passes", "--photons",
+    "--alpha", "--radius", "--radius-schedule", "--quiet", "--help", "--version",
 };
 
 /* Parse `tristim render ...` arguments (argv[0] is "render"). Returns 0 or an exit status. */
@@ -292,6 +315,57 @@ static int parse_render_args(int argc, char **argv, CliOptions *o)
             }
             o->has_sequence = true;
             o->sequence = (WavelengthSequence)found;
+        } else if (strcmp(arg, "--integrator") == 0) {
+            int found = -1;
+            for (int k = 0; k < INTEGRATOR_KIND_COUNT; k++) {
+                if (strcmp(value, integrator_names[k]) == 0) {
+                    found = k;
+                }
+            }
+            if (found < 0) {
+                return fail_option("--integrator: expected pt or ppm, got '%s'", value);
+            }
+            o->has_integrator = true;
+            o->integrator = (IntegratorKind)found;
+        } else if (strcmp(arg, "--passes") == 0) {
+            if (!parse_long(value, 0, 1L << 30, &n)) {
+                return fail_option("--passes: expected a pass count >= 0, got '%s'", value);
+            }
+            o->has_passes = true;
+            o->passes = (int)n;
+        } else if (strcmp(arg, "--photons") == 0) {
+            if (!parse_long(value, 1, 1L << 28, &n)) {
+                return fail_option("--photons: expected photons per pass in [1, 2^28], got '%s'",
+                                   value);
+            }
+            o->has_photons = true;
+            o->photons = n;
+        } else if (strcmp(arg, "--alpha") == 0) {
+            if (!parse_double(value, &d) || !(d > 0.0 && d < 1.0)) {
+                return fail_option("--alpha: expected a number in (0, 1), got '%s'", value);
+            }
+            o->has_alpha = true;
+            o->alpha = (float)d;
+        } else if (strcmp(arg, "--radius") == 0) {
+            if (!parse_double(value, &d) || !(d > 0.0) || d > 3.4e38) {
+                return fail_option("--radius: expected a radius > 0 in scene units, got '%s'",
+                                   value);
+            }
+            o->has_radius = true;
+            o->radius = (float)d;
+        } else if (strcmp(arg, "--radius-schedule") == 0) {
+            int found = -1;
+            for (int k = 0; k < RADIUS_SCHEDULE_COUNT; k++) {
+                if (strcmp(value, radius_schedule_names[k]) == 0) {
+                    found = k;
+                }
+            }
+            if (found < 0) {
+                return fail_option("--radius-schedule: expected progressive or global, got '%s'",
+                                   value);
+            }
+            o->has_radius_schedule = true;
+            o->radius_schedule = (RadiusSchedule)found;
         } else if (strcmp(arg, "--reference") == 0) {
             o->reference = value;
         } else if (strcmp(arg, "--curve") == 0) {
@@ -422,17 +496,20 @@ static void on_progress(const RenderProgress *p, void *user)
     double by_time = p->time_limit_s > 0.0 ? p->elapsed_s / p->time_limit_s : 0.0;
     double done = fmin(1.0, fmax(by_passes, by_time));
     double eta = done > 0.0 ? p->elapsed_s * (1.0 - done) / done : -1.0;
-    char rate[32], eta_text[32], elapsed[32], passes[48];
-    format_rate(p->samples_per_s, rate, sizeof(rate));
+    char rate[48], eta_text[32], elapsed[32], passes[48];
+    bool photons = p->photons_per_s > 0.0;
+    format_rate(photons ? p->photons_per_s : p->samples_per_s, rate, sizeof(rate));
+    strncat(rate, photons ? "photons/s" : "samples/s", sizeof(rate) - strlen(rate) - 1);
     format_duration(eta, eta_text, sizeof(eta_text));
     format_duration(p->elapsed_s, elapsed, sizeof(elapsed));
+    const char *unit = photons ? "passes" : "spp";
     if (p->passes_total > 0) {
-        snprintf(passes, sizeof(passes), "%d/%d spp", p->passes_done, p->passes_total);
+        snprintf(passes, sizeof(passes), "%d/%d %s", p->passes_done, p->passes_total, unit);
     } else {
-        snprintf(passes, sizeof(passes), "%d spp", p->passes_done);
+        snprintf(passes, sizeof(passes), "%d %s", p->passes_done, unit);
     }
-    char line[160];
-    int len = snprintf(line, sizeof(line), "\r  %5.1f%%  %s  %ssamples/s  elapsed %s  ETA %s",
+    char line[192];
+    int len = snprintf(line, sizeof(line), "\r  %5.1f%%  %s  %s  elapsed %s  ETA %s",
                        100.0 * done, passes, rate, elapsed, eta_text);
     fputs(line, stderr);
     for (int i = len; i < state->last_length; i++) {
@@ -488,11 +565,33 @@ static void apply_overrides(const CliOptions *cli, const Scene *scene, RenderOpt
         opt->range_lo = cli->range[0];
         opt->range_hi = cli->range[1];
     }
+    if (cli->has_integrator) {
+        opt->integrator = cli->integrator;
+    }
     if (cli->has_time) {
         opt->time_s = cli->time_s;
+        /* A time limit alone: no default sample or pass count. */
         if (!cli->has_spp && !scene->render.has_spp) {
-            opt->spp = 0;  /* a time limit alone: no default sample count */
+            opt->spp = 0;
         }
+        if (!cli->has_passes && !scene->render.has_passes) {
+            opt->passes = 0;
+        }
+    }
+    if (cli->has_passes) {
+        opt->passes = cli->passes;
+    }
+    if (cli->has_photons) {
+        opt->photons = cli->photons;
+    }
+    if (cli->has_alpha) {
+        opt->alpha = cli->alpha;
+    }
+    if (cli->has_radius) {
+        opt->radius = cli->radius;
+    }
+    if (cli->has_radius_schedule) {
+        opt->radius_schedule = cli->radius_schedule;
     }
     if (cli->has_spp) {
         opt->spp = cli->spp;
@@ -712,6 +811,8 @@ static int run_render(const CliOptions *cli)
     wl_mode_format(&opt.wavelengths, mode, sizeof(mode));
     snprintf(range, sizeof(range), "%g:%g", (double)opt.range_lo, (double)opt.range_hi);
     snprintf(spp, sizeof(spp), "%d", stats.passes);
+    char photons_text[32];
+    snprintf(photons_text, sizeof(photons_text), "%lld", (long long)opt.photons);
     snprintf(seed, sizeof(seed), "%llu", (unsigned long long)opt.seed);
     snprintf(seconds, sizeof(seconds), "%.3f", stats.seconds);
     snprintf(depth, sizeof(depth), "%d", opt.max_depth);
@@ -722,7 +823,14 @@ static int run_render(const CliOptions *cli)
     image_meta_add(&meta, "tristim.wavelengths", mode);
     image_meta_add(&meta, "tristim.sequence", wl_sequence_names[opt.sequence]);
     image_meta_add(&meta, "tristim.range_nm", range);
-    image_meta_add(&meta, "tristim.spp", spp);
+    if (opt.integrator == INTEGRATOR_PPM) {
+        /* Passes weigh a merge like samples do (exactly so with the global radius schedule). */
+        image_meta_add(&meta, "tristim.passes", spp);
+        image_meta_add(&meta, "tristim.photons", photons_text);
+        image_meta_add(&meta, "tristim.radius", radius_schedule_names[opt.radius_schedule]);
+    } else {
+        image_meta_add(&meta, "tristim.spp", spp);
+    }
     image_meta_add(&meta, "tristim.seed", seed);
     image_meta_add(&meta, "tristim.max_depth", depth);
     image_meta_add(&meta, "tristim.seconds", seconds);
@@ -739,13 +847,31 @@ static int run_render(const CliOptions *cli)
                 sizeof(sample_rate));
     format_rate(stats.seconds > 0.0 ? (double)stats.rays / stats.seconds : 0.0, ray_rate,
                 sizeof(ray_rate));
-    fprintf(stderr,
-            "tristim: %s: %dx%d, %s, %s, %d spp%s in %.2f s (%ssamples/s, %srays/s, %d lanes, "
-            "%d threads) -> %s%s%s\n",
-            cli->scene_path, opt.width, opt.height, integrator_names[opt.integrator], mode,
-            stats.passes, stats.stopped ? " (interrupted)" : "", stats.seconds, sample_rate,
-            ray_rate, stats.lanes, stats.threads, output, cli->png ? ", " : "",
-            cli->png ? cli->png : "");
+    if (opt.integrator == INTEGRATOR_PPM) {
+        char photon_rate[32];
+        format_rate(stats.seconds > 0.0 ? (double)stats.photons / stats.seconds : 0.0,
+                    photon_rate, sizeof(photon_rate));
+        fprintf(stderr,
+                "tristim: %s: %dx%d, ppm (%s radius, r0 %.3g), %s, %d passes of %lld photons%s "
+                "in %.2f s (%sphotons/s, lookup %.0f%% of the time, %zu B per hit point, %zu B "
+                "per photon, peak %.1f MB, %d lanes, %d threads) -> %s%s%s\n",
+                cli->scene_path, opt.width, opt.height,
+                radius_schedule_names[opt.radius_schedule], stats.initial_radius, mode,
+                stats.passes, (long long)opt.photons, stats.stopped ? " (interrupted)" : "",
+                stats.seconds, photon_rate,
+                stats.seconds > 0.0 ? 100.0 * stats.lookup_seconds / stats.seconds : 0.0,
+                stats.bytes_per_hit_point, stats.bytes_per_photon,
+                (double)stats.peak_bytes / 1048576.0, stats.lanes, stats.threads, output,
+                cli->png ? ", " : "", cli->png ? cli->png : "");
+    } else {
+        fprintf(stderr,
+                "tristim: %s: %dx%d, %s, %s, %d spp%s in %.2f s (%ssamples/s, %srays/s, "
+                "%d lanes, %d threads) -> %s%s%s\n",
+                cli->scene_path, opt.width, opt.height, integrator_names[opt.integrator], mode,
+                stats.passes, stats.stopped ? " (interrupted)" : "", stats.seconds, sample_rate,
+                ray_rate, stats.lanes, stats.threads, output, cli->png ? ", " : "",
+                cli->png ? cli->png : "");
+    }
     if (stats.nonfinite > 0) {
         fprintf(stderr, "tristim: warning: %llu samples with NaN or Inf values were dropped\n",
                 (unsigned long long)stats.nonfinite);
@@ -1004,11 +1130,12 @@ static int run_merge(int argc, char **argv)
             status = report(&diag);
             goto done;
         }
-        if (!exr_read_string_attribute(path, "tristim.spp", spp, sizeof(spp)) ||
-            !parse_double(spp, &w) || !(w > 0.0)) {
+        bool counted = exr_read_string_attribute(path, "tristim.spp", spp, sizeof(spp)) ||
+                       exr_read_string_attribute(path, "tristim.passes", spp, sizeof(spp));
+        if (!counted || !parse_double(spp, &w) || !(w > 0.0)) {
             SrcLoc at = srcloc_file(path);
-            diag_input(&diag, &at, "no valid 'tristim.spp' attribute: only renders of tristim "
-                       "carry the sample count that weights a merge");
+            diag_input(&diag, &at, "no valid 'tristim.spp' or 'tristim.passes' attribute: only "
+                       "renders of tristim carry the sample count that weights a merge");
             status = report(&diag);
             goto done;
         }

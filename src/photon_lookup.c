@@ -14,7 +14,7 @@
 struct PointIndex {
     flann_index_t flann;
     struct FLANNParameters params;
-    float *points;      /* our copy, for the exact distance test */
+    const float *points;   /* borrowed, for the exact distance test */
     int count;
 };
 
@@ -44,17 +44,12 @@ PointIndex *plook_build(const float *points, int count, Diag *diag)
     if (count == 0) {
         return index;
     }
-    index->points = malloc(sizeof(float) * 3 * (size_t)count);
-    if (!index->points) {
-        free(index);
-        diag_runtime(diag, NULL, "out of memory (%d points)", count);
-        return NULL;
-    }
-    memcpy(index->points, points, sizeof(float) * 3 * (size_t)count);
+    index->points = points;
     float speedup = 0.0f;
-    index->flann = flann_build_index_float(index->points, count, 3, &speedup, &index->params);
+    /* FLANN's C API takes a non-const pointer but only reads the points (it copies them). */
+    index->flann = flann_build_index_float((float *)(uintptr_t)points, count, 3, &speedup,
+                                           &index->params);
     if (!index->flann) {
-        free(index->points);
         free(index);
         diag_runtime(diag, NULL, "FLANN could not build a kd-tree over %d points", count);
         return NULL;
@@ -71,7 +66,6 @@ void plook_destroy(PointIndex *index)
         struct FLANNParameters p = index->params;
         flann_free_index_float(index->flann, &p);
     }
-    free(index->points);
     free(index);
 }
 
@@ -147,6 +141,6 @@ void plook_scratch_free(PlookScratch *scratch)
 
 size_t plook_bytes(const PointIndex *index)
 {
-    /* Our copy plus FLANN's (reordered) copy and its tree nodes (~1 node per 10 points). */
-    return (size_t)index->count * (2 * 3 * sizeof(float) + sizeof(int) + 8);
+    /* FLANN's (reordered) point copy, its index permutation and tree nodes (~1 per 10 points). */
+    return (size_t)index->count * (3 * sizeof(float) + sizeof(int) + 8);
 }

@@ -8,9 +8,11 @@
  * kept. Indices come back sorted ascending, so anything summed over them has the same rounding
  * whatever FLANN's internal order.
  *
- * Threads: build and destroy must not overlap with searches; after plook_build any number of
- * threads may search concurrently, each with its own PlookScratch (FLANN is called with
- * cores = 1 and no logging, REFERENCE.md §C). The index keeps its own copy of the points.
+ * Threads: building an index must not overlap with searching it; after plook_build any number
+ * of threads may search concurrently, each with its own PlookScratch, and separate indices may
+ * be built concurrently (FLANN is called with cores = 1 and no logging, REFERENCE.md §C). The
+ * index borrows the caller's points for the exact test (they must stay unchanged while it
+ * lives); FLANN keeps its own reordered copy for the tree.
  */
 #ifndef SRC_PHOTON_LOOKUP_H
 #define SRC_PHOTON_LOOKUP_H
@@ -28,8 +30,8 @@ typedef struct PlookScratch {
     int capacity;
 } PlookScratch;
 
-/* Build over `count` points (3 floats each). NULL (Diag runtime error) on failure; a count of 0
- * gives an empty index whose searches find nothing. */
+/* Build over `count` points (3 floats each, borrowed). NULL (Diag runtime error) on failure; a
+ * count of 0 gives an empty index whose searches find nothing. */
 PointIndex *plook_build(const float *points, int count, struct Diag *diag);
 void plook_destroy(PointIndex *index);
 
@@ -40,7 +42,7 @@ int plook_within(const PointIndex *index, const float query[3], float radius,
 
 void plook_scratch_free(PlookScratch *scratch);
 
-/* Bytes the index holds (tree and point copy, an estimate), for statistics. */
+/* Bytes the index holds (FLANN's point copy and tree, an estimate), for statistics. */
 size_t plook_bytes(const PointIndex *index);
 
 #endif

@@ -197,7 +197,7 @@ bool pt_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag)
     }
     PtPass pass = {job, film, counters, 0};
     uint64_t per_pass = (uint64_t)job->camera.width * (uint64_t)job->camera.height;
-    bool ok = integ_run_passes(job, job->options->spp, pt_pass, pt_resolve, &pass, per_pass,
+    bool ok = integ_run_passes(job, job->options->spp, pt_pass, pt_resolve, &pass, per_pass, 0,
                                stats, diag);
     for (int i = 0; i < workers; i++) {
         stats->rays += counters[i].rays;

@@ -16,6 +16,14 @@
 #include "parallel.h"
 #include "scene.h"
 
+/* Photons per pass: each pass keeps its photons in memory. */
+#define RENDER_MAX_PHOTONS ((int64_t)1 << 28)
+
+const char *const radius_schedule_names[RADIUS_SCHEDULE_COUNT] = {
+    [RADIUS_PROGRESSIVE] = "progressive",
+    [RADIUS_GLOBAL] = "global",
+};
+
 /* Resolution limits shared with the scene loader's checks. */
 #define RENDER_MAX_SIDE 32768
 #define RENDER_MAX_PIXELS ((int64_t)1 << 27)
@@ -113,6 +121,12 @@ bool render_options_init(RenderOptions *options, const Scene *scene, Diag *diag)
     options->seed = rs->has_seed ? rs->seed : RENDER_DEFAULT_SEED;
     options->width = scene->camera.width;
     options->height = scene->camera.height;
+    options->passes = rs->has_passes ? rs->passes : (rs->has_time ? 0 : RENDER_DEFAULT_PASSES);
+    options->photons = rs->has_photons ? rs->photons : RENDER_DEFAULT_PHOTONS;
+    options->alpha = rs->has_alpha ? rs->alpha : RENDER_DEFAULT_ALPHA;
+    options->radius = rs->has_radius ? rs->radius : 0.0f;
+    options->radius_schedule =
+        rs->has_radius_schedule ? rs->radius_schedule : RADIUS_PROGRESSIVE;
     return true;
 }
 
@@ -133,8 +147,23 @@ bool render_validate(const RenderContext *ctx, const Scene *scene, const RenderO
                           "pixels)", options->width, options->height, RENDER_MAX_SIDE,
                           (long long)RENDER_MAX_PIXELS);
     }
-    if (options->spp < 0 || (options->spp == 0 && !(options->time_s > 0.0))) {
-        return diag_input(diag, NULL, "a render needs a positive sample count or time limit");
+    int limit = options->integrator == INTEGRATOR_PPM ? options->passes : options->spp;
+    if (limit < 0 || (limit == 0 && !(options->time_s > 0.0))) {
+        return diag_input(diag, NULL, "a render needs a positive %s or time limit",
+                          options->integrator == INTEGRATOR_PPM ? "pass count" : "sample count");
+    }
+    if (options->integrator == INTEGRATOR_PPM) {
+        if (options->photons < 1 || options->photons > RENDER_MAX_PHOTONS) {
+            return diag_input(diag, NULL, "photons per pass must lie in [1, %lld], got %lld",
+                              (long long)RENDER_MAX_PHOTONS, (long long)options->photons);
+        }
+        if (!(options->alpha > 0.0f && options->alpha < 1.0f)) {
+            return diag_input(diag, NULL, "alpha must lie in (0, 1), got %g",
+                              (double)options->alpha);
+        }
+        if (!(options->radius >= 0.0f) || !isfinite(options->radius)) {
+            return diag_input(diag, NULL, "the gather radius must be a finite number > 0");
+        }
     }
     if (!(options->time_s >= 0.0) || !isfinite(options->time_s)) {
         return diag_input(diag, NULL, "time limit must be a finite number of seconds >= 0");

@@ -33,7 +33,7 @@ typedef struct RenderContext RenderContext;
 
 typedef enum IntegratorKind {
     INTEGRATOR_PT,     /* path tracing with NEE + MIS */
-    INTEGRATOR_PPM,    /* progressive photon mapping (not yet available) */
+    INTEGRATOR_PPM,    /* progressive photon mapping (Hachisuka, Ogaki and Jensen 2008) */
     INTEGRATOR_KIND_COUNT
 } IntegratorKind;
 
@@ -47,14 +47,28 @@ extern const char *const integrator_names[INTEGRATOR_KIND_COUNT];
 #define RENDER_DEFAULT_RANGE_HI 780.0f
 #define RENDER_DEFAULT_WAVELENGTHS "tristimulus:1"
 #define RENDER_DEFAULT_SEQUENCE WL_SEQ_QMC
+#define RENDER_DEFAULT_PASSES 100
+#define RENDER_DEFAULT_PHOTONS 200000
+#define RENDER_DEFAULT_ALPHA 0.7f
+
+/* How the photon-mapping gather radius shrinks. */
+typedef enum RadiusSchedule {
+    RADIUS_PROGRESSIVE,  /* per pixel: R <- R sqrt((N + alpha M) / (N + M)) (Hachisuka 2008) */
+    RADIUS_GLOBAL,       /* one radius per pass, r_i = r_1 i^((alpha - 1) / 2), every pass an
+                            independent estimate (Knaus and Zwicker 2011): mergeable passes */
+    RADIUS_SCHEDULE_COUNT
+} RadiusSchedule;
+
+extern const char *const radius_schedule_names[RADIUS_SCHEDULE_COUNT];
 
 /* Snapshot passed to the progress callback after every pass. */
 typedef struct RenderProgress {
-    int passes_done;            /* samples per pixel so far (pt) */
+    int passes_done;            /* samples per pixel (pt) or passes (ppm) so far */
     int passes_total;           /* 0 when only a time limit bounds the render */
     double elapsed_s;
     double time_limit_s;        /* 0 when none */
-    double samples_per_s;       /* camera samples (paths) per second so far */
+    double samples_per_s;       /* camera samples (eye paths) per second so far */
+    double photons_per_s;       /* photons emitted per second (ppm; 0 for pt) */
 } RenderProgress;
 
 typedef void (*RenderProgressFn)(const RenderProgress *progress, void *user);
@@ -79,6 +93,12 @@ typedef struct RenderOptions {
     double time_s;              /* seconds; 0 = no time limit */
     int max_depth;              /* surface interactions per path, >= 1 */
     uint64_t seed;
+    /* ppm */
+    int passes;                 /* passes; 0 = no pass limit (needs time_s) */
+    int64_t photons;            /* photons emitted per pass, >= 1 */
+    float alpha;                /* radius reduction, (0, 1) */
+    float radius;               /* initial gather radius in scene units; 0 = derived */
+    RadiusSchedule radius_schedule;
     int width, height;          /* output resolution */
     RenderProgressFn progress;  /* may be NULL */
     void *progress_user;
@@ -93,11 +113,20 @@ typedef struct RenderOptions {
 typedef struct RenderStats {
     double seconds;             /* wall time of the rendering passes */
     double cpu_seconds;         /* process CPU time over the same span */
-    int passes;                 /* samples per pixel completed */
+    int passes;                 /* samples per pixel (pt) or passes (ppm) completed */
     uint64_t paths;             /* camera samples traced */
     uint64_t rays;              /* closest-hit plus shadow rays */
     uint64_t nonfinite;         /* samples dropped because a value was NaN or Inf */
-    uint64_t splits;            /* lane bundles split at dispersive refractions */
+    uint64_t splits;            /* lane bundles split at dispersive interfaces */
+    /* ppm */
+    uint64_t photons;           /* emitted */
+    uint64_t photons_stored;    /* records kept at diffuse surfaces */
+    double lookup_seconds;      /* building and searching the photon kd-trees */
+    double initial_radius;      /* the r0 used */
+    double final_min_radius;    /* smallest pixel radius at the end (the last pass's, global) */
+    size_t bytes_per_hit_point;
+    size_t bytes_per_photon;
+    size_t peak_bytes;          /* largest pass working set: hit points, photons, kd-tree */
     int threads;
     int lanes;                  /* lanes per bundle */
     bool stopped;               /* ended by the stop flag */

@@ -140,6 +140,7 @@ typedef struct RenderSettings {
     bool has_photons;      int64_t photons;
     bool has_alpha;        float alpha;
     bool has_radius;       float radius;
+    bool has_radius_schedule;  int radius_schedule;   /* a RadiusSchedule (render.h) */
 } RenderSettings;
 
 /* ---- the scene ------------------------------------------------------------------------------ */

@@ -1624,7 +1624,7 @@ static bool parse_render(Loader *ld, const yaml_node_t *node)
 {
     static const char *const keys[] = {"integrator", "wavelengths", "wavelength_sequence",
                                        "range", "spp", "passes", "time", "max_depth", "seed",
-                                       "photons", "alpha", "radius"};
+                                       "photons", "alpha", "radius", "radius_schedule"};
     static const char *const integrators[] = {"pt", "ppm"};
     const char *path = "render";
     if (!check_map(ld, node, path, keys, (int)ARRAY_LEN(keys))) {
@@ -1697,6 +1697,10 @@ static bool parse_render(Loader *ld, const yaml_node_t *node)
             ok = r->has_photons = get_integer(ld, value, sub, 1, INT64_MAX, &r->photons);
         } else if (strcmp(key, "alpha") == 0) {
             ok = r->has_alpha = get_float(ld, value, sub, RULE_OPEN_UNIT, &r->alpha);
+        } else if (strcmp(key, "radius_schedule") == 0) {
+            static const char *const schedules[] = {"progressive", "global"};
+            ok = r->has_radius_schedule =
+                get_choice(ld, value, sub, "radius schedule", schedules, 2, &r->radius_schedule);
         } else {
             ASSERT(strcmp(key, "radius") == 0);
             ok = r->has_radius = get_float(ld, value, sub, RULE_POSITIVE, &r->radius);

@@ -9,7 +9,12 @@
  *      as much as RGB", measured).
  *   3. The wavelength part of the error alone, per mode, on measured spectra (the worked
  *      simulation behind the README's mode guidance): RMSE of one sample per pixel relative to
- *      tristimulus:1, and the gain of the qmc sequence at 256 samples. */
+ *      tristimulus:1, and the gain of the qmc sequence at 256 samples.
+ *   4. Photon mapping: photons per second, the share of pass time spent in the FLANN lookup,
+ *      bytes per hit point and per photon and the peak working set, on cornell and on the
+ *      caustic scene; and the two ways to pair photons with hit points — a kd-tree over the
+ *      photons queried once per hit point (what ppm does) against a kd-tree over the hit points
+ *      queried once per photon — timed on the same data. */
 
 #include <math.h>
 #include <stdio.h>
@@ -24,7 +29,12 @@
 #include "image.h"
 #include "render.h"
 #include "scene.h"
+#include "light.h"
+#include "photon_lookup.h"
+#include "rng.h"
+#include "sampling.h"
 #include "table.h"
+#include <time.h>
 
 static int fail(const Diag *diag)
 {
@@ -244,6 +254,187 @@ static int bench_estimators(const Color *color, const char *data_dir, Diag *diag
     return 0;
 }
 
+static double wall_seconds(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static int bench_ppm_render(RenderContext *ctx, const char *path, const char *data_dir,
+                            Diag *diag)
+{
+    Scene *scene = scene_load(path, data_dir, diag);
+    if (!scene) {
+        return fail(diag);
+    }
+    RenderOptions opt;
+    if (!render_options_init(&opt, scene, diag)) {
+        scene_destroy(scene);
+        return fail(diag);
+    }
+    opt.integrator = INTEGRATOR_PPM;
+    opt.passes = 8;
+    opt.photons = 200000;
+    opt.time_s = 0.0;
+    opt.width = 320;
+    opt.height = 240;
+    Image image;
+    RenderStats st;
+    bool ok = render_image(ctx, scene, &opt, &image, &st, diag);
+    image_free(&image);
+    scene_destroy(scene);
+    if (!ok) {
+        return fail(diag);
+    }
+    printf("%-28s %8.0f %7.0f%% %10zu %10zu %9.1f %11.2f\n", path,
+           (double)st.photons / st.seconds, 100.0 * st.lookup_seconds / st.seconds,
+           st.bytes_per_hit_point, st.bytes_per_photon, (double)st.peak_bytes / 1048576.0,
+           (double)st.photons_stored / (double)st.photons);
+    return 0;
+}
+
+/* One pass's worth of positions from the cornell scene: the first hits of the camera rays
+ * (hit points) and the diffuse bounces of photon random walks (photons). */
+static void pair_data(const Scene *scene, const Geometry *geom, const LightSet *lights,
+                      float **hits, int *hit_count, float **photons, int *photon_count)
+{
+    int w = 320, h = 240;
+    Vec3 origin = scene->camera.location;
+    Vec3 fwd = v3_normalize(v3_sub(scene->camera.look_at, origin));
+    Vec3 right = v3_normalize(v3_cross(fwd, scene->camera.sky));
+    Vec3 up = v3_cross(right, fwd);
+    float t = tanf(0.5f * scene->camera.angle_deg * PI_F / 180.0f);
+    *hits = malloc(sizeof(float) * 3 * (size_t)(w * h));
+    *hit_count = 0;
+    for (int y = 0; y < h; y++) {
+        for (int x = 0; x < w; x++) {
+            float sx = (2.0f * ((float)x + 0.5f) / (float)w - 1.0f) * t;
+            float sy = (1.0f - 2.0f * ((float)y + 0.5f) / (float)h) * t * (float)h / (float)w;
+            Vec3 d = v3_normalize(v3_add(fwd, v3_add(v3_scale(right, sx), v3_scale(up, sy))));
+            Hit hit;
+            if (geom_intersect(geom, origin, d, INFINITY, &hit) && hit.object >= 0) {
+                float *p = *hits + 3 * (size_t)(*hit_count)++;
+                p[0] = hit.p.x;
+                p[1] = hit.p.y;
+                p[2] = hit.p.z;
+            }
+        }
+    }
+    const int emitted = 200000;
+    int capacity = emitted * 8;
+    *photons = malloc(sizeof(float) * 3 * (size_t)capacity);
+    *photon_count = 0;
+    Rng rng = rng_seed(5, 0, 0, 0);
+    for (int i = 0; i < emitted; i++) {
+        EmissionSample es;
+        if (!light_sample_emission(lights, rng_uniform(&rng), rng_uniform(&rng),
+                                   rng_uniform(&rng), rng_uniform(&rng), rng_uniform(&rng),
+                                   &es)) {
+            continue;
+        }
+        Vec3 o = v3_madd(es.origin, es.normal, es.offset);
+        Vec3 d = es.dir;
+        /* Diffuse bounces with survival 0.8, as walls of albedo ~0.8 give. */
+        for (int bounce = 0; bounce < 8 && *photon_count < capacity; bounce++) {
+            Hit hit;
+            if (!geom_intersect(geom, o, d, INFINITY, &hit) || hit.object < 0) {
+                break;
+            }
+            float *p = *photons + 3 * (size_t)(*photon_count)++;
+            p[0] = hit.p.x;
+            p[1] = hit.p.y;
+            p[2] = hit.p.z;
+            if (rng_uniform(&rng) > 0.8f) {
+                break;
+            }
+            Vec3 n = v3_dot(hit.ng, d) < 0.0f ? hit.ng : v3_neg(hit.ng);
+            Frame frame = frame_from_normal(n);
+            d = frame_to_world(&frame, smp_cosine_hemisphere(rng_uniform(&rng),
+                                                             rng_uniform(&rng)));
+            o = geom_spawn(&hit, d);
+        }
+    }
+}
+
+/* Build over `a`, query every point of `b`: seconds to build, to query, and pairs found. */
+static void time_pairs(const float *a, int na, const float *b, int nb, float radius,
+                       double *build, double *query, long *pairs, Diag *diag)
+{
+    double t0 = wall_seconds();
+    PointIndex *index = plook_build(a, na, diag);
+    double t1 = wall_seconds();
+    PlookScratch scratch = {NULL, NULL, 0};
+    long found = 0;
+    for (int i = 0; index && i < nb; i++) {
+        found += plook_within(index, b + 3 * (size_t)i, radius, &scratch);
+    }
+    *query = wall_seconds() - t1;
+    *build = t1 - t0;
+    *pairs = found;
+    plook_scratch_free(&scratch);
+    plook_destroy(index);
+}
+
+static int bench_ppm(RenderContext *ctx, const Scene *cornell, const char *data_dir, Diag *diag)
+{
+    printf("\n== 4. photon mapping (320x240, 8 passes of 200000 photons, tristimulus:1)\n");
+    printf("%-28s %8s %8s %10s %10s %9s %11s\n", "scene", "photons/s", "lookup", "B/hit pt",
+           "B/photon", "peak MB", "stored/emit");
+    int status = bench_ppm_render(ctx, "scenes/cornell.yaml", data_dir, diag);
+    if (status == 0) {
+        status = bench_ppm_render(ctx, "scenes/dispersion.yaml", data_dir, diag);
+    }
+    if (status != 0) {
+        return status;
+    }
+    /* The two pairings, single-threaded, on one pass of cornell data. */
+    GeomDevice *device = geom_device_create(1, diag);
+    Geometry *geom = device ? geom_create(device, cornell, diag) : NULL;
+    Curve *curves = calloc((size_t)cornell->spectrum_count + 1, sizeof(Curve));
+    LightSet lights;
+    bool have_lights = false;
+    if (geom && curves) {
+        for (int i = 0; i < cornell->spectrum_count; i++) {
+            curves[i] = cornell->spectra[i].curve;
+        }
+        have_lights = light_set_init(&lights, cornell, curves, render_context_color(ctx), 380.0f,
+                                     780.0f, diag);
+    }
+    if (!have_lights) {
+        free(curves);
+        geom_destroy(geom);
+        geom_device_destroy(device);
+        return fail(diag);
+    }
+    float *hits = NULL;
+    float *photons = NULL;
+    int nh = 0;
+    int np = 0;
+    pair_data(cornell, geom, &lights, &hits, &nh, &photons, &np);
+    printf("pairing photons with hit points, one pass of cornell: %d hit points, %d photons, "
+           "1 thread\n", nh, np);
+    printf("%10s %36s %36s\n", "radius", "tree over photons: build / query", 
+           "tree over hit points: build / query");
+    const float radii[3] = {0.04f, 0.015f, 0.005f};
+    for (int r = 0; r < 3; r++) {
+        double b1, q1, b2, q2;
+        long p1, p2;
+        time_pairs(photons, np, hits, nh, radii[r], &b1, &q1, &p1, diag);
+        time_pairs(hits, nh, photons, np, radii[r], &b2, &q2, &p2, diag);
+        printf("%10.3f %14.3f s / %7.3f s = %6.3f s %14.3f s / %7.3f s = %6.3f s  (%ld pairs%s)\n",
+               (double)radii[r], b1, q1, b1 + q1, b2, q2, b2 + q2, p1,
+               p1 == p2 ? ", same both ways" : ", MISMATCH");
+    }
+    free(hits);
+    free(photons);
+    light_set_free(&lights);
+    free(curves);
+    geom_destroy(geom);
+    geom_device_destroy(device);
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     const char *scene_path = argc > 1 ? argv[1] : "scenes/cornell.yaml";
@@ -267,6 +458,9 @@ int main(int argc, char **argv)
     }
     if (status == 0) {
         status = bench_estimators(render_context_color(ctx), data_dir, &diag);
+    }
+    if (status == 0) {
+        status = bench_ppm(ctx, scene, data_dir, &diag);
     }
     render_context_destroy(ctx);
     scene_destroy(scene);

@@ -164,3 +164,53 @@ Test(light, background_and_selection_by_power)
     cr_assert_float_eq(mean, 3.141592653589793, 4.0 * se, "%.5f (se %.2g)", mean, se);
     free_fixture(&f);
 }
+
+Test(light, photons_carry_the_lights_power)
+{
+    /* Two quads and a sphere light, E emission (luminance = scale): selection by power makes
+     * every photon carry the total luminous power, so a pass's photons sum to exactly
+     * the lights' power pi A L (Lambertian emitters), whatever photons are drawn. */
+    Light l[3];
+    memset(l, 0, sizeof(l));
+    l[0].shape.kind = SHAPE_QUAD;
+    l[0].shape.corner = v3(0, 2, 0);
+    l[0].shape.u = v3(1, 0, 0);
+    l[0].shape.v = v3(0, 0, 2);
+    l[0].scale = 3.0f;
+    l[1].shape.kind = SHAPE_QUAD;
+    l[1].shape.corner = v3(5, 2, 0);
+    l[1].shape.u = v3(0.5f, 0, 0);
+    l[1].shape.v = v3(0, 0, 0.5f);
+    l[1].scale = 10.0f;
+    l[2].shape.kind = SHAPE_SPHERE;
+    l[2].shape.center = v3(0, 5, 0);
+    l[2].shape.radius = 0.2f;
+    l[2].scale = 7.0f;
+    Fixture f;
+    make_fixture(&f, l, 3, false);
+    double power = 3.14159265358979 * (3.0 * 2.0 + 10.0 * 0.25 +
+                                       7.0 * 4.0 * 3.14159265358979 * 0.04);
+    cr_assert_float_eq(light_set_power(&f.set), power, 1e-6 * power);
+    Rng rng = rng_seed(21, 0, 0, 0);
+    const int n = 10000;
+    double total = 0.0;
+    int per_light[3] = {0, 0, 0};
+    for (int i = 0; i < n; i++) {
+        EmissionSample es;
+        cr_assert(light_sample_emission(&f.set, rng_uniform(&rng), rng_uniform(&rng),
+                                        rng_uniform(&rng), rng_uniform(&rng), rng_uniform(&rng),
+                                        &es));
+        /* Radiance (E, luminance = scale) times the power factor. */
+        double y = (double)f.scene->lights[es.emitter].scale * (double)es.power_scale;
+        cr_assert_float_eq(y, power, 1e-5 * power, "photon %d from light %d", i, es.emitter);
+        total += y / n;
+        per_light[es.emitter]++;
+        /* Directions leave the emitting side. */
+        cr_assert_gt(v3_dot(es.dir, es.normal), 0.0f);
+    }
+    cr_assert_float_eq(total, power, 1e-5 * power);
+    /* Each light is chosen in proportion to its power. */
+    double share0 = 3.14159265358979 * 6.0 / power;
+    cr_assert_lt(fabs(per_light[0] - n * share0), 5.0 * sqrt(n * share0 * (1 - share0)));
+    free_fixture(&f);
+}

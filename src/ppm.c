@@ -1,0 +1,778 @@
+/* Progressive photon mapping (Hachisuka, Ogaki and Jensen 2008) in its stochastic per-pass form
+ * (Hachisuka and Jensen 2009), with the global radius schedule of Knaus and Zwicker 2011 as an
+ * option. Every pass:
+ *   1. draws the pass's wavelength bundle (the paper re-samples wavelengths every pass): eye
+ *      paths and photons of a pass share it, so a photon's lanes meet a hit point's lanes;
+ *   2. traces one eye path per pixel (jittered) through specular chains (integ_follow, shared
+ *      with pt) to its first non-specular hit, the pixel's hit point, adding emission seen
+ *      directly or through specular surfaces; at a dispersive interface the eye path keeps one
+ *      lane (chosen by contribution, weight 1/p), so a pixel has one hit point per pass;
+ *   3. traces `photons` photons from the lights (chosen by power) with Russian roulette,
+ *      storing one record at every non-specular hit; at a dispersive interface a photon splits
+ *      by spectrum.h's policy (every lane up to 16 lanes, else one chosen lane);
+ *   4. builds a kd-tree over the pass's photons (photon_lookup.h, FLANN) and, in parallel over
+ *      pixels (one writer each), gathers the photons within the pixel's radius:
+ *          progressive:  N <- N + alpha M,  R <- R sqrt((N + alpha M) / (N + M)),
+ *                        tau <- (tau + Phi) (N + alpha M) / (N + M)
+ *          global:       one radius r_i = r_1 i^((alpha - 1)/2) for pass i; each pass adds its
+ *                        own estimate Phi / (pi r_i^2 photons)
+ *      with Phi = sum over the photons of f * power, turned into XYZ with the pass's lane
+ *      weights (so accumulators never mix wavelengths of different passes).
+ * Pixel value: direct / P + tau / (pi R^2 N_emitted) (progressive) or the mean of the pass
+ * estimates (global). Accumulators are double, photon counts 64-bit. Photons are traced in
+ * fixed chunks whose records are concatenated in chunk order, and gathered photons are summed
+ * in index order, so the image is bit-identical for any thread count. */
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "diag.h"
+#include "film.h"
+#include "image.h"
+#include "integrator.h"
+#include "parallel.h"
+#include "photon_lookup.h"
+#include "rng.h"
+#include "scene.h"
+
+#define PPM_PHOTON_CHUNK 4096
+#define PPM_ROWS_PER_CHUNK 1
+
+/* Streams of random numbers (the third seed index keeps them apart). */
+enum { STREAM_WAVELENGTHS = 0, STREAM_EYE = 1, STREAM_PHOTON = 2 };
+
+typedef struct PixelStat {
+    double n;            /* accumulated photon count N (progressive) */
+    double radius;       /* R (progressive) */
+    double tau[3];       /* flux, XYZ (progressive: tau; global: sum of pass estimates) */
+    double direct[3];    /* emission seen directly or through specular chains, summed */
+} PixelStat;
+
+/* A pixel's visible point of the current pass. Its per-lane response (throughput times the
+ * Lambertian f, including any split weight) is hp_response[pixel * lanes + i]. */
+typedef struct HitPoint {
+    bool valid;
+    int lane;            /* -1: every lane of the pass bundle; otherwise the one lane kept */
+    Vec3 p;
+    Vec3 n;              /* unit normal on the eye's side */
+} HitPoint;
+
+/* One stored photon; its position is in the chunk's positions (3 floats), its per-lane power
+ * in the chunk's powers (lanes floats, split weights included). Kept small: with 10^6 photons
+ * a pass and ~12 records per photon in a white room, every byte is 12 MB. */
+typedef struct PhotonInfo {
+    int16_t wi[2];       /* toward where it came from, octahedral encoding (~1e-4 rad) */
+    int16_t lane;        /* -1: every lane; otherwise the one lane it carries */
+} PhotonInfo;
+
+/* Octahedral encoding of a unit vector into two signed 16-bit numbers (Cigolle et al. 2014). */
+static void encode_direction(Vec3 d, int16_t out[2])
+{
+    float l1 = fabsf(d.x) + fabsf(d.y) + fabsf(d.z);
+    float u = d.x / l1;
+    float v = d.y / l1;
+    if (d.z < 0.0f) {
+        float su = u >= 0.0f ? 1.0f : -1.0f;
+        float sv = v >= 0.0f ? 1.0f : -1.0f;
+        float nu = (1.0f - fabsf(v)) * su;
+        float nv = (1.0f - fabsf(u)) * sv;
+        u = nu;
+        v = nv;
+    }
+    out[0] = (int16_t)lrintf(clampf(u, -1.0f, 1.0f) * 32767.0f);
+    out[1] = (int16_t)lrintf(clampf(v, -1.0f, 1.0f) * 32767.0f);
+}
+
+static Vec3 decode_direction(const int16_t in[2])
+{
+    float u = (float)in[0] / 32767.0f;
+    float v = (float)in[1] / 32767.0f;
+    Vec3 d = v3(u, v, 1.0f - fabsf(u) - fabsf(v));
+    if (d.z < 0.0f) {
+        float x = (1.0f - fabsf(v)) * (u >= 0.0f ? 1.0f : -1.0f);
+        float y = (1.0f - fabsf(u)) * (v >= 0.0f ? 1.0f : -1.0f);
+        d.x = x;
+        d.y = y;
+    }
+    return v3_normalize(d);
+}
+
+typedef struct PhotonChunk {
+    int count, capacity;
+    float *positions;
+    PhotonInfo *info;
+    float *powers;
+    bool failed;         /* out of memory while tracing (reported after the pass) */
+} PhotonChunk;
+
+typedef struct Ppm {
+    const RenderJob *job;
+    int width, height, lanes;
+    PixelStat *stats;
+    HitPoint *hits;
+    float *hp_response;
+    PhotonChunk *chunks;
+    int chunk_count;
+    int *chunk_start;            /* first global photon index of each chunk (+ the total) */
+    float *all_positions;        /* the pass's photon positions, concatenated in chunk order */
+    int all_capacity;
+    int photon_count;
+    PointIndex **parts;          /* one kd-tree per contiguous slice of all_positions, built in
+                                    parallel (FLANN builds on one thread) */
+    int *part_start;             /* first photon of each part (+ the total) */
+    int part_count;
+    PlookScratch *scratch;       /* one per worker */
+    PathCounters *counters;      /* one per worker */
+    Wavelengths wl;              /* the pass's bundle */
+    double r0;                   /* initial radius */
+    double pass_radius;          /* global schedule: this pass's radius */
+    int pass;
+    uint64_t photons_emitted;
+    uint64_t photons_stored;
+    double lookup_seconds;
+    size_t peak_bytes;
+    bool failed;
+    Diag *diag;
+} Ppm;
+
+static double now_seconds(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* ---- eye pass -------------------------------------------------------------------------------- */
+
+static void add_direct(PixelStat *stat, const Wavelengths *wl, const Spec *L)
+{
+    double xyz[3];
+    spec_to_xyz(wl, L, xyz);
+    if (isfinite(xyz[0]) && isfinite(xyz[1]) && isfinite(xyz[2])) {
+        for (int c = 0; c < 3; c++) {
+            stat->direct[c] += xyz[c];
+        }
+    }
+}
+
+/* The eye path of one pixel: emission on the way into `direct`, the first non-specular hit
+ * into the pixel's hit point. */
+static void eye_path(Ppm *ppm, int pixel, int x, int y, PathCounters *counters)
+{
+    const RenderJob *job = ppm->job;
+    Rng rng = rng_seed(job->options->seed, (uint64_t)pixel, (uint64_t)ppm->pass, STREAM_EYE);
+    float px = (float)x + rng_uniform(&rng);
+    float py = (float)y + rng_uniform(&rng);
+    PathState st = integ_path_start(job->camera.origin, cam_direction(&job->camera, px, py));
+    HitPoint *hp = &ppm->hits[pixel];
+    hp->valid = false;
+    const Wavelengths *wl = &ppm->wl;
+    Wavelengths one;
+    Spec beta, L;
+    spec_fill(&beta, wl->count, 1.0f);
+    spec_fill(&L, wl->count, 0.0f);
+    int lane = -1;
+    float lane_scale = 1.0f;   /* 1/p of the lane kept at a split */
+    const Hit *known = NULL;
+    Hit hit, split_hit;
+    Bsdf bsdf;
+    counters->paths++;
+    for (;;) {
+        PathEvent event = integ_follow(job, wl, &st, &beta, known, TRANSPORT_RADIANCE, &rng,
+                                       &hit, &bsdf, &L, counters);
+        known = NULL;
+        if (event == PATH_SPLIT) {
+            /* Keep one lane, chosen by its contribution; its weights carry 1/p. */
+            float pdf;
+            int pick = wl_pick_lane(wl, &beta, rng_uniform(&rng), &pdf);
+            add_direct(&ppm->stats[pixel], wl, &L);
+            if (pick < 0) {
+                return;
+            }
+            counters->splits++;
+            lane_scale = 1.0f / pdf;
+            wl_single_lane(wl, pick, lane_scale, &one);
+            Spec b;
+            spec_single_lane(&b, &beta, pick, 1.0f);
+            spec_copy(&beta, &b);
+            spec_fill(&L, 1, 0.0f);
+            lane = pick;
+            wl = &one;
+            split_hit = hit;
+            known = &split_hit;
+            continue;
+        }
+        add_direct(&ppm->stats[pixel], wl, &L);
+        if (event == PATH_END) {
+            return;
+        }
+        break;
+    }
+    /* A diffuse hit: response_i = beta_i albedo_i / pi, in the pass bundle's lane order (the
+     * gather weighs it with the pass bundle's XYZ weights); a split path's single lane also
+     * carries its 1/p. */
+    hp->valid = true;
+    hp->lane = lane;
+    hp->p = hit.p;
+    hp->n = bsdf.frame.n;
+    float *resp = ppm->hp_response + (size_t)pixel * (size_t)ppm->lanes;
+    if (lane < 0) {
+        for (int i = 0; i < wl->count; i++) {
+            resp[i] = beta.v[i] * bsdf.albedo.v[i] * INV_PI_F;
+        }
+    } else {
+        resp[lane] = beta.v[0] * bsdf.albedo.v[0] * INV_PI_F * lane_scale;
+    }
+}
+
+static void eye_rows(void *ctx, int begin, int end, int worker)
+{
+    Ppm *ppm = ctx;
+    for (int y = begin; y < end; y++) {
+        for (int x = 0; x < ppm->width; x++) {
+            eye_path(ppm, y * ppm->width + x, x, y, &ppm->counters[worker]);
+        }
+    }
+}
+
+/* ---- photon pass ------------------------------------------------------------------------------ */
+
+static bool chunk_reserve(PhotonChunk *c, int lanes)
+{
+    if (c->count < c->capacity && c->positions) {
+        return true;
+    }
+    int capacity = c->capacity > c->count ? c->capacity : (c->capacity ? 2 * c->capacity : 1024);
+    float *positions = realloc(c->positions, sizeof(float) * 3 * (size_t)capacity);
+    if (positions) {
+        c->positions = positions;
+    }
+    PhotonInfo *info = realloc(c->info, sizeof(PhotonInfo) * (size_t)capacity);
+    if (info) {
+        c->info = info;
+    }
+    float *powers = realloc(c->powers, sizeof(float) * (size_t)lanes * (size_t)capacity);
+    if (powers) {
+        c->powers = powers;
+    }
+    if (!positions || !info || !powers) {
+        c->failed = true;
+        return false;
+    }
+    c->capacity = capacity;
+    return true;
+}
+
+/* Give back what doubling left unused in the info and power arrays, which stay in memory until
+ * the gather (the slack of hundreds of chunks adds up). All or nothing: on a failed allocation
+ * the larger arrays are kept. Positions are freed after the pass's concatenation anyway. */
+static void chunk_shrink(PhotonChunk *c, int lanes)
+{
+    if (c->failed || c->count == c->capacity || c->count == 0) {
+        return;
+    }
+    PhotonInfo *info = malloc(sizeof(PhotonInfo) * (size_t)c->count);
+    float *powers = malloc(sizeof(float) * (size_t)lanes * (size_t)c->count);
+    float *positions = malloc(sizeof(float) * 3 * (size_t)c->count);
+    if (!info || !powers || !positions) {
+        free(info);
+        free(powers);
+        free(positions);
+        return;
+    }
+    memcpy(info, c->info, sizeof(PhotonInfo) * (size_t)c->count);
+    memcpy(powers, c->powers, sizeof(float) * (size_t)lanes * (size_t)c->count);
+    memcpy(positions, c->positions, sizeof(float) * 3 * (size_t)c->count);
+    free(c->info);
+    free(c->powers);
+    free(c->positions);
+    c->info = info;
+    c->powers = powers;
+    c->positions = positions;
+    c->capacity = c->count;
+}
+
+static void store_photon(PhotonChunk *c, int lanes, const Hit *hit, Vec3 dir, int lane,
+                         const Spec *power)
+{
+    if (!chunk_reserve(c, lanes)) {
+        return;
+    }
+    int k = c->count++;
+    c->positions[3 * k + 0] = hit->p.x;
+    c->positions[3 * k + 1] = hit->p.y;
+    c->positions[3 * k + 2] = hit->p.z;
+    encode_direction(v3_neg(dir), c->info[k].wi);
+    c->info[k].lane = (int16_t)lane;
+    float *dst = c->powers + (size_t)k * (size_t)lanes;
+    if (lane < 0) {
+        for (int i = 0; i < lanes; i++) {
+            dst[i] = power->v[i];
+        }
+    } else {
+        for (int i = 0; i < lanes; i++) {
+            dst[i] = i == lane ? power->v[0] : 0.0f;
+        }
+    }
+}
+
+static void trace_photon(Ppm *ppm, PhotonChunk *chunk, const Wavelengths *wl, int lane,
+                         PathState st, Spec *power, const Hit *known, Rng *rng,
+                         PathCounters *counters);
+
+/* A photon bundle at a dispersive interface: every lane (small bundles) or one lane by
+ * contribution goes on alone. */
+static void split_photon(Ppm *ppm, PhotonChunk *chunk, const Hit *hit, const PathState *st,
+                         const Spec *power, Rng *rng, PathCounters *counters)
+{
+    const Wavelengths *wl = &ppm->wl;
+    counters->splits++;
+    int first = 0;
+    int last = wl->count - 1;
+    float scale = 1.0f;
+    if (wl->count > SPEC_SPLIT_ALL_LIMIT) {
+        float pdf;
+        first = last = wl_pick_lane(wl, power, rng_uniform(rng), &pdf);
+        if (first < 0) {
+            return;
+        }
+        scale = 1.0f / pdf;
+    }
+    Wavelengths one;
+    Spec p;
+    for (int lane = first; lane <= last; lane++) {
+        if (power->v[lane] == 0.0f) {
+            continue;
+        }
+        wl_single_lane(wl, lane, 1.0f, &one);
+        spec_single_lane(&p, power, lane, scale);
+        trace_photon(ppm, chunk, &one, lane, *st, &p, hit, rng, counters);
+    }
+}
+
+/* Follow a photon (power per lane in `power`, consumed), storing a record at every non-specular
+ * hit. `lane` >= 0 marks a single-lane photon after a split. */
+static void trace_photon(Ppm *ppm, PhotonChunk *chunk, const Wavelengths *wl, int lane,
+                         PathState st, Spec *power, const Hit *known, Rng *rng,
+                         PathCounters *counters)
+{
+    const RenderJob *job = ppm->job;
+    Spec weight;
+    for (;;) {
+        Hit hit;
+        Bsdf bsdf;
+        PathEvent event = integ_follow(job, wl, &st, power, known, TRANSPORT_IMPORTANCE, rng,
+                                       &hit, &bsdf, NULL, counters);
+        known = NULL;
+        if (event == PATH_END) {
+            return;
+        }
+        if (event == PATH_SPLIT) {
+            split_photon(ppm, chunk, &hit, &st, power, rng, counters);
+            return;
+        }
+        store_photon(chunk, ppm->lanes, &hit, st.dir, lane, power);
+        Vec3 wo = v3_neg(st.dir);
+        float u1 = rng_uniform(rng);
+        float u2 = rng_uniform(rng);
+        BsdfSample bs;
+        if (!mat_sample(&bsdf, wo, u1, u2, TRANSPORT_IMPORTANCE, &bs, &weight) ||
+            !integ_continue(&st, power, &hit, &bs, &weight, rng)) {
+            return;
+        }
+    }
+}
+
+static void photon_chunks(void *ctx, int begin, int end, int worker)
+{
+    Ppm *ppm = ctx;
+    const RenderJob *job = ppm->job;
+    const LightSet *lights = &job->lights;
+    int64_t total = job->options->photons;
+    for (int c = begin; c < end; c++) {
+        PhotonChunk *chunk = &ppm->chunks[c];
+        chunk->count = 0;
+        int64_t first = (int64_t)c * PPM_PHOTON_CHUNK;
+        int64_t last = first + PPM_PHOTON_CHUNK < total ? first + PPM_PHOTON_CHUNK : total;
+        for (int64_t j = first; j < last; j++) {
+            Rng rng = rng_seed(job->options->seed, (uint64_t)ppm->pass, (uint64_t)j,
+                               STREAM_PHOTON);
+            float us = rng_uniform(&rng);
+            float u1 = rng_uniform(&rng);
+            float u2 = rng_uniform(&rng);
+            float u3 = rng_uniform(&rng);
+            float u4 = rng_uniform(&rng);
+            EmissionSample es;
+            if (!light_sample_emission(lights, us, u1, u2, u3, u4, &es)) {
+                continue;
+            }
+            Spec power;
+            if (es.emitter >= 0) {
+                light_emission(lights, es.emitter, &job->curves, &ppm->wl, &power);
+            } else {
+                light_background(lights, &job->curves, &ppm->wl, &power);
+            }
+            spec_scale(&power, es.power_scale);
+            Vec3 origin = v3_madd(es.origin, es.normal, es.offset);
+            trace_photon(ppm, chunk, &ppm->wl, -1, integ_path_start(origin, es.dir), &power,
+                         NULL, &rng, &ppm->counters[worker]);
+        }
+        chunk_shrink(chunk, ppm->lanes);
+    }
+}
+
+/* Concatenate the chunks' photon positions in chunk order (deterministic for any thread
+ * count); the rest of each record stays in its chunk. */
+static bool gather_photons(Ppm *ppm)
+{
+    int total = 0;
+    for (int c = 0; c < ppm->chunk_count; c++) {
+        if (ppm->chunks[c].failed) {
+            return diag_runtime(ppm->diag, NULL, "out of memory storing photons");
+        }
+        if (ppm->chunks[c].count > INT32_MAX - total) {
+            return diag_runtime(ppm->diag, NULL, "more than 2^31 photon records in a pass");
+        }
+        ppm->chunk_start[c] = total;
+        total += ppm->chunks[c].count;
+    }
+    ppm->chunk_start[ppm->chunk_count] = total;
+    if (total > ppm->all_capacity || !ppm->all_positions) {
+        free(ppm->all_positions);
+        ppm->all_positions = malloc(sizeof(float) * 3 * ((size_t)total + 1));
+        ppm->all_capacity = ppm->all_positions ? total : 0;
+        if (!ppm->all_positions) {
+            return diag_runtime(ppm->diag, NULL, "out of memory (%d photon records)", total);
+        }
+    }
+    for (int c = 0; c < ppm->chunk_count; c++) {
+        PhotonChunk *chunk = &ppm->chunks[c];
+        if (chunk->count > 0) {
+            memcpy(ppm->all_positions + 3 * (size_t)ppm->chunk_start[c], chunk->positions,
+                   sizeof(float) * 3 * (size_t)chunk->count);
+        }
+        /* The chunk's positions are no longer needed: release them now, so the pass's peak
+         * holds one copy. Info and powers stay (the gather reads them in place). */
+        free(chunk->positions);
+        chunk->positions = NULL;
+    }
+    ppm->photon_count = total;
+    return true;
+}
+
+/* The chunk holding global photon index j (binary search over chunk_start). */
+static int chunk_of(const Ppm *ppm, int j)
+{
+    int lo = 0;
+    int hi = ppm->chunk_count;
+    while (hi - lo > 1) {
+        int mid = (lo + hi) / 2;
+        if (ppm->chunk_start[mid] <= j) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    return lo;
+}
+
+static void build_parts(void *ctx, int begin, int end, int worker)
+{
+    (void)worker;
+    Ppm *ppm = ctx;
+    for (int p = begin; p < end; p++) {
+        int first = ppm->part_start[p];
+        Diag local;
+        diag_init(&local);
+        ppm->parts[p] = plook_build(ppm->all_positions + 3 * (size_t)first,
+                                    ppm->part_start[p + 1] - first, &local);
+        if (!ppm->parts[p]) {
+            ppm->failed = true;   /* reported after the pass */
+        }
+    }
+}
+
+static void destroy_parts(Ppm *ppm)
+{
+    for (int p = 0; p < ppm->part_count; p++) {
+        plook_destroy(ppm->parts[p]);
+        ppm->parts[p] = NULL;
+    }
+}
+
+/* ---- gather and progressive update ------------------------------------------------------------ */
+
+static void gather_rows(void *ctx, int begin, int end, int worker)
+{
+    Ppm *ppm = ctx;
+    const RenderJob *job = ppm->job;
+    const Wavelengths *wl = &ppm->wl;
+    PlookScratch *scratch = &ppm->scratch[worker];
+    bool global = job->options->radius_schedule == RADIUS_GLOBAL;
+    double alpha = (double)job->options->alpha;
+    for (int y = begin; y < end; y++) {
+        for (int x = 0; x < ppm->width; x++) {
+            int pixel = y * ppm->width + x;
+            const HitPoint *hp = &ppm->hits[pixel];
+            PixelStat *stat = &ppm->stats[pixel];
+            if (!hp->valid) {
+                continue;
+            }
+            double radius = global ? ppm->pass_radius : stat->radius;
+            float q[3] = {hp->p.x, hp->p.y, hp->p.z};
+            const float *resp = ppm->hp_response + (size_t)pixel * (size_t)ppm->lanes;
+            double phi[3] = {0.0, 0.0, 0.0};
+            int m = 0;
+            /* Parts are consecutive slices, each result ascending: photons are visited in
+             * global index order. */
+            for (int part = 0; part < ppm->part_count; part++) {
+                int found = plook_within(ppm->parts[part], q, (float)radius, scratch);
+                if (found < 0) {
+                    ppm->failed = true;   /* out of memory; reported after the pass */
+                    break;
+                }
+                for (int k = 0; k < found; k++) {
+                    int j = ppm->part_start[part] + scratch->indices[k];
+                    int c = chunk_of(ppm, j);
+                    int local = j - ppm->chunk_start[c];
+                    const PhotonInfo *info = &ppm->chunks[c].info[local];
+                    /* A photon counts where the Lambertian f is non-zero: arriving on the eye's
+                     * side of the surface. */
+                    if (v3_dot(decode_direction(info->wi), hp->n) <= 0.0f) {
+                        continue;
+                    }
+                    m++;
+                    if (hp->lane >= 0 && info->lane >= 0 && hp->lane != info->lane) {
+                        continue;   /* different single lanes: different wavelengths */
+                    }
+                    const float *power =
+                        ppm->chunks[c].powers + (size_t)local * (size_t)ppm->lanes;
+                    int only = hp->lane >= 0 ? hp->lane : info->lane;
+                    int lo = only >= 0 ? only : 0;
+                    int hi = only >= 0 ? only + 1 : wl->count;
+                    for (int i = lo; i < hi; i++) {
+                        double contribution = (double)resp[i] * (double)power[i];
+                        phi[0] += contribution * (double)wl->weight[i][0];
+                        phi[1] += contribution * (double)wl->weight[i][1];
+                        phi[2] += contribution * (double)wl->weight[i][2];
+                    }
+                }
+            }
+            if (!(isfinite(phi[0]) && isfinite(phi[1]) && isfinite(phi[2]))) {
+                continue;
+            }
+            if (global) {
+                double area = (double)PI_F * radius * radius;
+                for (int c = 0; c < 3; c++) {
+                    stat->tau[c] += phi[c] / area;
+                }
+            } else if (m > 0) {
+                /* Hachisuka et al. 2008, eqs. 6-9. */
+                double n_new = stat->n + alpha * m;
+                double ratio = n_new / (stat->n + m);
+                stat->radius *= sqrt(ratio);
+                for (int c = 0; c < 3; c++) {
+                    stat->tau[c] = (stat->tau[c] + phi[c]) * ratio;
+                }
+                stat->n = n_new;
+            }
+        }
+    }
+}
+
+/* ---- the pass -------------------------------------------------------------------------------- */
+
+static void ppm_pass(void *ctx, int pass)
+{
+    Ppm *ppm = ctx;
+    if (ppm->failed) {
+        return;
+    }
+    const RenderJob *job = ppm->job;
+    ppm->pass = pass;
+    float u[SPEC_MAX_LANES];
+    Rng rng = rng_seed(job->options->seed, (uint64_t)pass, 0, STREAM_WAVELENGTHS);
+    wl_uniforms(&job->sampler, job->options->seed, 0, (uint64_t)pass, &rng, u);
+    wl_sample(&job->sampler, u, &ppm->wl);
+    if (job->options->radius_schedule == RADIUS_GLOBAL) {
+        ppm->pass_radius = ppm->r0 * pow((double)(pass + 1),
+                                         ((double)job->options->alpha - 1.0) / 2.0);
+    }
+
+    par_for(job->pool, ppm->height, PPM_ROWS_PER_CHUNK, eye_rows, ppm);
+    par_for(job->pool, ppm->chunk_count, 1, photon_chunks, ppm);
+    ppm->photons_emitted += (uint64_t)job->options->photons;
+
+    if (!gather_photons(ppm)) {
+        ppm->failed = true;
+        return;
+    }
+    int count = ppm->photon_count;
+    ppm->photons_stored += (uint64_t)count;
+    double t0 = now_seconds();
+    destroy_parts(ppm);
+    for (int p = 0; p <= ppm->part_count; p++) {
+        ppm->part_start[p] = (int)((int64_t)count * p / ppm->part_count);
+    }
+    par_for(job->pool, ppm->part_count, 1, build_parts, ppm);
+    if (ppm->failed) {
+        diag_runtime(ppm->diag, NULL, "FLANN could not build the photon kd-trees");
+        return;
+    }
+    par_for(job->pool, ppm->height, PPM_ROWS_PER_CHUNK, gather_rows, ppm);
+    ppm->lookup_seconds += now_seconds() - t0;
+    if (ppm->failed) {
+        diag_runtime(ppm->diag, NULL, "out of memory in the photon gather");
+        return;
+    }
+    size_t bytes = (size_t)count * (sizeof(PhotonInfo) + sizeof(float) * (3 + (size_t)ppm->lanes));
+    for (int p = 0; p < ppm->part_count; p++) {
+        bytes += plook_bytes(ppm->parts[p]);
+    }
+    bytes += (size_t)ppm->width * (size_t)ppm->height *
+             (sizeof(HitPoint) + sizeof(PixelStat) + sizeof(float) * (size_t)ppm->lanes);
+    if (bytes > ppm->peak_bytes) {
+        ppm->peak_bytes = bytes;
+    }
+}
+
+static void ppm_resolve(void *ctx, Image *image)
+{
+    const Ppm *ppm = ctx;
+    int passes = ppm->pass + 1;
+    bool global = ppm->job->options->radius_schedule == RADIUS_GLOBAL;
+    double photons = (double)ppm->job->options->photons;
+    for (int i = 0; i < ppm->width * ppm->height; i++) {
+        const PixelStat *s = &ppm->stats[i];
+        for (int c = 0; c < 3; c++) {
+            double indirect;
+            if (global) {
+                indirect = s->tau[c] / (photons * passes);
+            } else {
+                double area = (double)PI_F * s->radius * s->radius;
+                indirect = s->tau[c] / (area * (double)ppm->photons_emitted);
+            }
+            double v = s->direct[c] / passes + indirect;
+            image->xyz[3 * (size_t)i + (size_t)c] = isfinite(v) ? (float)v : 0.0f;
+        }
+    }
+}
+
+/* The default initial radius: 3 pixel footprints at the distance from the camera to the centre
+ * of the scene's bounds, kept within [1e-5, 0.05] of the bounds' diagonal. */
+static double default_radius(const RenderJob *job)
+{
+    Vec3 lo, hi;
+    if (!scene_bounds(job->scene, &lo, &hi)) {
+        return 1.0;
+    }
+    double diagonal = (double)v3_length(v3_sub(hi, lo));
+    Vec3 centre = v3_scale(v3_add(lo, hi), 0.5f);
+    double distance = (double)v3_length(v3_sub(centre, job->camera.origin));
+    double footprint = 2.0 * distance * (double)job->camera.tan_half_x / job->camera.width;
+    double r = 3.0 * footprint;
+    return fmin(fmax(r, 1e-5 * diagonal), 0.05 * diagonal);
+}
+
+static void ppm_free(Ppm *ppm, int workers)
+{
+    for (int c = 0; c < ppm->chunk_count && ppm->chunks; c++) {
+        free(ppm->chunks[c].positions);
+        free(ppm->chunks[c].info);
+        free(ppm->chunks[c].powers);
+    }
+    free(ppm->chunks);
+    for (int w = 0; w < workers && ppm->scratch; w++) {
+        plook_scratch_free(&ppm->scratch[w]);
+    }
+    free(ppm->scratch);
+    free(ppm->counters);
+    free(ppm->stats);
+    free(ppm->hits);
+    free(ppm->hp_response);
+    free(ppm->all_positions);
+    free(ppm->chunk_start);
+    if (ppm->parts) {
+        destroy_parts(ppm);
+    }
+    free(ppm->parts);
+    free(ppm->part_start);
+}
+
+bool ppm_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag)
+{
+    int workers = par_thread_count(job->pool);
+    Ppm ppm;
+    memset(&ppm, 0, sizeof(ppm));
+    ppm.job = job;
+    ppm.diag = diag;
+    ppm.width = job->camera.width;
+    ppm.height = job->camera.height;
+    ppm.lanes = job->sampler.lane_count;
+    size_t pixels = (size_t)ppm.width * (size_t)ppm.height;
+    int64_t chunks = (job->options->photons + PPM_PHOTON_CHUNK - 1) / PPM_PHOTON_CHUNK;
+    ppm.chunk_count = (int)chunks;
+    ppm.stats = calloc(pixels, sizeof(PixelStat));
+    ppm.hits = calloc(pixels, sizeof(HitPoint));
+    ppm.hp_response = calloc(pixels * (size_t)ppm.lanes, sizeof(float));
+    ppm.chunks = calloc((size_t)ppm.chunk_count, sizeof(PhotonChunk));
+    ppm.scratch = calloc((size_t)workers, sizeof(PlookScratch));
+    ppm.counters = calloc((size_t)workers, sizeof(PathCounters));
+    ppm.chunk_start = calloc((size_t)ppm.chunk_count + 1, sizeof(int));
+    ppm.part_count = workers;
+    ppm.parts = calloc((size_t)workers, sizeof(PointIndex *));
+    ppm.part_start = calloc((size_t)workers + 1, sizeof(int));
+    if (!ppm.stats || !ppm.hits || !ppm.hp_response || !ppm.chunks || !ppm.scratch ||
+        !ppm.counters || !ppm.chunk_start || !ppm.parts || !ppm.part_start) {
+        ppm_free(&ppm, workers);
+        return diag_runtime(diag, NULL, "out of memory for photon mapping at %dx%d",
+                            ppm.width, ppm.height);
+    }
+    ppm.r0 = job->options->radius > 0.0f ? (double)job->options->radius : default_radius(job);
+    for (size_t i = 0; i < pixels; i++) {
+        ppm.stats[i].radius = ppm.r0;
+    }
+    ppm.pass = -1;
+    bool ok = integ_run_passes(job, job->options->passes, ppm_pass, ppm_resolve, &ppm,
+                               pixels, (uint64_t)job->options->photons, stats, diag);
+    ok = ok && !ppm.failed;
+    for (int w = 0; w < workers; w++) {
+        stats->rays += ppm.counters[w].rays;
+        stats->paths += ppm.counters[w].paths;
+        stats->splits += ppm.counters[w].splits;
+    }
+    stats->photons = ppm.photons_emitted;
+    stats->photons_stored = ppm.photons_stored;
+    stats->lookup_seconds = ppm.lookup_seconds;
+    stats->initial_radius = ppm.r0;
+    stats->final_min_radius = ppm.pass_radius;
+    if (job->options->radius_schedule == RADIUS_PROGRESSIVE) {
+        stats->final_min_radius = ppm.r0;
+        for (size_t i = 0; i < pixels; i++) {
+            stats->final_min_radius = fmin(stats->final_min_radius, ppm.stats[i].radius);
+        }
+    }
+    stats->bytes_per_hit_point =
+        sizeof(HitPoint) + sizeof(PixelStat) + sizeof(float) * (size_t)ppm.lanes;
+    /* Info and power in the chunk, the concatenated position, FLANN's copy and tree. */
+    stats->bytes_per_photon = sizeof(PhotonInfo) + sizeof(float) * (3 + (size_t)ppm.lanes) +
+                              sizeof(float) * 3 + sizeof(int) + 8;
+    stats->peak_bytes = ppm.peak_bytes;
+    if (ok) {
+        /* The estimate becomes the film's one "sample", so the caller resolves it as usual. */
+        Image estimate;
+        ok = image_init(&estimate, ppm.width, ppm.height, diag);
+        if (ok) {
+            ppm_resolve(&ppm, &estimate);
+            for (size_t i = 0; i < 3 * pixels; i++) {
+                film->sum[i] = (double)estimate.xyz[i];
+            }
+            film->samples_per_pixel = 1;
+            image_free(&estimate);
+        }
+    }
+    ppm_free(&ppm, workers);
+    return ok;
+}

@@ -1,0 +1,271 @@
+/* Progressive photon mapping: convergence against a path-traced reference, caustics through
+ * constant and dispersive glass, energy of the emitted photons, numerical extremes, black
+ * scenes and determinism. */
+#include <criterion/criterion.h>
+#include <float.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "compare.h"
+#include "diag.h"
+#include "render_util.h"
+#include "testutil.h"
+
+typedef struct CurveLog {
+    const Image *reference;
+    int rows;
+    double passes[256];
+    double rmse[256];
+} CurveLog;
+
+static void log_rmse(const RenderCheckpoint *cp, void *user)
+{
+    CurveLog *log = user;
+    CmpRect all = cmp_full_rect(log->reference->width, log->reference->height);
+    CmpStats st;
+    cmp_stats(cp->image, log->reference, &all, &st);
+    if (log->rows < 256) {
+        log->passes[log->rows] = cp->passes;
+        log->rmse[log->rows] = st.rmse;
+        log->rows++;
+    }
+}
+
+/* Options for a ppm render of `scene` with the given mode, passes and photons per pass. */
+static RenderOptions ppm_options(const Scene *scene, const char *mode, int passes,
+                                 int64_t photons, uint64_t seed)
+{
+    Diag diag;
+    diag_init(&diag);
+    RenderOptions opt;
+    cr_assert(render_options_init(&opt, scene, &diag), "%s", diag.error);
+    char why[256];
+    cr_assert(wl_mode_parse(mode, &opt.wavelengths, why, sizeof(why)), "%s", why);
+    opt.integrator = INTEGRATOR_PPM;
+    opt.passes = passes;
+    opt.photons = photons;
+    opt.seed = seed;
+    opt.time_s = 0.0;
+    return opt;
+}
+
+static void render_with(RenderContext *ctx, const Scene *scene, const RenderOptions *opt,
+                        Image *image, RenderStats *stats)
+{
+    Diag diag;
+    diag_init(&diag);
+    cr_assert(render_image(ctx, scene, opt, image, stats, &diag), "%s", diag.error);
+    cr_assert_eq(stats->nonfinite, 0);
+}
+
+Test(ppm, converges_to_the_path_traced_cornell, .timeout = 600)
+{
+    RenderContext *ctx = ru_context(2);
+    Scene *scene = ru_load_file("scenes/cornell.yaml");
+    Image reference;
+    ru_render(ctx, scene, "spectral:16", WL_SEQ_QMC, 2048, 7, 32, 24, &reference);
+    RenderOptions opt = ppm_options(scene, "tristimulus:1", 96, 20000, 8);
+    opt.width = 32;
+    opt.height = 24;
+    CurveLog curve = {&reference, 0, {0}, {0}};
+    opt.checkpoint = log_rmse;
+    opt.checkpoint_user = &curve;
+    opt.checkpoint_every_s = 0.0;
+    Image image;
+    RenderStats stats;
+    render_with(ctx, scene, &opt, &image, &stats);
+    cr_assert_eq(curve.rows, 96);
+    /* Least-squares slope of log RMSE against log passes. */
+    double sx = 0, sy = 0, sxx = 0, sxy = 0;
+    for (int i = 0; i < curve.rows; i++) {
+        double x = log(curve.passes[i]);
+        double y = log(curve.rmse[i]);
+        sx += x;
+        sy += y;
+        sxx += x * x;
+        sxy += x * y;
+    }
+    double slope = (curve.rows * sxy - sx * sy) / (curve.rows * sxx - sx * sx);
+    printf("ppm cornell: rmse %.4f after 1 pass, %.4f after %d; log-log slope %.3f\n",
+           curve.rmse[0], curve.rmse[curve.rows - 1], curve.rows, slope);
+    fflush(stdout);
+    cr_assert_lt(slope, -0.2);
+    cr_assert_lt(curve.rmse[curve.rows - 1], 0.04);
+    /* The mean agrees with the path tracer within 2 %. */
+    CmpRect all = cmp_full_rect(32, 24);
+    CmpStats st;
+    cmp_stats(&image, &reference, &all, &st);
+    cr_assert_lt(st.rel_error[1], 0.02, "mean Y %.4f vs %.4f", st.mean[1], st.mean_ref[1]);
+    image_free(&image);
+    image_free(&reference);
+    scene_destroy(scene);
+    render_context_destroy(ctx);
+}
+
+static const char *caustic_yaml(const char *ior)
+{
+    static char text[1024];
+    snprintf(text, sizeof(text),
+             "camera: {location: [0, 1.2, -1.6], look_at: [0, 0, 0.1], angle: 50,"
+             " resolution: [32, 24]}\n"
+             "materials: {glass: {type: dielectric, ior: %s},"
+             " floor: {type: diffuse, reflectance: 0.8}}\n"
+             "objects: [{type: sphere, center: [0, 0.45, 0.4], radius: 0.35, material: glass},"
+             " {type: quad, corner: [-3, 0, -3], u: [0, 0, 6], v: [6, 0, 0], material: floor}]\n"
+             "lights: [{type: sphere, center: [0, 2.2, 0.4], radius: 0.12, emission: D65,"
+             " scale: 60}]\n"
+             "render: {max_depth: 10}\n", ior);
+    return text;
+}
+
+/* Mean Y over a rectangle. */
+static double region_y(const Image *image, int x0, int y0, int x1, int y1)
+{
+    double sum = 0.0;
+    for (int y = y0; y < y1; y++) {
+        for (int x = x0; x < x1; x++) {
+            sum += (double)ru_pixel(image, x, y)[1];
+        }
+    }
+    return sum / ((x1 - x0) * (y1 - y0));
+}
+
+Test(ppm, caustics_agree_with_the_path_tracer, .timeout = 900)
+{
+    RenderContext *ctx = ru_context(2);
+    const char *iors[2] = {"1.5", "SF11"};
+    const char *modes[3] = {"tristimulus:1", "hero:4", "spectral:16"};
+    for (int g = 0; g < 2; g++) {
+        Scene *scene = ru_load_text("caustic.yaml", caustic_yaml(iors[g]));
+        Image reference;
+        Diag diag;
+        diag_init(&diag);
+        RenderOptions pt;
+        cr_assert(render_options_init(&pt, scene, &diag));
+        char why[256];
+        cr_assert(wl_mode_parse("spectral:16", &pt.wavelengths, why, sizeof(why)));
+        pt.spp = 4096;
+        RenderStats pt_stats;
+        render_with(ctx, scene, &pt, &reference, &pt_stats);
+        /* The caustic: the brightest 6x4 block below the sphere's top (which holds the
+         * light's reflection). */
+        int bx = 0, by = 0;
+        double best = -1.0;
+        for (int y = 6; y + 4 <= 24; y++) {
+            for (int x = 0; x + 6 <= 32; x++) {
+                double v = region_y(&reference, x, y, x + 6, y + 4);
+                if (v > best) {
+                    best = v;
+                    bx = x;
+                    by = y;
+                }
+            }
+        }
+        double floor_y = region_y(&reference, 0, 20, 4, 24);
+        cr_assert_gt(best, 2.0 * floor_y, "%s: no caustic in the reference", iors[g]);
+        /* The path tracer at a cost like ppm's: how far off it still is. */
+        Image quick;
+        RenderStats quick_stats;
+        pt.spp = 64;
+        render_with(ctx, scene, &pt, &quick, &quick_stats);
+        double quick_y = region_y(&quick, bx, by, bx + 6, by + 4);
+        image_free(&quick);
+        for (int m = 0; m < 3; m++) {
+            RenderOptions opt = ppm_options(scene, modes[m], 64, 20000, 31);
+            Image image;
+            RenderStats stats;
+            render_with(ctx, scene, &opt, &image, &stats);
+            double got = region_y(&image, bx, by, bx + 6, by + 4);
+            printf("caustic %s %s: ppm %.4f in %.2f s (%+.1f %% from the 4096-spp pt reference "
+                   "%.4f, %.2f s); pt at 64 spp, %.2f s: %+.1f %%\n", iors[g], modes[m], got,
+                   stats.seconds, 100.0 * (got / best - 1.0), best, pt_stats.seconds,
+                   quick_stats.seconds, 100.0 * (quick_y / best - 1.0));
+            fflush(stdout);
+            cr_assert_float_eq(got, best, 0.08 * best, "%s %s: caustic %.4f vs pt %.4f",
+                               iors[g], modes[m], got, best);
+            image_free(&image);
+        }
+        image_free(&reference);
+        scene_destroy(scene);
+    }
+    render_context_destroy(ctx);
+}
+
+Test(ppm, bit_identical_for_any_thread_count, .timeout = 300)
+{
+    Scene *scene = ru_load_text("caustic_det.yaml", caustic_yaml("SF11"));
+    Image images[2];
+    for (int t = 0; t < 2; t++) {
+        RenderContext *ctx = ru_context(t + 1);
+        RenderOptions opt = ppm_options(scene, "tristimulus:1", 6, 5000, 3);
+        RenderStats stats;
+        render_with(ctx, scene, &opt, &images[t], &stats);
+        render_context_destroy(ctx);
+    }
+    cr_assert_eq(memcmp(images[0].xyz, images[1].xyz, sizeof(float) * 3 * 32 * 24), 0);
+    image_free(&images[0]);
+    image_free(&images[1]);
+    scene_destroy(scene);
+}
+
+Test(ppm, a_scene_no_photon_reaches_renders_black, .timeout = 60)
+{
+    /* The only light faces away from everything the camera sees. */
+    RenderContext *ctx = ru_context(2);
+    Scene *scene = ru_load_text(
+        "ppm_black.yaml",
+        "camera: {location: [0, 1, -3], look_at: [0, 0, 0], resolution: [16, 12]}\n"
+        "materials: {floor: {type: diffuse, reflectance: 0.5}}\n"
+        "objects: [{type: quad, corner: [-2, 0, -2], u: [0, 0, 4], v: [4, 0, 0],"
+        " material: floor}]\n"
+        "lights: [{type: quad, corner: [-0.5, 3, -0.5], u: [0, 0, 1], v: [1, 0, 0],"
+        " emission: D65, scale: 5}]\n");
+    RenderOptions opt = ppm_options(scene, "tristimulus:1", 4, 1000, 1);
+    Image image;
+    RenderStats stats;
+    render_with(ctx, scene, &opt, &image, &stats);
+    cr_assert_eq(stats.photons_stored, 0);
+    for (int i = 0; i < 3 * 16 * 12; i++) {
+        cr_assert_eq(image.xyz[i], 0.0f);
+    }
+    image_free(&image);
+    scene_destroy(scene);
+    render_context_destroy(ctx);
+}
+
+Test(ppm, a_million_passes_stay_finite, .timeout = 600)
+{
+    /* One pixel, one photon a pass: the radius shrinks a million times without reaching zero
+     * or a denormal, and nothing becomes NaN or Inf. */
+    RenderContext *ctx = ru_context(1);
+    Scene *scene = ru_load_text(
+        "ppm_tiny.yaml",
+        "camera: {location: [0, 0.5, -1], look_at: [0, 0, 0], angle: 1, resolution: [1, 1]}\n"
+        "materials: {floor: {type: diffuse, reflectance: 0.9}}\n"
+        "objects: [{type: quad, corner: [-1, 0, -1], u: [0, 0, 2], v: [2, 0, 0],"
+        " material: floor}]\n"
+        "lights: [{type: quad, corner: [-0.1, 1, -0.1], u: [0.2, 0, 0], v: [0, 0, 0.2],"
+        " emission: E, scale: 1}]\n"
+        "render: {radius: 0.5}\n");
+    const RadiusSchedule schedules[2] = {RADIUS_PROGRESSIVE, RADIUS_GLOBAL};
+    for (int s = 0; s < 2; s++) {
+        RenderOptions opt = ppm_options(scene, "tristimulus:1", s ? 200000 : 1000000, 1, 2);
+        opt.radius_schedule = schedules[s];
+        Image image;
+        RenderStats stats;
+        render_with(ctx, scene, &opt, &image, &stats);
+        printf("%s: %d passes, radius %.3g -> %.3g, Y %.5f\n", radius_schedule_names[s],
+               stats.passes, stats.initial_radius, stats.final_min_radius,
+               (double)image.xyz[1]);
+        fflush(stdout);
+        cr_assert(isfinite(image.xyz[0]) && isfinite(image.xyz[1]) && isfinite(image.xyz[2]));
+        cr_assert_gt(image.xyz[1], 0.0f);
+        cr_assert_geq(stats.final_min_radius, (double)FLT_MIN);
+        cr_assert_lt(stats.final_min_radius, 0.5 * stats.initial_radius);
+        image_free(&image);
+    }
+    scene_destroy(scene);
+    render_context_destroy(ctx);
+}
