@@ -86,6 +86,31 @@ Test(cli, good_render_writes_exr_and_png, .timeout = 60)
     cr_assert(tu_file_exists(png));
 }
 
+Test(cli, ppm_render_writes_passes_and_photons, .timeout = 120)
+{
+    char scene[512], exr[512], args[2048];
+    write_good_scene(scene, sizeof(scene), "cli_ppm.yaml");
+    tmp(exr, sizeof(exr), "cli_ppm.exr");
+    snprintf(args, sizeof(args),
+             "render %s --integrator ppm --passes 3 --photons 2000 --radius-schedule global "
+             "-o %s --quiet", scene, exr);
+    cr_assert_eq(run_cli(args), 0, "%s", output);
+    cr_assert(strstr(output, "3 passes of 2000 photons") != NULL, "%s", output);
+    cr_assert(strstr(output, "B per hit point") != NULL, "%s", output);
+    char value[64];
+    cr_assert(exr_read_string_attribute(exr, "tristim.passes", value, sizeof(value)));
+    cr_assert_str_eq(value, "3");
+    cr_assert(exr_read_string_attribute(exr, "tristim.radius", value, sizeof(value)));
+    cr_assert_str_eq(value, "global");
+    Image image;
+    Diag diag;
+    diag_init(&diag);
+    cr_assert(exr_read(exr, &image, &diag), "%s", diag.error);
+    /* The corner sees the background directly: the eye pass adds it, Y = 1. */
+    cr_assert_float_eq(image.xyz[1], 1.0f, 1e-5f);
+    image_free(&image);
+}
+
 Test(cli, thread_count_never_changes_the_image, .timeout = 120)
 {
     char exr1[512], exr2[512], args[2048];
@@ -142,6 +167,18 @@ static const BadCase BAD_OPTIONS[] = {
      "directory 'build/tests/tmp/no_such_dir' does not exist"},
     {"SCENE -o build/tests/tmp", 2, "is a directory"},
     {"SCENE -o OUT --png build/tests/tmp/no_such_dir/x.png", 2, "does not exist"},
+    {"SCENE -o OUT --integrator bdpt", 2, "--integrator: expected pt or ppm, got 'bdpt'"},
+    {"SCENE -o OUT --integrator ppm --photons 0", 2, "--photons: expected photons per pass"},
+    {"SCENE -o OUT --integrator ppm --photons -3", 2, "--photons: expected photons per pass"},
+    {"SCENE -o OUT --integrator ppm --alpha 1", 2, "--alpha: expected a number in (0, 1)"},
+    {"SCENE -o OUT --integrator ppm --alpha -0.5", 2, "--alpha: expected a number in (0, 1)"},
+    {"SCENE -o OUT --integrator ppm --radius 0", 2, "--radius: expected a radius > 0"},
+    {"SCENE -o OUT --integrator ppm --radius-schedule fast", 2,
+     "--radius-schedule: expected progressive or global"},
+    {"SCENE -o OUT --integrator ppm --passes 0", 2, "needs a positive pass count or time limit"},
+    {"SCENE -o OUT --wavelength-sequence sobol", 2,
+     "--wavelength-sequence: expected random or qmc"},
+    {"SCENE -o OUT --curve c.csv", 2, "--curve and --reference go together"},
 };
 
 Test(cli, bad_options_exit_2_and_write_nothing, .timeout = 120)

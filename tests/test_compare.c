@@ -294,6 +294,15 @@ Test(compare, curve_is_monotone_in_time_and_falls, .timeout = 300)
     fflush(stdout);
     cr_assert_lt(slope, -0.3);
     cr_assert_lt(rows[n - 1][2], 0.5 * rows[0][2]);
+    /* Photon mapping writes the same curve, one row per pass. */
+    snprintf(args, sizeof(args),
+             "render %s --integrator ppm --passes 12 --photons 3000 --reference %s --curve %s "
+             "--curve-every 0 -o %s --quiet", scene, ref, curve, out);
+    cr_assert_eq(run_cli(args), 0, "%s", output);
+    n = read_curve(curve, header, sizeof(header), rows, 128);
+    cr_assert_eq(n, 12);
+    cr_assert_lt(rows[n - 1][2], rows[0][2], "ppm rmse %.4f -> %.4f", rows[0][2],
+                 rows[n - 1][2]);
     /* A reference of another size is rejected before rendering. */
     snprintf(args, sizeof(args),
              "render %s --spp 4 --resolution 12x8 --reference %s --curve %s -o %s --quiet",
