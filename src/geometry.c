@@ -341,25 +341,36 @@ static inline Vec3 vertex(const PrimInfo *info, uint32_t index)
     return v3(p[0], p[1], p[2]);
 }
 
+/* A ray from t = 0 to t_max; the mask must be non-zero to hit anything (REFERENCE.md §A). */
+static void init_ray(struct RTCRay *ray, Vec3 origin, Vec3 dir, float t_max)
+{
+    ray->org_x = origin.x;
+    ray->org_y = origin.y;
+    ray->org_z = origin.z;
+    ray->dir_x = dir.x;
+    ray->dir_y = dir.y;
+    ray->dir_z = dir.z;
+    ray->tnear = 0.0f;
+    ray->tfar = t_max;
+    ray->time = 0.0f;
+    ray->mask = 0xFFFFFFFFu;
+    ray->id = 0;
+    ray->flags = 0;
+}
+
+static void init_rayhit(struct RTCRayHit *rh, Vec3 origin, Vec3 dir, float t_max)
+{
+    init_ray(&rh->ray, origin, dir, t_max);
+    rh->hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rh->hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+}
+
 bool geom_intersect(const Geometry *geom, Vec3 origin, Vec3 dir, float t_max, Hit *hit)
 {
     struct RTCIntersectContext context;
     rtcInitIntersectContext(&context);
     struct RTCRayHit rh;
-    rh.ray.org_x = origin.x;
-    rh.ray.org_y = origin.y;
-    rh.ray.org_z = origin.z;
-    rh.ray.dir_x = dir.x;
-    rh.ray.dir_y = dir.y;
-    rh.ray.dir_z = dir.z;
-    rh.ray.tnear = 0.0f;
-    rh.ray.tfar = t_max;
-    rh.ray.time = 0.0f;
-    rh.ray.mask = 0xFFFFFFFFu;
-    rh.ray.id = 0;
-    rh.ray.flags = 0;
-    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    init_rayhit(&rh, origin, dir, t_max);
     rtcIntersect1(geom->scene, &context, &rh);
     if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) {
         return false;
@@ -407,18 +418,7 @@ bool geom_occluded(const Geometry *geom, Vec3 origin, Vec3 dir, float t_max)
     struct RTCIntersectContext context;
     rtcInitIntersectContext(&context);
     struct RTCRay ray;
-    ray.org_x = origin.x;
-    ray.org_y = origin.y;
-    ray.org_z = origin.z;
-    ray.dir_x = dir.x;
-    ray.dir_y = dir.y;
-    ray.dir_z = dir.z;
-    ray.tnear = 0.0f;
-    ray.tfar = t_max;
-    ray.time = 0.0f;
-    ray.mask = 0xFFFFFFFFu;
-    ray.id = 0;
-    ray.flags = 0;
+    init_ray(&ray, origin, dir, t_max);
     rtcOccluded1(geom->scene, &context, &ray);
     return ray.tfar < 0.0f;
 }
@@ -442,20 +442,8 @@ double geom_bench_raw_rays(const Geometry *geom, long count, uint64_t seed, long
         float ux = rng_uniform(&rng), uy = rng_uniform(&rng), uz = rng_uniform(&rng);
         Vec3 d = smp_uniform_sphere(rng_uniform(&rng), rng_uniform(&rng));
         struct RTCRayHit rh;
-        rh.ray.org_x = lo.x + ux * extent.x;
-        rh.ray.org_y = lo.y + uy * extent.y;
-        rh.ray.org_z = lo.z + uz * extent.z;
-        rh.ray.dir_x = d.x;
-        rh.ray.dir_y = d.y;
-        rh.ray.dir_z = d.z;
-        rh.ray.tnear = 0.0f;
-        rh.ray.tfar = INFINITY;
-        rh.ray.time = 0.0f;
-        rh.ray.mask = 0xFFFFFFFFu;
-        rh.ray.id = 0;
-        rh.ray.flags = 0;
-        rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-        rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+        Vec3 o = v3(lo.x + ux * extent.x, lo.y + uy * extent.y, lo.z + uz * extent.z);
+        init_rayhit(&rh, o, d, INFINITY);
         rtcIntersect1(geom->scene, &context, &rh);
         hit_count += rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
     }

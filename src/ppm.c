@@ -329,25 +329,20 @@ static void split_photon(Ppm *ppm, PhotonChunk *chunk, const Hit *hit, const Pat
 {
     const Wavelengths *wl = &ppm->wl;
     counters->splits++;
-    int first = 0;
-    int last = wl->count - 1;
-    float scale = 1.0f;
-    if (wl->count > SPEC_SPLIT_ALL_LIMIT) {
-        float pdf;
-        first = last = wl_pick_lane(wl, power, rng_uniform(rng), &pdf);
-        if (first < 0) {
-            return;
-        }
-        scale = 1.0f / pdf;
+    WlSplit plan;
+    if (!wl_split_plan(wl, power, rng, &plan)) {
+        return;
     }
     Wavelengths one;
     Spec p;
-    for (int lane = first; lane <= last; lane++) {
+    for (int lane = plan.first; lane <= plan.last; lane++) {
         if (power->v[lane] == 0.0f) {
             continue;
         }
+        /* The gather weighs photons with the pass bundle's weights: the pick's 1/p goes into
+         * the power. */
         wl_single_lane(wl, lane, 1.0f, &one);
-        spec_single_lane(&p, power, lane, scale);
+        spec_single_lane(&p, power, lane, plan.scale);
         trace_photon(ppm, chunk, &one, lane, *st, &p, hit, rng, counters);
     }
 }

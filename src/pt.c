@@ -48,24 +48,17 @@ static void split_bundle(const RenderJob *job, const Wavelengths *wl, const Hit 
                          PathCounters *counters, double xyz[3])
 {
     counters->splits++;
-    int first = 0;
-    int last = wl->count - 1;
-    float scale = 1.0f;
-    if (wl->count > SPEC_SPLIT_ALL_LIMIT) {
-        float pdf;
-        first = last = wl_pick_lane(wl, beta, rng_uniform(rng), &pdf);
-        if (first < 0) {
-            return;
-        }
-        scale = 1.0f / pdf;
+    WlSplit plan;
+    if (!wl_split_plan(wl, beta, rng, &plan)) {
+        return;
     }
     Wavelengths one;
     Spec beta_one;
-    for (int lane = first; lane <= last; lane++) {
+    for (int lane = plan.first; lane <= plan.last; lane++) {
         if (beta->v[lane] == 0.0f) {
             continue;
         }
-        wl_single_lane(wl, lane, scale, &one);
+        wl_single_lane(wl, lane, plan.scale, &one);
         spec_single_lane(&beta_one, beta, lane, 1.0f);
         trace_path(job, &one, *st, &beta_one, hit, rng, counters, xyz);
     }

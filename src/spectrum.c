@@ -695,6 +695,24 @@ int wl_pick_lane(const Wavelengths *wl, const Spec *throughput, float u, float *
     return pick;
 }
 
+bool wl_split_plan(const Wavelengths *wl, const Spec *throughput, Rng *rng, WlSplit *plan)
+{
+    plan->first = 0;
+    plan->last = wl->count - 1;
+    plan->scale = 1.0f;
+    if (wl->count <= SPEC_SPLIT_ALL_LIMIT) {
+        return true;
+    }
+    float pdf;
+    int lane = wl_pick_lane(wl, throughput, rng_uniform(rng), &pdf);
+    if (lane < 0) {
+        return false;
+    }
+    plan->first = plan->last = lane;
+    plan->scale = 1.0f / pdf;
+    return true;
+}
+
 /* ---- lane values ------------------------------------------------------------------------- */
 
 void spec_from_curve(Spec *out, const Wavelengths *wl, const Curve *curve, float scale)

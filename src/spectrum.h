@@ -262,10 +262,21 @@ static inline void spec_single_lane(Spec *out, const Spec *s, int lane, float sc
 /* The single-lane bundle of lane `lane` of `wl`, its X, Y, Z weights multiplied by `scale`. */
 void wl_single_lane(const Wavelengths *wl, int lane, float scale, Wavelengths *out);
 
-/* Choose the lane to keep when a bundle of more than SPEC_SPLIT_ALL_LIMIT lanes splits, from
- * uniform u, with probability proportional to throughput_i (w_iX + w_iY + w_iZ); *pick_pdf
- * receives that probability. -1 when every lane's contribution is zero. */
+/* Choose one lane from uniform u with probability proportional to its contribution
+ * throughput_i (w_iX + w_iY + w_iZ); *pick_pdf receives that probability. -1 when every lane's
+ * contribution is zero. */
 int wl_pick_lane(const Wavelengths *wl, const Spec *throughput, float u, float *pick_pdf);
+
+/* Which lanes go on after a split, under the policy above: lanes first..last, their weights
+ * (and throughput) multiplied by `scale`. For more than SPEC_SPLIT_ALL_LIMIT lanes one uniform
+ * is drawn from `rng` to pick the lane. False when no lane carries anything. */
+typedef struct WlSplit {
+    int first, last;
+    float scale;
+} WlSplit;
+
+bool wl_split_plan(const Wavelengths *wl, const Spec *throughput, struct Rng *rng,
+                   WlSplit *plan);
 
 /* Evaluate `curve` at every lane of `wl`, times `scale` (channel lanes read curve->channel
  * when the curve has channel values). */
