@@ -8,6 +8,7 @@
 
 #include "diag.h"
 #include "image.h"
+#include "scene.h"
 
 bool cmp_check_sizes(const Image *image, const Image *reference, const char *image_name,
                      const char *reference_name, Diag *diag)
@@ -158,4 +159,97 @@ bool cmp_merge(const Image *images, const double *weights, int count, Image *out
         out->xyz[i] = (float)(sum / total);
     }
     return true;
+}
+
+int cmp_scene_regions(const Scene *scene, int width, int height, CmpRect *out, int cap)
+{
+    int count = 0;
+    for (int r = 0; r < scene->region_count && count < cap; r++) {
+        const Region *region = &scene->regions[r];
+        CmpRect rect;
+        memset(&rect, 0, sizeof(rect));
+        snprintf(rect.name, sizeof(rect.name), "%s", region->name);
+        rect.x0 = region->x0;
+        rect.y0 = region->y0;
+        rect.x1 = region->x1;
+        rect.y1 = region->y1;
+        out[count++] = cmp_scale_rect(&rect, scene->camera.width, scene->camera.height, width,
+                                      height);
+    }
+    return count;
+}
+
+/* A JSON string literal of `text` (names and paths; control characters escaped). */
+static void write_json_string(FILE *out, const char *text)
+{
+    fputc('"', out);
+    for (const unsigned char *p = (const unsigned char *)text; *p; p++) {
+        if (*p == '"' || *p == '\\') {
+            fprintf(out, "\\%c", *p);
+        } else if (*p < 0x20) {
+            fprintf(out, "\\u%04x", *p);
+        } else {
+            fputc(*p, out);
+        }
+    }
+    fputc('"', out);
+}
+
+/* JSON has no infinity: print null for a relative error against a zero mean. */
+static void write_json_number(FILE *out, double v)
+{
+    if (isfinite(v)) {
+        fprintf(out, "%.9g", v);
+    } else {
+        fprintf(out, "null");
+    }
+}
+
+void cmp_write_json(FILE *out, const char *image_name, const char *reference_name,
+                    const Image *image, const Image *reference, const CmpRect *rects, int count)
+{
+    fprintf(out, "{\"image\": ");
+    write_json_string(out, image_name);
+    fprintf(out, ", \"reference\": ");
+    write_json_string(out, reference_name);
+    fprintf(out, ", \"width\": %d, \"height\": %d, \"regions\": [", image->width, image->height);
+    for (int r = 0; r < count; r++) {
+        CmpStats st;
+        cmp_stats(image, reference, &rects[r], &st);
+        fprintf(out, "%s{\"name\": ", r ? ", " : "");
+        write_json_string(out, rects[r].name);
+        fprintf(out, ", \"rect\": [%d, %d, %d, %d], \"pixels\": %ld, \"rmse\": ", rects[r].x0,
+               rects[r].y0, rects[r].x1, rects[r].y1, st.pixels);
+        write_json_number(out, st.rmse);
+        const char *keys[3] = {"mean", "reference_mean", "relative_error"};
+        const double *values[3] = {st.mean, st.mean_ref, st.rel_error};
+        for (int k = 0; k < 3; k++) {
+            fprintf(out, ", \"%s\": [", keys[k]);
+            for (int c = 0; c < 3; c++) {
+                fprintf(out, "%s", c ? ", " : "");
+                write_json_number(out, values[k][c]);
+            }
+            fprintf(out, "]");
+        }
+        fprintf(out, "}");
+    }
+    fprintf(out, "]}\n");
+}
+
+void cmp_write_table(FILE *out, const char *image_name, const char *reference_name,
+                     const Image *image, const Image *reference, const CmpRect *rects, int count)
+{
+    fprintf(out, "image      %s (%dx%d)\nreference  %s\n", image_name, image->width, image->height,
+           reference_name);
+    fprintf(out, "%-14s %9s %12s %11s %11s %11s %11s %11s %11s %9s %9s %9s\n", "region", "pixels",
+           "rmse", "X", "Y", "Z", "ref X", "ref Y", "ref Z", "rel.err X", "rel.err Y",
+           "rel.err Z");
+    for (int r = 0; r < count; r++) {
+        CmpStats st;
+        cmp_stats(image, reference, &rects[r], &st);
+        fprintf(out, "%-14s %9ld %12.6g %11.5g %11.5g %11.5g %11.5g %11.5g %11.5g %9.3g %9.3g "
+               "%9.3g\n", rects[r].name, st.pixels, st.rmse, st.mean[0], st.mean[1],
+               st.mean[2], st.mean_ref[0], st.mean_ref[1], st.mean_ref[2], st.rel_error[0],
+               st.rel_error[1], st.rel_error[2]);
+    }
 }

@@ -3,16 +3,19 @@
  * per-pixel error used for pseudo-colour maps and the merge of independent renders.
  *
  * Contract: pure functions over caller-owned Images (image.h); nothing is allocated except by
- * cmp_merge, whose result the caller owns. Rectangles are [x0, x1) x [y0, y1) in pixels, pixel
- * (0, 0) top left. Thread-safe.
+ * cmp_merge, whose result the caller owns; the report writers write only to the stream given.
+ * Rectangles are [x0, x1) x [y0, y1) in pixels, pixel (0, 0) top left. Thread-safe.
  */
 #ifndef SRC_COMPARE_H
 #define SRC_COMPARE_H
+
+#include <stdio.h>
 
 #include "common.h"
 
 struct Diag;
 struct Image;
+struct Scene;
 
 #define CMP_NAME_LEN 64
 
@@ -67,5 +70,19 @@ bool cmp_merge(const struct Image *images, const double *weights, int count, str
  * every output. */
 bool emap_write(const char *path, const struct Image *image, const struct Image *reference,
                 double max_error, struct Diag *diag);
+
+/* The report of `tristim compare` for each rectangle (RMSE, mean XYZ of image and reference,
+ * relative errors), written to `out`: an aligned text table, or one JSON object with the names,
+ * the size and a "regions" array (non-finite numbers as null). */
+void cmp_write_table(FILE *out, const char *image_name, const char *reference_name,
+                     const struct Image *image, const struct Image *reference,
+                     const CmpRect *rects, int count);
+void cmp_write_json(FILE *out, const char *image_name, const char *reference_name,
+                    const struct Image *image, const struct Image *reference,
+                    const CmpRect *rects, int count);
+
+/* The scene's regions as rectangles scaled from the camera's resolution to width x height, at
+ * most `cap` of them (in scene order); returns how many. */
+int cmp_scene_regions(const struct Scene *scene, int width, int height, CmpRect *out, int cap);
 
 #endif

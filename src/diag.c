@@ -123,3 +123,38 @@ const char *diag_closest(const char *word, const char *const *candidates, int co
     }
     return best;
 }
+
+/* Append ", "-joined `items` to buf (truncated with "..." when long). */
+void diag_join_list(char *buf, size_t cap, const char *const *items, int count)
+{
+    size_t used = strlen(buf);
+    for (int i = 0; i < count; i++) {
+        size_t need = strlen(items[i]) + 2;
+        if (used + need + 8 >= cap || used > 400) {
+            snprintf(buf + used, cap - used, "...");
+            return;
+        }
+        int n = snprintf(buf + used, cap - used, "%s%s", i ? ", " : "", items[i]);
+        used += n > 0 ? (size_t)n : 0;
+    }
+}
+
+/* " (did you mean 'x'?)" when a candidate is close, else " (<label>: a, b, c)"; "" when there
+ * is nothing to list. */
+void diag_suggest(char *buf, size_t cap, const char *word, const char *const *candidates,
+                    int count, const char *label)
+{
+    buf[0] = '\0';
+    const char *best = count > 0 ? diag_closest(word, candidates, count) : NULL;
+    if (best) {
+        snprintf(buf, cap, " (did you mean '%s'?)", best);
+        return;
+    }
+    if (count == 0) {
+        return;
+    }
+    snprintf(buf, cap, " (%s: ", label);
+    diag_join_list(buf, cap - 1, candidates, count);
+    size_t used = strlen(buf);
+    snprintf(buf + used, cap - used, ")");
+}

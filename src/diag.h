@@ -59,4 +59,12 @@ int diag_edit_distance(const char *a, const char *b, int cap);
  * comparison counts as distance 0); returns NULL when none is close enough. */
 const char *diag_closest(const char *word, const char *const *candidates, int count);
 
+/* Append ", "-joined `items` to buf (truncated with "..." when long). */
+void diag_join_list(char *buf, size_t cap, const char *const *items, int count);
+
+/* Into buf: " (did you mean 'x'?)" when a candidate is close to `word`, else
+ * " (<label>: a, b, c)"; "" when there is nothing to list. */
+void diag_suggest(char *buf, size_t cap, const char *word, const char *const *candidates,
+                  int count, const char *label);
+
 #endif

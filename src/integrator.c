@@ -8,11 +8,6 @@
 #include "rng.h"
 #include "scene.h"
 
-const char *const integrator_names[INTEGRATOR_KIND_COUNT] = {
-    [INTEGRATOR_PT] = "pt",
-    [INTEGRATOR_PPM] = "ppm",
-};
-
 typedef struct IntegratorEntry {
     IntegratorKind kind;
     IntegratorFn render;

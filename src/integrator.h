@@ -13,8 +13,9 @@
 #include "geometry.h"
 #include "light.h"
 #include "material.h"
+#include "options.h"
+#include "render_stats.h"
 #include "rng.h"
-#include "render.h"
 #include "spectrum.h"
 
 struct Color;

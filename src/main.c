@@ -1,6 +1,7 @@
 /* cli: the `tristim` command — argument parsing, wiring of the library, progress output and
  * exit codes (0 success, 2 bad input: scene or option, 1 failure while running). The only file
- * that may call exit() and the only one with a mutable global: the SIGINT flag. */
+ * that may call exit() and the only one with a mutable global: the SIGINT flag. Render options
+ * come from the options table (options.h), which also writes their part of --help. */
 
 #include <errno.h>
 #include <math.h>
@@ -13,12 +14,16 @@
 #include <unistd.h>
 
 #include "atomicfile.h"
-#include "color.h"
 #include "compare.h"
 #include "datadir.h"
 #include "diag.h"
+#include "error_curve.h"
 #include "image.h"
+#include "numparse.h"
+#include "options.h"
+#include "progress.h"
 #include "render.h"
+#include "render_meta.h"
 #include "scene.h"
 
 #define EXIT_INPUT 2
@@ -41,8 +46,7 @@ static const char USAGE[] =
     "       tristim merge OUT.exr IN.exr [IN.exr ...]\n"
     "       tristim --help | --version\n";
 
-/* Split in parts: ISO C99 compilers need only support 4095-character literals. */
-static const char *const HELP[] = {
+static const char HELP_INTRO[] =
     "tristim " TRISTIM_VERSION " - a spectral renderer that samples wavelengths from the CIE\n"
     "colour-matching functions (tristimulus value rendering) and writes CIE XYZ OpenEXR.\n"
     "\n"
@@ -58,43 +62,13 @@ static const char *const HELP[] = {
     "  --exposure EV            preview exposure in stops (default 0)\n"
     "  --tonemap clamp|reinhard preview tone mapping (default clamp; reinhard is the\n"
     "                           photographic operator of Reinhard et al. 2002)\n"
-    "\n"
-    "render: sampling (each overrides the scene's render: block)\n"
-    "  --spp N                  samples per pixel (default 64; 0 = no limit, needs --time)\n"
-    "  --time SEC               stop after about SEC seconds (whichever limit comes first)\n"
-    "  --wavelengths MODE       how each path's wavelengths are chosen:\n"
-    "                             tristimulus:K      the paper's method: K wavelengths per\n"
-    "                                                X, Y, Z drawn from the colour-matching\n"
-    "                                                functions (the default, tristimulus:1)\n"
-    "                             tristimulus-mis:K  the same wavelengths, each counted toward\n"
-    "                                                X, Y and Z (balance heuristic): better\n"
-    "                                                under spiky lights such as F12\n"
-    "                             hero:N             N wavelengths stratified over the sum of\n"
-    "                                                the three functions: best for smooth\n"
-    "                                                spectra and high sample counts\n"
-    "                             spectral:N         N stratified wavelengths over the range\n"
-    "                                                (spectral:400 = the paper's 'Spectral')\n"
-    "                             rgb, xyz           three channels, spectra converted before\n"
-    "                                                rendering: fast, but biased (the paper's\n"
-    "                                                'RGB' and 'XYZ')\n"
-    "  --wavelength-sequence S  qmc (default): each pixel's wavelength numbers follow a\n"
-    "                           randomised golden-ratio sequence over its samples; random:\n"
-    "                           independent numbers, as in the paper\n"
-    "  --range A:B              wavelength range in nm (default 380:780)\n"
-    "  --max-depth N            surface interactions per path (default 16)\n"
-    "  --seed S                 random seed (default 1); same seed = bit-identical image\n",
-    "  --resolution WxH         override the camera resolution\n"
     "  --threads N              worker threads (default: all cores); never changes the image\n"
-    "\n"
-    "render: photon mapping (--integrator ppm)\n"
-    "  --integrator pt|ppm      path tracing (default) or progressive photon mapping\n"
-    "  --passes N               photon passes (default 100; 0 = no limit, needs --time)\n"
-    "  --photons N              photons per pass (default 200000)\n"
-    "  --alpha A                radius reduction in (0, 1) (default 0.7)\n"
-    "  --radius R               initial gather radius in scene units (default: 3 pixel\n"
-    "                           footprints at the scene's centre)\n"
-    "  --radius-schedule S      progressive (per pixel, Hachisuka 2008; default) or global\n"
-    "                           (one radius per pass, Knaus and Zwicker 2011)\n"
+    "  --dry-run                load the scene, check every option and output, print the\n"
+    "                           resolved options and where each came from; render nothing\n"
+    "\n";
+
+/* Split in parts: ISO C99 compilers need only support 4095-character literals. */
+static const char *const HELP_TAIL[] = {
     "\n"
     "render: error while rendering\n"
     "  --reference REF.exr      an image to measure the error against (same size)\n"
@@ -112,7 +86,7 @@ static const char *const HELP[] = {
     "\n"
     "merge: the sample-weighted mean of renders of the same scene with different seeds (their\n"
     "  tristim.spp attributes are the weights): a long reference can be built in pieces.\n"
-    "\n"
+    "\n",
     "Other\n"
     "  --quiet                  no progress line (the one-line summary is still printed)\n"
     "  -h, --help               this text\n"
@@ -135,51 +109,16 @@ static const char *const HELP[] = {
 
 static void print_help(void)
 {
-    for (size_t i = 0; i < ARRAY_LEN(HELP); i++) {
-        fputs(HELP[i], stdout);
+    fputs(HELP_INTRO, stdout);
+    char options_help[16384];
+    size_t need = options_format_help(options_help, sizeof(options_help));
+    ASSERT(need < sizeof(options_help));
+    (void)need;
+    fputs(options_help, stdout);
+    for (size_t i = 0; i < ARRAY_LEN(HELP_TAIL); i++) {
+        fputs(HELP_TAIL[i], stdout);
     }
 }
-
-typedef struct CliOptions {
-    const char *scene_path;
-    const char *output;
-    const char *png;
-    float exposure;
-    ToneMap tonemap;
-    bool quiet;
-    int threads;
-    bool has_spp;
-    int spp;
-    bool has_time;
-    double time_s;
-    bool has_seed;
-    uint64_t seed;
-    bool has_wavelengths;
-    WavelengthMode wavelengths;
-    bool has_range;
-    float range[2];
-    bool has_resolution;
-    int width, height;
-    bool has_max_depth;
-    int max_depth;
-    bool has_sequence;
-    WavelengthSequence sequence;
-    const char *reference;
-    const char *curve;
-    double curve_every_s;
-    bool has_integrator;
-    IntegratorKind integrator;
-    bool has_passes;
-    int passes;
-    bool has_photons;
-    int64_t photons;
-    bool has_alpha;
-    float alpha;
-    bool has_radius;
-    float radius;
-    bool has_radius_schedule;
-    RadiusSchedule radius_schedule;
-} CliOptions;
 
 static int fail_option(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
 
@@ -195,38 +134,109 @@ static int fail_option(const char *fmt, ...)
     return EXIT_INPUT;
 }
 
-static bool parse_long(const char *text, long min, long max, long *out)
-{
-    char *end = NULL;
-    errno = 0;
-    long v = strtol(text, &end, 10);
-    if (end == text || *end != '\0' || errno == ERANGE || v < min || v > max) {
-        return false;
-    }
-    *out = v;
-    return true;
-}
-
-static bool parse_double(const char *text, double *out)
-{
-    char *end = NULL;
-    errno = 0;
-    double v = strtod(text, &end);
-    if (end == text || *end != '\0' || errno == ERANGE || !isfinite(v)) {
-        return false;
-    }
-    *out = v;
-    return true;
-}
-
-static const char *const OPTION_NAMES[] = {
-    "--output", "--png", "--exposure", "--tonemap", "--spp", "--time", "--wavelengths",
-    "--wavelength-sequence", "--range", "--max-depth", "--seed", "--resolution", "--threads",
-    "--reference", "--curve", "--curve-every", "--integrator", "--passes", "--photons",
-    "--alpha", "--radius", "--radius-schedule", "--quiet", "--help", "--version",
+/* The command line's own flags (output and running); the render options are the table's. */
+static const char *const CLI_FLAGS[] = {
+    "-o", "--output", "--png", "--exposure", "--tonemap", "--threads", "--reference", "--curve",
+    "--curve-every", "--quiet", "--dry-run", "--help",
 };
 
-/* Parse `tristim render ...` arguments (argv[0] is "render"). Returns 0 or an exit status. */
+typedef struct CliOptions {
+    const char *scene_path;
+    const char *output;
+    const char *png;
+    float exposure;
+    ToneMap tonemap;
+    bool quiet;
+    bool dry_run;
+    int threads;
+    const char *reference;
+    const char *curve;
+    double curve_every_s;
+    OptionSet render;           /* render options given on the command line */
+} CliOptions;
+
+/* One of the table's render options: 0, or the exit status for a bad value. */
+static int parse_render_option(CliOptions *o, const OptionField *field, const char *value)
+{
+    OptionOrigin origin = {OPTION_FROM_FLAG, {NULL, 0, 0}};
+    OptionError error;
+    const char *parts[1] = {value};
+    if (options_parse(&o->render, field, parts, 1, &origin, &error)) {
+        return 0;
+    }
+    if (error.is_expectation) {
+        return fail_option("%s: expected %s, got '%s'", field->flag, error.text, value);
+    }
+    return fail_option("%s: %s", field->flag, error.text);
+}
+
+/* One of CLI_FLAGS with its value: 0, 1 when `arg` is not one of them, or an exit status. */
+static int parse_cli_flag(CliOptions *o, const char *arg, const char *value)
+{
+    double d = 0.0;
+    int64_t n = 0;
+    if (strcmp(arg, "-o") == 0 || strcmp(arg, "--output") == 0) {
+        o->output = value;
+    } else if (strcmp(arg, "--png") == 0) {
+        o->png = value;
+    } else if (strcmp(arg, "--exposure") == 0) {
+        if (num_scan(value, &d) != NUM_OK || fabs(d) > 64.0) {
+            return fail_option("--exposure: expected stops in [-64, 64], got '%s'", value);
+        }
+        o->exposure = (float)d;
+    } else if (strcmp(arg, "--tonemap") == 0) {
+        int found = -1;
+        for (int t = 0; t < TONEMAP_COUNT; t++) {
+            found = strcmp(value, tonemap_names[t]) == 0 ? t : found;
+        }
+        if (found < 0) {
+            return fail_option("--tonemap: expected clamp or reinhard, got '%s'", value);
+        }
+        o->tonemap = (ToneMap)found;
+    } else if (strcmp(arg, "--threads") == 0) {
+        if (num_scan_integer(value, 1, 4096, &n) != INT_OK) {
+            return fail_option("--threads: expected an integer in [1, 4096], got '%s'", value);
+        }
+        o->threads = (int)n;
+    } else if (strcmp(arg, "--reference") == 0) {
+        o->reference = value;
+    } else if (strcmp(arg, "--curve") == 0) {
+        o->curve = value;
+    } else if (strcmp(arg, "--curve-every") == 0) {
+        if (num_scan(value, &d) != NUM_OK || !(d >= 0.0)) {
+            return fail_option("--curve-every: expected seconds >= 0, got '%s'", value);
+        }
+        o->curve_every_s = d;
+    } else {
+        return 1;
+    }
+    return 0;
+}
+
+static int fail_unknown(const char *arg)
+{
+    const char *names[ARRAY_LEN(CLI_FLAGS) + OPTION_COUNT];
+    int count = options_flags(names);
+    for (size_t k = 0; k < ARRAY_LEN(CLI_FLAGS); k++) {
+        names[count++] = CLI_FLAGS[k];
+    }
+    const char *hint = diag_closest(arg, names, count);
+    return fail_option("unknown option '%s'%s%s%s", arg, hint ? " (did you mean '" : "",
+                       hint ? hint : "", hint ? "'?)" : "");
+}
+
+static bool is_cli_flag(const char *arg)
+{
+    for (size_t k = 0; k < ARRAY_LEN(CLI_FLAGS); k++) {
+        if (strcmp(arg, CLI_FLAGS[k]) == 0) {
+            return true;
+        }
+    }
+    return options_find_flag(arg) != NULL;
+}
+
+/* Parse `tristim render ...` arguments (argv[0] is "render"). Returns 0, -1 after --help, or an
+ * exit status. */
 static int parse_render_args(int argc, char **argv, CliOptions *o)
 {
     memset(o, 0, sizeof(*o));
@@ -235,195 +245,33 @@ static int parse_render_args(int argc, char **argv, CliOptions *o)
     for (int i = 1; i < argc; i++) {
         const char *arg = argv[i];
         const char *value = i + 1 < argc ? argv[i + 1] : NULL;
-        bool takes_value = true;
-        long n;
-        double d;
         if (strcmp(arg, "-h") == 0 || strcmp(arg, "--help") == 0) {
             print_help();
             return -1;
-        } else if (strcmp(arg, "--quiet") == 0) {
-            o->quiet = true;
-            takes_value = false;
-        } else if (arg[0] != '-' || strcmp(arg, "-") == 0) {
+        }
+        if (strcmp(arg, "--quiet") == 0 || strcmp(arg, "--dry-run") == 0) {
+            o->quiet |= arg[2] == 'q';
+            o->dry_run |= arg[2] == 'd';
+            continue;
+        }
+        if (arg[0] != '-' || strcmp(arg, "-") == 0) {
             if (o->scene_path) {
                 return fail_option("unexpected argument '%s' (the scene is '%s')", arg,
                                    o->scene_path);
             }
             o->scene_path = arg;
-            takes_value = false;
-        } else if (!value) {
-            int known = strcmp(arg, "-o") == 0;
-            for (size_t k = 0; k < ARRAY_LEN(OPTION_NAMES); k++) {
-                known |= strcmp(arg, OPTION_NAMES[k]) == 0;
-            }
-            if (known) {
-                return fail_option("option %s needs a value", arg);
-            }
-            /* Unknown: reported below with a hint. */
-        }
-        if (!takes_value) {
             continue;
         }
-        if (strcmp(arg, "-o") == 0 || strcmp(arg, "--output") == 0) {
-            o->output = value;
-        } else if (strcmp(arg, "--png") == 0) {
-            o->png = value;
-        } else if (strcmp(arg, "--exposure") == 0) {
-            if (!parse_double(value, &d) || fabs(d) > 64.0) {
-                return fail_option("--exposure: expected stops in [-64, 64], got '%s'", value);
-            }
-            o->exposure = (float)d;
-        } else if (strcmp(arg, "--tonemap") == 0) {
-            int found = -1;
-            for (int t = 0; t < TONEMAP_COUNT; t++) {
-                if (strcmp(value, tonemap_names[t]) == 0) {
-                    found = t;
-                }
-            }
-            if (found < 0) {
-                return fail_option("--tonemap: expected clamp or reinhard, got '%s'", value);
-            }
-            o->tonemap = (ToneMap)found;
-        } else if (strcmp(arg, "--spp") == 0) {
-            if (!parse_long(value, 0, 1L << 30, &n)) {
-                return fail_option("--spp: expected a sample count >= 0, got '%s'", value);
-            }
-            o->has_spp = true;
-            o->spp = (int)n;
-        } else if (strcmp(arg, "--time") == 0) {
-            if (!parse_double(value, &d) || !(d > 0.0)) {
-                return fail_option("--time: expected seconds > 0, got '%s'", value);
-            }
-            o->has_time = true;
-            o->time_s = d;
-        } else if (strcmp(arg, "--wavelengths") == 0) {
-            char why[256];
-            if (!wl_mode_parse(value, &o->wavelengths, why, sizeof(why))) {
-                return fail_option("--wavelengths: %s", why);
-            }
-            o->has_wavelengths = true;
-        } else if (strcmp(arg, "--wavelength-sequence") == 0) {
-            int found = -1;
-            for (int q = 0; q < WL_SEQ_COUNT; q++) {
-                if (strcmp(value, wl_sequence_names[q]) == 0) {
-                    found = q;
-                }
-            }
-            if (found < 0) {
-                return fail_option("--wavelength-sequence: expected random or qmc, got '%s'",
-                                   value);
-            }
-            o->has_sequence = true;
-            o->sequence = (WavelengthSequence)found;
-        } else if (strcmp(arg, "--integrator") == 0) {
-            int found = -1;
-            for (int k = 0; k < INTEGRATOR_KIND_COUNT; k++) {
-                if (strcmp(value, integrator_names[k]) == 0) {
-                    found = k;
-                }
-            }
-            if (found < 0) {
-                return fail_option("--integrator: expected pt or ppm, got '%s'", value);
-            }
-            o->has_integrator = true;
-            o->integrator = (IntegratorKind)found;
-        } else if (strcmp(arg, "--passes") == 0) {
-            if (!parse_long(value, 0, 1L << 30, &n)) {
-                return fail_option("--passes: expected a pass count >= 0, got '%s'", value);
-            }
-            o->has_passes = true;
-            o->passes = (int)n;
-        } else if (strcmp(arg, "--photons") == 0) {
-            if (!parse_long(value, 1, 1L << 28, &n)) {
-                return fail_option("--photons: expected photons per pass in [1, 2^28], got '%s'",
-                                   value);
-            }
-            o->has_photons = true;
-            o->photons = n;
-        } else if (strcmp(arg, "--alpha") == 0) {
-            if (!parse_double(value, &d) || !(d > 0.0 && d < 1.0)) {
-                return fail_option("--alpha: expected a number in (0, 1), got '%s'", value);
-            }
-            o->has_alpha = true;
-            o->alpha = (float)d;
-        } else if (strcmp(arg, "--radius") == 0) {
-            if (!parse_double(value, &d) || !(d > 0.0) || d > 3.4e38) {
-                return fail_option("--radius: expected a radius > 0 in scene units, got '%s'",
-                                   value);
-            }
-            o->has_radius = true;
-            o->radius = (float)d;
-        } else if (strcmp(arg, "--radius-schedule") == 0) {
-            int found = -1;
-            for (int k = 0; k < RADIUS_SCHEDULE_COUNT; k++) {
-                if (strcmp(value, radius_schedule_names[k]) == 0) {
-                    found = k;
-                }
-            }
-            if (found < 0) {
-                return fail_option("--radius-schedule: expected progressive or global, got '%s'",
-                                   value);
-            }
-            o->has_radius_schedule = true;
-            o->radius_schedule = (RadiusSchedule)found;
-        } else if (strcmp(arg, "--reference") == 0) {
-            o->reference = value;
-        } else if (strcmp(arg, "--curve") == 0) {
-            o->curve = value;
-        } else if (strcmp(arg, "--curve-every") == 0) {
-            if (!parse_double(value, &d) || !(d >= 0.0)) {
-                return fail_option("--curve-every: expected seconds >= 0, got '%s'", value);
-            }
-            o->curve_every_s = d;
-        } else if (strcmp(arg, "--range") == 0) {
-            double lo, hi;
-            char extra;
-            if (sscanf(value, "%lf:%lf%c", &lo, &hi, &extra) != 2 || !isfinite(lo) ||
-                !isfinite(hi) || !(lo > 0.0) || !(lo < hi)) {
-                return fail_option("--range: expected A:B in nm with 0 < A < B, got '%s'",
-                                   value);
-            }
-            o->has_range = true;
-            o->range[0] = (float)lo;
-            o->range[1] = (float)hi;
-        } else if (strcmp(arg, "--max-depth") == 0) {
-            if (!parse_long(value, 1, 1 << 20, &n)) {
-                return fail_option("--max-depth: expected an integer >= 1, got '%s'", value);
-            }
-            o->has_max_depth = true;
-            o->max_depth = (int)n;
-        } else if (strcmp(arg, "--seed") == 0) {
-            char *end = NULL;
-            errno = 0;
-            unsigned long long s = strtoull(value, &end, 10);
-            if (end == value || *end != '\0' || errno == ERANGE || value[0] == '-') {
-                return fail_option("--seed: expected an integer >= 0, got '%s'", value);
-            }
-            o->has_seed = true;
-            o->seed = (uint64_t)s;
-        } else if (strcmp(arg, "--resolution") == 0) {
-            int w, h;
-            char extra;
-            if (sscanf(value, "%dx%d%c", &w, &h, &extra) != 2 || w < 1 || h < 1) {
-                return fail_option("--resolution: expected WxH with positive integers, got "
-                                   "'%s'", value);
-            }
-            o->has_resolution = true;
-            o->width = w;
-            o->height = h;
-        } else if (strcmp(arg, "--threads") == 0) {
-            if (!parse_long(value, 1, 4096, &n)) {
-                return fail_option("--threads: expected an integer in [1, 4096], got '%s'",
-                                   value);
-            }
-            o->threads = (int)n;
-        } else {
-            const char *hint = diag_closest(arg, OPTION_NAMES, (int)ARRAY_LEN(OPTION_NAMES));
-            char buf[128] = "";
-            if (hint) {
-                snprintf(buf, sizeof(buf), " (did you mean '%s'?)", hint);
-            }
-            return fail_option("unknown option '%s'%s", arg, buf);
+        if (!is_cli_flag(arg)) {
+            return fail_unknown(arg);
+        }
+        if (!value) {
+            return fail_option("option %s needs a value", arg);
+        }
+        const OptionField *field = options_find_flag(arg);
+        int status = field ? parse_render_option(o, field, value) : parse_cli_flag(o, arg, value);
+        if (status != 0) {
+            return status;
         }
         i++;
     }
@@ -451,34 +299,6 @@ static double monotonic_seconds(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-static void format_duration(double s, char *out, size_t len)
-{
-    if (!(s >= 0.0) || s > 1e8) {
-        snprintf(out, len, "--:--");
-        return;
-    }
-    long t = (long)(s + 0.5);
-    if (t >= 3600) {
-        snprintf(out, len, "%ld:%02ld:%02ld", t / 3600, (t / 60) % 60, t % 60);
-    } else {
-        snprintf(out, len, "%ld:%02ld", t / 60, t % 60);
-    }
-}
-
-/* Scale a rate to k/M/G for display. */
-static void format_rate(double rate, char *out, size_t len)
-{
-    if (rate >= 1e9) {
-        snprintf(out, len, "%.2f G", rate * 1e-9);
-    } else if (rate >= 1e6) {
-        snprintf(out, len, "%.2f M", rate * 1e-6);
-    } else if (rate >= 1e3) {
-        snprintf(out, len, "%.1f k", rate * 1e-3);
-    } else {
-        snprintf(out, len, "%.0f ", rate);
-    }
-}
-
 static void on_progress(const RenderProgress *p, void *user)
 {
     ProgressState *state = user;
@@ -491,27 +311,10 @@ static void on_progress(const RenderProgress *p, void *user)
         return;
     }
     state->last_draw = now;
-    /* Fraction done by whichever limit is nearer. */
-    double by_passes = p->passes_total > 0 ? (double)p->passes_done / p->passes_total : 0.0;
-    double by_time = p->time_limit_s > 0.0 ? p->elapsed_s / p->time_limit_s : 0.0;
-    double done = fmin(1.0, fmax(by_passes, by_time));
-    double eta = done > 0.0 ? p->elapsed_s * (1.0 - done) / done : -1.0;
-    char rate[48], eta_text[32], elapsed[32], passes[48];
-    bool photons = p->photons_per_s > 0.0;
-    format_rate(photons ? p->photons_per_s : p->samples_per_s, rate, sizeof(rate));
-    strncat(rate, photons ? "photons/s" : "samples/s", sizeof(rate) - strlen(rate) - 1);
-    format_duration(eta, eta_text, sizeof(eta_text));
-    format_duration(p->elapsed_s, elapsed, sizeof(elapsed));
-    const char *unit = photons ? "passes" : "spp";
-    if (p->passes_total > 0) {
-        snprintf(passes, sizeof(passes), "%d/%d %s", p->passes_done, p->passes_total, unit);
-    } else {
-        snprintf(passes, sizeof(passes), "%d %s", p->passes_done, unit);
-    }
     char line[192];
-    int len = snprintf(line, sizeof(line), "\r  %5.1f%%  %s  %s  elapsed %s  ETA %s",
-                       100.0 * done, passes, rate, elapsed, eta_text);
-    fputs(line, stderr);
+    progress_format(p, line, sizeof(line));
+    int len = (int)strlen(line);
+    fprintf(stderr, "\r%s", line);
     for (int i = len; i < state->last_length; i++) {
         fputc(' ', stderr);
     }
@@ -520,11 +323,6 @@ static void on_progress(const RenderProgress *p, void *user)
 }
 
 /* ---- the render command --------------------------------------------------------------------- */
-
-static int exit_status_of(const Diag *diag)
-{
-    return diag->kind == DIAG_INPUT ? EXIT_INPUT : EXIT_RUNTIME;
-}
 
 static void print_warnings(const Diag *diag)
 {
@@ -540,7 +338,7 @@ static int report(const Diag *diag)
 {
     print_warnings(diag);
     fprintf(stderr, "%s\n", diag->error);
-    return exit_status_of(diag);
+    return diag->kind == DIAG_INPUT ? EXIT_INPUT : EXIT_RUNTIME;
 }
 
 /* Default output: the scene file's base name with .exr, in the current directory. */
@@ -553,334 +351,144 @@ static void default_output(const char *scene_path, char *out, size_t len)
     snprintf(out, len, "%.*s.exr", stem, base);
 }
 
-static void apply_overrides(const CliOptions *cli, const Scene *scene, RenderOptions *opt)
+/* Everything a render command holds; released by render_job_free. */
+typedef struct RenderCommand {
+    const CliOptions *cli;
+    char output[4096];
+    char data_dir[4096];
+    Scene *scene;
+    RenderContext *ctx;
+    RenderOptions options;
+    ErrorCurve *curve;
+    ProgressState progress;
+    Image image;
+    RenderStats stats;
+} RenderCommand;
+
+static void render_command_free(RenderCommand *cmd)
 {
-    if (cli->has_wavelengths) {
-        opt->wavelengths = cli->wavelengths;
-    }
-    if (cli->has_sequence) {
-        opt->sequence = cli->sequence;
-    }
-    if (cli->has_range) {
-        opt->range_lo = cli->range[0];
-        opt->range_hi = cli->range[1];
-    }
-    if (cli->has_integrator) {
-        opt->integrator = cli->integrator;
-    }
-    if (cli->has_time) {
-        opt->time_s = cli->time_s;
-        /* A time limit alone: no default sample or pass count. */
-        if (!cli->has_spp && !scene->render.has_spp) {
-            opt->spp = 0;
-        }
-        if (!cli->has_passes && !scene->render.has_passes) {
-            opt->passes = 0;
-        }
-    }
-    if (cli->has_passes) {
-        opt->passes = cli->passes;
-    }
-    if (cli->has_photons) {
-        opt->photons = cli->photons;
-    }
-    if (cli->has_alpha) {
-        opt->alpha = cli->alpha;
-    }
-    if (cli->has_radius) {
-        opt->radius = cli->radius;
-    }
-    if (cli->has_radius_schedule) {
-        opt->radius_schedule = cli->radius_schedule;
-    }
-    if (cli->has_spp) {
-        opt->spp = cli->spp;
-    }
-    if (cli->has_seed) {
-        opt->seed = cli->seed;
-    }
-    if (cli->has_max_depth) {
-        opt->max_depth = cli->max_depth;
-    }
-    if (cli->has_resolution) {
-        opt->width = cli->width;
-        opt->height = cli->height;
-    }
+    error_curve_destroy(cmd->curve);
+    image_free(&cmd->image);
+    render_context_destroy(cmd->ctx);
+    scene_destroy(cmd->scene);
 }
 
-/* ---- the error curve written while rendering ------------------------------------------------ */
-
-/* Rows `seconds,samples,rmse,rmse_<region>...` against a reference, kept in memory and written
- * whole (atomically) after every checkpoint, so the file is always complete and grows as the
- * render runs. */
-typedef struct CurveWriter {
-    const char *path;
-    Image reference;
-    CmpRect regions[64];
-    int region_count;
-    char *text;                /* header and rows so far */
-    size_t length, capacity;
-    Diag diag;                 /* the first write failure, reported after the render */
-} CurveWriter;
-
-static bool curve_append(CurveWriter *w, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
-
-static bool curve_append(CurveWriter *w, const char *fmt, ...)
+/* Load the scene, resolve and check the options, open the context and the error curve: every
+ * input error is found here, before any time is spent rendering or any file is written. */
+static bool render_command_prepare(RenderCommand *cmd, Diag *diag)
 {
-    char line[4096];
-    va_list ap;
-    va_start(ap, fmt);
-    int len = vsnprintf(line, sizeof(line), fmt, ap);
-    va_end(ap);
-    if (len < 0 || (size_t)len >= sizeof(line)) {
-        return diag_runtime(&w->diag, NULL, "%s: curve row too long", w->path);
+    const CliOptions *cli = cmd->cli;
+    if (cli->output) {
+        snprintf(cmd->output, sizeof(cmd->output), "%s", cli->output);
+    } else {
+        default_output(cli->scene_path, cmd->output, sizeof(cmd->output));
     }
-    if (w->length + (size_t)len + 1 > w->capacity) {
-        size_t capacity = w->capacity ? 2 * w->capacity : 4096;
-        while (capacity < w->length + (size_t)len + 1) {
-            capacity *= 2;
-        }
-        char *grown = realloc(w->text, capacity);
-        if (!grown) {
-            return diag_runtime(&w->diag, NULL, "out of memory (curve)");
-        }
-        w->text = grown;
-        w->capacity = capacity;
+    if (!datadir_find(cmd->data_dir, sizeof(cmd->data_dir), diag) ||
+        !(cmd->scene = scene_load(cli->scene_path, cmd->data_dir, diag))) {
+        return false;
     }
-    memcpy(w->text + w->length, line, (size_t)len + 1);
-    w->length += (size_t)len;
+    print_warnings(diag);
+    diag_init(diag);
+    render_options_resolve(&cmd->options, cmd->scene, &cli->render);
+    if (!options_check(&cmd->options, diag) ||
+        !atomic_check_writable(cmd->output, diag) ||
+        (cli->png && !atomic_check_writable(cli->png, diag)) ||
+        !(cmd->ctx = render_context_create(cmd->data_dir, cli->threads, diag)) ||
+        !render_validate(cmd->ctx, cmd->scene, &cmd->options, diag)) {
+        return false;
+    }
+    if (cli->curve) {
+        cmd->curve = error_curve_create(cli->curve, cli->reference, cmd->scene,
+                                        cmd->options.width, cmd->options.height, diag);
+        if (!cmd->curve) {
+            return false;
+        }
+        cmd->options.checkpoint = error_curve_on_checkpoint;
+        cmd->options.checkpoint_user = cmd->curve;
+        cmd->options.checkpoint_every_s = cli->curve_every_s;
+    }
     return true;
 }
 
-static bool curve_flush(CurveWriter *w)
+static bool render_command_run(RenderCommand *cmd, Diag *diag)
 {
-    AtomicFile file;
-    if (!atomic_begin(&file, w->path, &w->diag)) {
+    ProgressState progress = {!cmd->cli->quiet && isatty(STDERR_FILENO), -1.0, 0};
+    cmd->progress = progress;
+    cmd->options.progress = on_progress;
+    cmd->options.progress_user = &cmd->progress;
+    cmd->options.stop = &interrupted;
+    signal(SIGINT, on_sigint);
+    bool rendered = render_image(cmd->ctx, cmd->scene, &cmd->options, &cmd->image, &cmd->stats,
+                                 diag);
+    signal(SIGINT, SIG_DFL);
+    if (cmd->progress.live && cmd->progress.last_length > 0) {
+        fputc('\n', stderr);
+    }
+    const Diag *curve_failure = cmd->curve ? error_curve_failure(cmd->curve) : NULL;
+    if (rendered && curve_failure) {
+        *diag = *curve_failure;
         return false;
     }
-    FILE *f = fopen(file.temp_path, "w");
-    bool ok = f && fwrite(w->text, 1, w->length, f) == w->length;
-    ok = (f && fclose(f) == 0) && ok;
-    if (!ok) {
-        atomic_abort(&file);
-        return diag_runtime(&w->diag, NULL, "cannot write '%s': %s", w->path, strerror(errno));
-    }
-    return atomic_commit(&file, &w->diag);
+    return rendered;
 }
 
-static void on_checkpoint(const RenderCheckpoint *cp, void *user)
+/* The one-line summary: what was rendered, how fast, where it went. */
+static void render_command_summary(const RenderCommand *cmd)
 {
-    CurveWriter *w = user;
-    if (diag_has_error(&w->diag)) {
-        return;
-    }
-    CmpRect all = cmp_full_rect(w->reference.width, w->reference.height);
-    CmpStats st;
-    cmp_stats(cp->image, &w->reference, &all, &st);
-    bool ok = curve_append(w, "%.6f,%d,%.9g", cp->seconds, cp->passes, st.rmse);
-    for (int r = 0; ok && r < w->region_count; r++) {
-        cmp_stats(cp->image, &w->reference, &w->regions[r], &st);
-        ok = curve_append(w, ",%.9g", st.rmse);
-    }
-    if (ok && curve_append(w, "\n")) {
-        curve_flush(w);
+    const char *png = cmd->cli->png;
+    char summary[1024];
+    progress_format_summary(&cmd->options, &cmd->stats, summary, sizeof(summary));
+    fprintf(stderr, "tristim: %s: %s -> %s%s%s\n", cmd->cli->scene_path, summary, cmd->output,
+            png ? ", " : "", png ? png : "");
+    if (cmd->stats.nonfinite > 0) {
+        fprintf(stderr, "tristim: warning: %llu samples with NaN or Inf values were dropped\n",
+                (unsigned long long)cmd->stats.nonfinite);
     }
 }
 
-/* Load the reference, check its size against the output and take the scene's regions. */
-static bool curve_init(CurveWriter *w, const CliOptions *cli, const Scene *scene,
-                       const RenderOptions *opt, Diag *diag)
+/* --dry-run: every option's value and origin, one per line, on stdout. */
+static void print_resolved(const RenderCommand *cmd)
 {
-    memset(w, 0, sizeof(*w));
-    diag_init(&w->diag);
-    w->path = cli->curve;
-    if (!atomic_check_writable(cli->curve, diag) || !exr_read(cli->reference, &w->reference, diag)) {
-        return false;
-    }
-    if (w->reference.width != opt->width || w->reference.height != opt->height) {
-        return diag_input(diag, NULL, "the reference '%s' is %dx%d but the render is %dx%d",
-                          cli->reference, w->reference.width, w->reference.height, opt->width,
-                          opt->height);
-    }
-    if (!curve_append(w, "seconds,samples,rmse")) {
-        *diag = w->diag;
-        return false;
-    }
-    for (int r = 0; r < scene->region_count && r < (int)ARRAY_LEN(w->regions); r++) {
-        const Region *region = &scene->regions[r];
-        CmpRect rect;
-        memset(&rect, 0, sizeof(rect));
-        snprintf(rect.name, sizeof(rect.name), "%s", region->name);
-        rect.x0 = region->x0;
-        rect.y0 = region->y0;
-        rect.x1 = region->x1;
-        rect.y1 = region->y1;
-        w->regions[w->region_count++] = cmp_scale_rect(&rect, scene->camera.width,
-                                                       scene->camera.height, opt->width,
-                                                       opt->height);
-        if (!curve_append(w, ",rmse_%s", rect.name)) {
-            *diag = w->diag;
-            return false;
+    printf("%s: %s, nothing rendered (--dry-run)\n", cmd->cli->scene_path, cmd->output);
+    for (int id = 0; id < OPTION_COUNT; id++) {
+        const OptionField *field = options_field((OptionId)id);
+        const OptionOrigin *origin = &cmd->options.origin[id];
+        char value[64];
+        options_format_value(&cmd->options, (OptionId)id, value, sizeof(value));
+        printf("  %-28s %-16s ", field->scene_path, value);
+        if (origin->source == OPTION_FROM_SCENE) {
+            printf("%s:%d:%d\n", origin->loc.file, origin->loc.line, origin->loc.col);
+        } else {
+            printf("%s\n", origin->source == OPTION_FROM_FLAG ? field->flag : "default");
         }
     }
-    return curve_append(w, "\n") || (*diag = w->diag, false);
-}
-
-static void curve_free(CurveWriter *w)
-{
-    image_free(&w->reference);
-    free(w->text);
 }
 
 static int run_render(const CliOptions *cli)
 {
     Diag diag;
     diag_init(&diag);
-    char output[4096];
-    if (cli->output) {
-        snprintf(output, sizeof(output), "%s", cli->output);
-    } else {
-        default_output(cli->scene_path, output, sizeof(output));
-    }
-    char data_dir[4096];
-    if (!datadir_find(data_dir, sizeof(data_dir), &diag)) {
-        return report(&diag);
-    }
-    Scene *scene = scene_load(cli->scene_path, data_dir, &diag);
-    if (!scene) {
-        return report(&diag);
-    }
-    print_warnings(&diag);
+    RenderCommand cmd;
+    memset(&cmd, 0, sizeof(cmd));
+    cmd.cli = cli;
     int status = 0;
-    RenderContext *ctx = NULL;
-    RenderOptions opt;
-    Image image = {0, 0, NULL};
-    RenderStats stats;
-    CurveWriter curve;
-    memset(&curve, 0, sizeof(curve));
-    diag_init(&diag);
-    if (!render_options_init(&opt, scene, &diag)) {
+    RenderMeta meta;
+    if (!render_command_prepare(&cmd, &diag) ||
+        (!cli->dry_run && !render_command_run(&cmd, &diag))) {
         status = report(&diag);
-        goto done;
-    }
-    apply_overrides(cli, scene, &opt);
-    /* Reject unwritable outputs before spending any time rendering. */
-    if (!atomic_check_writable(output, &diag) ||
-        (cli->png && !atomic_check_writable(cli->png, &diag))) {
-        status = report(&diag);
-        goto done;
-    }
-    ctx = render_context_create(data_dir, cli->threads, &diag);
-    if (!ctx) {
-        status = report(&diag);
-        goto done;
-    }
-    if (!render_validate(ctx, scene, &opt, &diag)) {
-        status = report(&diag);
-        goto done;
-    }
-    if (cli->curve) {
-        if (!curve_init(&curve, cli, scene, &opt, &diag)) {
+    } else if (cli->dry_run) {
+        print_resolved(&cmd);
+    } else {
+        render_meta_init(&meta, cli->scene_path, &cmd.options, &cmd.stats);
+        if (!exr_write(cmd.output, &cmd.image, &meta.meta, &diag) ||
+            (cli->png &&
+             !png_write_preview(cli->png, &cmd.image, cli->exposure, cli->tonemap, &diag))) {
             status = report(&diag);
-            goto done;
+        } else {
+            render_command_summary(&cmd);
         }
-        opt.checkpoint = on_checkpoint;
-        opt.checkpoint_user = &curve;
-        opt.checkpoint_every_s = cli->curve_every_s;
     }
-    ProgressState progress = {!cli->quiet && isatty(STDERR_FILENO), -1.0, 0};
-    opt.progress = on_progress;
-    opt.progress_user = &progress;
-    opt.stop = &interrupted;
-    signal(SIGINT, on_sigint);
-    bool rendered = render_image(ctx, scene, &opt, &image, &stats, &diag);
-    signal(SIGINT, SIG_DFL);
-    if (progress.live && progress.last_length > 0) {
-        fputc('\n', stderr);
-    }
-    if (!rendered) {
-        status = report(&diag);
-        goto done;
-    }
-    if (cli->curve && diag_has_error(&curve.diag)) {
-        status = report(&curve.diag);
-        goto done;
-    }
-
-    char mode[48], range[48], spp[32], seed[32], seconds[32], depth[32];
-    wl_mode_format(&opt.wavelengths, mode, sizeof(mode));
-    snprintf(range, sizeof(range), "%g:%g", (double)opt.range_lo, (double)opt.range_hi);
-    snprintf(spp, sizeof(spp), "%d", stats.passes);
-    char photons_text[32];
-    snprintf(photons_text, sizeof(photons_text), "%lld", (long long)opt.photons);
-    snprintf(seed, sizeof(seed), "%llu", (unsigned long long)opt.seed);
-    snprintf(seconds, sizeof(seconds), "%.3f", stats.seconds);
-    snprintf(depth, sizeof(depth), "%d", opt.max_depth);
-    ImageMeta meta = {0};
-    image_meta_add(&meta, "tristim.version", TRISTIM_VERSION);
-    image_meta_add(&meta, "tristim.scene", cli->scene_path);
-    image_meta_add(&meta, "tristim.integrator", integrator_names[opt.integrator]);
-    image_meta_add(&meta, "tristim.wavelengths", mode);
-    image_meta_add(&meta, "tristim.sequence", wl_sequence_names[opt.sequence]);
-    image_meta_add(&meta, "tristim.range_nm", range);
-    if (opt.integrator == INTEGRATOR_PPM) {
-        /* Passes weigh a merge like samples do (exactly so with the global radius schedule). */
-        image_meta_add(&meta, "tristim.passes", spp);
-        image_meta_add(&meta, "tristim.photons", photons_text);
-        image_meta_add(&meta, "tristim.radius", radius_schedule_names[opt.radius_schedule]);
-    } else {
-        image_meta_add(&meta, "tristim.spp", spp);
-    }
-    image_meta_add(&meta, "tristim.seed", seed);
-    image_meta_add(&meta, "tristim.max_depth", depth);
-    image_meta_add(&meta, "tristim.seconds", seconds);
-    if (!exr_write(output, &image, &meta, &diag)) {
-        status = report(&diag);
-        goto done;
-    }
-    if (cli->png && !png_write_preview(cli->png, &image, cli->exposure, cli->tonemap, &diag)) {
-        status = report(&diag);
-        goto done;
-    }
-    char sample_rate[32], ray_rate[32];
-    format_rate(stats.seconds > 0.0 ? (double)stats.paths / stats.seconds : 0.0, sample_rate,
-                sizeof(sample_rate));
-    format_rate(stats.seconds > 0.0 ? (double)stats.rays / stats.seconds : 0.0, ray_rate,
-                sizeof(ray_rate));
-    if (opt.integrator == INTEGRATOR_PPM) {
-        char photon_rate[32];
-        format_rate(stats.seconds > 0.0 ? (double)stats.photons / stats.seconds : 0.0,
-                    photon_rate, sizeof(photon_rate));
-        fprintf(stderr,
-                "tristim: %s: %dx%d, ppm (%s radius, r0 %.3g), %s, %d passes of %lld photons%s "
-                "in %.2f s (%sphotons/s, lookup %.0f%% of the time, %zu B per hit point, %zu B "
-                "per photon, peak %.1f MB, %d lanes, %d threads) -> %s%s%s\n",
-                cli->scene_path, opt.width, opt.height,
-                radius_schedule_names[opt.radius_schedule], stats.initial_radius, mode,
-                stats.passes, (long long)opt.photons, stats.stopped ? " (interrupted)" : "",
-                stats.seconds, photon_rate,
-                stats.seconds > 0.0 ? 100.0 * stats.lookup_seconds / stats.seconds : 0.0,
-                stats.bytes_per_hit_point, stats.bytes_per_photon,
-                (double)stats.peak_bytes / 1048576.0, stats.lanes, stats.threads, output,
-                cli->png ? ", " : "", cli->png ? cli->png : "");
-    } else {
-        fprintf(stderr,
-                "tristim: %s: %dx%d, %s, %s, %d spp%s in %.2f s (%ssamples/s, %srays/s, "
-                "%d lanes, %d threads) -> %s%s%s\n",
-                cli->scene_path, opt.width, opt.height, integrator_names[opt.integrator], mode,
-                stats.passes, stats.stopped ? " (interrupted)" : "", stats.seconds, sample_rate,
-                ray_rate, stats.lanes, stats.threads, output, cli->png ? ", " : "",
-                cli->png ? cli->png : "");
-    }
-    if (stats.nonfinite > 0) {
-        fprintf(stderr, "tristim: warning: %llu samples with NaN or Inf values were dropped\n",
-                (unsigned long long)stats.nonfinite);
-    }
-done:
-    curve_free(&curve);
-    image_free(&image);
-    render_context_destroy(ctx);
-    scene_destroy(scene);
+    render_command_free(&cmd);
     return status;
 }
 
@@ -956,7 +564,7 @@ static int parse_compare_args(int argc, char **argv, CompareArgs *a)
         } else if (strcmp(arg, "--error-map") == 0) {
             a->error_map = value;
         } else {
-            if (!parse_double(value, &a->error_max) || !(a->error_max > 0.0)) {
+            if (num_scan(value, &a->error_max) != NUM_OK || !(a->error_max > 0.0)) {
                 return fail_option("--error-max: expected a number > 0, got '%s'", value);
             }
         }
@@ -967,30 +575,32 @@ static int parse_compare_args(int argc, char **argv, CompareArgs *a)
     return 0;
 }
 
-/* A JSON string literal of `text` (names and paths; control characters escaped). */
-static void print_json_string(const char *text)
+/* The whole image, the --region rectangles, then the scene's regions; all checked. */
+static bool compare_rects(const CompareArgs *a, const Image *image, CmpRect *rects, int *count,
+                          Diag *diag)
 {
-    putchar('"');
-    for (const unsigned char *p = (const unsigned char *)text; *p; p++) {
-        if (*p == '"' || *p == '\\') {
-            printf("\\%c", *p);
-        } else if (*p < 0x20) {
-            printf("\\u%04x", *p);
-        } else {
-            putchar(*p);
+    *count = 0;
+    rects[(*count)++] = cmp_full_rect(image->width, image->height);
+    for (int r = 0; r < a->region_count; r++) {
+        rects[(*count)++] = a->regions[r];
+    }
+    if (a->regions_from) {
+        char data_dir[4096];
+        Scene *scene = NULL;
+        if (!datadir_find(data_dir, sizeof(data_dir), diag) ||
+            !(scene = scene_load(a->regions_from, data_dir, diag))) {
+            return false;
+        }
+        *count += cmp_scene_regions(scene, image->width, image->height, rects + *count,
+                                    CLI_MAX_REGIONS);
+        scene_destroy(scene);
+    }
+    for (int r = 0; r < *count; r++) {
+        if (!cmp_check_rect(&rects[r], image->width, image->height, diag)) {
+            return false;
         }
     }
-    putchar('"');
-}
-
-/* JSON has no infinity: print null for a relative error against a zero mean. */
-static void print_json_number(double v)
-{
-    if (isfinite(v)) {
-        printf("%.9g", v);
-    } else {
-        printf("null");
-    }
+    return true;
 }
 
 static int run_compare(const CompareArgs *a)
@@ -999,95 +609,20 @@ static int run_compare(const CompareArgs *a)
     diag_init(&diag);
     Image image = {0, 0, NULL};
     Image reference = {0, 0, NULL};
-    Scene *scene = NULL;
-    int status = 0;
     CmpRect rects[CLI_MAX_REGIONS * 2 + 1];
     int count = 0;
+    int status = 0;
     if (!exr_read(a->image, &image, &diag) || !exr_read(a->reference, &reference, &diag) ||
         !cmp_check_sizes(&image, &reference, a->image, a->reference, &diag) ||
-        (a->error_map && !atomic_check_writable(a->error_map, &diag))) {
+        (a->error_map && !atomic_check_writable(a->error_map, &diag)) ||
+        !compare_rects(a, &image, rects, &count, &diag) ||
+        (a->error_map && !emap_write(a->error_map, &image, &reference, a->error_max, &diag))) {
         status = report(&diag);
-        goto done;
-    }
-    rects[count++] = cmp_full_rect(image.width, image.height);
-    for (int r = 0; r < a->region_count; r++) {
-        rects[count++] = a->regions[r];
-    }
-    if (a->regions_from) {
-        char data_dir[4096];
-        if (!datadir_find(data_dir, sizeof(data_dir), &diag) ||
-            !(scene = scene_load(a->regions_from, data_dir, &diag))) {
-            status = report(&diag);
-            goto done;
-        }
-        for (int r = 0; r < scene->region_count && r < CLI_MAX_REGIONS; r++) {
-            const Region *region = &scene->regions[r];
-            CmpRect rect;
-            memset(&rect, 0, sizeof(rect));
-            snprintf(rect.name, sizeof(rect.name), "%s", region->name);
-            rect.x0 = region->x0;
-            rect.y0 = region->y0;
-            rect.x1 = region->x1;
-            rect.y1 = region->y1;
-            rects[count++] = cmp_scale_rect(&rect, scene->camera.width, scene->camera.height,
-                                            image.width, image.height);
-        }
-    }
-    for (int r = 0; r < count; r++) {
-        if (!cmp_check_rect(&rects[r], image.width, image.height, &diag)) {
-            status = report(&diag);
-            goto done;
-        }
-    }
-    if (a->error_map && !emap_write(a->error_map, &image, &reference, a->error_max, &diag)) {
-        status = report(&diag);
-        goto done;
-    }
-    if (a->json) {
-        printf("{\"image\": ");
-        print_json_string(a->image);
-        printf(", \"reference\": ");
-        print_json_string(a->reference);
-        printf(", \"width\": %d, \"height\": %d, \"regions\": [", image.width, image.height);
+    } else if (a->json) {
+        cmp_write_json(stdout, a->image, a->reference, &image, &reference, rects, count);
     } else {
-        printf("image      %s (%dx%d)\nreference  %s\n", a->image, image.width, image.height,
-               a->reference);
-        printf("%-14s %9s %12s %11s %11s %11s %11s %11s %11s %9s %9s %9s\n", "region", "pixels",
-               "rmse", "X", "Y", "Z", "ref X", "ref Y", "ref Z", "rel.err X", "rel.err Y",
-               "rel.err Z");
+        cmp_write_table(stdout, a->image, a->reference, &image, &reference, rects, count);
     }
-    for (int r = 0; r < count; r++) {
-        CmpStats st;
-        cmp_stats(&image, &reference, &rects[r], &st);
-        if (a->json) {
-            printf("%s{\"name\": ", r ? ", " : "");
-            print_json_string(rects[r].name);
-            printf(", \"rect\": [%d, %d, %d, %d], \"pixels\": %ld, \"rmse\": ", rects[r].x0,
-                   rects[r].y0, rects[r].x1, rects[r].y1, st.pixels);
-            print_json_number(st.rmse);
-            const char *keys[3] = {"mean", "reference_mean", "relative_error"};
-            const double *values[3] = {st.mean, st.mean_ref, st.rel_error};
-            for (int k = 0; k < 3; k++) {
-                printf(", \"%s\": [", keys[k]);
-                for (int c = 0; c < 3; c++) {
-                    printf("%s", c ? ", " : "");
-                    print_json_number(values[k][c]);
-                }
-                printf("]");
-            }
-            printf("}");
-        } else {
-            printf("%-14s %9ld %12.6g %11.5g %11.5g %11.5g %11.5g %11.5g %11.5g %9.3g %9.3g "
-                   "%9.3g\n", rects[r].name, st.pixels, st.rmse, st.mean[0], st.mean[1],
-                   st.mean[2], st.mean_ref[0], st.mean_ref[1], st.mean_ref[2], st.rel_error[0],
-                   st.rel_error[1], st.rel_error[2]);
-        }
-    }
-    if (a->json) {
-        printf("]}\n");
-    }
-done:
-    scene_destroy(scene);
     image_free(&image);
     image_free(&reference);
     return status;
@@ -1108,70 +643,13 @@ static int run_merge(int argc, char **argv)
     int count = argc - 2;
     Diag diag;
     diag_init(&diag);
-    Image *images = calloc((size_t)count, sizeof(Image));
-    double *weights = calloc((size_t)count, sizeof(double));
-    Image merged = {0, 0, NULL};
-    int status = 0;
     double total = 0.0;
-    if (!images || !weights) {
-        diag_runtime(&diag, NULL, "out of memory");
-        status = report(&diag);
-        goto done;
+    if (!render_meta_merge_files(out_path, (const char *const *)argv + 2, count, &total, &diag)) {
+        return report(&diag);
     }
-    if (!atomic_check_writable(out_path, &diag)) {
-        status = report(&diag);
-        goto done;
-    }
-    for (int k = 0; k < count; k++) {
-        const char *path = argv[k + 2];
-        char spp[64];
-        double w = 0.0;
-        if (!exr_read(path, &images[k], &diag)) {
-            status = report(&diag);
-            goto done;
-        }
-        bool counted = exr_read_string_attribute(path, "tristim.spp", spp, sizeof(spp)) ||
-                       exr_read_string_attribute(path, "tristim.passes", spp, sizeof(spp));
-        if (!counted || !parse_double(spp, &w) || !(w > 0.0)) {
-            SrcLoc at = srcloc_file(path);
-            diag_input(&diag, &at, "no valid 'tristim.spp' or 'tristim.passes' attribute: only "
-                       "renders of tristim carry the sample count that weights a merge");
-            status = report(&diag);
-            goto done;
-        }
-        if (k > 0 && !cmp_check_sizes(&images[k], &images[0], path, argv[2], &diag)) {
-            status = report(&diag);
-            goto done;
-        }
-        weights[k] = w;
-        total += w;
-    }
-    if (!cmp_merge(images, weights, count, &merged, &diag)) {
-        status = report(&diag);
-        goto done;
-    }
-    char spp_text[64];
-    snprintf(spp_text, sizeof(spp_text), "%.17g", total);
-    ImageMeta meta = {0};
-    image_meta_add(&meta, "tristim.version", TRISTIM_VERSION);
-    image_meta_add(&meta, "tristim.spp", spp_text);
-    char merged_text[32];
-    snprintf(merged_text, sizeof(merged_text), "%d", count);
-    image_meta_add(&meta, "tristim.merged", merged_text);
-    if (!exr_write(out_path, &merged, &meta, &diag)) {
-        status = report(&diag);
-        goto done;
-    }
-    fprintf(stderr, "tristim: merged %d images (%s spp in all) -> %s\n", count, spp_text,
+    fprintf(stderr, "tristim: merged %d images (%.17g spp in all) -> %s\n", count, total,
             out_path);
-done:
-    for (int k = 0; images && k < count; k++) {
-        image_free(&images[k]);
-    }
-    free(images);
-    free(weights);
-    image_free(&merged);
-    return status;
+    return 0;
 }
 
 int main(int argc, char **argv)

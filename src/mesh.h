@@ -2,18 +2,28 @@
  *
  * This is the only file that includes Assimp. mesh_load reads every triangle of every mesh in the
  * file (polygons are triangulated, points and lines dropped), applies `world_from_object` to the
- * vertices and stores the result in `arena` as a scene Mesh (world space, padded for Embree).
+ * vertices and stores the result in `arena` as a Mesh (world space, padded for Embree; the
+ * scene keeps one per mesh file it loads).
  * Not thread-safe (Assimp keeps per-call error state); called only while loading a scene.
  */
 #ifndef SRC_MESH_H
 #define SRC_MESH_H
 
 #include "common.h"
-#include "scene.h"
 #include "vecmath.h"
 
 struct Arena;
 struct Diag;
+
+/* A triangle mesh in world space. positions has 3 * vertex_count floats plus one float of
+ * padding (Embree reads 16 bytes from the last vertex); indices has 3 * triangle_count entries. */
+typedef struct Mesh {
+    const char *path;            /* resolved file path */
+    int vertex_count;
+    int triangle_count;
+    float *positions;            /* scene arena */
+    uint32_t *indices;           /* scene arena */
+} Mesh;
 
 /* Import `path`. `loc` is the scene node that named the file: errors (missing or unreadable
  * file, a file Assimp cannot parse, no triangles, non-finite or out-of-range coordinates, more

@@ -16,18 +16,6 @@
 #include "parallel.h"
 #include "scene.h"
 
-/* Photons per pass: each pass keeps its photons in memory. */
-#define RENDER_MAX_PHOTONS ((int64_t)1 << 28)
-
-const char *const radius_schedule_names[RADIUS_SCHEDULE_COUNT] = {
-    [RADIUS_PROGRESSIVE] = "progressive",
-    [RADIUS_GLOBAL] = "global",
-};
-
-/* Resolution limits shared with the scene loader's checks. */
-#define RENDER_MAX_SIDE 32768
-#define RENDER_MAX_PIXELS ((int64_t)1 << 27)
-
 struct RenderContext {
     char data_dir[4096];
     Color *color;
@@ -86,96 +74,41 @@ int render_context_threads(const RenderContext *ctx)
     return par_thread_count(ctx->pool);
 }
 
+void render_options_resolve(RenderOptions *options, const Scene *scene,
+                            const OptionSet *overrides)
+{
+    OptionSet set = scene->render;
+    if (overrides) {
+        options_overlay(&set, overrides);
+    }
+    options_resolve(&set, options);
+    if (!set.given[OPT_RESOLUTION]) {
+        options->width = scene->camera.width;
+        options->height = scene->camera.height;
+        options->origin[OPT_RESOLUTION].source = OPTION_FROM_SCENE;
+        options->origin[OPT_RESOLUTION].loc = scene->camera.resolution_loc;
+    }
+}
+
 bool render_options_init(RenderOptions *options, const Scene *scene, Diag *diag)
 {
-    memset(options, 0, sizeof(*options));
-    const RenderSettings *rs = &scene->render;
-    options->integrator = INTEGRATOR_PT;
-    if (rs->has_integrator) {
-        int found = -1;
-        for (int i = 0; i < INTEGRATOR_KIND_COUNT; i++) {
-            if (strcmp(rs->integrator, integrator_names[i]) == 0) {
-                found = i;
-            }
-        }
-        if (found < 0) {
-            return diag_input(diag, &rs->integrator_loc,
-                              "render.integrator: unknown integrator '%s' (expected pt or ppm)",
-                              rs->integrator);
-        }
-        options->integrator = (IntegratorKind)found;
-    }
-    char why[256];
-    const char *mode = rs->has_wavelengths ? rs->wavelengths : RENDER_DEFAULT_WAVELENGTHS;
-    if (!wl_mode_parse(mode, &options->wavelengths, why, sizeof(why))) {
-        return diag_input(diag, &rs->wavelengths_loc, "render.wavelengths: %s", why);
-    }
-    options->sequence = rs->has_wavelength_sequence ? rs->wavelength_sequence
-                                                    : RENDER_DEFAULT_SEQUENCE;
-    options->range_lo = rs->has_range ? rs->range[0] : RENDER_DEFAULT_RANGE_LO;
-    options->range_hi = rs->has_range ? rs->range[1] : RENDER_DEFAULT_RANGE_HI;
-    options->time_s = rs->has_time ? rs->time_s : 0.0;
-    /* Without any limit the render would never end: default to a sample count. */
-    options->spp = rs->has_spp ? rs->spp : (rs->has_time ? 0 : RENDER_DEFAULT_SPP);
-    options->max_depth = rs->has_max_depth ? rs->max_depth : RENDER_DEFAULT_MAX_DEPTH;
-    options->seed = rs->has_seed ? rs->seed : RENDER_DEFAULT_SEED;
-    options->width = scene->camera.width;
-    options->height = scene->camera.height;
-    options->passes = rs->has_passes ? rs->passes : (rs->has_time ? 0 : RENDER_DEFAULT_PASSES);
-    options->photons = rs->has_photons ? rs->photons : RENDER_DEFAULT_PHOTONS;
-    options->alpha = rs->has_alpha ? rs->alpha : RENDER_DEFAULT_ALPHA;
-    options->radius = rs->has_radius ? rs->radius : 0.0f;
-    options->radius_schedule =
-        rs->has_radius_schedule ? rs->radius_schedule : RADIUS_PROGRESSIVE;
+    (void)diag;
+    render_options_resolve(options, scene, NULL);
     return true;
 }
 
 bool render_validate(const RenderContext *ctx, const Scene *scene, const RenderOptions *options,
                      Diag *diag)
 {
-    const RenderSettings *rs = &scene->render;
-    if (!integrator_find(options->integrator)) {
-        return diag_input(diag, rs->has_integrator ? &rs->integrator_loc : NULL,
-                          "integrator '%s' is not available yet (only 'pt' is implemented)",
-                          integrator_names[options->integrator]);
+    if (!options_check(options, diag)) {
+        return false;
     }
-    if (options->width < 1 || options->height < 1 || options->width > RENDER_MAX_SIDE ||
-        options->height > RENDER_MAX_SIDE ||
-        (int64_t)options->width * options->height > RENDER_MAX_PIXELS) {
-        return diag_input(diag, NULL,
-                          "resolution %dx%d is out of range (each side 1..%d, at most %lld "
-                          "pixels)", options->width, options->height, RENDER_MAX_SIDE,
-                          (long long)RENDER_MAX_PIXELS);
-    }
-    int limit = options->integrator == INTEGRATOR_PPM ? options->passes : options->spp;
-    if (limit < 0 || (limit == 0 && !(options->time_s > 0.0))) {
-        return diag_input(diag, NULL, "a render needs a positive %s or time limit",
-                          options->integrator == INTEGRATOR_PPM ? "pass count" : "sample count");
-    }
-    if (options->integrator == INTEGRATOR_PPM) {
-        if (options->photons < 1 || options->photons > RENDER_MAX_PHOTONS) {
-            return diag_input(diag, NULL, "photons per pass must lie in [1, %lld], got %lld",
-                              (long long)RENDER_MAX_PHOTONS, (long long)options->photons);
-        }
-        if (!(options->alpha > 0.0f && options->alpha < 1.0f)) {
-            return diag_input(diag, NULL, "alpha must lie in (0, 1), got %g",
-                              (double)options->alpha);
-        }
-        if (!(options->radius >= 0.0f) || !isfinite(options->radius)) {
-            return diag_input(diag, NULL, "the gather radius must be a finite number > 0");
-        }
-    }
-    if (!(options->time_s >= 0.0) || !isfinite(options->time_s)) {
-        return diag_input(diag, NULL, "time limit must be a finite number of seconds >= 0");
-    }
-    if (options->max_depth < 1) {
-        return diag_input(diag, NULL, "max_depth must be >= 1, got %d", options->max_depth);
-    }
+    ASSERT(integrator_find(options->integrator) != NULL);
     WavelengthSampler sampler;
     char why[256];
     if (!wl_sampler_init(&sampler, &options->wavelengths, options->sequence, options->range_lo,
                          options->range_hi, ctx->color, why, sizeof(why))) {
-        return diag_input(diag, rs->has_range ? &rs->range_loc : NULL, "%s", why);
+        return options_error(diag, options, OPT_RANGE, "%s", why);
     }
     return scene_check_range(scene, options->range_lo, options->range_hi, diag);
 }

@@ -15,6 +15,8 @@
 
 #include "arena.h"
 #include "common.h"
+#include "mesh.h"
+#include "options.h"
 #include "spectrum.h"
 #include "vecmath.h"
 
@@ -72,16 +74,6 @@ typedef enum ShapeKind {
 
 extern const char *const shape_kind_names[SHAPE_KIND_COUNT];
 
-/* A triangle mesh in world space. positions has 3 * vertex_count floats plus one float of
- * padding (Embree reads 16 bytes from the last vertex); indices has 3 * triangle_count entries. */
-typedef struct Mesh {
-    const char *path;            /* resolved file path */
-    int vertex_count;
-    int triangle_count;
-    float *positions;            /* scene arena */
-    uint32_t *indices;           /* scene arena */
-} Mesh;
-
 typedef struct Shape {
     ShapeKind kind;
     Vec3 center;                 /* sphere */
@@ -104,13 +96,14 @@ typedef struct Light {
     SrcLoc loc;
 } Light;
 
-/* ---- camera, background, regions, render defaults ------------------------------------------- */
+/* ---- camera, background, regions ------------------------------------------- */
 
 typedef struct SceneCamera {
     Vec3 location, look_at, sky;
     float angle_deg;             /* horizontal field of view, (0, 180) */
     int width, height;           /* pixels */
     SrcLoc loc;
+    SrcLoc resolution_loc;       /* camera.resolution's node; the camera's when not given */
 } SceneCamera;
 
 typedef struct Background {
@@ -125,23 +118,6 @@ typedef struct Region {
     SrcLoc loc;
 } Region;
 
-/* The `render:` block. Each field has a has_ flag so command-line options can override only
- * what the user gave, and defaults stay in one place (the render module). */
-typedef struct RenderSettings {
-    bool has_integrator;   char integrator[16];      SrcLoc integrator_loc;
-    bool has_wavelengths;  char wavelengths[32];     SrcLoc wavelengths_loc;
-    bool has_wavelength_sequence;  WavelengthSequence wavelength_sequence;
-    bool has_range;        float range[2];           SrcLoc range_loc;
-    bool has_spp;          int spp;
-    bool has_passes;       int passes;
-    bool has_time;         double time_s;
-    bool has_max_depth;    int max_depth;
-    bool has_seed;         uint64_t seed;
-    bool has_photons;      int64_t photons;
-    bool has_alpha;        float alpha;
-    bool has_radius;       float radius;
-    bool has_radius_schedule;  int radius_schedule;   /* a RadiusSchedule (render.h) */
-} RenderSettings;
 
 /* ---- the scene ------------------------------------------------------------------------------ */
 
@@ -159,7 +135,7 @@ typedef struct Scene {
     Mesh *meshes;                int mesh_count;      int mesh_capacity;
     Region *regions;             int region_count;    int region_capacity;
 
-    RenderSettings render;
+    OptionSet render;            /* what the render: block gives, each value with its origin */
 } Scene;
 
 /* An empty scene (no camera yet); NULL on OOM. */

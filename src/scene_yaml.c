@@ -23,16 +23,13 @@
 #include "color.h"
 #include "diag.h"
 #include "mesh.h"
+#include "numparse.h"
 #include "table.h"
 
 #define SCENE_FORMAT_VERSION 1
-#define SCENE_MAX_SIDE 32768                     /* pixels per image side */
-#define SCENE_MAX_PIXELS ((int64_t)1 << 27)      /* width x height */
 #define SCENE_MAX_NESTING 64                     /* YAML collection depth */
 #define SCENE_MAX_ALIAS_DEPTH 64                 /* chained spectrum names */
 #define SCENE_MAX_FILE_BYTES ((size_t)256 << 20) /* scene file size */
-#define SCENE_DEFAULT_RANGE_LO 380.0f            /* nm, the paper's range */
-#define SCENE_DEFAULT_RANGE_HI 780.0f
 #define YPATH_LEN 256                            /* YAML path text, truncated beyond */
 #define FILE_PATH_LEN 4096
 
@@ -201,88 +198,7 @@ static bool forward(const Loader *ld, const Diag *inner, const SrcLoc *loc, cons
     return false;
 }
 
-/* Append ", "-joined `items` to buf (truncated with "..." when long). */
-static void join_list(char *buf, size_t cap, const char *const *items, int count)
-{
-    size_t used = strlen(buf);
-    for (int i = 0; i < count; i++) {
-        size_t need = strlen(items[i]) + 2;
-        if (used + need + 8 >= cap || used > 400) {
-            snprintf(buf + used, cap - used, "...");
-            return;
-        }
-        int n = snprintf(buf + used, cap - used, "%s%s", i ? ", " : "", items[i]);
-        used += n > 0 ? (size_t)n : 0;
-    }
-}
-
-/* " (did you mean 'x'?)" when a candidate is close, else " (<label>: a, b, c)"; "" when there
- * is nothing to list. */
-static void suggest(char *buf, size_t cap, const char *word, const char *const *candidates,
-                    int count, const char *label)
-{
-    buf[0] = '\0';
-    const char *best = count > 0 ? diag_closest(word, candidates, count) : NULL;
-    if (best) {
-        snprintf(buf, cap, " (did you mean '%s'?)", best);
-        return;
-    }
-    if (count == 0) {
-        return;
-    }
-    snprintf(buf, cap, " (%s: ", label);
-    join_list(buf, cap - 1, candidates, count);
-    size_t used = strlen(buf);
-    snprintf(buf + used, cap - used, ")");
-}
-
 /* ---- scalars --------------------------------------------------------------------------------- */
-
-typedef enum NumScan {
-    NUM_OK,
-    NUM_NOT_NUMBER,
-    NUM_NOT_FINITE,   /* nan, inf, YAML's .inf/.nan, or overflowing a double (1e999) */
-    NUM_TOO_LARGE,    /* finite, but beyond single precision (1e39) */
-} NumScan;
-
-static bool is_yaml_special_float(const char *text)
-{
-    static const char *const forms[] = {
-        ".inf", ".Inf", ".INF", "+.inf", "+.Inf", "+.INF", "-.inf", "-.Inf", "-.INF",
-        ".nan", ".NaN", ".NAN",
-    };
-    for (size_t i = 0; i < ARRAY_LEN(forms); i++) {
-        if (strcmp(text, forms[i]) == 0) {
-            return true;
-        }
-    }
-    return false;
-}
-
-/* Whole-string strtod; finite values must also fit a float, which is what most fields are. */
-static NumScan scan_number(const char *text, double *out)
-{
-    if (is_yaml_special_float(text)) {
-        return NUM_NOT_FINITE;
-    }
-    if (text[0] == '\0' || text[0] == ' ' || text[0] == '\t') {
-        return NUM_NOT_NUMBER;
-    }
-    char *end = NULL;
-    errno = 0;
-    double value = strtod(text, &end);
-    if (end == text || *end != '\0') {
-        return NUM_NOT_NUMBER;
-    }
-    if (!isfinite(value)) {
-        return NUM_NOT_FINITE;
-    }
-    if (fabs(value) > (double)FLT_MAX) {
-        return NUM_TOO_LARGE;
-    }
-    *out = value;
-    return NUM_OK;
-}
 
 /* A short description of a node for "got ..." : -1, "abc", a quoted string "1.0", a mapping. */
 static const char *describe(const yaml_node_t *node, char *buf, size_t cap)
@@ -306,7 +222,7 @@ static const char *describe(const yaml_node_t *node, char *buf, size_t cap)
     clean[n] = '\0';
     const char *more = text[n] ? "..." : "";
     double ignored;
-    NumScan scan = scan_number(text, &ignored);
+    NumScan scan = num_scan(text, &ignored);
     if (is_plain(node) && scan != NUM_NOT_NUMBER) {
         snprintf(buf, cap, "%s%s", clean, more);
     } else if (!is_plain(node) && scan == NUM_OK) {
@@ -360,7 +276,7 @@ static bool get_number(const Loader *ld, const yaml_node_t *node, const char *pa
 {
     char got[96];
     double value = 0.0;
-    NumScan scan = is_scalar(node) && is_plain(node) ? scan_number(scalar_text(node), &value)
+    NumScan scan = is_scalar(node) && is_plain(node) ? num_scan(scalar_text(node), &value)
                                                      : NUM_NOT_NUMBER;
     if (scan == NUM_NOT_FINITE) {
         return fail(ld, node, path, "expected a finite number, got %s",
@@ -389,66 +305,23 @@ static bool get_float(const Loader *ld, const yaml_node_t *node, const char *pat
     return true;
 }
 
-static bool is_decimal_integer(const char *text)
-{
-    const char *p = text + (text[0] == '-' || text[0] == '+');
-    if (!*p) {
-        return false;
-    }
-    for (; *p; p++) {
-        if (*p < '0' || *p > '9') {
-            return false;
-        }
-    }
-    return true;
-}
-
-/* A plain scalar holding an integer in [lo, hi] (integral values such as 1e3 count). Decimal
- * digit strings are converted exactly. */
+/* A plain scalar holding an integer in [lo, hi] (see numparse.h). */
 static bool get_integer(const Loader *ld, const yaml_node_t *node, const char *path, int64_t lo,
                         int64_t hi, int64_t *out)
 {
+    IntScan scan = is_scalar(node) && is_plain(node)
+                       ? num_scan_integer(scalar_text(node), lo, hi, out)
+                       : INT_BELOW;
+    if (scan == INT_OK) {
+        return true;
+    }
     char got[96];
-    char expected[96];
-    snprintf(expected, sizeof(expected), "an integer >= %lld", (long long)lo);
-    double d = 0.0;
-    NumScan scan = is_scalar(node) && is_plain(node) ? scan_number(scalar_text(node), &d)
-                                                     : NUM_NOT_NUMBER;
-    bool ok = scan == NUM_OK && d == floor(d);
-    if (scan == NUM_TOO_LARGE && scalar_text(node)[0] != '-') {
-        snprintf(expected, sizeof(expected), "an integer in [%lld, %lld]", (long long)lo,
-                 (long long)hi);
+    if (scan == INT_ABOVE) {
+        return fail(ld, node, path, "expected an integer in [%lld, %lld], got %s", (long long)lo,
+                    (long long)hi, describe(node, got, sizeof(got)));
     }
-    int64_t value = 0;
-    bool too_big = false;
-    if (ok) {
-        const char *text = scalar_text(node);
-        if (is_decimal_integer(text)) {
-            errno = 0;
-            long long parsed = strtoll(text, NULL, 10);
-            too_big = errno == ERANGE;
-            value = parsed;
-        } else if (fabs(d) >= 9.2e18) {
-            too_big = true;
-        } else {
-            value = (int64_t)d;
-        }
-        if (too_big && d < 0.0) {
-            ok = false;
-        } else if (too_big || value > hi) {
-            snprintf(expected, sizeof(expected), "an integer in [%lld, %lld]", (long long)lo,
-                     (long long)hi);
-            ok = false;
-        } else if (value < lo) {
-            ok = false;
-        }
-    }
-    if (!ok) {
-        return fail(ld, node, path, "expected %s, got %s", expected,
-                    describe(node, got, sizeof(got)));
-    }
-    *out = value;
-    return true;
+    return fail(ld, node, path, "expected an integer >= %lld, got %s", (long long)lo,
+                describe(node, got, sizeof(got)));
 }
 
 static bool get_int(const Loader *ld, const yaml_node_t *node, const char *path, int lo,
@@ -459,29 +332,6 @@ static bool get_int(const Loader *ld, const yaml_node_t *node, const char *path,
         return false;
     }
     *out = (int)value;
-    return true;
-}
-
-/* A seed: any integer in [0, 2^64 - 1]. */
-static bool get_seed(const Loader *ld, const yaml_node_t *node, const char *path, uint64_t *out)
-{
-    if (is_scalar(node) && is_plain(node) && is_decimal_integer(scalar_text(node)) &&
-        scalar_text(node)[0] != '-') {
-        errno = 0;
-        unsigned long long parsed = strtoull(scalar_text(node), NULL, 10);
-        if (errno == ERANGE) {
-            char got[96];
-            return fail(ld, node, path, "expected an integer in [0, %llu], got %s",
-                        (unsigned long long)UINT64_MAX, describe(node, got, sizeof(got)));
-        }
-        *out = parsed;
-        return true;
-    }
-    int64_t value;
-    if (!get_integer(ld, node, path, 0, INT64_MAX, &value)) {
-        return false;
-    }
-    *out = (uint64_t)value;
     return true;
 }
 
@@ -514,7 +364,7 @@ static bool get_choice(const Loader *ld, const yaml_node_t *node, const char *pa
         }
     }
     char hint[512];
-    suggest(hint, sizeof(hint), text, names, count, "expected one of");
+    diag_suggest(hint, sizeof(hint), text, names, count, "expected one of");
     return fail(ld, node, path, "unknown %s '%s'%s", what, text, hint);
 }
 
@@ -629,7 +479,7 @@ static bool check_map(const Loader *ld, const yaml_node_t *node, const char *pat
             }
             if (!known) {
                 char hint[512];
-                suggest(hint, sizeof(hint), text, allowed, allowed_count, "expected one of");
+                diag_suggest(hint, sizeof(hint), text, allowed, allowed_count, "expected one of");
                 return fail(ld, key, path, "unknown key '%s'%s", text, hint);
             }
         }
@@ -791,7 +641,7 @@ static bool resolve_name(Loader *ld, const yaml_node_t *from, const char *path, 
         names[ld->named_count + i] = color_builtins[i].name;
     }
     char hint[600];
-    suggest(hint, sizeof(hint), name, names, count, "known spectra");
+    diag_suggest(hint, sizeof(hint), name, names, count, "known spectra");
     free(names);
     return fail(ld, from, path, "unknown spectrum '%s'%s", name, hint);
 }
@@ -899,13 +749,13 @@ static bool parse_file_spectrum(Loader *ld, const yaml_node_t *map, const char *
                       chosen);
         } else if (col < 0) {
             char hint[600];
-            suggest(hint, sizeof(hint), column, table.names + 1, table.columns - 1, "columns");
+            diag_suggest(hint, sizeof(hint), column, table.names + 1, table.columns - 1, "columns");
             ok = fail(ld, column_node, column_path, "unknown column '%s' in '%s'%s", column,
                       chosen, hint);
         }
     } else if (ok && table.columns != 2) {
         char list[600] = "";
-        join_list(list, sizeof(list), table.names + 1, table.columns - 1);
+        diag_join_list(list, sizeof(list), table.names + 1, table.columns - 1);
         ok = fail(ld, file_node, file_path,
                   "'%s' has %d value columns; choose one with 'column:' (%s)", chosen,
                   table.columns - 1, list);
@@ -1054,7 +904,7 @@ static bool parse_spectrum(Loader *ld, const yaml_node_t *node, const char *path
     }
     if (is_plain(node)) {
         double value = 0.0;
-        NumScan scan = scan_number(text, &value);
+        NumScan scan = num_scan(text, &value);
         if (scan != NUM_NOT_NUMBER) {
             /* A number (get_float reports the non-finite and too-large ones). */
             float constant = 0.0f;
@@ -1113,36 +963,68 @@ static bool parse_spectra(Loader *ld, const yaml_node_t *node)
     return true;
 }
 
+/* One option value from a YAML node, through the options table's parser (the command line uses
+ * the same one). A range is a sequence of two numbers, a resolution of two integers; numbers
+ * must be plain scalars (a quoted '0.5' is a string). Errors point at the part that is wrong. */
+static bool parse_option(Loader *ld, const yaml_node_t *value, const char *path,
+                         const OptionField *field, OptionSet *set)
+{
+    bool pair = field->type == OPTION_RANGE || field->type == OPTION_RESOLUTION;
+    bool numeric = field->type != OPTION_CHOICE && field->type != OPTION_WAVELENGTHS;
+    const yaml_node_t *items[2] = {value, NULL};
+    int count = 1;
+    char got[96];
+    char expected[256];
+    if (pair) {
+        if (!is_seq(value) || seq_len(value) != 2) {
+            return fail(ld, value, path, "expected a sequence of 2 %s, got %s",
+                        field->type == OPTION_RANGE ? "numbers [lo, hi] in nm"
+                                                    : "integers [width, height]",
+                        describe_count(value, got, sizeof(got)));
+        }
+        items[0] = seq_item(ld, value, 0);
+        items[1] = seq_item(ld, value, 1);
+        count = 2;
+    }
+    const char *parts[2] = {NULL, NULL};
+    for (int i = 0; i < count; i++) {
+        const yaml_node_t *item = items[i];
+        if (!is_scalar(item) || (numeric && !is_plain(item))) {
+            char sub[YPATH_LEN];
+            options_expected(field, pair ? i : -1, expected, sizeof(expected));
+            return fail(ld, item, pair ? join_index(sub, path, i) : path, "expected %s, got %s",
+                        expected, describe(item, got, sizeof(got)));
+        }
+        parts[i] = scalar_text(item);
+    }
+    OptionOrigin origin = {OPTION_FROM_SCENE, loc_of(ld, value)};
+    OptionError error;
+    if (options_parse(set, field, parts, count, &origin, &error)) {
+        return true;
+    }
+    const yaml_node_t *at = error.part >= 0 ? items[error.part] : value;
+    char sub[YPATH_LEN];
+    const char *where = error.part >= 0 ? join_index(sub, path, error.part) : path;
+    if (error.is_expectation) {
+        return fail(ld, at, where, "expected %s, got %s", error.text,
+                    describe(at, got, sizeof(got)));
+    }
+    return fail(ld, at, where, "%s", error.text);
+}
+
 /* ---- camera ---------------------------------------------------------------------------------- */
 
+/* camera.resolution: [width, height], with the limits --resolution has (the options table's). */
 static bool parse_resolution(Loader *ld, const yaml_node_t *node, SceneCamera *cam)
 {
-    const char *path = "camera.resolution";
-    if (!is_seq(node) || seq_len(node) != 2) {
-        char got[96];
-        return fail(ld, node, path, "expected a sequence of 2 integers [width, height], got %s",
-                    describe_count(node, got, sizeof(got)));
+    OptionSet set;
+    memset(&set, 0, sizeof(set));
+    if (!parse_option(ld, node, "camera.resolution", options_field(OPT_RESOLUTION), &set)) {
+        return false;
     }
-    int side[2];
-    static const char *const what[2] = {"width", "height"};
-    for (int i = 0; i < 2; i++) {
-        char sub[YPATH_LEN];
-        const yaml_node_t *item = seq_item(ld, node, i);
-        if (!get_int(ld, item, join_index(sub, path, i), 1, &side[i])) {
-            return false;
-        }
-        if (side[i] > SCENE_MAX_SIDE) {
-            return fail(ld, item, sub, "image %s %d exceeds the limit of %d pixels", what[i],
-                        side[i], SCENE_MAX_SIDE);
-        }
-    }
-    int64_t pixels = (int64_t)side[0] * side[1];
-    if (pixels > SCENE_MAX_PIXELS) {
-        return fail(ld, node, path, "%d x %d = %lld pixels exceeds the limit of %lld (2^27)",
-                    side[0], side[1], (long long)pixels, (long long)SCENE_MAX_PIXELS);
-    }
-    cam->width = side[0];
-    cam->height = side[1];
+    cam->width = set.values.width;
+    cam->height = set.values.height;
+    cam->resolution_loc = loc_of(ld, node);
     return true;
 }
 
@@ -1162,6 +1044,7 @@ static bool parse_camera(Loader *ld, const yaml_node_t *node)
     }
     SceneCamera *cam = &ld->scene->camera;
     cam->loc = loc_of(ld, node);
+    cam->resolution_loc = cam->loc;
     cam->sky = v3(0.0f, 1.0f, 0.0f);
     cam->angle_deg = 40.0f;
     cam->width = 640;
@@ -1467,7 +1350,7 @@ static bool find_material(Loader *ld, const yaml_node_t *node, const char *path,
         names[i] = scene->materials[i].name;
     }
     char hint[600];
-    suggest(hint, sizeof(hint), name, names, count, "materials");
+    diag_suggest(hint, sizeof(hint), name, names, count, "materials");
     free(names);
     return fail(ld, node, path, "unknown material '%s'%s", name, hint);
 }
@@ -1622,90 +1505,19 @@ static bool parse_regions(Loader *ld, const yaml_node_t *node)
 
 static bool parse_render(Loader *ld, const yaml_node_t *node)
 {
-    static const char *const keys[] = {"integrator", "wavelengths", "wavelength_sequence",
-                                       "range", "spp", "passes", "time", "max_depth", "seed",
-                                       "photons", "alpha", "radius", "radius_schedule"};
-    static const char *const integrators[] = {"pt", "ppm"};
+    const char *keys[OPTION_COUNT];
+    int key_count = options_keys(keys);
     const char *path = "render";
-    if (!check_map(ld, node, path, keys, (int)ARRAY_LEN(keys))) {
+    if (!check_map(ld, node, path, keys, key_count)) {
         return false;
     }
-    RenderSettings *r = &ld->scene->render;
     for (int i = 0; i < map_len(node); i++) {
         const char *key = scalar_text(map_key(ld, node, i));
-        const yaml_node_t *value = map_value(ld, node, i);
         char sub[YPATH_LEN];
         join_key(sub, path, key);
-        bool ok = true;
-        if (strcmp(key, "integrator") == 0) {
-            int which = 0;
-            ok = get_choice(ld, value, sub, "integrator", integrators, 2, &which);
-            if (ok) {
-                snprintf(r->integrator, sizeof(r->integrator), "%s", integrators[which]);
-                r->has_integrator = true;
-                r->integrator_loc = loc_of(ld, value);
-            }
-        } else if (strcmp(key, "wavelengths") == 0) {
-            const char *text = NULL;
-            WavelengthMode mode;
-            char why[256];
-            ok = get_string(ld, value, sub, "a wavelength mode such as tristimulus:1", &text);
-            if (ok && !wl_mode_parse(text, &mode, why, sizeof(why))) {
-                ok = fail(ld, value, sub, "%s", why);
-            }
-            if (ok) {
-                wl_mode_format(&mode, r->wavelengths, sizeof(r->wavelengths));
-                r->has_wavelengths = true;
-                r->wavelengths_loc = loc_of(ld, value);
-            }
-        } else if (strcmp(key, "wavelength_sequence") == 0) {
-            int which = 0;
-            ok = get_choice(ld, value, sub, "wavelength sequence", wl_sequence_names, WL_SEQ_COUNT,
-                            &which);
-            if (ok) {
-                r->wavelength_sequence = (WavelengthSequence)which;
-                r->has_wavelength_sequence = true;
-            }
-        } else if (strcmp(key, "range") == 0) {
-            if (!is_seq(value) || seq_len(value) != 2) {
-                char got[96];
-                return fail(ld, value, sub, "expected a sequence of 2 numbers [lo, hi] in nm, "
-                            "got %s", describe_count(value, got, sizeof(got)));
-            }
-            char item[YPATH_LEN];
-            ok = get_float(ld, seq_item(ld, value, 0), join_index(item, sub, 0), RULE_POSITIVE,
-                           &r->range[0]) &&
-                 get_float(ld, seq_item(ld, value, 1), join_index(item, sub, 1), RULE_POSITIVE,
-                           &r->range[1]);
-            if (ok && !(r->range[0] < r->range[1])) {
-                ok = fail(ld, value, sub, "expected lo < hi, got [%g, %g]", (double)r->range[0],
-                          (double)r->range[1]);
-            }
-            r->has_range = ok;
-            r->range_loc = loc_of(ld, value);
-        } else if (strcmp(key, "spp") == 0) {
-            ok = r->has_spp = get_int(ld, value, sub, 1, &r->spp);
-        } else if (strcmp(key, "passes") == 0) {
-            ok = r->has_passes = get_int(ld, value, sub, 1, &r->passes);
-        } else if (strcmp(key, "time") == 0) {
-            ok = r->has_time = get_number(ld, value, sub, RULE_POSITIVE, &r->time_s);
-        } else if (strcmp(key, "max_depth") == 0) {
-            ok = r->has_max_depth = get_int(ld, value, sub, 1, &r->max_depth);
-        } else if (strcmp(key, "seed") == 0) {
-            ok = r->has_seed = get_seed(ld, value, sub, &r->seed);
-        } else if (strcmp(key, "photons") == 0) {
-            ok = r->has_photons = get_integer(ld, value, sub, 1, INT64_MAX, &r->photons);
-        } else if (strcmp(key, "alpha") == 0) {
-            ok = r->has_alpha = get_float(ld, value, sub, RULE_OPEN_UNIT, &r->alpha);
-        } else if (strcmp(key, "radius_schedule") == 0) {
-            static const char *const schedules[] = {"progressive", "global"};
-            ok = r->has_radius_schedule =
-                get_choice(ld, value, sub, "radius schedule", schedules, 2, &r->radius_schedule);
-        } else {
-            ASSERT(strcmp(key, "radius") == 0);
-            ok = r->has_radius = get_float(ld, value, sub, RULE_POSITIVE, &r->radius);
-        }
-        if (!ok) {
+        const OptionField *field = options_find_key(key);
+        ASSERT(field != NULL);
+        if (!parse_option(ld, map_value(ld, node, i), sub, field, &ld->scene->render)) {
             return false;
         }
     }
@@ -1716,7 +1528,7 @@ static bool parse_format(const Loader *ld, const yaml_node_t *node)
 {
     char got[96];
     double value = 0.0;
-    if (!is_scalar(node) || !is_plain(node) || scan_number(scalar_text(node), &value) != NUM_OK) {
+    if (!is_scalar(node) || !is_plain(node) || num_scan(scalar_text(node), &value) != NUM_OK) {
         return fail(ld, node, "format", "expected the format number %d, got %s",
                     SCENE_FORMAT_VERSION, describe(node, got, sizeof(got)));
     }
@@ -1805,10 +1617,9 @@ static bool parse_root(Loader *ld, const yaml_node_t *root)
         ((node = map_find(ld, root, "render")) && !parse_render(ld, node))) {
         return false;
     }
-    const RenderSettings *r = &ld->scene->render;
-    float lo = r->has_range ? r->range[0] : SCENE_DEFAULT_RANGE_LO;
-    float hi = r->has_range ? r->range[1] : SCENE_DEFAULT_RANGE_HI;
-    if (!scene_check_range(ld->scene, lo, hi, ld->diag)) {
+    RenderOptions resolved;
+    options_resolve(&ld->scene->render, &resolved);
+    if (!scene_check_range(ld->scene, resolved.range_lo, resolved.range_hi, ld->diag)) {
         return false;
     }
     const Scene *scene = ld->scene;

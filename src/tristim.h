@@ -7,12 +7,14 @@
  *     datadir_find(data_dir, sizeof(data_dir), &diag);        // cmf/ tables
  *     RenderContext *ctx = render_context_create(data_dir, 0, &diag);
  *     Scene *scene = scene_load("scene.yaml", data_dir, &diag);
- *     RenderOptions opt;  render_options_init(&opt, scene, &diag);
+ *     RenderOptions opt;  render_options_init(&opt, scene, &diag);   // defaults + render:
  *     opt.spp = 16;  opt.progress = my_callback;  opt.progress_user = me;
+ *     // or parse user text as the command line does: options_parse + render_options_resolve
  *     Image image;  RenderStats stats;
  *     if (render_image(ctx, scene, &opt, &image, &stats, &diag)) {
  *         // image.xyz: width * height * 3 floats, CIE XYZ, row-major from the top left
- *         exr_write("out.exr", &image, NULL, &diag);
+ *         RenderMeta meta;  render_meta_init(&meta, "scene.yaml", &opt, &stats);
+ *         exr_write("out.exr", &image, &meta.meta, &diag);   // `tristim merge` can weigh it
  *     } else {
  *         fprintf(stderr, "%s\n", diag.error);   // path:line:col: error: ...
  *     }
@@ -27,7 +29,10 @@
 #include "datadir.h"
 #include "diag.h"
 #include "image.h"
+#include "options.h"
+#include "progress.h"
 #include "render.h"
+#include "render_meta.h"
 #include "scene.h"
 #include "spectrum.h"
 

@@ -1,7 +1,12 @@
-/* The embedding API as a program outside the project would use it: only tristim.h. */
+/* The embedding API as a program outside the project would use it: only tristim.h (plus the
+ * test helpers that run the command line). */
 #include <criterion/criterion.h>
+#include <math.h>
 #include <signal.h>
+#include <stdio.h>
+#include <string.h>
 
+#include "testutil.h"
 #include "tristim.h"
 
 typedef struct Watch {
@@ -72,6 +77,53 @@ Test(embed, documented_flow_with_progress_and_stop, .timeout = 60)
     opt.time_s = 0.0;
     cr_assert(!render_image(ctx, scene, &opt, &image, &stats, &diag));
     cr_assert_eq(diag.kind, DIAG_INPUT);
+    scene_destroy(scene);
+    render_context_destroy(ctx);
+}
+
+/* An embedding program's EXR carries the same tristim.* attributes as the command line's, so
+ * `tristim merge` weighs the two renders of one scene by their samples. */
+Test(embed, embedded_render_merges_with_a_cli_render, .timeout = 60)
+{
+    Diag diag;
+    diag_init(&diag);
+    char data_dir[4096];
+    cr_assert(datadir_find(data_dir, sizeof(data_dir), &diag), "%s", diag.error);
+    RenderContext *ctx = render_context_create(data_dir, 2, &diag);
+    cr_assert_not_null(ctx, "%s", diag.error);
+    Scene *scene = scene_load("scenes/cornell.yaml", data_dir, &diag);
+    cr_assert_not_null(scene, "%s", diag.error);
+    RenderOptions opt;
+    cr_assert(render_options_init(&opt, scene, &diag), "%s", diag.error);
+    opt.width = 24;
+    opt.height = 18;
+    opt.spp = 3;
+    opt.seed = 5;
+    Image image;
+    RenderStats stats;
+    cr_assert(render_image(ctx, scene, &opt, &image, &stats, &diag), "%s", diag.error);
+    char embedded[512], cli[512], merged[512], command[4096], output[8192];
+    tu_tmp_path(embedded, sizeof(embedded), "embed_part.exr");
+    tu_tmp_path(cli, sizeof(cli), "embed_cli_part.exr");
+    tu_tmp_path(merged, sizeof(merged), "embed_merged.exr");
+    RenderMeta meta;
+    render_meta_init(&meta, "scenes/cornell.yaml", &opt, &stats);
+    cr_assert(exr_write(embedded, &image, &meta.meta, &diag), "%s", diag.error);
+
+    snprintf(command, sizeof(command), "%s render scenes/cornell.yaml --resolution 24x18 --spp 1 "
+             "--seed 6 --quiet -o %s && %s merge %s %s %s", tu_cli(), cli, tu_cli(), merged,
+             embedded, cli);
+    cr_assert_eq(tu_run(command, output, sizeof(output)), 0, "%s", output);
+    cr_assert(strstr(output, "merged 2 images (4 spp in all)") != NULL, "%s", output);
+    Image part, all;
+    cr_assert(exr_read(cli, &part, &diag) && exr_read(merged, &all, &diag), "%s", diag.error);
+    for (size_t i = 0; i < 3u * 24u * 18u; i++) {
+        double expected = (3.0 * (double)image.xyz[i] + (double)part.xyz[i]) / 4.0;
+        cr_assert_float_eq(all.xyz[i], expected, 1e-6 * (1.0 + fabs(expected)), "%zu", i);
+    }
+    image_free(&part);
+    image_free(&all);
+    image_free(&image);
     scene_destroy(scene);
     render_context_destroy(ctx);
 }

@@ -79,10 +79,9 @@ Test(scene, minimal_defaults)
     cr_assert_eq(scene->spectrum_count + scene->material_count + scene->object_count +
                      scene->light_count + scene->mesh_count + scene->region_count,
                  0);
-    const RenderSettings *r = &scene->render;
-    cr_assert(!r->has_integrator && !r->has_wavelengths && !r->has_range && !r->has_spp &&
-              !r->has_passes && !r->has_time && !r->has_max_depth && !r->has_seed &&
-              !r->has_photons && !r->has_alpha && !r->has_radius);
+    for (int id = 0; id < OPTION_COUNT; id++) {
+        cr_assert(!scene->render.given[id], "%s given", options_field(id)->flag);
+    }
     cr_assert_eq(diag.warning_count, 0);
     Vec3 lo;
     Vec3 hi;
@@ -154,27 +153,30 @@ Test(scene, shapes_lights_regions_render)
     cr_assert(scene->regions[1].x0 == 10 && scene->regions[1].y0 == 20 &&
               scene->regions[1].x1 == 30 && scene->regions[1].y1 == 40);
 
-    const RenderSettings *r = &scene->render;
-    cr_assert(r->has_integrator);
-    cr_assert_str_eq(r->integrator, "ppm");
-    cr_assert_eq(r->integrator_loc.line, 30);
-    cr_assert_eq(r->integrator_loc.col, 15);
-    cr_assert(r->has_wavelengths);
-    cr_assert_str_eq(r->wavelengths, "tristimulus:1");
-    cr_assert_eq(r->wavelengths_loc.line, 31);
-    cr_assert(r->has_range);
-    assert_near(r->range[0], 400.0f);
-    assert_near(r->range[1], 700.0f);
-    cr_assert_eq(r->range_loc.line, 32);
-    cr_assert(r->has_spp && r->spp == 64);
-    cr_assert(r->has_passes && r->passes == 100);
-    cr_assert(r->has_time && fabs(r->time_s - 60.0) < 1e-9);
-    cr_assert(r->has_max_depth && r->max_depth == 16);
-    cr_assert(r->has_seed && r->seed == UINT64_MAX);
-    cr_assert(r->has_photons && r->photons == 200000);
-    cr_assert(r->has_alpha);
+    const bool *given = scene->render.given;
+    const RenderOptions *r = &scene->render.values;
+    cr_assert(given[OPT_INTEGRATOR]);
+    cr_assert_eq(r->integrator, INTEGRATOR_PPM);
+    cr_assert_eq(r->origin[OPT_INTEGRATOR].source, OPTION_FROM_SCENE);
+    cr_assert_eq(r->origin[OPT_INTEGRATOR].loc.line, 30);
+    cr_assert_eq(r->origin[OPT_INTEGRATOR].loc.col, 15);
+    cr_assert(given[OPT_WAVELENGTHS]);
+    cr_assert_eq(r->wavelengths.kind, WL_TRISTIMULUS);
+    cr_assert_eq(r->wavelengths.n, 1);
+    cr_assert_eq(r->origin[OPT_WAVELENGTHS].loc.line, 31);
+    cr_assert(given[OPT_RANGE]);
+    assert_near(r->range_lo, 400.0f);
+    assert_near(r->range_hi, 700.0f);
+    cr_assert_eq(r->origin[OPT_RANGE].loc.line, 32);
+    cr_assert(given[OPT_SPP] && r->spp == 64);
+    cr_assert(given[OPT_PASSES] && r->passes == 100);
+    cr_assert(given[OPT_TIME] && fabs(r->time_s - 60.0) < 1e-9);
+    cr_assert(given[OPT_MAX_DEPTH] && r->max_depth == 16);
+    cr_assert(given[OPT_SEED] && r->seed == UINT64_MAX);
+    cr_assert(given[OPT_PHOTONS] && r->photons == 200000);
+    cr_assert(given[OPT_ALPHA]);
     assert_near(r->alpha, 0.7f);
-    cr_assert(r->has_radius);
+    cr_assert(given[OPT_RADIUS]);
     assert_near(r->radius, 0.05f);
     cr_assert_eq(diag.warning_count, 0);
     scene_destroy(scene);

@@ -1,0 +1,36 @@
+/* error_curve: the error of a render against a reference, measured while it runs — rows
+ * `seconds,samples,rmse,rmse_<region>...` (RMSE of paper eq. 12; regions from the scene's
+ * `regions:`, scaled to the output size) written as a CSV file.
+ *
+ * Contract: an ErrorCurve owns its reference image and the text so far (error_curve_create /
+ * error_curve_destroy). Install error_curve_on_checkpoint as RenderOptions.checkpoint with the
+ * curve as its user pointer; after every checkpoint the whole file is rewritten atomically, so
+ * it is always complete and grows as the render runs. A write failure does not stop the render:
+ * it is kept and reported by error_curve_failure afterwards. Not thread-safe (the render calls
+ * checkpoints on its calling thread).
+ */
+#ifndef SRC_ERROR_CURVE_H
+#define SRC_ERROR_CURVE_H
+
+#include "common.h"
+#include "options.h"
+
+struct Diag;
+struct Scene;
+
+typedef struct ErrorCurve ErrorCurve;
+
+/* Check that `path` can be written, load the reference (it must be width x height) and take
+ * the scene's regions. NULL with a Diag error otherwise. */
+ErrorCurve *error_curve_create(const char *path, const char *reference_path,
+                               const struct Scene *scene, int width, int height,
+                               struct Diag *diag);
+void error_curve_destroy(ErrorCurve *curve);
+
+/* A RenderCheckpointFn: append the row for this estimate and rewrite the file. */
+void error_curve_on_checkpoint(const RenderCheckpoint *checkpoint, void *curve);
+
+/* The first write failure, or NULL when every row was written (borrowed). */
+const struct Diag *error_curve_failure(const ErrorCurve *curve);
+
+#endif

@@ -1,0 +1,761 @@
+#include "options.h"
+
+#include <float.h>
+#include <limits.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "diag.h"
+#include "numparse.h"
+
+const char *const integrator_names[INTEGRATOR_KIND_COUNT] = {
+    [INTEGRATOR_PT] = "pt",
+    [INTEGRATOR_PPM] = "ppm",
+};
+
+const char *const radius_schedule_names[RADIUS_SCHEDULE_COUNT] = {
+    [RADIUS_PROGRESSIVE] = "progressive",
+    [RADIUS_GLOBAL] = "global",
+};
+
+#define OFFSET(field) offsetof(RenderOptions, field)
+#define SAMPLING "render: sampling (each overrides the scene's render: block)"
+#define PHOTONS "render: photon mapping (--integrator ppm)"
+
+/* Limits of the integer fields: counts beyond these are mistakes, not renders. */
+#define OPTIONS_MAX_COUNT 1073741824.0     /* 2^30 samples or passes */
+#define OPTIONS_MAX_DEPTH 1048576.0        /* 2^20 interactions */
+#define OPTIONS_MAX_PHOTONS 268435456.0    /* 2^28: each pass keeps its photons in memory */
+
+static const OptionField FIELDS[OPTION_COUNT] = {
+    {OPT_INTEGRATOR, "integrator", "render.integrator", "--integrator", "pt|ppm", OPTION_CHOICE,
+     OFFSET(integrator), false, 0, 0, false, false, "integrator", integrator_names,
+     INTEGRATOR_KIND_COUNT, "pt", SAMPLING,
+     "path tracing (default) or progressive photon mapping"},
+    {OPT_WAVELENGTHS, "wavelengths", "render.wavelengths", "--wavelengths", "MODE",
+     OPTION_WAVELENGTHS, OFFSET(wavelengths), false, 0, 0, false, false, "wavelength mode",
+     NULL, 0, "tristimulus:1", SAMPLING,
+     "how each path's wavelengths are chosen:\n"
+     "  tristimulus:K      the paper's method: K wavelengths per\n"
+     "                     X, Y, Z drawn from the colour-matching\n"
+     "                     functions (the default, tristimulus:1)\n"
+     "  tristimulus-mis:K  the same wavelengths, each counted toward\n"
+     "                     X, Y and Z (balance heuristic): better\n"
+     "                     under spiky lights such as F12\n"
+     "  hero:N             N wavelengths stratified over the sum of\n"
+     "                     the three functions: best for smooth\n"
+     "                     spectra and high sample counts\n"
+     "  spectral:N         N stratified wavelengths over the range\n"
+     "                     (spectral:400 = the paper's 'Spectral')\n"
+     "  rgb, xyz           three channels, spectra converted before\n"
+     "                     rendering: fast, but biased (the paper's\n"
+     "                     'RGB' and 'XYZ')"},
+    {OPT_WAVELENGTH_SEQUENCE, "wavelength_sequence", "render.wavelength_sequence",
+     "--wavelength-sequence", "S", OPTION_CHOICE, OFFSET(sequence), false, 0, 0, false, false,
+     "wavelength sequence", wl_sequence_names, WL_SEQ_COUNT, "qmc", SAMPLING,
+     "qmc (default): each pixel's wavelength numbers follow a\n"
+     "randomised golden-ratio sequence over its samples; random:\n"
+     "independent numbers, as in the paper"},
+    {OPT_RANGE, "range", "render.range", "--range", "A:B", OPTION_RANGE, OFFSET(range_lo), false,
+     0.0, FLT_MAX, true, false, "wavelength range", NULL, 0, "380:780", SAMPLING,
+     "wavelength range in nm, 0 < A < B (default 380:780)"},
+    {OPT_SPP, "spp", "render.spp", "--spp", "N", OPTION_INT, OFFSET(spp), false, 0,
+     OPTIONS_MAX_COUNT, false, false, "sample count", NULL, 0, "64", SAMPLING,
+     "samples per pixel, pt (default 64; 0 = no limit, needs a time\n"
+     "limit; with only a time limit there is no sample limit)"},
+    {OPT_TIME, "time", "render.time", "--time", "SEC", OPTION_NUMBER, OFFSET(time_s), true, 0.0,
+     FLT_MAX, true, false, "time limit", NULL, 0, NULL, SAMPLING,
+     "stop after about SEC seconds (whichever limit comes first)"},
+    {OPT_MAX_DEPTH, "max_depth", "render.max_depth", "--max-depth", "N", OPTION_INT,
+     OFFSET(max_depth), false, 1, OPTIONS_MAX_DEPTH, false, false, "path depth", NULL, 0, "16",
+     SAMPLING, "surface interactions per path (default 16)"},
+    {OPT_SEED, "seed", "render.seed", "--seed", "S", OPTION_SEED, OFFSET(seed), false, 0, 0,
+     false, false, "seed", NULL, 0, "1", SAMPLING,
+     "random seed in [0, 2^64 - 1] (default 1); the same seed gives a\n"
+     "bit-identical image for any thread count"},
+    {OPT_RESOLUTION, NULL, "camera.resolution", "--resolution", "WxH", OPTION_RESOLUTION,
+     OFFSET(width), false, 1, OPTIONS_MAX_SIDE, false, false, "resolution", NULL, 0, NULL,
+     SAMPLING, "override the camera resolution"},
+    {OPT_PASSES, "passes", "render.passes", "--passes", "N", OPTION_INT, OFFSET(passes), false,
+     0, OPTIONS_MAX_COUNT, false, false, "pass count", NULL, 0, "100", PHOTONS,
+     "photon passes (default 100; 0 = no limit, needs a time limit;\n"
+     "with only a time limit there is no pass limit)"},
+    {OPT_PHOTONS, "photons", "render.photons", "--photons", "N", OPTION_INT64, OFFSET(photons),
+     false, 1, OPTIONS_MAX_PHOTONS, false, false, "photon count", NULL, 0, "200000", PHOTONS,
+     "photons per pass, at most 2^28 (default 200000)"},
+    {OPT_ALPHA, "alpha", "render.alpha", "--alpha", "A", OPTION_NUMBER, OFFSET(alpha), false,
+     0.0, 1.0, true, true, "alpha", NULL, 0, "0.7", PHOTONS,
+     "radius reduction in (0, 1) (default 0.7)"},
+    {OPT_RADIUS, "radius", "render.radius", "--radius", "R", OPTION_NUMBER, OFFSET(radius), false,
+     0.0, FLT_MAX, true, false, "radius", NULL, 0, NULL, PHOTONS,
+     "initial gather radius in scene units (default: 3 pixel\n"
+     "footprints at the scene's centre)"},
+    {OPT_RADIUS_SCHEDULE, "radius_schedule", "render.radius_schedule", "--radius-schedule", "S",
+     OPTION_CHOICE, OFFSET(radius_schedule), false, 0, 0, false, false, "radius schedule",
+     radius_schedule_names, RADIUS_SCHEDULE_COUNT, "progressive", PHOTONS,
+     "progressive (per pixel, Hachisuka 2008; default) or global\n"
+     "(one radius per pass, Knaus and Zwicker 2011)"},
+};
+
+const OptionField *options_field(OptionId id)
+{
+    ASSERT(id >= 0 && id < OPTION_COUNT && FIELDS[id].id == id);
+    return &FIELDS[id];
+}
+
+const OptionField *options_find_key(const char *key)
+{
+    for (int i = 0; i < OPTION_COUNT; i++) {
+        if (FIELDS[i].key && strcmp(FIELDS[i].key, key) == 0) {
+            return &FIELDS[i];
+        }
+    }
+    return NULL;
+}
+
+const OptionField *options_find_flag(const char *flag)
+{
+    for (int i = 0; i < OPTION_COUNT; i++) {
+        if (strcmp(FIELDS[i].flag, flag) == 0) {
+            return &FIELDS[i];
+        }
+    }
+    return NULL;
+}
+
+int options_keys(const char **out)
+{
+    int count = 0;
+    for (int i = 0; i < OPTION_COUNT; i++) {
+        if (FIELDS[i].key) {
+            out[count++] = FIELDS[i].key;
+        }
+    }
+    return count;
+}
+
+int options_flags(const char **out)
+{
+    for (int i = 0; i < OPTION_COUNT; i++) {
+        out[i] = FIELDS[i].flag;
+    }
+    return OPTION_COUNT;
+}
+
+/* ---- parsing --------------------------------------------------------------------------------- */
+
+static void *field_ptr(RenderOptions *options, const OptionField *field)
+{
+    return (unsigned char *)options + field->offset;
+}
+
+static const void *field_cptr(const RenderOptions *options, const OptionField *field)
+{
+    return (const unsigned char *)options + field->offset;
+}
+
+static bool number_ok(const OptionField *field, double v)
+{
+    bool above_min = field->min_open ? v > field->min : v >= field->min;
+    bool below_max = field->max_open ? v < field->max : v <= field->max;
+    return above_min && below_max;
+}
+
+/* "a number > 0", "a number in (0, 1)": the limits of a number field (or range end). */
+static void number_expected(const OptionField *field, char *out, size_t cap)
+{
+    if (field->max < (double)FLT_MAX) {
+        snprintf(out, cap, "a number in %c%g, %g%c", field->min_open ? '(' : '[', field->min,
+                 field->max, field->max_open ? ')' : ']');
+    } else {
+        snprintf(out, cap, "a number %s %g", field->min_open ? ">" : ">=", field->min);
+    }
+}
+
+void options_expected(const OptionField *field, int part, char *out, size_t cap)
+{
+    switch (field->type) {
+    case OPTION_INT:
+    case OPTION_INT64:
+        snprintf(out, cap, "an integer >= %.0f", field->min);
+        return;
+    case OPTION_SEED:
+        snprintf(out, cap, "an integer >= 0");
+        return;
+    case OPTION_NUMBER:
+        number_expected(field, out, cap);
+        return;
+    case OPTION_CHOICE:
+        snprintf(out, cap, "%s name", field->what);
+        return;
+    case OPTION_WAVELENGTHS:
+        snprintf(out, cap, "a wavelength mode such as tristimulus:1");
+        return;
+    case OPTION_RANGE:
+        if (part < 0) {
+            snprintf(out, cap, "A:B in nm");
+        } else {
+            number_expected(field, out, cap);
+        }
+        return;
+    case OPTION_RESOLUTION:
+        if (part < 0) {
+            snprintf(out, cap, "WxH");
+        } else {
+            snprintf(out, cap, "an integer >= 1");
+        }
+        return;
+    case OPTION_TYPE_COUNT:
+        break;
+    }
+    ASSERT(!"bad option type");
+}
+
+static bool fail_expected(OptionError *error, const OptionField *field, int part)
+{
+    error->part = part;
+    error->is_expectation = true;
+    options_expected(field, part, error->text, sizeof(error->text));
+    return false;
+}
+
+static bool fail_text(OptionError *error, int part, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+
+static bool fail_text(OptionError *error, int part, const char *fmt, ...)
+{
+    error->part = part;
+    error->is_expectation = false;
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(error->text, sizeof(error->text), fmt, ap);
+    va_end(ap);
+    return false;
+}
+
+/* A number within the field's limits; part says which end of a range it is. */
+static bool parse_number(const OptionField *field, const char *text, int part, double *out,
+                         OptionError *error)
+{
+    double value = 0.0;
+    NumScan scan = num_scan(text, &value);
+    if (scan == NUM_NOT_FINITE) {
+        error->part = part;
+        error->is_expectation = true;
+        snprintf(error->text, sizeof(error->text), "a finite number");
+        return false;
+    }
+    if (scan == NUM_TOO_LARGE) {
+        error->part = part;
+        error->is_expectation = true;
+        snprintf(error->text, sizeof(error->text), "a number of magnitude at most %g",
+                 (double)FLT_MAX);
+        return false;
+    }
+    if (scan != NUM_OK || !number_ok(field, value)) {
+        return fail_expected(error, field, part);
+    }
+    *out = value;
+    return true;
+}
+
+static bool parse_integer(const OptionField *field, const char *text, int64_t lo, int64_t hi,
+                          int part, int64_t *out, OptionError *error)
+{
+    IntScan scan = num_scan_integer(text, lo, hi, out);
+    if (scan == INT_ABOVE) {
+        error->part = part;
+        error->is_expectation = true;
+        snprintf(error->text, sizeof(error->text), "an integer in [%lld, %lld]", (long long)lo,
+                 (long long)hi);
+        return false;
+    }
+    if (scan != INT_OK) {
+        return fail_expected(error, field, part);
+    }
+    return true;
+}
+
+/* Split "A<sep>B" into two NUL-terminated texts; false unless there is exactly one separator. */
+static bool split_pair(const char *text, char sep, char *a, char *b, size_t cap)
+{
+    const char *mid = strchr(text, sep);
+    if (!mid || strchr(mid + 1, sep) || (size_t)(mid - text) >= cap || strlen(mid + 1) >= cap) {
+        return false;
+    }
+    memcpy(a, text, (size_t)(mid - text));
+    a[mid - text] = '\0';
+    snprintf(b, cap, "%s", mid + 1);
+    return true;
+}
+
+static bool parse_range(const OptionField *field, const char *const *parts, int count,
+                        float *lo_hi, OptionError *error)
+{
+    char a[128], b[128];
+    const char *ends[2] = {NULL, NULL};
+    if (count == 2) {
+        ends[0] = parts[0];
+        ends[1] = parts[1];
+    } else if (split_pair(parts[0], ':', a, b, sizeof(a))) {
+        ends[0] = a;
+        ends[1] = b;
+    } else {
+        return fail_expected(error, field, -1);
+    }
+    double value[2];
+    for (int i = 0; i < 2; i++) {
+        if (!parse_number(field, ends[i], count == 2 ? i : -1, &value[i], error)) {
+            if (count != 2) {
+                return fail_expected(error, field, -1);
+            }
+            return false;
+        }
+    }
+    float lo = (float)value[0];
+    float hi = (float)value[1];
+    if (!(lo < hi)) {
+        return fail_text(error, -1, "expected lo < hi, got [%g, %g]", (double)lo, (double)hi);
+    }
+    lo_hi[0] = lo;
+    lo_hi[1] = hi;
+    return true;
+}
+
+/* Width and height within the image limits; the messages are the scene format's. */
+static bool check_resolution(const int side[2], OptionError *error)
+{
+    static const char *const what[2] = {"width", "height"};
+    for (int i = 0; i < 2; i++) {
+        if (side[i] < 1) {
+            return fail_text(error, i, "expected an integer >= 1, got %d", side[i]);
+        }
+        if (side[i] > OPTIONS_MAX_SIDE) {
+            return fail_text(error, i, "image %s %d exceeds the limit of %d pixels", what[i],
+                             side[i], OPTIONS_MAX_SIDE);
+        }
+    }
+    int64_t pixels = (int64_t)side[0] * side[1];
+    if (pixels > OPTIONS_MAX_PIXELS) {
+        return fail_text(error, -1, "%d x %d = %lld pixels exceeds the limit of %lld (2^27)",
+                         side[0], side[1], (long long)pixels, (long long)OPTIONS_MAX_PIXELS);
+    }
+    return true;
+}
+
+static bool parse_resolution(const OptionField *field, const char *const *parts, int count,
+                             int *out, OptionError *error)
+{
+    char a[128], b[128];
+    const char *sides[2] = {NULL, NULL};
+    if (count == 2) {
+        sides[0] = parts[0];
+        sides[1] = parts[1];
+    } else if (split_pair(parts[0], 'x', a, b, sizeof(a))) {
+        sides[0] = a;
+        sides[1] = b;
+    } else {
+        return fail_expected(error, field, -1);
+    }
+    int side[2];
+    for (int i = 0; i < 2; i++) {
+        int64_t v = 0;
+        if (!parse_integer(field, sides[i], 1, INT_MAX, count == 2 ? i : -1, &v, error)) {
+            if (count != 2) {
+                return fail_expected(error, field, -1);
+            }
+            return false;
+        }
+        side[i] = (int)v;
+    }
+    if (!check_resolution(side, error)) {
+        return false;
+    }
+    out[0] = side[0];
+    out[1] = side[1];
+    return true;
+}
+
+static bool parse_choice(const OptionField *field, const char *text, int *out, OptionError *error)
+{
+    if (text[0] == '\0') {
+        return fail_expected(error, field, -1);
+    }
+    for (int i = 0; i < field->name_count; i++) {
+        if (strcmp(text, field->names[i]) == 0) {
+            *out = i;
+            return true;
+        }
+    }
+    char hint[512];
+    diag_suggest(hint, sizeof(hint), text, field->names, field->name_count, "expected one of");
+    return fail_text(error, -1, "unknown %s '%s'%s", field->what, text, hint);
+}
+
+bool options_parse(OptionSet *set, const OptionField *field, const char *const *parts,
+                   int count, const OptionOrigin *origin, OptionError *error)
+{
+    bool two_parts = field->type == OPTION_RANGE || field->type == OPTION_RESOLUTION;
+    ASSERT(count == 1 || (count == 2 && two_parts));
+    (void)two_parts;
+    RenderOptions *values = &set->values;
+    void *dst = field_ptr(values, field);
+    const char *text = parts[0];
+    bool ok = false;
+    switch (field->type) {
+    case OPTION_INT:
+    case OPTION_INT64: {
+        int64_t v = 0;
+        ok = parse_integer(field, text, (int64_t)field->min, (int64_t)field->max, -1, &v, error);
+        if (ok && field->type == OPTION_INT) {
+            *(int *)dst = (int)v;
+        } else if (ok) {
+            *(int64_t *)dst = v;
+        }
+        break;
+    }
+    case OPTION_SEED: {
+        IntScan scan = num_scan_u64(text, (uint64_t *)dst);
+        ok = scan == INT_OK;
+        if (scan == INT_ABOVE) {
+            error->part = -1;
+            error->is_expectation = true;
+            snprintf(error->text, sizeof(error->text), "an integer in [0, %llu]",
+                     (unsigned long long)UINT64_MAX);
+        } else if (!ok) {
+            fail_expected(error, field, -1);
+        }
+        break;
+    }
+    case OPTION_NUMBER: {
+        double v = 0.0;
+        ok = parse_number(field, text, -1, &v, error);
+        if (ok && field->is_double) {
+            *(double *)dst = v;
+        } else if (ok) {
+            *(float *)dst = (float)v;
+        }
+        break;
+    }
+    case OPTION_CHOICE: {
+        int which = 0;
+        ok = parse_choice(field, text, &which, error);
+        if (ok) {
+            /* Every choice field is an enum; C99 enums with these constants are int-sized. */
+            *(int *)dst = which;
+        }
+        break;
+    }
+    case OPTION_WAVELENGTHS:
+        if (text[0] == '\0') {
+            ok = fail_expected(error, field, -1);
+            break;
+        }
+        ok = wl_mode_parse(text, (WavelengthMode *)dst, error->text, sizeof(error->text));
+        if (!ok) {
+            error->part = -1;
+            error->is_expectation = false;
+        }
+        break;
+    case OPTION_RANGE: {
+        float lo_hi[2] = {0.0f, 0.0f};
+        ok = parse_range(field, parts, count, lo_hi, error);
+        if (ok) {
+            values->range_lo = lo_hi[0];
+            values->range_hi = lo_hi[1];
+        }
+        break;
+    }
+    case OPTION_RESOLUTION: {
+        int side[2];
+        ok = parse_resolution(field, parts, count, side, error);
+        if (ok) {
+            values->width = side[0];
+            values->height = side[1];
+        }
+        break;
+    }
+    case OPTION_TYPE_COUNT:
+        ASSERT(!"bad option type");
+        break;
+    }
+    if (ok) {
+        set->given[field->id] = true;
+        values->origin[field->id] = *origin;
+    }
+    return ok;
+}
+
+/* ---- combining sources ----------------------------------------------------------------------- */
+
+/* Bytes a field's value occupies in RenderOptions. */
+static size_t field_size(const OptionField *field)
+{
+    switch (field->type) {
+    case OPTION_INT:
+    case OPTION_CHOICE:
+        return sizeof(int);
+    case OPTION_INT64:
+        return sizeof(int64_t);
+    case OPTION_SEED:
+        return sizeof(uint64_t);
+    case OPTION_NUMBER:
+        return field->is_double ? sizeof(double) : sizeof(float);
+    case OPTION_WAVELENGTHS:
+        return sizeof(WavelengthMode);
+    case OPTION_RANGE:
+        return 2 * sizeof(float);
+    case OPTION_RESOLUTION:
+        return 2 * sizeof(int);
+    case OPTION_TYPE_COUNT:
+        break;
+    }
+    ASSERT(!"bad option type");
+    return 0;
+}
+
+static void copy_field(RenderOptions *dst, const RenderOptions *src, const OptionField *field)
+{
+    memcpy(field_ptr(dst, field), field_cptr(src, field), field_size(field));
+    dst->origin[field->id] = src->origin[field->id];
+}
+
+void options_overlay(OptionSet *dst, const OptionSet *src)
+{
+    for (int i = 0; i < OPTION_COUNT; i++) {
+        if (src->given[i]) {
+            copy_field(&dst->values, &src->values, &FIELDS[i]);
+            dst->given[i] = true;
+        }
+    }
+}
+
+void options_defaults(RenderOptions *options)
+{
+    memset(options, 0, sizeof(*options));
+    OptionSet set;
+    memset(&set, 0, sizeof(set));
+    OptionOrigin origin = {OPTION_FROM_DEFAULT, {NULL, 0, 0}};
+    for (int i = 0; i < OPTION_COUNT; i++) {
+        const OptionField *field = &FIELDS[i];
+        if (!field->default_text) {
+            continue;
+        }
+        OptionError error;
+        const char *parts[1] = {field->default_text};
+        bool ok = options_parse(&set, field, parts, 1, &origin, &error);
+        ASSERT(ok && "a default in the options table does not parse");
+        (void)ok;
+        copy_field(options, &set.values, field);
+    }
+}
+
+void options_resolve(const OptionSet *set, RenderOptions *options)
+{
+    options_defaults(options);
+    for (int i = 0; i < OPTION_COUNT; i++) {
+        if (set->given[i]) {
+            copy_field(options, &set->values, &FIELDS[i]);
+        }
+    }
+    /* Without any limit a render would never end, hence the default counts; a time limit
+     * alone means "render for that long". */
+    if (set->given[OPT_TIME] && !set->given[OPT_SPP]) {
+        options->spp = 0;
+    }
+    if (set->given[OPT_TIME] && !set->given[OPT_PASSES]) {
+        options->passes = 0;
+    }
+}
+
+/* ---- checks and messages --------------------------------------------------------------------- */
+
+bool options_error(Diag *diag, const RenderOptions *options, OptionId id, const char *fmt, ...)
+{
+    const OptionField *field = options_field(id);
+    char text[DIAG_MSG_LEN];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(text, sizeof(text), fmt, ap);
+    va_end(ap);
+    const OptionOrigin *origin = &options->origin[id];
+    switch (origin->source) {
+    case OPTION_FROM_SCENE:
+        return diag_input(diag, &origin->loc, "%s: %s", field->scene_path, text);
+    case OPTION_FROM_FLAG:
+        return diag_input(diag, NULL, "%s: %s", field->flag, text);
+    case OPTION_FROM_DEFAULT:
+    case OPTION_SOURCE_COUNT:
+        break;
+    }
+    return diag_input(diag, NULL, "%s: %s", field->scene_path, text);
+}
+
+/* Re-check one field's stored value with the parser's own rules (an embedding program may have
+ * assigned anything). */
+static bool check_field(const RenderOptions *options, const OptionField *field, Diag *diag)
+{
+    const void *p = field_cptr(options, field);
+    char expected[128];
+    options_expected(field, 0, expected, sizeof(expected));
+    switch (field->type) {
+    case OPTION_INT:
+    case OPTION_INT64: {
+        int64_t v = field->type == OPTION_INT ? *(const int *)p : *(const int64_t *)p;
+        if ((double)v < field->min || (double)v > field->max) {
+            return options_error(diag, options, field->id, "expected an integer in [%.0f, %.0f], "
+                                 "got %lld", field->min, field->max, (long long)v);
+        }
+        return true;
+    }
+    case OPTION_NUMBER: {
+        double v = field->is_double ? *(const double *)p : (double)*(const float *)p;
+        /* 0 is the "none" value of the optional numbers (time, radius). */
+        bool none = v == 0.0 && !field->default_text;
+        if (!none && !(isfinite(v) && number_ok(field, v))) {
+            return options_error(diag, options, field->id, "expected %s, got %g", expected, v);
+        }
+        return true;
+    }
+    case OPTION_CHOICE: {
+        int v = *(const int *)p;
+        if (v < 0 || v >= field->name_count) {
+            return options_error(diag, options, field->id, "invalid %s %d", field->what, v);
+        }
+        return true;
+    }
+    case OPTION_RANGE: {
+        const float *lo_hi = p;
+        if (!(isfinite(lo_hi[0]) && isfinite(lo_hi[1]) && number_ok(field, lo_hi[0]) &&
+              lo_hi[0] < lo_hi[1])) {
+            return options_error(diag, options, field->id, "expected 0 < lo < hi, got [%g, %g]",
+                                 (double)lo_hi[0], (double)lo_hi[1]);
+        }
+        return true;
+    }
+    case OPTION_RESOLUTION: {
+        OptionError error;
+        if (!check_resolution(p, &error)) {
+            return options_error(diag, options, field->id, "%s", error.text);
+        }
+        return true;
+    }
+    case OPTION_SEED:
+    case OPTION_WAVELENGTHS:
+        return true;   /* every value is valid, or checked by the wavelength sampler */
+    case OPTION_TYPE_COUNT:
+        break;
+    }
+    ASSERT(!"bad option type");
+    return false;
+}
+
+bool options_check(const RenderOptions *options, Diag *diag)
+{
+    for (int i = 0; i < OPTION_COUNT; i++) {
+        if (!check_field(options, &FIELDS[i], diag)) {
+            return false;
+        }
+    }
+    bool ppm = options->integrator == INTEGRATOR_PPM;
+    int limit = ppm ? options->passes : options->spp;
+    if (limit == 0 && !(options->time_s > 0.0)) {
+        return options_error(diag, options, ppm ? OPT_PASSES : OPT_SPP,
+                             "0 without a time limit: a render needs a positive %s or time "
+                             "limit", ppm ? "pass count" : "sample count");
+    }
+    return true;
+}
+
+/* ---- text ------------------------------------------------------------------------------------ */
+
+void options_format_value(const RenderOptions *options, OptionId id, char *out, size_t cap)
+{
+    const OptionField *field = options_field(id);
+    const void *p = field_cptr(options, field);
+    switch (field->type) {
+    case OPTION_INT:
+        snprintf(out, cap, "%d", *(const int *)p);
+        return;
+    case OPTION_INT64:
+        snprintf(out, cap, "%lld", (long long)*(const int64_t *)p);
+        return;
+    case OPTION_SEED:
+        snprintf(out, cap, "%llu", (unsigned long long)*(const uint64_t *)p);
+        return;
+    case OPTION_NUMBER:
+        if (field->is_double) {
+            snprintf(out, cap, "%.9g", *(const double *)p);
+        } else {
+            snprintf(out, cap, "%.7g", (double)*(const float *)p);   /* 0.7f reads "0.7" */
+        }
+        return;
+    case OPTION_CHOICE: {
+        int v = *(const int *)p;
+        snprintf(out, cap, "%s", v >= 0 && v < field->name_count ? field->names[v] : "?");
+        return;
+    }
+    case OPTION_WAVELENGTHS:
+        wl_mode_format(p, out, cap);
+        return;
+    case OPTION_RANGE:
+        snprintf(out, cap, "%g:%g", (double)options->range_lo, (double)options->range_hi);
+        return;
+    case OPTION_RESOLUTION:
+        snprintf(out, cap, "%dx%d", options->width, options->height);
+        return;
+    case OPTION_TYPE_COUNT:
+        break;
+    }
+    ASSERT(!"bad option type");
+}
+
+/* Append to out[cap] as snprintf would, tracking the full length in *used. */
+static void append(char *out, size_t cap, size_t *used, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
+
+static void append(char *out, size_t cap, size_t *used, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    int n = vsnprintf(*used < cap ? out + *used : NULL, *used < cap ? cap - *used : 0, fmt, ap);
+    va_end(ap);
+    *used += n > 0 ? (size_t)n : 0;
+}
+
+#define HELP_COLUMN 27   /* where the help text starts, after "  --flag METAVAR" */
+
+size_t options_format_help(char *out, size_t cap)
+{
+    size_t used = 0;
+    if (cap > 0) {
+        out[0] = '\0';
+    }
+    const char *section = NULL;
+    for (int i = 0; i < OPTION_COUNT; i++) {
+        const OptionField *field = &FIELDS[i];
+        if (!section || strcmp(section, field->section) != 0) {
+            section = field->section;
+            append(out, cap, &used, "%s%s\n", i ? "\n" : "", section);
+        }
+        char head[64];
+        snprintf(head, sizeof(head), "  %s %s", field->flag, field->metavar);
+        append(out, cap, &used, "%-*s", HELP_COLUMN - 1, head);
+        if ((int)strlen(head) >= HELP_COLUMN - 1) {
+            append(out, cap, &used, "\n%*s", HELP_COLUMN - 1, "");
+        }
+        for (const char *line = field->help; *line;) {
+            const char *end = strchr(line, '\n');
+            int len = end ? (int)(end - line) : (int)strlen(line);
+            append(out, cap, &used, " %.*s\n", len, line);
+            line += len;
+            if (*line == '\n') {
+                line++;
+                append(out, cap, &used, "%*s", HELP_COLUMN - 1, "");
+            }
+        }
+    }
+    return used;
+}

@@ -1,0 +1,236 @@
+/* options: every render setting, declared once — one RenderOptions struct and one table of
+ * fields (YAML key under `render:`, command-line flag, type, limits, allowed names, default,
+ * help line) that the scene loader, the command line, the defaults, validation and the option
+ * part of `--help` all iterate over.
+ *
+ * Contract: RenderOptions is plain data owned by the caller. An OptionSet is a partial set of
+ * values (what one source gave: the scene's render: block, or the command line) with the origin
+ * of each; options_resolve turns the defaults plus a set into complete RenderOptions. Every
+ * value is parsed from text by one function per type, so a scene file and the command line
+ * accept exactly the same values with the same limits; errors name their source (the scene
+ * node's file:line:col, or the flag). The table is constant and the module keeps no state:
+ * everything here is thread-safe. Adding an option is one row in options.c plus the code that
+ * uses the value.
+ */
+#ifndef SRC_OPTIONS_H
+#define SRC_OPTIONS_H
+
+#include <signal.h>
+#include <stddef.h>
+
+#include "common.h"
+#include "spectrum.h"
+
+struct Diag;
+struct Image;
+
+typedef enum IntegratorKind {
+    INTEGRATOR_PT,     /* path tracing with NEE + MIS */
+    INTEGRATOR_PPM,    /* progressive photon mapping (Hachisuka, Ogaki and Jensen 2008) */
+    INTEGRATOR_KIND_COUNT
+} IntegratorKind;
+
+extern const char *const integrator_names[INTEGRATOR_KIND_COUNT];
+
+/* How the photon-mapping gather radius shrinks. */
+typedef enum RadiusSchedule {
+    RADIUS_PROGRESSIVE,  /* per pixel: R <- R sqrt((N + alpha M) / (N + M)) (Hachisuka 2008) */
+    RADIUS_GLOBAL,       /* one radius per pass, r_i = r_1 i^((alpha - 1) / 2), every pass an
+                            independent estimate (Knaus and Zwicker 2011): mergeable passes */
+    RADIUS_SCHEDULE_COUNT
+} RadiusSchedule;
+
+extern const char *const radius_schedule_names[RADIUS_SCHEDULE_COUNT];
+
+/* Image size limits, shared by camera.resolution and --resolution. */
+#define OPTIONS_MAX_SIDE 32768
+#define OPTIONS_MAX_PIXELS ((int64_t)1 << 27)
+
+/* One per table row, in table order. */
+typedef enum OptionId {
+    OPT_INTEGRATOR,
+    OPT_WAVELENGTHS,
+    OPT_WAVELENGTH_SEQUENCE,
+    OPT_RANGE,
+    OPT_SPP,
+    OPT_TIME,
+    OPT_MAX_DEPTH,
+    OPT_SEED,
+    OPT_RESOLUTION,
+    OPT_PASSES,
+    OPT_PHOTONS,
+    OPT_ALPHA,
+    OPT_RADIUS,
+    OPT_RADIUS_SCHEDULE,
+    OPTION_COUNT
+} OptionId;
+
+/* Where a value came from, for error messages. */
+typedef enum OptionSource {
+    OPTION_FROM_DEFAULT,   /* the table's default (or an embedding program's assignment) */
+    OPTION_FROM_SCENE,     /* a scene file node: `loc` */
+    OPTION_FROM_FLAG,      /* the command line: the field's flag */
+    OPTION_SOURCE_COUNT
+} OptionSource;
+
+typedef struct OptionOrigin {
+    OptionSource source;
+    SrcLoc loc;                 /* OPTION_FROM_SCENE: the value's node */
+} OptionOrigin;
+
+/* Snapshot passed to the progress callback after every pass. */
+typedef struct RenderProgress {
+    int passes_done;            /* samples per pixel (pt) or passes (ppm) so far */
+    int passes_total;           /* 0 when only a time limit bounds the render */
+    double elapsed_s;
+    double time_limit_s;        /* 0 when none */
+    double samples_per_s;       /* camera samples (eye paths) per second so far */
+    double photons_per_s;       /* photons emitted per second (ppm; 0 for pt) */
+} RenderProgress;
+
+typedef void (*RenderProgressFn)(const RenderProgress *progress, void *user);
+
+/* The current estimate, handed to a checkpoint callback between passes (to measure the error
+ * against a reference while rendering). */
+typedef struct RenderCheckpoint {
+    int passes;                 /* samples per pixel (pt) or passes (ppm) so far */
+    double seconds;             /* rendering time so far; time spent in checkpoints excluded */
+    const struct Image *image;  /* mean XYZ per pixel so far (valid during the call only) */
+    bool last;                  /* the render ends after this call */
+} RenderCheckpoint;
+
+typedef void (*RenderCheckpointFn)(const RenderCheckpoint *checkpoint, void *user);
+
+typedef struct RenderOptions {
+    /* ---- values of the table's fields ---- */
+    IntegratorKind integrator;
+    WavelengthMode wavelengths;
+    WavelengthSequence sequence;  /* where each bundle's uniforms come from */
+    float range_lo, range_hi;   /* nm */
+    int spp;                    /* samples per pixel; 0 = no sample limit (needs time_s) */
+    double time_s;              /* seconds; 0 = no time limit */
+    int max_depth;              /* surface interactions per path, >= 1 */
+    uint64_t seed;
+    int width, height;          /* output resolution */
+    /* ppm */
+    int passes;                 /* passes; 0 = no pass limit (needs time_s) */
+    int64_t photons;            /* photons emitted per pass, >= 1 */
+    float alpha;                /* radius reduction, (0, 1) */
+    float radius;               /* initial gather radius in scene units; 0 = derived */
+    RadiusSchedule radius_schedule;
+    OptionOrigin origin[OPTION_COUNT];  /* where each value came from (error messages only) */
+
+    /* ---- set by the program, not by a scene or a flag ---- */
+    RenderProgressFn progress;  /* may be NULL */
+    void *progress_user;
+    RenderCheckpointFn checkpoint;  /* may be NULL: called after the first pass, then once at
+                                       least checkpoint_every_s seconds of rendering have passed
+                                       since the last call, and after the last pass */
+    void *checkpoint_user;
+    double checkpoint_every_s;
+    const volatile sig_atomic_t *stop;  /* non-zero: finish the current pass and return */
+} RenderOptions;
+
+/* What one source gave: values (in `values`) for the fields marked in `given`. */
+typedef struct OptionSet {
+    bool given[OPTION_COUNT];
+    RenderOptions values;
+} OptionSet;
+
+/* How a field's value is written and stored. */
+typedef enum OptionType {
+    OPTION_INT,          /* int; limits [min, max] */
+    OPTION_INT64,        /* int64_t; limits [min, max] */
+    OPTION_SEED,         /* uint64_t, any value in [0, 2^64 - 1] */
+    OPTION_NUMBER,       /* float or double (see is_double); limits with open/closed ends */
+    OPTION_CHOICE,       /* an enum stored as int: one of `names` */
+    OPTION_WAVELENGTHS,  /* WavelengthMode, as wl_mode_parse reads it */
+    OPTION_RANGE,        /* two floats lo < hi, each within the number limits: YAML [lo, hi],
+                            command line A:B */
+    OPTION_RESOLUTION,   /* two ints width, height within OPTIONS_MAX_SIDE/PIXELS: command line
+                            WxH (a scene gives it as camera.resolution) */
+    OPTION_TYPE_COUNT
+} OptionType;
+
+typedef struct OptionField {
+    OptionId id;
+    const char *key;            /* key under render: in a scene file; NULL: none */
+    const char *scene_path;     /* where a scene gives it, in messages: "render.spp" */
+    const char *flag;           /* command-line flag, "--spp" */
+    const char *metavar;        /* the value in --help: "N", "SEC" */
+    OptionType type;
+    size_t offset;              /* of the value in RenderOptions */
+    bool is_double;             /* OPTION_NUMBER stored as double (else float) */
+    double min, max;            /* numeric limits (for a range: of each end) */
+    bool min_open, max_open;    /* exclusive ends */
+    const char *what;           /* what a value is, in messages: "integrator" */
+    const char *const *names;   /* OPTION_CHOICE: the allowed names, by enum value */
+    int name_count;
+    const char *default_text;   /* parsed like user input by options_defaults; NULL: none */
+    const char *section;        /* --help section heading */
+    const char *help;           /* --help text; may hold '\n' for continuation lines */
+} OptionField;
+
+/* The table, OPTION_COUNT rows in OptionId order. */
+const OptionField *options_field(OptionId id);
+
+/* The field with this YAML key or this flag, or NULL. */
+const OptionField *options_find_key(const char *key);
+const OptionField *options_find_flag(const char *flag);
+
+/* Fill `out` (OPTION_COUNT entries at least) with every YAML key (every flag), in table order,
+ * for key checks and "did you mean" hints; returns how many. */
+int options_keys(const char **out);
+int options_flags(const char **out);
+
+/* A parse failure: which part of the value was bad (-1: the value as a whole, 0 or 1: that end
+ * of a two-part value) and what was wrong. An expectation leaves the "got ..." to the source,
+ * which quotes the found text in its own way. */
+typedef struct OptionError {
+    int part;
+    bool is_expectation;        /* text is what was expected: "expected <text>, got <found>";
+                                   otherwise text is the whole message */
+    char text[256];
+} OptionError;
+
+/* Parse one field's value from text into set->values and mark it given with `origin`.
+ * `parts` holds `count` texts: one for every type (a range as "A:B", a resolution as "WxH"),
+ * or two for a range given as a sequence of two numbers. Numbers follow the scene format's
+ * rules (whole-string strtod, finite, magnitude <= FLT_MAX; integers may be written 1e3). */
+bool options_parse(OptionSet *set, const OptionField *field, const char *const *parts,
+                   int count, const OptionOrigin *origin, OptionError *error);
+
+/* What a value of `field` (or one end of it, part 0 or 1) must be, as in "expected <this>":
+ * "an integer >= 0", "a number in (0, 1)". For sources that reject a text before parsing it
+ * (a quoted number in YAML). */
+void options_expected(const OptionField *field, int part, char *out, size_t cap);
+
+/* Copy into `dst` every field `src` gives (src wins). */
+void options_overlay(OptionSet *dst, const OptionSet *src);
+
+/* The table's defaults, every origin OPTION_FROM_DEFAULT. Callbacks and stop are NULL. */
+void options_defaults(RenderOptions *options);
+
+/* Defaults, then the fields `set` gives. A time limit given without a sample (pass) count
+ * means no sample (pass) limit rather than the default count. Width and height keep the
+ * defaults' 0 unless the set gives a resolution (the caller takes the camera's). */
+void options_resolve(const OptionSet *set, RenderOptions *options);
+
+/* Check every field against its limits, and that the render has a sample (pass) or time
+ * limit. Errors are located at the offending value's origin. */
+bool options_check(const RenderOptions *options, struct Diag *diag);
+
+/* Record an input error about field `id`, located at its origin: "file:line:col: error:
+ * render.spp: text" for a scene value, "error: --spp: text" for a flag. Returns false. */
+bool options_error(struct Diag *diag, const RenderOptions *options, OptionId id,
+                   const char *fmt, ...) __attribute__((format(printf, 4, 5)));
+
+/* The option part of --help: one section per heading, flags aligned, into `out` (always
+ * NUL-terminated). Returns the length the full text needs (excluding the NUL). */
+size_t options_format_help(char *out, size_t cap);
+
+/* Format field `id`'s value from `options` as a user would write it ("tristimulus:1",
+ * "380:780", "0.7"). */
+void options_format_value(const RenderOptions *options, OptionId id, char *out, size_t cap);
+
+#endif

@@ -1,0 +1,92 @@
+#include "progress.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+void progress_format_duration(double s, char *out, size_t len)
+{
+    if (!(s >= 0.0) || s > 1e8) {
+        snprintf(out, len, "--:--");
+        return;
+    }
+    long t = (long)(s + 0.5);
+    if (t >= 3600) {
+        snprintf(out, len, "%ld:%02ld:%02ld", t / 3600, (t / 60) % 60, t % 60);
+    } else {
+        snprintf(out, len, "%ld:%02ld", t / 60, t % 60);
+    }
+}
+
+void progress_format_rate(double rate, char *out, size_t len)
+{
+    if (rate >= 1e9) {
+        snprintf(out, len, "%.2f G", rate * 1e-9);
+    } else if (rate >= 1e6) {
+        snprintf(out, len, "%.2f M", rate * 1e-6);
+    } else if (rate >= 1e3) {
+        snprintf(out, len, "%.1f k", rate * 1e-3);
+    } else {
+        snprintf(out, len, "%.0f ", rate);
+    }
+}
+
+void progress_format(const RenderProgress *p, char *out, size_t cap)
+{
+    /* Fraction done by whichever limit is nearer. */
+    double by_passes = p->passes_total > 0 ? (double)p->passes_done / p->passes_total : 0.0;
+    double by_time = p->time_limit_s > 0.0 ? p->elapsed_s / p->time_limit_s : 0.0;
+    double done = fmin(1.0, fmax(by_passes, by_time));
+    double eta = done > 0.0 ? p->elapsed_s * (1.0 - done) / done : -1.0;
+    char rate[48], eta_text[32], elapsed[32], passes[48];
+    bool photons = p->photons_per_s > 0.0;
+    progress_format_rate(photons ? p->photons_per_s : p->samples_per_s, rate, sizeof(rate));
+    strncat(rate, photons ? "photons/s" : "samples/s", sizeof(rate) - strlen(rate) - 1);
+    progress_format_duration(eta, eta_text, sizeof(eta_text));
+    progress_format_duration(p->elapsed_s, elapsed, sizeof(elapsed));
+    const char *unit = photons ? "passes" : "spp";
+    if (p->passes_total > 0) {
+        snprintf(passes, sizeof(passes), "%d/%d %s", p->passes_done, p->passes_total, unit);
+    } else {
+        snprintf(passes, sizeof(passes), "%d %s", p->passes_done, unit);
+    }
+    snprintf(out, cap, "  %5.1f%%  %s  %s  elapsed %s  ETA %s", 100.0 * done, passes, rate,
+             elapsed, eta_text);
+}
+
+static double per_second(double count, double seconds)
+{
+    return seconds > 0.0 ? count / seconds : 0.0;
+}
+
+void progress_format_summary(const RenderOptions *opt, const RenderStats *st, char *out,
+                             size_t cap)
+{
+    char mode[48], sample_rate[32], ray_rate[32], photon_rate[32];
+    options_format_value(opt, OPT_WAVELENGTHS, mode, sizeof(mode));
+    progress_format_rate(per_second((double)st->paths, st->seconds), sample_rate,
+                         sizeof(sample_rate));
+    progress_format_rate(per_second((double)st->rays, st->seconds), ray_rate, sizeof(ray_rate));
+    progress_format_rate(per_second((double)st->photons, st->seconds), photon_rate,
+                         sizeof(photon_rate));
+    const char *stopped = st->stopped ? " (interrupted)" : "";
+    int n;
+    if (opt->integrator == INTEGRATOR_PPM) {
+        n = snprintf(out, cap,
+                     "%dx%d, ppm (%s radius, r0 %.3g), %s, %d passes of %lld photons%s in "
+                     "%.2f s (%sphotons/s, lookup %.0f%% of the time, %zu B per hit point, %zu "
+                     "B per photon, peak %.1f MB, ", opt->width, opt->height,
+                     radius_schedule_names[opt->radius_schedule], st->initial_radius, mode,
+                     st->passes, (long long)opt->photons, stopped, st->seconds, photon_rate,
+                     100.0 * per_second(st->lookup_seconds, st->seconds),
+                     st->bytes_per_hit_point, st->bytes_per_photon,
+                     (double)st->peak_bytes / 1048576.0);
+    } else {
+        n = snprintf(out, cap, "%dx%d, %s, %s, %d spp%s in %.2f s (%ssamples/s, %srays/s, ",
+                     opt->width, opt->height, integrator_names[opt->integrator], mode,
+                     st->passes, stopped, st->seconds, sample_rate, ray_rate);
+    }
+    if (n >= 0 && (size_t)n < cap) {
+        snprintf(out + n, cap - (size_t)n, "%d lanes, %d threads)", st->lanes, st->threads);
+    }
+}

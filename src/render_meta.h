@@ -1,0 +1,49 @@
+/* render_meta: the tristim.* attributes of an EXR — how it was rendered (scene, integrator,
+ * wavelength mode, seed, samples or passes, time), written after a render by the command line
+ * and by embedding programs alike, and read back to weight a merge of renders.
+ *
+ * Contract: a RenderMeta is plain data (its ImageMeta points into its own text storage, so
+ * copy it only by building a new one); pass `&meta.meta` to exr_write. Schema:
+ *     tristim.version, tristim.scene, tristim.integrator, tristim.wavelengths,
+ *     tristim.sequence, tristim.range_nm, tristim.seed, tristim.max_depth, tristim.seconds,
+ *     and tristim.spp (pt) or tristim.passes, tristim.photons, tristim.radius (ppm);
+ *     a merge writes tristim.version, tristim.spp (the total weight) and tristim.merged.
+ * Thread-safe (no state).
+ */
+#ifndef SRC_RENDER_META_H
+#define SRC_RENDER_META_H
+
+#include "common.h"
+#include "image.h"
+#include "options.h"
+#include "render_stats.h"
+
+struct Diag;
+
+#define RENDER_META_VALUE_LEN 512
+
+typedef struct RenderMeta {
+    ImageMeta meta;
+    char values[IMAGE_META_MAX][RENDER_META_VALUE_LEN];
+} RenderMeta;
+
+/* The attributes of a finished render of `scene_path` with `options`; `stats` gives the samples
+ * (passes) done and the time. */
+void render_meta_init(RenderMeta *meta, const char *scene_path, const RenderOptions *options,
+                      const RenderStats *stats);
+
+/* The attributes of a merge of `count` images with `weight` samples in all. */
+void render_meta_init_merged(RenderMeta *meta, double weight, int count);
+
+/* The weight of an EXR in a merge: its tristim.spp or tristim.passes. Input error (naming the
+ * file) when neither is present and positive. */
+bool render_meta_read_weight(const char *path, double *weight, struct Diag *diag);
+
+/* `tristim merge`: read the EXRs at paths[0..count), weight each by render_meta_read_weight,
+ * write their weighted mean to `out_path` (atomically, with render_meta_init_merged's
+ * attributes) and return the total weight. Input errors for unreadable or unweighted files and
+ * size mismatches; nothing is written then. */
+bool render_meta_merge_files(const char *out_path, const char *const *paths, int count,
+                             double *total_weight, struct Diag *diag);
+
+#endif

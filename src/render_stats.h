@@ -1,0 +1,36 @@
+/* render_stats: what a render reports about itself (timings, counts, memory), filled by the
+ * integrators and returned by render_image.
+ *
+ * Contract: plain data owned by the caller; render_image zeroes it before the render. Counts
+ * are totals over all threads; times are wall-clock seconds unless named cpu_.
+ */
+#ifndef SRC_RENDER_STATS_H
+#define SRC_RENDER_STATS_H
+
+#include <stddef.h>
+
+#include "common.h"
+
+typedef struct RenderStats {
+    double seconds;             /* wall time of the rendering passes */
+    double cpu_seconds;         /* process CPU time over the same span */
+    int passes;                 /* samples per pixel (pt) or passes (ppm) completed */
+    uint64_t paths;             /* camera samples traced */
+    uint64_t rays;              /* closest-hit plus shadow rays */
+    uint64_t nonfinite;         /* samples dropped because a value was NaN or Inf */
+    uint64_t splits;            /* lane bundles split at dispersive interfaces */
+    /* ppm */
+    uint64_t photons;           /* emitted */
+    uint64_t photons_stored;    /* records kept at diffuse surfaces */
+    double lookup_seconds;      /* building and searching the photon kd-trees */
+    double initial_radius;      /* the r0 used */
+    double final_min_radius;    /* smallest pixel radius at the end (the last pass's, global) */
+    size_t bytes_per_hit_point;
+    size_t bytes_per_photon;
+    size_t peak_bytes;          /* largest pass working set: hit points, photons, kd-tree */
+    int threads;
+    int lanes;                  /* lanes per bundle */
+    bool stopped;               /* ended by the stop flag */
+} RenderStats;
+
+#endif
