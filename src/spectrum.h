@@ -1,4 +1,4 @@
-/* spectrum: the lane abstraction (wavelength bundles and per-lane values) and spectral curves.
+/* spectrum: the lane abstraction (wavelength bundles and per-lane values).
  *
  * This is the only module that loops over lanes. A camera sample (PT) or a pass (PPM) draws one
  * `Wavelengths` bundle: per lane a wavelength in nm (or, in the three-channel modes, a channel
@@ -22,9 +22,8 @@
  * with k = int ybar over the range. CMFs are piecewise linear between their 1 nm table entries,
  * so every integral above is exact for that model.
  *
- * A `Curve` is a spectral function of wavelength: constant, piecewise linear through samples
- * (held constant outside them), Sellmeier or Cauchy. Piecewise sample arrays are borrowed: they
- * belong to whoever built the curve (the Scene's arena) and must outlive it.
+ * Spectral curves (`Curve`) are the curve module's; here they are only evaluated at lanes
+ * (spec_from_curve).
  *
  * Everything here is reentrant; nothing allocates. Wavelengths and Spec are large fixed arrays
  * (SPEC_MAX_LANES); only the first `count` entries are meaningful, so a 3-lane path never pays
@@ -36,77 +35,13 @@
 #include <math.h>
 
 #include "common.h"
+#include "curve.h"
 
 struct Color;
 struct Rng;
 
 /* Upper bound on lanes per bundle (spectral:400 is the paper's densest mode). */
 #define SPEC_MAX_LANES 512
-
-/* The lane grid: whole nanometres SPEC_GRID_LO .. SPEC_GRID_LO + SPEC_GRID_COUNT - 1, the span of
- * the CIE tables. A curve whose knots all sit on whole nanometres is linear between grid points,
- * so its values on the grid represent it exactly and a lane evaluates it with one lerp. */
-#define SPEC_GRID_LO 360
-#define SPEC_GRID_COUNT 471
-
-/* ---- curves ---------------------------------------------------------------------------- */
-
-typedef enum CurveKind {
-    CURVE_CONSTANT,   /* value */
-    CURVE_PIECEWISE,  /* linear through (lambda[i], values[i]), constant outside */
-    CURVE_SELLMEIER,  /* n^2 = 1 + sum B_i l^2 / (l^2 - C_i), l in um, C_i in um^2 */
-    CURVE_CAUCHY,     /* n = A + B / l^2, l in um */
-    CURVE_KIND_COUNT
-} CurveKind;
-
-extern const char *const curve_kind_names[CURVE_KIND_COUNT];
-
-#define CURVE_SELLMEIER_TERMS 3
-
-typedef struct Curve {
-    CurveKind kind;
-    float value;                 /* CURVE_CONSTANT */
-    int count;                   /* CURVE_PIECEWISE: number of samples (>= 1) */
-    const float *lambda;         /* nm, strictly increasing; borrowed */
-    const float *values;         /* borrowed */
-    bool uniform;                /* samples evenly spaced: O(1) evaluation */
-    float inv_step;              /* 1 / spacing when uniform */
-    double sellmeier_b[CURVE_SELLMEIER_TERMS];
-    double sellmeier_c[CURVE_SELLMEIER_TERMS];   /* um^2 */
-    double cauchy_a, cauchy_b;   /* b in um^2 */
-    float scale;                 /* every evaluation is multiplied by this (1 unless set) */
-    const float *grid;           /* optional, borrowed: SPEC_GRID_COUNT values on the lane grid,
-                                    scale applied (see curve_tabulate); NULL = evaluate */
-    bool has_channels;           /* rgb/xyz: lanes that are channels read channel[] instead */
-    float channel[3];            /* scale applied */
-} Curve;
-
-/* Constant curve. */
-Curve curve_constant(float value);
-
-/* Piecewise-linear curve over borrowed arrays; lambda must be strictly increasing, count >= 1.
- * Detects uniform spacing for O(1) evaluation. */
-Curve curve_piecewise(const float *lambda, const float *values, int count);
-
-/* Value at `lambda_nm` (scale applied). */
-float curve_eval(const Curve *curve, float lambda_nm);
-
-/* Fill `grid` (SPEC_GRID_COUNT floats) with the curve on the lane grid, scale applied, when that
- * represents it exactly (a constant, or piecewise with every knot on a whole nanometre); false
- * otherwise. The caller then points curve->grid at it for fast lane evaluation. */
-bool curve_tabulate(const Curve *curve, float *grid);
-
-/* Smallest and largest value over [lo, hi] nm (exact for constant and piecewise curves; for the
- * analytic dispersion formulas, sampled every 1 nm plus the ends). */
-void curve_range(const Curve *curve, float lo, float hi, float *min_value, float *max_value);
-
-/* Exact integral of curve * weight over [lo, hi] when both are piecewise linear (or constant),
- * computed on the union of their knots; other kinds are integrated with 0.1 nm Simpson steps. */
-double curve_integrate_product(const Curve *curve, const Curve *weight, float lo, float hi);
-
-/* The same for a product of three curves (exact for three piecewise-linear ones). */
-double curve_integrate_product3(const Curve *a, const Curve *b, const Curve *c, float lo,
-                                float hi);
 
 /* ---- wavelength modes and lane bundles ---------------------------------------------------- */
 
