@@ -1,9 +1,9 @@
-/* color: colour-matching functions, built-in spectra and colour-space conversion.
+/* color: colour-matching functions, tristimulus integrals and colour-space conversion.
  *
  * Contract: a Color holds the CIE 1931 2-degree CMFs loaded from `<data_dir>/cie1931_2deg_1nm.csv`
- * (piecewise linear between the 1 nm table entries, 360-830 nm) and the sampling tables built
- * from them. It owns its memory (color_destroy frees it) and is read-only, hence thread-safe,
- * after color_create. The built-in spectrum registry is a constant table.
+ * (piecewise linear between the 1 nm table entries, 360-830 nm), the sampling tables built
+ * from them and the D65 table (from the built-in spectra). It owns its memory (color_destroy
+ * frees it) and is read-only, hence thread-safe, after color_create.
  *
  * Conventions: k = int_lo^hi ybar dl (paper eq. 2-4); XYZ of a radiance L is (1/k) int f_xi L;
  * linear sRGB = M XYZ with M from paper eq. 5 (D65 white).
@@ -60,35 +60,5 @@ bool color_curve_channels(const Color *color, const Curve *curve, SpectrumRole r
 /* Paper eq. 5 and its inverse. */
 void color_xyz_to_linear_srgb(const double xyz[3], double rgb[3]);
 void color_linear_srgb_to_xyz(const double rgb[3], double xyz[3]);
-
-/* ---- built-in spectra -------------------------------------------------------------------- */
-
-typedef enum BuiltinForm {
-    BUILTIN_TABLE,               /* a column of a wavelength table: piecewise linear */
-    BUILTIN_SELLMEIER,           /* Sellmeier coefficients: columns <column>_B and <column>_C
-                                    (um^2) of a table indexed by term 1, 2, 3 */
-    BUILTIN_FORM_COUNT
-} BuiltinForm;
-
-typedef struct BuiltinSpectrum {
-    const char *name;            /* as written in scenes */
-    BuiltinForm form;
-    const char *file;            /* CSV in the data directory */
-    const char *column;          /* column name (or column prefix) in that file */
-    bool illuminant;             /* normalised to luminance Y = 1 at render setup */
-    const char *description;     /* one line, for --help and docs */
-} BuiltinSpectrum;
-
-/* The registry, and its length. */
-extern const BuiltinSpectrum color_builtins[];
-extern const int color_builtin_count;
-
-/* The built-in called `name` (exact match), or NULL. */
-const BuiltinSpectrum *color_find_builtin(const char *name);
-
-/* Load a built-in's data into `curve` (sample arrays in `arena`). `loc` is the scene position
- * that named it, used when its file cannot be read. */
-bool color_load_builtin(const BuiltinSpectrum *builtin, const char *data_dir, const SrcLoc *loc,
-                        Arena *arena, Curve *curve, struct Diag *diag);
 
 #endif

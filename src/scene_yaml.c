@@ -20,9 +20,9 @@
 
 #include <yaml.h>
 
-#include "color.h"
 #include "diag.h"
 #include "mesh.h"
+#include "spectra_builtin.h"
 #include "table.h"
 
 #define SCENE_FORMAT_VERSION 1
@@ -55,7 +55,7 @@ typedef struct Loader {
     int named_count;
     int *chain;                  /* indices into named of the entries being resolved */
     int chain_len;
-    int *builtin_index;          /* scene spectrum per color_builtins entry, -1 = not loaded */
+    int *builtin_index;          /* scene spectrum per spectra_builtins entry, -1 = not loaded */
     struct KeyRef *material_keys; /* materials sorted by name, built on the first lookup */
 } Loader;
 
@@ -756,10 +756,10 @@ static bool resolve_name(Loader *ld, const yaml_node_t *from, const char *path, 
             return resolve_named(ld, i, from, path, out);
         }
     }
-    const BuiltinSpectrum *builtin = color_find_builtin(name);
+    const BuiltinSpectrum *builtin = spectra_builtin_find(name);
     if (builtin) {
-        int b = (int)(builtin - color_builtins);
-        ASSERT(b >= 0 && b < color_builtin_count);
+        int b = (int)(builtin - spectra_builtins);
+        ASSERT(b >= 0 && b < spectra_builtin_count);
         if (ld->builtin_index[b] >= 0) {
             *out = ld->builtin_index[b];
             return true;
@@ -768,8 +768,8 @@ static bool resolve_name(Loader *ld, const yaml_node_t *from, const char *path, 
         Curve curve;
         Diag inner;
         diag_init(&inner);
-        bool ok = color_load_builtin(builtin, ld->data_dir, &loc, &ld->scene->arena, &curve,
-                                     &inner);
+        bool ok = spectra_builtin_load(builtin, ld->data_dir, &loc, &ld->scene->arena, &curve,
+                                       &inner);
         if (!forward(ld, &inner, &loc, path) || !ok) {
             return false;
         }
@@ -779,7 +779,7 @@ static bool resolve_name(Loader *ld, const yaml_node_t *from, const char *path, 
         ld->builtin_index[b] = *out;
         return true;
     }
-    int count = ld->named_count + color_builtin_count;
+    int count = ld->named_count + spectra_builtin_count;
     const char **names = malloc((size_t)count * sizeof(*names));
     if (!names) {
         return diag_runtime(ld->diag, NULL, "out of memory");
@@ -787,8 +787,8 @@ static bool resolve_name(Loader *ld, const yaml_node_t *from, const char *path, 
     for (int i = 0; i < ld->named_count; i++) {
         names[i] = ld->named[i].name;
     }
-    for (int i = 0; i < color_builtin_count; i++) {
-        names[ld->named_count + i] = color_builtins[i].name;
+    for (int i = 0; i < spectra_builtin_count; i++) {
+        names[ld->named_count + i] = spectra_builtins[i].name;
     }
     char hint[600];
     suggest(hint, sizeof(hint), name, names, count, "known spectra");
@@ -2034,14 +2034,14 @@ Scene *scene_load(const char *path, const char *data_dir, Diag *diag)
     ld.scene = scene;
     ld.data_dir = data_dir;
     ld.diag = diag;
-    ld.builtin_index = malloc((size_t)imax(color_builtin_count, 1) * sizeof(int));
+    ld.builtin_index = malloc((size_t)imax(spectra_builtin_count, 1) * sizeof(int));
     if (!ld.builtin_index) {
         diag_runtime(diag, NULL, "out of memory");
         scene_destroy(scene);
         free(text);
         return NULL;
     }
-    for (int i = 0; i < color_builtin_count; i++) {
+    for (int i = 0; i < spectra_builtin_count; i++) {
         ld.builtin_index[i] = -1;
     }
     scene->path = arena_strdup(&scene->arena, path, diag);

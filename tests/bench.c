@@ -33,6 +33,7 @@
 #include "photon_lookup.h"
 #include "rng.h"
 #include "sampling.h"
+#include "spectra_builtin.h"
 #include "table.h"
 #include <time.h>
 
@@ -159,8 +160,8 @@ static int bench_estimators(const Color *color, const char *data_dir, Diag *diag
     Curve ill[3];
     const char *ill_names[3] = {"D65", "F12", "A"};
     for (int i = 0; i < 3; i++) {
-        if (!color_load_builtin(color_find_builtin(ill_names[i]), data_dir, NULL, &arena, &ill[i],
-                                diag)) {
+        if (!spectra_builtin_load(spectra_builtin_find(ill_names[i]), data_dir, NULL, &arena,
+                                  &ill[i], diag)) {
             arena_free(&arena);
             return fail(diag);
         }

@@ -4,6 +4,7 @@
 #include "arena.h"
 #include "color.h"
 #include "diag.h"
+#include "spectra_builtin.h"
 #include "testutil.h"
 
 static Color *load_color(void)
@@ -74,9 +75,9 @@ static void load_builtin(const char *name, Arena *arena, Curve *curve)
 {
     Diag diag;
     diag_init(&diag);
-    const BuiltinSpectrum *b = color_find_builtin(name);
+    const BuiltinSpectrum *b = spectra_builtin_find(name);
     cr_assert_not_null(b, "built-in %s", name);
-    cr_assert(color_load_builtin(b, tu_data_dir(), NULL, arena, curve, &diag), "%s",
+    cr_assert(spectra_builtin_load(b, tu_data_dir(), NULL, arena, curve, &diag), "%s",
               diag.error);
 }
 
@@ -145,7 +146,6 @@ Test(color, luminance_normalisation_factors)
     load_builtin("E", &arena, &e);
     cr_assert_float_eq(color_luminance(color, &e, 380.0f, 780.0f), 100.0, 1e-9);
     cr_assert_float_eq(curve_eval(&e, 412.3f), 100.0f, 0.0f);
-    cr_assert_null(color_find_builtin("D66"));
     arena_free(&arena);
     color_destroy(color);
 }

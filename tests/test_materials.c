@@ -13,6 +13,7 @@
 #include "optics.h"
 #include "render_util.h"
 #include "rng.h"
+#include "spectra_builtin.h"
 #include "testutil.h"
 
 static Color *load_color(void)
@@ -45,8 +46,8 @@ Test(materials, prism_refracts_each_lane_at_its_snell_angle)
     Diag diag;
     diag_init(&diag);
     Curve glass;
-    cr_assert(color_load_builtin(color_find_builtin("SF11"), tu_data_dir(), NULL, &arena, &glass,
-                                 &diag), "%s", diag.error);
+    cr_assert(spectra_builtin_load(spectra_builtin_find("SF11"), tu_data_dir(), NULL, &arena,
+                                   &glass, &diag), "%s", diag.error);
     /* REFERENCE.md: N-SF11 n(550 nm) = 1.791155. */
     cr_assert_float_eq(curve_eval(&glass, 550.0f), 1.791155f, 2e-6f);
     Material m;

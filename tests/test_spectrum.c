@@ -5,6 +5,7 @@
 #include "color.h"
 #include "diag.h"
 #include "rng.h"
+#include "spectra_builtin.h"
 #include "spectrum.h"
 #include "table.h"
 #include "testutil.h"
@@ -227,8 +228,8 @@ Test(spectrum, estimators_are_unbiased_on_d65_and_f12, .timeout = 60)
                             "tristimulus-mis:1", "tristimulus-mis:4", "hero:3", "hero:15"};
     for (int n = 0; n < 2; n++) {
         Curve c;
-        cr_assert(color_load_builtin(color_find_builtin(names[n]), tu_data_dir(), NULL, &arena,
-                                     &c, &diag));
+        cr_assert(spectra_builtin_load(spectra_builtin_find(names[n]), tu_data_dir(), NULL,
+                                       &arena, &c, &diag));
         c.scale = 0.01f;
         for (int m = 0; m < 8; m++) {
             check_unbiased(color, modes[m], &c, 1000 + (uint64_t)(10 * n + m));
@@ -392,10 +393,10 @@ Test(spectrum, estimator_rankings_on_spectra, .timeout = 120)
     Diag diag;
     diag_init(&diag);
     Curve f12, d65, leaf;   /* leaf: a smooth reflectance under D65 */
-    cr_assert(color_load_builtin(color_find_builtin("F12"), tu_data_dir(), NULL, &arena, &f12,
-                                 &diag));
-    cr_assert(color_load_builtin(color_find_builtin("D65"), tu_data_dir(), NULL, &arena, &d65,
-                                 &diag));
+    cr_assert(spectra_builtin_load(spectra_builtin_find("F12"), tu_data_dir(), NULL, &arena,
+                                   &f12, &diag));
+    cr_assert(spectra_builtin_load(spectra_builtin_find("D65"), tu_data_dir(), NULL, &arena,
+                                   &d65, &diag));
     f12.scale = (float)(1.0 / color_luminance(color, &f12, 380, 780));
     d65.scale = (float)(1.0 / color_luminance(color, &d65, 380, 780));
     Table checker;
