@@ -157,15 +157,15 @@ double color_luminance(const Color *color, const Curve *spectrum, float lo, floa
     return curve_integrate_product(spectrum, &color->cmf[COLOR_Y], lo, hi) / k;
 }
 
-bool color_curve_channels(const Color *color, const Curve *curve, SpectrumRole role,
-                          WavelengthModeKind kind, float lo, float hi, float channels[3])
+void color_curve_channels(const Color *color, const Curve *curve, ColorQuantity quantity,
+                          ColorSpace space, float lo, float hi, float channels[3])
 {
     double xyz[3];
-    switch (role) {
-    case ROLE_EMISSION:
-        /* A radiance's tristimulus values (eqs. 2-4), then eq. 5 for rgb. */
+    switch (quantity) {
+    case COLOR_EMISSION:
+        /* A radiance's tristimulus values (eqs. 2-4), then eq. 5 for sRGB. */
         color_spectrum_to_xyz(color, curve, lo, hi, xyz);
-        if (kind == WL_RGB) {
+        if (space == COLOR_SPACE_LINEAR_SRGB) {
             double rgb[3];
             color_xyz_to_linear_srgb(xyz, rgb);
             for (int c = 0; c < 3; c++) {
@@ -176,10 +176,10 @@ bool color_curve_channels(const Color *color, const Curve *curve, SpectrumRole r
                 channels[c] = (float)xyz[c];
             }
         }
-        return true;
-    case ROLE_REFLECTANCE: {
+        return;
+    case COLOR_REFLECTANCE: {
         /* XYZ of the reflectance under D65 over XYZ of a perfect white under D65, per channel
-         * (after eq. 5 for rgb), so a perfect white is exactly (1, 1, 1); clamped to [0, 1]
+         * (after eq. 5 for sRGB), so a perfect white is exactly (1, 1, 1); clamped to [0, 1]
          * because an out-of-gamut colour would otherwise reflect negative or amplified light. */
         Curve one = curve_constant(1.0f);
         double white[3];
@@ -187,7 +187,7 @@ bool color_curve_channels(const Color *color, const Curve *curve, SpectrumRole r
             xyz[c] = curve_integrate_product3(curve, &color->d65, &color->cmf[c], lo, hi);
             white[c] = curve_integrate_product3(&one, &color->d65, &color->cmf[c], lo, hi);
         }
-        if (kind == WL_RGB) {
+        if (space == COLOR_SPACE_LINEAR_SRGB) {
             double a[3], b[3];
             color_xyz_to_linear_srgb(xyz, a);
             color_xyz_to_linear_srgb(white, b);
@@ -200,11 +200,10 @@ bool color_curve_channels(const Color *color, const Curve *curve, SpectrumRole r
             double v = white[c] != 0.0 ? xyz[c] / white[c] : 0.0;
             channels[c] = (float)fmin(fmax(v, 0.0), 1.0);
         }
-        return true;
+        return;
     }
-    case ROLE_VALUE:
-    case ROLE_COUNT:
+    case COLOR_QUANTITY_COUNT:
         break;
     }
-    return false;
+    ASSERT(!"bad colour quantity");
 }

@@ -13,8 +13,8 @@
 
 #include "arena.h"
 #include "common.h"
+#include "curve.h"
 #include "sampling.h"
-#include "spectrum.h"
 
 struct Diag;
 
@@ -52,10 +52,24 @@ void color_spectrum_to_xyz(const Color *color, const Curve *spectrum, float lo, 
 /* Luminance Y (eq. 3) of `spectrum` over [lo, hi]. */
 double color_luminance(const Color *color, const Curve *spectrum, float lo, float hi);
 
-/* Channel values (rgb or xyz mode `kind`) of `curve` used in `role`, over [lo, hi]; see
- * SpectrumRole. Returns false for ROLE_VALUE, which keeps per-wavelength evaluation. */
-bool color_curve_channels(const Color *color, const Curve *curve, SpectrumRole role,
-                          WavelengthModeKind kind, float lo, float hi, float channels[3]);
+/* The colour space of three channel values. */
+typedef enum ColorSpace {
+    COLOR_SPACE_LINEAR_SRGB,   /* linear sRGB: M XYZ (paper eq. 5) */
+    COLOR_SPACE_XYZ,           /* CIE XYZ */
+    COLOR_SPACE_COUNT
+} ColorSpace;
+
+/* What a curve turned into channel values measures, which decides how it is converted. */
+typedef enum ColorQuantity {
+    COLOR_EMISSION,      /* radiance: its XYZ (1/k) int f S, then M XYZ for sRGB (paper eq. 5) */
+    COLOR_REFLECTANCE,   /* reflectance: XYZ of R under D65 divided per channel by that of a
+                            perfect white, so R = 1 stays (1, 1, 1); clamped to [0, 1] */
+    COLOR_QUANTITY_COUNT
+} ColorQuantity;
+
+/* Channel values in `space` of `curve`, a `quantity`, over [lo, hi] nm (scale applied). */
+void color_curve_channels(const Color *color, const Curve *curve, ColorQuantity quantity,
+                          ColorSpace space, float lo, float hi, float channels[3]);
 
 /* Paper eq. 5 and its inverse. */
 void color_xyz_to_linear_srgb(const double xyz[3], double rgb[3]);

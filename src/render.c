@@ -237,8 +237,8 @@ static bool prepare_curves(PreparedCurves *out, const Scene *scene, const Color 
             for (size_t i = 0; i < n; i++) {
                 converted[i] = curves[i];
                 converted[i].has_channels =
-                    color_curve_channels(color, &curves[i], role, options->wavelengths.kind, lo,
-                                         hi, converted[i].channel);
+                    spec_curve_channels(color, &curves[i], role, options->wavelengths.kind, lo,
+                                        hi, converted[i].channel);
             }
             out->set.by_role[role] = converted;
         }

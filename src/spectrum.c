@@ -461,6 +461,24 @@ bool wl_split_plan(const Wavelengths *wl, const Spec *throughput, Rng *rng, WlSp
 
 /* ---- lane values ------------------------------------------------------------------------- */
 
+bool spec_curve_channels(const Color *color, const Curve *curve, SpectrumRole role,
+                         WavelengthModeKind kind, float lo, float hi, float channels[3])
+{
+    ColorSpace space = kind == WL_RGB ? COLOR_SPACE_LINEAR_SRGB : COLOR_SPACE_XYZ;
+    switch (role) {
+    case ROLE_EMISSION:
+        color_curve_channels(color, curve, COLOR_EMISSION, space, lo, hi, channels);
+        return true;
+    case ROLE_REFLECTANCE:
+        color_curve_channels(color, curve, COLOR_REFLECTANCE, space, lo, hi, channels);
+        return true;
+    case ROLE_VALUE:
+    case ROLE_COUNT:
+        break;
+    }
+    return false;
+}
+
 void spec_from_curve(Spec *out, const Wavelengths *wl, const Curve *curve, float scale)
 {
     out->count = wl->count;

@@ -156,13 +156,19 @@ double wl_measure_error(const WavelengthSampler *sampler, const Curve *curve, in
 /* How a spectrum is turned into channel values in the rgb and xyz modes (render setup prepares
  * one curve set per role; in the spectral modes all roles share the same curves). */
 typedef enum SpectrumRole {
-    ROLE_EMISSION,     /* radiance: its XYZ (1/k) int f S, then M XYZ for rgb (paper eq. 5) */
-    ROLE_REFLECTANCE,  /* reflectance: XYZ of R under D65 divided per channel by that of a
-                          perfect white, so R = 1 stays (1, 1, 1); clamped to [0, 1] */
+    ROLE_EMISSION,     /* radiance: converted as COLOR_EMISSION (its tristimulus values) */
+    ROLE_REFLECTANCE,  /* reflectance: converted as COLOR_REFLECTANCE (relative to a perfect
+                          white under D65, clamped to [0, 1]) */
     ROLE_VALUE,        /* any other pointwise quantity (index of refraction, ...): evaluated
                           at the channel's representative wavelength */
     ROLE_COUNT
 } SpectrumRole;
+
+/* Channel values of `curve` used in `role`, for the channel mode `kind` (linear sRGB for rgb,
+ * XYZ for xyz), over [lo, hi] nm: color_curve_channels with the matching quantity and space.
+ * False for ROLE_VALUE, which keeps per-wavelength evaluation. */
+bool spec_curve_channels(const struct Color *color, const Curve *curve, SpectrumRole role,
+                         WavelengthModeKind kind, float lo, float hi, float channels[3]);
 
 /* The render's prepared spectra: for each role, an array indexed like Scene.spectra. */
 typedef struct CurveSet {

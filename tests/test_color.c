@@ -173,6 +173,47 @@ Test(color, srgb_matrix_white_and_inverse)
     cr_assert_float_eq(xyz[1], 0.2126729, 2e-6);
 }
 
+Test(color, channel_conversion_by_quantity)
+{
+    Color *color = load_color();
+    Curve white = curve_constant(1.0f);
+    Curve half = curve_constant(0.5f);
+    float ch[3];
+    for (int mode = 0; mode < 2; mode++) {
+        ColorSpace space = mode ? COLOR_SPACE_XYZ : COLOR_SPACE_LINEAR_SRGB;
+        /* Reflectance: a perfect white stays (1, 1, 1), a constant 0.5 stays 0.5. */
+        color_curve_channels(color, &white, COLOR_REFLECTANCE, space, 380, 780, ch);
+        for (int c = 0; c < 3; c++) {
+            cr_assert_float_eq(ch[c], 1.0f, 1e-6f);
+        }
+        color_curve_channels(color, &half, COLOR_REFLECTANCE, space, 380, 780, ch);
+        for (int c = 0; c < 3; c++) {
+            cr_assert_float_eq(ch[c], 0.5f, 1e-6f);
+        }
+    }
+    /* Emission E (radiance 1) in XYZ: its tristimulus values (int xbar / k, 1, int zbar / k). */
+    color_curve_channels(color, &white, COLOR_EMISSION, COLOR_SPACE_XYZ, 380, 780, ch);
+    double k = color_cmf_integral(color, COLOR_Y, 380, 780);
+    cr_assert_float_eq(ch[0], (float)(color_cmf_integral(color, COLOR_X, 380, 780) / k), 1e-6f);
+    cr_assert_float_eq(ch[1], 1.0f, 1e-6f);
+    /* D65 at luminance 1 is sRGB (1, 1, 1) (eq. 5's white point), to the table's precision. */
+    Curve d65 = color->d65;
+    d65.scale = (float)(1.0 / color_luminance(color, &color->d65, 380, 780));
+    color_curve_channels(color, &d65, COLOR_EMISSION, COLOR_SPACE_LINEAR_SRGB, 380, 780, ch);
+    for (int c = 0; c < 3; c++) {
+        cr_assert_float_eq(ch[c], 1.0f, 1e-3f, "channel %d: %g", c, (double)ch[c]);
+    }
+    /* A saturated reflectance clamps to [0, 1] in sRGB. */
+    static const float l[2] = {600.0f, 601.0f};
+    static const float v[2] = {0.0f, 1.0f};
+    Curve edge = curve_piecewise(l, v, 2);
+    color_curve_channels(color, &edge, COLOR_REFLECTANCE, COLOR_SPACE_LINEAR_SRGB, 380, 780, ch);
+    for (int c = 0; c < 3; c++) {
+        cr_assert(ch[c] >= 0.0f && ch[c] <= 1.0f);
+    }
+    color_destroy(color);
+}
+
 Test(color, missing_data_dir_is_an_input_error)
 {
     Diag diag;

@@ -315,44 +315,29 @@ Test(spectrum, channel_lanes_and_weights)
     color_destroy(color);
 }
 
-Test(spectrum, channel_conversion_by_role)
+Test(spectrum, roles_convert_through_the_colour_quantities)
 {
+    /* Emission and reflectance are color_curve_channels' quantities, in sRGB for rgb and XYZ
+     * for xyz, bit for bit; ROLE_VALUE is not converted. */
     Color *color = load_color();
-    Curve white = curve_constant(1.0f);
-    Curve half = curve_constant(0.5f);
-    float ch[3];
-    for (int mode = 0; mode < 2; mode++) {
-        WavelengthModeKind kind = mode ? WL_XYZ : WL_RGB;
-        /* Reflectance: a perfect white stays (1, 1, 1), a constant 0.5 stays 0.5. */
-        cr_assert(color_curve_channels(color, &white, ROLE_REFLECTANCE, kind, 380, 780, ch));
-        for (int c = 0; c < 3; c++) {
-            cr_assert_float_eq(ch[c], 1.0f, 1e-6f);
+    static const float l[3] = {400.0f, 550.0f, 700.0f};
+    static const float v[3] = {0.2f, 0.9f, 0.4f};
+    Curve curve = curve_piecewise(l, v, 3);
+    const SpectrumRole roles[2] = {ROLE_EMISSION, ROLE_REFLECTANCE};
+    const ColorQuantity quantities[2] = {COLOR_EMISSION, COLOR_REFLECTANCE};
+    const WavelengthModeKind kinds[2] = {WL_RGB, WL_XYZ};
+    const ColorSpace spaces[2] = {COLOR_SPACE_LINEAR_SRGB, COLOR_SPACE_XYZ};
+    for (int r = 0; r < 2; r++) {
+        for (int k = 0; k < 2; k++) {
+            float got[3], want[3];
+            cr_assert(spec_curve_channels(color, &curve, roles[r], kinds[k], 380, 780, got));
+            color_curve_channels(color, &curve, quantities[r], spaces[k], 380, 780, want);
+            for (int c = 0; c < 3; c++) {
+                cr_assert_eq(got[c], want[c], "role %d kind %d channel %d", r, k, c);
+            }
         }
-        cr_assert(color_curve_channels(color, &half, ROLE_REFLECTANCE, kind, 380, 780, ch));
-        for (int c = 0; c < 3; c++) {
-            cr_assert_float_eq(ch[c], 0.5f, 1e-6f);
-        }
-        cr_assert(!color_curve_channels(color, &half, ROLE_VALUE, kind, 380, 780, ch));
-    }
-    /* Emission E (radiance 1) in xyz: its tristimulus values (int xbar / k, 1, int zbar / k). */
-    cr_assert(color_curve_channels(color, &white, ROLE_EMISSION, WL_XYZ, 380, 780, ch));
-    double k = color_cmf_integral(color, COLOR_Y, 380, 780);
-    cr_assert_float_eq(ch[0], (float)(color_cmf_integral(color, COLOR_X, 380, 780) / k), 1e-6f);
-    cr_assert_float_eq(ch[1], 1.0f, 1e-6f);
-    /* D65 at luminance 1 is sRGB (1, 1, 1) (eq. 5's white point), to the table's precision. */
-    Curve d65 = color->d65;
-    d65.scale = (float)(1.0 / color_luminance(color, &color->d65, 380, 780));
-    cr_assert(color_curve_channels(color, &d65, ROLE_EMISSION, WL_RGB, 380, 780, ch));
-    for (int c = 0; c < 3; c++) {
-        cr_assert_float_eq(ch[c], 1.0f, 1e-3f, "channel %d: %g", c, (double)ch[c]);
-    }
-    /* A saturated reflectance clamps to [0, 1] in rgb. */
-    static const float l[2] = {600.0f, 601.0f};
-    static const float v[2] = {0.0f, 1.0f};
-    Curve edge = curve_piecewise(l, v, 2);
-    cr_assert(color_curve_channels(color, &edge, ROLE_REFLECTANCE, WL_RGB, 380, 780, ch));
-    for (int c = 0; c < 3; c++) {
-        cr_assert(ch[c] >= 0.0f && ch[c] <= 1.0f);
+        float ch[3];
+        cr_assert(!spec_curve_channels(color, &curve, ROLE_VALUE, kinds[r], 380, 780, ch));
     }
     color_destroy(color);
 }
