@@ -15,6 +15,7 @@
 
 #include "arena.h"
 #include "common.h"
+#include "curve.h"
 #include "spectrum.h"
 #include "vecmath.h"
 
@@ -24,7 +25,7 @@ struct Diag;
 
 typedef struct SceneSpectrum {
     const char *name;            /* key in `spectra:`, built-in name, or NULL for inline ones */
-    Curve curve;                 /* raw data; built-in illuminants are 100 at 560 nm */
+    Curve curve;                 /* raw data; built-in illuminants as tabulated */
     bool normalize_luminance;    /* built-in illuminant: scaled to luminance Y = 1 at render setup */
     SrcLoc loc;                  /* where it was defined (or first referenced, for built-ins) */
 } SceneSpectrum;

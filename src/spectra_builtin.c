@@ -3,6 +3,8 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "arena.h"
+#include "curve.h"
 #include "diag.h"
 #include "table.h"
 

@@ -10,10 +10,10 @@
 #ifndef SRC_SPECTRA_BUILTIN_H
 #define SRC_SPECTRA_BUILTIN_H
 
-#include "arena.h"
 #include "common.h"
-#include "curve.h"
 
+struct Arena;
+struct Curve;
 struct Diag;
 
 typedef enum BuiltinForm {
@@ -42,6 +42,7 @@ const BuiltinSpectrum *spectra_builtin_find(const char *name);
 /* Load a built-in's data into `curve` (sample arrays in `arena`). `loc` is the scene position
  * that named it, used when its file cannot be read; NULL when no scene named it. */
 bool spectra_builtin_load(const BuiltinSpectrum *builtin, const char *data_dir,
-                          const SrcLoc *loc, Arena *arena, Curve *curve, struct Diag *diag);
+                          const SrcLoc *loc, struct Arena *arena, struct Curve *curve,
+                          struct Diag *diag);
 
 #endif

@@ -3,6 +3,7 @@
 
 #include "arena.h"
 #include "color.h"
+#include "curve.h"
 #include "diag.h"
 #include "spectra_builtin.h"
 #include "testutil.h"

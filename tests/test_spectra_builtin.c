@@ -3,6 +3,7 @@
 #include <string.h>
 
 #include "arena.h"
+#include "curve.h"
 #include "diag.h"
 #include "spectra_builtin.h"
 #include "testutil.h"
