@@ -30,12 +30,12 @@ typedef struct Color {
     float cmf_grid[3][SPEC_GRID_COUNT];   /* the CMFs on the lane grid (exact: 1 nm table) */
     float grid_lambda[SPEC_GRID_COUNT];   /* the lane grid's wavelengths, nm */
     Curve d65;                   /* raw D65 table: the illuminant reflectances are seen under
-                                    when converted to rgb/xyz channels */
+                                    when converted to channel values (COLOR_REFLECTANCE) */
     float table_lo, table_hi;    /* nm covered by the CMF table */
 } Color;
 
-/* Load the CMFs from data_dir. NULL with a Diag error when the table is missing or malformed
- * (it must cover the lane grid, 360-830 nm, with knots on whole nanometres). */
+/* Load the CMFs and D65 from data_dir. NULL with a Diag error when a table is missing or
+ * malformed (the CMFs must cover the lane grid, 360-830 nm, with knots on whole nanometres). */
 Color *color_create(const char *data_dir, struct Diag *diag);
 void color_destroy(Color *color);
 
