@@ -3,9 +3,9 @@
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
-#include <string.h>
 
 #include "diag.h"
+#include "spectra_builtin.h"
 #include "table.h"
 
 /* Paper eq. 5: linear sRGB from CIE XYZ (D65 white). */
@@ -108,8 +108,8 @@ Color *color_create(const char *data_dir, Diag *diag)
         color->table_lo = lambda[0];
         color->table_hi = lambda[table.rows - 1];
     }
-    const BuiltinSpectrum *d65 = color_find_builtin("D65");
-    if (!color_load_builtin(d65, data_dir, NULL, &color->arena, &color->d65, diag)) {
+    const BuiltinSpectrum *d65 = spectra_builtin_find("D65");
+    if (!spectra_builtin_load(d65, data_dir, NULL, &color->arena, &color->d65, diag)) {
         color_destroy(color);
         return NULL;
     }
@@ -157,15 +157,15 @@ double color_luminance(const Color *color, const Curve *spectrum, float lo, floa
     return curve_integrate_product(spectrum, &color->cmf[COLOR_Y], lo, hi) / k;
 }
 
-bool color_curve_channels(const Color *color, const Curve *curve, SpectrumRole role,
-                          WavelengthModeKind kind, float lo, float hi, float channels[3])
+void color_curve_channels(const Color *color, const Curve *curve, ColorQuantity quantity,
+                          ColorSpace space, float lo, float hi, float channels[3])
 {
     double xyz[3];
-    switch (role) {
-    case ROLE_EMISSION:
-        /* A radiance's tristimulus values (eqs. 2-4), then eq. 5 for rgb. */
+    switch (quantity) {
+    case COLOR_EMISSION:
+        /* A radiance's tristimulus values (eqs. 2-4), then eq. 5 for sRGB. */
         color_spectrum_to_xyz(color, curve, lo, hi, xyz);
-        if (kind == WL_RGB) {
+        if (space == COLOR_SPACE_LINEAR_SRGB) {
             double rgb[3];
             color_xyz_to_linear_srgb(xyz, rgb);
             for (int c = 0; c < 3; c++) {
@@ -176,10 +176,10 @@ bool color_curve_channels(const Color *color, const Curve *curve, SpectrumRole r
                 channels[c] = (float)xyz[c];
             }
         }
-        return true;
-    case ROLE_REFLECTANCE: {
+        return;
+    case COLOR_REFLECTANCE: {
         /* XYZ of the reflectance under D65 over XYZ of a perfect white under D65, per channel
-         * (after eq. 5 for rgb), so a perfect white is exactly (1, 1, 1); clamped to [0, 1]
+         * (after eq. 5 for sRGB), so a perfect white is exactly (1, 1, 1); clamped to [0, 1]
          * because an out-of-gamut colour would otherwise reflect negative or amplified light. */
         Curve one = curve_constant(1.0f);
         double white[3];
@@ -187,7 +187,7 @@ bool color_curve_channels(const Color *color, const Curve *curve, SpectrumRole r
             xyz[c] = curve_integrate_product3(curve, &color->d65, &color->cmf[c], lo, hi);
             white[c] = curve_integrate_product3(&one, &color->d65, &color->cmf[c], lo, hi);
         }
-        if (kind == WL_RGB) {
+        if (space == COLOR_SPACE_LINEAR_SRGB) {
             double a[3], b[3];
             color_xyz_to_linear_srgb(xyz, a);
             color_xyz_to_linear_srgb(white, b);
@@ -200,102 +200,10 @@ bool color_curve_channels(const Color *color, const Curve *curve, SpectrumRole r
             double v = white[c] != 0.0 ? xyz[c] / white[c] : 0.0;
             channels[c] = (float)fmin(fmax(v, 0.0), 1.0);
         }
-        return true;
+        return;
     }
-    case ROLE_VALUE:
-    case ROLE_COUNT:
+    case COLOR_QUANTITY_COUNT:
         break;
     }
-    return false;
-}
-
-/* ---- built-in spectra -------------------------------------------------------------------- */
-
-const BuiltinSpectrum color_builtins[] = {
-    {"E", BUILTIN_TABLE, "illuminant_e.csv", "relative_power", true,
-     "CIE equal-energy illuminant E"},
-    {"D65", BUILTIN_TABLE, "illuminant_d65.csv", "relative_power", true,
-     "CIE standard illuminant D65 (daylight)"},
-    {"A", BUILTIN_TABLE, "illuminant_a.csv", "relative_power", true,
-     "CIE standard illuminant A (tungsten)"},
-    {"F12", BUILTIN_TABLE, "illuminant_f12.csv", "relative_power", true,
-     "CIE illuminant F12 (narrow-band fluorescent, spiky)"},
-    {"BK7", BUILTIN_SELLMEIER, "sellmeier.csv", "BK7", false,
-     "SCHOTT N-BK7 borosilicate crown glass, index of refraction (Sellmeier)"},
-    {"SF11", BUILTIN_SELLMEIER, "sellmeier.csv", "SF11", false,
-     "SCHOTT N-SF11 dense flint glass, strongly dispersive, index of refraction (Sellmeier)"},
-    {"SiO2", BUILTIN_SELLMEIER, "sellmeier.csv", "SiO2", false,
-     "fused silica (Malitson 1965), index of refraction (Sellmeier)"},
-    {"Si_n", BUILTIN_TABLE, "si_green2008.csv", "n", false,
-     "crystalline silicon, real part of the complex index (Green 2008)"},
-    {"Si_k", BUILTIN_TABLE, "si_green2008.csv", "k", false,
-     "crystalline silicon, extinction coefficient (Green 2008)"},
-};
-
-const int color_builtin_count = (int)ARRAY_LEN(color_builtins);
-
-const BuiltinSpectrum *color_find_builtin(const char *name)
-{
-    for (int i = 0; i < color_builtin_count; i++) {
-        if (strcmp(color_builtins[i].name, name) == 0) {
-            return &color_builtins[i];
-        }
-    }
-    return NULL;
-}
-
-/* Sellmeier terms from columns <prefix>_B and <prefix>_C of a table whose rows are terms. */
-static bool load_sellmeier(const BuiltinSpectrum *builtin, const Table *table, Curve *curve,
-                           Diag *diag)
-{
-    char b_name[64], c_name[64];
-    snprintf(b_name, sizeof(b_name), "%s_B", builtin->column);
-    snprintf(c_name, sizeof(c_name), "%s_C", builtin->column);
-    int b = table_find_column(table, b_name);
-    int c = table_find_column(table, c_name);
-    SrcLoc at = srcloc_file(table->path);
-    if (b < 1 || c < 1) {
-        return diag_input(diag, &at, "no columns '%s' and '%s' (built-in spectrum %s)", b_name,
-                          c_name, builtin->name);
-    }
-    if (table->rows < 1 || table->rows > CURVE_SELLMEIER_TERMS) {
-        return diag_input(diag, &at, "expected 1 to %d Sellmeier terms, got %d",
-                          CURVE_SELLMEIER_TERMS, table->rows);
-    }
-    *curve = curve_constant(0.0f);
-    curve->kind = CURVE_SELLMEIER;
-    /* Tables hold floats: the coefficients keep ~7 digits, which moves n by ~1e-8. */
-    for (int r = 0; r < table->rows; r++) {
-        const float *row = table->data + (size_t)r * (size_t)table->columns;
-        curve->sellmeier_b[r] = (double)row[b];
-        curve->sellmeier_c[r] = (double)row[c];
-    }
-    return true;
-}
-
-bool color_load_builtin(const BuiltinSpectrum *builtin, const char *data_dir, const SrcLoc *loc,
-                        Arena *arena, Curve *curve, Diag *diag)
-{
-    char path[4096];
-    snprintf(path, sizeof(path), "%s/%s", data_dir, builtin->file);
-    Table table;
-    if (!table_load(path, loc, arena, &table, diag)) {
-        return false;
-    }
-    if (builtin->form == BUILTIN_SELLMEIER) {
-        return load_sellmeier(builtin, &table, curve, diag);
-    }
-    int column = table_find_column(&table, builtin->column);
-    if (column < 1) {
-        SrcLoc at = srcloc_file(table.path);
-        return diag_input(diag, &at, "no column '%s' (built-in spectrum %s)", builtin->column,
-                          builtin->name);
-    }
-    float *lambda = NULL;
-    float *values = NULL;
-    if (!table_extract(&table, column, arena, &lambda, &values, diag)) {
-        return false;
-    }
-    *curve = curve_piecewise(lambda, values, table.rows);
-    return true;
+    ASSERT(!"bad colour quantity");
 }

@@ -1,9 +1,9 @@
-/* color: colour-matching functions, built-in spectra and colour-space conversion.
+/* color: colour-matching functions, tristimulus integrals and colour-space conversion.
  *
  * Contract: a Color holds the CIE 1931 2-degree CMFs loaded from `<data_dir>/cie1931_2deg_1nm.csv`
- * (piecewise linear between the 1 nm table entries, 360-830 nm) and the sampling tables built
- * from them. It owns its memory (color_destroy frees it) and is read-only, hence thread-safe,
- * after color_create. The built-in spectrum registry is a constant table.
+ * (piecewise linear between the 1 nm table entries, 360-830 nm), the sampling tables built
+ * from them and the D65 table (from the built-in spectra). It owns its memory (color_destroy
+ * frees it) and is read-only, hence thread-safe, after color_create.
  *
  * Conventions: k = int_lo^hi ybar dl (paper eq. 2-4); XYZ of a radiance L is (1/k) int f_xi L;
  * linear sRGB = M XYZ with M from paper eq. 5 (D65 white).
@@ -13,8 +13,8 @@
 
 #include "arena.h"
 #include "common.h"
+#include "curve.h"
 #include "sampling.h"
-#include "spectrum.h"
 
 struct Diag;
 
@@ -30,12 +30,12 @@ typedef struct Color {
     float cmf_grid[3][SPEC_GRID_COUNT];   /* the CMFs on the lane grid (exact: 1 nm table) */
     float grid_lambda[SPEC_GRID_COUNT];   /* the lane grid's wavelengths, nm */
     Curve d65;                   /* raw D65 table: the illuminant reflectances are seen under
-                                    when converted to rgb/xyz channels */
+                                    when converted to channel values (COLOR_REFLECTANCE) */
     float table_lo, table_hi;    /* nm covered by the CMF table */
 } Color;
 
-/* Load the CMFs from data_dir. NULL with a Diag error when the table is missing or malformed
- * (it must cover the lane grid, 360-830 nm, with knots on whole nanometres). */
+/* Load the CMFs and D65 from data_dir. NULL with a Diag error when a table is missing or
+ * malformed (the CMFs must cover the lane grid, 360-830 nm, with knots on whole nanometres). */
 Color *color_create(const char *data_dir, struct Diag *diag);
 void color_destroy(Color *color);
 
@@ -52,43 +52,27 @@ void color_spectrum_to_xyz(const Color *color, const Curve *spectrum, float lo, 
 /* Luminance Y (eq. 3) of `spectrum` over [lo, hi]. */
 double color_luminance(const Color *color, const Curve *spectrum, float lo, float hi);
 
-/* Channel values (rgb or xyz mode `kind`) of `curve` used in `role`, over [lo, hi]; see
- * SpectrumRole. Returns false for ROLE_VALUE, which keeps per-wavelength evaluation. */
-bool color_curve_channels(const Color *color, const Curve *curve, SpectrumRole role,
-                          WavelengthModeKind kind, float lo, float hi, float channels[3]);
+/* The colour space of three channel values. */
+typedef enum ColorSpace {
+    COLOR_SPACE_LINEAR_SRGB,   /* linear sRGB: M XYZ (paper eq. 5) */
+    COLOR_SPACE_XYZ,           /* CIE XYZ */
+    COLOR_SPACE_COUNT
+} ColorSpace;
+
+/* What a curve turned into channel values measures, which decides how it is converted. */
+typedef enum ColorQuantity {
+    COLOR_EMISSION,      /* radiance: its XYZ (1/k) int f S, then M XYZ for sRGB (paper eq. 5) */
+    COLOR_REFLECTANCE,   /* reflectance: XYZ of R under D65 divided per channel by that of a
+                            perfect white, so R = 1 stays (1, 1, 1); clamped to [0, 1] */
+    COLOR_QUANTITY_COUNT
+} ColorQuantity;
+
+/* Channel values in `space` of `curve`, a `quantity`, over [lo, hi] nm (scale applied). */
+void color_curve_channels(const Color *color, const Curve *curve, ColorQuantity quantity,
+                          ColorSpace space, float lo, float hi, float channels[3]);
 
 /* Paper eq. 5 and its inverse. */
 void color_xyz_to_linear_srgb(const double xyz[3], double rgb[3]);
 void color_linear_srgb_to_xyz(const double rgb[3], double xyz[3]);
-
-/* ---- built-in spectra -------------------------------------------------------------------- */
-
-typedef enum BuiltinForm {
-    BUILTIN_TABLE,               /* a column of a wavelength table: piecewise linear */
-    BUILTIN_SELLMEIER,           /* Sellmeier coefficients: columns <column>_B and <column>_C
-                                    (um^2) of a table indexed by term 1, 2, 3 */
-    BUILTIN_FORM_COUNT
-} BuiltinForm;
-
-typedef struct BuiltinSpectrum {
-    const char *name;            /* as written in scenes */
-    BuiltinForm form;
-    const char *file;            /* CSV in the data directory */
-    const char *column;          /* column name (or column prefix) in that file */
-    bool illuminant;             /* normalised to luminance Y = 1 at render setup */
-    const char *description;     /* one line, for --help and docs */
-} BuiltinSpectrum;
-
-/* The registry, and its length. */
-extern const BuiltinSpectrum color_builtins[];
-extern const int color_builtin_count;
-
-/* The built-in called `name` (exact match), or NULL. */
-const BuiltinSpectrum *color_find_builtin(const char *name);
-
-/* Load a built-in's data into `curve` (sample arrays in `arena`). `loc` is the scene position
- * that named it, used when its file cannot be read. */
-bool color_load_builtin(const BuiltinSpectrum *builtin, const char *data_dir, const SrcLoc *loc,
-                        Arena *arena, Curve *curve, struct Diag *diag);
 
 #endif

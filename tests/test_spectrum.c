@@ -5,6 +5,7 @@
 #include "color.h"
 #include "diag.h"
 #include "rng.h"
+#include "spectra_builtin.h"
 #include "spectrum.h"
 #include "table.h"
 #include "testutil.h"
@@ -64,79 +65,6 @@ Test(spectrum, lane_arithmetic_at_3_and_400_lanes)
         spec_fill(&c, n, 0.0f);
         cr_assert(spec_is_black(&c));
     }
-}
-
-Test(spectrum, piecewise_curves)
-{
-    static const float uniform_l[4] = {400, 410, 420, 430};
-    static const float uniform_v[4] = {0.1f, 0.3f, 0.2f, 0.6f};
-    static const float ragged_l[3] = {400.5f, 403.0f, 500.0f};
-    static const float ragged_v[3] = {1.0f, 2.0f, 0.0f};
-    Curve u = curve_piecewise(uniform_l, uniform_v, 4);
-    Curve r = curve_piecewise(ragged_l, ragged_v, 3);
-    cr_assert(u.uniform);
-    cr_assert(!r.uniform);
-    /* Exact at knots, linear between, held constant outside. */
-    for (int i = 0; i < 4; i++) {
-        cr_assert_float_eq(curve_eval(&u, uniform_l[i]), uniform_v[i], 1e-7f);
-    }
-    cr_assert_float_eq(curve_eval(&u, 405.0f), 0.2f, 1e-6f);
-    cr_assert_float_eq(curve_eval(&u, 427.5f), 0.5f, 1e-6f);
-    cr_assert_float_eq(curve_eval(&u, 300.0f), 0.1f, 0.0f);
-    cr_assert_float_eq(curve_eval(&u, 900.0f), 0.6f, 0.0f);
-    cr_assert_float_eq(curve_eval(&r, 401.75f), 1.5f, 1e-6f);
-    cr_assert_float_eq(curve_eval(&r, 451.5f), 1.0f, 1e-6f);
-    float mn, mx;
-    curve_range(&r, 380.0f, 780.0f, &mn, &mx);
-    cr_assert_float_eq(mn, 0.0f, 0.0f);
-    cr_assert_float_eq(mx, 2.0f, 0.0f);
-    curve_range(&u, 405.0f, 415.0f, &mn, &mx);
-    cr_assert_float_eq(mn, 0.2f, 1e-6f);
-    cr_assert_float_eq(mx, 0.3f, 1e-6f);
-    Curve single = curve_piecewise(ragged_l, ragged_v, 1);
-    cr_assert_float_eq(curve_eval(&single, 700.0f), 1.0f, 0.0f);
-}
-
-Test(spectrum, exact_product_integral)
-{
-    /* (a + b l) (c + d l) over [0, 10] with knots only at the ends of one curve. */
-    static const float l1[2] = {0.0f, 10.0f};
-    static const float v1[2] = {1.0f, 3.0f};     /* 1 + 0.2 l */
-    static const float l2[3] = {2.0f, 4.0f, 8.0f};
-    static const float v2[3] = {5.0f, 1.0f, 1.0f};
-    Curve a = curve_piecewise(l1, v1, 2);
-    Curve b = curve_piecewise(l2, v2, 3);
-    /* b: 5 on [0,2], 5 - 2(l-2) on [2,4], 1 on [4,10]. Integrate by hand:
-     * [0,2]: 5 int (1 + .2l) = 5 (2 + .4) = 12
-     * [2,4]: int (1 + .2l)(9 - 2l) = int 9 - .2l - .4l^2 = [9l - .1l^2 - .4l^3/3]_2^4
-     *        = (36 - 1.6 - 25.6/3) - (18 - .4 - 3.2/3) = 16.8 - 22.4/3
-     * [4,10]: int (1 + .2l) = 6 + .1 (100 - 16) = 14.4 */
-    double expected = 12.0 + (16.8 - 22.4 / 3.0) + 14.4;
-    /* Lane values are floats (0.2 is inexact): 1e-6 relative. */
-    cr_assert_float_eq(curve_integrate_product(&a, &b, 0.0f, 10.0f), expected, 1e-6 * expected);
-    Curve one = curve_constant(1.0f);
-    cr_assert_float_eq(curve_integrate_product(&a, &one, 0.0f, 10.0f), 20.0, 1e-12);
-    cr_assert_float_eq(curve_integrate_product(&a, &one, 5.0f, 5.0f), 0.0, 0.0);
-}
-
-Test(spectrum, analytic_dispersion_curves)
-{
-    /* SCHOTT N-BK7 (REFERENCE.md): n(550 nm) = 1.518522, n(400) = 1.530849. */
-    Curve bk7 = curve_constant(0.0f);
-    bk7.kind = CURVE_SELLMEIER;
-    const double b[3] = {1.03961212, 0.231792344, 1.01046945};
-    const double c[3] = {0.00600069867, 0.0200179144, 103.560653};
-    for (int i = 0; i < 3; i++) {
-        bk7.sellmeier_b[i] = b[i];
-        bk7.sellmeier_c[i] = c[i];
-    }
-    cr_assert_float_eq(curve_eval(&bk7, 550.0f), 1.518522f, 2e-6f);
-    cr_assert_float_eq(curve_eval(&bk7, 400.0f), 1.530849f, 2e-6f);
-    Curve cauchy = curve_constant(0.0f);
-    cauchy.kind = CURVE_CAUCHY;
-    cauchy.cauchy_a = 1.5046;
-    cauchy.cauchy_b = 0.00420;
-    cr_assert_float_eq(curve_eval(&cauchy, 500.0f), 1.5046f + 0.0042f / 0.25f, 1e-6f);
 }
 
 Test(spectrum, mode_parsing)
@@ -300,8 +228,8 @@ Test(spectrum, estimators_are_unbiased_on_d65_and_f12, .timeout = 60)
                             "tristimulus-mis:1", "tristimulus-mis:4", "hero:3", "hero:15"};
     for (int n = 0; n < 2; n++) {
         Curve c;
-        cr_assert(color_load_builtin(color_find_builtin(names[n]), tu_data_dir(), NULL, &arena,
-                                     &c, &diag));
+        cr_assert(spectra_builtin_load(spectra_builtin_find(names[n]), tu_data_dir(), NULL,
+                                       &arena, &c, &diag));
         c.scale = 0.01f;
         for (int m = 0; m < 8; m++) {
             check_unbiased(color, modes[m], &c, 1000 + (uint64_t)(10 * n + m));
@@ -313,20 +241,13 @@ Test(spectrum, estimators_are_unbiased_on_d65_and_f12, .timeout = 60)
 
 Test(spectrum, grid_tables_match_direct_evaluation)
 {
+    /* Which curves tabulate is test_curve's; here the lane side of a tabulated curve. */
     Color *color = load_color();
     static const float whole_l[4] = {350, 400, 405, 900};
     static const float whole_v[4] = {0.2f, 0.9f, 0.1f, 0.5f};
-    static const float ragged_l[2] = {400.5f, 600.0f};
-    static const float ragged_v[2] = {0.1f, 0.7f};
     float grid[SPEC_GRID_COUNT];
     Curve whole = curve_piecewise(whole_l, whole_v, 4);
     whole.scale = 3.0f;
-    cr_assert(curve_tabulate(&whole, grid));
-    Curve ragged = curve_piecewise(ragged_l, ragged_v, 2);
-    cr_assert(!curve_tabulate(&ragged, grid + 0));
-    Curve sellmeier = curve_constant(0.0f);
-    sellmeier.kind = CURVE_SELLMEIER;
-    cr_assert(!curve_tabulate(&sellmeier, grid + 0));
     cr_assert(curve_tabulate(&whole, grid));
     Curve fast = whole;
     fast.grid = grid;
@@ -394,44 +315,29 @@ Test(spectrum, channel_lanes_and_weights)
     color_destroy(color);
 }
 
-Test(spectrum, channel_conversion_by_role)
+Test(spectrum, roles_convert_through_the_colour_quantities)
 {
+    /* Emission and reflectance are color_curve_channels' quantities, in sRGB for rgb and XYZ
+     * for xyz, bit for bit; ROLE_VALUE is not converted. */
     Color *color = load_color();
-    Curve white = curve_constant(1.0f);
-    Curve half = curve_constant(0.5f);
-    float ch[3];
-    for (int mode = 0; mode < 2; mode++) {
-        WavelengthModeKind kind = mode ? WL_XYZ : WL_RGB;
-        /* Reflectance: a perfect white stays (1, 1, 1), a constant 0.5 stays 0.5. */
-        cr_assert(color_curve_channels(color, &white, ROLE_REFLECTANCE, kind, 380, 780, ch));
-        for (int c = 0; c < 3; c++) {
-            cr_assert_float_eq(ch[c], 1.0f, 1e-6f);
+    static const float l[3] = {400.0f, 550.0f, 700.0f};
+    static const float v[3] = {0.2f, 0.9f, 0.4f};
+    Curve curve = curve_piecewise(l, v, 3);
+    const SpectrumRole roles[2] = {ROLE_EMISSION, ROLE_REFLECTANCE};
+    const ColorQuantity quantities[2] = {COLOR_EMISSION, COLOR_REFLECTANCE};
+    const WavelengthModeKind kinds[2] = {WL_RGB, WL_XYZ};
+    const ColorSpace spaces[2] = {COLOR_SPACE_LINEAR_SRGB, COLOR_SPACE_XYZ};
+    for (int r = 0; r < 2; r++) {
+        for (int k = 0; k < 2; k++) {
+            float got[3], want[3];
+            cr_assert(spec_curve_channels(color, &curve, roles[r], kinds[k], 380, 780, got));
+            color_curve_channels(color, &curve, quantities[r], spaces[k], 380, 780, want);
+            for (int c = 0; c < 3; c++) {
+                cr_assert_eq(got[c], want[c], "role %d kind %d channel %d", r, k, c);
+            }
         }
-        cr_assert(color_curve_channels(color, &half, ROLE_REFLECTANCE, kind, 380, 780, ch));
-        for (int c = 0; c < 3; c++) {
-            cr_assert_float_eq(ch[c], 0.5f, 1e-6f);
-        }
-        cr_assert(!color_curve_channels(color, &half, ROLE_VALUE, kind, 380, 780, ch));
-    }
-    /* Emission E (radiance 1) in xyz: its tristimulus values (int xbar / k, 1, int zbar / k). */
-    cr_assert(color_curve_channels(color, &white, ROLE_EMISSION, WL_XYZ, 380, 780, ch));
-    double k = color_cmf_integral(color, COLOR_Y, 380, 780);
-    cr_assert_float_eq(ch[0], (float)(color_cmf_integral(color, COLOR_X, 380, 780) / k), 1e-6f);
-    cr_assert_float_eq(ch[1], 1.0f, 1e-6f);
-    /* D65 at luminance 1 is sRGB (1, 1, 1) (eq. 5's white point), to the table's precision. */
-    Curve d65 = color->d65;
-    d65.scale = (float)(1.0 / color_luminance(color, &color->d65, 380, 780));
-    cr_assert(color_curve_channels(color, &d65, ROLE_EMISSION, WL_RGB, 380, 780, ch));
-    for (int c = 0; c < 3; c++) {
-        cr_assert_float_eq(ch[c], 1.0f, 1e-3f, "channel %d: %g", c, (double)ch[c]);
-    }
-    /* A saturated reflectance clamps to [0, 1] in rgb. */
-    static const float l[2] = {600.0f, 601.0f};
-    static const float v[2] = {0.0f, 1.0f};
-    Curve edge = curve_piecewise(l, v, 2);
-    cr_assert(color_curve_channels(color, &edge, ROLE_REFLECTANCE, WL_RGB, 380, 780, ch));
-    for (int c = 0; c < 3; c++) {
-        cr_assert(ch[c] >= 0.0f && ch[c] <= 1.0f);
+        float ch[3];
+        cr_assert(!spec_curve_channels(color, &curve, ROLE_VALUE, kinds[r], 380, 780, ch));
     }
     color_destroy(color);
 }
@@ -472,10 +378,10 @@ Test(spectrum, estimator_rankings_on_spectra, .timeout = 120)
     Diag diag;
     diag_init(&diag);
     Curve f12, d65, leaf;   /* leaf: a smooth reflectance under D65 */
-    cr_assert(color_load_builtin(color_find_builtin("F12"), tu_data_dir(), NULL, &arena, &f12,
-                                 &diag));
-    cr_assert(color_load_builtin(color_find_builtin("D65"), tu_data_dir(), NULL, &arena, &d65,
-                                 &diag));
+    cr_assert(spectra_builtin_load(spectra_builtin_find("F12"), tu_data_dir(), NULL, &arena,
+                                   &f12, &diag));
+    cr_assert(spectra_builtin_load(spectra_builtin_find("D65"), tu_data_dir(), NULL, &arena,
+                                   &d65, &diag));
     f12.scale = (float)(1.0 / color_luminance(color, &f12, 380, 780));
     d65.scale = (float)(1.0 / color_luminance(color, &d65, 380, 780));
     Table checker;
