@@ -6,7 +6,9 @@
 #   make bench      release build, then the benchmark (not a test)
 #   make debug      -O0 -g with ASSERT on, in build/debug/
 #   make headers    check that every header compiles on its own
-#   make install    PREFIX=/usr/local DESTDIR= : binary, libraries, headers, data, pkg-config file
+#   make layers     check src/ includes against the layer order in docs/ARCHITECTURE.md
+#   make install    PREFIX=/usr/local DESTDIR= : binary, libraries, public headers, data, .pc file
+#   make install-check  install under build/install-check and build a program against it
 #   make deps       install missing Debian packages (apt-get; sudo when not root)
 #   make clean      remove build/, bin/ and out/
 #   make V=1 ...    print full command lines
@@ -44,7 +46,7 @@ TST_OBJS := $(patsubst src/%.c,$(TST)/%.o,$(LIB_SRCS))
 DBG_OBJS := $(patsubst src/%.c,$(DBG)/%.o,$(LIB_SRCS))
 TEST_BINS := $(patsubst %,build/tests/%,$(TEST_NAMES))
 
-.PHONY: all render test bench debug headers install deps clean
+.PHONY: all render test bench debug headers layers install install-check deps clean
 .DEFAULT_GOAL := all
 
 all: build/libtristim.a build/libtristim.so bin/tristim
@@ -129,7 +131,8 @@ build/tests/test_%: build/tests/test_%.o $(TEST_SUPPORT) $(TST_OBJS)
 
 # Test binaries run from the repository root; they write only under build/.
 test: deps
-	$(Q)$(MAKE) --no-print-directory headers test-binaries
+	$(Q)$(MAKE) --no-print-directory layers
+	$(Q)$(MAKE) --no-print-directory headers test-binaries install-check
 	$(Q)failed=""; for t in $(TEST_BINS); do \
 	    echo "== $$t"; \
 	    ASAN_OPTIONS=detect_leaks=1 LSAN_OPTIONS=suppressions=tests/lsan.supp:print_suppressions=0 \
@@ -148,17 +151,51 @@ headers: $(HEADER_CHECKS)
 build/headers/%.ok: src/%.h | build/headers
 	$(Q)echo '#include "$*.h"' | $(CC) $(BASE_CFLAGS) -Werror -Isrc -x c -fsyntax-only - && touch $@
 
+# ---- layering ---------------------------------------------------------------------------------
+# The order is the ```layers block of docs/ARCHITECTURE.md; the script documents what fails.
+layers:
+	@echo "  LAYERS  src/ against docs/ARCHITECTURE.md"
+	$(Q)sh scripts/check_layers.sh src
+
 # ---- install ----------------------------------------------------------------------------------
+# The public headers are src/tristim.h and everything it includes, transitively (quoted includes,
+# which name files in src/): include_closure(todo, seen) adds the headers that todo includes
+# until nothing new turns up. Expanded only by the recipes that use it.
+src_includes = $(addprefix src/,$(shell sed -n \
+    's/^[[:space:]]*\#[[:space:]]*include[[:space:]]*"\([^"]*\)".*/\1/p' $(1)))
+include_closure = $(if $(1),$(call include_closure,$(filter-out $(1) $(2),$(sort \
+    $(call src_includes,$(1)))),$(1) $(2)),$(sort $(2)))
+PUBLIC_HEADERS = $(call include_closure,src/tristim.h)
+
 install: all
 	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/lib/pkgconfig \
 	    $(DESTDIR)$(PREFIX)/include/tristim $(DESTDIR)$(PREFIX)/share/tristim/cmf
 	install -m 755 bin/tristim $(DESTDIR)$(PREFIX)/bin/tristim
 	install -m 644 build/libtristim.a $(DESTDIR)$(PREFIX)/lib/libtristim.a
 	install -m 755 build/libtristim.so $(DESTDIR)$(PREFIX)/lib/libtristim.so
-	install -m 644 $(HEADERS) $(DESTDIR)$(PREFIX)/include/tristim/
+	install -m 644 $(PUBLIC_HEADERS) $(DESTDIR)$(PREFIX)/include/tristim/
 	install -m 644 cmf/*.csv $(DESTDIR)$(PREFIX)/share/tristim/cmf/
 	sed -e 's|@PREFIX@|$(PREFIX)|g' -e 's|@VERSION@|$(shell sed -n 's/^#define TRISTIM_VERSION "\(.*\)"/\1/p' src/common.h)|g' \
 	    -e 's|@LIBS@|$(LIBS)|g' src/tristim.pc.in > $(DESTDIR)$(PREFIX)/lib/pkgconfig/tristim.pc
+
+# A program outside the tree, built from the installed files alone: the include directory (no
+# -Isrc) and libtristim.a. Fails when a public header includes one that is not installed.
+ICHECK := build/install-check
+ICHECK_PREFIX := $(CURDIR)/$(ICHECK)$(PREFIX)
+
+install-check: all
+	$(Q)rm -rf $(ICHECK)
+	$(Q)$(MAKE) --no-print-directory install DESTDIR=$(CURDIR)/$(ICHECK) >/dev/null
+	@echo "  CHECK   install: $(notdir $(PUBLIC_HEADERS))"
+	$(Q)printf '%s\n' '#include "tristim.h"' '#include <stdio.h>' \
+	    'int main(void)' '{' '    Diag diag;' '    diag_init(&diag);' \
+	    '    scene_destroy(NULL);' '    render_context_destroy(NULL);' \
+	    '    printf("tristim %s\n", TRISTIM_VERSION);' '    return diag.error[0] != 0;' '}' \
+	    > $(ICHECK)/use.c
+	$(Q)$(CC) -std=c99 -Wall -Wextra -Wpedantic -Wshadow -Wstrict-prototypes -Werror \
+	    -I$(ICHECK_PREFIX)/include/tristim \
+	    -o $(ICHECK)/use $(ICHECK)/use.c $(ICHECK_PREFIX)/lib/libtristim.a $(LIBS)
+	$(Q)./$(ICHECK)/use >/dev/null
 
 # ---- directories and cleaning -----------------------------------------------------------------
 $(REL) $(TST) $(DBG) build/tests build/headers bin:
