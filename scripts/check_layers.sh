@@ -121,7 +121,8 @@ function read_doc(    line, n, f, name, in_block, block_seen) {
             continue
         }
         if (name in layer) {
-            problem(doc ":" n ": module " name " is listed twice (first on line " layer_line[name] ")")
+            problem(doc ":" n ": module " name " is listed twice (first on line " \
+                    layer_line[name] ")")
             continue
         }
         layer[name] = ++nlayers
