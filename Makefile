@@ -155,7 +155,7 @@ build/headers/%.ok: src/%.h | build/headers
 # The order is the ```layers block of docs/ARCHITECTURE.md; the script documents what fails.
 layers:
 	@echo "  LAYERS  src/ against docs/ARCHITECTURE.md"
-	$(Q)sh scripts/check_layers.sh src
+	$(Q)sh tests/check_layers.sh src
 
 # ---- install ----------------------------------------------------------------------------------
 # The public headers are src/tristim.h and everything it includes, transitively (quoted includes,

@@ -1,4 +1,4 @@
-/* The layering check (make layers, scripts/check_layers.sh): the real src/ follows the order of
+/* The layering check (make layers, tests/check_layers.sh): the real src/ follows the order of
  * docs/ARCHITECTURE.md, and copies of src/ with an upward include or an unlisted module fail with
  * a message that names the file, the line and the include. */
 #include <criterion/criterion.h>
@@ -14,7 +14,7 @@ static char output[65536];
 static int check_layers(const char *src_dir)
 {
     char command[1024];
-    snprintf(command, sizeof(command), "sh scripts/check_layers.sh %s", src_dir);
+    snprintf(command, sizeof(command), "sh tests/check_layers.sh %s", src_dir);
     return tu_run(command, output, sizeof(output));
 }
 

@@ -112,6 +112,8 @@ Test(options, errors_name_their_source)
 {
     RenderOptions o;
     options_defaults(&o);
+    o.width = 8;   /* the resolution has no default: it is the camera's */
+    o.height = 6;
     o.spp = 0;
     Diag diag;
     diag_init(&diag);
@@ -131,6 +133,8 @@ Test(options, errors_name_their_source)
                      "a render needs a positive sample count or time limit");
     /* An embedding program's out-of-range assignment is caught by the same limits. */
     options_defaults(&o);
+    o.width = 8;
+    o.height = 6;
     o.photons = 0;
     o.integrator = INTEGRATOR_PPM;
     diag_init(&diag);
@@ -138,6 +142,8 @@ Test(options, errors_name_their_source)
     cr_assert(strstr(diag.error, "render.photons: expected an integer in [1, 268435456], got 0")
               != NULL, "%s", diag.error);
     options_defaults(&o);
+    o.width = 8;
+    o.height = 6;
     o.alpha = 1.0f;
     diag_init(&diag);
     cr_assert(!options_check(&o, &diag));
@@ -339,7 +345,7 @@ Test(options, dry_run_prints_each_value_and_its_origin, .timeout = 30)
     cr_assert(tu_write_file(scene, text));
     cr_assert_eq(dry_run(scene, "--spp 3", output, sizeof(output)), 0, "%s", output);
     char line[1024];
-    snprintf(line, sizeof(line), "render.seed                  5                %s:5:9", scene);
+    snprintf(line, sizeof(line), "render.seed                  5                %s:6:9", scene);
     cr_assert(strstr(output, line) != NULL, "%s", output);
     cr_assert(strstr(output, "render.spp                   3                --spp") != NULL,
               "%s", output);

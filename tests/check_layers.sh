@@ -1,7 +1,7 @@
 #!/bin/sh
 # check_layers.sh: check src/'s #include graph against the layer order of docs/ARCHITECTURE.md.
 #
-#   sh scripts/check_layers.sh [-d ARCHITECTURE.md] [SRCDIR]     (make layers)
+#   sh tests/check_layers.sh [-d ARCHITECTURE.md] [SRCDIR]     (make layers)
 #
 # SRCDIR defaults to src; the document defaults to SRCDIR/../docs/ARCHITECTURE.md, so a copy of
 # src/ next to a copy of docs/ checks as the real tree does. The order is the fenced block that
