@@ -47,11 +47,33 @@ struct Geometry {
     Vec3 bounds_lo, bounds_hi;
 };
 
+/* Embree 3 has no error-string function: its codes by name (rtcore_device.h). */
+static const char *embree_error_name(enum RTCError code)
+{
+    switch (code) {
+    case RTC_ERROR_NONE:
+        return "RTC_ERROR_NONE";
+    case RTC_ERROR_UNKNOWN:
+        return "RTC_ERROR_UNKNOWN";
+    case RTC_ERROR_INVALID_ARGUMENT:
+        return "RTC_ERROR_INVALID_ARGUMENT";
+    case RTC_ERROR_INVALID_OPERATION:
+        return "RTC_ERROR_INVALID_OPERATION";
+    case RTC_ERROR_OUT_OF_MEMORY:
+        return "RTC_ERROR_OUT_OF_MEMORY";
+    case RTC_ERROR_UNSUPPORTED_CPU:
+        return "RTC_ERROR_UNSUPPORTED_CPU (the CPU lacks SSE2)";
+    case RTC_ERROR_CANCELLED:
+        return "RTC_ERROR_CANCELLED";
+    }
+    return "an unknown Embree error";
+}
+
 static void on_embree_error(void *user, enum RTCError code, const char *message)
 {
     GeomDevice *device = user;
     if (device->build_diag) {
-        diag_runtime(device->build_diag, NULL, "Embree error %d: %s", (int)code,
+        diag_runtime(device->build_diag, NULL, "Embree: %s: %s", embree_error_name(code),
                      message ? message : "(no message)");
     }
 }
@@ -69,8 +91,8 @@ GeomDevice *geom_device_create(int threads, Diag *diag)
     }
     device->device = rtcNewDevice(config[0] ? config : NULL);
     if (!device->device) {
-        diag_runtime(diag, NULL, "cannot create an Embree device (error %d)",
-                     (int)rtcGetDeviceError(NULL));
+        diag_runtime(diag, NULL, "cannot create an Embree device: %s",
+                     embree_error_name(rtcGetDeviceError(NULL)));
         free(device);
         return NULL;
     }

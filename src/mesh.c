@@ -279,8 +279,9 @@ bool mesh_load(const char *path, const SrcLoc *loc, const Xform *world_from_obje
     /* On failure aiApplyPostProcessing has already released the scene. */
     const struct aiScene *processed = aiApplyPostProcessing(scene, MESH_POST_STEPS);
     if (!processed) {
-        return diag_input(diag, loc, "cannot load mesh '%s': Assimp post-processing failed",
-                          path);
+        const char *reason = aiGetErrorString();
+        return diag_input(diag, loc, "cannot load mesh '%s': Assimp post-processing failed%s%s",
+                          path, reason && reason[0] ? ": " : "", reason ? reason : "");
     }
     bool ok = build_mesh(processed, path, loc, world_from_object, arena, mesh, diag);
     aiReleaseImport(processed);
