@@ -3,11 +3,14 @@
 # XYZ pixels: the check that a refactor changed no behaviour.
 #
 #   scripts/check_identical.sh OLD_TRISTIM NEW_TRISTIM [WORKDIR]
+#   NEW_ARGS='--sampler random --wavelength-sequence qmc' scripts/check_identical.sh ...
 #
 # OLD_TRISTIM is typically a copy of bin/tristim built from the commit before the change. Each
 # case renders pt and ppm at a small size in several wavelength modes; `tristim compare --json`
-# of the two EXRs must report an RMSE of exactly 0 for the whole image. Prints one line per case
-# and "N passed, N failed" at the end; exits 1 when any case differs.
+# of the two EXRs must report an RMSE of exactly 0 for the whole image. NEW_ARGS, when set, goes
+# before the new binary's options for each case (to select the old behaviour of a changed
+# default; a case that sets the same option overrides it: the last one wins). Prints one line
+# per case and "N passed, N failed" at the end; exits 1 when any case differs.
 set -u
 old=$1
 new=$2
@@ -21,7 +24,7 @@ run_case() {
     name=$1
     shift
     if ! "$old" render "$@" --quiet -o "$work/$name.old.exr" 2>"$work/$name.old.log" ||
-       ! "$new" render "$@" --quiet -o "$work/$name.new.exr" 2>"$work/$name.new.log"; then
+       ! "$new" render ${NEW_ARGS:-} "$@" --quiet -o "$work/$name.new.exr" 2>"$work/$name.new.log"; then
         echo "FAIL $name: a render failed (see $work/$name.*.log)"
         failed=$((failed + 1))
         return

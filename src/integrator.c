@@ -38,8 +38,9 @@ PathState integ_path_start(Vec3 origin, Vec3 dir)
 }
 
 bool integ_continue(PathState *st, Spec *beta, const Hit *hit, const BsdfSample *bs,
-                    const Spec *weight, Rng *rng)
+                    const Spec *weight, Sampler *smp)
 {
+    int vertex = st->depth;
     spec_mul(beta, weight);
     st->eta_scale *= bs->eta_scale;
     st->prev_delta = bs->is_delta;
@@ -50,7 +51,7 @@ bool integ_continue(PathState *st, Spec *beta, const Hit *hit, const BsdfSample 
     st->depth++;
     if (st->depth >= INTEG_RR_START_DEPTH) {
         float q = minf(spec_max(beta) * st->eta_scale, 1.0f);
-        if (!(rng_uniform(rng) < q)) {
+        if (!(sampler_vertex(smp, vertex, SLOT_ROULETTE) < q)) {
             return false;
         }
         spec_scale(beta, 1.0f / q);
@@ -59,7 +60,7 @@ bool integ_continue(PathState *st, Spec *beta, const Hit *hit, const BsdfSample 
 }
 
 PathEvent integ_follow(const RenderJob *job, const Wavelengths *wl, PathState *st, Spec *beta,
-                       const Hit *known, TransportMode mode, Rng *rng, Hit *hit, Bsdf *bsdf,
+                       const Hit *known, TransportMode mode, Sampler *smp, Hit *hit, Bsdf *bsdf,
                        Spec *L, PathCounters *counters)
 {
     const Scene *scene = job->scene;
@@ -109,11 +110,11 @@ PathEvent integ_follow(const RenderJob *job, const Wavelengths *wl, PathState *s
         if (!mat_is_delta(bsdf)) {
             return PATH_SURFACE;
         }
-        float u1 = rng_uniform(rng);
-        float u2 = rng_uniform(rng);
+        float u1 = sampler_vertex(smp, st->depth, SLOT_BSDF_U);
+        float u2 = sampler_vertex(smp, st->depth, SLOT_BSDF_V);
         BsdfSample bs;
         if (!mat_sample(bsdf, wo, u1, u2, mode, &bs, &scratch) ||
-            !integ_continue(st, beta, hit, &bs, &scratch, rng)) {
+            !integ_continue(st, beta, hit, &bs, &scratch, smp)) {
             return PATH_END;
         }
     }

@@ -16,6 +16,7 @@
 #include "options.h"
 #include "render_stats.h"
 #include "rng.h"
+#include "sampler.h"
 #include "spectrum.h"
 
 struct Color;
@@ -35,6 +36,25 @@ typedef struct RenderJob {
     LightSet lights;
     CurveSet curves;             /* the scene's spectra prepared for this render, per role */
 } RenderJob;
+
+/* Which sequence a path's sampler belongs to (sampler.h): seeds differ per stream. */
+typedef enum IntegStream {
+    INTEG_STREAM_CAMERA,       /* pt camera samples, per pixel over the samples */
+    INTEG_STREAM_EYE,          /* ppm eye paths, per pixel over the passes */
+    INTEG_STREAM_PHOTON,       /* ppm photons, per pass over the photons */
+    INTEG_STREAM_WAVELENGTHS,  /* ppm's pass-wide wavelengths, over the passes */
+    INTEG_STREAM_COUNT
+} IntegStream;
+
+/* The scramble seed of sequence `which` (a pixel or a pass) of `stream`: a hash of the render's
+ * seed, so different seeds give independent Owen scramblings. */
+static inline uint64_t integ_sequence_seed(const RenderJob *job, uint64_t which,
+                                           IntegStream stream)
+{
+    uint64_t h = rng_mix64(job->options->seed ^ 0x2545F4914F6CDD1Dull);
+    h = rng_mix64(h ^ which);
+    return rng_mix64(h ^ ((uint64_t)stream << 56));
+}
 
 typedef bool (*IntegratorFn)(const RenderJob *job, struct Film *film, RenderStats *stats,
                              struct Diag *diag);
@@ -81,14 +101,14 @@ typedef enum PathEvent {
  * the camera path up to the first non-specular hit shared by pt and ppm, and the photon path
  * between two stored photons. */
 PathEvent integ_follow(const RenderJob *job, const Wavelengths *wl, PathState *st, Spec *beta,
-                       const Hit *known, TransportMode mode, Rng *rng, Hit *hit, Bsdf *bsdf,
+                       const Hit *known, TransportMode mode, Sampler *smp, Hit *hit, Bsdf *bsdf,
                        Spec *L, PathCounters *counters);
 
 /* Continue from the vertex at `hit` along a BSDF sample with throughput weight `weight`:
- * updates beta and st, applies Russian roulette (after PT_RR_START_DEPTH interactions).
- * False when the path ends. */
+ * updates beta and st, applies Russian roulette (after INTEG_RR_START_DEPTH interactions, with
+ * the vertex's SLOT_ROULETTE number). False when the path ends. */
 bool integ_continue(PathState *st, Spec *beta, const Hit *hit, const BsdfSample *bs,
-                    const Spec *weight, Rng *rng);
+                    const Spec *weight, Sampler *smp);
 
 /* The integrator for `kind`, or NULL when it is not available in this build. */
 IntegratorFn integrator_find(IntegratorKind kind);

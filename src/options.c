@@ -54,9 +54,10 @@ static const OptionField FIELDS[OPTION_COUNT] = {
      "                     'RGB' and 'XYZ')"},
     {OPT_WAVELENGTH_SEQUENCE, "wavelength_sequence", "render.wavelength_sequence",
      "--wavelength-sequence", "S", OPTION_CHOICE, OFFSET(sequence), false, 0, 0, false, false,
-     "wavelength sequence", wl_sequence_names, WL_SEQ_COUNT, "qmc", SAMPLING,
-     "qmc (default): each pixel's wavelength numbers follow a\n"
-     "randomised golden-ratio sequence over its samples; random:\n"
+     "wavelength sequence", wl_sequence_names, WL_SEQ_COUNT, "sampler", SAMPLING,
+     "where the wavelength numbers come from: sampler (default),\n"
+     "dimensions of the path sampler's sequence; qmc: a randomised\n"
+     "golden-ratio sequence per pixel over its samples; random:\n"
      "independent numbers, as in the paper"},
     {OPT_RANGE, "range", "render.range", "--range", "A:B", OPTION_RANGE, OFFSET(range_lo), false,
      0.0, FLT_MAX, true, false, "wavelength range", NULL, 0, "380:780", SAMPLING,
@@ -75,6 +76,12 @@ static const OptionField FIELDS[OPTION_COUNT] = {
      false, false, "seed", NULL, 0, "1", SAMPLING,
      "random seed in [0, 2^64 - 1] (default 1); the same seed gives a\n"
      "bit-identical image for any thread count"},
+    {OPT_SAMPLER, "sampler", "render.sampler", "--sampler", "sobol|random", OPTION_CHOICE,
+     OFFSET(sampler), false, 0, 0, false, false, "sampler", sampler_names, SAMPLER_KIND_COUNT,
+     "sobol", SAMPLING,
+     "the numbers every path dimension uses: sobol (default), Owen-\n"
+     "scrambled Sobol' points over pixel, wavelengths, light and BSDF\n"
+     "samples and roulette; random: independent numbers"},
     {OPT_RESOLUTION, NULL, "camera.resolution", "--resolution", "WxH", OPTION_RESOLUTION,
      OFFSET(width), false, 1, OPTIONS_MAX_SIDE, false, false, "resolution", NULL, 0, NULL,
      SAMPLING, "override the camera resolution"},

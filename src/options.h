@@ -56,6 +56,7 @@ typedef enum OptionId {
     OPT_TIME,
     OPT_MAX_DEPTH,
     OPT_SEED,
+    OPT_SAMPLER,
     OPT_RESOLUTION,
     OPT_PASSES,
     OPT_PHOTONS,
@@ -111,6 +112,7 @@ typedef struct RenderOptions {
     double time_s;              /* seconds; 0 = no time limit */
     int max_depth;              /* surface interactions per path, >= 1 */
     uint64_t seed;
+    SamplerKind sampler;        /* where a path's numbers come from (sampler.h) */
     int width, height;          /* output resolution */
     /* ppm */
     int passes;                 /* passes; 0 = no pass limit (needs time_s) */

@@ -162,9 +162,13 @@ static void add_direct(PixelStat *stat, const Wavelengths *wl, const Spec *L)
 static void eye_path(Ppm *ppm, int pixel, int x, int y, PathCounters *counters)
 {
     const RenderJob *job = ppm->job;
-    Rng rng = rng_seed(job->options->seed, (uint64_t)pixel, (uint64_t)ppm->pass, STREAM_EYE);
-    float px = (float)x + rng_uniform(&rng);
-    float py = (float)y + rng_uniform(&rng);
+    uint64_t pass = (uint64_t)ppm->pass;
+    Sampler smp = sampler_init(job->options->sampler,
+                               integ_sequence_seed(job, (uint64_t)pixel, INTEG_STREAM_EYE), pass,
+                               rng_seed(job->options->seed, (uint64_t)pixel, pass, STREAM_EYE),
+                               SAMPLE_DIM_CAMERA_END);
+    float px = (float)x + sampler_get(&smp, SAMPLE_DIM_PIXEL);
+    float py = (float)y + sampler_get(&smp, SAMPLE_DIM_PIXEL + 1);
     PathState st = integ_path_start(job->camera.origin, cam_direction(&job->camera, px, py));
     HitPoint *hp = &ppm->hits[pixel];
     hp->valid = false;
@@ -180,13 +184,13 @@ static void eye_path(Ppm *ppm, int pixel, int x, int y, PathCounters *counters)
     Bsdf bsdf;
     counters->paths++;
     for (;;) {
-        PathEvent event = integ_follow(job, wl, &st, &beta, known, TRANSPORT_RADIANCE, &rng,
+        PathEvent event = integ_follow(job, wl, &st, &beta, known, TRANSPORT_RADIANCE, &smp,
                                        &hit, &bsdf, &L, counters);
         known = NULL;
         if (event == PATH_SPLIT) {
             /* Keep one lane, chosen by its contribution; its weights carry 1/p. */
             float pdf;
-            int pick = wl_pick_lane(wl, &beta, rng_uniform(&rng), &pdf);
+            int pick = wl_pick_lane(wl, &beta, sampler_vertex(&smp, st.depth, SLOT_SPLIT), &pdf);
             add_direct(&ppm->stats[pixel], wl, &L);
             if (pick < 0) {
                 return;
@@ -319,18 +323,18 @@ static void store_photon(PhotonChunk *c, int lanes, const Hit *hit, Vec3 dir, in
 }
 
 static void trace_photon(Ppm *ppm, PhotonChunk *chunk, const Wavelengths *wl, int lane,
-                         PathState st, Spec *power, const Hit *known, Rng *rng,
+                         PathState st, Spec *power, const Hit *known, Sampler *smp,
                          PathCounters *counters);
 
 /* A photon bundle at a dispersive interface: every lane (small bundles) or one lane by
  * contribution goes on alone. */
 static void split_photon(Ppm *ppm, PhotonChunk *chunk, const Hit *hit, const PathState *st,
-                         const Spec *power, Rng *rng, PathCounters *counters)
+                         const Spec *power, Sampler *smp, PathCounters *counters)
 {
     const Wavelengths *wl = &ppm->wl;
     counters->splits++;
     WlSplit plan;
-    if (!wl_split_plan(wl, power, rng, &plan)) {
+    if (!wl_split_plan(wl, power, smp, st->depth, &plan)) {
         return;
     }
     Wavelengths one;
@@ -343,14 +347,14 @@ static void split_photon(Ppm *ppm, PhotonChunk *chunk, const Hit *hit, const Pat
          * the power. */
         wl_single_lane(wl, lane, 1.0f, &one);
         spec_single_lane(&p, power, lane, plan.scale);
-        trace_photon(ppm, chunk, &one, lane, *st, &p, hit, rng, counters);
+        trace_photon(ppm, chunk, &one, lane, *st, &p, hit, smp, counters);
     }
 }
 
 /* Follow a photon (power per lane in `power`, consumed), storing a record at every non-specular
  * hit. `lane` >= 0 marks a single-lane photon after a split. */
 static void trace_photon(Ppm *ppm, PhotonChunk *chunk, const Wavelengths *wl, int lane,
-                         PathState st, Spec *power, const Hit *known, Rng *rng,
+                         PathState st, Spec *power, const Hit *known, Sampler *smp,
                          PathCounters *counters)
 {
     const RenderJob *job = ppm->job;
@@ -358,23 +362,23 @@ static void trace_photon(Ppm *ppm, PhotonChunk *chunk, const Wavelengths *wl, in
     for (;;) {
         Hit hit;
         Bsdf bsdf;
-        PathEvent event = integ_follow(job, wl, &st, power, known, TRANSPORT_IMPORTANCE, rng,
+        PathEvent event = integ_follow(job, wl, &st, power, known, TRANSPORT_IMPORTANCE, smp,
                                        &hit, &bsdf, NULL, counters);
         known = NULL;
         if (event == PATH_END) {
             return;
         }
         if (event == PATH_SPLIT) {
-            split_photon(ppm, chunk, &hit, &st, power, rng, counters);
+            split_photon(ppm, chunk, &hit, &st, power, smp, counters);
             return;
         }
         store_photon(chunk, ppm->lanes, &hit, st.dir, lane, power);
         Vec3 wo = v3_neg(st.dir);
-        float u1 = rng_uniform(rng);
-        float u2 = rng_uniform(rng);
+        float u1 = sampler_vertex(smp, st.depth, SLOT_BSDF_U);
+        float u2 = sampler_vertex(smp, st.depth, SLOT_BSDF_V);
         BsdfSample bs;
         if (!mat_sample(&bsdf, wo, u1, u2, TRANSPORT_IMPORTANCE, &bs, &weight) ||
-            !integ_continue(&st, power, &hit, &bs, &weight, rng)) {
+            !integ_continue(&st, power, &hit, &bs, &weight, smp)) {
             return;
         }
     }
@@ -386,19 +390,23 @@ static void photon_chunks(void *ctx, int begin, int end, int worker)
     const RenderJob *job = ppm->job;
     const LightSet *lights = &job->lights;
     int64_t total = job->options->photons;
+    uint64_t sequence = integ_sequence_seed(job, (uint64_t)ppm->pass, INTEG_STREAM_PHOTON);
     for (int c = begin; c < end; c++) {
         PhotonChunk *chunk = &ppm->chunks[c];
         chunk->count = 0;
         int64_t first = (int64_t)c * PPM_PHOTON_CHUNK;
         int64_t last = first + PPM_PHOTON_CHUNK < total ? first + PPM_PHOTON_CHUNK : total;
         for (int64_t j = first; j < last; j++) {
-            Rng rng = rng_seed(job->options->seed, (uint64_t)ppm->pass, (uint64_t)j,
-                               STREAM_PHOTON);
-            float us = rng_uniform(&rng);
-            float u1 = rng_uniform(&rng);
-            float u2 = rng_uniform(&rng);
-            float u3 = rng_uniform(&rng);
-            float u4 = rng_uniform(&rng);
+            /* Photon j of the pass is point j of the pass's own scrambled sequence. */
+            Sampler smp = sampler_init(job->options->sampler, sequence, (uint64_t)j,
+                                       rng_seed(job->options->seed, (uint64_t)ppm->pass,
+                                                (uint64_t)j, STREAM_PHOTON),
+                                       SAMPLE_DIM_PHOTON_END);
+            float us = sampler_get(&smp, SAMPLE_DIM_PHOTON_LIGHT);
+            float u1 = sampler_get(&smp, SAMPLE_DIM_PHOTON_POINT);
+            float u2 = sampler_get(&smp, SAMPLE_DIM_PHOTON_POINT + 1);
+            float u3 = sampler_get(&smp, SAMPLE_DIM_PHOTON_DIR);
+            float u4 = sampler_get(&smp, SAMPLE_DIM_PHOTON_DIR + 1);
             EmissionSample es;
             if (!light_sample_emission(lights, us, u1, u2, u3, u4, &es)) {
                 continue;
@@ -412,7 +420,7 @@ static void photon_chunks(void *ctx, int begin, int end, int worker)
             spec_scale(&power, es.power_scale);
             Vec3 origin = v3_madd(es.origin, es.normal, es.offset);
             trace_photon(ppm, chunk, &ppm->wl, -1, integ_path_start(origin, es.dir), &power,
-                         NULL, &rng, &ppm->counters[worker]);
+                         NULL, &smp, &ppm->counters[worker]);
         }
         chunk_shrink(chunk, ppm->lanes);
     }
@@ -588,8 +596,13 @@ static void ppm_pass(void *ctx, int pass)
     const RenderJob *job = ppm->job;
     ppm->pass = pass;
     float u[SPEC_MAX_LANES];
-    Rng rng = rng_seed(job->options->seed, (uint64_t)pass, 0, STREAM_WAVELENGTHS);
-    wl_uniforms(&job->sampler, job->options->seed, 0, (uint64_t)pass, &rng, u);
+    /* One bundle per pass, shared by its eye paths and photons: point `pass` of one sequence. */
+    Sampler smp = sampler_init(job->options->sampler,
+                               integ_sequence_seed(job, 0, INTEG_STREAM_WAVELENGTHS),
+                               (uint64_t)pass,
+                               rng_seed(job->options->seed, (uint64_t)pass, 0, STREAM_WAVELENGTHS),
+                               0);
+    wl_uniforms(&job->sampler, job->options->seed, 0, (uint64_t)pass, &smp, 0, u);
     wl_sample(&job->sampler, u, &ppm->wl);
     if (job->options->radius_schedule == RADIUS_GLOBAL) {
         ppm->pass_radius = ppm->r0 * pow((double)(pass + 1),

@@ -24,10 +24,11 @@ typedef struct PtPass {
     Film *film;
     PathCounters *counters;     /* one per worker */
     int pass;
+    int first_vertex_dim;       /* after the pixel and (if the sampler's) wavelength dimensions */
 } PtPass;
 
 static void trace_path(const RenderJob *job, const Wavelengths *wl, PathState st, Spec *beta,
-                       const Hit *known, Rng *rng, PathCounters *counters, double xyz[3]);
+                       const Hit *known, Sampler *smp, PathCounters *counters, double xyz[3]);
 
 /* Add a radiance bundle's XYZ to `xyz`. */
 static void flush(const Wavelengths *wl, const Spec *L, double xyz[3])
@@ -44,12 +45,12 @@ static void flush(const Wavelengths *wl, const Spec *L, double xyz[3])
  * its contribution for big bundles (spectrum.h's split policy), each resuming at `hit` with its
  * own Fresnel choice. */
 static void split_bundle(const RenderJob *job, const Wavelengths *wl, const Hit *hit,
-                         const PathState *st, const Spec *beta, Rng *rng,
+                         const PathState *st, const Spec *beta, Sampler *smp,
                          PathCounters *counters, double xyz[3])
 {
     counters->splits++;
     WlSplit plan;
-    if (!wl_split_plan(wl, beta, rng, &plan)) {
+    if (!wl_split_plan(wl, beta, smp, st->depth, &plan)) {
         return;
     }
     Wavelengths one;
@@ -60,20 +61,20 @@ static void split_bundle(const RenderJob *job, const Wavelengths *wl, const Hit 
         }
         wl_single_lane(wl, lane, plan.scale, &one);
         spec_single_lane(&beta_one, beta, lane, 1.0f);
-        trace_path(job, &one, *st, &beta_one, hit, rng, counters, xyz);
+        trace_path(job, &one, *st, &beta_one, hit, smp, counters, xyz);
     }
 }
 
-/* Next-event estimation at a non-delta vertex: one light sample, MIS-weighted against BSDF
- * sampling, added to L. The three numbers are drawn at every such vertex. */
+/* Next-event estimation at the non-delta vertex `depth`: one light sample, MIS-weighted against
+ * BSDF sampling, added to L. The vertex's three light slots are drawn at every such vertex. */
 static void sample_light(const RenderJob *job, const Wavelengths *wl, const Hit *hit,
-                         const Bsdf *bsdf, Vec3 wo, const Spec *beta, Rng *rng,
+                         const Bsdf *bsdf, Vec3 wo, const Spec *beta, Sampler *smp, int depth,
                          PathCounters *counters, Spec *L)
 {
     const LightSet *lights = &job->lights;
-    float u_light = rng_uniform(rng);
-    float u1 = rng_uniform(rng);
-    float u2 = rng_uniform(rng);
+    float u_light = sampler_vertex(smp, depth, SLOT_LIGHT_CHOICE);
+    float u1 = sampler_vertex(smp, depth, SLOT_LIGHT_U);
+    float u2 = sampler_vertex(smp, depth, SLOT_LIGHT_V);
     LightSample ls;
     if (!light_sample(lights, hit->p, u_light, u1, u2, &ls)) {
         return;
@@ -104,7 +105,7 @@ static void sample_light(const RenderJob *job, const Wavelengths *wl, const Hit 
  * added to `xyz`. `known`, when not NULL, is the hit of the first ray (a split bundle resumes
  * at the vertex where it split). */
 static void trace_path(const RenderJob *job, const Wavelengths *wl, PathState st, Spec *beta,
-                       const Hit *known, Rng *rng, PathCounters *counters, double xyz[3])
+                       const Hit *known, Sampler *smp, PathCounters *counters, double xyz[3])
 {
     Spec L;
     Spec weight;
@@ -112,24 +113,24 @@ static void trace_path(const RenderJob *job, const Wavelengths *wl, PathState st
     for (;;) {
         Hit hit;
         Bsdf bsdf;
-        PathEvent event = integ_follow(job, wl, &st, beta, known, TRANSPORT_RADIANCE, rng, &hit,
+        PathEvent event = integ_follow(job, wl, &st, beta, known, TRANSPORT_RADIANCE, smp, &hit,
                                        &bsdf, &L, counters);
         known = NULL;
         if (event == PATH_SPLIT) {
             flush(wl, &L, xyz);
-            split_bundle(job, wl, &hit, &st, beta, rng, counters, xyz);
+            split_bundle(job, wl, &hit, &st, beta, smp, counters, xyz);
             return;
         }
         if (event == PATH_END) {
             break;
         }
         Vec3 wo = v3_neg(st.dir);
-        sample_light(job, wl, &hit, &bsdf, wo, beta, rng, counters, &L);
-        float u1 = rng_uniform(rng);
-        float u2 = rng_uniform(rng);
+        sample_light(job, wl, &hit, &bsdf, wo, beta, smp, st.depth, counters, &L);
+        float u1 = sampler_vertex(smp, st.depth, SLOT_BSDF_U);
+        float u2 = sampler_vertex(smp, st.depth, SLOT_BSDF_V);
         BsdfSample bs;
         if (!mat_sample(&bsdf, wo, u1, u2, TRANSPORT_RADIANCE, &bs, &weight) ||
-            !integ_continue(&st, beta, &hit, &bs, &weight, rng)) {
+            !integ_continue(&st, beta, &hit, &bs, &weight, smp)) {
             break;
         }
     }
@@ -148,17 +149,21 @@ static void pt_rows(void *ctx, int begin, int end, int worker)
     for (int y = begin; y < end; y++) {
         for (int x = 0; x < width; x++) {
             uint64_t pixel = (uint64_t)y * (uint64_t)width + (uint64_t)x;
-            Rng rng = rng_seed(job->options->seed, pixel, (uint64_t)pass->pass, 0);
-            wl_uniforms(&job->sampler, job->options->seed, pixel, (uint64_t)pass->pass, &rng,
-                        u_wl);
+            uint64_t sample = (uint64_t)pass->pass;
+            Sampler smp = sampler_init(job->options->sampler,
+                                       integ_sequence_seed(job, pixel, INTEG_STREAM_CAMERA),
+                                       sample, rng_seed(job->options->seed, pixel, sample, 0),
+                                       pass->first_vertex_dim);
+            wl_uniforms(&job->sampler, job->options->seed, pixel, (uint64_t)pass->pass, &smp,
+                        SAMPLE_DIM_CAMERA_END, u_wl);
             wl_sample(&job->sampler, u_wl, &wl);
-            float px = (float)x + rng_uniform(&rng);
-            float py = (float)y + rng_uniform(&rng);
+            float px = (float)x + sampler_get(&smp, SAMPLE_DIM_PIXEL);
+            float py = (float)y + sampler_get(&smp, SAMPLE_DIM_PIXEL + 1);
             PathState st =
                 integ_path_start(job->camera.origin, cam_direction(&job->camera, px, py));
             spec_fill(&beta, wl.count, 1.0f);
             double xyz[3] = {0.0, 0.0, 0.0};
-            trace_path(job, &wl, st, &beta, NULL, &rng, counters, xyz);
+            trace_path(job, &wl, st, &beta, NULL, &smp, counters, xyz);
             if (!film_add(pass->film, x, y, xyz)) {
                 counters->nonfinite++;
             }
@@ -188,7 +193,10 @@ bool pt_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag)
     if (!counters) {
         return diag_runtime(diag, NULL, "out of memory");
     }
-    PtPass pass = {job, film, counters, 0};
+    int wavelength_dims = job->sampler.sequence == WL_SEQ_SAMPLER
+                              ? wl_mode_random_count(&job->sampler.mode)
+                              : 0;
+    PtPass pass = {job, film, counters, 0, SAMPLE_DIM_CAMERA_END + wavelength_dims};
     uint64_t per_pass = (uint64_t)job->camera.width * (uint64_t)job->camera.height;
     bool ok = integ_run_passes(job, job->options->spp, pt_pass, pt_resolve, &pass, per_pass, 0,
                                stats, diag);

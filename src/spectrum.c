@@ -22,6 +22,7 @@ const char *const wl_mode_kind_names[WL_MODE_KIND_COUNT] = {
 const char *const wl_sequence_names[WL_SEQ_COUNT] = {
     [WL_SEQ_RANDOM] = "random",
     [WL_SEQ_QMC] = "qmc",
+    [WL_SEQ_SAMPLER] = "sampler",
 };
 
 /* ---- wavelength modes -------------------------------------------------------------------- */
@@ -219,13 +220,18 @@ bool wl_sampler_init(WavelengthSampler *sampler, const WavelengthMode *mode,
 #define GOLDEN_STEP_64 0x9E3779B97F4A7C15ull
 
 void wl_uniforms(const WavelengthSampler *sampler, uint64_t seed, uint64_t stream,
-                 uint64_t index, Rng *rng, float *u)
+                 uint64_t index, Sampler *path, int first_dim, float *u)
 {
     int n = wl_mode_random_count(&sampler->mode);
     switch (sampler->sequence) {
     case WL_SEQ_RANDOM:
         for (int d = 0; d < n; d++) {
-            u[d] = rng_uniform(rng);
+            u[d] = sampler_random(path);
+        }
+        return;
+    case WL_SEQ_SAMPLER:
+        for (int d = 0; d < n; d++) {
+            u[d] = sampler_get(path, first_dim + d);
         }
         return;
     case WL_SEQ_QMC:
@@ -372,9 +378,12 @@ double wl_measure_error(const WavelengthSampler *sampler, const Curve *curve, in
     double sum2[3] = {0.0, 0.0, 0.0};
     for (int p = 0; p < pixels; p++) {
         Rng rng = rng_seed(seed, (uint64_t)p, 0, 0);
+        uint64_t sequence = rng_mix64(rng_mix64(seed) ^ (uint64_t)p);
         double estimate[3] = {0.0, 0.0, 0.0};
         for (int i = 0; i < samples; i++) {
-            wl_uniforms(sampler, seed, (uint64_t)p, (uint64_t)i, &rng, u);
+            Sampler path = sampler_init(SAMPLER_SOBOL, sequence, (uint64_t)i, rng, 0);
+            wl_uniforms(sampler, seed, (uint64_t)p, (uint64_t)i, &path, 0, u);
+            rng = path.rng;
             wl_sample(sampler, u, &wl);
             spec_from_curve(&radiance, &wl, curve, 1.0f);
             double xyz[3];
@@ -441,7 +450,8 @@ int wl_pick_lane(const Wavelengths *wl, const Spec *throughput, float u, float *
     return pick;
 }
 
-bool wl_split_plan(const Wavelengths *wl, const Spec *throughput, Rng *rng, WlSplit *plan)
+bool wl_split_plan(const Wavelengths *wl, const Spec *throughput, Sampler *path, int depth,
+                   WlSplit *plan)
 {
     plan->first = 0;
     plan->last = wl->count - 1;
@@ -450,7 +460,7 @@ bool wl_split_plan(const Wavelengths *wl, const Spec *throughput, Rng *rng, WlSp
         return true;
     }
     float pdf;
-    int lane = wl_pick_lane(wl, throughput, rng_uniform(rng), &pdf);
+    int lane = wl_pick_lane(wl, throughput, sampler_vertex(path, depth, SLOT_SPLIT), &pdf);
     if (lane < 0) {
         return false;
     }

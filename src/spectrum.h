@@ -36,9 +36,9 @@
 
 #include "common.h"
 #include "curve.h"
+#include "sampler.h"
 
 struct Color;
-struct Rng;
 
 /* Upper bound on lanes per bundle (spectral:400 is the paper's densest mode). */
 #define SPEC_MAX_LANES 512
@@ -84,6 +84,8 @@ typedef enum WavelengthSequence {
     WL_SEQ_RANDOM,   /* independent uniforms from the sample's PCG stream (the paper) */
     WL_SEQ_QMC,      /* per dimension a golden-ratio (Weyl) sequence over the sample index,
                         with a random shift per pixel (or pass) and dimension */
+    WL_SEQ_SAMPLER,  /* dimensions of the path sampler's sequence (sampler.h): with the Sobol'
+                        sampler, low-discrepancy jointly with the pixel and path dimensions */
     WL_SEQ_COUNT
 } WavelengthSequence;
 
@@ -137,10 +139,11 @@ typedef struct Wavelengths {
 
 /* The uniforms of bundle number `index` (the pixel's sample, or the pass) of stream `stream`
  * (the pixel, or 0 for a pass-wide bundle): wl_mode_random_count of them into u. RANDOM draws
- * them from `rng`; QMC derives them from (seed, stream, dimension) and `index` alone and leaves
- * `rng` untouched. */
+ * them with sampler_random from `path`; QMC derives them from (seed, stream, dimension) and
+ * `index` alone and leaves `path` untouched; SAMPLER takes dimensions first_dim, first_dim + 1,
+ * ... of `path`. */
 void wl_uniforms(const WavelengthSampler *sampler, uint64_t seed, uint64_t stream,
-                 uint64_t index, struct Rng *rng, float *u);
+                 uint64_t index, Sampler *path, int first_dim, float *u);
 
 /* Draw a bundle from `u` (wl_mode_random_count(mode) uniforms in [0, 1)). */
 void wl_sample(const WavelengthSampler *sampler, const float *u, Wavelengths *out);
@@ -210,13 +213,14 @@ int wl_pick_lane(const Wavelengths *wl, const Spec *throughput, float u, float *
 
 /* Which lanes go on after a split, under the policy above: lanes first..last, their weights
  * (and throughput) multiplied by `scale`. For more than SPEC_SPLIT_ALL_LIMIT lanes one uniform
- * is drawn from `rng` to pick the lane. False when no lane carries anything. */
+ * (the SLOT_SPLIT number of vertex `depth` of `path`, drawn only then) picks the lane. False
+ * when no lane carries anything. */
 typedef struct WlSplit {
     int first, last;
     float scale;
 } WlSplit;
 
-bool wl_split_plan(const Wavelengths *wl, const Spec *throughput, struct Rng *rng,
+bool wl_split_plan(const Wavelengths *wl, const Spec *throughput, Sampler *path, int depth,
                    WlSplit *plan);
 
 /* Evaluate `curve` at every lane of `wl`, times `scale` (channel lanes read curve->channel

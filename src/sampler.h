@@ -1,0 +1,97 @@
+/* sampler: the numbers a path consumes — a low-discrepancy sequence over every path dimension
+ * (Owen-scrambled Sobol', sobol.h) or independent PCG32 numbers (rng.h).
+ *
+ * Contract: a Sampler is a small value owned by one path (one camera sample, eye path or
+ * photon); it is a pure function of what sampler_init is given, so results never depend on the
+ * thread. Dimensions are assigned explicitly, the same for every path of a sequence:
+ *
+ *     camera paths (pt):  0, 1 pixel jitter; 2 .. 2+W-1 the W wavelength numbers (when the
+ *                         wavelength sequence is `sampler`); then per vertex
+ *     ppm eye paths:      0, 1 pixel jitter (wavelengths are per pass); then per vertex
+ *     ppm photons:        0 light choice, 1-2 point on the light, 3-4 emitted direction; then
+ *                         per vertex
+ *     per vertex k:       first + k * SLOT_COUNT + slot, the slots below
+ *
+ * Sobol' points are taken at `index` (the sample index of the pixel, the pass, or the photon
+ * within its pass) in a sequence whose Owen scrambling is seeded by `sequence_seed` (per pixel,
+ * or per pass for photons), each dimension with its own hash of it. Dimensions past the table's
+ * SOBOL_DIMS get a hash of (sequence_seed, index, dimension): still a function of the sample,
+ * no longer low-discrepancy. With SAMPLER_RANDOM every request, whatever its dimension, is the
+ * next number of the path's PCG32 stream, in request order — the renderer's numbers before the
+ * Sobol' sampler existed.
+ */
+#ifndef SRC_SAMPLER_H
+#define SRC_SAMPLER_H
+
+#include "common.h"
+#include "rng.h"
+
+typedef enum SamplerKind {
+    SAMPLER_SOBOL,     /* Owen-scrambled Sobol' over every dimension (Burley 2020) */
+    SAMPLER_RANDOM,    /* independent PCG32 numbers */
+    SAMPLER_KIND_COUNT
+} SamplerKind;
+
+extern const char *const sampler_names[SAMPLER_KIND_COUNT];
+
+/* What a vertex draws, in its block of SLOT_COUNT dimensions. */
+typedef enum SampleSlot {
+    SLOT_LIGHT_CHOICE,   /* next-event estimation: which light */
+    SLOT_LIGHT_U,        /* ... and the point on it (2D) */
+    SLOT_LIGHT_V,
+    SLOT_BSDF_U,         /* the BSDF direction (2D; delta events choose reflection with U) */
+    SLOT_BSDF_V,
+    SLOT_ROULETTE,       /* Russian roulette after the vertex */
+    SLOT_SPLIT,          /* the lane kept where a bundle cannot split in full */
+    SLOT_COUNT
+} SampleSlot;
+
+/* Fixed dimensions at the start of a sequence. */
+enum {
+    SAMPLE_DIM_PIXEL = 0,          /* camera and eye paths: 2 dimensions */
+    SAMPLE_DIM_CAMERA_END = 2,     /* wavelength numbers (pt) follow */
+    SAMPLE_DIM_PHOTON_LIGHT = 0,   /* photons: light choice */
+    SAMPLE_DIM_PHOTON_POINT = 1,   /* 2 dimensions */
+    SAMPLE_DIM_PHOTON_DIR = 3,     /* 2 dimensions */
+    SAMPLE_DIM_PHOTON_END = 5
+};
+
+typedef struct Sampler {
+    SamplerKind kind;
+    uint32_t index;            /* the point of the sequence */
+    uint64_t sequence_seed;    /* scrambles the sequence */
+    int first_vertex_dim;      /* dimension of vertex 0's first slot */
+    Rng rng;                   /* SAMPLER_RANDOM's stream; sampler_random's in both kinds */
+} Sampler;
+
+/* Start sample `index` of the sequence `sequence_seed`; `rng` is the sample's own stream (the
+ * random kind's numbers, and sampler_random's). Vertex blocks start at `first_vertex_dim`. */
+static inline Sampler sampler_init(SamplerKind kind, uint64_t sequence_seed, uint64_t index,
+                                   Rng rng, int first_vertex_dim)
+{
+    Sampler s;
+    s.kind = kind;
+    s.index = (uint32_t)index;
+    s.sequence_seed = sequence_seed;
+    s.first_vertex_dim = first_vertex_dim;
+    s.rng = rng;
+    return s;
+}
+
+/* The sample's value in dimension `dim`, in [0, 1). */
+float sampler_get(Sampler *s, int dim);
+
+/* The value of `slot` at the path's vertex `depth` (surface interactions before it). */
+static inline float sampler_vertex(Sampler *s, int depth, SampleSlot slot)
+{
+    return sampler_get(s, s->first_vertex_dim + depth * SLOT_COUNT + (int)slot);
+}
+
+/* An independent number from the sample's stream, whatever the kind (for what is deliberately
+ * not low-discrepancy, e.g. the `random` wavelength sequence). */
+static inline float sampler_random(Sampler *s)
+{
+    return rng_uniform(&s->rng);
+}
+
+#endif
