@@ -6,16 +6,36 @@
 #include <flann/flann.h>
 
 #include "diag.h"
+#include "parallel.h"
 
 /* FLANN is asked for points within radius * (1 + PLOOK_SLACK); the exact test follows. */
 #define PLOOK_SLACK 1e-4f
-#define PLOOK_FIRST_CAPACITY 256
+/* Room for FLANN's answer from one part: the buffer grows when less than this is left. */
+#define PLOOK_MIN_ROOM 256
 
-struct PointIndex {
-    flann_index_t flann;
-    struct FLANNParameters params;
-    const float *points;   /* borrowed, for the exact distance test */
+/* One consecutive slice [first, first + count) of the points, with its own tree. */
+typedef struct PlookPart {
+    flann_index_t flann;   /* NULL when the slice is empty (or its build failed) */
+    int first;
     int count;
+    bool failed;           /* set by the building worker only */
+} PlookPart;
+
+struct PhotonLookup {
+    struct FLANNParameters params;
+    float *points;          /* 3 floats per point, in global index order */
+    int capacity;           /* points the buffer holds */
+    int count;              /* points in the current set (0 until built) */
+    int filled;             /* points written since plook_fill, awaiting plook_build */
+    PlookPart *parts;
+    int part_count;
+    int part_capacity;
+};
+
+struct PlookScratch {
+    int *indices;   /* the result (global indices) followed by FLANN's raw answer for one part */
+    float *dists;   /* FLANN's squared distances for the part being searched */
+    int capacity;   /* entries in each of the two arrays */
 };
 
 static struct FLANNParameters lookup_params(void)
@@ -32,41 +52,142 @@ static struct FLANNParameters lookup_params(void)
     return p;
 }
 
-PointIndex *plook_build(const float *points, int count, Diag *diag)
+PhotonLookup *plook_create(Diag *diag)
 {
-    PointIndex *index = calloc(1, sizeof(*index));
-    if (!index) {
-        diag_runtime(diag, NULL, "out of memory (point index)");
+    PhotonLookup *lookup = calloc(1, sizeof(*lookup));
+    if (!lookup) {
+        diag_runtime(diag, NULL, "out of memory (photon lookup)");
         return NULL;
     }
-    index->params = lookup_params();
-    index->count = count;
-    if (count == 0) {
-        return index;
-    }
-    index->points = points;
-    float speedup = 0.0f;
-    /* FLANN's C API takes a non-const pointer but only reads the points (it copies them). */
-    index->flann = flann_build_index_float((float *)(uintptr_t)points, count, 3, &speedup,
-                                           &index->params);
-    if (!index->flann) {
-        free(index);
-        diag_runtime(diag, NULL, "FLANN could not build a kd-tree over %d points", count);
-        return NULL;
-    }
-    return index;
+    lookup->params = lookup_params();
+    return lookup;
 }
 
-void plook_destroy(PointIndex *index)
+static void destroy_trees(PhotonLookup *lookup)
 {
-    if (!index) {
+    for (int p = 0; p < lookup->part_count; p++) {
+        if (lookup->parts[p].flann) {
+            struct FLANNParameters params = lookup->params;
+            flann_free_index_float(lookup->parts[p].flann, &params);
+        }
+    }
+    lookup->part_count = 0;
+    lookup->count = 0;
+}
+
+void plook_destroy(PhotonLookup *lookup)
+{
+    if (!lookup) {
         return;
     }
-    if (index->flann) {
-        struct FLANNParameters p = index->params;
-        flann_free_index_float(index->flann, &p);
+    destroy_trees(lookup);
+    free(lookup->parts);
+    free(lookup->points);
+    free(lookup);
+}
+
+float *plook_fill(PhotonLookup *lookup, int count, Diag *diag)
+{
+    ASSERT(count >= 0);
+    destroy_trees(lookup);
+    lookup->filled = 0;
+    if (count > lookup->capacity || !lookup->points) {
+        free(lookup->points);
+        lookup->points = NULL;
+        lookup->capacity = 0;
+        if ((size_t)count + 1 > SIZE_MAX / (3 * sizeof(float))) {
+            diag_runtime(diag, NULL, "too many points for the photon lookup (%d)", count);
+            return NULL;
+        }
+        /* One spare point, so a count of 0 still has a buffer. */
+        lookup->points = malloc(sizeof(float) * 3 * ((size_t)count + 1));
+        if (!lookup->points) {
+            diag_runtime(diag, NULL, "out of memory (%d photon records)", count);
+            return NULL;
+        }
+        lookup->capacity = count;
     }
-    free(index);
+    lookup->filled = count;
+    return lookup->points;
+}
+
+static void build_parts(void *ctx, int begin, int end, int worker)
+{
+    (void)worker;
+    PhotonLookup *lookup = ctx;
+    for (int p = begin; p < end; p++) {
+        PlookPart *part = &lookup->parts[p];
+        if (part->count == 0) {
+            continue;
+        }
+        struct FLANNParameters params = lookup->params;
+        float speedup = 0.0f;
+        part->flann = flann_build_index_float(lookup->points + 3 * (size_t)part->first,
+                                              part->count, 3, &speedup, &params);
+        part->failed = part->flann == NULL;
+    }
+}
+
+bool plook_build(PhotonLookup *lookup, ParPool *pool, Diag *diag)
+{
+    destroy_trees(lookup);
+    int count = lookup->filled;
+    int parts = pool ? par_thread_count(pool) : 1;
+    if (parts > lookup->part_capacity) {
+        PlookPart *grown = realloc(lookup->parts, sizeof(PlookPart) * (size_t)parts);
+        if (!grown) {
+            return diag_runtime(diag, NULL, "out of memory (photon lookup parts)");
+        }
+        lookup->parts = grown;
+        lookup->part_capacity = parts;
+    }
+    /* Consecutive slices of (nearly) equal size: part p holds [count p / parts, count (p+1) /
+     * parts). Results are merged in part order, which is global index order. */
+    for (int p = 0; p < parts; p++) {
+        int first = (int)((int64_t)count * p / parts);
+        int next = (int)((int64_t)count * (p + 1) / parts);
+        lookup->parts[p] = (PlookPart){NULL, first, next - first, false};
+    }
+    lookup->part_count = parts;
+    if (pool) {
+        par_for(pool, parts, 1, build_parts, lookup);
+    } else {
+        build_parts(lookup, 0, parts, 0);
+    }
+    for (int p = 0; p < parts; p++) {
+        if (lookup->parts[p].failed) {
+            int part_count = lookup->parts[p].count;
+            destroy_trees(lookup);
+            return diag_runtime(diag, NULL, "FLANN could not build a kd-tree over %d points",
+                                part_count);
+        }
+    }
+    lookup->count = count;
+    return true;
+}
+
+int plook_count(const PhotonLookup *lookup)
+{
+    return lookup->count;
+}
+
+PlookScratch *plook_scratch_create(Diag *diag)
+{
+    PlookScratch *scratch = calloc(1, sizeof(*scratch));
+    if (!scratch) {
+        diag_runtime(diag, NULL, "out of memory (photon lookup scratch)");
+    }
+    return scratch;
+}
+
+void plook_scratch_destroy(PlookScratch *scratch)
+{
+    if (!scratch) {
+        return;
+    }
+    free(scratch->indices);
+    free(scratch->dists);
+    free(scratch);
 }
 
 static bool grow(PlookScratch *s, int capacity)
@@ -92,23 +213,32 @@ static int compare_ints(const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
-int plook_within(const PointIndex *index, const float query[3], float radius,
-                 PlookScratch *scratch)
+/* Appends part `part`'s points strictly within `radius` of `query`, ascending, to
+ * scratch->indices[total...]; returns how many, or -1 when out of memory. */
+static int search_part(const PhotonLookup *lookup, const PlookPart *part, const float query[3],
+                       float radius, PlookScratch *scratch, int total)
 {
-    if (index->count == 0 || !(radius > 0.0f)) {
-        return 0;
-    }
-    if (scratch->capacity == 0 && !grow(scratch, PLOOK_FIRST_CAPACITY)) {
-        return -1;
-    }
     float wide = radius * (1.0f + PLOOK_SLACK);
     float q[3] = {query[0], query[1], query[2]};
-    struct FLANNParameters p = index->params;
+    struct FLANNParameters params = lookup->params;
     int found;
     for (;;) {
-        found = flann_radius_search_float(index->flann, q, scratch->indices, scratch->dists,
-                                          scratch->capacity, wide * wide, &p);
-        if (found < scratch->capacity) {
+        if (scratch->capacity - total < PLOOK_MIN_ROOM) {
+            int want = scratch->capacity ? scratch->capacity : PLOOK_MIN_ROOM;
+            while (want - total < PLOOK_MIN_ROOM) {
+                if (want > INT32_MAX / 2) {
+                    return -1;
+                }
+                want *= 2;
+            }
+            if (!grow(scratch, want)) {
+                return -1;
+            }
+        }
+        int room = scratch->capacity - total;
+        found = flann_radius_search_float(part->flann, q, scratch->indices + total,
+                                          scratch->dists, room, wide * wide, &params);
+        if (found < room) {
             break;
         }
         /* A full buffer may have dropped points: search again with twice the room. */
@@ -116,31 +246,57 @@ int plook_within(const PointIndex *index, const float query[3], float radius,
             return -1;
         }
     }
-    /* The exact test, in double: |point - query| < radius. */
+    /* The exact test, in double: |point - query| < radius. Indices become global. */
+    int *out = scratch->indices + total;
     double r2 = (double)radius * (double)radius;
     int kept = 0;
     for (int i = 0; i < found; i++) {
-        const float *pt = index->points + 3 * (size_t)scratch->indices[i];
+        int global = part->first + out[i];
+        const float *pt = lookup->points + 3 * (size_t)global;
         double dx = (double)pt[0] - (double)query[0];
         double dy = (double)pt[1] - (double)query[1];
         double dz = (double)pt[2] - (double)query[2];
         if (dx * dx + dy * dy + dz * dz < r2) {
-            scratch->indices[kept++] = scratch->indices[i];
+            out[kept++] = global;
         }
     }
-    qsort(scratch->indices, (size_t)kept, sizeof(int), compare_ints);
+    qsort(out, (size_t)kept, sizeof(int), compare_ints);
     return kept;
 }
 
-void plook_scratch_free(PlookScratch *scratch)
+int plook_within(const PhotonLookup *lookup, const float query[3], float radius,
+                 PlookScratch *scratch, const int **indices)
 {
-    free(scratch->indices);
-    free(scratch->dists);
-    memset(scratch, 0, sizeof(*scratch));
+    *indices = scratch->indices;
+    if (lookup->count == 0 || !(radius > 0.0f)) {
+        return 0;
+    }
+    /* Parts are consecutive slices searched in order, each part's result ascending: the whole
+     * result is ascending in global index. */
+    int total = 0;
+    for (int p = 0; p < lookup->part_count; p++) {
+        const PlookPart *part = &lookup->parts[p];
+        if (part->count == 0) {
+            continue;
+        }
+        int kept = search_part(lookup, part, query, radius, scratch, total);
+        if (kept < 0) {
+            return -1;
+        }
+        total += kept;
+    }
+    *indices = scratch->indices;
+    return total;
 }
 
-size_t plook_bytes(const PointIndex *index)
+size_t plook_bytes_per_point(void)
 {
-    /* FLANN's (reordered) point copy, its index permutation and tree nodes (~1 per 10 points). */
-    return (size_t)index->count * (3 * sizeof(float) + sizeof(int) + 8);
+    /* The lookup's copy; FLANN's (reordered) copy, its index permutation and tree nodes (~1 per
+     * 10 points). */
+    return 3 * sizeof(float) + 3 * sizeof(float) + sizeof(int) + 8;
+}
+
+size_t plook_bytes(const PhotonLookup *lookup)
+{
+    return (size_t)lookup->count * plook_bytes_per_point();
 }

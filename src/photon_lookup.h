@@ -1,18 +1,32 @@
-/* photon_lookup: fixed-radius neighbour search over 3-D points, on FLANN's C bindings.
+/* photon_lookup: the photon index, exact fixed-radius search over a pass's 3-D points, on FLANN.
  *
- * This is the only file that includes FLANN. A PointIndex is an exact kd-tree
- * (FLANN_INDEX_KDTREE_SINGLE) over a caller's array of points (x, y, z floats); plook_within
- * returns the indices of every point strictly within `radius` of a query — exactly: FLANN is
- * asked with a slightly larger radius and every candidate is then tested in double precision,
- * and a full result buffer is retried bigger, so no point inside is missed and none outside is
- * kept. Indices come back sorted ascending, so anything summed over them has the same rounding
- * whatever FLANN's internal order.
+ * This is the only file that includes FLANN, and the only one that knows how the index is laid
+ * out: a PhotonLookup holds one copy of the points and splits it into consecutive slices
+ * ("parts"), one exact kd-tree (FLANN_INDEX_KDTREE_SINGLE) per slice, so the trees are built in
+ * parallel (FLANN builds on one thread). Callers see one point set numbered 0..count-1 in the
+ * order they wrote it, and get those global indices back.
  *
- * Threads: building an index must not overlap with searching it; after plook_build any number
- * of threads may search concurrently, each with its own PlookScratch, and separate indices may
- * be built concurrently (FLANN is called with cores = 1 and no logging, REFERENCE.md §C). The
- * index borrows the caller's points for the exact test (they must stay unchanged while it
- * lives); FLANN keeps its own reordered copy for the tree.
+ * Building a point set, per pass: plook_fill returns the lookup's buffer for `count` points;
+ * the caller writes point i at [3i, 3i+3) (x, y, z, world space) and calls plook_build. The
+ * number of parts is the pool's thread count; results never depend on it.
+ *
+ * Exactness and order: plook_within returns the global index of every point strictly within
+ * `radius` of the query (|p - q| < radius, computed in double from the stored floats), each
+ * once, in ascending global index. FLANN is asked with a slightly larger radius and every
+ * candidate is re-tested here; a full result buffer is retried bigger. So the result is a
+ * function of the points, the query and the radius only — not of the part count, the thread
+ * count or FLANN's internal order — and anything summed over it in result order rounds the same
+ * way for any thread count.
+ *
+ * Ownership: a PhotonLookup owns its point copy, its trees and its part table
+ * (plook_create / plook_destroy). A PlookScratch owns one thread's search buffers
+ * (plook_scratch_create / plook_scratch_destroy); the indices a query returns are borrowed
+ * from the scratch and stay valid until that scratch's next query or its destruction.
+ *
+ * Threads: plook_fill and plook_build must not overlap any query on the same lookup, and
+ * plook_build runs par_for on the pool, so it must not be called from inside a par_for. After
+ * plook_build any number of threads may query concurrently, each with its own PlookScratch.
+ * FLANN is called with cores = 1 and no logging (REFERENCE.md §C).
  */
 #ifndef SRC_PHOTON_LOOKUP_H
 #define SRC_PHOTON_LOOKUP_H
@@ -20,29 +34,46 @@
 #include "common.h"
 
 struct Diag;
+struct ParPool;
 
-typedef struct PointIndex PointIndex;
+typedef struct PhotonLookup PhotonLookup;
+typedef struct PlookScratch PlookScratch;
 
-/* Per-thread search buffers (grown on demand; plook_scratch_free releases them). */
-typedef struct PlookScratch {
-    int *indices;
-    float *dists;
-    int capacity;
-} PlookScratch;
+/* An empty lookup (0 points: every query finds nothing). NULL (Diag runtime error) on failure. */
+PhotonLookup *plook_create(struct Diag *diag);
+/* Frees the lookup, its points and trees; NULL is a no-op. */
+void plook_destroy(PhotonLookup *lookup);
 
-/* Build over `count` points (3 floats each, borrowed). NULL (Diag runtime error) on failure; a
- * count of 0 gives an empty index whose searches find nothing. */
-PointIndex *plook_build(const float *points, int count, struct Diag *diag);
-void plook_destroy(PointIndex *index);
+/* Discards the current point set and returns the lookup's buffer for `count` >= 0 points
+ * (3 * count floats, x y z per point, in global index order), to be written by the caller and
+ * then indexed by plook_build. The buffer is owned by the lookup and valid until the next
+ * plook_fill or plook_destroy. NULL (Diag runtime error) when out of memory; the lookup is then
+ * empty. Until plook_build returns true, queries find nothing. */
+float *plook_fill(PhotonLookup *lookup, int count, struct Diag *diag);
 
-/* Indices of the points strictly within `radius` of `query`, ascending, into scratch->indices;
- * returns how many (or -1 when the scratch cannot grow: out of memory). */
-int plook_within(const PointIndex *index, const float query[3], float radius,
-                 PlookScratch *scratch);
+/* Indexes the points written since plook_fill: one kd-tree per part, one part per thread of
+ * `pool` (NULL: one part, built on this thread). False (Diag runtime error) when FLANN fails;
+ * the lookup is then empty. */
+bool plook_build(PhotonLookup *lookup, struct ParPool *pool, struct Diag *diag);
 
-void plook_scratch_free(PlookScratch *scratch);
+/* Number of points in the current set (0 before any build). */
+int plook_count(const PhotonLookup *lookup);
 
-/* Bytes the index holds (FLANN's point copy and tree, an estimate), for statistics. */
-size_t plook_bytes(const PointIndex *index);
+/* Per-thread search buffers, grown on demand. NULL (Diag runtime error) on failure. */
+PlookScratch *plook_scratch_create(struct Diag *diag);
+/* NULL is a no-op. */
+void plook_scratch_destroy(PlookScratch *scratch);
+
+/* The global indices of the points strictly within `radius` of `query` (world space), ascending,
+ * into *indices (borrowed from `scratch`, see above). Returns how many, or -1 when the scratch
+ * cannot grow (out of memory). A radius of 0, a negative radius or NaN finds nothing. */
+int plook_within(const PhotonLookup *lookup, const float query[3], float radius,
+                 PlookScratch *scratch, const int **indices);
+
+/* Bytes the lookup holds for its current point set (its point copy, FLANN's reordered copy,
+ * permutation and tree: an estimate), for statistics. */
+size_t plook_bytes(const PhotonLookup *lookup);
+/* The same per point: plook_bytes(l) == plook_count(l) * plook_bytes_per_point(). */
+size_t plook_bytes_per_point(void);
 
 #endif

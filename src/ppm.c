@@ -10,8 +10,9 @@
  *   3. traces `photons` photons from the lights (chosen by power) with Russian roulette,
  *      storing one record at every non-specular hit; at a dispersive interface a photon splits
  *      by spectrum.h's policy (every lane up to 16 lanes, else one chosen lane);
- *   4. builds a kd-tree over the pass's photons (photon_lookup.h, FLANN) and, in parallel over
- *      pixels (one writer each), gathers the photons within the pixel's radius:
+ *   4. hands the pass's photon positions to the photon lookup (photon_lookup.h), which indexes
+ *      them, and, in parallel over pixels (one writer each), gathers the photons within the
+ *      pixel's radius:
  *          progressive:  N <- N + alpha M,  R <- R sqrt((N + alpha M) / (N + M)),
  *                        tau <- (tau + Phi) (N + alpha M) / (N + M)
  *          global:       one radius r_i = r_1 i^((alpha - 1)/2) for pass i; each pass adds its
@@ -20,8 +21,9 @@
  *      weights (so accumulators never mix wavelengths of different passes).
  * Pixel value: direct / P + tau / (pi R^2 N_emitted) (progressive) or the mean of the pass
  * estimates (global). Accumulators are double, photon counts 64-bit. Photons are traced in
- * fixed chunks whose records are concatenated in chunk order, and gathered photons are summed
- * in index order, so the image is bit-identical for any thread count. */
+ * fixed chunks whose records are numbered in chunk order (the global photon index), and the
+ * lookup returns the photons within a radius in ascending global index, the order they are
+ * summed in, so the image is bit-identical for any thread count. */
 
 #include <math.h>
 #include <stdlib.h>
@@ -116,14 +118,9 @@ typedef struct Ppm {
     PhotonChunk *chunks;
     int chunk_count;
     int *chunk_start;            /* first global photon index of each chunk (+ the total) */
-    float *all_positions;        /* the pass's photon positions, concatenated in chunk order */
-    int all_capacity;
     int photon_count;
-    PointIndex **parts;          /* one kd-tree per contiguous slice of all_positions, built in
-                                    parallel (FLANN builds on one thread) */
-    int *part_start;             /* first photon of each part (+ the total) */
-    int part_count;
-    PlookScratch *scratch;       /* one per worker */
+    PhotonLookup *lookup;        /* the pass's photon positions, by global photon index */
+    PlookScratch **scratch;      /* one per worker */
     PathCounters *counters;      /* one per worker */
     Wavelengths wl;              /* the pass's bundle */
     double r0;                   /* initial radius */
@@ -418,9 +415,10 @@ static void photon_chunks(void *ctx, int begin, int end, int worker)
     }
 }
 
-/* Concatenate the chunks' photon positions in chunk order (deterministic for any thread
- * count); the rest of each record stays in its chunk. */
-static bool gather_photons(Ppm *ppm)
+/* Number the pass's photon records in chunk order (deterministic for any thread count) and
+ * hand their positions to the lookup in that order; the rest of each record stays in its
+ * chunk. */
+static bool number_photons(Ppm *ppm)
 {
     int total = 0;
     for (int c = 0; c < ppm->chunk_count; c++) {
@@ -434,18 +432,14 @@ static bool gather_photons(Ppm *ppm)
         total += ppm->chunks[c].count;
     }
     ppm->chunk_start[ppm->chunk_count] = total;
-    if (total > ppm->all_capacity || !ppm->all_positions) {
-        free(ppm->all_positions);
-        ppm->all_positions = malloc(sizeof(float) * 3 * ((size_t)total + 1));
-        ppm->all_capacity = ppm->all_positions ? total : 0;
-        if (!ppm->all_positions) {
-            return diag_runtime(ppm->diag, NULL, "out of memory (%d photon records)", total);
-        }
+    float *positions = plook_fill(ppm->lookup, total, ppm->diag);
+    if (!positions) {
+        return false;
     }
     for (int c = 0; c < ppm->chunk_count; c++) {
         PhotonChunk *chunk = &ppm->chunks[c];
         if (chunk->count > 0) {
-            memcpy(ppm->all_positions + 3 * (size_t)ppm->chunk_start[c], chunk->positions,
+            memcpy(positions + 3 * (size_t)ppm->chunk_start[c], chunk->positions,
                    sizeof(float) * 3 * (size_t)chunk->count);
         }
         /* The chunk's positions are no longer needed: release them now, so the pass's peak
@@ -457,10 +451,10 @@ static bool gather_photons(Ppm *ppm)
     return true;
 }
 
-/* The chunk holding global photon index j (binary search over chunk_start). */
-static int chunk_of(const Ppm *ppm, int j)
+/* The chunk holding global photon index j, given that it is chunk `lo` or a later one (binary
+ * search over chunk_start from `lo`). */
+static int chunk_of(const Ppm *ppm, int j, int lo)
 {
-    int lo = 0;
     int hi = ppm->chunk_count;
     while (hi - lo > 1) {
         int mid = (lo + hi) / 2;
@@ -473,30 +467,6 @@ static int chunk_of(const Ppm *ppm, int j)
     return lo;
 }
 
-static void build_parts(void *ctx, int begin, int end, int worker)
-{
-    (void)worker;
-    Ppm *ppm = ctx;
-    for (int p = begin; p < end; p++) {
-        int first = ppm->part_start[p];
-        Diag local;
-        diag_init(&local);
-        ppm->parts[p] = plook_build(ppm->all_positions + 3 * (size_t)first,
-                                    ppm->part_start[p + 1] - first, &local);
-        if (!ppm->parts[p]) {
-            ppm->failed = true;   /* reported after the pass */
-        }
-    }
-}
-
-static void destroy_parts(Ppm *ppm)
-{
-    for (int p = 0; p < ppm->part_count; p++) {
-        plook_destroy(ppm->parts[p]);
-        ppm->parts[p] = NULL;
-    }
-}
-
 /* ---- gather and progressive update ------------------------------------------------------------ */
 
 static void gather_rows(void *ctx, int begin, int end, int worker)
@@ -504,7 +474,7 @@ static void gather_rows(void *ctx, int begin, int end, int worker)
     Ppm *ppm = ctx;
     const RenderJob *job = ppm->job;
     const Wavelengths *wl = &ppm->wl;
-    PlookScratch *scratch = &ppm->scratch[worker];
+    PlookScratch *scratch = ppm->scratch[worker];
     bool global = job->options->radius_schedule == RADIUS_GLOBAL;
     double alpha = (double)job->options->alpha;
     for (int y = begin; y < end; y++) {
@@ -520,39 +490,39 @@ static void gather_rows(void *ctx, int begin, int end, int worker)
             const float *resp = ppm->hp_response + (size_t)pixel * (size_t)ppm->lanes;
             double phi[3] = {0.0, 0.0, 0.0};
             int m = 0;
-            /* Parts are consecutive slices, each result ascending: photons are visited in
-             * global index order. */
-            for (int part = 0; part < ppm->part_count; part++) {
-                int found = plook_within(ppm->parts[part], q, (float)radius, scratch);
-                if (found < 0) {
-                    ppm->failed = true;   /* out of memory; reported after the pass */
-                    break;
+            const int *found_index;
+            int found = plook_within(ppm->lookup, q, (float)radius, scratch, &found_index);
+            if (found < 0) {
+                ppm->failed = true;   /* out of memory; reported after the pass */
+                continue;
+            }
+            /* Summed in ascending global index (the lookup's order): the same rounding for any
+             * thread count. The chunk of each photon therefore only moves forward. */
+            int chunk = 0;
+            for (int k = 0; k < found; k++) {
+                int j = found_index[k];
+                chunk = chunk_of(ppm, j, chunk);
+                int local = j - ppm->chunk_start[chunk];
+                const PhotonInfo *info = &ppm->chunks[chunk].info[local];
+                /* A photon counts where the Lambertian f is non-zero: arriving on the eye's
+                 * side of the surface. */
+                if (v3_dot(decode_direction(info->wi), hp->n) <= 0.0f) {
+                    continue;
                 }
-                for (int k = 0; k < found; k++) {
-                    int j = ppm->part_start[part] + scratch->indices[k];
-                    int c = chunk_of(ppm, j);
-                    int local = j - ppm->chunk_start[c];
-                    const PhotonInfo *info = &ppm->chunks[c].info[local];
-                    /* A photon counts where the Lambertian f is non-zero: arriving on the eye's
-                     * side of the surface. */
-                    if (v3_dot(decode_direction(info->wi), hp->n) <= 0.0f) {
-                        continue;
-                    }
-                    m++;
-                    if (hp->lane >= 0 && info->lane >= 0 && hp->lane != info->lane) {
-                        continue;   /* different single lanes: different wavelengths */
-                    }
-                    const float *power =
-                        ppm->chunks[c].powers + (size_t)local * (size_t)ppm->lanes;
-                    int only = hp->lane >= 0 ? hp->lane : info->lane;
-                    int lo = only >= 0 ? only : 0;
-                    int hi = only >= 0 ? only + 1 : wl->count;
-                    for (int i = lo; i < hi; i++) {
-                        double contribution = (double)resp[i] * (double)power[i];
-                        phi[0] += contribution * (double)wl->weight[i][0];
-                        phi[1] += contribution * (double)wl->weight[i][1];
-                        phi[2] += contribution * (double)wl->weight[i][2];
-                    }
+                m++;
+                if (hp->lane >= 0 && info->lane >= 0 && hp->lane != info->lane) {
+                    continue;   /* different single lanes: different wavelengths */
+                }
+                const float *power =
+                    ppm->chunks[chunk].powers + (size_t)local * (size_t)ppm->lanes;
+                int only = hp->lane >= 0 ? hp->lane : info->lane;
+                int lo = only >= 0 ? only : 0;
+                int hi = only >= 0 ? only + 1 : wl->count;
+                for (int i = lo; i < hi; i++) {
+                    double contribution = (double)resp[i] * (double)power[i];
+                    phi[0] += contribution * (double)wl->weight[i][0];
+                    phi[1] += contribution * (double)wl->weight[i][1];
+                    phi[2] += contribution * (double)wl->weight[i][2];
                 }
             }
             if (!(isfinite(phi[0]) && isfinite(phi[1]) && isfinite(phi[2]))) {
@@ -600,20 +570,15 @@ static void ppm_pass(void *ctx, int pass)
     par_for(job->pool, ppm->chunk_count, 1, photon_chunks, ppm);
     ppm->photons_emitted += (uint64_t)job->options->photons;
 
-    if (!gather_photons(ppm)) {
+    if (!number_photons(ppm)) {
         ppm->failed = true;
         return;
     }
     int count = ppm->photon_count;
     ppm->photons_stored += (uint64_t)count;
     double t0 = now_seconds();
-    destroy_parts(ppm);
-    for (int p = 0; p <= ppm->part_count; p++) {
-        ppm->part_start[p] = (int)((int64_t)count * p / ppm->part_count);
-    }
-    par_for(job->pool, ppm->part_count, 1, build_parts, ppm);
-    if (ppm->failed) {
-        diag_runtime(ppm->diag, NULL, "FLANN could not build the photon kd-trees");
+    if (!plook_build(ppm->lookup, job->pool, ppm->diag)) {
+        ppm->failed = true;
         return;
     }
     par_for(job->pool, ppm->height, PPM_ROWS_PER_CHUNK, gather_rows, ppm);
@@ -622,10 +587,8 @@ static void ppm_pass(void *ctx, int pass)
         diag_runtime(ppm->diag, NULL, "out of memory in the photon gather");
         return;
     }
-    size_t bytes = (size_t)count * (sizeof(PhotonInfo) + sizeof(float) * (3 + (size_t)ppm->lanes));
-    for (int p = 0; p < ppm->part_count; p++) {
-        bytes += plook_bytes(ppm->parts[p]);
-    }
+    size_t bytes = (size_t)count * (sizeof(PhotonInfo) + sizeof(float) * (size_t)ppm->lanes);
+    bytes += plook_bytes(ppm->lookup);
     bytes += (size_t)ppm->width * (size_t)ppm->height *
              (sizeof(HitPoint) + sizeof(PixelStat) + sizeof(float) * (size_t)ppm->lanes);
     if (bytes > ppm->peak_bytes) {
@@ -680,20 +643,15 @@ static void ppm_free(Ppm *ppm, int workers)
     }
     free(ppm->chunks);
     for (int w = 0; w < workers && ppm->scratch; w++) {
-        plook_scratch_free(&ppm->scratch[w]);
+        plook_scratch_destroy(ppm->scratch[w]);
     }
     free(ppm->scratch);
     free(ppm->counters);
     free(ppm->stats);
     free(ppm->hits);
     free(ppm->hp_response);
-    free(ppm->all_positions);
     free(ppm->chunk_start);
-    if (ppm->parts) {
-        destroy_parts(ppm);
-    }
-    free(ppm->parts);
-    free(ppm->part_start);
+    plook_destroy(ppm->lookup);
 }
 
 bool ppm_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag)
@@ -713,17 +671,24 @@ bool ppm_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag
     ppm.hits = calloc(pixels, sizeof(HitPoint));
     ppm.hp_response = calloc(pixels * (size_t)ppm.lanes, sizeof(float));
     ppm.chunks = calloc((size_t)ppm.chunk_count, sizeof(PhotonChunk));
-    ppm.scratch = calloc((size_t)workers, sizeof(PlookScratch));
+    ppm.scratch = calloc((size_t)workers, sizeof(PlookScratch *));
     ppm.counters = calloc((size_t)workers, sizeof(PathCounters));
     ppm.chunk_start = calloc((size_t)ppm.chunk_count + 1, sizeof(int));
-    ppm.part_count = workers;
-    ppm.parts = calloc((size_t)workers, sizeof(PointIndex *));
-    ppm.part_start = calloc((size_t)workers + 1, sizeof(int));
     if (!ppm.stats || !ppm.hits || !ppm.hp_response || !ppm.chunks || !ppm.scratch ||
-        !ppm.counters || !ppm.chunk_start || !ppm.parts || !ppm.part_start) {
+        !ppm.counters || !ppm.chunk_start) {
         ppm_free(&ppm, workers);
         return diag_runtime(diag, NULL, "out of memory for photon mapping at %dx%d",
                             ppm.width, ppm.height);
+    }
+    ppm.lookup = plook_create(diag);
+    bool have_scratch = ppm.lookup != NULL;
+    for (int w = 0; w < workers && have_scratch; w++) {
+        ppm.scratch[w] = plook_scratch_create(diag);
+        have_scratch = ppm.scratch[w] != NULL;
+    }
+    if (!have_scratch) {
+        ppm_free(&ppm, workers);
+        return false;
     }
     ppm.r0 = job->options->radius > 0.0f ? (double)job->options->radius : default_radius(job);
     for (size_t i = 0; i < pixels; i++) {
@@ -751,9 +716,9 @@ bool ppm_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag
     }
     stats->bytes_per_hit_point =
         sizeof(HitPoint) + sizeof(PixelStat) + sizeof(float) * (size_t)ppm.lanes;
-    /* Info and power in the chunk, the concatenated position, FLANN's copy and tree. */
-    stats->bytes_per_photon = sizeof(PhotonInfo) + sizeof(float) * (3 + (size_t)ppm.lanes) +
-                              sizeof(float) * 3 + sizeof(int) + 8;
+    /* Info and power in the chunk; the position and its index in the lookup. */
+    stats->bytes_per_photon = sizeof(PhotonInfo) + sizeof(float) * (size_t)ppm.lanes +
+                              plook_bytes_per_point();
     stats->peak_bytes = ppm.peak_bytes;
     if (ok) {
         /* The estimate becomes the film's one "sample", so the caller resolves it as usual. */

@@ -362,18 +362,25 @@ static void time_pairs(const float *a, int na, const float *b, int nb, float rad
                        double *build, double *query, long *pairs, Diag *diag)
 {
     double t0 = wall_seconds();
-    PointIndex *index = plook_build(a, na, diag);
+    PhotonLookup *lookup = plook_create(diag);
+    float *points = lookup ? plook_fill(lookup, na, diag) : NULL;
+    bool built = false;
+    if (points) {
+        memcpy(points, a, sizeof(float) * 3 * (size_t)na);
+        built = plook_build(lookup, NULL, diag);
+    }
     double t1 = wall_seconds();
-    PlookScratch scratch = {NULL, NULL, 0};
+    PlookScratch *scratch = plook_scratch_create(diag);
     long found = 0;
-    for (int i = 0; index && i < nb; i++) {
-        found += plook_within(index, b + 3 * (size_t)i, radius, &scratch);
+    for (int i = 0; built && scratch && i < nb; i++) {
+        const int *indices;
+        found += plook_within(lookup, b + 3 * (size_t)i, radius, scratch, &indices);
     }
     *query = wall_seconds() - t1;
     *build = t1 - t0;
     *pairs = found;
-    plook_scratch_free(&scratch);
-    plook_destroy(index);
+    plook_scratch_destroy(scratch);
+    plook_destroy(lookup);
 }
 
 static int bench_ppm(RenderContext *ctx, const Scene *cornell, const char *data_dir, Diag *diag)

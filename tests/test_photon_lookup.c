@@ -1,20 +1,23 @@
-/* The FLANN-backed radius search is exact: the same points as brute force, in index order. */
+/* The photon lookup is exact and ordered: for any part count (one kd-tree per pool thread) it
+ * returns the same global indices as brute force, ascending; empty sets, radius 0 and points
+ * exactly on the radius behave as documented; many threads may query at once. */
 #include <criterion/criterion.h>
 #include <math.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "diag.h"
+#include "parallel.h"
 #include "photon_lookup.h"
 #include "rng.h"
 
-Test(photon_lookup, matches_brute_force)
+/* Clustered points on two planes and in a box, with exact duplicates, like photons. */
+static float *photon_like_points(int n, Rng *rng)
 {
-    const int n = 20000;
     float *points = malloc(sizeof(float) * 3 * (size_t)n);
-    Rng rng = rng_seed(4, 0, 0, 0);
-    /* Clustered points on two planes and in a box, with exact duplicates, like photons. */
+    cr_assert_not_null(points);
     for (int i = 0; i < n; i++) {
-        float a = rng_uniform(&rng), b = rng_uniform(&rng), c = rng_uniform(&rng);
+        float a = rng_uniform(rng), b = rng_uniform(rng), c = rng_uniform(rng);
         if (i % 3 == 0) {
             points[3 * i] = a;
             points[3 * i + 1] = 0.0f;
@@ -34,64 +37,282 @@ Test(photon_lookup, matches_brute_force)
             }
         }
     }
+    return points;
+}
+
+/* Copies `n` points into the lookup and builds it on `pool` (NULL: one part). */
+static void build(PhotonLookup *lookup, const float *points, int n, ParPool *pool)
+{
     Diag diag;
     diag_init(&diag);
-    PointIndex *index = plook_build(points, n, &diag);
-    cr_assert_not_null(index, "%s", diag.error);
-    PlookScratch scratch = {NULL, NULL, 0};
-    char *inside = malloc((size_t)n);
-    long total = 0;
-    for (int q = 0; q < 400; q++) {
-        /* Queries at points (radius boundary through neighbours), random spots, large radii
-         * (more results than the first buffer holds). */
-        float query[3];
-        int at = (int)(rng_next_u32(&rng) % (uint32_t)n);
-        for (int k = 0; k < 3; k++) {
-            query[k] = q % 2 ? points[3 * at + k] : rng_uniform(&rng);
-        }
-        float radius = q % 10 == 0 ? 0.3f : 0.002f + 0.05f * rng_uniform(&rng);
-        if (q % 7 == 0) {
-            /* Exactly the distance to another point: that point is not strictly inside. */
-            int other = (at + 1) % n;
-            double d2 = 0.0;
-            for (int k = 0; k < 3; k++) {
-                double d = (double)points[3 * other + k] - (double)query[k];
-                d2 += d * d;
-            }
-            radius = (float)sqrt(d2);
-        }
-        double r2 = (double)radius * (double)radius;
-        int expected = 0;
-        for (int i = 0; i < n; i++) {
-            double d2 = 0.0;
-            for (int k = 0; k < 3; k++) {
-                double d = (double)points[3 * i + k] - (double)query[k];
-                d2 += d * d;
-            }
-            inside[i] = d2 < r2;
-            expected += inside[i];
-        }
-        int found = plook_within(index, query, radius, &scratch);
-        cr_assert_eq(found, expected, "query %d: %d found, %d inside", q, found, expected);
-        for (int k = 0; k < found; k++) {
-            cr_assert(inside[scratch.indices[k]], "query %d: %d is not inside", q,
-                      scratch.indices[k]);
-            if (k > 0) {
-                cr_assert_lt(scratch.indices[k - 1], scratch.indices[k]);
-            }
-        }
-        total += found;
+    float *dst = plook_fill(lookup, n, &diag);
+    cr_assert_not_null(dst, "%s", diag.error);
+    if (n > 0) {
+        memcpy(dst, points, sizeof(float) * 3 * (size_t)n);
     }
-    cr_assert_gt(total, 100000);   /* the big queries did overflow the first buffer */
-    /* Zero radius and an empty index find nothing. */
-    float origin[3] = {0.5f, 0.0f, 0.5f};
-    cr_assert_eq(plook_within(index, origin, 0.0f, &scratch), 0);
-    PointIndex *empty = plook_build(points, 0, &diag);
-    cr_assert_not_null(empty);
-    cr_assert_eq(plook_within(empty, origin, 10.0f, &scratch), 0);
-    plook_destroy(empty);
-    plook_destroy(index);
-    plook_scratch_free(&scratch);
-    free(inside);
+    cr_assert(plook_build(lookup, pool, &diag), "%s", diag.error);
+    cr_assert_eq(plook_count(lookup), n);
+    cr_assert_eq(plook_bytes(lookup), (size_t)n * plook_bytes_per_point());
+}
+
+/* Brute force: the indices i with |points[i] - query| < radius (in double), ascending, into
+ * `out`; returns how many. */
+static int brute_force(const float *points, int n, const float query[3], float radius, int *out)
+{
+    double r2 = (double)radius * (double)radius;
+    int count = 0;
+    for (int i = 0; i < n; i++) {
+        double d2 = 0.0;
+        for (int k = 0; k < 3; k++) {
+            double d = (double)points[3 * i + k] - (double)query[k];
+            d2 += d * d;
+        }
+        if (d2 < r2) {
+            out[count++] = i;
+        }
+    }
+    return count;
+}
+
+/* The result equals brute force element by element (so it is ascending, without repeats). */
+static void expect_brute_force(const PhotonLookup *lookup, const float *points, int n,
+                               const float query[3], float radius, PlookScratch *scratch,
+                               int *expected, const char *what)
+{
+    int want = brute_force(points, n, query, radius, expected);
+    const int *found_index = NULL;
+    int found = plook_within(lookup, query, radius, scratch, &found_index);
+    cr_assert_eq(found, want, "%s: %d found, %d inside (r = %.9g)", what, found, want,
+                 (double)radius);
+    for (int k = 0; k < found; k++) {
+        cr_assert_eq(found_index[k], expected[k], "%s: result %d is %d, expected %d", what, k,
+                     found_index[k], expected[k]);
+        if (k > 0) {
+            cr_assert_lt(found_index[k - 1], found_index[k], "%s: not ascending", what);
+        }
+    }
+}
+
+/* The i-th test query over `points`: at points (the radius boundary through neighbours), at
+ * random spots, with large radii (more results than a first buffer holds) and with a radius
+ * exactly the double distance to another point, rounded to float. */
+static void test_query(const float *points, int n, int q, Rng *rng, float query[3],
+                       float *radius)
+{
+    int at = (int)(rng_next_u32(rng) % (uint32_t)n);
+    for (int k = 0; k < 3; k++) {
+        query[k] = q % 2 ? points[3 * at + k] : rng_uniform(rng);
+    }
+    *radius = q % 10 == 0 ? 0.3f : 0.002f + 0.05f * rng_uniform(rng);
+    if (q % 7 == 0) {
+        int other = (at + 1) % n;
+        double d2 = 0.0;
+        for (int k = 0; k < 3; k++) {
+            double d = (double)points[3 * other + k] - (double)query[k];
+            d2 += d * d;
+        }
+        *radius = (float)sqrt(d2);
+    }
+}
+
+Test(photon_lookup, matches_brute_force_for_any_part_count)
+{
+    const int n = 20000;
+    Rng rng = rng_seed(4, 0, 0, 0);
+    float *points = photon_like_points(n, &rng);
+    int *expected = malloc(sizeof(int) * (size_t)n);
+    Diag diag;
+    diag_init(&diag);
+    PhotonLookup *lookup = plook_create(&diag);
+    PlookScratch *scratch = plook_scratch_create(&diag);
+    cr_assert(lookup && scratch, "%s", diag.error);
+    /* One part (no pool), then 2, 3 and 7 parts; the same lookup and scratch are reused. */
+    const int threads[4] = {0, 2, 3, 7};
+    for (int t = 0; t < 4; t++) {
+        ParPool *pool = threads[t] ? par_create(threads[t], &diag) : NULL;
+        cr_assert(threads[t] == 0 || pool, "%s", diag.error);
+        build(lookup, points, n, pool);
+        Rng qrng = rng_seed(5, 0, 0, 0);   /* the same queries for every part count */
+        long total = 0;
+        for (int q = 0; q < 200; q++) {
+            float query[3];
+            float radius;
+            test_query(points, n, q, &qrng, query, &radius);
+            char what[64];
+            snprintf(what, sizeof(what), "%d parts, query %d", threads[t] ? threads[t] : 1, q);
+            expect_brute_force(lookup, points, n, query, radius, scratch, expected, what);
+            const int *ignored;
+            total += plook_within(lookup, query, radius, scratch, &ignored);
+        }
+        cr_assert_gt(total, 40000);   /* the big queries did overflow the first buffer */
+        par_destroy(pool);
+    }
+    plook_scratch_destroy(scratch);
+    plook_destroy(lookup);
+    free(expected);
+    free(points);
+}
+
+Test(photon_lookup, empty_sets_and_fewer_points_than_parts)
+{
+    Diag diag;
+    diag_init(&diag);
+    ParPool *pool = par_create(4, &diag);
+    PhotonLookup *lookup = plook_create(&diag);
+    PlookScratch *scratch = plook_scratch_create(&diag);
+    cr_assert(pool && lookup && scratch, "%s", diag.error);
+    const float origin[3] = {0.0f, 0.0f, 0.0f};
+    const int *found_index = NULL;
+    /* Never built, then built empty with one and with four parts: nothing anywhere. */
+    cr_assert_eq(plook_count(lookup), 0);
+    cr_assert_eq(plook_within(lookup, origin, 1e30f, scratch, &found_index), 0);
+    build(lookup, NULL, 0, NULL);
+    cr_assert_eq(plook_within(lookup, origin, 1e30f, scratch, &found_index), 0);
+    build(lookup, NULL, 0, pool);
+    cr_assert_eq(plook_within(lookup, origin, 1e30f, scratch, &found_index), 0);
+    cr_assert_eq(plook_bytes(lookup), 0);
+    /* Two points over four parts (two parts empty): both found, in order. */
+    const float two[6] = {0.1f, 0.0f, 0.0f, -0.1f, 0.0f, 0.0f};
+    build(lookup, two, 2, pool);
+    cr_assert_eq(plook_within(lookup, origin, 1.0f, scratch, &found_index), 2);
+    cr_assert_eq(found_index[0], 0);
+    cr_assert_eq(found_index[1], 1);
+    /* Filled but not yet built: the previous set is gone and queries find nothing. */
+    cr_assert_not_null(plook_fill(lookup, 2, &diag));
+    cr_assert_eq(plook_count(lookup), 0);
+    cr_assert_eq(plook_within(lookup, origin, 1.0f, scratch, &found_index), 0);
+    plook_scratch_destroy(scratch);
+    plook_destroy(lookup);
+    par_destroy(pool);
+    plook_destroy(NULL);
+    plook_scratch_destroy(NULL);
+}
+
+Test(photon_lookup, radius_zero_and_points_on_the_radius)
+{
+    /* Around q = (1, 2, 3), at offsets whose lengths are exact in float and double: 0.625 is
+     * the 3-4-5 triangle (0.375, 0.5, 0) scaled by 1/8. */
+    const float q[3] = {1.0f, 2.0f, 3.0f};
+    const float points[] = {
+        1.0f, 2.0f, 3.0f,                              /* 0: at the query */
+        1.375f, 2.5f, 3.0f,                            /* 1: exactly 0.625 away */
+        1.0f, 2.0f, 3.625f,                            /* 2: exactly 0.625 away */
+        1.0f, 2.0f - 0.625f, 3.0f,                     /* 3: exactly 0.625 away */
+        1.0f, 2.0f, 3.5f,                              /* 4: 0.5 away */
+        1.0f, 2.0f, 3.0f,                              /* 5: a duplicate of 0 */
+        nextafterf(1.625f, 0.0f), 2.0f, 3.0f,          /* 6: just inside 0.625 */
+        1.0f, 2.0f, 4.0f,                              /* 7: 1 away */
+    };
+    const int n = (int)(sizeof(points) / sizeof(points[0]) / 3);
+    Diag diag;
+    diag_init(&diag);
+    ParPool *pool = par_create(3, &diag);
+    PhotonLookup *lookup = plook_create(&diag);
+    PlookScratch *scratch = plook_scratch_create(&diag);
+    cr_assert(pool && lookup && scratch, "%s", diag.error);
+    int expected[8];
+    for (int parts = 1; parts <= 3; parts += 2) {
+        build(lookup, points, n, parts == 1 ? NULL : pool);
+        const int *found_index = NULL;
+        /* Strictly within: the points at exactly 0.625 are out, the one just inside is in. */
+        int found = plook_within(lookup, q, 0.625f, scratch, &found_index);
+        cr_assert_eq(found, 4);
+        const int inside[4] = {0, 4, 5, 6};
+        for (int k = 0; k < 4; k++) {
+            cr_assert_eq(found_index[k], inside[k]);
+        }
+        expect_brute_force(lookup, points, n, q, 0.625f, scratch, expected, "on the radius");
+        /* Just past 0.625 the three boundary points come in; at 0.5 only the points at the
+         * query are left (point 4 is on that radius). */
+        expect_brute_force(lookup, points, n, q, nextafterf(0.625f, 1.0f), scratch, expected,
+                           "just past the radius");
+        cr_assert_eq(plook_within(lookup, q, nextafterf(0.625f, 1.0f), scratch, &found_index),
+                     7);
+        expect_brute_force(lookup, points, n, q, 0.5f, scratch, expected, "at point 4");
+        cr_assert_eq(plook_within(lookup, q, 0.5f, scratch, &found_index), 2);
+        /* Radius 0 finds nothing, not even points at the query; so do negative and NaN radii. */
+        cr_assert_eq(plook_within(lookup, q, 0.0f, scratch, &found_index), 0);
+        cr_assert_eq(plook_within(lookup, q, -1.0f, scratch, &found_index), 0);
+        cr_assert_eq(plook_within(lookup, q, nanf(""), scratch, &found_index), 0);
+    }
+    plook_scratch_destroy(scratch);
+    plook_destroy(lookup);
+    par_destroy(pool);
+}
+
+/* ---- concurrent queries --------------------------------------------------------------------- */
+
+typedef struct QueryJob {
+    const PhotonLookup *lookup;
+    const float *queries;     /* 3 floats each */
+    const float *radii;
+    PlookScratch **scratch;   /* one per worker */
+    int *counts;              /* per query */
+    int64_t *sums;            /* per query: sum of (k + 1) * index over the result */
+} QueryJob;
+
+static void run_queries(void *ctx, int begin, int end, int worker)
+{
+    QueryJob *job = ctx;
+    for (int i = begin; i < end; i++) {
+        const int *found_index;
+        int found = plook_within(job->lookup, job->queries + 3 * (size_t)i, job->radii[i],
+                                 job->scratch[worker], &found_index);
+        int64_t sum = 0;
+        for (int k = 0; k < found; k++) {
+            sum += (int64_t)(k + 1) * found_index[k];   /* depends on the order */
+        }
+        job->counts[i] = found;
+        job->sums[i] = sum;
+    }
+}
+
+Test(photon_lookup, concurrent_queries_with_per_thread_scratch)
+{
+    const int n = 20000;
+    const int nq = 800;
+    const int threads = 4;
+    Rng rng = rng_seed(6, 0, 0, 0);
+    float *points = photon_like_points(n, &rng);
+    float *queries = malloc(sizeof(float) * 3 * (size_t)nq);
+    float *radii = malloc(sizeof(float) * (size_t)nq);
+    int *counts = calloc((size_t)nq, sizeof(int));
+    int64_t *sums = calloc((size_t)nq, sizeof(int64_t));
+    int *expected = malloc(sizeof(int) * (size_t)n);
+    for (int i = 0; i < nq; i++) {
+        test_query(points, n, i, &rng, queries + 3 * i, &radii[i]);
+    }
+    Diag diag;
+    diag_init(&diag);
+    ParPool *pool = par_create(threads, &diag);
+    PhotonLookup *lookup = plook_create(&diag);
+    cr_assert(pool && lookup, "%s", diag.error);
+    build(lookup, points, n, pool);
+    PlookScratch *scratch[4];
+    for (int w = 0; w < threads; w++) {
+        scratch[w] = plook_scratch_create(&diag);
+        cr_assert_not_null(scratch[w]);
+    }
+    QueryJob job = {lookup, queries, radii, scratch, counts, sums};
+    par_for(pool, nq, 7, run_queries, &job);
+    for (int i = 0; i < nq; i++) {
+        int want = brute_force(points, n, queries + 3 * i, radii[i], expected);
+        int64_t sum = 0;
+        for (int k = 0; k < want; k++) {
+            sum += (int64_t)(k + 1) * expected[k];
+        }
+        cr_assert_eq(counts[i], want, "query %d", i);
+        cr_assert_eq(sums[i], sum, "query %d: different indices or order", i);
+    }
+    for (int w = 0; w < threads; w++) {
+        plook_scratch_destroy(scratch[w]);
+    }
+    plook_destroy(lookup);
+    par_destroy(pool);
+    free(expected);
+    free(sums);
+    free(counts);
+    free(radii);
+    free(queries);
     free(points);
 }
