@@ -1,5 +1,6 @@
 #include "photon_lookup.h"
 
+#include <float.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -218,7 +219,14 @@ static int compare_ints(const void *a, const void *b)
 static int search_part(const PhotonLookup *lookup, const PlookPart *part, const float query[3],
                        float radius, PlookScratch *scratch, int total)
 {
+    /* FLANN compares float squared distances with radius^2: widen it by the slack, and keep the
+     * square a normal float, so a tiny radius whose square would underflow still finds the
+     * points at the query (the exact test below decides). */
     float wide = radius * (1.0f + PLOOK_SLACK);
+    float wide2 = wide * wide;
+    if (!(wide2 >= FLT_MIN)) {
+        wide2 = FLT_MIN;
+    }
     float q[3] = {query[0], query[1], query[2]};
     struct FLANNParameters params = lookup->params;
     int found;
@@ -237,7 +245,7 @@ static int search_part(const PhotonLookup *lookup, const PlookPart *part, const 
         }
         int room = scratch->capacity - total;
         found = flann_radius_search_float(part->flann, q, scratch->indices + total,
-                                          scratch->dists, room, wide * wide, &params);
+                                          scratch->dists, room, wide2, &params);
         if (found < room) {
             break;
         }

@@ -230,10 +230,14 @@ Test(photon_lookup, radius_zero_and_points_on_the_radius)
                      7);
         expect_brute_force(lookup, points, n, q, 0.5f, scratch, expected, "at point 4");
         cr_assert_eq(plook_within(lookup, q, 0.5f, scratch, &found_index), 2);
-        /* Radius 0 finds nothing, not even points at the query; so do negative and NaN radii. */
+        /* Radius 0 finds nothing, not even points at the query; so do negative and NaN radii.
+         * A tiny radius (its square underflows in float) finds just the points at the query. */
         cr_assert_eq(plook_within(lookup, q, 0.0f, scratch, &found_index), 0);
         cr_assert_eq(plook_within(lookup, q, -1.0f, scratch, &found_index), 0);
         cr_assert_eq(plook_within(lookup, q, nanf(""), scratch, &found_index), 0);
+        cr_assert_eq(plook_within(lookup, q, 1e-30f, scratch, &found_index), 2);
+        cr_assert_eq(found_index[0], 0);
+        cr_assert_eq(found_index[1], 5);
     }
     plook_scratch_destroy(scratch);
     plook_destroy(lookup);
