@@ -11,8 +11,7 @@
 
 /* FLANN is asked for points within radius * (1 + PLOOK_SLACK); the exact test follows. */
 #define PLOOK_SLACK 1e-4f
-/* Room for FLANN's answer from one part: the buffer grows when less than this is left. */
-#define PLOOK_MIN_ROOM 256
+#define PLOOK_FIRST_CAPACITY 256
 
 /* One consecutive slice [first, first + count) of the points, with its own tree. */
 typedef struct PlookPart {
@@ -33,10 +32,14 @@ struct PhotonLookup {
     int part_capacity;
 };
 
+/* FLANN's C API copies max_nn entries per call whatever it finds, so its buffer is sized for
+ * one part's answer (as small as the data allows), apart from the merged result. */
 struct PlookScratch {
-    int *indices;   /* the result (global indices) followed by FLANN's raw answer for one part */
-    float *dists;   /* FLANN's squared distances for the part being searched */
-    int capacity;   /* entries in each of the two arrays */
+    int *raw;              /* FLANN's answer for one part (part-local indices) */
+    float *dists;          /* its squared distances */
+    int raw_capacity;      /* entries in raw and dists */
+    int *result;           /* the merged result: global indices, ascending */
+    int result_capacity;
 };
 
 static struct FLANNParameters lookup_params(void)
@@ -186,24 +189,46 @@ void plook_scratch_destroy(PlookScratch *scratch)
     if (!scratch) {
         return;
     }
-    free(scratch->indices);
+    free(scratch->raw);
     free(scratch->dists);
+    free(scratch->result);
     free(scratch);
 }
 
-static bool grow(PlookScratch *s, int capacity)
+static bool grow_raw(PlookScratch *s, int capacity)
 {
-    int *indices = realloc(s->indices, sizeof(int) * (size_t)capacity);
-    if (!indices) {
+    int *raw = realloc(s->raw, sizeof(int) * (size_t)capacity);
+    if (!raw) {
         return false;
     }
-    s->indices = indices;
+    s->raw = raw;
     float *dists = realloc(s->dists, sizeof(float) * (size_t)capacity);
     if (!dists) {
         return false;
     }
     s->dists = dists;
-    s->capacity = capacity;
+    s->raw_capacity = capacity;
+    return true;
+}
+
+static bool reserve_result(PlookScratch *s, int64_t needed)
+{
+    if (needed <= s->result_capacity) {
+        return true;
+    }
+    int64_t capacity = 2 * (int64_t)s->result_capacity;
+    if (capacity < needed) {
+        capacity = needed;
+    }
+    if (capacity > INT32_MAX) {
+        return false;
+    }
+    int *result = realloc(s->result, sizeof(int) * (size_t)capacity);
+    if (!result) {
+        return false;
+    }
+    s->result = result;
+    s->result_capacity = (int)capacity;
     return true;
 }
 
@@ -214,11 +239,14 @@ static int compare_ints(const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
-/* Appends part `part`'s points strictly within `radius` of `query`, ascending, to
- * scratch->indices[total...]; returns how many, or -1 when out of memory. */
+/* Appends part `part`'s points strictly within `radius` of `query`, ascending and as global
+ * indices, to scratch->result[total...]; returns how many, or -1 when out of memory. */
 static int search_part(const PhotonLookup *lookup, const PlookPart *part, const float query[3],
                        float radius, PlookScratch *scratch, int total)
 {
+    if (scratch->raw_capacity == 0 && !grow_raw(scratch, PLOOK_FIRST_CAPACITY)) {
+        return -1;
+    }
     /* FLANN compares float squared distances with radius^2: widen it by the slack, and keep the
      * square a normal float, so a tiny radius whose square would underflow still finds the
      * points at the query (the exact test below decides). */
@@ -231,35 +259,26 @@ static int search_part(const PhotonLookup *lookup, const PlookPart *part, const 
     struct FLANNParameters params = lookup->params;
     int found;
     for (;;) {
-        if (scratch->capacity - total < PLOOK_MIN_ROOM) {
-            int want = scratch->capacity ? scratch->capacity : PLOOK_MIN_ROOM;
-            while (want - total < PLOOK_MIN_ROOM) {
-                if (want > INT32_MAX / 2) {
-                    return -1;
-                }
-                want *= 2;
-            }
-            if (!grow(scratch, want)) {
-                return -1;
-            }
-        }
-        int room = scratch->capacity - total;
-        found = flann_radius_search_float(part->flann, q, scratch->indices + total,
-                                          scratch->dists, room, wide2, &params);
-        if (found < room) {
+        found = flann_radius_search_float(part->flann, q, scratch->raw, scratch->dists,
+                                          scratch->raw_capacity, wide2, &params);
+        if (found < scratch->raw_capacity) {
             break;
         }
         /* A full buffer may have dropped points: search again with twice the room. */
-        if (scratch->capacity > INT32_MAX / 2 || !grow(scratch, 2 * scratch->capacity)) {
+        if (scratch->raw_capacity > INT32_MAX / 2 ||
+            !grow_raw(scratch, 2 * scratch->raw_capacity)) {
             return -1;
         }
     }
-    /* The exact test, in double: |point - query| < radius. Indices become global. */
-    int *out = scratch->indices + total;
+    if (!reserve_result(scratch, (int64_t)total + found)) {
+        return -1;
+    }
+    /* The exact test, in double: |point - query| < radius. */
+    int *out = scratch->result + total;
     double r2 = (double)radius * (double)radius;
     int kept = 0;
     for (int i = 0; i < found; i++) {
-        int global = part->first + out[i];
+        int global = part->first + scratch->raw[i];
         const float *pt = lookup->points + 3 * (size_t)global;
         double dx = (double)pt[0] - (double)query[0];
         double dy = (double)pt[1] - (double)query[1];
@@ -275,7 +294,7 @@ static int search_part(const PhotonLookup *lookup, const PlookPart *part, const 
 int plook_within(const PhotonLookup *lookup, const float query[3], float radius,
                  PlookScratch *scratch, const int **indices)
 {
-    *indices = scratch->indices;
+    *indices = scratch->result;
     if (lookup->count == 0 || !(radius > 0.0f)) {
         return 0;
     }
@@ -293,7 +312,7 @@ int plook_within(const PhotonLookup *lookup, const float query[3], float radius,
         }
         total += kept;
     }
-    *indices = scratch->indices;
+    *indices = scratch->result;
     return total;
 }
 
