@@ -287,7 +287,9 @@ static int search_part(const PhotonLookup *lookup, const PlookPart *part, const 
             out[kept++] = global;
         }
     }
-    qsort(out, (size_t)kept, sizeof(int), compare_ints);
+    if (kept > 1) {
+        qsort(out, (size_t)kept, sizeof(int), compare_ints);
+    }
     return kept;
 }
 

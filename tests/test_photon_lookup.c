@@ -177,6 +177,12 @@ Test(photon_lookup, empty_sets_and_fewer_points_than_parts)
     cr_assert_eq(plook_within(lookup, origin, 1.0f, scratch, &found_index), 2);
     cr_assert_eq(found_index[0], 0);
     cr_assert_eq(found_index[1], 1);
+    /* Far from both points, with a scratch that never held a result: nothing. */
+    PlookScratch *fresh = plook_scratch_create(&diag);
+    cr_assert_not_null(fresh);
+    const float far[3] = {5.0f, 5.0f, 5.0f};
+    cr_assert_eq(plook_within(lookup, far, 1.0f, fresh, &found_index), 0);
+    plook_scratch_destroy(fresh);
     /* Filled but not yet built: the previous set is gone and queries find nothing. */
     cr_assert_not_null(plook_fill(lookup, 2, &diag));
     cr_assert_eq(plook_count(lookup), 0);
