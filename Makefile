@@ -133,12 +133,19 @@ build/tests/test_%: build/tests/test_%.o $(TEST_SUPPORT) $(TST_OBJS)
 test: deps
 	$(Q)$(MAKE) --no-print-directory layers
 	$(Q)$(MAKE) --no-print-directory headers test-binaries install-check
-	$(Q)failed=""; for t in $(TEST_BINS); do \
-	    echo "== $$t"; \
-	    ASAN_OPTIONS=detect_leaks=1 LSAN_OPTIONS=suppressions=tests/lsan.supp:print_suppressions=0 \
-	        $$t --jobs=2 || failed="$$failed $$t"; \
+	$(Q)failed=""; for t in $(TEST_BINS) $(SAMPLER_RERUN); do \
+	    case $$t in random:*) t=$${t#random:}; sampler=random;; *) sampler=;; esac; \
+	    echo "== $$t$${sampler:+ (TRISTIM_TEST_SAMPLER=$$sampler)}"; \
+	    TRISTIM_TEST_SAMPLER=$$sampler ASAN_OPTIONS=detect_leaks=1 \
+	        LSAN_OPTIONS=suppressions=tests/lsan.supp:print_suppressions=0 \
+	        $$t --jobs=2 || failed="$$failed $$t$${sampler:+($$sampler)}"; \
 	done; \
 	if [ -n "$$failed" ]; then echo "FAILED:$$failed"; exit 1; fi; echo "all tests passed"
+
+# The render tests run a second time with the random sampler (the first run uses the default,
+# sobol): every unbiasedness, furnace and determinism test holds for both.
+SAMPLER_RERUN := $(patsubst %,random:build/tests/%,test_render test_ppm test_modes test_materials \
+                   test_scenes)
 
 .PHONY: test-binaries
 test-binaries: $(TST)/tristim $(TEST_BINS)

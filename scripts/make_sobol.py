@@ -88,8 +88,16 @@ def main():
               " * against scipy.stats.qmc.Sobol for the first %d points. Do not edit. */\n"
               % (scipy.__version__, n))
     out.write('#include "sobol.h"\n\n')
-    out.write("const uint32_t sobol_matrices[SOBOL_DIMS][SOBOL_BITS] = {\n")
-    for d, v in enumerate(matrices):
+    write_table(out, "sobol_matrices", matrices)
+    out.write("\n/* The same direction numbers bit-reversed: XOR-ing these gives a point's bits in the\n"
+              " * reversed order Owen scrambling works in, saving one reversal per sample. */\n")
+    write_table(out, "sobol_matrices_reversed",
+                [[int("{:032b}".format(x)[::-1], 2) for x in v] for v in matrices])
+
+
+def write_table(out, name, matrices):
+    out.write("const uint32_t %s[SOBOL_DIMS][SOBOL_BITS] = {\n" % name)
+    for v in matrices:
         out.write("    {")
         for k, x in enumerate(v):
             sep = "" if k == 0 else (",\n     " if k % 6 == 0 else ", ")

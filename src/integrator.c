@@ -110,14 +110,51 @@ PathEvent integ_follow(const RenderJob *job, const Wavelengths *wl, PathState *s
         if (!mat_is_delta(bsdf)) {
             return PATH_SURFACE;
         }
-        float u1 = sampler_vertex(smp, st->depth, SLOT_BSDF_U);
-        float u2 = sampler_vertex(smp, st->depth, SLOT_BSDF_V);
+        float u1;
+        float u2;
+        sampler_vertex2(smp, st->depth, SLOT_BSDF_U, &u1, &u2);
         BsdfSample bs;
         if (!mat_sample(bsdf, wo, u1, u2, mode, &bs, &scratch) ||
             !integ_continue(st, beta, hit, &bs, &scratch, smp)) {
             return PATH_END;
         }
     }
+}
+
+void integ_sample_light(const RenderJob *job, const Wavelengths *wl, const Hit *hit,
+                        const Bsdf *bsdf, Vec3 wo, const Spec *beta, Sampler *smp, int depth,
+                        bool mis, PathCounters *counters, Spec *L)
+{
+    const LightSet *lights = &job->lights;
+    float u_light = sampler_vertex(smp, depth, SLOT_LIGHT_CHOICE);
+    float u1;
+    float u2;
+    sampler_vertex2(smp, depth, SLOT_LIGHT_U, &u1, &u2);
+    LightSample ls;
+    if (!light_sample(lights, hit->p, u_light, u1, u2, &ls)) {
+        return;
+    }
+    Spec f;
+    float bsdf_pdf = mat_eval(bsdf, wo, ls.wi, &f);
+    if (!(bsdf_pdf > 0.0f) || spec_is_black(&f)) {
+        return;
+    }
+    Vec3 origin = geom_spawn(hit, ls.wi);
+    counters->rays++;
+    bool blocked = ls.infinite ? geom_occluded(job->geom, origin, ls.wi, INFINITY)
+                               : geom_occluded(job->geom, origin, v3_sub(ls.target, origin), 1.0f);
+    if (blocked) {
+        return;
+    }
+    Spec le;
+    if (ls.emitter >= 0) {
+        light_emission(lights, ls.emitter, &job->curves, wl, &le);
+    } else {
+        light_background(lights, &job->curves, wl, &le);
+    }
+    spec_mul(&le, &f);
+    float weight = mis ? smp_power_heuristic(ls.pdf, bsdf_pdf) : 1.0f;
+    spec_add_product(L, beta, &le, weight / ls.pdf);
 }
 
 static double now_seconds(clockid_t clock)

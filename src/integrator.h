@@ -110,6 +110,14 @@ PathEvent integ_follow(const RenderJob *job, const Wavelengths *wl, PathState *s
 bool integ_continue(PathState *st, Spec *beta, const Hit *hit, const BsdfSample *bs,
                     const Spec *weight, Sampler *smp);
 
+/* Next-event estimation at the non-delta vertex `depth` (at `hit`, BSDF set up for `wo`): one
+ * light sample from the vertex's three light slots, added to L times beta. With `mis` it is
+ * weighted against BSDF sampling (power heuristic; the path goes on and may find the light
+ * itself), without it the sample is the whole direct-light estimate (ppm's hit points). */
+void integ_sample_light(const RenderJob *job, const Wavelengths *wl, const Hit *hit,
+                        const Bsdf *bsdf, Vec3 wo, const Spec *beta, Sampler *smp, int depth,
+                        bool mis, PathCounters *counters, Spec *L);
+
 /* The integrator for `kind`, or NULL when it is not available in this build. */
 IntegratorFn integrator_find(IntegratorKind kind);
 

@@ -20,6 +20,11 @@ const char *const radius_schedule_names[RADIUS_SCHEDULE_COUNT] = {
     [RADIUS_GLOBAL] = "global",
 };
 
+const char *const ppm_direct_names[PPM_DIRECT_COUNT] = {
+    [PPM_DIRECT_SAMPLE] = "sample",
+    [PPM_DIRECT_PHOTONS] = "photons",
+};
+
 #define OFFSET(field) offsetof(RenderOptions, field)
 #define SAMPLING "render: sampling (each overrides the scene's render: block)"
 #define PHOTONS "render: photon mapping (--integrator ppm)"
@@ -104,6 +109,12 @@ static const OptionField FIELDS[OPTION_COUNT] = {
      radius_schedule_names, RADIUS_SCHEDULE_COUNT, "progressive", PHOTONS,
      "progressive (per pixel, Hachisuka 2008; default) or global\n"
      "(one radius per pass, Knaus and Zwicker 2011)"},
+    {OPT_PPM_DIRECT, "ppm_direct", "render.ppm_direct", "--ppm-direct", "sample|photons",
+     OPTION_CHOICE, OFFSET(ppm_direct), false, 0, 0, false, false, "direct-light method",
+     ppm_direct_names, PPM_DIRECT_COUNT, "photons", PHOTONS,
+     "direct light at the hit points: photons (default), gathered\n"
+     "from every photon as in the paper; sample: by light sampling,\n"
+     "photons counting from their second vertex on (as SPPM)"},
 };
 
 const OptionField *options_field(OptionId id)
@@ -298,19 +309,32 @@ static bool split_pair(const char *text, char sep, char *a, char *b, size_t cap)
     return true;
 }
 
+/* The two texts of a two-part value: `parts` itself (count 2) or parts[0] split at `sep` into
+ * a and b (count 1). False (expectation error) when parts[0] has no single `sep`. */
+static bool two_parts(const OptionField *field, const char *const *parts, int count, char sep,
+                      char a[128], char b[128], const char *out[2], OptionError *error)
+{
+    if (count == 2) {
+        out[0] = parts[0];
+        out[1] = parts[1];
+        return true;
+    }
+    if (!split_pair(parts[0], sep, a, b, 128)) {
+        return fail_expected(error, field, -1);
+    }
+    out[0] = a;
+    out[1] = b;
+    return true;
+}
+
 static bool parse_range(const OptionField *field, const char *const *parts, int count,
                         float *lo_hi, OptionError *error)
 {
-    char a[128], b[128];
+    char a[128];
+    char b[128];
     const char *ends[2] = {NULL, NULL};
-    if (count == 2) {
-        ends[0] = parts[0];
-        ends[1] = parts[1];
-    } else if (split_pair(parts[0], ':', a, b, sizeof(a))) {
-        ends[0] = a;
-        ends[1] = b;
-    } else {
-        return fail_expected(error, field, -1);
+    if (!two_parts(field, parts, count, ':', a, b, ends, error)) {
+        return false;
     }
     double value[2];
     for (int i = 0; i < 2; i++) {
@@ -355,16 +379,11 @@ static bool check_resolution(const int side[2], OptionError *error)
 static bool parse_resolution(const OptionField *field, const char *const *parts, int count,
                              int *out, OptionError *error)
 {
-    char a[128], b[128];
+    char a[128];
+    char b[128];
     const char *sides[2] = {NULL, NULL};
-    if (count == 2) {
-        sides[0] = parts[0];
-        sides[1] = parts[1];
-    } else if (split_pair(parts[0], 'x', a, b, sizeof(a))) {
-        sides[0] = a;
-        sides[1] = b;
-    } else {
-        return fail_expected(error, field, -1);
+    if (!two_parts(field, parts, count, 'x', a, b, sides, error)) {
+        return false;
     }
     int side[2];
     for (int i = 0; i < 2; i++) {

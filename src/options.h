@@ -42,6 +42,16 @@ typedef enum RadiusSchedule {
 
 extern const char *const radius_schedule_names[RADIUS_SCHEDULE_COUNT];
 
+/* Where photon mapping's direct light at the hit points comes from. */
+typedef enum PpmDirect {
+    PPM_DIRECT_SAMPLE,   /* light sampling at each hit point; photons count from their second
+                            vertex on (as SPPM in pbrt-v4): no radius blur of direct light */
+    PPM_DIRECT_PHOTONS,  /* every photon, the first vertex included (Hachisuka et al. 2008) */
+    PPM_DIRECT_COUNT
+} PpmDirect;
+
+extern const char *const ppm_direct_names[PPM_DIRECT_COUNT];
+
 /* Image size limits, shared by camera.resolution and --resolution. */
 #define OPTIONS_MAX_SIDE 32768
 #define OPTIONS_MAX_PIXELS ((int64_t)1 << 27)
@@ -63,6 +73,7 @@ typedef enum OptionId {
     OPT_ALPHA,
     OPT_RADIUS,
     OPT_RADIUS_SCHEDULE,
+    OPT_PPM_DIRECT,
     OPTION_COUNT
 } OptionId;
 
@@ -120,6 +131,7 @@ typedef struct RenderOptions {
     float alpha;                /* radius reduction, (0, 1) */
     float radius;               /* initial gather radius in scene units; 0 = derived */
     RadiusSchedule radius_schedule;
+    PpmDirect ppm_direct;
     OptionOrigin origin[OPTION_COUNT];  /* where each value came from (error messages only) */
 
     /* ---- set by the program, not by a scene or a flag ---- */

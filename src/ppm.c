@@ -123,6 +123,7 @@ typedef struct Ppm {
     PlookScratch **scratch;      /* one per worker */
     PathCounters *counters;      /* one per worker */
     Wavelengths wl;              /* the pass's bundle */
+    uint32_t eye_points[SOBOL_DIMS];  /* the pass's unscrambled Sobol' points (eye paths) */
     double r0;                   /* initial radius */
     double pass_radius;          /* global schedule: this pass's radius */
     int pass;
@@ -163,9 +164,12 @@ static void eye_path(Ppm *ppm, int pixel, int x, int y, PathCounters *counters)
     Sampler smp = sampler_init(job->options->sampler,
                                integ_sequence_seed(job, (uint64_t)pixel, INTEG_STREAM_EYE), pass,
                                rng_seed(job->options->seed, (uint64_t)pixel, pass, STREAM_EYE),
-                               SAMPLE_DIM_CAMERA_END);
-    float px = (float)x + sampler_get(&smp, SAMPLE_DIM_PIXEL);
-    float py = (float)y + sampler_get(&smp, SAMPLE_DIM_PIXEL + 1);
+                               SAMPLE_DIM_CAMERA_END, ppm->eye_points);
+    float jx;
+    float jy;
+    sampler_get2(&smp, SAMPLE_DIM_PIXEL, &jx, &jy);
+    float px = (float)x + jx;
+    float py = (float)y + jy;
     PathState st = integ_path_start(job->camera.origin, cam_direction(&job->camera, px, py));
     HitPoint *hp = &ppm->hits[pixel];
     hp->valid = false;
@@ -204,6 +208,12 @@ static void eye_path(Ppm *ppm, int pixel, int x, int y, PathCounters *counters)
             split_hit = hit;
             known = &split_hit;
             continue;
+        }
+        if (event == PATH_SURFACE && job->options->ppm_direct == PPM_DIRECT_SAMPLE) {
+            /* Direct light by light sampling: photons that arrive straight from a light are
+             * not stored, so this sample is the hit point's whole direct term (no MIS). */
+            integ_sample_light(job, wl, &hit, &bsdf, v3_neg(st.dir), &beta, &smp, st.depth,
+                               false, counters, &L);
         }
         add_direct(&ppm->stats[pixel], wl, &L);
         if (event == PATH_END) {
@@ -369,10 +379,15 @@ static void trace_photon(Ppm *ppm, PhotonChunk *chunk, const Wavelengths *wl, in
             split_photon(ppm, chunk, &hit, &st, power, smp, counters);
             return;
         }
-        store_photon(chunk, ppm->lanes, &hit, st.dir, lane, power);
+        /* With direct light sampled at the hit points, a photon counts from its second vertex
+         * on (after a specular bounce too: caustics come only from photons). */
+        if (st.depth > 0 || ppm->job->options->ppm_direct == PPM_DIRECT_PHOTONS) {
+            store_photon(chunk, ppm->lanes, &hit, st.dir, lane, power);
+        }
         Vec3 wo = v3_neg(st.dir);
-        float u1 = sampler_vertex(smp, st.depth, SLOT_BSDF_U);
-        float u2 = sampler_vertex(smp, st.depth, SLOT_BSDF_V);
+        float u1;
+        float u2;
+        sampler_vertex2(smp, st.depth, SLOT_BSDF_U, &u1, &u2);
         BsdfSample bs;
         if (!mat_sample(&bsdf, wo, u1, u2, TRANSPORT_IMPORTANCE, &bs, &weight) ||
             !integ_continue(&st, power, &hit, &bs, &weight, smp)) {
@@ -398,12 +413,14 @@ static void photon_chunks(void *ctx, int begin, int end, int worker)
             Sampler smp = sampler_init(job->options->sampler, sequence, (uint64_t)j,
                                        rng_seed(job->options->seed, (uint64_t)ppm->pass,
                                                 (uint64_t)j, STREAM_PHOTON),
-                                       SAMPLE_DIM_PHOTON_END);
+                                       SAMPLE_DIM_PHOTON_END, NULL);
             float us = sampler_get(&smp, SAMPLE_DIM_PHOTON_LIGHT);
-            float u1 = sampler_get(&smp, SAMPLE_DIM_PHOTON_POINT);
-            float u2 = sampler_get(&smp, SAMPLE_DIM_PHOTON_POINT + 1);
-            float u3 = sampler_get(&smp, SAMPLE_DIM_PHOTON_DIR);
-            float u4 = sampler_get(&smp, SAMPLE_DIM_PHOTON_DIR + 1);
+            float u1;
+            float u2;
+            sampler_get2(&smp, SAMPLE_DIM_PHOTON_POINT, &u1, &u2);
+            float u3;
+            float u4;
+            sampler_get2(&smp, SAMPLE_DIM_PHOTON_DIR, &u3, &u4);
             EmissionSample es;
             if (!light_sample_emission(lights, us, u1, u2, u3, u4, &es)) {
                 continue;
@@ -571,9 +588,10 @@ static void ppm_pass(void *ctx, int pass)
                                integ_sequence_seed(job, 0, INTEG_STREAM_WAVELENGTHS),
                                (uint64_t)pass,
                                rng_seed(job->options->seed, (uint64_t)pass, 0, STREAM_WAVELENGTHS),
-                               0);
+                               0, NULL);
     wl_uniforms(&job->sampler, job->options->seed, 0, (uint64_t)pass, &smp, 0, u);
     wl_sample(&job->sampler, u, &ppm->wl);
+    sampler_points((uint32_t)pass, ppm->eye_points);
     if (job->options->radius_schedule == RADIUS_GLOBAL) {
         ppm->pass_radius = ppm->r0 * pow((double)(pass + 1),
                                          ((double)job->options->alpha - 1.0) / 2.0);

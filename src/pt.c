@@ -25,6 +25,7 @@ typedef struct PtPass {
     PathCounters *counters;     /* one per worker */
     int pass;
     int first_vertex_dim;       /* after the pixel and (if the sampler's) wavelength dimensions */
+    uint32_t points[SOBOL_DIMS];  /* the pass's unscrambled Sobol' points (sampler_points) */
 } PtPass;
 
 static void trace_path(const RenderJob *job, const Wavelengths *wl, PathState st, Spec *beta,
@@ -65,42 +66,6 @@ static void split_bundle(const RenderJob *job, const Wavelengths *wl, const Hit 
     }
 }
 
-/* Next-event estimation at the non-delta vertex `depth`: one light sample, MIS-weighted against
- * BSDF sampling, added to L. The vertex's three light slots are drawn at every such vertex. */
-static void sample_light(const RenderJob *job, const Wavelengths *wl, const Hit *hit,
-                         const Bsdf *bsdf, Vec3 wo, const Spec *beta, Sampler *smp, int depth,
-                         PathCounters *counters, Spec *L)
-{
-    const LightSet *lights = &job->lights;
-    float u_light = sampler_vertex(smp, depth, SLOT_LIGHT_CHOICE);
-    float u1 = sampler_vertex(smp, depth, SLOT_LIGHT_U);
-    float u2 = sampler_vertex(smp, depth, SLOT_LIGHT_V);
-    LightSample ls;
-    if (!light_sample(lights, hit->p, u_light, u1, u2, &ls)) {
-        return;
-    }
-    Spec f;
-    float bsdf_pdf = mat_eval(bsdf, wo, ls.wi, &f);
-    if (!(bsdf_pdf > 0.0f) || spec_is_black(&f)) {
-        return;
-    }
-    Vec3 origin = geom_spawn(hit, ls.wi);
-    counters->rays++;
-    bool blocked = ls.infinite ? geom_occluded(job->geom, origin, ls.wi, INFINITY)
-                               : geom_occluded(job->geom, origin, v3_sub(ls.target, origin), 1.0f);
-    if (blocked) {
-        return;
-    }
-    Spec le;
-    if (ls.emitter >= 0) {
-        light_emission(lights, ls.emitter, &job->curves, wl, &le);
-    } else {
-        light_background(lights, &job->curves, wl, &le);
-    }
-    spec_mul(&le, &f);
-    spec_add_product(L, beta, &le, smp_power_heuristic(ls.pdf, bsdf_pdf) / ls.pdf);
-}
-
 /* Radiance arriving along st.dir for the lanes of `wl` (throughput `beta`, consumed), as XYZ
  * added to `xyz`. `known`, when not NULL, is the hit of the first ray (a split bundle resumes
  * at the vertex where it split). */
@@ -125,9 +90,10 @@ static void trace_path(const RenderJob *job, const Wavelengths *wl, PathState st
             break;
         }
         Vec3 wo = v3_neg(st.dir);
-        sample_light(job, wl, &hit, &bsdf, wo, beta, smp, st.depth, counters, &L);
-        float u1 = sampler_vertex(smp, st.depth, SLOT_BSDF_U);
-        float u2 = sampler_vertex(smp, st.depth, SLOT_BSDF_V);
+        integ_sample_light(job, wl, &hit, &bsdf, wo, beta, smp, st.depth, true, counters, &L);
+        float u1;
+        float u2;
+        sampler_vertex2(smp, st.depth, SLOT_BSDF_U, &u1, &u2);
         BsdfSample bs;
         if (!mat_sample(&bsdf, wo, u1, u2, TRANSPORT_RADIANCE, &bs, &weight) ||
             !integ_continue(&st, beta, &hit, &bs, &weight, smp)) {
@@ -153,12 +119,15 @@ static void pt_rows(void *ctx, int begin, int end, int worker)
             Sampler smp = sampler_init(job->options->sampler,
                                        integ_sequence_seed(job, pixel, INTEG_STREAM_CAMERA),
                                        sample, rng_seed(job->options->seed, pixel, sample, 0),
-                                       pass->first_vertex_dim);
+                                       pass->first_vertex_dim, pass->points);
             wl_uniforms(&job->sampler, job->options->seed, pixel, (uint64_t)pass->pass, &smp,
                         SAMPLE_DIM_CAMERA_END, u_wl);
             wl_sample(&job->sampler, u_wl, &wl);
-            float px = (float)x + sampler_get(&smp, SAMPLE_DIM_PIXEL);
-            float py = (float)y + sampler_get(&smp, SAMPLE_DIM_PIXEL + 1);
+            float jx;
+            float jy;
+            sampler_get2(&smp, SAMPLE_DIM_PIXEL, &jx, &jy);
+            float px = (float)x + jx;
+            float py = (float)y + jy;
             PathState st =
                 integ_path_start(job->camera.origin, cam_direction(&job->camera, px, py));
             spec_fill(&beta, wl.count, 1.0f);
@@ -182,6 +151,7 @@ static void pt_pass(void *ctx, int pass_index)
 {
     PtPass *pass = ctx;
     pass->pass = pass_index;
+    sampler_points((uint32_t)pass_index, pass->points);
     par_for(pass->job->pool, pass->job->camera.height, 1, pt_rows, pass);
     pass->film->samples_per_pixel++;
 }
@@ -196,7 +166,7 @@ bool pt_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag)
     int wavelength_dims = job->sampler.sequence == WL_SEQ_SAMPLER
                               ? wl_mode_random_count(&job->sampler.mode)
                               : 0;
-    PtPass pass = {job, film, counters, 0, SAMPLE_DIM_CAMERA_END + wavelength_dims};
+    PtPass pass = {job, film, counters, 0, SAMPLE_DIM_CAMERA_END + wavelength_dims, {0}};
     uint64_t per_pass = (uint64_t)job->camera.width * (uint64_t)job->camera.height;
     bool ok = integ_run_passes(job, job->options->spp, pt_pass, pt_resolve, &pass, per_pass, 0,
                                stats, diag);

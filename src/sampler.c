@@ -1,22 +1,34 @@
 #include "sampler.h"
 
-#include "sobol.h"
-
 const char *const sampler_names[SAMPLER_KIND_COUNT] = {
     [SAMPLER_SOBOL] = "sobol",
     [SAMPLER_RANDOM] = "random",
 };
 
-float sampler_get(Sampler *s, int dim)
+void sampler_points(uint32_t index, uint32_t points[SOBOL_DIMS])
 {
-    if (s->kind == SAMPLER_RANDOM) {
-        return rng_uniform(&s->rng);
+    for (int d = 0; d < SOBOL_DIMS; d++) {
+        points[d] = sobol_u32_reversed(index, d);
     }
-    /* Each dimension's scramble is its own hash of the sequence seed: dimensions stay
-     * independent of each other while every one is a (0, 1)-sequence in the index. */
-    uint64_t h = rng_mix64(s->sequence_seed ^ ((uint64_t)(unsigned)dim * 0x9E3779B97F4A7C15ull));
-    if (dim < SOBOL_DIMS) {
-        return sobol_to_float(sobol_owen_scramble(sobol_u32(s->index, dim), (uint32_t)h));
+}
+
+void sampler_get2(Sampler *s, int dim, float *u, float *v)
+{
+    if (s->kind == SAMPLER_RANDOM || dim + 1 >= SOBOL_DIMS || s->points) {
+        *u = sampler_get(s, dim);
+        *v = sampler_get(s, dim + 1);
+        return;
     }
-    return sobol_to_float((uint32_t)(rng_mix64(h ^ (uint64_t)s->index) >> 32));
+    /* Both dimensions' points in one pass over the index bits. */
+    const uint32_t *a = sobol_matrices_reversed[dim];
+    const uint32_t *b = sobol_matrices_reversed[dim + 1];
+    uint32_t x = 0;
+    uint32_t y = 0;
+    for (uint32_t index = s->index; index != 0; index >>= 1, a++, b++) {
+        uint32_t mask = 0u - (index & 1u);
+        x ^= *a & mask;
+        y ^= *b & mask;
+    }
+    *u = sobol_to_float(sobol_owen_scramble_reversed(x, sampler_dimension_seed(s, dim)));
+    *v = sobol_to_float(sobol_owen_scramble_reversed(y, sampler_dimension_seed(s, dim + 1)));
 }

@@ -25,6 +25,7 @@
 
 #include "common.h"
 #include "rng.h"
+#include "sobol.h"
 
 typedef enum SamplerKind {
     SAMPLER_SOBOL,     /* Owen-scrambled Sobol' over every dimension (Burley 2020) */
@@ -60,31 +61,83 @@ typedef struct Sampler {
     SamplerKind kind;
     uint32_t index;            /* the point of the sequence */
     uint64_t sequence_seed;    /* scrambles the sequence */
+    uint32_t sequence_seed32;  /* its two halves folded, for the per-dimension hashes */
     int first_vertex_dim;      /* dimension of vertex 0's first slot */
+    const uint32_t *points;    /* NULL, or sobol_u32_reversed(index, d) for every d < SOBOL_DIMS */
     Rng rng;                   /* SAMPLER_RANDOM's stream; sampler_random's in both kinds */
 } Sampler;
 
+/* The unscrambled points of `index` in every table dimension (bit-reversed, as Owen scrambling
+ * takes them). Every pixel of a pass shares its index, so a pass computes them once and its
+ * samplers read them (sampler_init's `points`) instead of walking the index bits per request. */
+void sampler_points(uint32_t index, uint32_t points[SOBOL_DIMS]);
+
 /* Start sample `index` of the sequence `sequence_seed`; `rng` is the sample's own stream (the
- * random kind's numbers, and sampler_random's). Vertex blocks start at `first_vertex_dim`. */
+ * random kind's numbers, and sampler_random's). Vertex blocks start at `first_vertex_dim`.
+ * `points` is NULL or sampler_points(index) (borrowed; it must outlive the sampler): the same
+ * numbers either way, only faster. */
 static inline Sampler sampler_init(SamplerKind kind, uint64_t sequence_seed, uint64_t index,
-                                   Rng rng, int first_vertex_dim)
+                                   Rng rng, int first_vertex_dim, const uint32_t *points)
 {
     Sampler s;
     s.kind = kind;
     s.index = (uint32_t)index;
     s.sequence_seed = sequence_seed;
+    s.sequence_seed32 = (uint32_t)(sequence_seed >> 32) ^ (uint32_t)sequence_seed;
     s.first_vertex_dim = first_vertex_dim;
+    s.points = points;
     s.rng = rng;
     return s;
 }
 
-/* The sample's value in dimension `dim`, in [0, 1). */
-float sampler_get(Sampler *s, int dim);
+/* A 32-bit avalanche (the "lowbias32" constants of Wellons' hash prospector). */
+static inline uint32_t sampler_hash32(uint32_t x)
+{
+    x ^= x >> 16;
+    x *= 0x7feb352du;
+    x ^= x >> 15;
+    x *= 0x846ca68bu;
+    x ^= x >> 16;
+    return x;
+}
+
+/* The scramble seed of dimension `dim`: its own hash of the sequence seed, so dimensions stay
+ * independent of each other while every one is a (0, 1)-sequence in the index. A 32-bit
+ * avalanche is enough: the 64-bit seed was mixed by the caller. */
+static inline uint32_t sampler_dimension_seed(const Sampler *s, int dim)
+{
+    return sampler_hash32(s->sequence_seed32 ^ ((uint32_t)dim * 0x9E3779B9u));
+}
+
+/* The sample's value in dimension `dim`, in [0, 1). Inline: a path asks a few dozen times. */
+static inline float sampler_get(Sampler *s, int dim)
+{
+    if (s->kind == SAMPLER_RANDOM) {
+        return rng_uniform(&s->rng);
+    }
+    uint32_t h = sampler_dimension_seed(s, dim);
+    if (dim < SOBOL_DIMS) {
+        uint32_t x = s->points ? s->points[dim] : sobol_u32_reversed(s->index, dim);
+        return sobol_to_float(sobol_owen_scramble_reversed(x, h));
+    }
+    /* Past the table: a hash of the sequence, the index and the dimension. */
+    return sobol_to_float(sampler_hash32(h ^ sampler_hash32(s->index ^ 0x85EBCA6Bu)));
+}
+
+/* Dimensions `dim` and `dim + 1` at once (the same numbers as two sampler_get calls, in that
+ * order, for less work). */
+void sampler_get2(Sampler *s, int dim, float *u, float *v);
 
 /* The value of `slot` at the path's vertex `depth` (surface interactions before it). */
 static inline float sampler_vertex(Sampler *s, int depth, SampleSlot slot)
 {
     return sampler_get(s, s->first_vertex_dim + depth * SLOT_COUNT + (int)slot);
+}
+
+/* The 2D slot pair starting at `slot` (SLOT_LIGHT_U or SLOT_BSDF_U) at vertex `depth`. */
+static inline void sampler_vertex2(Sampler *s, int depth, SampleSlot slot, float *u, float *v)
+{
+    sampler_get2(s, s->first_vertex_dim + depth * SLOT_COUNT + (int)slot, u, v);
 }
 
 /* An independent number from the sample's stream, whatever the kind (for what is deliberately

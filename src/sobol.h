@@ -20,14 +20,26 @@
  * 0.32 fixed-point fraction. */
 extern const uint32_t sobol_matrices[SOBOL_DIMS][SOBOL_BITS];
 
+/* The same, each direction number bit-reversed. */
+extern const uint32_t sobol_matrices_reversed[SOBOL_DIMS][SOBOL_BITS];
+
 /* Unscrambled point `index` of dimension `dim` (< SOBOL_DIMS) as a 0.32 fixed-point value. */
 static inline uint32_t sobol_u32(uint32_t index, int dim)
 {
     uint32_t x = 0;
+    /* Branch-free: the bits of a sample index are as good as random to a branch predictor. */
     for (const uint32_t *v = sobol_matrices[dim]; index != 0; index >>= 1, v++) {
-        if (index & 1u) {
-            x ^= *v;
-        }
+        x ^= *v & (0u - (index & 1u));
+    }
+    return x;
+}
+
+/* The same point with its 32 bits in reverse order (bit 0 is the most significant). */
+static inline uint32_t sobol_u32_reversed(uint32_t index, int dim)
+{
+    uint32_t x = 0;
+    for (const uint32_t *v = sobol_matrices_reversed[dim]; index != 0; index >>= 1, v++) {
+        x ^= *v & (0u - (index & 1u));
     }
     return x;
 }
@@ -37,23 +49,32 @@ static inline uint32_t sobol_reverse_bits(uint32_t x)
     x = ((x >> 1) & 0x55555555u) | ((x & 0x55555555u) << 1);
     x = ((x >> 2) & 0x33333333u) | ((x & 0x33333333u) << 2);
     x = ((x >> 4) & 0x0F0F0F0Fu) | ((x & 0x0F0F0F0Fu) << 4);
+#if defined(__GNUC__)
+    return __builtin_bswap32(x);   /* one instruction for the last three steps */
+#else
     x = ((x >> 8) & 0x00FF00FFu) | ((x & 0x00FF00FFu) << 8);
     return (x >> 16) | (x << 16);
+#endif
 }
 
 /* Nested uniform (Owen) scrambling of a 0.32 fixed-point value: each bit is flipped by a hash
  * of the bits above it, so stratification in every elementary interval survives. Burley's
  * construction: reverse the bits, apply a Laine-Karras style permutation (which only lets
- * lower bits influence higher ones), reverse back; the constants are Burley's improved ones. */
-static inline uint32_t sobol_owen_scramble(uint32_t x, uint32_t seed)
+ * lower bits influence higher ones), reverse back; the constants are Burley's improved ones.
+ * sobol_owen_scramble_reversed takes the input already reversed (sobol_u32_reversed). */
+static inline uint32_t sobol_owen_scramble_reversed(uint32_t reversed, uint32_t seed)
 {
-    x = sobol_reverse_bits(x);
-    x += seed;
+    uint32_t x = reversed + seed;
     x ^= x * 0x6c50b47cu;
     x ^= x * 0xb82f1e52u;
     x ^= x * 0xc7afe638u;
     x ^= x * 0x8d22f6e6u;
     return sobol_reverse_bits(x);
+}
+
+static inline uint32_t sobol_owen_scramble(uint32_t x, uint32_t seed)
+{
+    return sobol_owen_scramble_reversed(sobol_reverse_bits(x), seed);
 }
 
 /* A 0.32 fixed-point value as a float in [0, 1): the top 24 bits, so at most 1 - 2^-24. */

@@ -381,7 +381,7 @@ double wl_measure_error(const WavelengthSampler *sampler, const Curve *curve, in
         uint64_t sequence = rng_mix64(rng_mix64(seed) ^ (uint64_t)p);
         double estimate[3] = {0.0, 0.0, 0.0};
         for (int i = 0; i < samples; i++) {
-            Sampler path = sampler_init(SAMPLER_SOBOL, sequence, (uint64_t)i, rng, 0);
+            Sampler path = sampler_init(SAMPLER_SOBOL, sequence, (uint64_t)i, rng, 0, NULL);
             wl_uniforms(sampler, seed, (uint64_t)p, (uint64_t)i, &path, 0, u);
             rng = path.rng;
             wl_sample(sampler, u, &wl);

@@ -14,7 +14,13 @@
  *      bytes per hit point and per photon and the peak working set, on cornell and on the
  *      caustic scene; and the two ways to pair photons with hit points — a kd-tree over the
  *      photons queried once per hit point (what ppm does) against a kd-tree over the hit points
- *      queried once per photon — timed on the same data. */
+ *      queried once per photon — timed on the same data.
+ *   5. The sampler: per wavelength mode, Sobol' against random numbers on cornell and on the
+ *      dispersion scene (pt, 128x96): the error of one render as the RMSE between two renders
+ *      with different seeds divided by sqrt(2) (no reference needed: for an unbiased estimator
+ *      that is its standard deviation), at 32 and 128 spp; error x sqrt(spp); CPU seconds per
+ *      sample; and the time to an error of 1 % of the mean Y, extrapolated along the measured
+ *      log-log slope. */
 
 #include <math.h>
 #include <stdio.h>
@@ -23,6 +29,7 @@
 
 #include "arena.h"
 #include "color.h"
+#include "compare.h"
 #include "datadir.h"
 #include "diag.h"
 #include "geometry.h"
@@ -43,9 +50,11 @@ static int fail(const Diag *diag)
     return diag->kind == DIAG_INPUT ? 2 : 1;
 }
 
-/* Render at 320x240 with `mode` for `spp` samples; false on error. */
-static bool timed_render(RenderContext *ctx, const Scene *scene, const char *mode, int spp,
-                         RenderStats *st, Diag *diag)
+/* A pt render of `scene` at width x height with `mode`, `sampler`, `spp` and `seed`; the image
+ * goes to `image` (freed here when NULL). False on error. */
+static bool bench_render(RenderContext *ctx, const Scene *scene, const char *mode,
+                         SamplerKind sampler, int spp, uint64_t seed, int width, int height,
+                         Image *image, RenderStats *st, Diag *diag)
 {
     RenderOptions opt;
     char why[256];
@@ -55,14 +64,26 @@ static bool timed_render(RenderContext *ctx, const Scene *scene, const char *mod
     if (!wl_mode_parse(mode, &opt.wavelengths, why, sizeof(why))) {
         return diag_input(diag, NULL, "%s", why);
     }
+    opt.integrator = INTEGRATOR_PT;
+    opt.sampler = sampler;
     opt.spp = spp;
     opt.time_s = 0.0;
-    opt.width = 320;
-    opt.height = 240;
-    Image image;
-    bool ok = render_image(ctx, scene, &opt, &image, st, diag);
-    image_free(&image);
+    opt.seed = seed;
+    opt.width = width;
+    opt.height = height;
+    Image local;
+    bool ok = render_image(ctx, scene, &opt, image ? image : &local, st, diag);
+    if (ok && !image) {
+        image_free(&local);
+    }
     return ok;
+}
+
+/* Render at 320x240 with `mode` for `spp` samples (the default sampler); false on error. */
+static bool timed_render(RenderContext *ctx, const Scene *scene, const char *mode, int spp,
+                         RenderStats *st, Diag *diag)
+{
+    return bench_render(ctx, scene, mode, SAMPLER_SOBOL, spp, 1, 320, 240, NULL, st, diag);
 }
 
 static int bench_throughput(RenderContext *ctx, const Scene *scene, const char *scene_path,
@@ -443,6 +464,79 @@ static int bench_ppm(RenderContext *ctx, const Scene *cornell, const char *data_
     return 0;
 }
 
+/* The error of one render of (mode, sampler, spp): RMSE between two seeds / sqrt(2); also the
+ * CPU seconds per sample and the mean Y. */
+static bool sampler_error(RenderContext *ctx, const Scene *scene, const char *mode,
+                          SamplerKind sampler, int spp, double *error, double *cpu_per_sample,
+                          double *mean_y, Diag *diag)
+{
+    Image a;
+    Image b;
+    RenderStats sa;
+    RenderStats sb;
+    if (!bench_render(ctx, scene, mode, sampler, spp, 11, 128, 96, &a, &sa, diag)) {
+        return false;
+    }
+    if (!bench_render(ctx, scene, mode, sampler, spp, 12, 128, 96, &b, &sb, diag)) {
+        image_free(&a);
+        return false;
+    }
+    CmpRect all = cmp_full_rect(a.width, a.height);
+    CmpStats st;
+    cmp_stats(&a, &b, &all, &st);
+    *error = st.rmse / sqrt(2.0);
+    *cpu_per_sample = (sa.cpu_seconds + sb.cpu_seconds) / (double)(sa.paths + sb.paths);
+    *mean_y = 0.5 * (st.mean[1] + st.mean_ref[1]);
+    image_free(&a);
+    image_free(&b);
+    return true;
+}
+
+static int bench_sampler(RenderContext *ctx, const char *data_dir, Diag *diag)
+{
+    static const char *const scenes[] = {"scenes/cornell.yaml", "scenes/dispersion.yaml"};
+    static const char *const modes[] = {"tristimulus:1", "tristimulus:5", "hero:4",
+                                        "spectral:16"};
+    const int spp[2] = {32, 128};
+    printf("\n== 5. sampler: sobol against random (pt, 128x96; error = RMSE of two seeds / "
+           "sqrt 2)\n");
+    printf("%-22s %-14s %-7s %10s %10s %12s %12s %10s %12s\n", "scene", "mode", "sampler",
+           "err@32", "err@128", "err*sqrt128", "us/sample", "slope", "s to 1% Y");
+    for (size_t s = 0; s < sizeof(scenes) / sizeof(scenes[0]); s++) {
+        Scene *scene = scene_load(scenes[s], data_dir, diag);
+        if (!scene) {
+            return fail(diag);
+        }
+        for (size_t m = 0; m < sizeof(modes) / sizeof(modes[0]); m++) {
+            double err[SAMPLER_KIND_COUNT][2];
+            for (int k = 0; k < SAMPLER_KIND_COUNT; k++) {
+                double cost = 0.0;
+                double mean_y = 0.0;
+                for (int i = 0; i < 2; i++) {
+                    if (!sampler_error(ctx, scene, modes[m], (SamplerKind)k, spp[i], &err[k][i],
+                                       &cost, &mean_y, diag)) {
+                        scene_destroy(scene);
+                        return fail(diag);
+                    }
+                }
+                /* Time to 1 % of mean Y along the measured slope; the wall time of one
+                 * sample per pixel on all threads is cost * pixels / threads. */
+                double slope = log(err[k][1] / err[k][0]) / log((double)spp[1] / spp[0]);
+                double target = 0.01 * mean_y;
+                double needed = spp[1] * pow(target / err[k][1], 1.0 / slope);
+                double seconds = needed * cost * 128.0 * 96.0 / render_context_threads(ctx);
+                printf("%-22s %-14s %-7s %10.5f %10.5f %12.4f %12.3f %10.2f %12.1f\n",
+                       scenes[s], modes[m], sampler_names[k], err[k][0], err[k][1],
+                       err[k][1] * sqrt((double)spp[1]), cost * 1e6, slope, seconds);
+            }
+            printf("%-22s %-14s sobol/random error at 128 spp: %.2f\n", scenes[s], modes[m],
+                   err[SAMPLER_SOBOL][1] / err[SAMPLER_RANDOM][1]);
+        }
+        scene_destroy(scene);
+    }
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     const char *scene_path = argc > 1 ? argv[1] : "scenes/cornell.yaml";
@@ -469,6 +563,9 @@ int main(int argc, char **argv)
     }
     if (status == 0) {
         status = bench_ppm(ctx, scene, data_dir, &diag);
+    }
+    if (status == 0) {
+        status = bench_sampler(ctx, data_dir, &diag);
     }
     render_context_destroy(ctx);
     scene_destroy(scene);

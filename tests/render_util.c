@@ -4,6 +4,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "diag.h"
 #include "testutil.h"
@@ -35,13 +36,32 @@ Scene *ru_load_file(const char *path)
     return scene;
 }
 
+void ru_options(const Scene *scene, RenderOptions *opt)
+{
+    Diag diag;
+    diag_init(&diag);
+    cr_assert(render_options_init(opt, scene, &diag), "%s", diag.error);
+    const char *name = getenv("TRISTIM_TEST_SAMPLER");
+    if (name && name[0]) {
+        int found = -1;
+        for (int k = 0; k < SAMPLER_KIND_COUNT; k++) {
+            found = strcmp(name, sampler_names[k]) == 0 ? k : found;
+        }
+        cr_assert_geq(found, 0, "TRISTIM_TEST_SAMPLER=%s: expected sobol or random", name);
+        opt->sampler = (SamplerKind)found;
+        if (opt->sampler == SAMPLER_RANDOM) {
+            opt->sequence = WL_SEQ_QMC;
+        }
+    }
+}
+
 void ru_render(RenderContext *ctx, const Scene *scene, const char *mode, int sequence, int spp,
                uint64_t seed, int width, int height, Image *image)
 {
     Diag diag;
     diag_init(&diag);
     RenderOptions opt;
-    cr_assert(render_options_init(&opt, scene, &diag), "%s", diag.error);
+    ru_options(scene, &opt);
     char why[256];
     if (mode) {
         cr_assert(wl_mode_parse(mode, &opt.wavelengths, why, sizeof(why)), "%s", why);

@@ -181,7 +181,7 @@ static const BadCase BAD_OPTIONS[] = {
      "--radius-schedule: unknown radius schedule 'fast' (expected one of: progressive, global)"},
     {"SCENE -o OUT --integrator ppm --passes 0", 2, "needs a positive pass count or time limit"},
     {"SCENE -o OUT --wavelength-sequence sobol", 2,
-     "--wavelength-sequence: unknown wavelength sequence 'sobol' (expected one of: random, qmc)"},
+     "--wavelength-sequence: unknown wavelength sequence 'sobol' (expected one of: random, qmc, sampler)"},
     {"SCENE -o OUT --curve c.csv", 2, "--curve and --reference go together"},
 };
 

@@ -28,18 +28,27 @@ static void on_progress(const RenderProgress *p, void *user)
     }
 }
 
+/* The documented flow up to the options: the data, a context, the scene, its options. */
+static void open_scene(const char *path, Diag *diag, RenderContext **ctx, Scene **scene,
+                       RenderOptions *opt)
+{
+    diag_init(diag);
+    char data_dir[4096];
+    cr_assert(datadir_find(data_dir, sizeof(data_dir), diag), "%s", diag->error);
+    *ctx = render_context_create(data_dir, 2, diag);
+    cr_assert_not_null(*ctx, "%s", diag->error);
+    *scene = scene_load(path, data_dir, diag);
+    cr_assert_not_null(*scene, "%s", diag->error);
+    cr_assert(render_options_init(opt, *scene, diag), "%s", diag->error);
+}
+
 Test(embed, documented_flow_with_progress_and_stop, .timeout = 60)
 {
     Diag diag;
-    diag_init(&diag);
-    char data_dir[4096];
-    cr_assert(datadir_find(data_dir, sizeof(data_dir), &diag), "%s", diag.error);
-    RenderContext *ctx = render_context_create(data_dir, 2, &diag);
-    cr_assert_not_null(ctx, "%s", diag.error);
-    Scene *scene = scene_load("scenes/furnace.yaml", data_dir, &diag);
-    cr_assert_not_null(scene, "%s", diag.error);
+    RenderContext *ctx;
+    Scene *scene;
     RenderOptions opt;
-    cr_assert(render_options_init(&opt, scene, &diag), "%s", diag.error);
+    open_scene("scenes/furnace.yaml", &diag, &ctx, &scene, &opt);
     cr_assert_eq(opt.spp, 64);          /* from the scene's render: block */
     cr_assert_eq(opt.width, 160);
     opt.width = 20;
@@ -86,15 +95,10 @@ Test(embed, documented_flow_with_progress_and_stop, .timeout = 60)
 Test(embed, embedded_render_merges_with_a_cli_render, .timeout = 60)
 {
     Diag diag;
-    diag_init(&diag);
-    char data_dir[4096];
-    cr_assert(datadir_find(data_dir, sizeof(data_dir), &diag), "%s", diag.error);
-    RenderContext *ctx = render_context_create(data_dir, 2, &diag);
-    cr_assert_not_null(ctx, "%s", diag.error);
-    Scene *scene = scene_load("scenes/cornell.yaml", data_dir, &diag);
-    cr_assert_not_null(scene, "%s", diag.error);
+    RenderContext *ctx;
+    Scene *scene;
     RenderOptions opt;
-    cr_assert(render_options_init(&opt, scene, &diag), "%s", diag.error);
+    open_scene("scenes/cornell.yaml", &diag, &ctx, &scene, &opt);
     opt.width = 24;
     opt.height = 18;
     opt.spp = 3;

@@ -185,7 +185,7 @@ static uint64_t count_splits(RenderContext *ctx, const Scene *scene, const char 
     Diag diag;
     diag_init(&diag);
     RenderOptions opt;
-    cr_assert(render_options_init(&opt, scene, &diag));
+    ru_options(scene, &opt);
     char why[256];
     cr_assert(wl_mode_parse(mode, &opt.wavelengths, why, sizeof(why)));
     opt.spp = 4;

@@ -49,7 +49,8 @@ Test(options, defaults_are_the_documented_ones)
     cr_assert_eq(o.integrator, INTEGRATOR_PT);
     cr_assert_eq(o.wavelengths.kind, WL_TRISTIMULUS);
     cr_assert_eq(o.wavelengths.n, 1);
-    cr_assert_eq(o.sequence, WL_SEQ_QMC);
+    cr_assert_eq(o.sequence, WL_SEQ_SAMPLER);
+    cr_assert_eq(o.sampler, SAMPLER_SOBOL);
     cr_assert(o.range_lo == 380.0f && o.range_hi == 780.0f);
     cr_assert_eq(o.spp, 64);
     cr_assert(o.time_s == 0.0);
@@ -188,8 +189,11 @@ Test(options, help_lists_every_flag_with_its_text)
     for (int id = 0; id < OPTION_COUNT; id++) {
         const OptionField *field = options_field((OptionId)id);
         char head[96];
-        snprintf(head, sizeof(head), "  %s %s ", field->flag, field->metavar);
-        cr_assert(strstr(help, head) != NULL, "%s missing from:\n%s", head, help);
+        snprintf(head, sizeof(head), "  %s %s", field->flag, field->metavar);
+        const char *at = strstr(help, head);
+        cr_assert(at != NULL, "%s missing from:\n%s", head, help);
+        char next = at[strlen(head)];
+        cr_assert(next == ' ' || next == '\n', "%s: then '%c'", head, next);
     }
     cr_assert(strstr(help, "tristimulus-mis:K") != NULL);
     char small[32];
@@ -218,6 +222,10 @@ static const LimitCase LIMITS[] = {
     {"wavelengths: lab", "--wavelengths lab", false},
     {"wavelength_sequence: random", "--wavelength-sequence random", true},
     {"wavelength_sequence: sobol", "--wavelength-sequence sobol", false},
+    {"wavelength_sequence: sampler", "--wavelength-sequence sampler", true},
+    {"sampler: random", "--sampler random", true},
+    {"sampler: sobol", "--sampler sobol", true},
+    {"sampler: halton", "--sampler halton", false},
     {"range: [360, 830]", "--range 360:830", true},
     {"range: [359, 830]", "--range 359:830", false},
     {"range: [500, 500]", "--range 500:500", false},
@@ -268,6 +276,9 @@ static const LimitCase LIMITS[] = {
     {"radius_schedule: global", "--radius-schedule global", true},
     {"radius_schedule: progressive", "--radius-schedule progressive", true},
     {"radius_schedule: fast", "--radius-schedule fast", false},
+    {"ppm_direct: sample", "--ppm-direct sample", true},
+    {"ppm_direct: photons", "--ppm-direct photons", true},
+    {"ppm_direct: nee", "--ppm-direct nee", false},
 };
 
 static const char *const BASE_CAMERA =

@@ -40,7 +40,7 @@ static RenderOptions ppm_options(const Scene *scene, const char *mode, int passe
     Diag diag;
     diag_init(&diag);
     RenderOptions opt;
-    cr_assert(render_options_init(&opt, scene, &diag), "%s", diag.error);
+    ru_options(scene, &opt);
     char why[256];
     cr_assert(wl_mode_parse(mode, &opt.wavelengths, why, sizeof(why)), "%s", why);
     opt.integrator = INTEGRATOR_PPM;
@@ -60,16 +60,16 @@ static void render_with(RenderContext *ctx, const Scene *scene, const RenderOpti
     cr_assert_eq(stats->nonfinite, 0);
 }
 
-Test(ppm, converges_to_the_path_traced_cornell, .timeout = 600)
+/* Both ways to count direct light converge to the path tracer: gathered from photons, or
+ * sampled at the hit points with photons from their second vertex on. */
+static void check_cornell_convergence(RenderContext *ctx, const Scene *scene,
+                                      const Image *reference, PpmDirect direct)
 {
-    RenderContext *ctx = ru_context(2);
-    Scene *scene = ru_load_file("scenes/cornell.yaml");
-    Image reference;
-    ru_render(ctx, scene, "spectral:16", WL_SEQ_QMC, 2048, 7, 32, 24, &reference);
     RenderOptions opt = ppm_options(scene, "tristimulus:1", 96, 20000, 8);
+    opt.ppm_direct = direct;
     opt.width = 32;
     opt.height = 24;
-    CurveLog curve = {&reference, 0, {0}, {0}};
+    CurveLog curve = {reference, 0, {0}, {0}};
     opt.checkpoint = log_rmse;
     opt.checkpoint_user = &curve;
     opt.checkpoint_every_s = 0.0;
@@ -88,17 +88,30 @@ Test(ppm, converges_to_the_path_traced_cornell, .timeout = 600)
         sxy += x * y;
     }
     double slope = (curve.rows * sxy - sx * sy) / (curve.rows * sxx - sx * sx);
-    printf("ppm cornell: rmse %.4f after 1 pass, %.4f after %d; log-log slope %.3f\n",
-           curve.rmse[0], curve.rmse[curve.rows - 1], curve.rows, slope);
+    printf("ppm cornell (direct light from %s): rmse %.4f after 1 pass, %.4f after %d; log-log "
+           "slope %.3f\n", ppm_direct_names[direct], curve.rmse[0], curve.rmse[curve.rows - 1],
+           curve.rows, slope);
     fflush(stdout);
     cr_assert_lt(slope, -0.2);
     cr_assert_lt(curve.rmse[curve.rows - 1], 0.04);
     /* The mean agrees with the path tracer within 2 %. */
     CmpRect all = cmp_full_rect(32, 24);
     CmpStats st;
-    cmp_stats(&image, &reference, &all, &st);
-    cr_assert_lt(st.rel_error[1], 0.02, "mean Y %.4f vs %.4f", st.mean[1], st.mean_ref[1]);
+    cmp_stats(&image, reference, &all, &st);
+    cr_assert_lt(st.rel_error[1], 0.02, "%s: mean Y %.4f vs %.4f", ppm_direct_names[direct],
+                 st.mean[1], st.mean_ref[1]);
     image_free(&image);
+}
+
+Test(ppm, converges_to_the_path_traced_cornell, .timeout = 600)
+{
+    RenderContext *ctx = ru_context(2);
+    Scene *scene = ru_load_file("scenes/cornell.yaml");
+    Image reference;
+    ru_render(ctx, scene, "spectral:16", WL_SEQ_QMC, 2048, 7, 32, 24, &reference);
+    for (int d = 0; d < PPM_DIRECT_COUNT; d++) {
+        check_cornell_convergence(ctx, scene, &reference, (PpmDirect)d);
+    }
     image_free(&reference);
     scene_destroy(scene);
     render_context_destroy(ctx);
@@ -142,11 +155,14 @@ Test(ppm, caustics_agree_with_the_path_tracer, .timeout = 900)
         Image reference;
         Diag diag;
         diag_init(&diag);
+        /* The reference is not what is tested: always the default (Sobol') sampler, whatever
+         * TRISTIM_TEST_SAMPLER says, since the caustic through dispersive glass is the path
+         * tracer's hardest case. */
         RenderOptions pt;
         cr_assert(render_options_init(&pt, scene, &diag));
         char why[256];
         cr_assert(wl_mode_parse("spectral:16", &pt.wavelengths, why, sizeof(why)));
-        pt.spp = 4096;
+        pt.spp = 16384;   /* the caustic through SF11 is slow to converge in pt */
         RenderStats pt_stats;
         render_with(ctx, scene, &pt, &reference, &pt_stats);
         /* The caustic: the brightest 6x4 block below the sphere's top (which holds the
@@ -178,7 +194,7 @@ Test(ppm, caustics_agree_with_the_path_tracer, .timeout = 900)
             RenderStats stats;
             render_with(ctx, scene, &opt, &image, &stats);
             double got = region_y(&image, bx, by, bx + 6, by + 4);
-            printf("caustic %s %s: ppm %.4f in %.2f s (%+.1f %% from the 4096-spp pt reference "
+            printf("caustic %s %s: ppm %.4f in %.2f s (%+.1f %% from the 16384-spp pt reference "
                    "%.4f, %.2f s); pt at 64 spp, %.2f s: %+.1f %%\n", iors[g], modes[m], got,
                    stats.seconds, 100.0 * (got / best - 1.0), best, pt_stats.seconds,
                    quick_stats.seconds, 100.0 * (quick_y / best - 1.0));

@@ -66,7 +66,7 @@ static void assert_net(uint64_t sequence_seed, int m)
     static float u[1 << 10][2];
     for (int i = 0; i < n; i++) {
         Sampler s = sampler_init(SAMPLER_SOBOL, sequence_seed, (uint64_t)i, rng_seed(1, 2, 3, 4),
-                                 SAMPLE_DIM_CAMERA_END);
+                                 SAMPLE_DIM_CAMERA_END, NULL);
         u[i][0] = sampler_get(&s, SAMPLE_DIM_PIXEL);
         u[i][1] = sampler_get(&s, SAMPLE_DIM_PIXEL + 1);
     }
@@ -123,7 +123,7 @@ Test(sampler, every_dimension_is_uniform_along_the_sequence_and_across_pixels)
     for (size_t k = 0; k < sizeof(dims) / sizeof(dims[0]); k++) {
         /* Along one pixel's samples: a scrambled Sobol' dimension fills the 64 bins exactly. */
         for (int i = 0; i < 4096; i++) {
-            Sampler s = sampler_init(SAMPLER_SOBOL, 77, (uint64_t)i, rng_seed(0, 0, 0, 0), 0);
+            Sampler s = sampler_init(SAMPLER_SOBOL, 77, (uint64_t)i, rng_seed(0, 0, 0, 0), 0, NULL);
             values[i] = sampler_get(&s, dims[k]);
         }
         double along = chi_square(values, 4096, 64);
@@ -138,7 +138,7 @@ Test(sampler, every_dimension_is_uniform_along_the_sequence_and_across_pixels)
             for (int p = 0; p < 4096; p++) {
                 uint64_t seed = rng_mix64((uint64_t)p + 1000);
                 Sampler s = sampler_init(SAMPLER_SOBOL, seed, (uint64_t)index,
-                                         rng_seed(0, 0, 0, 0), 0);
+                                         rng_seed(0, 0, 0, 0), 0, NULL);
                 values[p] = sampler_get(&s, dims[k]);
             }
             double across = chi_square(values, 4096, 64);
@@ -156,7 +156,7 @@ Test(sampler, dimensions_are_uncorrelated_across_pixels)
         int n = 8192;
         for (int p = 0; p < n; p++) {
             Sampler s = sampler_init(SAMPLER_SOBOL, rng_mix64((uint64_t)p), 5,
-                                     rng_seed(0, 0, 0, 0), 0);
+                                     rng_seed(0, 0, 0, 0), 0, NULL);
             double x = sampler_get(&s, pairs[k][0]);
             double y = sampler_get(&s, pairs[k][1]);
             sx += x;
@@ -175,7 +175,7 @@ Test(sampler, dimensions_are_uncorrelated_across_pixels)
 Test(sampler, random_kind_is_the_stream_in_request_order)
 {
     Rng rng = rng_seed(9, 8, 7, 6);
-    Sampler s = sampler_init(SAMPLER_RANDOM, 123, 4, rng, 2);
+    Sampler s = sampler_init(SAMPLER_RANDOM, 123, 4, rng, 2, NULL);
     Rng reference = rng;
     cr_assert_eq(sampler_get(&s, 40), rng_uniform(&reference));
     cr_assert_eq(sampler_vertex(&s, 3, SLOT_BSDF_V), rng_uniform(&reference));
@@ -183,9 +183,33 @@ Test(sampler, random_kind_is_the_stream_in_request_order)
     cr_assert_eq(sampler_get(&s, 0), rng_uniform(&reference));
 }
 
+Test(sampler, precomputed_points_and_pairs_give_the_same_numbers)
+{
+    static uint32_t points[SOBOL_DIMS];
+    for (uint32_t index = 0; index < 300; index += 13) {
+        sampler_points(index, points);
+        Sampler plain = sampler_init(SAMPLER_SOBOL, 99, index, rng_seed(0, 0, 0, 0), 2, NULL);
+        Sampler fast = sampler_init(SAMPLER_SOBOL, 99, index, rng_seed(0, 0, 0, 0), 2, points);
+        for (int d = 0; d < SOBOL_DIMS + 20; d++) {
+            cr_assert_eq(sampler_get(&plain, d), sampler_get(&fast, d), "index %u dim %d", index,
+                         d);
+        }
+        for (int d = 0; d < SOBOL_DIMS + 4; d += 3) {
+            float u;
+            float v;
+            float pu;
+            float pv;
+            sampler_get2(&plain, d, &u, &v);
+            sampler_get2(&fast, d, &pu, &pv);
+            cr_assert(u == sampler_get(&plain, d) && v == sampler_get(&plain, d + 1));
+            cr_assert(pu == u && pv == v);
+        }
+    }
+}
+
 Test(sampler, vertex_slots_are_fixed_dimensions)
 {
-    Sampler s = sampler_init(SAMPLER_SOBOL, 42, 17, rng_seed(0, 0, 0, 0), 5);
+    Sampler s = sampler_init(SAMPLER_SOBOL, 42, 17, rng_seed(0, 0, 0, 0), 5, NULL);
     Sampler t = s;
     for (int depth = 0; depth < 4; depth++) {
         for (int slot = 0; slot < SLOT_COUNT; slot++) {

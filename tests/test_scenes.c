@@ -19,7 +19,7 @@ static void render_all_modes(const char *path, IntegratorKind integrator)
         Diag diag;
         diag_init(&diag);
         RenderOptions opt;
-        cr_assert(render_options_init(&opt, scene, &diag), "%s", diag.error);
+        ru_options(scene, &opt);
         char why[256];
         cr_assert(wl_mode_parse(MODES[m], &opt.wavelengths, why, sizeof(why)));
         opt.integrator = integrator;
