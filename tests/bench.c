@@ -15,6 +15,7 @@
  *      caustic scene; and the two ways to pair photons with hit points — a kd-tree over the
  *      photons queried once per hit point (what ppm does) against a kd-tree over the hit points
  *      queried once per photon — timed on the same data.
+ *   `build/bench SCENE N` runs section N alone.
  *   5. The sampler: per wavelength mode, Sobol' against random numbers on cornell and on the
  *      dispersion scene (pt, 128x96): the error of one render as the RMSE between two renders
  *      with different seeds divided by sqrt(2) (no reference needed: for an unbiased estimator
@@ -50,11 +51,11 @@ static int fail(const Diag *diag)
     return diag->kind == DIAG_INPUT ? 2 : 1;
 }
 
-/* A pt render of `scene` at width x height with `mode`, `sampler`, `spp` and `seed`; the image
- * goes to `image` (freed here when NULL). False on error. */
-static bool bench_render(RenderContext *ctx, const Scene *scene, const char *mode,
-                         SamplerKind sampler, int spp, uint64_t seed, int width, int height,
-                         Image *image, RenderStats *st, Diag *diag)
+/* A render of `scene` at width x height with `mode`, `sampler`, `spp` (pt) or passes of 20 000
+ * photons (ppm) and `seed`; the image goes to `image` (freed here when NULL). */
+static bool bench_render(RenderContext *ctx, const Scene *scene, IntegratorKind integrator,
+                         const char *mode, SamplerKind sampler, int spp, uint64_t seed, int width,
+                         int height, Image *image, RenderStats *st, Diag *diag)
 {
     RenderOptions opt;
     char why[256];
@@ -64,9 +65,11 @@ static bool bench_render(RenderContext *ctx, const Scene *scene, const char *mod
     if (!wl_mode_parse(mode, &opt.wavelengths, why, sizeof(why))) {
         return diag_input(diag, NULL, "%s", why);
     }
-    opt.integrator = INTEGRATOR_PT;
+    opt.integrator = integrator;
     opt.sampler = sampler;
     opt.spp = spp;
+    opt.passes = spp;
+    opt.photons = 20000;
     opt.time_s = 0.0;
     opt.seed = seed;
     opt.width = width;
@@ -83,7 +86,8 @@ static bool bench_render(RenderContext *ctx, const Scene *scene, const char *mod
 static bool timed_render(RenderContext *ctx, const Scene *scene, const char *mode, int spp,
                          RenderStats *st, Diag *diag)
 {
-    return bench_render(ctx, scene, mode, SAMPLER_SOBOL, spp, 1, 320, 240, NULL, st, diag);
+    return bench_render(ctx, scene, INTEGRATOR_PT, mode, SAMPLER_SOBOL, spp, 1, 320, 240, NULL, st,
+                        diag);
 }
 
 static int bench_throughput(RenderContext *ctx, const Scene *scene, const char *scene_path,
@@ -466,18 +470,18 @@ static int bench_ppm(RenderContext *ctx, const Scene *cornell, const char *data_
 
 /* The error of one render of (mode, sampler, spp): RMSE between two seeds / sqrt(2); also the
  * CPU seconds per sample and the mean Y. */
-static bool sampler_error(RenderContext *ctx, const Scene *scene, const char *mode,
-                          SamplerKind sampler, int spp, double *error, double *cpu_per_sample,
-                          double *mean_y, Diag *diag)
+static bool sampler_error(RenderContext *ctx, const Scene *scene, IntegratorKind integrator,
+                          const char *mode, SamplerKind sampler, int spp, double *error,
+                          double *cpu_per_sample, double *mean_y, Diag *diag)
 {
     Image a;
     Image b;
     RenderStats sa;
     RenderStats sb;
-    if (!bench_render(ctx, scene, mode, sampler, spp, 11, 128, 96, &a, &sa, diag)) {
+    if (!bench_render(ctx, scene, integrator, mode, sampler, spp, 11, 128, 96, &a, &sa, diag)) {
         return false;
     }
-    if (!bench_render(ctx, scene, mode, sampler, spp, 12, 128, 96, &b, &sb, diag)) {
+    if (!bench_render(ctx, scene, integrator, mode, sampler, spp, 12, 128, 96, &b, &sb, diag)) {
         image_free(&a);
         return false;
     }
@@ -492,48 +496,65 @@ static bool sampler_error(RenderContext *ctx, const Scene *scene, const char *mo
     return true;
 }
 
+/* One row group of section 5: a scene, its integrator, the modes and the two sample (pass)
+ * counts the slope is measured between. */
+typedef struct SamplerCase {
+    const char *scene;
+    IntegratorKind integrator;
+    const char *modes[4];
+    int counts[2];
+} SamplerCase;
+
 static int bench_sampler(RenderContext *ctx, const char *data_dir, Diag *diag)
 {
-    static const char *const scenes[] = {"scenes/cornell.yaml", "scenes/dispersion.yaml"};
-    static const char *const modes[] = {"tristimulus:1", "tristimulus:5", "hero:4",
-                                        "spectral:16"};
-    const int spp[2] = {32, 128};
-    printf("\n== 5. sampler: sobol against random (pt, 128x96; error = RMSE of two seeds / "
-           "sqrt 2)\n");
-    printf("%-22s %-14s %-7s %10s %10s %12s %12s %10s %12s\n", "scene", "mode", "sampler",
-           "err@32", "err@128", "err*sqrt128", "us/sample", "slope", "s to 1% Y");
-    for (size_t s = 0; s < sizeof(scenes) / sizeof(scenes[0]); s++) {
-        Scene *scene = scene_load(scenes[s], data_dir, diag);
+    static const SamplerCase cases[] = {
+        {"scenes/cornell.yaml", INTEGRATOR_PT,
+         {"tristimulus:1", "tristimulus:5", "hero:4", "spectral:16"}, {32, 128}},
+        {"scenes/dispersion.yaml", INTEGRATOR_PPM, {"tristimulus:1", "spectral:16", NULL, NULL},
+         {8, 32}},
+    };
+    printf("\n== 5. sampler: sobol against random (128x96; pt samples or ppm passes of 20000 "
+           "photons; error = RMSE of two seeds / sqrt 2)\n");
+    printf("%-22s %-4s %-14s %-7s %6s %10s %6s %10s %12s %10s %7s %12s\n", "scene", "int.",
+           "mode", "sampler", "n1", "err@n1", "n2", "err@n2", "err*sqrt n2", "us/sample",
+           "slope", "s to 1% Y");
+    for (size_t c = 0; c < sizeof(cases) / sizeof(cases[0]); c++) {
+        const SamplerCase *sc = &cases[c];
+        Scene *scene = scene_load(sc->scene, data_dir, diag);
         if (!scene) {
             return fail(diag);
         }
-        for (size_t m = 0; m < sizeof(modes) / sizeof(modes[0]); m++) {
+        for (int m = 0; m < 4 && sc->modes[m]; m++) {
             double err[SAMPLER_KIND_COUNT][2];
             for (int k = 0; k < SAMPLER_KIND_COUNT; k++) {
                 double cost = 0.0;
                 double mean_y = 0.0;
                 for (int i = 0; i < 2; i++) {
-                    if (!sampler_error(ctx, scene, modes[m], (SamplerKind)k, spp[i], &err[k][i],
-                                       &cost, &mean_y, diag)) {
+                    if (!sampler_error(ctx, scene, sc->integrator, sc->modes[m], (SamplerKind)k,
+                                       sc->counts[i], &err[k][i], &cost, &mean_y, diag)) {
                         scene_destroy(scene);
                         return fail(diag);
                     }
                 }
                 /* Time to 1 % of mean Y along the measured slope; the wall time of one
-                 * sample per pixel on all threads is cost * pixels / threads. */
-                double slope = log(err[k][1] / err[k][0]) / log((double)spp[1] / spp[0]);
-                double target = 0.01 * mean_y;
-                double needed = spp[1] * pow(target / err[k][1], 1.0 / slope);
+                 * sample (pass) per pixel on all threads is cost * pixels / threads. */
+                double slope = log(err[k][1] / err[k][0]) /
+                               log((double)sc->counts[1] / sc->counts[0]);
+                double needed = sc->counts[1] * pow(0.01 * mean_y / err[k][1], 1.0 / slope);
                 double seconds = needed * cost * 128.0 * 96.0 / render_context_threads(ctx);
-                printf("%-22s %-14s %-7s %10.5f %10.5f %12.4f %12.3f %10.2f %12.1f\n",
-                       scenes[s], modes[m], sampler_names[k], err[k][0], err[k][1],
-                       err[k][1] * sqrt((double)spp[1]), cost * 1e6, slope, seconds);
+                printf("%-22s %-4s %-14s %-7s %6d %10.5f %6d %10.5f %12.4f %10.3f %7.2f %12.1f\n",
+                       sc->scene, integrator_names[sc->integrator], sc->modes[m],
+                       sampler_names[k], sc->counts[0], err[k][0], sc->counts[1], err[k][1],
+                       err[k][1] * sqrt((double)sc->counts[1]), cost * 1e6, slope, seconds);
             }
-            printf("%-22s %-14s sobol/random error at 128 spp: %.2f\n", scenes[s], modes[m],
+            printf("%-22s %-4s %-14s sobol/random: error %.2f at n2\n", sc->scene,
+                   integrator_names[sc->integrator], sc->modes[m],
                    err[SAMPLER_SOBOL][1] / err[SAMPLER_RANDOM][1]);
         }
         scene_destroy(scene);
     }
+    printf("(ppm's error here is its noise only: both samplers share the radius's bias; its\n"
+           " slope is shallow because the radius shrinks, so its time extrapolation says little)\n");
     return 0;
 }
 
@@ -550,21 +571,23 @@ int main(int argc, char **argv)
     if (!scene) {
         return fail(&diag);
     }
+    /* `bench SCENE N` runs section N only. */
+    int only = argc > 2 ? atoi(argv[2]) : 0;
     RenderContext *ctx = render_context_create(data_dir, 0, &diag);
     int status = ctx ? 0 : fail(&diag);
-    if (status == 0) {
+    if (status == 0 && (only == 0 || only == 1)) {
         status = bench_throughput(ctx, scene, scene_path, &diag);
     }
-    if (status == 0) {
+    if (status == 0 && (only == 0 || only == 2)) {
         status = bench_mode_costs(ctx, scene, &diag);
     }
-    if (status == 0) {
+    if (status == 0 && (only == 0 || only == 3)) {
         status = bench_estimators(render_context_color(ctx), data_dir, &diag);
     }
-    if (status == 0) {
+    if (status == 0 && (only == 0 || only == 4)) {
         status = bench_ppm(ctx, scene, data_dir, &diag);
     }
-    if (status == 0) {
+    if (status == 0 && (only == 0 || only == 5)) {
         status = bench_sampler(ctx, data_dir, &diag);
     }
     render_context_destroy(ctx);
