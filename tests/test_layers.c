@@ -64,40 +64,39 @@ static void expect_in_output(const char *text)
     cr_assert(strstr(output, text) != NULL, "expected \"%s\" in:\n%s", text, output);
 }
 
-/* Passes once the branches that break the spectrum/color, render/integrator and scene/mesh
- * cycles have landed; until then it lists exactly those three upward includes. */
+/* The real tree: every include points down the order, no cycle, every module listed. */
 Test(layers, real_src_follows_architecture_md)
 {
     cr_assert_eq(check_layers("src"), 0, "%s", output);
     cr_assert_eq(output[0], '\0', "%s", output);
 }
 
-Test(layers, upward_include_in_a_source_file_fails)
+/* Append `#include "render.h"` to `file` (of module `module`) in a copy of src/ named `copy`:
+ * the check must fail and name the file, the line and both modules. */
+static void expect_upward_include_fails(const char *copy, const char *file, const char *module)
 {
     char src_dir[512];
-    copy_tree(src_dir, sizeof(src_dir), "layers_upward_c");
-    int line = append_line(src_dir, "arena.c", "#include \"render.h\"");
+    copy_tree(src_dir, sizeof(src_dir), copy);
+    int line = append_line(src_dir, file, "#include \"render.h\"");
     cr_assert_eq(check_layers(src_dir), 1, "%s", output);
     char expected[1024];
     snprintf(expected, sizeof(expected),
-             "%s/arena.c:%d: includes \"render.h\" (module render, layer ", src_dir, line);
+             "%s/%s:%d: includes \"render.h\" (module render, layer ", src_dir, file, line);
     expect_in_output(expected);
-    expect_in_output(") from module arena (layer ");
+    snprintf(expected, sizeof(expected), ") from module %s (layer ", module);
+    expect_in_output(expected);
+}
+
+Test(layers, upward_include_in_a_source_file_fails)
+{
+    expect_upward_include_fails("layers_upward_c", "arena.c", "arena");
     /* render reaches arena again (render.c -> color.h -> arena.h): the cycle is named too. */
     expect_in_output("include cycle: arena -> render -> ");
 }
 
 Test(layers, upward_include_in_a_header_fails)
 {
-    char src_dir[512];
-    copy_tree(src_dir, sizeof(src_dir), "layers_upward_h");
-    int line = append_line(src_dir, "vecmath.h", "#include \"render.h\"");
-    cr_assert_eq(check_layers(src_dir), 1, "%s", output);
-    char expected[1024];
-    snprintf(expected, sizeof(expected),
-             "%s/vecmath.h:%d: includes \"render.h\" (module render, layer ", src_dir, line);
-    expect_in_output(expected);
-    expect_in_output(") from module vecmath (layer ");
+    expect_upward_include_fails("layers_upward_h", "vecmath.h", "vecmath");
 }
 
 Test(layers, unlisted_module_fails)
