@@ -34,87 +34,267 @@ const char *const ppm_direct_names[PPM_DIRECT_COUNT] = {
 #define OPTIONS_MAX_DEPTH 1048576.0        /* 2^20 interactions */
 #define OPTIONS_MAX_PHOTONS 268435456.0    /* 2^28: each pass keeps its photons in memory */
 
+/* One row per option, in OptionId order. Members left out are zero: no limits, no names, no
+ * default (the value stays 0, "none"), not a double. */
 static const OptionField FIELDS[OPTION_COUNT] = {
-    {OPT_INTEGRATOR, "integrator", "render.integrator", "--integrator", "pt|ppm", OPTION_CHOICE,
-     OFFSET(integrator), false, 0, 0, false, false, "integrator", integrator_names,
-     INTEGRATOR_KIND_COUNT, "pt", SAMPLING,
-     "path tracing (default) or progressive photon mapping"},
-    {OPT_WAVELENGTHS, "wavelengths", "render.wavelengths", "--wavelengths", "MODE",
-     OPTION_WAVELENGTHS, OFFSET(wavelengths), false, 0, 0, false, false, "wavelength mode",
-     NULL, 0, "tristimulus:1", SAMPLING,
-     "how each path's wavelengths are chosen:\n"
-     "  tristimulus:K      the paper's method: K wavelengths per\n"
-     "                     X, Y, Z drawn from the colour-matching\n"
-     "                     functions (the default, tristimulus:1)\n"
-     "  tristimulus-mis:K  the same wavelengths, each counted toward\n"
-     "                     X, Y and Z (balance heuristic): better\n"
-     "                     under spiky lights such as F12\n"
-     "  hero:N             N wavelengths stratified over the sum of\n"
-     "                     the three functions: best for smooth\n"
-     "                     spectra and high sample counts\n"
-     "  spectral:N         N stratified wavelengths over the range\n"
-     "                     (spectral:400 = the paper's 'Spectral')\n"
-     "  rgb, xyz           three channels, spectra converted before\n"
-     "                     rendering: fast, but biased (the paper's\n"
-     "                     'RGB' and 'XYZ')"},
-    {OPT_WAVELENGTH_SEQUENCE, "wavelength_sequence", "render.wavelength_sequence",
-     "--wavelength-sequence", "S", OPTION_CHOICE, OFFSET(sequence), false, 0, 0, false, false,
-     "wavelength sequence", wl_sequence_names, WL_SEQ_COUNT, "sampler", SAMPLING,
-     "where the wavelength numbers come from: sampler (default),\n"
-     "dimensions of the path sampler's sequence; qmc: a randomised\n"
-     "golden-ratio sequence per pixel over its samples; random:\n"
-     "independent numbers, as in the paper"},
-    {OPT_RANGE, "range", "render.range", "--range", "A:B", OPTION_RANGE, OFFSET(range_lo), false,
-     0.0, FLT_MAX, true, false, "wavelength range", NULL, 0, "380:780", SAMPLING,
-     "wavelength range in nm, 0 < A < B (default 380:780)"},
-    {OPT_SPP, "spp", "render.spp", "--spp", "N", OPTION_INT, OFFSET(spp), false, 0,
-     OPTIONS_MAX_COUNT, false, false, "sample count", NULL, 0, "64", SAMPLING,
-     "samples per pixel, pt (default 64; 0 = no limit, needs a time\n"
-     "limit; with only a time limit there is no sample limit)"},
-    {OPT_TIME, "time", "render.time", "--time", "SEC", OPTION_NUMBER, OFFSET(time_s), true, 0.0,
-     FLT_MAX, true, false, "time limit", NULL, 0, NULL, SAMPLING,
-     "stop after about SEC seconds (whichever limit comes first)"},
-    {OPT_MAX_DEPTH, "max_depth", "render.max_depth", "--max-depth", "N", OPTION_INT,
-     OFFSET(max_depth), false, 1, OPTIONS_MAX_DEPTH, false, false, "path depth", NULL, 0, "16",
-     SAMPLING, "surface interactions per path (default 16)"},
-    {OPT_SEED, "seed", "render.seed", "--seed", "S", OPTION_SEED, OFFSET(seed), false, 0, 0,
-     false, false, "seed", NULL, 0, "1", SAMPLING,
-     "random seed in [0, 2^64 - 1] (default 1); the same seed gives a\n"
-     "bit-identical image for any thread count"},
-    {OPT_SAMPLER, "sampler", "render.sampler", "--sampler", "sobol|random", OPTION_CHOICE,
-     OFFSET(sampler), false, 0, 0, false, false, "sampler", sampler_names, SAMPLER_KIND_COUNT,
-     "sobol", SAMPLING,
-     "the numbers every path dimension uses: sobol (default), Owen-\n"
-     "scrambled Sobol' points over pixel, wavelengths, light and BSDF\n"
-     "samples and roulette; random: independent numbers"},
-    {OPT_RESOLUTION, NULL, "camera.resolution", "--resolution", "WxH", OPTION_RESOLUTION,
-     OFFSET(width), false, 1, OPTIONS_MAX_SIDE, false, false, "resolution", NULL, 0, NULL,
-     SAMPLING, "override the camera resolution"},
-    {OPT_PASSES, "passes", "render.passes", "--passes", "N", OPTION_INT, OFFSET(passes), false,
-     0, OPTIONS_MAX_COUNT, false, false, "pass count", NULL, 0, "100", PHOTONS,
-     "photon passes (default 100; 0 = no limit, needs a time limit;\n"
-     "with only a time limit there is no pass limit)"},
-    {OPT_PHOTONS, "photons", "render.photons", "--photons", "N", OPTION_INT64, OFFSET(photons),
-     false, 1, OPTIONS_MAX_PHOTONS, false, false, "photon count", NULL, 0, "200000", PHOTONS,
-     "photons per pass, at most 2^28 (default 200000)"},
-    {OPT_ALPHA, "alpha", "render.alpha", "--alpha", "A", OPTION_NUMBER, OFFSET(alpha), false,
-     0.0, 1.0, true, true, "alpha", NULL, 0, "0.7", PHOTONS,
-     "radius reduction in (0, 1) (default 0.7)"},
-    {OPT_RADIUS, "radius", "render.radius", "--radius", "R", OPTION_NUMBER, OFFSET(radius), false,
-     0.0, FLT_MAX, true, false, "radius", NULL, 0, NULL, PHOTONS,
-     "initial gather radius in scene units (default: 3 pixel\n"
-     "footprints at the scene's centre)"},
-    {OPT_RADIUS_SCHEDULE, "radius_schedule", "render.radius_schedule", "--radius-schedule", "S",
-     OPTION_CHOICE, OFFSET(radius_schedule), false, 0, 0, false, false, "radius schedule",
-     radius_schedule_names, RADIUS_SCHEDULE_COUNT, "progressive", PHOTONS,
-     "progressive (per pixel, Hachisuka 2008; default) or global\n"
-     "(one radius per pass, Knaus and Zwicker 2011)"},
-    {OPT_PPM_DIRECT, "ppm_direct", "render.ppm_direct", "--ppm-direct", "sample|photons",
-     OPTION_CHOICE, OFFSET(ppm_direct), false, 0, 0, false, false, "direct-light method",
-     ppm_direct_names, PPM_DIRECT_COUNT, "photons", PHOTONS,
-     "direct light at the hit points: photons (default), gathered\n"
-     "from every photon as in the paper; sample: by light sampling,\n"
-     "photons counting from their second vertex on (as SPPM)"},
+    {
+        .id = OPT_INTEGRATOR,
+        .key = "integrator",
+        .scene_path = "render.integrator",
+        .flag = "--integrator",
+        .metavar = "pt|ppm",
+        .type = OPTION_CHOICE,
+        .offset = OFFSET(integrator),
+        .what = "integrator",
+        .names = integrator_names,
+        .name_count = INTEGRATOR_KIND_COUNT,
+        .default_text = "pt",
+        .section = SAMPLING,
+        .help = "path tracing (default) or progressive photon mapping",
+    },
+    {
+        .id = OPT_WAVELENGTHS,
+        .key = "wavelengths",
+        .scene_path = "render.wavelengths",
+        .flag = "--wavelengths",
+        .metavar = "MODE",
+        .type = OPTION_WAVELENGTHS,
+        .offset = OFFSET(wavelengths),
+        .what = "wavelength mode",
+        .default_text = "tristimulus:1",
+        .section = SAMPLING,
+        .help = "how each path's wavelengths are chosen:\n"
+                "  tristimulus:K      the paper's method: K wavelengths per\n"
+                "                     X, Y, Z drawn from the colour-matching\n"
+                "                     functions (the default, tristimulus:1)\n"
+                "  tristimulus-mis:K  the same wavelengths, each counted toward\n"
+                "                     X, Y and Z (balance heuristic): better\n"
+                "                     under spiky lights such as F12\n"
+                "  hero:N             N wavelengths stratified over the sum of\n"
+                "                     the three functions: best for smooth\n"
+                "                     spectra and high sample counts\n"
+                "  spectral:N         N stratified wavelengths over the range\n"
+                "                     (spectral:400 = the paper's 'Spectral')\n"
+                "  rgb, xyz           three channels, spectra converted before\n"
+                "                     rendering: fast, but biased (the paper's\n"
+                "                     'RGB' and 'XYZ')",
+    },
+    {
+        .id = OPT_WAVELENGTH_SEQUENCE,
+        .key = "wavelength_sequence",
+        .scene_path = "render.wavelength_sequence",
+        .flag = "--wavelength-sequence",
+        .metavar = "S",
+        .type = OPTION_CHOICE,
+        .offset = OFFSET(sequence),
+        .what = "wavelength sequence",
+        .names = wl_sequence_names,
+        .name_count = WL_SEQ_COUNT,
+        .default_text = "sampler",
+        .section = SAMPLING,
+        .help = "where the wavelength numbers come from: sampler (default),\n"
+                "dimensions of the path sampler's sequence; qmc: a randomised\n"
+                "golden-ratio sequence per pixel over its samples; random:\n"
+                "independent numbers, as in the paper",
+    },
+    {
+        .id = OPT_RANGE,
+        .key = "range",
+        .scene_path = "render.range",
+        .flag = "--range",
+        .metavar = "A:B",
+        .type = OPTION_RANGE,
+        .offset = OFFSET(range_lo),
+        .max = FLT_MAX,
+        .min_open = true,
+        .what = "wavelength range",
+        .default_text = "380:780",
+        .section = SAMPLING,
+        .help = "wavelength range in nm, 0 < A < B (default 380:780)",
+    },
+    {
+        .id = OPT_SPP,
+        .key = "spp",
+        .scene_path = "render.spp",
+        .flag = "--spp",
+        .metavar = "N",
+        .type = OPTION_INT,
+        .offset = OFFSET(spp),
+        .max = OPTIONS_MAX_COUNT,
+        .what = "sample count",
+        .default_text = "64",
+        .section = SAMPLING,
+        .help = "samples per pixel, pt (default 64; 0 = no limit, needs a time\n"
+                "limit; with only a time limit there is no sample limit)",
+    },
+    {
+        .id = OPT_TIME,
+        .key = "time",
+        .scene_path = "render.time",
+        .flag = "--time",
+        .metavar = "SEC",
+        .type = OPTION_NUMBER,
+        .offset = OFFSET(time_s),
+        .is_double = true,
+        .max = FLT_MAX,
+        .min_open = true,
+        .what = "time limit",
+        .section = SAMPLING,
+        .help = "stop after about SEC seconds (whichever limit comes first)",
+    },
+    {
+        .id = OPT_MAX_DEPTH,
+        .key = "max_depth",
+        .scene_path = "render.max_depth",
+        .flag = "--max-depth",
+        .metavar = "N",
+        .type = OPTION_INT,
+        .offset = OFFSET(max_depth),
+        .min = 1,
+        .max = OPTIONS_MAX_DEPTH,
+        .what = "path depth",
+        .default_text = "16",
+        .section = SAMPLING,
+        .help = "surface interactions per path (default 16)",
+    },
+    {
+        .id = OPT_SEED,
+        .key = "seed",
+        .scene_path = "render.seed",
+        .flag = "--seed",
+        .metavar = "S",
+        .type = OPTION_SEED,
+        .offset = OFFSET(seed),
+        .what = "seed",
+        .default_text = "1",
+        .section = SAMPLING,
+        .help = "random seed in [0, 2^64 - 1] (default 1); the same seed gives a\n"
+                "bit-identical image for any thread count",
+    },
+    {
+        .id = OPT_SAMPLER,
+        .key = "sampler",
+        .scene_path = "render.sampler",
+        .flag = "--sampler",
+        .metavar = "sobol|random",
+        .type = OPTION_CHOICE,
+        .offset = OFFSET(sampler),
+        .what = "sampler",
+        .names = sampler_names,
+        .name_count = SAMPLER_KIND_COUNT,
+        .default_text = "sobol",
+        .section = SAMPLING,
+        .help = "the numbers every path dimension uses: sobol (default), Owen-\n"
+                "scrambled Sobol' points over pixel, wavelengths, light and BSDF\n"
+                "samples and roulette; random: independent numbers",
+    },
+    {
+        .id = OPT_RESOLUTION,
+        .scene_path = "camera.resolution",
+        .flag = "--resolution",
+        .metavar = "WxH",
+        .type = OPTION_RESOLUTION,
+        .offset = OFFSET(width),
+        .min = 1,
+        .max = OPTIONS_MAX_SIDE,
+        .what = "resolution",
+        .section = SAMPLING,
+        .help = "override the camera resolution",
+    },
+    {
+        .id = OPT_PASSES,
+        .key = "passes",
+        .scene_path = "render.passes",
+        .flag = "--passes",
+        .metavar = "N",
+        .type = OPTION_INT,
+        .offset = OFFSET(passes),
+        .max = OPTIONS_MAX_COUNT,
+        .what = "pass count",
+        .default_text = "100",
+        .section = PHOTONS,
+        .help = "photon passes (default 100; 0 = no limit, needs a time limit;\n"
+                "with only a time limit there is no pass limit)",
+    },
+    {
+        .id = OPT_PHOTONS,
+        .key = "photons",
+        .scene_path = "render.photons",
+        .flag = "--photons",
+        .metavar = "N",
+        .type = OPTION_INT64,
+        .offset = OFFSET(photons),
+        .min = 1,
+        .max = OPTIONS_MAX_PHOTONS,
+        .what = "photon count",
+        .default_text = "200000",
+        .section = PHOTONS,
+        .help = "photons per pass, at most 2^28 (default 200000)",
+    },
+    {
+        .id = OPT_ALPHA,
+        .key = "alpha",
+        .scene_path = "render.alpha",
+        .flag = "--alpha",
+        .metavar = "A",
+        .type = OPTION_NUMBER,
+        .offset = OFFSET(alpha),
+        .max = 1.0,
+        .min_open = true,
+        .max_open = true,
+        .what = "alpha",
+        .default_text = "0.7",
+        .section = PHOTONS,
+        .help = "radius reduction in (0, 1) (default 0.7)",
+    },
+    {
+        .id = OPT_RADIUS,
+        .key = "radius",
+        .scene_path = "render.radius",
+        .flag = "--radius",
+        .metavar = "R",
+        .type = OPTION_NUMBER,
+        .offset = OFFSET(radius),
+        .max = FLT_MAX,
+        .min_open = true,
+        .what = "radius",
+        .section = PHOTONS,
+        .help = "initial gather radius in scene units (default: 3 pixel\n"
+                "footprints at the scene's centre)",
+    },
+    {
+        .id = OPT_RADIUS_SCHEDULE,
+        .key = "radius_schedule",
+        .scene_path = "render.radius_schedule",
+        .flag = "--radius-schedule",
+        .metavar = "S",
+        .type = OPTION_CHOICE,
+        .offset = OFFSET(radius_schedule),
+        .what = "radius schedule",
+        .names = radius_schedule_names,
+        .name_count = RADIUS_SCHEDULE_COUNT,
+        .default_text = "progressive",
+        .section = PHOTONS,
+        .help = "progressive (per pixel, Hachisuka 2008; default) or global\n"
+                "(one radius per pass, Knaus and Zwicker 2011)",
+    },
+    {
+        .id = OPT_PPM_DIRECT,
+        .key = "ppm_direct",
+        .scene_path = "render.ppm_direct",
+        .flag = "--ppm-direct",
+        .metavar = "sample|photons",
+        .type = OPTION_CHOICE,
+        .offset = OFFSET(ppm_direct),
+        .what = "direct-light method",
+        .names = ppm_direct_names,
+        .name_count = PPM_DIRECT_COUNT,
+        .default_text = "photons",
+        .section = PHOTONS,
+        .help = "direct light at the hit points: photons (default), gathered\n"
+                "from every photon as in the paper; sample: by light sampling,\n"
+                "photons counting from their second vertex on (as SPPM)",
+    },
 };
 
 const OptionField *options_field(OptionId id)

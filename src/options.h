@@ -9,8 +9,9 @@
  * value is parsed from text by one function per type, so a scene file and the command line
  * accept exactly the same values with the same limits; errors name their source (the scene
  * node's file:line:col, or the flag). The table is constant and the module keeps no state:
- * everything here is thread-safe. Adding an option is one row in options.c plus the code that
- * uses the value.
+ * everything here is thread-safe. Adding an option is an OptionId, a RenderOptions member and
+ * one row in options.c's table, plus the code that uses the value: the scene key, the flag, the
+ * limits, the default, the messages and --help follow from the row.
  */
 #ifndef SRC_OPTIONS_H
 #define SRC_OPTIONS_H
