@@ -603,9 +603,9 @@ static bool parse_choice(const OptionField *field, const char *text, int *out, O
 bool options_parse(OptionSet *set, const OptionField *field, const char *const *parts,
                    int count, const OptionOrigin *origin, OptionError *error)
 {
-    bool two_parts = field->type == OPTION_RANGE || field->type == OPTION_RESOLUTION;
-    ASSERT(count == 1 || (count == 2 && two_parts));
-    (void)two_parts;
+    bool is_pair = field->type == OPTION_RANGE || field->type == OPTION_RESOLUTION;
+    ASSERT(count == 1 || (count == 2 && is_pair));
+    (void)is_pair;   /* only the assertion reads it */
     RenderOptions *values = &set->values;
     void *dst = field_ptr(values, field);
     const char *text = parts[0];
