@@ -411,26 +411,27 @@ void options_expected(const OptionField *field, int part, char *out, size_t cap)
     ASSERT(!"bad option type");
 }
 
-static bool fail_expected(OptionError *error, const OptionField *field, int part)
+/* Fill `error` (part, kind, text) and return false. */
+static bool fail_format(OptionError *error, int part, bool is_expectation, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
+
+static bool fail_format(OptionError *error, int part, bool is_expectation, const char *fmt, ...)
 {
     error->part = part;
-    error->is_expectation = true;
-    options_expected(field, part, error->text, sizeof(error->text));
-    return false;
-}
-
-static bool fail_text(OptionError *error, int part, const char *fmt, ...)
-    __attribute__((format(printf, 3, 4)));
-
-static bool fail_text(OptionError *error, int part, const char *fmt, ...)
-{
-    error->part = part;
-    error->is_expectation = false;
+    error->is_expectation = is_expectation;
     va_list ap;
     va_start(ap, fmt);
     vsnprintf(error->text, sizeof(error->text), fmt, ap);
     va_end(ap);
     return false;
+}
+
+/* The field's own expectation (options_expected) for `part`. */
+static bool fail_expected(OptionError *error, const OptionField *field, int part)
+{
+    char expected[sizeof(error->text)];
+    options_expected(field, part, expected, sizeof(expected));
+    return fail_format(error, part, true, "%s", expected);
 }
 
 /* A number within the field's limits; part says which end of a range it is. */
@@ -440,17 +441,11 @@ static bool parse_number(const OptionField *field, const char *text, int part, d
     double value = 0.0;
     NumScan scan = num_scan(text, &value);
     if (scan == NUM_NOT_FINITE) {
-        error->part = part;
-        error->is_expectation = true;
-        snprintf(error->text, sizeof(error->text), "a finite number");
-        return false;
+        return fail_format(error, part, true, "a finite number");
     }
     if (scan == NUM_TOO_LARGE) {
-        error->part = part;
-        error->is_expectation = true;
-        snprintf(error->text, sizeof(error->text), "a number of magnitude at most %g",
-                 (double)FLT_MAX);
-        return false;
+        return fail_format(error, part, true, "a number of magnitude at most %g",
+                           (double)FLT_MAX);
     }
     if (scan != NUM_OK || !number_ok(field, value)) {
         return fail_expected(error, field, part);
@@ -464,11 +459,8 @@ static bool parse_integer(const OptionField *field, const char *text, int64_t lo
 {
     IntScan scan = num_scan_integer(text, lo, hi, out);
     if (scan == INT_ABOVE) {
-        error->part = part;
-        error->is_expectation = true;
-        snprintf(error->text, sizeof(error->text), "an integer in [%lld, %lld]", (long long)lo,
-                 (long long)hi);
-        return false;
+        return fail_format(error, part, true, "an integer in [%lld, %lld]", (long long)lo,
+                           (long long)hi);
     }
     if (scan != INT_OK) {
         return fail_expected(error, field, part);
@@ -528,7 +520,8 @@ static bool parse_range(const OptionField *field, const char *const *parts, int 
     float lo = (float)value[0];
     float hi = (float)value[1];
     if (!(lo < hi)) {
-        return fail_text(error, -1, "expected lo < hi, got [%g, %g]", (double)lo, (double)hi);
+        return fail_format(error, -1, false, "expected lo < hi, got [%g, %g]", (double)lo,
+                           (double)hi);
     }
     lo_hi[0] = lo;
     lo_hi[1] = hi;
@@ -541,17 +534,18 @@ static bool check_resolution(const int side[2], OptionError *error)
     static const char *const what[2] = {"width", "height"};
     for (int i = 0; i < 2; i++) {
         if (side[i] < 1) {
-            return fail_text(error, i, "expected an integer >= 1, got %d", side[i]);
+            return fail_format(error, i, false, "expected an integer >= 1, got %d", side[i]);
         }
         if (side[i] > OPTIONS_MAX_SIDE) {
-            return fail_text(error, i, "image %s %d exceeds the limit of %d pixels", what[i],
-                             side[i], OPTIONS_MAX_SIDE);
+            return fail_format(error, i, false, "image %s %d exceeds the limit of %d pixels",
+                               what[i], side[i], OPTIONS_MAX_SIDE);
         }
     }
     int64_t pixels = (int64_t)side[0] * side[1];
     if (pixels > OPTIONS_MAX_PIXELS) {
-        return fail_text(error, -1, "%d x %d = %lld pixels exceeds the limit of %lld (2^27)",
-                         side[0], side[1], (long long)pixels, (long long)OPTIONS_MAX_PIXELS);
+        return fail_format(error, -1, false,
+                           "%d x %d = %lld pixels exceeds the limit of %lld (2^27)", side[0],
+                           side[1], (long long)pixels, (long long)OPTIONS_MAX_PIXELS);
     }
     return true;
 }
@@ -597,7 +591,7 @@ static bool parse_choice(const OptionField *field, const char *text, int *out, O
     }
     char hint[512];
     diag_suggest(hint, sizeof(hint), text, field->names, field->name_count, "expected one of");
-    return fail_text(error, -1, "unknown %s '%s'%s", field->what, text, hint);
+    return fail_format(error, -1, false, "unknown %s '%s'%s", field->what, text, hint);
 }
 
 bool options_parse(OptionSet *set, const OptionField *field, const char *const *parts,
@@ -626,10 +620,8 @@ bool options_parse(OptionSet *set, const OptionField *field, const char *const *
         IntScan scan = num_scan_u64(text, (uint64_t *)dst);
         ok = scan == INT_OK;
         if (scan == INT_ABOVE) {
-            error->part = -1;
-            error->is_expectation = true;
-            snprintf(error->text, sizeof(error->text), "an integer in [0, %llu]",
-                     (unsigned long long)UINT64_MAX);
+            fail_format(error, -1, true, "an integer in [0, %llu]",
+                        (unsigned long long)UINT64_MAX);
         } else if (!ok) {
             fail_expected(error, field, -1);
         }
@@ -675,7 +667,7 @@ bool options_parse(OptionSet *set, const OptionField *field, const char *const *
         break;
     }
     case OPTION_RESOLUTION: {
-        int side[2];
+        int side[2] = {0, 0};
         ok = parse_resolution(field, parts, count, side, error);
         if (ok) {
             values->width = side[0];
