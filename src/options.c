@@ -39,7 +39,6 @@ const char *const ppm_direct_names[PPM_DIRECT_COUNT] = {
 static const OptionField FIELDS[OPTION_COUNT] = {
     {
         .id = OPT_INTEGRATOR,
-        .key = "integrator",
         .scene_path = "render.integrator",
         .flag = "--integrator",
         .metavar = "pt|ppm",
@@ -54,7 +53,6 @@ static const OptionField FIELDS[OPTION_COUNT] = {
     },
     {
         .id = OPT_WAVELENGTHS,
-        .key = "wavelengths",
         .scene_path = "render.wavelengths",
         .flag = "--wavelengths",
         .metavar = "MODE",
@@ -81,7 +79,6 @@ static const OptionField FIELDS[OPTION_COUNT] = {
     },
     {
         .id = OPT_WAVELENGTH_SEQUENCE,
-        .key = "wavelength_sequence",
         .scene_path = "render.wavelength_sequence",
         .flag = "--wavelength-sequence",
         .metavar = "S",
@@ -99,7 +96,6 @@ static const OptionField FIELDS[OPTION_COUNT] = {
     },
     {
         .id = OPT_RANGE,
-        .key = "range",
         .scene_path = "render.range",
         .flag = "--range",
         .metavar = "A:B",
@@ -114,7 +110,6 @@ static const OptionField FIELDS[OPTION_COUNT] = {
     },
     {
         .id = OPT_SPP,
-        .key = "spp",
         .scene_path = "render.spp",
         .flag = "--spp",
         .metavar = "N",
@@ -129,7 +124,6 @@ static const OptionField FIELDS[OPTION_COUNT] = {
     },
     {
         .id = OPT_TIME,
-        .key = "time",
         .scene_path = "render.time",
         .flag = "--time",
         .metavar = "SEC",
@@ -144,7 +138,6 @@ static const OptionField FIELDS[OPTION_COUNT] = {
     },
     {
         .id = OPT_MAX_DEPTH,
-        .key = "max_depth",
         .scene_path = "render.max_depth",
         .flag = "--max-depth",
         .metavar = "N",
@@ -159,7 +152,6 @@ static const OptionField FIELDS[OPTION_COUNT] = {
     },
     {
         .id = OPT_SEED,
-        .key = "seed",
         .scene_path = "render.seed",
         .flag = "--seed",
         .metavar = "S",
@@ -173,7 +165,6 @@ static const OptionField FIELDS[OPTION_COUNT] = {
     },
     {
         .id = OPT_SAMPLER,
-        .key = "sampler",
         .scene_path = "render.sampler",
         .flag = "--sampler",
         .metavar = "sobol|random",
@@ -203,7 +194,6 @@ static const OptionField FIELDS[OPTION_COUNT] = {
     },
     {
         .id = OPT_PASSES,
-        .key = "passes",
         .scene_path = "render.passes",
         .flag = "--passes",
         .metavar = "N",
@@ -218,7 +208,6 @@ static const OptionField FIELDS[OPTION_COUNT] = {
     },
     {
         .id = OPT_PHOTONS,
-        .key = "photons",
         .scene_path = "render.photons",
         .flag = "--photons",
         .metavar = "N",
@@ -233,7 +222,6 @@ static const OptionField FIELDS[OPTION_COUNT] = {
     },
     {
         .id = OPT_ALPHA,
-        .key = "alpha",
         .scene_path = "render.alpha",
         .flag = "--alpha",
         .metavar = "A",
@@ -249,7 +237,6 @@ static const OptionField FIELDS[OPTION_COUNT] = {
     },
     {
         .id = OPT_RADIUS,
-        .key = "radius",
         .scene_path = "render.radius",
         .flag = "--radius",
         .metavar = "R",
@@ -264,7 +251,6 @@ static const OptionField FIELDS[OPTION_COUNT] = {
     },
     {
         .id = OPT_RADIUS_SCHEDULE,
-        .key = "radius_schedule",
         .scene_path = "render.radius_schedule",
         .flag = "--radius-schedule",
         .metavar = "S",
@@ -280,7 +266,6 @@ static const OptionField FIELDS[OPTION_COUNT] = {
     },
     {
         .id = OPT_PPM_DIRECT,
-        .key = "ppm_direct",
         .scene_path = "render.ppm_direct",
         .flag = "--ppm-direct",
         .metavar = "sample|photons",
@@ -303,10 +288,18 @@ const OptionField *options_field(OptionId id)
     return &FIELDS[id];
 }
 
+const char *options_key(const OptionField *field)
+{
+    static const char prefix[] = "render.";
+    size_t n = sizeof(prefix) - 1;
+    return strncmp(field->scene_path, prefix, n) == 0 ? field->scene_path + n : NULL;
+}
+
 const OptionField *options_find_key(const char *key)
 {
     for (int i = 0; i < OPTION_COUNT; i++) {
-        if (FIELDS[i].key && strcmp(FIELDS[i].key, key) == 0) {
+        const char *own = options_key(&FIELDS[i]);
+        if (own && strcmp(own, key) == 0) {
             return &FIELDS[i];
         }
     }
@@ -327,8 +320,8 @@ int options_keys(const char **out)
 {
     int count = 0;
     for (int i = 0; i < OPTION_COUNT; i++) {
-        if (FIELDS[i].key) {
-            out[count++] = FIELDS[i].key;
+        if (options_key(&FIELDS[i])) {
+            out[count++] = options_key(&FIELDS[i]);
         }
     }
     return count;

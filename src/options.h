@@ -169,8 +169,8 @@ typedef enum OptionType {
 
 typedef struct OptionField {
     OptionId id;
-    const char *key;            /* key under render: in a scene file; NULL: none */
-    const char *scene_path;     /* where a scene gives it, in messages: "render.spp" */
+    const char *scene_path;     /* where a scene gives it: "render.spp" (key spp of the render:
+                                   block), "camera.resolution" (no render: key) */
     const char *flag;           /* command-line flag, "--spp" */
     const char *metavar;        /* the value in --help: "N", "SEC" */
     OptionType type;
@@ -188,6 +188,10 @@ typedef struct OptionField {
 
 /* The table, OPTION_COUNT rows in OptionId order. */
 const OptionField *options_field(OptionId id);
+
+/* The field's key under render: in a scene file (its scene_path after "render."), or NULL when
+ * a scene gives it elsewhere. */
+const char *options_key(const OptionField *field);
 
 /* The field with this YAML key or this flag, or NULL. */
 const OptionField *options_find_key(const char *key);

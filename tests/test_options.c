@@ -33,8 +33,8 @@ Test(options, table_rows_are_in_id_order_and_every_source_finds_them)
         const OptionField *field = options_field((OptionId)id);
         cr_assert_eq(field->id, id);
         cr_assert_eq(options_find_flag(field->flag), field);
-        if (field->key) {
-            cr_assert_eq(options_find_key(field->key), field);
+        if (options_key(field)) {
+            cr_assert_eq(options_find_key(options_key(field)), field);
         }
         cr_assert(field->help && field->help[0] && field->section && field->metavar);
     }
