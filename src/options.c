@@ -250,6 +250,21 @@ static const OptionField FIELDS[OPTION_COUNT] = {
                 "footprints at the scene's centre)",
     },
     {
+        .id = OPT_RADIUS_ADAPT,
+        .scene_path = "render.radius_adapt",
+        .flag = "--radius-adapt",
+        .metavar = "F",
+        .type = OPTION_NUMBER,
+        .offset = OFFSET(radius_adapt),
+        .max = 1000.0,
+        .what = "radius adaptation",
+        .default_text = "2",
+        .section = PHOTONS,
+        .help = "without --radius: where photons crowd, a pixel's first gather\n"
+                "holds at most F times the median pixel's photons (its radius\n"
+                "starts smaller; progressive schedule; default 2; 0: off)",
+    },
+    {
         .id = OPT_RADIUS_SCHEDULE,
         .scene_path = "render.radius_schedule",
         .flag = "--radius-schedule",

@@ -73,6 +73,7 @@ typedef enum OptionId {
     OPT_PHOTONS,
     OPT_ALPHA,
     OPT_RADIUS,
+    OPT_RADIUS_ADAPT,
     OPT_RADIUS_SCHEDULE,
     OPT_PPM_DIRECT,
     OPTION_COUNT
@@ -131,6 +132,9 @@ typedef struct RenderOptions {
     int64_t photons;            /* photons emitted per pass, >= 1 */
     float alpha;                /* radius reduction, (0, 1) */
     float radius;               /* initial gather radius in scene units; 0 = derived */
+    float radius_adapt;         /* derived radius: a pixel's first gather holds at most this
+                                   many times the median pixel's photons (ppm.c); 0 = the
+                                   footprint radius everywhere */
     RadiusSchedule radius_schedule;
     PpmDirect ppm_direct;
     OptionOrigin origin[OPTION_COUNT];  /* where each value came from (error messages only) */

@@ -1,6 +1,7 @@
 #include "photon_lookup.h"
 
 #include <float.h>
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -12,6 +13,8 @@
 /* FLANN is asked for points within radius * (1 + PLOOK_SLACK); the exact test follows. */
 #define PLOOK_SLACK 1e-4f
 #define PLOOK_FIRST_CAPACITY 256
+/* A grid query visiting more cells than this scans every point instead. */
+#define PLOOK_MAX_CELLS 343
 
 /* One consecutive slice [first, first + count) of the points, with its own tree. */
 typedef struct PlookPart {
@@ -21,8 +24,25 @@ typedef struct PlookPart {
     bool failed;           /* set by the building worker only */
 } PlookPart;
 
+/* The radius index: a hash grid of cubic cells of side `cell`. A point's cell (ix, iy, iz) is
+ * floor((p - origin) / cell) per axis; cells hash into `bucket_count` (a power of two) buckets;
+ * bucket b's points are items[start[b] .. start[b + 1]), ascending in global index. Distinct
+ * cells may share a bucket: that only adds candidates, which the exact test drops. */
+typedef struct PlookGrid {
+    float origin[3];
+    float cell;
+    uint32_t bucket_count;
+    int *start;            /* bucket_count + 1 */
+    int *items;            /* count */
+    size_t capacity;       /* buckets start[] holds room for */
+    int item_capacity;
+} PlookGrid;
+
 struct PhotonLookup {
     struct FLANNParameters params;
+    PlookGrid grid;
+    bool have_grid;         /* radius queries use the grid (else the trees) */
+    bool have_trees;        /* FLANN trees were built (kNN queries need them) */
     float *points;          /* 3 floats per point, in global index order */
     int capacity;           /* points the buffer holds */
     int count;              /* points in the current set (0 until built) */
@@ -40,6 +60,8 @@ struct PlookScratch {
     int raw_capacity;      /* entries in raw and dists */
     int *result;           /* the merged result: global indices, ascending */
     int result_capacity;
+    double *distances;     /* plook_kth_distance: every part's k nearest, exact distances */
+    int distance_capacity;
 };
 
 static struct FLANNParameters lookup_params(void)
@@ -69,6 +91,8 @@ PhotonLookup *plook_create(Diag *diag)
 
 static void destroy_trees(PhotonLookup *lookup)
 {
+    lookup->have_grid = false;
+    lookup->have_trees = false;
     for (int p = 0; p < lookup->part_count; p++) {
         if (lookup->parts[p].flann) {
             struct FLANNParameters params = lookup->params;
@@ -87,6 +111,8 @@ void plook_destroy(PhotonLookup *lookup)
     destroy_trees(lookup);
     free(lookup->parts);
     free(lookup->points);
+    free(lookup->grid.start);
+    free(lookup->grid.items);
     free(lookup);
 }
 
@@ -132,7 +158,7 @@ static void build_parts(void *ctx, int begin, int end, int worker)
     }
 }
 
-bool plook_build(PhotonLookup *lookup, ParPool *pool, Diag *diag)
+static bool build_trees(PhotonLookup *lookup, ParPool *pool, Diag *diag)
 {
     destroy_trees(lookup);
     int count = lookup->filled;
@@ -167,7 +193,107 @@ bool plook_build(PhotonLookup *lookup, ParPool *pool, Diag *diag)
         }
     }
     lookup->count = count;
+    lookup->have_trees = true;
     return true;
+}
+
+/* The bucket of cell (ix, iy, iz): a multiplicative hash of the three coordinates. */
+static uint32_t grid_bucket(const PlookGrid *grid, int64_t ix, int64_t iy, int64_t iz)
+{
+    uint64_t h = (uint64_t)ix * 0x9E3779B97F4A7C15u;
+    h ^= (uint64_t)iy * 0xC2B2AE3D27D4EB4Fu;
+    h ^= (uint64_t)iz * 0x165667B19E3779F9u;
+    h ^= h >> 29;
+    return (uint32_t)h & (grid->bucket_count - 1u);
+}
+
+/* The cell coordinate of x along one axis (clamped far outside the points, where any cell is
+ * as good as another: such a query finds nothing nearby anyway). */
+static int64_t grid_coord(const PlookGrid *grid, float x, int axis)
+{
+    double c = floor(((double)x - (double)grid->origin[axis]) / (double)grid->cell);
+    return (int64_t)fmax(fmin(c, 4e15), -4e15);
+}
+
+static uint32_t point_bucket(const PlookGrid *grid, const float *p)
+{
+    return grid_bucket(grid, grid_coord(grid, p[0], 0), grid_coord(grid, p[1], 1),
+                       grid_coord(grid, p[2], 2));
+}
+
+/* Counting sort of the points into their buckets, in global index order. */
+static bool build_grid(PhotonLookup *lookup, float cell, Diag *diag)
+{
+    PlookGrid *grid = &lookup->grid;
+    int count = lookup->filled;
+    float lo[3] = {FLT_MAX, FLT_MAX, FLT_MAX};
+    float hi[3] = {-FLT_MAX, -FLT_MAX, -FLT_MAX};
+    for (int i = 0; i < count; i++) {
+        for (int k = 0; k < 3; k++) {
+            lo[k] = fminf(lo[k], lookup->points[3 * (size_t)i + (size_t)k]);
+            hi[k] = fmaxf(hi[k], lookup->points[3 * (size_t)i + (size_t)k]);
+        }
+    }
+    /* Cells no smaller than the extent / 2^20, so coordinates stay well inside the hash's
+     * range and a cell is never below float resolution. */
+    float extent = 0.0f;
+    for (int k = 0; k < 3; k++) {
+        grid->origin[k] = count > 0 ? lo[k] : 0.0f;
+        extent = fmaxf(extent, count > 0 ? hi[k] - lo[k] : 0.0f);
+    }
+    float smallest = fmaxf(extent * 0x1p-20f, FLT_MIN);
+    grid->cell = isfinite(cell) && cell > smallest ? cell : fmaxf(extent, smallest);
+    uint32_t buckets = 1;
+    while (buckets < (uint32_t)count && buckets < 0x40000000u) {
+        buckets <<= 1;
+    }
+    grid->bucket_count = buckets;
+    if ((size_t)buckets + 1 > grid->capacity) {
+        free(grid->start);
+        grid->start = malloc(sizeof(int) * ((size_t)buckets + 1));
+        grid->capacity = grid->start ? (size_t)buckets + 1 : 0;
+    }
+    if (count > grid->item_capacity || !grid->items) {
+        free(grid->items);
+        grid->items = malloc(sizeof(int) * ((size_t)count + 1));   /* + 1: never malloc(0) */
+        grid->item_capacity = grid->items ? count : 0;
+    }
+    /* The bucket of each point, kept in items[] until the scatter below. */
+    int *bucket_of = malloc(sizeof(int) * ((size_t)count + 1));
+    if (!grid->start || !grid->items || !bucket_of) {
+        free(bucket_of);
+        return diag_runtime(diag, NULL, "out of memory (photon grid over %d points)", count);
+    }
+    memset(grid->start, 0, sizeof(int) * ((size_t)buckets + 1));
+    for (int i = 0; i < count; i++) {
+        uint32_t b = point_bucket(grid, lookup->points + 3 * (size_t)i);
+        bucket_of[i] = (int)b;
+        grid->start[b + 1]++;
+    }
+    for (uint32_t b = 0; b < buckets; b++) {
+        grid->start[b + 1] += grid->start[b];
+    }
+    /* Scatter in index order through a moving cursor (start[b] is restored afterwards). */
+    for (int i = 0; i < count; i++) {
+        grid->items[grid->start[bucket_of[i]]++] = i;
+    }
+    for (uint32_t b = buckets; b > 0; b--) {
+        grid->start[b] = grid->start[b - 1];
+    }
+    grid->start[0] = 0;
+    free(bucket_of);
+    lookup->have_grid = true;
+    lookup->count = count;
+    return true;
+}
+
+bool plook_build(PhotonLookup *lookup, ParPool *pool, float max_radius, bool nearest, Diag *diag)
+{
+    destroy_trees(lookup);
+    if (nearest || !(max_radius > 0.0f)) {
+        return build_trees(lookup, pool, diag);
+    }
+    return build_grid(lookup, max_radius, diag);
 }
 
 int plook_count(const PhotonLookup *lookup)
@@ -192,6 +318,7 @@ void plook_scratch_destroy(PlookScratch *scratch)
     free(scratch->raw);
     free(scratch->dists);
     free(scratch->result);
+    free(scratch->distances);
     free(scratch);
 }
 
@@ -232,11 +359,35 @@ static bool reserve_result(PlookScratch *s, int64_t needed)
     return true;
 }
 
+static bool reserve_distances(PlookScratch *s, int64_t needed)
+{
+    if (needed <= s->distance_capacity) {
+        return true;
+    }
+    double *distances = realloc(s->distances, sizeof(double) * (size_t)needed);
+    if (!distances) {
+        return false;
+    }
+    s->distances = distances;
+    s->distance_capacity = (int)needed;
+    return true;
+}
+
 static int compare_ints(const void *a, const void *b)
 {
     int x = *(const int *)a;
     int y = *(const int *)b;
     return (x > y) - (x < y);
+}
+
+/* |point i - query|^2 < r2, in double from the stored floats. */
+static bool point_within(const PhotonLookup *lookup, int i, const float query[3], double r2)
+{
+    const float *pt = lookup->points + 3 * (size_t)i;
+    double dx = (double)pt[0] - (double)query[0];
+    double dy = (double)pt[1] - (double)query[1];
+    double dz = (double)pt[2] - (double)query[2];
+    return dx * dx + dy * dy + dz * dz < r2;
 }
 
 /* Appends part `part`'s points strictly within `radius` of `query`, ascending and as global
@@ -293,12 +444,81 @@ static int search_part(const PhotonLookup *lookup, const PlookPart *part, const 
     return kept;
 }
 
+/* The grid's answer: every bucket of the cells the query's ball touches, visited once each,
+ * then the exact test; sorted, as the buckets' runs interleave. */
+static int search_grid(const PhotonLookup *lookup, const float query[3], float radius,
+                       PlookScratch *scratch)
+{
+    const PlookGrid *grid = &lookup->grid;
+    int64_t lo[3];
+    int64_t hi[3];
+    for (int k = 0; k < 3; k++) {
+        lo[k] = grid_coord(grid, query[k] - radius, k);
+        hi[k] = grid_coord(grid, query[k] + radius, k);
+    }
+    int64_t cells = 1;
+    for (int k = 0; k < 3 && cells <= PLOOK_MAX_CELLS; k++) {
+        cells *= hi[k] - lo[k] + 1;
+    }
+    double r2 = (double)radius * (double)radius;
+    int total = 0;
+    if (cells > PLOOK_MAX_CELLS) {
+        /* A radius far above the cell size: every point is a candidate. */
+        for (int i = 0; i < lookup->count; i++) {
+            if (point_within(lookup, i, query, r2)) {
+                if (!reserve_result(scratch, (int64_t)total + 1)) {
+                    return -1;
+                }
+                scratch->result[total++] = i;
+            }
+        }
+        return total;
+    }
+    uint32_t visited[PLOOK_MAX_CELLS];
+    int visited_count = 0;
+    for (int64_t z = lo[2]; z <= hi[2]; z++) {
+        for (int64_t y = lo[1]; y <= hi[1]; y++) {
+            for (int64_t x = lo[0]; x <= hi[0]; x++) {
+                uint32_t b = grid_bucket(grid, x, y, z);
+                bool seen = false;
+                for (int v = 0; v < visited_count && !seen; v++) {
+                    seen = visited[v] == b;
+                }
+                if (seen) {
+                    continue;
+                }
+                visited[visited_count++] = b;
+                int first = grid->start[b];
+                int end = grid->start[b + 1];
+                if (!reserve_result(scratch, (int64_t)total + (end - first))) {
+                    return -1;
+                }
+                for (int j = first; j < end; j++) {
+                    int i = grid->items[j];
+                    if (point_within(lookup, i, query, r2)) {
+                        scratch->result[total++] = i;
+                    }
+                }
+            }
+        }
+    }
+    if (total > 1 && visited_count > 1) {
+        qsort(scratch->result, (size_t)total, sizeof(int), compare_ints);
+    }
+    return total;
+}
+
 int plook_within(const PhotonLookup *lookup, const float query[3], float radius,
                  PlookScratch *scratch, const int **indices)
 {
     *indices = scratch->result;
     if (lookup->count == 0 || !(radius > 0.0f)) {
         return 0;
+    }
+    if (lookup->have_grid) {
+        int found = search_grid(lookup, query, radius, scratch);
+        *indices = scratch->result;
+        return found;
     }
     /* Parts are consecutive slices searched in order, each part's result ascending: the whole
      * result is ascending in global index. */
@@ -318,14 +538,64 @@ int plook_within(const PhotonLookup *lookup, const float query[3], float radius,
     return total;
 }
 
-size_t plook_bytes_per_point(void)
+static int compare_doubles(const void *a, const void *b)
 {
-    /* The lookup's copy; FLANN's (reordered) copy, its index permutation and tree nodes (~1 per
-     * 10 points). */
-    return 3 * sizeof(float) + 3 * sizeof(float) + sizeof(int) + 8;
+    double x = *(const double *)a;
+    double y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+bool plook_kth_distance(const PhotonLookup *lookup, const float query[3], int k,
+                        PlookScratch *scratch, double *distance)
+{
+    ASSERT(k >= 1);
+    ASSERT(lookup->have_trees || lookup->count == 0);
+    *distance = INFINITY;
+    if (lookup->count < k) {
+        return true;
+    }
+    /* Each part's k nearest (FLANN's exact kNN); the k-th nearest of the whole set is among
+     * them. Their distances are recomputed in double and the union sorted, so the answer does
+     * not depend on how the set is split. */
+    int64_t needed = (int64_t)k * lookup->part_count;
+    if (needed > INT32_MAX || (k > scratch->raw_capacity && !grow_raw(scratch, k)) ||
+        !reserve_distances(scratch, needed)) {
+        return false;
+    }
+    float q[3] = {query[0], query[1], query[2]};
+    int total = 0;
+    for (int p = 0; p < lookup->part_count; p++) {
+        const PlookPart *part = &lookup->parts[p];
+        int nn = part->count < k ? part->count : k;
+        if (nn == 0) {
+            continue;
+        }
+        struct FLANNParameters params = lookup->params;
+        if (flann_find_nearest_neighbors_index_float(part->flann, q, 1, scratch->raw,
+                                                     scratch->dists, nn, &params) != 0) {
+            return false;
+        }
+        for (int i = 0; i < nn; i++) {
+            const float *pt = lookup->points + 3 * (size_t)(part->first + scratch->raw[i]);
+            double dx = (double)pt[0] - (double)query[0];
+            double dy = (double)pt[1] - (double)query[1];
+            double dz = (double)pt[2] - (double)query[2];
+            scratch->distances[total++] = sqrt(dx * dx + dy * dy + dz * dz);
+        }
+    }
+    qsort(scratch->distances, (size_t)total, sizeof(double), compare_doubles);
+    *distance = scratch->distances[k - 1];
+    return true;
+}
+
+size_t plook_bytes_per_point(bool nearest)
+{
+    /* The lookup's copy, then either its grid entry and (at most two) bucket starts, or FLANN's
+     * (reordered) copy, its index permutation and tree nodes (~1 per 10 points). */
+    return 3 * sizeof(float) + (nearest ? 3 * sizeof(float) + sizeof(int) + 8 : 3 * sizeof(int));
 }
 
 size_t plook_bytes(const PhotonLookup *lookup)
 {
-    return (size_t)lookup->count * plook_bytes_per_point();
+    return (size_t)lookup->count * plook_bytes_per_point(lookup->have_trees);
 }

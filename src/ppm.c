@@ -41,6 +41,14 @@
 
 #define PPM_PHOTON_CHUNK 4096
 #define PPM_ROWS_PER_CHUNK 1
+/* Bounds of initial_radius's K. At least 16 photons keep a first gather's noise moderate. At
+ * most 256: a pixel's error per pass is mostly its eye path's (one jittered hit point), so
+ * thousands of photons per gather buy little and cost a gather per photon. Measured on cornell
+ * at 64x48, 20 passes of 200 000 photons, spectral:16, one thread: K <= 4096 took 54.9 CPU s
+ * for RMSE 0.0273, 1024 40.3 s / 0.0273, 256 30.1 s / 0.0284, 64 26.9 s / 0.0329; error x
+ * sqrt(time) is lowest at 256 (0.156 against 0.202 at 4096: 1.7x sooner to equal error). */
+#define PPM_MIN_RADIUS_PHOTONS 16.0
+#define PPM_MAX_RADIUS_PHOTONS 256.0
 
 /* Streams of random numbers (the third seed index keeps them apart). */
 enum { STREAM_WAVELENGTHS = 0, STREAM_EYE = 1, STREAM_PHOTON = 2 };
@@ -124,7 +132,11 @@ typedef struct Ppm {
     PathCounters *counters;      /* one per worker */
     Wavelengths wl;              /* the pass's bundle */
     uint32_t eye_points[SOBOL_DIMS];  /* the pass's unscrambled Sobol' points (eye paths) */
-    double r0;                   /* initial radius */
+    double r0;                   /* initial radius (progressive with radius_photons: the
+                                    largest initial radius) */
+    double radius_adapt;         /* radius_adapt option; 0: every pixel starts at r0 */
+    int radius_photons;          /* K of initial_radius; 0: not chosen yet, or no adaptation */
+    int *crowd;                  /* choose_radius_photons' per-pixel counts (its own buffer) */
     double pass_radius;          /* global schedule: this pass's radius */
     int pass;
     uint64_t photons_emitted;
@@ -494,6 +506,88 @@ static int chunk_of(const Ppm *ppm, int j, int lo)
 
 /* ---- gather and progressive update ------------------------------------------------------------ */
 
+/* A pixel's radius, set at its first hit point: the distance to the K-th nearest photon of this
+ * pass (K = ppm->radius_photons, chosen by choose_radius_photons), at most the footprint radius
+ * r0 and at least r0 / 1000; r0 itself when K is 0. Where photons crowd (a caustic's focus) the
+ * gather starts small, so its blur is small; elsewhere it starts at r0. The K-th photon lies on
+ * the radius and is not counted (strictly within), so this pass's estimate is the (K - 1) /
+ * area one, unbiased for a uniform density. */
+static bool initial_radius(const Ppm *ppm, const HitPoint *hp, PixelStat *stat,
+                           PlookScratch *scratch)
+{
+    double distance = INFINITY;
+    float q[3] = {hp->p.x, hp->p.y, hp->p.z};
+    if (ppm->radius_photons > 0 &&
+        !plook_kth_distance(ppm->lookup, q, ppm->radius_photons, scratch, &distance)) {
+        return false;
+    }
+    stat->radius = fmax(fmin(distance, ppm->r0), 1e-3 * ppm->r0);
+    return true;
+}
+
+/* Photons within r0 of each new hit point (one whose pixel has no radius yet; -1 elsewhere). */
+static void count_rows(void *ctx, int begin, int end, int worker)
+{
+    Ppm *ppm = ctx;
+    for (int y = begin; y < end; y++) {
+        for (int x = 0; x < ppm->width; x++) {
+            int pixel = y * ppm->width + x;
+            const HitPoint *hp = &ppm->hits[pixel];
+            ppm->crowd[pixel] = -1;
+            if (!hp->valid || ppm->stats[pixel].radius != 0.0) {
+                continue;
+            }
+            float q[3] = {hp->p.x, hp->p.y, hp->p.z};
+            const int *found_index;
+            int found = plook_within(ppm->lookup, q, (float)ppm->r0, ppm->scratch[worker],
+                                     &found_index);
+            if (found < 0) {
+                ppm->failed = true;
+                continue;
+            }
+            ppm->crowd[pixel] = found;
+        }
+    }
+}
+
+static int compare_counts(const void *a, const void *b)
+{
+    int x = *(const int *)a;
+    int y = *(const int *)b;
+    return (x > y) - (x < y);
+}
+
+/* K for initial_radius, fixed at the first pass with hit points: radius_adapt times the median
+ * count of photons within r0 over that pass's hit points, within [PPM_MIN_RADIUS_PHOTONS,
+ * PPM_MAX_RADIUS_PHOTONS]. So a pixel's first gather holds at most radius_adapt times the
+ * typical pixel's photons: where photons crowd well above the image's typical density the
+ * radius starts below r0, whatever the photon count per pass; and no gather starts with more
+ * than 256 photons. */
+static bool choose_radius_photons(Ppm *ppm)
+{
+    size_t pixels = (size_t)ppm->width * (size_t)ppm->height;
+    ppm->crowd = malloc(sizeof(int) * pixels);
+    if (!ppm->crowd) {
+        return diag_runtime(ppm->diag, NULL, "out of memory choosing the initial radius");
+    }
+    par_for(ppm->job->pool, ppm->height, PPM_ROWS_PER_CHUNK, count_rows, ppm);
+    size_t valid = 0;
+    for (size_t i = 0; i < pixels; i++) {
+        if (ppm->crowd[i] >= 0) {
+            ppm->crowd[valid++] = ppm->crowd[i];
+        }
+    }
+    bool ok = !ppm->failed;
+    if (ok && valid > 0) {
+        qsort(ppm->crowd, valid, sizeof(int), compare_counts);
+        double k = ceil(ppm->radius_adapt * (double)ppm->crowd[valid / 2]);
+        ppm->radius_photons = (int)fmin(fmax(k, PPM_MIN_RADIUS_PHOTONS), PPM_MAX_RADIUS_PHOTONS);
+    }
+    free(ppm->crowd);
+    ppm->crowd = NULL;
+    return ok ? true : diag_runtime(ppm->diag, NULL, "out of memory choosing the initial radius");
+}
+
 static void gather_rows(void *ctx, int begin, int end, int worker)
 {
     Ppm *ppm = ctx;
@@ -508,6 +602,10 @@ static void gather_rows(void *ctx, int begin, int end, int worker)
             const HitPoint *hp = &ppm->hits[pixel];
             PixelStat *stat = &ppm->stats[pixel];
             if (!hp->valid) {
+                continue;
+            }
+            if (!global && stat->radius == 0.0 && !initial_radius(ppm, hp, stat, scratch)) {
+                ppm->failed = true;   /* out of memory; reported after the pass */
                 continue;
             }
             double radius = global ? ppm->pass_radius : stat->radius;
@@ -574,6 +672,21 @@ static void gather_rows(void *ctx, int begin, int end, int worker)
 
 /* ---- the pass -------------------------------------------------------------------------------- */
 
+/* Whether this pass sets some pixel's initial radius from its K-th nearest photon: when the
+ * radius adapts and a pixel has its first hit point. */
+static bool needs_nearest(const Ppm *ppm)
+{
+    if (ppm->radius_adapt <= 0.0) {
+        return false;
+    }
+    for (int i = 0; i < ppm->width * ppm->height; i++) {
+        if (ppm->hits[i].valid && ppm->stats[i].radius == 0.0) {
+            return true;
+        }
+    }
+    return false;
+}
+
 static void ppm_pass(void *ctx, int pass)
 {
     Ppm *ppm = ctx;
@@ -608,7 +721,15 @@ static void ppm_pass(void *ctx, int pass)
     int count = ppm->photon_count;
     ppm->photons_stored += (uint64_t)count;
     double t0 = now_seconds();
-    if (!plook_build(ppm->lookup, job->pool, ppm->diag)) {
+    /* Radii only shrink, so r0 bounds every query of the progressive schedule. kNN queries
+     * (new pixels' initial radii) need FLANN's trees; every other pass, the grid. */
+    bool global = job->options->radius_schedule == RADIUS_GLOBAL;
+    float max_radius = (float)(global ? ppm->pass_radius : ppm->r0);
+    if (!plook_build(ppm->lookup, job->pool, max_radius, needs_nearest(ppm), ppm->diag)) {
+        ppm->failed = true;
+        return;
+    }
+    if (ppm->radius_adapt > 0.0 && ppm->radius_photons == 0 && !choose_radius_photons(ppm)) {
         ppm->failed = true;
         return;
     }
@@ -639,9 +760,11 @@ static void ppm_resolve(void *ctx, Image *image)
             double indirect;
             if (global) {
                 indirect = s->tau[c] / (photons * passes);
-            } else {
+            } else if (s->radius > 0.0) {
                 double area = (double)PI_F * s->radius * s->radius;
                 indirect = s->tau[c] / (area * (double)ppm->photons_emitted);
+            } else {
+                indirect = 0.0;   /* no hit point yet */
             }
             double v = s->direct[c] / passes + indirect;
             image->xyz[3 * (size_t)i + (size_t)c] = isfinite(v) ? (float)v : 0.0f;
@@ -722,9 +845,10 @@ bool ppm_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag
         return false;
     }
     ppm.r0 = job->options->radius > 0.0f ? (double)job->options->radius : default_radius(job);
-    for (size_t i = 0; i < pixels; i++) {
-        ppm.stats[i].radius = ppm.r0;
-    }
+    /* A radius of 0 is set at the pixel's first hit point (initial_radius). */
+    bool derived = job->options->radius <= 0.0f &&
+                   job->options->radius_schedule == RADIUS_PROGRESSIVE;
+    ppm.radius_adapt = derived ? (double)job->options->radius_adapt : 0.0;
     ppm.pass = -1;
     bool ok = integ_run_passes(job, job->options->passes, ppm_pass, ppm_resolve, &ppm,
                                pixels, (uint64_t)job->options->photons, stats, diag);
@@ -742,14 +866,16 @@ bool ppm_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag
     if (job->options->radius_schedule == RADIUS_PROGRESSIVE) {
         stats->final_min_radius = ppm.r0;
         for (size_t i = 0; i < pixels; i++) {
-            stats->final_min_radius = fmin(stats->final_min_radius, ppm.stats[i].radius);
+            if (ppm.stats[i].radius > 0.0) {
+                stats->final_min_radius = fmin(stats->final_min_radius, ppm.stats[i].radius);
+            }
         }
     }
     stats->bytes_per_hit_point =
         sizeof(HitPoint) + sizeof(PixelStat) + sizeof(float) * (size_t)ppm.lanes;
     /* Info and power in the chunk; the position and its index in the lookup. */
     stats->bytes_per_photon = sizeof(PhotonInfo) + sizeof(float) * (size_t)ppm.lanes +
-                              plook_bytes_per_point();
+                              plook_bytes_per_point(false);
     stats->peak_bytes = ppm.peak_bytes;
     if (ok) {
         /* The estimate becomes the film's one "sample", so the caller resolves it as usual. */

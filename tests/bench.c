@@ -12,9 +12,10 @@
  *      tristimulus:1, and the gain of the qmc sequence at 256 samples.
  *   4. Photon mapping: photons per second, the share of pass time spent in the FLANN lookup,
  *      bytes per hit point and per photon and the peak working set, on cornell and on the
- *      caustic scene; and the two ways to pair photons with hit points — a kd-tree over the
- *      photons queried once per hit point (what ppm does) against a kd-tree over the hit points
- *      queried once per photon — timed on the same data.
+ *      caustic scene; and four ways to pair photons with hit points — an index over the photons
+ *      queried once per hit point (what ppm does) or over the hit points queried once per
+ *      photon, each as FLANN's kd-tree or as photon_lookup's hash grid — timed on the same
+ *      data.
  *   `build/bench SCENE N` runs section N alone.
  *   5. The sampler: per wavelength mode, Sobol' against random numbers on cornell and on the
  *      dispersion scene (pt, 128x96): the error of one render as the RMSE between two renders
@@ -383,8 +384,9 @@ static void pair_data(const Scene *scene, const Geometry *geom, const LightSet *
     }
 }
 
-/* Build over `a`, query every point of `b`: seconds to build, to query, and pairs found. */
-static void time_pairs(const float *a, int na, const float *b, int nb, float radius,
+/* Build over `a` (FLANN trees when `trees`, else the hash grid with cells of `radius`), query
+ * every point of `b`: seconds to build, to query, and pairs found. */
+static void time_pairs(const float *a, int na, const float *b, int nb, float radius, bool trees,
                        double *build, double *query, long *pairs, Diag *diag)
 {
     double t0 = wall_seconds();
@@ -393,7 +395,7 @@ static void time_pairs(const float *a, int na, const float *b, int nb, float rad
     bool built = false;
     if (points) {
         memcpy(points, a, sizeof(float) * 3 * (size_t)na);
-        built = plook_build(lookup, NULL, diag);
+        built = plook_build(lookup, NULL, radius, trees, diag);
     }
     double t1 = wall_seconds();
     PlookScratch *scratch = plook_scratch_create(diag);
@@ -447,17 +449,27 @@ static int bench_ppm(RenderContext *ctx, const Scene *cornell, const char *data_
     pair_data(cornell, geom, &lights, &hits, &nh, &photons, &np);
     printf("pairing photons with hit points, one pass of cornell: %d hit points, %d photons, "
            "1 thread\n", nh, np);
-    printf("%10s %36s %36s\n", "radius", "tree over photons: build / query", 
-           "tree over hit points: build / query");
+    printf("%8s %30s %30s %30s %30s\n", "radius", "FLANN tree over photons", "grid over photons",
+           "FLANN tree over hit points", "grid over hit points");
+    printf("%8s %30s %30s %30s %30s\n", "", "build / query = total", "build / query = total",
+           "build / query = total", "build / query = total");
     const float radii[3] = {0.04f, 0.015f, 0.005f};
     for (int r = 0; r < 3; r++) {
-        double b1, q1, b2, q2;
-        long p1, p2;
-        time_pairs(photons, np, hits, nh, radii[r], &b1, &q1, &p1, diag);
-        time_pairs(hits, nh, photons, np, radii[r], &b2, &q2, &p2, diag);
-        printf("%10.3f %14.3f s / %7.3f s = %6.3f s %14.3f s / %7.3f s = %6.3f s  (%ld pairs%s)\n",
-               (double)radii[r], b1, q1, b1 + q1, b2, q2, b2 + q2, p1,
-               p1 == p2 ? ", same both ways" : ", MISMATCH");
+        double build[4];
+        double query[4];
+        long pairs[4];
+        for (int k = 0; k < 4; k++) {
+            bool over_photons = k < 2;
+            time_pairs(over_photons ? photons : hits, over_photons ? np : nh,
+                       over_photons ? hits : photons, over_photons ? nh : np, radii[r],
+                       k % 2 == 0, &build[k], &query[k], &pairs[k], diag);
+        }
+        printf("%8.3f", (double)radii[r]);
+        for (int k = 0; k < 4; k++) {
+            printf("  %7.3f s / %7.3f s = %6.3f s", build[k], query[k], build[k] + query[k]);
+        }
+        bool same = pairs[1] == pairs[0] && pairs[2] == pairs[0] && pairs[3] == pairs[0];
+        printf("  (%ld pairs%s)\n", pairs[0], same ? ", the same all ways" : ", MISMATCH");
     }
     free(hits);
     free(photons);

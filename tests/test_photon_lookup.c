@@ -40,8 +40,10 @@ static float *photon_like_points(int n, Rng *rng)
     return points;
 }
 
-/* Copies `n` points into the lookup and builds it on `pool` (NULL: one part). */
-static void build(PhotonLookup *lookup, const float *points, int n, ParPool *pool)
+/* Copies `n` points into the lookup and indexes them: a hash grid of cell `max_radius`, or
+ * kd-trees on `pool` (NULL: one part) when `nearest`. */
+static void build_index(PhotonLookup *lookup, const float *points, int n, ParPool *pool,
+                        float max_radius, bool nearest)
 {
     Diag diag;
     diag_init(&diag);
@@ -50,9 +52,15 @@ static void build(PhotonLookup *lookup, const float *points, int n, ParPool *poo
     if (n > 0) {
         memcpy(dst, points, sizeof(float) * 3 * (size_t)n);
     }
-    cr_assert(plook_build(lookup, pool, &diag), "%s", diag.error);
+    cr_assert(plook_build(lookup, pool, max_radius, nearest, &diag), "%s", diag.error);
     cr_assert_eq(plook_count(lookup), n);
-    cr_assert_eq(plook_bytes(lookup), (size_t)n * plook_bytes_per_point());
+    cr_assert_eq(plook_bytes(lookup), (size_t)n * plook_bytes_per_point(nearest));
+}
+
+/* The kd-trees. */
+static void build(PhotonLookup *lookup, const float *points, int n, ParPool *pool)
+{
+    build_index(lookup, points, n, pool, 0.0f, true);
 }
 
 /* Brute force: the indices i with |points[i] - query| < radius (in double), ascending, into
@@ -147,6 +155,49 @@ Test(photon_lookup, matches_brute_force_for_any_part_count)
         cr_assert_gt(total, 40000);   /* the big queries did overflow the first buffer */
         par_destroy(pool);
     }
+    plook_scratch_destroy(scratch);
+    plook_destroy(lookup);
+    free(expected);
+    free(points);
+}
+
+/* The hash grid answers exactly as brute force (and the trees): cells of the typical radius,
+ * far smaller ones (queries spanning many cells, and the scan-everything fallback) and one
+ * cell holding everything. */
+Test(photon_lookup, the_grid_matches_brute_force_at_any_cell_size)
+{
+    const int n = 20000;
+    Rng rng = rng_seed(4, 0, 0, 0);
+    float *points = photon_like_points(n, &rng);
+    int *expected = malloc(sizeof(int) * (size_t)n);
+    Diag diag;
+    diag_init(&diag);
+    PhotonLookup *lookup = plook_create(&diag);
+    PlookScratch *scratch = plook_scratch_create(&diag);
+    cr_assert(lookup && scratch, "%s", diag.error);
+    const float cells[4] = {0.052f, 0.3f, 0.004f, 10.0f};
+    for (int c = 0; c < 4; c++) {
+        build_index(lookup, points, n, NULL, cells[c], false);
+        Rng qrng = rng_seed(5, 0, 0, 0);
+        for (int q = 0; q < 200; q++) {
+            float query[3];
+            float radius;
+            test_query(points, n, q, &qrng, query, &radius);
+            char what[64];
+            snprintf(what, sizeof(what), "cell %g, query %d", (double)cells[c], q);
+            expect_brute_force(lookup, points, n, query, radius, scratch, expected, what);
+        }
+    }
+    /* Queries far outside the points, and points all in one spot. */
+    float far[3] = {1e30f, -1e30f, 5.0f};
+    const int *ignored;
+    cr_assert_eq(plook_within(lookup, far, 0.5f, scratch, &ignored), 0);
+    float same[3 * 50];
+    for (int i = 0; i < 150; i++) {
+        same[i] = 0.25f;
+    }
+    build_index(lookup, same, 50, NULL, 0.1f, false);
+    expect_brute_force(lookup, same, 50, same, 1e-6f, scratch, expected, "one spot");
     plook_scratch_destroy(scratch);
     plook_destroy(lookup);
     free(expected);
@@ -325,4 +376,83 @@ Test(photon_lookup, concurrent_queries_with_per_thread_scratch)
     free(radii);
     free(queries);
     free(points);
+}
+
+static int compare_doubles(const void *a, const void *b)
+{
+    double x = *(const double *)a;
+    double y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+/* The k-th nearest distance equals brute force's (sorted exact distances), for any part count,
+ * k from 1 to more than a part holds, duplicates included; fewer than k points give infinity. */
+Test(photon_lookup, kth_distance_matches_brute_force_for_any_part_count)
+{
+    const int n = 3000;
+    Rng rng = rng_seed(6, 0, 0, 0);
+    float *points = photon_like_points(n, &rng);
+    double *distances = malloc(sizeof(double) * (size_t)n);
+    cr_assert_not_null(distances);
+    Diag diag;
+    diag_init(&diag);
+    PhotonLookup *lookup = plook_create(&diag);
+    PlookScratch *scratch = plook_scratch_create(&diag);
+    cr_assert(lookup && scratch, "%s", diag.error);
+    const int threads[3] = {0, 2, 5};
+    const int ks[5] = {1, 2, 16, 700, 2999};
+    for (int t = 0; t < 3; t++) {
+        ParPool *pool = threads[t] ? par_create(threads[t], &diag) : NULL;
+        build(lookup, points, n, pool);
+        Rng qrng = rng_seed(7, 0, 0, 0);
+        for (int q = 0; q < 40; q++) {
+            float query[3];
+            float radius;
+            test_query(points, n, q, &qrng, query, &radius);
+            for (int i = 0; i < n; i++) {
+                double d2 = 0.0;
+                for (int c = 0; c < 3; c++) {
+                    double d = (double)points[3 * i + c] - (double)query[c];
+                    d2 += d * d;
+                }
+                distances[i] = sqrt(d2);
+            }
+            qsort(distances, (size_t)n, sizeof(double), compare_doubles);
+            for (int j = 0; j < 5; j++) {
+                double got = -1.0;
+                cr_assert(plook_kth_distance(lookup, query, ks[j], scratch, &got));
+                cr_assert_eq(got, distances[ks[j] - 1], "%d parts, query %d, k %d: %.9g vs %.9g",
+                             threads[t] ? threads[t] : 1, q, ks[j], got, distances[ks[j] - 1]);
+            }
+            double none = 0.0;
+            cr_assert(plook_kth_distance(lookup, query, n + 1, scratch, &none));
+            cr_assert(isinf(none));
+        }
+        par_destroy(pool);
+    }
+    plook_scratch_destroy(scratch);
+    plook_destroy(lookup);
+    free(distances);
+    free(points);
+}
+
+/* An empty grid answers nothing, and a grid can be rebuilt over more points. */
+Test(photon_lookup, an_empty_grid_and_a_rebuilt_one)
+{
+    Diag diag;
+    diag_init(&diag);
+    PhotonLookup *lookup = plook_create(&diag);
+    PlookScratch *scratch = plook_scratch_create(&diag);
+    cr_assert(lookup && scratch, "%s", diag.error);
+    build_index(lookup, NULL, 0, NULL, 0.1f, false);
+    float q[3] = {0.0f, 0.0f, 0.0f};
+    const int *found;
+    cr_assert_eq(plook_within(lookup, q, 1.0f, scratch, &found), 0);
+    float two[6] = {0.0f, 0.0f, 0.0f, 0.05f, 0.0f, 0.0f};
+    build_index(lookup, two, 2, NULL, 0.1f, false);
+    cr_assert_eq(plook_within(lookup, q, 0.06f, scratch, &found), 2);
+    cr_assert_eq(found[0], 0);
+    cr_assert_eq(found[1], 1);
+    plook_scratch_destroy(scratch);
+    plook_destroy(lookup);
 }
