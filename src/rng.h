@@ -24,6 +24,19 @@ static inline uint64_t rng_mix64(uint64_t z)
     return z ^ (z >> 31);
 }
 
+/* FNV-1a over `bytes` bytes, continuing from `h` (start with RNG_HASH_START): a fingerprint of
+ * data (a scene file, a checkpoint), not a random stream. */
+#define RNG_HASH_START 0xCBF29CE484222325ull
+
+static inline uint64_t rng_hash_bytes(uint64_t h, const void *data, size_t bytes)
+{
+    const unsigned char *p = data;
+    for (size_t i = 0; i < bytes; i++) {
+        h = (h ^ p[i]) * 0x100000001B3ull;
+    }
+    return h;
+}
+
 static inline uint32_t rng_next_u32(Rng *rng)
 {
     uint64_t old = rng->state;

@@ -124,6 +124,8 @@ typedef struct Region {
 typedef struct Scene {
     Arena arena;                 /* strings, sample arrays, mesh buffers */
     const char *path;            /* the scene file as given */
+    uint64_t source_hash;        /* rng_hash_bytes of the file's bytes: checkpoints and merges
+                                    tell renders of other scene files apart by it */
 
     SceneCamera camera;
     Background background;

@@ -23,6 +23,7 @@
 #include "diag.h"
 #include "mesh.h"
 #include "numparse.h"
+#include "rng.h"
 #include "spectra_builtin.h"
 #include "table.h"
 
@@ -1856,6 +1857,7 @@ Scene *scene_load(const char *path, const char *data_dir, Diag *diag)
         ld.builtin_index[i] = -1;
     }
     scene->path = arena_strdup(&scene->arena, path, diag);
+    scene->source_hash = rng_hash_bytes(RNG_HASH_START, text, len);
     ld.file = scene->path;
     ld.scene_dir = scene->path ? directory_of(&scene->arena, scene->path, diag) : NULL;
     bool ok = ld.scene_dir != NULL;
