@@ -20,6 +20,7 @@ struct ParPool {
     void *ctx;
     int n, chunk, next;
     int busy;                    /* workers still inside the current job */
+    const volatile sig_atomic_t *cancel;  /* NULL, or: hand out no chunk while non-zero */
 };
 
 typedef struct WorkerArg {
@@ -32,6 +33,9 @@ static void run_chunks(ParPool *pool, ParFn fn, void *ctx, int worker)
 {
     for (;;) {
         pthread_mutex_lock(&pool->mutex);
+        if (par_cancelled(pool)) {
+            pool->next = pool->n;
+        }
         int begin = pool->next;
         if (begin < pool->n) {
             pool->next = begin + pool->chunk < pool->n ? begin + pool->chunk : pool->n;
@@ -163,6 +167,16 @@ void par_for(ParPool *pool, int n, int chunk, ParFn fn, void *ctx)
         pthread_cond_wait(&pool->work_done, &pool->mutex);
     }
     pthread_mutex_unlock(&pool->mutex);
+}
+
+void par_set_cancel(ParPool *pool, const volatile sig_atomic_t *flag)
+{
+    pool->cancel = flag;
+}
+
+bool par_cancelled(const ParPool *pool)
+{
+    return pool->cancel && *pool->cancel;
 }
 
 int par_cpu_count(void)
