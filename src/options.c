@@ -123,6 +123,21 @@ static const OptionField FIELDS[OPTION_COUNT] = {
                 "limit; with only a time limit there is no sample limit)",
     },
     {
+        .id = OPT_FIRST_SAMPLE,
+        .scene_path = "render.first_sample",
+        .flag = "--first-sample",
+        .metavar = "A",
+        .type = OPTION_INT,
+        .offset = OFFSET(first_sample),
+        .max = OPTIONS_MAX_COUNT,
+        .what = "first sample",
+        .default_text = "0",
+        .section = SAMPLING,
+        .help = "pt: render samples [A, A + spp) of every pixel's sequence\n"
+                "(default 0); ranges that tile [0, N) merge into the N-sample\n"
+                "render (tristim merge), so one render can be spread over jobs",
+    },
+    {
         .id = OPT_TIME,
         .scene_path = "render.time",
         .flag = "--time",
@@ -205,6 +220,21 @@ static const OptionField FIELDS[OPTION_COUNT] = {
         .section = PHOTONS,
         .help = "photon passes (default 100; 0 = no limit, needs a time limit;\n"
                 "with only a time limit there is no pass limit)",
+    },
+    {
+        .id = OPT_FIRST_PASS,
+        .scene_path = "render.first_pass",
+        .flag = "--first-pass",
+        .metavar = "A",
+        .type = OPTION_INT,
+        .offset = OFFSET(first_pass),
+        .max = OPTIONS_MAX_COUNT,
+        .what = "first pass",
+        .default_text = "0",
+        .section = PHOTONS,
+        .help = "render passes [A, A + passes) (default 0); needs the global\n"
+                "radius schedule: a progressive radius depends on every earlier\n"
+                "pass, so such a render cannot be split",
     },
     {
         .id = OPT_PHOTONS,
@@ -857,12 +887,46 @@ bool options_check(const RenderOptions *options, Diag *diag)
                              "0 without a time limit: a render needs a positive %s or time "
                              "limit", ppm ? "pass count" : "sample count");
     }
+    if (ppm && options->first_sample != 0) {
+        return options_error(diag, options, OPT_FIRST_SAMPLE,
+                             "is for path tracing; a photon-mapping range starts at a pass "
+                             "(first_pass, --first-pass)");
+    }
+    if (!ppm && options->first_pass != 0) {
+        return options_error(diag, options, OPT_FIRST_PASS,
+                             "is for photon mapping; a path-tracing range starts at a sample "
+                             "(first_sample, --first-sample)");
+    }
+    if (ppm && options->first_pass != 0 && options->radius_schedule != RADIUS_GLOBAL) {
+        return options_error(diag, options, OPT_FIRST_PASS,
+                             "a progressive-radius render cannot be split into pass ranges: "
+                             "each pass's radius depends on every earlier pass; use the global "
+                             "radius schedule (--radius-schedule global) to split it");
+    }
+    int64_t first = ppm ? options->first_pass : options->first_sample;
+    if (first + limit > (int64_t)OPTIONS_MAX_COUNT) {
+        return options_error(diag, options, ppm ? OPT_FIRST_PASS : OPT_FIRST_SAMPLE,
+                             "the range ends past %.0f (2^30)", OPTIONS_MAX_COUNT);
+    }
+    return true;
+}
+
+bool options_applies(IntegratorKind integrator, OptionId id)
+{
+    if (id == OPT_SPP || id == OPT_FIRST_SAMPLE) {
+        return integrator == INTEGRATOR_PT;
+    }
+    /* The photon-mapping rows share their --help section. */
+    if (strcmp(options_field(id)->section, PHOTONS) == 0) {
+        return integrator == INTEGRATOR_PPM;
+    }
     return true;
 }
 
 /* ---- text ------------------------------------------------------------------------------------ */
 
-void options_format_value(const RenderOptions *options, OptionId id, char *out, size_t cap)
+static void format_value(const RenderOptions *options, OptionId id, bool exact, char *out,
+                         size_t cap)
 {
     const OptionField *field = options_field(id);
     const void *p = field_cptr(options, field);
@@ -878,9 +942,9 @@ void options_format_value(const RenderOptions *options, OptionId id, char *out, 
         return;
     case OPTION_NUMBER:
         if (field->is_double) {
-            snprintf(out, cap, "%.9g", *(const double *)p);
-        } else {
-            snprintf(out, cap, "%.7g", (double)*(const float *)p);   /* 0.7f reads "0.7" */
+            snprintf(out, cap, exact ? "%.17g" : "%.9g", *(const double *)p);
+        } else {   /* 0.7f reads "0.7" with 7 digits; 9 tell every float apart */
+            snprintf(out, cap, exact ? "%.9g" : "%.7g", (double)*(const float *)p);
         }
         return;
     case OPTION_CHOICE: {
@@ -892,7 +956,8 @@ void options_format_value(const RenderOptions *options, OptionId id, char *out, 
         wl_mode_format(p, out, cap);
         return;
     case OPTION_RANGE:
-        snprintf(out, cap, "%g:%g", (double)options->range_lo, (double)options->range_hi);
+        snprintf(out, cap, exact ? "%.9g:%.9g" : "%g:%g", (double)options->range_lo,
+                 (double)options->range_hi);
         return;
     case OPTION_RESOLUTION:
         snprintf(out, cap, "%dx%d", options->width, options->height);
@@ -901,6 +966,16 @@ void options_format_value(const RenderOptions *options, OptionId id, char *out, 
         break;
     }
     ASSERT(!"bad option type");
+}
+
+void options_format_value(const RenderOptions *options, OptionId id, char *out, size_t cap)
+{
+    format_value(options, id, false, out, cap);
+}
+
+void options_format_exact(const RenderOptions *options, OptionId id, char *out, size_t cap)
+{
+    format_value(options, id, true, out, cap);
 }
 
 /* Append to out[cap] as snprintf would, tracking the full length in *used. */

@@ -64,12 +64,14 @@ typedef enum OptionId {
     OPT_WAVELENGTH_SEQUENCE,
     OPT_RANGE,
     OPT_SPP,
+    OPT_FIRST_SAMPLE,
     OPT_TIME,
     OPT_MAX_DEPTH,
     OPT_SEED,
     OPT_SAMPLER,
     OPT_RESOLUTION,
     OPT_PASSES,
+    OPT_FIRST_PASS,
     OPT_PHOTONS,
     OPT_ALPHA,
     OPT_RADIUS,
@@ -103,8 +105,9 @@ typedef struct RenderProgress {
 
 typedef void (*RenderProgressFn)(const RenderProgress *progress, void *user);
 
-/* The current estimate, handed to a checkpoint callback between passes (to measure the error
- * against a reference while rendering). */
+/* The current estimate, handed to the estimate callback (RenderOptions.checkpoint) between
+ * passes to measure the error against a reference while rendering. Not the checkpoint *file*
+ * (--checkpoint, RenderOptions.state_path), which holds the render's state for a resume. */
 typedef struct RenderCheckpoint {
     int passes;                 /* samples per pixel (pt) or passes (ppm) so far */
     double seconds;             /* rendering time so far; time spent in checkpoints excluded */
@@ -114,6 +117,16 @@ typedef struct RenderCheckpoint {
 
 typedef void (*RenderCheckpointFn)(const RenderCheckpoint *checkpoint, void *user);
 
+struct RenderState;
+
+/* What the estimate callback's owner keeps in a checkpoint file (the error curve's rows so
+ * far), so a resumed render goes on writing the same output: save appends sections to `state`
+ * (render_state.h), load reads them back (false with a Diag input error when they are missing
+ * or do not fit). */
+typedef void (*RenderStateSaveFn)(struct RenderState *state, void *user);
+typedef bool (*RenderStateLoadFn)(const struct RenderState *state, void *user,
+                                  struct Diag *diag);
+
 typedef struct RenderOptions {
     /* ---- values of the table's fields ---- */
     IntegratorKind integrator;
@@ -121,6 +134,8 @@ typedef struct RenderOptions {
     WavelengthSequence sequence;  /* where each bundle's uniforms come from */
     float range_lo, range_hi;   /* nm */
     int spp;                    /* samples per pixel; 0 = no sample limit (needs time_s) */
+    int first_sample;           /* pt: render samples [first_sample, first_sample + spp) of each
+                                   pixel's sequence */
     double time_s;              /* seconds; 0 = no time limit */
     int max_depth;              /* surface interactions per path, >= 1 */
     uint64_t seed;
@@ -128,6 +143,8 @@ typedef struct RenderOptions {
     int width, height;          /* output resolution */
     /* ppm */
     int passes;                 /* passes; 0 = no pass limit (needs time_s) */
+    int first_pass;             /* render passes [first_pass, first_pass + passes) (global
+                                   radius schedule only) */
     int64_t photons;            /* photons emitted per pass, >= 1 */
     float alpha;                /* radius reduction, (0, 1) */
     float radius;               /* initial gather radius in scene units; 0 = derived */
@@ -138,12 +155,30 @@ typedef struct RenderOptions {
     /* ---- set by the program, not by a scene or a flag ---- */
     RenderProgressFn progress;  /* may be NULL */
     void *progress_user;
-    RenderCheckpointFn checkpoint;  /* may be NULL: called after the first pass, then once at
-                                       least checkpoint_every_s seconds of rendering have passed
-                                       since the last call, and after the last pass */
+    RenderCheckpointFn checkpoint;  /* the estimate callback (error curves), may be NULL: called
+                                       after the first pass, then once at least
+                                       checkpoint_every_s seconds of rendering have passed since
+                                       the last call, and after the last pass */
     void *checkpoint_user;
     double checkpoint_every_s;
-    const volatile sig_atomic_t *stop;  /* non-zero: finish the current pass and return */
+    RenderStateSaveFn checkpoint_save;  /* may be NULL: the estimate callback's own state in */
+    RenderStateLoadFn checkpoint_load;  /* a checkpoint file (both get checkpoint_user) */
+    const volatile sig_atomic_t *stop;  /* non-zero: stop. Without a state (state_path or
+                                           resume) the current pass finishes; with one it is
+                                           abandoned at once and the state of the last whole
+                                           pass kept (a pass may take minutes) */
+
+    /* ---- the checkpoint file: the render's whole state, to resume it (render_state.h) ---- */
+    const char *state_path;     /* NULL, or where to save the state (atomically): after the
+                                   first pass, every state_every_s seconds of rendering, and at
+                                   the end (the last pass, a time limit or a stop) */
+    double state_every_s;
+    const struct RenderState *resume;  /* NULL, or a state loaded by render_state_load: the
+                                          render continues from it (borrowed) */
+    uint64_t scene_hash;        /* the scene file's source_hash (render_options_resolve) */
+    uint64_t build_hash;        /* identifies the program (main: a hash of its executable; 0 =
+                                   unknown): a checkpoint resumes only in the build that wrote
+                                   it, since another build may round differently */
 } RenderOptions;
 
 /* What one source gave: values (in `values`) for the fields marked in `given`. */
@@ -251,5 +286,13 @@ size_t options_format_help(char *out, size_t cap);
 /* Format field `id`'s value from `options` as a user would write it ("tristimulus:1",
  * "380:780", "0.7"). */
 void options_format_value(const RenderOptions *options, OptionId id, char *out, size_t cap);
+
+/* The same with every number exact (floats with 9 significant digits, doubles with 17), so
+ * two texts are equal exactly when the values are: what checkpoints and merges compare. */
+void options_format_exact(const RenderOptions *options, OptionId id, char *out, size_t cap);
+
+/* Whether field `id` is one of the integrator's (`pt` has no pass or photon fields, `ppm` no
+ * sample fields): the others do not affect its image. */
+bool options_applies(IntegratorKind integrator, OptionId id);
 
 #endif

@@ -82,6 +82,7 @@ void render_options_resolve(RenderOptions *options, const Scene *scene,
         options_overlay(&set, overrides);
     }
     options_resolve(&set, options);
+    options->scene_hash = scene->source_hash;
     if (!set.given[OPT_RESOLUTION]) {
         options->width = scene->camera.width;
         options->height = scene->camera.height;
