@@ -10,6 +10,7 @@
 #include "compare.h"
 #include "diag.h"
 #include "image.h"
+#include "render_state.h"
 #include "scene.h"
 
 #define ERROR_CURVE_MAX_REGIONS 64
@@ -132,6 +133,36 @@ void error_curve_on_checkpoint(const RenderCheckpoint *checkpoint, void *user)
     if (ok && append(curve, "\n")) {
         flush(curve);
     }
+}
+
+#define CURVE_TAG "curve.rows"
+
+void error_curve_save_state(RenderState *state, void *user)
+{
+    const ErrorCurve *curve = user;
+    render_state_put(state, CURVE_TAG, curve->text, curve->length);
+}
+
+bool error_curve_load_state(const RenderState *state, void *user, Diag *diag)
+{
+    ErrorCurve *curve = user;
+    size_t bytes = 0;
+    const char *rows = render_state_find(state, CURVE_TAG, &bytes);
+    if (!rows) {
+        return diag_input(diag, NULL, "the checkpoint has no error curve: it was made without "
+                          "--curve, so its render cannot go on with one");
+    }
+    char *text = malloc(bytes + 1);
+    if (!text) {
+        return diag_runtime(diag, NULL, "out of memory (curve)");
+    }
+    memcpy(text, rows, bytes);
+    text[bytes] = '\0';
+    free(curve->text);
+    curve->text = text;
+    curve->length = bytes;
+    curve->capacity = bytes + 1;
+    return true;
 }
 
 const Diag *error_curve_failure(const ErrorCurve *curve)

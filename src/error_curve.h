@@ -16,6 +16,7 @@
 #include "options.h"
 
 struct Diag;
+struct RenderState;
 struct Scene;
 
 typedef struct ErrorCurve ErrorCurve;
@@ -29,6 +30,12 @@ void error_curve_destroy(ErrorCurve *curve);
 
 /* A RenderCheckpointFn: append the row for this estimate and rewrite the file. */
 void error_curve_on_checkpoint(const RenderCheckpoint *checkpoint, void *curve);
+
+/* A RenderStateSaveFn and RenderStateLoadFn (RenderOptions.checkpoint_save and _load): the
+ * rows so far in a checkpoint file, so a resumed render's curve holds every row of the
+ * render, those before the stop included. */
+void error_curve_save_state(struct RenderState *state, void *curve);
+bool error_curve_load_state(const struct RenderState *state, void *curve, struct Diag *diag);
 
 /* The first write failure, or NULL when every row was written (borrowed). */
 const struct Diag *error_curve_failure(const ErrorCurve *curve);

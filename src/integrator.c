@@ -5,6 +5,8 @@
 
 #include "diag.h"
 #include "image.h"
+#include "parallel.h"
+#include "render_state.h"
 #include "rng.h"
 #include "scene.h"
 
@@ -164,9 +166,49 @@ static double now_seconds(clockid_t clock)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-bool integ_run_passes(const RenderJob *job, int pass_limit, PassFn fn, ResolveFn resolve,
-                      void *ctx, uint64_t samples_per_pass, uint64_t photons_per_pass,
-                      RenderStats *stats, Diag *diag)
+/* The loop's own part of a checkpoint. */
+typedef struct LoopState {
+    int64_t done;                /* passes of the range completed */
+    double elapsed;              /* rendering seconds so far (estimates excluded) */
+    double cpu;                  /* CPU seconds so far (estimates excluded) */
+    double last_estimate;        /* `elapsed` at the last estimate callback */
+    double last_save;            /* `elapsed` at the last checkpoint save */
+} LoopState;
+
+#define LOOP_TAG "loop"
+
+/* Everything a resume needs, into `state` (cleared first). */
+static void save_state(const RenderJob *job, const PassLoop *loop, const LoopState *ls,
+                       RenderState *state)
+{
+    const RenderOptions *opt = job->options;
+    render_state_clear(state);
+    render_state_put_identity(state, opt);
+    render_state_put(state, LOOP_TAG, ls, sizeof(*ls));
+    loop->save(loop->ctx, state);
+    if (opt->checkpoint_save) {
+        opt->checkpoint_save(state, opt->checkpoint_user);
+    }
+}
+
+/* Restore the integrator's sections from `state` (and, unless `rollback`, the estimate
+ * callback's: a rollback undoes only a pass, during which that state does not change). */
+static bool load_state(const RenderJob *job, const PassLoop *loop, const RenderState *state,
+                       bool rollback, LoopState *ls, Diag *diag)
+{
+    const RenderOptions *opt = job->options;
+    if (!render_state_get(state, LOOP_TAG, ls, sizeof(*ls), diag) ||
+        !loop->load(loop->ctx, state, diag)) {
+        return false;
+    }
+    if (!rollback && opt->checkpoint_load &&
+        !opt->checkpoint_load(state, opt->checkpoint_user, diag)) {
+        return false;
+    }
+    return true;
+}
+
+bool integ_run_passes(const RenderJob *job, const PassLoop *loop, RenderStats *stats, Diag *diag)
 {
     const RenderOptions *opt = job->options;
     Image estimate = {0, 0, NULL};
@@ -174,19 +216,35 @@ bool integ_run_passes(const RenderJob *job, int pass_limit, PassFn fn, ResolveFn
         !image_init(&estimate, job->camera.width, job->camera.height, diag)) {
         return false;
     }
-    double start = now_seconds(CLOCK_MONOTONIC);
-    double cpu_start = now_seconds(CLOCK_PROCESS_CPUTIME_ID);
-    double excluded = 0.0;       /* wall and CPU time spent in checkpoints */
+    LoopState ls = {0, 0.0, 0.0, -INFINITY, 0.0};
+    if (opt->resume && !load_state(job, loop, opt->resume, false, &ls, diag)) {
+        image_free(&estimate);
+        return false;
+    }
+    /* With a checkpoint file and a stop flag, `snapshot` always holds the state after the last
+     * whole pass, and a stop cancels the pass in flight: SIGTERM is answered in a chunk's time,
+     * not a pass's. */
+    bool cancellable = opt->state_path && opt->stop;
+    RenderState snapshot;
+    render_state_init(&snapshot);
+    if (cancellable) {
+        save_state(job, loop, &ls, &snapshot);
+        par_set_cancel(job->pool, opt->stop);
+    }
+    double start = now_seconds(CLOCK_MONOTONIC) - ls.elapsed;
+    double cpu_start = now_seconds(CLOCK_PROCESS_CPUTIME_ID) - ls.cpu;
+    double excluded = 0.0;       /* wall and CPU time spent in estimates and saves */
     double excluded_cpu = 0.0;
-    double elapsed = 0.0;
-    double last_checkpoint = -INFINITY;
-    int pass = 0;
+    int limit = loop->limit;
+    bool ok = true;
     stats->stopped = false;
     for (;;) {
+        int done = (int)ls.done;
         bool more = true;
-        if (pass_limit > 0 && pass >= pass_limit) {
+        if (limit > 0 && done >= limit) {
             more = false;
-        } else if (pass > 0 && opt->time_s > 0.0 && elapsed + 0.5 * elapsed / pass >= opt->time_s) {
+        } else if (done > 0 && opt->time_s > 0.0 &&
+                   ls.elapsed + 0.5 * ls.elapsed / done >= opt->time_s) {
             more = false;
         } else if (opt->stop && *opt->stop) {
             stats->stopped = true;
@@ -195,37 +253,96 @@ bool integ_run_passes(const RenderJob *job, int pass_limit, PassFn fn, ResolveFn
         if (!more) {
             break;
         }
-        fn(ctx, pass);
-        pass++;
-        elapsed = now_seconds(CLOCK_MONOTONIC) - start - excluded;
+        loop->pass(loop->ctx, loop->first + done);
+        if (cancellable && *opt->stop) {
+            /* The pass may be incomplete: back to the last whole one. */
+            stats->stopped = true;
+            ok = load_state(job, loop, &snapshot, true, &ls, diag);
+            break;
+        }
+        ls.done = ++done;
+        ls.elapsed = now_seconds(CLOCK_MONOTONIC) - start - excluded;
         if (opt->progress) {
             RenderProgress p;
-            p.passes_done = pass;
-            p.passes_total = pass_limit;
-            p.elapsed_s = elapsed;
+            p.passes_done = done;
+            p.passes_total = limit;
+            p.elapsed_s = ls.elapsed;
             p.time_limit_s = opt->time_s;
-            p.samples_per_s = elapsed > 0.0 ? (double)samples_per_pass * pass / elapsed : 0.0;
-            p.photons_per_s = elapsed > 0.0 ? (double)photons_per_pass * pass / elapsed : 0.0;
+            p.samples_per_s = ls.elapsed > 0.0
+                                  ? (double)loop->samples_per_pass * done / ls.elapsed : 0.0;
+            p.photons_per_s = ls.elapsed > 0.0
+                                  ? (double)loop->photons_per_pass * done / ls.elapsed : 0.0;
             opt->progress(&p, opt->progress_user);
         }
-        bool last = (pass_limit > 0 && pass >= pass_limit) ||
-                    (opt->time_s > 0.0 && elapsed + 0.5 * elapsed / pass >= opt->time_s) ||
+        bool last = (limit > 0 && done >= limit) ||
+                    (opt->time_s > 0.0 && ls.elapsed + 0.5 * ls.elapsed / done >= opt->time_s) ||
                     (opt->stop && *opt->stop);
+        double t0 = now_seconds(CLOCK_MONOTONIC);
+        double c0 = now_seconds(CLOCK_PROCESS_CPUTIME_ID);
         if (opt->checkpoint &&
-            (last || pass == 1 || elapsed - last_checkpoint >= opt->checkpoint_every_s)) {
-            double t0 = now_seconds(CLOCK_MONOTONIC);
-            double c0 = now_seconds(CLOCK_PROCESS_CPUTIME_ID);
-            resolve(ctx, &estimate);
-            RenderCheckpoint cp = {pass, elapsed, &estimate, last};
+            (last || done == 1 || ls.elapsed - ls.last_estimate >= opt->checkpoint_every_s)) {
+            loop->resolve(loop->ctx, &estimate);
+            RenderCheckpoint cp = {done, ls.elapsed, &estimate, last};
             opt->checkpoint(&cp, opt->checkpoint_user);
-            last_checkpoint = elapsed;
-            excluded += now_seconds(CLOCK_MONOTONIC) - t0;
-            excluded_cpu += now_seconds(CLOCK_PROCESS_CPUTIME_ID) - c0;
+            ls.last_estimate = ls.elapsed;
         }
+        bool save = opt->state_path &&
+                    (last || done == 1 || ls.elapsed - ls.last_save >= opt->state_every_s);
+        if (save) {
+            ls.last_save = ls.elapsed;
+        }
+        if (save || cancellable) {
+            ls.cpu = now_seconds(CLOCK_PROCESS_CPUTIME_ID) - cpu_start - excluded_cpu;
+            save_state(job, loop, &ls, &snapshot);
+        }
+        if (save && !render_state_write(&snapshot, opt->state_path, diag)) {
+            ok = false;
+            break;
+        }
+        excluded += now_seconds(CLOCK_MONOTONIC) - t0;
+        excluded_cpu += now_seconds(CLOCK_PROCESS_CPUTIME_ID) - c0;
     }
-    stats->passes = pass;
-    stats->seconds = elapsed;
+    if (ok && opt->state_path && stats->stopped) {
+        /* The state of the last whole pass (restored above when a pass was cancelled). */
+        ok = render_state_write(&snapshot, opt->state_path, diag);
+    }
+    if (cancellable) {
+        par_set_cancel(job->pool, NULL);
+    }
+    stats->passes = (int)ls.done;
+    stats->seconds = now_seconds(CLOCK_MONOTONIC) - start - excluded;
     stats->cpu_seconds = now_seconds(CLOCK_PROCESS_CPUTIME_ID) - cpu_start - excluded_cpu;
+    render_state_free(&snapshot);
     image_free(&estimate);
+    return ok;
+}
+
+void integ_save_counters(const PathCounters *counters, int workers, const char *tag,
+                         RenderState *state)
+{
+    uint64_t total[4] = {0, 0, 0, 0};
+    for (int w = 0; w < workers; w++) {
+        total[0] += counters[w].rays;
+        total[1] += counters[w].paths;
+        total[2] += counters[w].nonfinite;
+        total[3] += counters[w].splits;
+    }
+    render_state_put(state, tag, total, sizeof(total));
+}
+
+bool integ_load_counters(PathCounters *counters, int workers, const char *tag,
+                         const RenderState *state, Diag *diag)
+{
+    uint64_t total[4];
+    if (!render_state_get(state, tag, total, sizeof(total), diag)) {
+        return false;
+    }
+    for (int w = 0; w < workers; w++) {
+        counters[w].rays = counters[w].paths = counters[w].nonfinite = counters[w].splits = 0;
+    }
+    counters[0].rays = total[0];
+    counters[0].paths = total[1];
+    counters[0].nonfinite = total[2];
+    counters[0].splits = total[3];
     return true;
 }

@@ -127,22 +127,59 @@ bool pt_render(const RenderJob *job, struct Film *film, RenderStats *stats, stru
 /* Progressive photon mapping (Hachisuka, Ogaki and Jensen 2008), ppm.c. */
 bool ppm_render(const RenderJob *job, struct Film *film, RenderStats *stats, struct Diag *diag);
 
-/* One rendering pass (every pixel gets one more sample, or one photon pass); `pass` counts
- * from 0 and seeds the pass's random streams. */
+/* One rendering pass (every pixel gets one more sample, or one photon pass); `pass` is the
+ * pass's index in the render's one sequence (first_sample or first_pass, then on) and seeds
+ * its random streams. When the pool's cancel flag is set (par_cancelled) a pass may return
+ * early, leaving its state half-updated: the loop then restores the last whole pass's. */
 typedef void (*PassFn)(void *ctx, int pass);
 
 /* Write the integrator's current estimate into `image` (already sized to the output). */
 typedef void (*ResolveFn)(void *ctx, struct Image *image);
 
-/* The pass loop shared by all integrators: runs fn for pass 0, 1, ... until `pass_limit`
- * passes are done (0 = no limit), the time limit would be exceeded (a new pass starts only
- * while elapsed + half the mean pass time is below the limit; at least one pass always runs),
- * or the stop flag is set; reports progress after every pass and calls the options' checkpoint
- * (with the estimate from `resolve`) on its schedule, excluding the checkpoint's time from the
- * render time. Fills stats->passes, seconds, cpu_seconds and stopped. False (Diag runtime
- * error) only when the checkpoint image cannot be allocated. */
-bool integ_run_passes(const RenderJob *job, int pass_limit, PassFn fn, ResolveFn resolve,
-                      void *ctx, uint64_t samples_per_pass, uint64_t photons_per_pass,
-                      RenderStats *stats, struct Diag *diag);
+struct RenderState;
+
+/* An integrator's part of a checkpoint: save appends its sections (everything the next pass and
+ * the resolve read: sums, counts, the pass index, counters), load restores them exactly (false
+ * with a Diag input error when a section is missing or has another size). */
+typedef void (*StateSaveFn)(void *ctx, struct RenderState *state);
+typedef bool (*StateLoadFn)(void *ctx, const struct RenderState *state, struct Diag *diag);
+
+/* What the pass loop drives. */
+typedef struct PassLoop {
+    PassFn pass;
+    ResolveFn resolve;
+    StateSaveFn save;
+    StateLoadFn load;
+    void *ctx;
+    int first;                   /* index of the first pass of the range */
+    int limit;                   /* passes to render, 0 = no limit */
+    uint64_t samples_per_pass;   /* for the progress rates */
+    uint64_t photons_per_pass;
+} PassLoop;
+
+/* The pass loop shared by all integrators: runs loop->pass for passes first, first + 1, ...
+ * until `limit` passes are done (0 = no limit), the time limit would be exceeded (a new pass
+ * starts only while elapsed + half the mean pass time is below the limit; at least one pass
+ * always runs), or the stop flag is set; reports progress after every pass and calls the
+ * options' estimate callback (with the estimate from `resolve`) on its schedule, excluding its
+ * time from the render time.
+ *
+ * The checkpoint file: with options->resume the loop first restores the state (its own
+ * counters and clock, the integrator's sections, the estimate callback's), so the render goes
+ * on as if never stopped. With options->state_path it saves the state after the first pass,
+ * every state_every_s seconds of rendering and at the end; with a stop flag too it keeps the
+ * state of the last whole pass in memory and cancels the pool when the flag is set, so a stop
+ * returns within one chunk of work, with the state (and the image) of that last whole pass.
+ * Fills stats->passes, seconds, cpu_seconds and stopped. False with a Diag error when a
+ * checkpoint cannot be read (input) or written (runtime), or memory runs out. */
+bool integ_run_passes(const RenderJob *job, const PassLoop *loop, RenderStats *stats,
+                      struct Diag *diag);
+
+/* Add (save) or restore (load) the per-worker path counters, summed, as the checkpoint section
+ * `tag`: restored into worker 0, so totals continue. */
+void integ_save_counters(const PathCounters *counters, int workers, const char *tag,
+                         struct RenderState *state);
+bool integ_load_counters(PathCounters *counters, int workers, const char *tag,
+                         const struct RenderState *state, struct Diag *diag);
 
 #endif

@@ -36,6 +36,7 @@
 #include "integrator.h"
 #include "parallel.h"
 #include "photon_lookup.h"
+#include "render_state.h"
 #include "rng.h"
 #include "scene.h"
 
@@ -599,6 +600,9 @@ static void ppm_pass(void *ctx, int pass)
 
     par_for(job->pool, ppm->height, PPM_ROWS_PER_CHUNK, eye_rows, ppm);
     par_for(job->pool, ppm->chunk_count, 1, photon_chunks, ppm);
+    if (par_cancelled(job->pool)) {
+        return;   /* chunks were skipped: the pass loop restores the last whole pass */
+    }
     ppm->photons_emitted += (uint64_t)job->options->photons;
 
     if (!number_photons(ppm)) {
@@ -630,7 +634,7 @@ static void ppm_pass(void *ctx, int pass)
 static void ppm_resolve(void *ctx, Image *image)
 {
     const Ppm *ppm = ctx;
-    int passes = ppm->pass + 1;
+    int passes = ppm->pass + 1 - ppm->job->options->first_pass;
     bool global = ppm->job->options->radius_schedule == RADIUS_GLOBAL;
     double photons = (double)ppm->job->options->photons;
     for (int i = 0; i < ppm->width * ppm->height; i++) {
@@ -663,6 +667,53 @@ static double default_radius(const RenderJob *job)
     double footprint = 2.0 * distance * (double)job->camera.tan_half_x / job->camera.width;
     double r = 3.0 * footprint;
     return fmin(fmax(r, 1e-5 * diagonal), 0.05 * diagonal);
+}
+
+/* ---- the checkpoint ----------------------------------------------------------------------- */
+
+/* Everything of a render that outlives a pass, apart from the per-pixel statistics. */
+typedef struct PpmScalars {
+    int64_t pass;                /* the last pass done (first_pass - 1: none) */
+    uint64_t photons_emitted;
+    uint64_t photons_stored;
+    double pass_radius;
+    double lookup_seconds;
+    uint64_t peak_bytes;
+} PpmScalars;
+
+/* The one place that says what a checkpoint of photon mapping holds: the per-pixel statistics
+ * (N, R, tau, the direct sums), the pass index (the position in every sequence: wavelengths,
+ * eye paths and photons are functions of it), the photon totals and the counters. Hit points
+ * and photons live within a pass and are not saved. */
+static void ppm_state_save(void *ctx, RenderState *state)
+{
+    const Ppm *ppm = ctx;
+    PpmScalars sc = {ppm->pass, ppm->photons_emitted, ppm->photons_stored, ppm->pass_radius,
+                     ppm->lookup_seconds, (uint64_t)ppm->peak_bytes};
+    size_t pixels = (size_t)ppm->width * (size_t)ppm->height;
+    render_state_put(state, "ppm.pixels", ppm->stats, pixels * sizeof(PixelStat));
+    render_state_put(state, "ppm.scalars", &sc, sizeof(sc));
+    integ_save_counters(ppm->counters, par_thread_count(ppm->job->pool), "ppm.counters", state);
+}
+
+static bool ppm_state_load(void *ctx, const RenderState *state, Diag *diag)
+{
+    Ppm *ppm = ctx;
+    PpmScalars sc;
+    size_t pixels = (size_t)ppm->width * (size_t)ppm->height;
+    if (!render_state_get(state, "ppm.pixels", ppm->stats, pixels * sizeof(PixelStat), diag) ||
+        !render_state_get(state, "ppm.scalars", &sc, sizeof(sc), diag) ||
+        !integ_load_counters(ppm->counters, par_thread_count(ppm->job->pool), "ppm.counters",
+                             state, diag)) {
+        return false;
+    }
+    ppm->pass = (int)sc.pass;
+    ppm->photons_emitted = sc.photons_emitted;
+    ppm->photons_stored = sc.photons_stored;
+    ppm->pass_radius = sc.pass_radius;
+    ppm->lookup_seconds = sc.lookup_seconds;
+    ppm->peak_bytes = (size_t)sc.peak_bytes;
+    return true;
 }
 
 static void ppm_free(Ppm *ppm, int workers)
@@ -725,9 +776,11 @@ bool ppm_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag
     for (size_t i = 0; i < pixels; i++) {
         ppm.stats[i].radius = ppm.r0;
     }
-    ppm.pass = -1;
-    bool ok = integ_run_passes(job, job->options->passes, ppm_pass, ppm_resolve, &ppm,
-                               pixels, (uint64_t)job->options->photons, stats, diag);
+    ppm.pass = job->options->first_pass - 1;
+    PassLoop loop = {ppm_pass, ppm_resolve, ppm_state_save, ppm_state_load, &ppm,
+                     job->options->first_pass, job->options->passes, pixels,
+                     (uint64_t)job->options->photons};
+    bool ok = integ_run_passes(job, &loop, stats, diag);
     ok = ok && !ppm.failed;
     for (int w = 0; w < workers; w++) {
         stats->rays += ppm.counters[w].rays;

@@ -16,6 +16,7 @@
 #include "integrator.h"
 #include "material.h"
 #include "parallel.h"
+#include "render_state.h"
 #include "rng.h"
 #include "scene.h"
 
@@ -156,6 +157,31 @@ static void pt_pass(void *ctx, int pass_index)
     pass->film->samples_per_pixel++;
 }
 
+/* The checkpoint of a path-traced render: the film's sums and sample count, the counters. */
+static void pt_save(void *ctx, RenderState *state)
+{
+    const PtPass *pass = ctx;
+    const Film *film = pass->film;
+    render_state_put(state, "pt.film", film->sum,
+                     3 * sizeof(double) * (size_t)film->width * (size_t)film->height);
+    render_state_put(state, "pt.samples", &film->samples_per_pixel,
+                     sizeof(film->samples_per_pixel));
+    integ_save_counters(pass->counters, par_thread_count(pass->job->pool), "pt.counters", state);
+}
+
+static bool pt_load(void *ctx, const RenderState *state, Diag *diag)
+{
+    PtPass *pass = ctx;
+    Film *film = pass->film;
+    return render_state_get(state, "pt.film", film->sum,
+                            3 * sizeof(double) * (size_t)film->width * (size_t)film->height,
+                            diag) &&
+           render_state_get(state, "pt.samples", &film->samples_per_pixel,
+                            sizeof(film->samples_per_pixel), diag) &&
+           integ_load_counters(pass->counters, par_thread_count(pass->job->pool), "pt.counters",
+                               state, diag);
+}
+
 bool pt_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag)
 {
     int workers = par_thread_count(job->pool);
@@ -168,8 +194,9 @@ bool pt_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag)
                               : 0;
     PtPass pass = {job, film, counters, 0, SAMPLE_DIM_CAMERA_END + wavelength_dims, {0}};
     uint64_t per_pass = (uint64_t)job->camera.width * (uint64_t)job->camera.height;
-    bool ok = integ_run_passes(job, job->options->spp, pt_pass, pt_resolve, &pass, per_pass, 0,
-                               stats, diag);
+    PassLoop loop = {pt_pass, pt_resolve, pt_save, pt_load, &pass, job->options->first_sample,
+                     job->options->spp, per_pass, 0};
+    bool ok = integ_run_passes(job, &loop, stats, diag);
     for (int i = 0; i < workers; i++) {
         stats->rays += counters[i].rays;
         stats->paths += counters[i].paths;
