@@ -1,7 +1,7 @@
 /* cli: the `tristim` command — argument parsing, wiring of the library, progress output and
  * exit codes (0 success, 2 bad input: scene or option, 1 failure while running). The only file
- * that may call exit() and the only one with a mutable global: the SIGINT flag. Render options
- * come from the options table (options.h), which also writes their part of --help. */
+ * that may call exit() and the only one with a mutable global: the SIGINT/SIGTERM flag. Render
+ * options come from the options table (options.h), which also writes their part of --help. */
 
 #include <errno.h>
 #include <math.h>
@@ -24,20 +24,25 @@
 #include "progress.h"
 #include "render.h"
 #include "render_meta.h"
+#include "render_state.h"
+#include "rng.h"
 #include "scene.h"
 
 #define EXIT_INPUT 2
 #define EXIT_RUNTIME 1
 
-/* Set by the SIGINT handler, read between passes: an interrupted render still writes its
- * image. A second interrupt kills the process (the handler resets itself). */
+/* Set by the SIGINT and SIGTERM handler, read by the render (between passes, and between
+ * chunks of work when it keeps a checkpoint): an interrupted render still writes its image and
+ * checkpoint. It is a global because a signal handler can reach nothing else, and it is all
+ * the handler does: a volatile sig_atomic_t store is the one thing C lets a handler do safely
+ * (no I/O, no allocation, no locks there). A second signal kills the process (the handler
+ * resets itself). */
 static volatile sig_atomic_t interrupted = 0;
 
-static void on_sigint(int sig)
+static void on_stop_signal(int sig)
 {
-    (void)sig;
     interrupted = 1;
-    signal(SIGINT, SIG_DFL);
+    signal(sig, SIG_DFL);
 }
 
 static const char USAGE[] =
@@ -65,6 +70,19 @@ static const char HELP_INTRO[] =
     "  --threads N              worker threads (default: all cores); never changes the image\n"
     "  --dry-run                load the scene, check every option and output, print the\n"
     "                           resolved options and where each came from; render nothing\n"
+    "\n"
+    "render: checkpoints (resume a killed render bit for bit)\n"
+    "  --checkpoint FILE        save the render's whole state to FILE (atomically) after\n"
+    "                           the first pass, every --checkpoint-every seconds and at the\n"
+    "                           end; SIGINT or SIGTERM abandons the pass in flight and\n"
+    "                           writes the image and FILE as of the last whole pass\n"
+    "  --checkpoint-every SEC   seconds of rendering between saves (default 60; 0: every\n"
+    "                           pass)\n"
+    "  --resume FILE            continue the render saved in FILE: the same scene, options\n"
+    "                           and seed (only --spp, --passes and --time may differ) and\n"
+    "                           this very program; the result equals an uninterrupted run\n"
+    "                           bit for bit. A bad, truncated or foreign FILE: exit 2.\n"
+    "                           Usually with --checkpoint FILE, to go on saving\n"
     "\n";
 
 /* Split in parts: ISO C99 compilers need only support 4095-character literals. */
@@ -84,8 +102,11 @@ static const char *const HELP_TAIL[] = {
     "  --error-max V               fix the map's scale (default: the largest pixel error)\n"
     "  --json                      machine-readable output\n"
     "\n"
-    "merge: the sample-weighted mean of renders of the same scene with different seeds (their\n"
-    "  tristim.spp attributes are the weights): a long reference can be built in pieces.\n"
+    "merge: the sample-weighted mean of renders of one scene with the same options (their\n"
+    "  tristim.spp or tristim.passes are the weights): different seeds, or ranges of one\n"
+    "  sequence (--first-sample A --spp N renders samples [A, A + N); --first-pass for ppm\n"
+    "  with --radius-schedule global). Ranges that tile [0, N) give the N-sample render to\n"
+    "  1 ulp. Overlapping ranges and renders of another scene or options: exit 2.\n"
     "\n",
     "Other\n"
     "  --quiet                  no progress line (the one-line summary is still printed)\n"
@@ -97,14 +118,18 @@ static const char *const HELP_TAIL[] = {
     "                           program, installed or in the source tree)\n"
     "\n"
     "Exit status: 0 success, 2 bad scene, image or option (nothing is written), 1 failure\n"
-    "while running. Ctrl-C stops after the current pass and still writes the image.\n"
+    "while running. Ctrl-C or SIGTERM stops after the current pass (at once with\n"
+    "--checkpoint) and still writes the image.\n"
     "\n"
     "Examples\n"
     "  tristim render scenes/cornell.yaml -o out/cornell.exr --png out/cornell.png\n"
     "  tristim render scenes/cornell.yaml --wavelengths spectral:400 --time 60\n"
     "  tristim render scenes/cornell.yaml --time 30 --reference ref.exr --curve t1.csv\n"
     "  tristim compare out/cornell.exr ref.exr --regions-from scenes/cornell.yaml \\\n"
-    "      --error-map out/error.png\n",
+    "      --error-map out/error.png\n"
+    "  tristim render scenes/cornell.yaml --spp 4096 --checkpoint c.state --resume c.state\n"
+    "  tristim render scenes/cornell.yaml --first-sample 1024 --spp 1024 -o part1.exr\n"
+    "  tristim merge ref.exr part0.exr part1.exr part2.exr part3.exr\n",
 };
 
 static void print_help(void)
@@ -137,7 +162,8 @@ static int fail_option(const char *fmt, ...)
 /* The command line's own flags (output and running); the render options are the table's. */
 static const char *const CLI_FLAGS[] = {
     "-o", "--output", "--png", "--exposure", "--tonemap", "--threads", "--reference", "--curve",
-    "--curve-every", "--quiet", "--dry-run", "--help",
+    "--curve-every", "--checkpoint", "--checkpoint-every", "--resume", "--quiet", "--dry-run",
+    "--help",
 };
 
 typedef struct CliOptions {
@@ -152,6 +178,9 @@ typedef struct CliOptions {
     const char *reference;
     const char *curve;
     double curve_every_s;
+    const char *checkpoint;     /* --checkpoint FILE */
+    double checkpoint_every_s;
+    const char *resume;         /* --resume FILE */
     OptionSet render;           /* render options given on the command line */
 } CliOptions;
 
@@ -207,6 +236,15 @@ static int parse_cli_flag(CliOptions *o, const char *arg, const char *value)
             return fail_option("--curve-every: expected seconds >= 0, got '%s'", value);
         }
         o->curve_every_s = d;
+    } else if (strcmp(arg, "--checkpoint") == 0) {
+        o->checkpoint = value;
+    } else if (strcmp(arg, "--checkpoint-every") == 0) {
+        if (num_scan(value, &d) != NUM_OK || !(d >= 0.0)) {
+            return fail_option("--checkpoint-every: expected seconds >= 0, got '%s'", value);
+        }
+        o->checkpoint_every_s = d;
+    } else if (strcmp(arg, "--resume") == 0) {
+        o->resume = value;
     } else {
         return 1;
     }
@@ -242,6 +280,7 @@ static int parse_render_args(int argc, char **argv, CliOptions *o)
     memset(o, 0, sizeof(*o));
     o->tonemap = TONEMAP_CLAMP;
     o->curve_every_s = 1.0;
+    o->checkpoint_every_s = 60.0;
     for (int i = 1; i < argc; i++) {
         const char *arg = argv[i];
         const char *value = i + 1 < argc ? argv[i + 1] : NULL;
@@ -363,18 +402,43 @@ typedef struct RenderCommand {
     ProgressState progress;
     Image image;
     RenderStats stats;
+    RenderState resume;         /* --resume's state (loaded when has_resume) */
+    bool has_resume;
 } RenderCommand;
 
 static void render_command_free(RenderCommand *cmd)
 {
+    if (cmd->has_resume) {
+        render_state_free(&cmd->resume);
+    }
     error_curve_destroy(cmd->curve);
     image_free(&cmd->image);
     render_context_destroy(cmd->ctx);
     scene_destroy(cmd->scene);
 }
 
-/* Load the scene, resolve and check the options, open the context and the error curve: every
- * input error is found here, before any time is spent rendering or any file is written. */
+/* A hash of the running program's bytes (0 when they cannot be read): a checkpoint resumes
+ * only in the build that wrote it. */
+static uint64_t program_hash(void)
+{
+    FILE *f = fopen("/proc/self/exe", "rb");
+    if (!f) {
+        return 0;
+    }
+    uint64_t h = RNG_HASH_START;
+    unsigned char buffer[65536];
+    size_t got;
+    while ((got = fread(buffer, 1, sizeof(buffer), f)) > 0) {
+        h = rng_hash_bytes(h, buffer, got);
+    }
+    bool ok = !ferror(f);
+    fclose(f);
+    return ok ? h : 0;
+}
+
+/* Load the scene, resolve and check the options, open the context, the error curve and the
+ * checkpoint to resume: every input error is found here, before any time is spent rendering or
+ * any file is written. */
 static bool render_command_prepare(RenderCommand *cmd, Diag *diag)
 {
     const CliOptions *cli = cmd->cli;
@@ -404,8 +468,27 @@ static bool render_command_prepare(RenderCommand *cmd, Diag *diag)
             return false;
         }
         cmd->options.checkpoint = error_curve_on_checkpoint;
+        cmd->options.checkpoint_save = error_curve_save_state;
+        cmd->options.checkpoint_load = error_curve_load_state;
         cmd->options.checkpoint_user = cmd->curve;
         cmd->options.checkpoint_every_s = cli->curve_every_s;
+    }
+    if (cli->checkpoint || cli->resume) {
+        cmd->options.build_hash = program_hash();
+    }
+    if (cli->checkpoint) {
+        if (!atomic_check_writable(cli->checkpoint, diag)) {
+            return false;
+        }
+        cmd->options.state_path = cli->checkpoint;
+        cmd->options.state_every_s = cli->checkpoint_every_s;
+    }
+    if (cli->resume) {
+        if (!render_state_load(&cmd->resume, cli->resume, &cmd->options, diag)) {
+            return false;
+        }
+        cmd->has_resume = true;
+        cmd->options.resume = &cmd->resume;
     }
     return true;
 }
@@ -417,10 +500,12 @@ static bool render_command_run(RenderCommand *cmd, Diag *diag)
     cmd->options.progress = on_progress;
     cmd->options.progress_user = &cmd->progress;
     cmd->options.stop = &interrupted;
-    signal(SIGINT, on_sigint);
+    signal(SIGINT, on_stop_signal);
+    signal(SIGTERM, on_stop_signal);
     bool rendered = render_image(cmd->ctx, cmd->scene, &cmd->options, &cmd->image, &cmd->stats,
                                  diag);
     signal(SIGINT, SIG_DFL);
+    signal(SIGTERM, SIG_DFL);
     if (cmd->progress.live && cmd->progress.last_length > 0) {
         fputc('\n', stderr);
     }
