@@ -9,6 +9,7 @@
 #include "compare.h"
 #include "diag.h"
 #include "numparse.h"
+#include "render_state.h"
 
 static void add(RenderMeta *meta, const char *key, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
@@ -55,6 +56,11 @@ void render_meta_init(RenderMeta *meta, const char *scene_path, const RenderOpti
     add_option(meta, "tristim.seed", options, OPT_SEED);
     add_option(meta, "tristim.max_depth", options, OPT_MAX_DEPTH);
     add(meta, "tristim.seconds", "%.3f", stats->seconds);
+    add(meta, "tristim.first", "%d", options->integrator == INTEGRATOR_PPM
+                                         ? options->first_pass : options->first_sample);
+    char key[17];
+    render_state_key(options, key);
+    add(meta, "tristim.key", "%s", key);
 }
 
 void render_meta_init_merged(RenderMeta *meta, double weight, int count)
@@ -80,14 +86,128 @@ bool render_meta_read_weight(const char *path, double *weight, Diag *diag)
     return true;
 }
 
+/* What a merge checks of one input: its key and its range of the sequence. */
+typedef struct MergeInput {
+    bool keyed;
+    char key[RENDER_META_VALUE_LEN];
+    char seed[RENDER_META_VALUE_LEN];
+    double first, end;           /* [first, end): samples or passes */
+} MergeInput;
+
+/* Attributes that tell a reader why two keys differ, in the order they are named. */
+static const char *const DESCRIPTIVE[] = {
+    "tristim.scene", "tristim.integrator", "tristim.wavelengths", "tristim.sequence",
+    "tristim.range_nm", "tristim.max_depth", "tristim.photons", "tristim.radius",
+};
+
+static void read_input(const char *path, double weight, MergeInput *in)
+{
+    memset(in, 0, sizeof(*in));
+    in->keyed = exr_read_string_attribute(path, "tristim.key", in->key, sizeof(in->key));
+    if (!exr_read_string_attribute(path, "tristim.seed", in->seed, sizeof(in->seed))) {
+        in->seed[0] = '\0';
+    }
+    char text[64];
+    double first = 0.0;
+    if (exr_read_string_attribute(path, "tristim.first", text, sizeof(text)) &&
+        num_scan(text, &first) == NUM_OK) {
+        in->first = first;
+    }
+    in->end = in->first + weight;
+}
+
+/* Input error: `b` is not a part of the render `a` is a part of. */
+static bool foreign(const char *a, const char *b, const MergeInput *ia, const MergeInput *ib,
+                    Diag *diag)
+{
+    SrcLoc at = srcloc_file(b);
+    if (!ib->keyed || !ia->keyed) {
+        return diag_input(diag, &at, "cannot be merged with '%s': %s has no tristim.key (an "
+                          "older tristim or another program), so their scenes, options and "
+                          "ranges cannot be checked", ia->keyed ? a : b, ia->keyed ? b : a);
+    }
+    for (size_t i = 0; i < ARRAY_LEN(DESCRIPTIVE); i++) {
+        char va[RENDER_META_VALUE_LEN];
+        char vb[RENDER_META_VALUE_LEN];
+        bool ha = exr_read_string_attribute(a, DESCRIPTIVE[i], va, sizeof(va));
+        bool hb = exr_read_string_attribute(b, DESCRIPTIVE[i], vb, sizeof(vb));
+        if (ha != hb || (ha && strcmp(va, vb) != 0)) {
+            return diag_input(diag, &at, "not a part of the render '%s' belongs to: %s is '%s' "
+                              "there and '%s' here", a, DESCRIPTIVE[i], ha ? va : "",
+                              hb ? vb : "");
+        }
+    }
+    return diag_input(diag, &at, "not a part of the render '%s' belongs to: the scene file's "
+                      "contents or another option differ (tristim.key %s against %s)", a,
+                      ia->key, ib->key);
+}
+
+/* Same key for all or none; ranges of one seed disjoint. */
+static bool check_inputs(const char *const *paths, const MergeInput *in, int count, Diag *diag)
+{
+    for (int k = 1; k < count; k++) {
+        bool same = in[k].keyed == in[0].keyed &&
+                    (!in[k].keyed || strcmp(in[k].key, in[0].key) == 0);
+        if (!same) {
+            return foreign(paths[0], paths[k], &in[0], &in[k], diag);
+        }
+    }
+    for (int k = 0; in[0].keyed && k < count; k++) {
+        for (int j = 0; j < k; j++) {
+            bool one_sequence = in[j].seed[0] && strcmp(in[j].seed, in[k].seed) == 0;
+            if (one_sequence && in[j].first < in[k].end && in[k].first < in[j].end) {
+                SrcLoc at = srcloc_file(paths[k]);
+                return diag_input(diag, &at, "overlapping ranges: it holds [%.17g, %.17g) and "
+                                  "'%s' [%.17g, %.17g) of the same sequence (seed %s), so "
+                                  "those samples would count twice", in[k].first, in[k].end,
+                                  paths[j], in[j].first, in[j].end, in[k].seed);
+            }
+        }
+    }
+    return true;
+}
+
+/* What the merged file says of its inputs beyond the weight: the shared key and description,
+ * and the range when they make one contiguous range of one seed. */
+static void add_shared(RenderMeta *meta, const char *const *paths, const MergeInput *in,
+                       int count)
+{
+    if (!in[0].keyed) {
+        return;
+    }
+    add(meta, "tristim.key", "%s", in[0].key);
+    for (size_t i = 0; i < ARRAY_LEN(DESCRIPTIVE); i++) {
+        char value[RENDER_META_VALUE_LEN];
+        if (exr_read_string_attribute(paths[0], DESCRIPTIVE[i], value, sizeof(value))) {
+            add(meta, DESCRIPTIVE[i], "%s", value);
+        }
+    }
+    double lo = in[0].first;
+    double hi = in[0].end;
+    double covered = 0.0;
+    for (int k = 0; k < count; k++) {
+        if (!in[k].seed[0] || strcmp(in[k].seed, in[0].seed) != 0) {
+            return;
+        }
+        lo = in[k].first < lo ? in[k].first : lo;
+        hi = in[k].end > hi ? in[k].end : hi;
+        covered += in[k].end - in[k].first;
+    }
+    if (covered == hi - lo) {   /* disjoint (checked) and gap-free */
+        add(meta, "tristim.seed", "%s", in[0].seed);
+        add(meta, "tristim.first", "%.17g", lo);
+    }
+}
+
 bool render_meta_merge_files(const char *out_path, const char *const *paths, int count,
                              double *total_weight, Diag *diag)
 {
     Image *images = calloc((size_t)count, sizeof(Image));
     double *weights = calloc((size_t)count, sizeof(double));
+    MergeInput *inputs = calloc((size_t)count, sizeof(MergeInput));
     Image merged = {0, 0, NULL};
     double total = 0.0;
-    bool ok = images && weights;
+    bool ok = images && weights && inputs;
     if (!ok) {
         diag_runtime(diag, NULL, "out of memory");
     }
@@ -97,9 +217,16 @@ bool render_meta_merge_files(const char *out_path, const char *const *paths, int
              render_meta_read_weight(paths[k], &weights[k], diag) &&
              (k == 0 || cmp_check_sizes(&images[k], &images[0], paths[k], paths[0], diag));
         total += ok ? weights[k] : 0.0;
+        if (ok) {
+            read_input(paths[k], weights[k], &inputs[k]);
+        }
     }
+    ok = ok && check_inputs(paths, inputs, count, diag);
     RenderMeta meta;
     render_meta_init_merged(&meta, total, count);
+    if (ok) {
+        add_shared(&meta, paths, inputs, count);
+    }
     ok = ok && cmp_merge(images, weights, count, &merged, diag) &&
          exr_write(out_path, &merged, &meta.meta, diag);
     for (int k = 0; images && k < count; k++) {
@@ -107,6 +234,7 @@ bool render_meta_merge_files(const char *out_path, const char *const *paths, int
     }
     free(images);
     free(weights);
+    free(inputs);
     image_free(&merged);
     *total_weight = total;
     return ok;

@@ -7,7 +7,12 @@
  *     tristim.version, tristim.scene, tristim.integrator, tristim.wavelengths,
  *     tristim.sequence, tristim.range_nm, tristim.seed, tristim.max_depth, tristim.seconds,
  *     and tristim.spp (pt) or tristim.passes, tristim.photons, tristim.radius (ppm);
- *     a merge writes tristim.version, tristim.spp (the total weight) and tristim.merged.
+ *     tristim.first (the first sample or pass: the image holds [first, first + spp) of the
+ *     sequence) and tristim.key (render_state_key: renders with equal keys differ only in
+ *     seed and range);
+ *     a merge writes tristim.version, tristim.spp (the total weight) and tristim.merged, and
+ *     when its inputs share a key the key, the descriptive attributes of the first input and,
+ *     when they are one contiguous range of one seed, tristim.seed and tristim.first.
  * Thread-safe (no state).
  */
 #ifndef SRC_RENDER_META_H
@@ -41,8 +46,11 @@ bool render_meta_read_weight(const char *path, double *weight, struct Diag *diag
 
 /* `tristim merge`: read the EXRs at paths[0..count), weight each by render_meta_read_weight,
  * write their weighted mean to `out_path` (atomically, with render_meta_init_merged's
- * attributes) and return the total weight. Input errors for unreadable or unweighted files and
- * size mismatches; nothing is written then. */
+ * attributes and those the inputs share) and return the total weight. Input errors for
+ * unreadable or unweighted files, size mismatches, files of another render (their tristim.key
+ * differs, or one has none: the message names the attribute that differs) and ranges of one
+ * seed that overlap (a sample would count twice); nothing is written then. Files without
+ * tristim.key at all (older renders) are merged by weight alone. */
 bool render_meta_merge_files(const char *out_path, const char *const *paths, int count,
                              double *total_weight, struct Diag *diag);
 
