@@ -205,6 +205,27 @@ static void write_json_number(FILE *out, double v)
     }
 }
 
+/* A float's bits as an integer that orders like the floats (negative ones mirrored below 0). */
+static int64_t ordered_bits(float v)
+{
+    uint32_t bits;
+    memcpy(&bits, &v, sizeof(bits));
+    return (bits & 0x80000000u) ? -(int64_t)(bits & 0x7FFFFFFFu) : (int64_t)bits;
+}
+
+uint64_t cmp_max_ulps(const Image *image, const Image *reference)
+{
+    ASSERT(image->width == reference->width && image->height == reference->height);
+    uint64_t worst = 0;
+    size_t n = 3 * (size_t)image->width * (size_t)image->height;
+    for (size_t i = 0; i < n; i++) {
+        int64_t d = ordered_bits(image->xyz[i]) - ordered_bits(reference->xyz[i]);
+        uint64_t ulps = (uint64_t)(d < 0 ? -d : d);
+        worst = ulps > worst ? ulps : worst;
+    }
+    return worst;
+}
+
 void cmp_write_json(FILE *out, const char *image_name, const char *reference_name,
                     const Image *image, const Image *reference, const CmpRect *rects, int count)
 {
@@ -212,7 +233,8 @@ void cmp_write_json(FILE *out, const char *image_name, const char *reference_nam
     write_json_string(out, image_name);
     fprintf(out, ", \"reference\": ");
     write_json_string(out, reference_name);
-    fprintf(out, ", \"width\": %d, \"height\": %d, \"regions\": [", image->width, image->height);
+    fprintf(out, ", \"width\": %d, \"height\": %d, \"max_ulps\": %llu, \"regions\": [",
+            image->width, image->height, (unsigned long long)cmp_max_ulps(image, reference));
     for (int r = 0; r < count; r++) {
         CmpStats st;
         cmp_stats(image, reference, &rects[r], &st);
@@ -252,4 +274,6 @@ void cmp_write_table(FILE *out, const char *image_name, const char *reference_na
                st.mean[2], st.mean_ref[0], st.mean_ref[1], st.mean_ref[2], st.rel_error[0],
                st.rel_error[1], st.rel_error[2]);
     }
+    fprintf(out, "largest difference %llu ulp (over every pixel and channel)\n",
+            (unsigned long long)cmp_max_ulps(image, reference));
 }

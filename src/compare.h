@@ -71,9 +71,15 @@ bool cmp_merge(const struct Image *images, const double *weights, int count, str
 bool emap_write(const char *path, const struct Image *image, const struct Image *reference,
                 double max_error, struct Diag *diag);
 
+/* The largest distance between two same-sized images' values, over every pixel and channel, in
+ * units in the last place of a float (adjacent floats are 1 apart; 0: bit-identical values,
+ * +0 and -0 equal). What a merge of ranges is checked by against the single render. */
+uint64_t cmp_max_ulps(const struct Image *image, const struct Image *reference);
+
 /* The report of `tristim compare` for each rectangle (RMSE, mean XYZ of image and reference,
- * relative errors), written to `out`: an aligned text table, or one JSON object with the names,
- * the size and a "regions" array (non-finite numbers as null). */
+ * relative errors) and the whole image's cmp_max_ulps, written to `out`: an aligned text table,
+ * or one JSON object with the names, the size, "max_ulps" and a "regions" array (non-finite
+ * numbers as null). */
 void cmp_write_table(FILE *out, const char *image_name, const char *reference_name,
                      const struct Image *image, const struct Image *reference,
                      const CmpRect *rects, int count);
