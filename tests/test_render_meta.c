@@ -1,0 +1,161 @@
+/* Ranges of one sequence and their merge, end to end through the command line: pt sample
+ * ranges and ppm (global radius) pass ranges that tile [0, N) merge into the N-sample (N-pass)
+ * render to 1 ulp per channel; overlapping ranges and ranges of another render are refused
+ * with exit 2; a progressive-radius render refuses to be split. */
+#include <criterion/criterion.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "compare.h"
+#include "diag.h"
+#include "image.h"
+#include "testutil.h"
+
+static char output[65536];
+
+#define SCENE "scenes/cornell.yaml"
+
+static int run_cli(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+
+static int run_cli(const char *fmt, ...)
+{
+    char args[4096];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(args, sizeof(args), fmt, ap);
+    va_end(ap);
+    char command[8192];
+    snprintf(command, sizeof(command), "TRISTIM_DATA_DIR=cmf %s %s", tu_cli(), args);
+    return tu_run(command, output, sizeof(output));
+}
+
+/* build/tests/tmp/<name>, removed. */
+static const char *path_of(char *out, const char *name)
+{
+    tu_tmp_path(out, 512, name);
+    remove(out);
+    return out;
+}
+
+static uint64_t max_ulps(const char *a, const char *b)
+{
+    Image ia;
+    Image ib;
+    Diag diag;
+    diag_init(&diag);
+    cr_assert(exr_read(a, &ia, &diag) && exr_read(b, &ib, &diag), "%s", diag.error);
+    cr_assert(ia.width == ib.width && ia.height == ib.height);
+    uint64_t ulps = cmp_max_ulps(&ia, &ib);
+    image_free(&ia);
+    image_free(&ib);
+    return ulps;
+}
+
+static void attribute(const char *path, const char *key, char *out, size_t cap)
+{
+    cr_assert(exr_read_string_attribute(path, key, out, cap), "%s has no %s", path, key);
+}
+
+Test(render_meta, pt_ranges_merge_into_the_single_render, .timeout = 120)
+{
+    char full[512], a[512], b[512], c[512], merged[512], value[64];
+    const char *base = SCENE " --resolution 32x24 --quiet";
+    cr_assert_eq(run_cli("render %s --spp 13 -o %s", base, path_of(full, "range_full.exr")), 0,
+                 "%s", output);
+    cr_assert_eq(run_cli("render %s --spp 5 -o %s", base, path_of(a, "range_a.exr")), 0);
+    cr_assert_eq(run_cli("render %s --first-sample 5 --spp 1 -o %s", base,
+                         path_of(b, "range_b.exr")), 0);
+    cr_assert_eq(run_cli("render %s --first-sample 6 --spp 7 -o %s", base,
+                         path_of(c, "range_c.exr")), 0);
+    attribute(c, "tristim.first", value, sizeof(value));
+    cr_assert_str_eq(value, "6");
+    /* Any order. */
+    cr_assert_eq(run_cli("merge %s %s %s %s", path_of(merged, "range_merged.exr"), c, a, b), 0,
+                 "%s", output);
+    uint64_t ulps = max_ulps(merged, full);
+    cr_assert_leq(ulps, 1, "merged ranges differ from the single render by %llu ulp",
+                  (unsigned long long)ulps);
+    attribute(merged, "tristim.first", value, sizeof(value));
+    cr_assert_str_eq(value, "0");
+    attribute(merged, "tristim.spp", value, sizeof(value));
+    cr_assert_str_eq(value, "13");
+    char key_full[64], key_merged[64];
+    attribute(full, "tristim.key", key_full, sizeof(key_full));
+    attribute(merged, "tristim.key", key_merged, sizeof(key_merged));
+    cr_assert_str_eq(key_full, key_merged);
+
+    /* Overlapping ranges of one seed: exit 2, nothing written. */
+    char over[512], out[512];
+    cr_assert_eq(run_cli("render %s --first-sample 4 --spp 2 -o %s", base,
+                         path_of(over, "range_over.exr")), 0);
+    cr_assert_eq(run_cli("merge %s %s %s", path_of(out, "range_bad.exr"), a, over), 2, "%s",
+                 output);
+    cr_assert(strstr(output, "overlapping ranges") != NULL, "%s", output);
+    cr_assert(!tu_file_exists(out));
+    /* A merged file knows its range: merging it with a part of it again overlaps too. */
+    cr_assert_eq(run_cli("merge %s %s %s", out, merged, b), 2, "%s", output);
+    cr_assert(strstr(output, "overlapping ranges") != NULL, "%s", output);
+    /* Another seed is another sequence: its [0, 5) merges with this one's. */
+    char seed2[512];
+    cr_assert_eq(run_cli("render %s --seed 2 --spp 5 -o %s", base,
+                         path_of(seed2, "range_seed2.exr")), 0);
+    cr_assert_eq(run_cli("merge %s %s %s", out, a, seed2), 0, "%s", output);
+}
+
+Test(render_meta, foreign_ranges_are_refused, .timeout = 120)
+{
+    char a[512], mode[512], scene[512], res[512], out[512];
+    const char *base = "--resolution 32x24 --spp 2 --quiet";
+    cr_assert_eq(run_cli("render %s %s -o %s", SCENE, base, path_of(a, "foreign_a.exr")), 0);
+    cr_assert_eq(run_cli("render %s %s --first-sample 2 --wavelengths hero:3 -o %s", SCENE,
+                         base, path_of(mode, "foreign_mode.exr")), 0);
+    cr_assert_eq(run_cli("render scenes/furnace.yaml %s --first-sample 2 -o %s", base,
+                         path_of(scene, "foreign_scene.exr")), 0);
+    cr_assert_eq(run_cli("render %s %s --first-sample 2 --max-depth 3 -o %s", SCENE, base,
+                         path_of(res, "foreign_depth.exr")), 0);
+    path_of(out, "foreign_out.exr");
+    cr_assert_eq(run_cli("merge %s %s %s", out, a, mode), 2, "%s", output);
+    cr_assert(strstr(output, "tristim.wavelengths is 'tristimulus:1' there and 'hero:3'") != NULL,
+              "%s", output);
+    cr_assert_eq(run_cli("merge %s %s %s", out, a, scene), 2, "%s", output);
+    cr_assert(strstr(output, "tristim.scene") != NULL, "%s", output);
+    cr_assert_eq(run_cli("merge %s %s %s", out, a, res), 2, "%s", output);
+    cr_assert(strstr(output, "tristim.max_depth") != NULL, "%s", output);
+    cr_assert(!tu_file_exists(out));
+}
+
+Test(render_meta, ppm_global_pass_ranges_merge_into_the_single_render, .timeout = 120)
+{
+    char full[512], a[512], b[512], merged[512], out[512];
+    const char *base = SCENE " --resolution 24x18 --quiet --integrator ppm --photons 2000 "
+                             "--radius-schedule global";
+    cr_assert_eq(run_cli("render %s --passes 9 -o %s", base, path_of(full, "pass_full.exr")), 0,
+                 "%s", output);
+    cr_assert_eq(run_cli("render %s --passes 4 -o %s", base, path_of(a, "pass_a.exr")), 0);
+    cr_assert_eq(run_cli("render %s --first-pass 4 --passes 5 -o %s", base,
+                         path_of(b, "pass_b.exr")), 0);
+    cr_assert_eq(run_cli("merge %s %s %s", path_of(merged, "pass_merged.exr"), a, b), 0, "%s",
+                 output);
+    uint64_t ulps = max_ulps(merged, full);
+    cr_assert_leq(ulps, 1, "merged passes differ from the single render by %llu ulp",
+                  (unsigned long long)ulps);
+    cr_assert_eq(run_cli("merge %s %s %s", path_of(out, "pass_bad.exr"), a, full), 2, "%s",
+                 output);
+    cr_assert(strstr(output, "overlapping ranges") != NULL, "%s", output);
+}
+
+/* The progressive radius of a pass depends on every pass before it: no ranges. */
+Test(render_meta, progressive_radius_refuses_to_be_split)
+{
+    char out[512];
+    cr_assert_eq(run_cli("render %s --integrator ppm --first-pass 4 --passes 4 -o %s --quiet",
+                         SCENE, path_of(out, "split_progressive.exr")), 2, "%s", output);
+    cr_assert(strstr(output, "a progressive-radius render cannot be split") != NULL, "%s",
+              output);
+    cr_assert(strstr(output, "--radius-schedule global") != NULL, "%s", output);
+    cr_assert(!tu_file_exists(out));
+    cr_assert_eq(run_cli("render %s --integrator ppm --first-sample 4 -o %s --quiet", SCENE,
+                         out), 2, "%s", output);
+    cr_assert(strstr(output, "--first-pass") != NULL, "%s", output);
+}

@@ -1,0 +1,425 @@
+/* The checkpoint file: its sections and checks (truncation, damage, another scene, other options
+ * or another build refused), and, end to end through the command line, renders killed with
+ * SIGKILL at random moments and resumed, each ending bit-identical to the uninterrupted image
+ * (pt and ppm); SIGTERM writing the image and the checkpoint within a second. */
+#include <criterion/criterion.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "diag.h"
+#include "image.h"
+#include "options.h"
+#include "render_state.h"
+#include "testutil.h"
+
+static char output[65536];
+
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static void sleep_s(double seconds)
+{
+    struct timespec ts = {(time_t)seconds, (long)((seconds - (double)(time_t)seconds) * 1e9)};
+    nanosleep(&ts, NULL);
+}
+
+static void tmp(char *out, size_t len, const char *name)
+{
+    tu_tmp_path(out, len, name);
+    remove(out);
+}
+
+static RenderOptions test_options(void)
+{
+    RenderOptions o;
+    options_defaults(&o);
+    o.width = 8;
+    o.height = 4;
+    o.scene_hash = 0x1234;
+    o.build_hash = 0x5678;
+    return o;
+}
+
+/* ---- the file ------------------------------------------------------------------------------ */
+
+Test(render_state, sections_round_trip_through_a_file)
+{
+    RenderOptions o = test_options();
+    RenderState st;
+    render_state_init(&st);
+    render_state_put_identity(&st, &o);
+    double sums[5] = {1.0, 2.5, -3.0, 1e300, 0.0};
+    render_state_put(&st, "sums", sums, sizeof(sums));
+    render_state_put(&st, "empty", NULL, 0);
+    char path[512];
+    tmp(path, sizeof(path), "state_round_trip.st");
+    Diag diag;
+    diag_init(&diag);
+    cr_assert(render_state_write(&st, path, &diag), "%s", diag.error);
+    RenderState back;
+    cr_assert(render_state_load(&back, path, &o, &diag), "%s", diag.error);
+    double got[5];
+    cr_assert(render_state_get(&back, "sums", got, sizeof(got), &diag), "%s", diag.error);
+    cr_assert(memcmp(got, sums, sizeof(sums)) == 0);
+    size_t bytes = 1;
+    cr_assert(render_state_find(&back, "empty", &bytes) != NULL && bytes == 0);
+    /* A section of another size, or none, is an input error naming it. */
+    double fewer[4];
+    cr_assert(!render_state_get(&back, "sums", fewer, sizeof(fewer), &diag));
+    cr_assert_eq(diag.kind, DIAG_INPUT);
+    cr_assert(strstr(diag.error, "'sums'") != NULL, "%s", diag.error);
+    diag_init(&diag);
+    cr_assert(!render_state_get(&back, "film", fewer, sizeof(fewer), &diag));
+    cr_assert(strstr(diag.error, "'film'") != NULL, "%s", diag.error);
+    render_state_free(&back);
+    render_state_free(&st);
+}
+
+/* Every truncation and a flipped byte anywhere are refused as input errors. */
+Test(render_state, truncated_or_damaged_files_are_refused)
+{
+    RenderOptions o = test_options();
+    RenderState st;
+    render_state_init(&st);
+    render_state_put_identity(&st, &o);
+    float film[96];
+    for (int i = 0; i < 96; i++) {
+        film[i] = (float)i;
+    }
+    render_state_put(&st, "film", film, sizeof(film));
+    char path[512];
+    char cut[512];
+    tmp(path, sizeof(path), "state_whole.st");
+    tmp(cut, sizeof(cut), "state_cut.st");
+    Diag diag;
+    diag_init(&diag);
+    cr_assert(render_state_write(&st, path, &diag));
+    FILE *f = fopen(path, "rb");
+    cr_assert(f);
+    unsigned char whole[8192];
+    size_t n = fread(whole, 1, sizeof(whole), f);
+    fclose(f);
+    cr_assert(n > 100 && n < sizeof(whole));
+    for (size_t len = 0; len < n; len += (len < 64 ? 1 : 37)) {
+        f = fopen(cut, "wb");
+        cr_assert(fwrite(whole, 1, len, f) == len || len == 0);
+        fclose(f);
+        RenderState back;
+        diag_init(&diag);
+        cr_assert(!render_state_load(&back, cut, &o, &diag), "%zu of %zu bytes accepted", len, n);
+        cr_assert_eq(diag.kind, DIAG_INPUT, "%s", diag.error);
+    }
+    for (size_t at = 0; at < n; at += 13) {
+        unsigned char damaged[8192];
+        memcpy(damaged, whole, n);
+        damaged[at] ^= 0x20;
+        f = fopen(cut, "wb");
+        cr_assert(fwrite(damaged, 1, n, f) == n);
+        fclose(f);
+        RenderState back;
+        diag_init(&diag);
+        cr_assert(!render_state_load(&back, cut, &o, &diag), "byte %zu flipped, accepted", at);
+        cr_assert_eq(diag.kind, DIAG_INPUT, "%s", diag.error);
+    }
+    render_state_free(&st);
+}
+
+/* Another build, scene or option is named; the limits may change. */
+Test(render_state, identity_names_what_differs)
+{
+    RenderOptions o = test_options();
+    RenderState st;
+    render_state_init(&st);
+    render_state_put_identity(&st, &o);
+    char path[512];
+    tmp(path, sizeof(path), "state_identity.st");
+    Diag diag;
+    diag_init(&diag);
+    cr_assert(render_state_write(&st, path, &diag));
+    render_state_free(&st);
+    RenderState back;
+    RenderOptions other = o;
+    other.spp = 1000;
+    other.time_s = 5.0;
+    cr_assert(render_state_load(&back, path, &other, &diag), "%s", diag.error);
+    render_state_free(&back);
+
+    other = o;
+    other.build_hash = 1;
+    cr_assert(!render_state_load(&back, path, &other, &diag));
+    cr_assert(strstr(diag.error, "another build") != NULL, "%s", diag.error);
+    diag_init(&diag);
+    other = o;
+    other.scene_hash = 1;
+    cr_assert(!render_state_load(&back, path, &other, &diag));
+    cr_assert(strstr(diag.error, "another scene") != NULL, "%s", diag.error);
+    diag_init(&diag);
+    other = o;
+    other.seed = 2;
+    cr_assert(!render_state_load(&back, path, &other, &diag));
+    cr_assert(strstr(diag.error, "render.seed 1, this render has 2") != NULL, "%s", diag.error);
+    diag_init(&diag);
+    other = o;
+    other.first_sample = 8;
+    cr_assert(!render_state_load(&back, path, &other, &diag));
+    cr_assert(strstr(diag.error, "render.first_sample 0, this render has 8") != NULL, "%s",
+              diag.error);
+    cr_assert_eq(diag.kind, DIAG_INPUT);
+}
+
+/* The key ignores seed, range, limits and build, and nothing else. */
+Test(render_state, key_of_a_sequence)
+{
+    RenderOptions a = test_options();
+    RenderOptions b = a;
+    b.seed = 7;
+    b.first_sample = 64;
+    b.spp = 3;
+    b.build_hash = 99;
+    char ka[17];
+    char kb[17];
+    render_state_key(&a, ka);
+    render_state_key(&b, kb);
+    cr_assert_str_eq(ka, kb);
+    b.max_depth = 3;
+    render_state_key(&b, kb);
+    cr_assert_str_neq(ka, kb);
+    /* Photon-mapping options do not touch a path tracer's key. */
+    b = a;
+    b.photons = 17;
+    render_state_key(&b, kb);
+    cr_assert_str_eq(ka, kb);
+}
+
+/* ---- end to end: killed and resumed renders ---------------------------------------------- */
+
+#define SCENE "scenes/cornell.yaml"
+
+/* Start `tristim ARGS` (the test build) in the background, output discarded; its pid. */
+static pid_t start_cli(const char *args)
+{
+    char command[4096];
+    snprintf(command, sizeof(command), "exec env TRISTIM_DATA_DIR=cmf %s %s >/dev/null 2>&1",
+             tu_cli(), args);
+    pid_t pid = fork();
+    if (pid == 0) {
+        execl("/bin/sh", "sh", "-c", command, (char *)NULL);
+        _exit(127);
+    }
+    cr_assert(pid > 0);
+    return pid;
+}
+
+static int wait_cli(pid_t pid, bool *killed)
+{
+    int status = 0;
+    cr_assert_eq(waitpid(pid, &status, 0), pid);
+    *killed = WIFSIGNALED(status);
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+static void assert_same_pixels(const char *a, const char *b, const char *what)
+{
+    Image ia;
+    Image ib;
+    Diag diag;
+    diag_init(&diag);
+    cr_assert(exr_read(a, &ia, &diag) && exr_read(b, &ib, &diag), "%s", diag.error);
+    cr_assert(ia.width == ib.width && ia.height == ib.height);
+    size_t n = 3 * (size_t)ia.width * (size_t)ia.height;
+    cr_assert(memcmp(ia.xyz, ib.xyz, n * sizeof(float)) == 0, "%s: %s differs from %s", what, a,
+              b);
+    image_free(&ia);
+    image_free(&ib);
+}
+
+/* The state file's modification time (0 when there is none). */
+static double mtime_of(const char *path)
+{
+    struct stat st;
+    if (stat(path, &st) != 0) {
+        return 0.0;
+    }
+    return (double)st.st_mtim.tv_sec + 1e-9 * (double)st.st_mtim.tv_nsec;
+}
+
+/* Wait until the run `pid` has saved a checkpoint newer than `before` (true), or has ended
+ * (false; its status in *status). */
+static bool wait_for_save(pid_t pid, const char *state, double before, int *status)
+{
+    for (;;) {
+        if (waitpid(pid, status, WNOHANG) == pid) {
+            return false;
+        }
+        if (mtime_of(state) != before) {
+            return true;
+        }
+        sleep_s(0.002);
+    }
+}
+
+/* Render `args` once uninterrupted, then again and again with SIGKILL at random moments,
+ * each run resuming the last checkpoint, until `kills` kills have landed and a run finishes;
+ * every finished image equals the uninterrupted one. Every other kill comes at a random moment
+ * of the whole run (start-up, a pass, a save), the others at a random moment after the run has
+ * saved a checkpoint, so that most resumes continue a checkpoint of a resumed run. */
+static void kill_and_resume(const char *name, const char *args, int kills)
+{
+    char full[512], part[512], state[512], run[4096];
+    char full_name[64], part_name[64], state_name[64];
+    snprintf(full_name, sizeof(full_name), "%s_full.exr", name);
+    snprintf(part_name, sizeof(part_name), "%s_part.exr", name);
+    snprintf(state_name, sizeof(state_name), "%s.st", name);
+    tmp(full, sizeof(full), full_name);
+    tmp(part, sizeof(part), part_name);
+    tmp(state, sizeof(state), state_name);
+    snprintf(run, sizeof(run), "render %s %s --quiet -o %s", SCENE, args, full);
+    bool killed = false;
+    double t0 = now();
+    cr_assert_eq(wait_cli(start_cli(run), &killed), 0);
+    double t_full = now() - t0;
+    unsigned seed = (unsigned)time(NULL) ^ (unsigned)getpid();
+    srand(seed);
+    int landed = 0;
+    int resumed = 0;
+    int finished = 0;
+    for (int attempt = 0; attempt < 8 * kills && (landed < kills || finished == 0); attempt++) {
+        bool have_state = tu_file_exists(state);
+        snprintf(run, sizeof(run), "render %s %s --quiet -o %s --checkpoint %s "
+                 "--checkpoint-every 0 %s%s", SCENE, args, part, state,
+                 have_state ? "--resume " : "", have_state ? state : "");
+        double before = mtime_of(state);
+        pid_t pid = start_cli(run);
+        int status = 0;
+        bool ended = false;
+        if (landed < kills) {
+            double u = (double)rand() / RAND_MAX;
+            if (attempt % 2 == 0) {
+                sleep_s(u * t_full);
+            } else if (wait_for_save(pid, state, before, &status)) {
+                sleep_s(u * 0.25 * t_full);
+            } else {
+                ended = true;
+            }
+            if (!ended) {
+                kill(pid, SIGKILL);
+            }
+        }
+        if (!ended) {
+            cr_assert_eq(waitpid(pid, &status, 0), pid);
+        }
+        if (WIFSIGNALED(status)) {
+            cr_assert_eq(WTERMSIG(status), SIGKILL);
+            landed++;
+            resumed += have_state;
+            continue;
+        }
+        cr_assert(WIFEXITED(status) && WEXITSTATUS(status) == 0, "run %d (seed %u) failed",
+                  attempt, seed);
+        assert_same_pixels(part, full, name);
+        finished++;
+        remove(state);
+        remove(part);
+    }
+    cr_assert_geq(landed, kills, "only %d kills landed (seed %u)", landed, seed);
+    cr_assert_geq(finished, 1);
+    cr_assert_geq(resumed, kills / 3, "only %d kills landed in resumed runs (seed %u)", resumed,
+                  seed);
+    cr_log_info("%s: %d kills (%d of them in resumed runs), %d finished renders identical (seed "
+                "%u)", name, landed, resumed, finished, seed);
+}
+
+Test(render_state, pt_killed_at_random_moments_resumes_bit_identical, .timeout = 240)
+{
+    kill_and_resume("kill_pt", "--resolution 32x24 --spp 160 --threads 2", 12);
+}
+
+Test(render_state, ppm_killed_at_random_moments_resumes_bit_identical, .timeout = 240)
+{
+    kill_and_resume("kill_ppm", "--resolution 24x18 --integrator ppm --passes 24 "
+                    "--photons 2000 --threads 2", 12);
+}
+
+/* SIGTERM in the middle of a long photon pass (seconds under the sanitizers): the image and
+ * the checkpoint of the last whole pass within a second, and the resume is exact. */
+Test(render_state, sigterm_writes_image_and_checkpoint_within_a_second, .timeout = 120)
+{
+    char full[512], part[512], state[512], run[4096];
+    tmp(full, sizeof(full), "term_full.exr");
+    tmp(part, sizeof(part), "term_part.exr");
+    tmp(state, sizeof(state), "term.st");
+    const char *args = "--resolution 24x18 --integrator ppm --passes 3 --photons 40000 "
+                       "--threads 2";
+    snprintf(run, sizeof(run), "render %s %s --quiet -o %s", SCENE, args, full);
+    bool killed = false;
+    cr_assert_eq(wait_cli(start_cli(run), &killed), 0);
+    snprintf(run, sizeof(run), "render %s %s --quiet -o %s --checkpoint %s --checkpoint-every "
+             "1000", SCENE, args, part, state);
+    pid_t pid = start_cli(run);
+    while (!tu_file_exists(state)) {   /* the first pass's checkpoint */
+        sleep_s(0.01);
+    }
+    sleep_s(0.3);   /* into the second pass */
+    double t0 = now();
+    kill(pid, SIGTERM);
+    cr_assert_eq(wait_cli(pid, &killed), 0);
+    double took = now() - t0;
+    cr_assert_lt(took, 1.0, "SIGTERM took %.3f s", took);
+    cr_log_info("SIGTERM in a photon pass: image and checkpoint written in %.3f s", took);
+    cr_assert(tu_file_exists(part));
+    snprintf(run, sizeof(run), "render %s %s --quiet -o %s --resume %s", SCENE, args, part,
+             state);
+    cr_assert_eq(wait_cli(start_cli(run), &killed), 0);
+    assert_same_pixels(part, full, "SIGTERM and resume");
+}
+
+/* Bad checkpoint input: exit 2, a message naming it, and nothing written. */
+Test(render_state, bad_checkpoints_exit_2_and_write_nothing, .timeout = 120)
+{
+    char out[512], state[512], cut[512], args[4096], command[8192];
+    tmp(out, sizeof(out), "bad_state_out.exr");
+    tmp(state, sizeof(state), "bad_state.st");
+    tmp(cut, sizeof(cut), "bad_state_cut.st");
+    const char *base = "--resolution 16x12 --spp 4 --quiet";
+    snprintf(args, sizeof(args), "render %s %s -o %s --checkpoint %s", SCENE, base, out, state);
+    snprintf(command, sizeof(command), "TRISTIM_DATA_DIR=cmf %s %s", tu_cli(), args);
+    cr_assert_eq(tu_run(command, output, sizeof(output)), 0, "%s", output);
+    remove(out);
+    snprintf(command, sizeof(command), "head -c 300 %s > %s", state, cut);
+    cr_assert_eq(tu_run(command, output, sizeof(output)), 0);
+    struct {
+        const char *extra;
+        const char *file;
+        const char *message;
+    } cases[] = {
+        {"--wavelengths hero:3", state, "render.wavelengths tristimulus:1, this render has hero:3"},
+        {"--seed 3", state, "render.seed 1, this render has 3"},
+        {"", cut, "truncated or damaged"},
+        {"", "build/tests/tmp/no_such.st", "cannot open the checkpoint"},
+        {"", "scenes/cornell.yaml", "not a tristim checkpoint"},
+    };
+    for (size_t i = 0; i < sizeof(cases) / sizeof(cases[0]); i++) {
+        snprintf(command, sizeof(command), "TRISTIM_DATA_DIR=cmf %s render %s %s %s -o %s "
+                 "--resume %s --checkpoint %s.new", tu_cli(), SCENE, base, cases[i].extra, out,
+                 cases[i].file, state);
+        cr_assert_eq(tu_run(command, output, sizeof(output)), 2, "case %zu: %s", i, output);
+        cr_assert(strstr(output, cases[i].message) != NULL, "case %zu: %s", i, output);
+        cr_assert(!tu_file_exists(out), "case %zu wrote the image", i);
+    }
+    /* Another scene (same options otherwise). */
+    snprintf(command, sizeof(command), "TRISTIM_DATA_DIR=cmf %s render scenes/furnace.yaml %s "
+             "-o %s --resume %s", tu_cli(), base, out, state);
+    cr_assert_eq(tu_run(command, output, sizeof(output)), 2, "%s", output);
+    cr_assert(strstr(output, "another scene") != NULL, "%s", output);
+    cr_assert(!tu_file_exists(out));
+}
