@@ -10,6 +10,9 @@
 #   make install    PREFIX=/usr/local DESTDIR= : binary, libraries, public headers, data, .pc file
 #   make install-check  install under build/install-check and build a program against it
 #   make deps       install missing Debian packages (apt-get; sudo when not root)
+#   make deps-slurm the same for Slurm (slurm-wlm, munge): only for scripts/slurm/
+#   make reference  SCENE=... [SLURM=1]: a reference in checkpointed ranges (make_reference.py)
+#   make slurm-check  as root: a one-node Slurm, 4-task arrays, merges against local runs
 #   make clean      remove build/, bin/ and out/
 #   make V=1 ...    print full command lines
 
@@ -46,7 +49,8 @@ TST_OBJS := $(patsubst src/%.c,$(TST)/%.o,$(LIB_SRCS))
 DBG_OBJS := $(patsubst src/%.c,$(DBG)/%.o,$(LIB_SRCS))
 TEST_BINS := $(patsubst %,build/tests/%,$(TEST_NAMES))
 
-.PHONY: all render test bench debug headers layers install install-check deps clean
+.PHONY: all render test bench debug headers layers install install-check deps deps-slurm \
+        reference slurm-check clean
 .DEFAULT_GOAL := all
 
 all: build/libtristim.a build/libtristim.so bin/tristim
@@ -54,7 +58,18 @@ all: build/libtristim.a build/libtristim.so bin/tristim
 # ---- dependencies -----------------------------------------------------------------------------
 # Runs apt-get only when a package is missing; the check itself takes milliseconds.
 deps:
-	$(Q)missing=""; for p in $(DEBIAN_PACKAGES); do \
+	$(Q)$(MAKE) --no-print-directory install-packages PACKAGES="$(DEBIAN_PACKAGES)"
+
+# Slurm is not needed to build or test: only scripts/slurm/ (and scripts/slurm/local_test.sh,
+# which starts a one-node cluster) use it.
+SLURM_PACKAGES := slurm-wlm munge
+
+deps-slurm:
+	$(Q)$(MAKE) --no-print-directory install-packages PACKAGES="$(SLURM_PACKAGES)"
+
+.PHONY: install-packages
+install-packages:
+	$(Q)missing=""; for p in $(PACKAGES); do \
 	    dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "install ok installed" || \
 	        missing="$$missing $$p"; \
 	done; \
@@ -98,6 +113,22 @@ render: deps
 bench: deps
 	$(Q)$(MAKE) --no-print-directory build/bench
 	./build/bench scenes/cornell.yaml
+
+# A reference image in checkpointed ranges of one sequence, merged: locally, or as a Slurm array
+# (SLURM=1; one range per task, requeue-safe) with a dependent merge job. The variables are
+# make_reference.py's options; ARGS passes more (e.g. ARGS="--resolution 160x120").
+SCENE ?= scenes/cornell.yaml
+REF ?= out/$(basename $(notdir $(SCENE)))_ref.exr
+INTEGRATOR ?= pt
+TASKS ?= 4
+reference: all
+	$(Q)mkdir -p $(dir $(REF))
+	python3 scripts/make_reference.py $(SCENE) $(REF) --integrator $(INTEGRATOR) \
+	    --tasks $(TASKS) $(if $(SPP),--spp $(SPP)) $(if $(PASSES),--passes $(PASSES)) \
+	    $(if $(SLURM),--slurm) $(ARGS)
+
+slurm-check:
+	sh scripts/slurm/local_test.sh
 
 # ---- debug build ------------------------------------------------------------------------------
 $(DBG)/%.o: src/%.c | $(DBG)

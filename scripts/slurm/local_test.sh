@@ -1,0 +1,157 @@
+#!/bin/sh
+# Start a one-node Slurm cluster on this machine (Debian's slurm-wlm and munge), run a 4-task
+# array of a pt reference and one of a ppm reference (global radius) with their dependent
+# merges through submit.sh, requeue one running task half-way, and check each merged image
+# against a local single run: at most 1 ulp per channel. Then stop the daemons it started.
+#
+#   sudo scripts/slurm/local_test.sh [WORKDIR]      (or: make slurm-check)
+#
+# Needs root (daemons, /etc/slurm) and apt (make deps-slurm). Not part of `make test`. An
+# existing /etc/slurm/slurm.conf is kept aside and put back afterwards. WORKDIR defaults to
+# out/slurm-test. The set-up is the one of ../shared/REFERENCE.md, section H.
+set -eu
+cd "$(dirname "$0")/../.."
+root=$(pwd)
+work=$(realpath -m "${1:-out/slurm-test}")
+start=$(date +%s)
+if [ "$(id -u)" -ne 0 ]; then
+    echo "local_test.sh: needs root (it starts munged, slurmctld and slurmd)" >&2
+    exit 2
+fi
+make --no-print-directory deps-slurm
+nice -n 19 make --no-print-directory -j2 all >/dev/null
+
+host=$(hostname -s)
+cpus=$(nproc)
+conf=/etc/slurm/slurm.conf
+started=""
+cleanup() {
+    for daemon in $started; do
+        case $daemon in
+        munged) pidfile=/run/munge/munged.pid ;;
+        *) pidfile=/run/$daemon.pid ;;
+        esac
+        if [ -f "$pidfile" ]; then
+            kill "$(cat "$pidfile")" 2>/dev/null || true
+        fi
+    done
+    if [ -f "$conf.before-tristim" ]; then
+        mv "$conf.before-tristim" "$conf"
+    elif [ -f "$conf" ] && grep -q '^# written by tristim' "$conf"; then
+        rm -f "$conf"
+    fi
+}
+trap cleanup EXIT INT TERM
+
+echo "== single-node Slurm on $host ($cpus CPUs)"
+mkdir -p /run/munge /var/spool/slurmctld /var/spool/slurmd /etc/slurm
+chown munge:munge /run/munge
+chown slurm:slurm /var/spool/slurmctld
+if [ ! -s /etc/munge/munge.key ]; then
+    mungekey --create --keyfile /etc/munge/munge.key
+    chown munge:munge /etc/munge/munge.key
+    chmod 400 /etc/munge/munge.key
+fi
+if ! munge -n 2>/dev/null | unmunge >/dev/null 2>&1; then
+    su -s /bin/sh munge -c munged
+    started="$started munged"
+fi
+munge -n | unmunge | grep -q Success
+if [ -f "$conf" ] && ! grep -q '^# written by tristim' "$conf"; then
+    mv "$conf" "$conf.before-tristim"
+fi
+cat > "$conf" <<CONF
+# written by tristim's scripts/slurm/local_test.sh (removed when it ends)
+ClusterName=local
+SlurmctldHost=$host
+ProctrackType=proctrack/linuxproc
+TaskPlugin=task/none
+SelectType=select/cons_tres
+SelectTypeParameters=CR_Core
+SlurmctldPidFile=/run/slurmctld.pid
+SlurmdPidFile=/run/slurmd.pid
+StateSaveLocation=/var/spool/slurmctld
+SlurmdSpoolDir=/var/spool/slurmd
+SlurmUser=slurm
+ReturnToService=2
+NodeName=$host CPUs=$cpus State=UNKNOWN
+PartitionName=debug Nodes=ALL Default=YES MaxTime=INFINITE State=UP
+CONF
+slurmctld
+started="$started slurmctld"
+# The machine may be shared: jobs inherit slurmd's niceness.
+nice -n 19 slurmd
+started="$started slurmd"
+for _ in $(seq 1 60); do
+    if sinfo -h -o '%T' 2>/dev/null | grep -q idle; then
+        break
+    fi
+    sleep 1
+done
+sinfo
+
+wait_job() {   # until job $1 (and every task of it) has left the queue
+    while squeue -h -j "$1" 2>/dev/null | grep -q .; do
+        sleep 1
+    done
+}
+
+# Check one reference: NAME TOTAL INTEGRATOR ARGS...
+check() {
+    name=$1
+    total=$2
+    integrator=$3
+    shift 3
+    out=$work/$name.exr
+    rm -rf "$out" "$out.parts" "$work/$name-local.exr"
+    echo "== $name: $integrator, [0, $total) in 4 ranges as a Slurm array, then a merge"
+    t0=$(date +%s)
+    ids=$(CHECKPOINT_EVERY=0 SBATCH_ARGS="-c 1" scripts/slurm/submit.sh scenes/cornell.yaml \
+        "$out" "$total" 4 "$integrator" "$@")
+    array=${ids% *}
+    merge=${ids#* }
+    echo "array job $array, merge job $merge (afterok:$array)"
+    # Requeue task 1 once it has saved a checkpoint: it must resume from it.
+    for _ in $(seq 1 600); do
+        if [ -f "$out.parts/part_1.state" ] || [ -f "$out.parts/part_1.done" ]; then
+            break
+        fi
+        sleep 0.1
+    done
+    if [ -f "$out.parts/part_1.state" ] && [ ! -f "$out.parts/part_1.done" ]; then
+        scontrol requeue "${array}_1" && echo "requeued task ${array}_1 while it ran"
+    fi
+    wait_job "$array"
+    wait_job "$merge"
+    t1=$(date +%s)
+    cat "$out.parts"/slurm-*.out
+    scontrol -o show job "$array" | sed -n 's/.*\(JobId=[^ ]*\).*\(JobName=[^ ]*\).*\(JobState=[^ ]*\).*\(Restarts=[^ ]*\).*\(ExitCode=[^ ]*\).*/\1 \2 \3 \4 \5/p'
+    scontrol -o show job "$merge" | sed -n 's/.*\(JobId=[^ ]*\).*\(JobName=[^ ]*\).*\(JobState=[^ ]*\).*\(Restarts=[^ ]*\).*\(ExitCode=[^ ]*\).*/\1 \2 \3 \4 \5/p'
+    if [ ! -f "$out" ]; then
+        echo "FAIL: $name: no merged image" >&2
+        exit 1
+    fi
+    echo "slurm: $((t1 - t0)) s for the array and the merge"
+    extra="$*"
+    if [ "$integrator" = ppm ]; then
+        extra="--radius-schedule global $extra"
+        range="--passes $total"
+    else
+        range="--spp $total"
+    fi
+    # shellcheck disable=SC2086
+    nice -n 19 bin/tristim render scenes/cornell.yaml --integrator "$integrator" $range $extra --quiet \
+        -o "$work/$name-local.exr"
+    ulps=$(bin/tristim compare "$out" "$work/$name-local.exr" --json |
+        sed -n 's/.*"max_ulps": \([0-9]*\).*/\1/p')
+    echo "$name: merged Slurm array against the local single run: $ulps ulp at most"
+    if [ "$ulps" -gt 1 ]; then
+        echo "FAIL: $name: $ulps ulp" >&2
+        exit 1
+    fi
+}
+
+mkdir -p "$work"
+check pt 64 pt --resolution 80x60
+check ppm 16 ppm --resolution 48x36 --photons 20000
+echo "== all good in $(($(date +%s) - start)) s"
