@@ -31,17 +31,18 @@
 #define EXIT_INPUT 2
 #define EXIT_RUNTIME 1
 
-/* Set by the SIGINT and SIGTERM handler, read by the render (between passes, and between
- * chunks of work when it keeps a checkpoint): an interrupted render still writes its image and
- * checkpoint. It is a global because a signal handler can reach nothing else, and it is all
- * the handler does: a volatile sig_atomic_t store is the one thing C lets a handler do safely
- * (no I/O, no allocation, no locks there). A second signal kills the process (the handler
- * resets itself). */
+/* Set by the SIGINT and SIGTERM handler to the signal's number, read by the render (between
+ * passes, and between chunks of work when it keeps a checkpoint): an interrupted render still
+ * writes its image and checkpoint, then exits with 128 + the number, as a shell reports a
+ * process killed by it, so scripts and schedulers can tell it from a finished one. It is a
+ * global because a signal handler can reach nothing else, and storing it is all the handler
+ * does: a volatile sig_atomic_t store is the one thing C lets a handler do safely (no I/O, no
+ * allocation, no locks). A second signal kills the process (the handler resets itself). */
 static volatile sig_atomic_t interrupted = 0;
 
 static void on_stop_signal(int sig)
 {
-    interrupted = 1;
+    interrupted = sig;
     signal(sig, SIG_DFL);
 }
 
@@ -119,7 +120,8 @@ static const char *const HELP_TAIL[] = {
     "\n"
     "Exit status: 0 success, 2 bad scene, image or option (nothing is written), 1 failure\n"
     "while running. Ctrl-C or SIGTERM stops after the current pass (at once with\n"
-    "--checkpoint) and still writes the image.\n"
+    "--checkpoint), still writes the image (and the checkpoint) and exits with 130 or 143\n"
+    "(128 + the signal), so a script can tell a stopped render from a finished one.\n"
     "\n"
     "Examples\n"
     "  tristim render scenes/cornell.yaml -o out/cornell.exr --png out/cornell.png\n"
@@ -571,6 +573,9 @@ static int run_render(const CliOptions *cli)
             status = report(&diag);
         } else {
             render_command_summary(&cmd);
+            if (cmd.stats.stopped && interrupted) {
+                status = 128 + (int)interrupted;
+            }
         }
     }
     render_command_free(&cmd);

@@ -372,7 +372,7 @@ Test(render_state, sigterm_writes_image_and_checkpoint_within_a_second, .timeout
     sleep_s(0.3);   /* into the second pass */
     double t0 = now();
     kill(pid, SIGTERM);
-    cr_assert_eq(wait_cli(pid, &killed), 0);
+    cr_assert_eq(wait_cli(pid, &killed), 128 + SIGTERM, "a stopped render exits 143");
     double took = now() - t0;
     cr_assert_lt(took, 1.0, "SIGTERM took %.3f s", took);
     cr_log_info("SIGTERM in a photon pass: image and checkpoint written in %.3f s", took);
