@@ -270,7 +270,8 @@ static bool wait_for_save(pid_t pid, const char *state, double before, int *stat
 
 /* Render `args` once uninterrupted, then again and again with SIGKILL at random moments,
  * each run resuming the last checkpoint, until `kills` kills have landed and a run finishes;
- * every finished image equals the uninterrupted one. Every other kill comes at a random moment
+ * every finished image equals the uninterrupted one (rendered on 2 threads; each run takes 1
+ * or 2 at random). Every other kill comes at a random moment
  * of the whole run (start-up, a pass, a save), the others at a random moment after the run has
  * saved a checkpoint, so that most resumes continue a checkpoint of a resumed run. */
 static void kill_and_resume(const char *name, const char *args, int kills)
@@ -283,7 +284,7 @@ static void kill_and_resume(const char *name, const char *args, int kills)
     tmp(full, sizeof(full), full_name);
     tmp(part, sizeof(part), part_name);
     tmp(state, sizeof(state), state_name);
-    snprintf(run, sizeof(run), "render %s %s --quiet -o %s", SCENE, args, full);
+    snprintf(run, sizeof(run), "render %s %s --threads 2 --quiet -o %s", SCENE, args, full);
     bool killed = false;
     double t0 = now();
     cr_assert_eq(wait_cli(start_cli(run), &killed), 0);
@@ -295,8 +296,9 @@ static void kill_and_resume(const char *name, const char *args, int kills)
     int finished = 0;
     for (int attempt = 0; attempt < 8 * kills && (landed < kills || finished == 0); attempt++) {
         bool have_state = tu_file_exists(state);
-        snprintf(run, sizeof(run), "render %s %s --quiet -o %s --checkpoint %s "
-                 "--checkpoint-every 0 %s%s", SCENE, args, part, state,
+        /* Any thread count: a resume need not use the killed run's. */
+        snprintf(run, sizeof(run), "render %s %s --threads %d --quiet -o %s --checkpoint %s "
+                 "--checkpoint-every 0 %s%s", SCENE, args, 1 + rand() % 2, part, state,
                  have_state ? "--resume " : "", have_state ? state : "");
         double before = mtime_of(state);
         pid_t pid = start_cli(run);
@@ -341,13 +343,13 @@ static void kill_and_resume(const char *name, const char *args, int kills)
 
 Test(render_state, pt_killed_at_random_moments_resumes_bit_identical, .timeout = 240)
 {
-    kill_and_resume("kill_pt", "--resolution 32x24 --spp 160 --threads 2", 12);
+    kill_and_resume("kill_pt", "--resolution 32x24 --spp 160", 12);
 }
 
 Test(render_state, ppm_killed_at_random_moments_resumes_bit_identical, .timeout = 240)
 {
     kill_and_resume("kill_ppm", "--resolution 24x18 --integrator ppm --passes 24 "
-                    "--photons 2000 --threads 2", 12);
+                    "--photons 2000", 12);
 }
 
 /* SIGTERM in the middle of a long photon pass (seconds under the sanitizers): the image and
@@ -381,6 +383,48 @@ Test(render_state, sigterm_writes_image_and_checkpoint_within_a_second, .timeout
              state);
     cr_assert_eq(wait_cli(start_cli(run), &killed), 0);
     assert_same_pixels(part, full, "SIGTERM and resume");
+}
+
+/* A finished render's checkpoint extends it: resumed with a larger --spp it equals the longer
+ * render, and its error curve goes on with the rows of the first part. */
+Test(render_state, resume_extends_a_render_and_its_error_curve, .timeout = 120)
+{
+    char ref[512], full[512], part[512], state[512], curve[512], command[8192];
+    tmp(ref, sizeof(ref), "extend_ref.exr");
+    tmp(full, sizeof(full), "extend_full.exr");
+    tmp(part, sizeof(part), "extend_part.exr");
+    tmp(state, sizeof(state), "extend.st");
+    tmp(curve, sizeof(curve), "extend.csv");
+    const char *base = "--resolution 16x12 --quiet";
+    snprintf(command, sizeof(command), "TRISTIM_DATA_DIR=cmf %s render %s %s --spp 8 -o %s && "
+             "TRISTIM_DATA_DIR=cmf %s render %s %s --spp 8 --seed 2 -o %s", tu_cli(), SCENE,
+             base, full, tu_cli(), SCENE, base, ref);
+    cr_assert_eq(tu_run(command, output, sizeof(output)), 0, "%s", output);
+    const char *curve_args = "--reference %s --curve %s --curve-every 0";
+    char with_curve[2048];
+    snprintf(with_curve, sizeof(with_curve), curve_args, ref, curve);
+    snprintf(command, sizeof(command), "TRISTIM_DATA_DIR=cmf %s render %s %s --spp 3 -o %s "
+             "--checkpoint %s %s && TRISTIM_DATA_DIR=cmf %s render %s %s --spp 8 -o %s "
+             "--resume %s %s", tu_cli(), SCENE, base, part, state, with_curve, tu_cli(), SCENE,
+             base, part, state, with_curve);
+    cr_assert_eq(tu_run(command, output, sizeof(output)), 0, "%s", output);
+    assert_same_pixels(part, full, "extended render");
+    FILE *f = fopen(curve, "r");
+    cr_assert(f);
+    char line[512];
+    int rows = 0;
+    int last = 0;
+    while (fgets(line, sizeof(line), f)) {
+        int samples = 0;
+        double seconds = 0.0;
+        if (sscanf(line, "%lf,%d,", &seconds, &samples) == 2) {
+            cr_assert_eq(samples, last + 1, "rows in order: %s", line);
+            last = samples;
+            rows++;
+        }
+    }
+    fclose(f);
+    cr_assert_eq(rows, 8, "one row per sample, both runs: %d", rows);
 }
 
 /* Bad checkpoint input: exit 2, a message naming it, and nothing written. */

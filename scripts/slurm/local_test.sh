@@ -119,14 +119,22 @@ check() {
         sleep 0.1
     done
     if [ -f "$out.parts/part_1.state" ] && [ ! -f "$out.parts/part_1.done" ]; then
-        scontrol requeue "${array}_1" && echo "requeued task ${array}_1 while it ran"
+        scontrol requeue "${array}_1" &&
+            echo "requeued task ${array}_1 while it ran (Slurm holds it about 2 minutes)"
     fi
     wait_job "$array"
     wait_job "$merge"
     t1=$(date +%s)
     cat "$out.parts"/slurm-*.out
-    scontrol -o show job "$array" | sed -n 's/.*\(JobId=[^ ]*\).*\(JobName=[^ ]*\).*\(JobState=[^ ]*\).*\(Restarts=[^ ]*\).*\(ExitCode=[^ ]*\).*/\1 \2 \3 \4 \5/p'
-    scontrol -o show job "$merge" | sed -n 's/.*\(JobId=[^ ]*\).*\(JobName=[^ ]*\).*\(JobState=[^ ]*\).*\(Restarts=[^ ]*\).*\(ExitCode=[^ ]*\).*/\1 \2 \3 \4 \5/p'
+    for job in "$array" "$merge"; do
+        scontrol -o show job "$job" | awk '{ line = ""
+            for (i = 1; i <= NF; i++) {
+                if ($i ~ /^(JobId|ArrayTaskId|JobName|JobState|Restarts|ExitCode|RunTime)=/) {
+                    line = line " " $i
+                }
+            }
+            print " " line }'
+    done
     if [ ! -f "$out" ]; then
         echo "FAIL: $name: no merged image" >&2
         exit 1
