@@ -148,8 +148,8 @@ check() {
         range="--spp $total"
     fi
     # shellcheck disable=SC2086
-    nice -n 19 bin/tristim render scenes/cornell.yaml --integrator "$integrator" $range $extra --quiet \
-        -o "$work/$name-local.exr"
+    nice -n 19 bin/tristim render scenes/cornell.yaml --integrator "$integrator" $range $extra \
+        --quiet -o "$work/$name-local.exr"
     ulps=$(bin/tristim compare "$out" "$work/$name-local.exr" --json |
         sed -n 's/.*"max_ulps": \([0-9]*\).*/\1/p')
     echo "$name: merged Slurm array against the local single run: $ulps ulp at most"
