@@ -466,4 +466,14 @@ Test(render_state, bad_checkpoints_exit_2_and_write_nothing, .timeout = 120)
     cr_assert_eq(tu_run(command, output, sizeof(output)), 2, "%s", output);
     cr_assert(strstr(output, "another scene") != NULL, "%s", output);
     cr_assert(!tu_file_exists(out));
+    /* Another build: the same program with one more byte at its end. */
+    char other[512];
+    tmp(other, sizeof(other), "tristim_other_build");
+    snprintf(command, sizeof(command), "cp %s %s && printf x >> %s && TRISTIM_DATA_DIR=cmf %s "
+             "render %s %s -o %s --resume %s", tu_cli(), other, other, other, SCENE, base, out,
+             state);
+    cr_assert_eq(tu_run(command, output, sizeof(output)), 2, "%s", output);
+    cr_assert(strstr(output, "another build of tristim") != NULL, "%s", output);
+    cr_assert(!tu_file_exists(out));
+    remove(other);
 }
