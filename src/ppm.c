@@ -5,8 +5,9 @@
  *      paths and photons of a pass share it, so a photon's lanes meet a hit point's lanes;
  *   2. traces one eye path per pixel (jittered) through specular chains (integ_follow, shared
  *      with pt) to its first non-specular hit, the pixel's hit point, adding emission seen
- *      directly or through specular surfaces; at a dispersive interface the eye path keeps one
- *      lane (chosen by contribution, weight 1/p), so a pixel has one hit point per pass;
+ *      directly or through specular surfaces; at a dispersive interface the eye path splits as
+ *      pt's does (one single-lane path per lane up to 16 lanes, else one lane chosen by
+ *      contribution with weight 1/p), each lane path with its own hit point;
  *   3. traces `photons` photons from the lights (chosen by power) with Russian roulette,
  *      storing one record at every non-specular hit; at a dispersive interface a photon splits
  *      by spectrum.h's policy (every lane up to 16 lanes, else one chosen lane);
@@ -70,6 +71,18 @@ typedef struct HitPoint {
     Vec3 n;              /* unit normal on the eye's side */
 } HitPoint;
 
+/* The further hit points of one row's split eye paths. An eye path that splits at a dispersive
+ * interface into single-lane paths (spectrum.h's policy: every lane up to 16 lanes) has one hit
+ * point per lane: the first is the pixel's HitPoint, the others are appended here, in pixel
+ * order (a row is traced left to right by one worker), each with its one lane's response. */
+typedef struct LaneHits {
+    int count, capacity;
+    int *pixel;
+    HitPoint *hp;
+    float *response;
+    bool failed;         /* out of memory (reported after the pass) */
+} LaneHits;
+
 /* One stored photon; its position is in the chunk's positions (3 floats), its per-lane power
  * in the chunk's powers (lanes floats, split weights included). Kept small: with 10^6 photons
  * a pass and ~12 records per photon in a white room, every byte is 12 MB. */
@@ -124,6 +137,7 @@ typedef struct Ppm {
     PixelStat *stats;
     HitPoint *hits;
     float *hp_response;
+    LaneHits *lane_hits;         /* one per row */
     PhotonChunk *chunks;
     int chunk_count;
     int *chunk_start;            /* first global photon index of each chunk (+ the total) */
@@ -168,9 +182,110 @@ static void add_direct(PixelStat *stat, const Wavelengths *wl, const Spec *L)
     }
 }
 
-/* The eye path of one pixel: emission on the way into `direct`, the first non-specular hit
- * into the pixel's hit point. */
-static void eye_path(Ppm *ppm, int pixel, int x, int y, PathCounters *counters)
+static bool lane_hits_reserve(LaneHits *row)
+{
+    if (row->count < row->capacity) {
+        return true;
+    }
+    int capacity = row->capacity ? 2 * row->capacity : 64;
+    int *pixel = realloc(row->pixel, sizeof(int) * (size_t)capacity);
+    if (pixel) {
+        row->pixel = pixel;
+    }
+    HitPoint *hp = realloc(row->hp, sizeof(HitPoint) * (size_t)capacity);
+    if (hp) {
+        row->hp = hp;
+    }
+    float *response = realloc(row->response, sizeof(float) * (size_t)capacity);
+    if (response) {
+        row->response = response;
+    }
+    if (!pixel || !hp || !response) {
+        row->failed = true;
+        return false;
+    }
+    row->capacity = capacity;
+    return true;
+}
+
+/* Records a diffuse hit of pixel `pixel`'s eye path: response_i = beta_i albedo_i / pi (times
+ * `scale`, a split's weight), in the pass bundle's lane order (the gather weighs it with the
+ * pass bundle's XYZ weights). `lane` is -1 for the whole bundle, else the single lane. */
+static void record_hit(Ppm *ppm, int pixel, int lane, float scale, const Hit *hit,
+                       const Bsdf *bsdf, const Spec *beta, LaneHits *row)
+{
+    HitPoint point = {true, lane, hit->p, bsdf->frame.n};
+    HitPoint *hp = &ppm->hits[pixel];
+    float *resp = ppm->hp_response + (size_t)pixel * (size_t)ppm->lanes;
+    if (lane < 0) {
+        *hp = point;
+        for (int i = 0; i < beta->count; i++) {
+            resp[i] = beta->v[i] * bsdf->albedo.v[i] * INV_PI_F;
+        }
+        return;
+    }
+    float response = beta->v[0] * bsdf->albedo.v[0] * INV_PI_F * scale;
+    if (!hp->valid) {
+        *hp = point;
+        resp[lane] = response;
+    } else if (lane_hits_reserve(row)) {
+        row->pixel[row->count] = pixel;
+        row->hp[row->count] = point;
+        row->response[row->count] = response;
+        row->count++;
+    }
+}
+
+/* Follows an eye path (lanes `wl`, throughput `beta`, consumed) from `st` to its first diffuse
+ * hit, adding emission on the way to the pixel's direct sum. At a dispersive interface it
+ * splits as pt does (wl_split_plan): one single-lane path per lane (or one chosen lane past 16
+ * lanes), each with its own hit point. `lane` is the pass bundle's lane `wl` carries (-1: all),
+ * `scale` its split weight, `known` the hit of the first ray when resuming at a split. */
+static void eye_follow(Ppm *ppm, int pixel, const Wavelengths *wl, PathState st, Spec *beta,
+                       const Hit *known, int lane, float scale, Sampler *smp,
+                       PathCounters *counters, LaneHits *row)
+{
+    const RenderJob *job = ppm->job;
+    Spec L;
+    spec_fill(&L, wl->count, 0.0f);
+    Hit hit;
+    Bsdf bsdf;
+    PathEvent event = integ_follow(job, wl, &st, beta, known, TRANSPORT_RADIANCE, smp, &hit,
+                                   &bsdf, &L, counters);
+    if (event == PATH_SPLIT) {
+        add_direct(&ppm->stats[pixel], wl, &L);
+        counters->splits++;
+        WlSplit plan;
+        if (!wl_split_plan(wl, beta, smp, st.depth, &plan)) {
+            return;
+        }
+        Wavelengths one;
+        Spec beta_one;
+        for (int i = plan.first; i <= plan.last; i++) {
+            if (beta->v[i] == 0.0f) {
+                continue;
+            }
+            wl_single_lane(wl, i, plan.scale, &one);
+            spec_single_lane(&beta_one, beta, i, 1.0f);
+            eye_follow(ppm, pixel, &one, st, &beta_one, &hit, i, plan.scale, smp, counters, row);
+        }
+        return;
+    }
+    if (event == PATH_SURFACE && job->options->ppm_direct == PPM_DIRECT_SAMPLE) {
+        /* Direct light by light sampling: photons that arrive straight from a light are not
+         * stored, so this sample is the hit point's whole direct term (no MIS). */
+        integ_sample_light(job, wl, &hit, &bsdf, v3_neg(st.dir), beta, smp, st.depth, false,
+                           counters, &L);
+    }
+    add_direct(&ppm->stats[pixel], wl, &L);
+    if (event == PATH_SURFACE) {
+        record_hit(ppm, pixel, lane, scale, &hit, &bsdf, beta, row);
+    }
+}
+
+/* The eye path of one pixel: emission on the way into `direct`, the first diffuse hit (one per
+ * lane after a split) into the pixel's hit points. */
+static void eye_path(Ppm *ppm, int pixel, int x, int y, PathCounters *counters, LaneHits *row)
 {
     const RenderJob *job = ppm->job;
     uint64_t pass = (uint64_t)ppm->pass;
@@ -184,79 +299,21 @@ static void eye_path(Ppm *ppm, int pixel, int x, int y, PathCounters *counters)
     float px = (float)x + jx;
     float py = (float)y + jy;
     PathState st = integ_path_start(job->camera.origin, cam_direction(&job->camera, px, py));
-    HitPoint *hp = &ppm->hits[pixel];
-    hp->valid = false;
-    const Wavelengths *wl = &ppm->wl;
-    Wavelengths one;
-    Spec beta, L;
-    spec_fill(&beta, wl->count, 1.0f);
-    spec_fill(&L, wl->count, 0.0f);
-    int lane = -1;
-    float lane_scale = 1.0f;   /* 1/p of the lane kept at a split */
-    const Hit *known = NULL;
-    Hit hit, split_hit;
-    Bsdf bsdf;
+    ppm->hits[pixel].valid = false;
+    Spec beta;
+    spec_fill(&beta, ppm->wl.count, 1.0f);
     counters->paths++;
-    for (;;) {
-        PathEvent event = integ_follow(job, wl, &st, &beta, known, TRANSPORT_RADIANCE, &smp,
-                                       &hit, &bsdf, &L, counters);
-        known = NULL;
-        if (event == PATH_SPLIT) {
-            /* Keep one lane, chosen by its contribution; its weights carry 1/p. */
-            float pdf;
-            int pick = wl_pick_lane(wl, &beta, sampler_vertex(&smp, st.depth, SLOT_SPLIT), &pdf);
-            add_direct(&ppm->stats[pixel], wl, &L);
-            if (pick < 0) {
-                return;
-            }
-            counters->splits++;
-            lane_scale = 1.0f / pdf;
-            wl_single_lane(wl, pick, lane_scale, &one);
-            Spec b;
-            spec_single_lane(&b, &beta, pick, 1.0f);
-            spec_copy(&beta, &b);
-            spec_fill(&L, 1, 0.0f);
-            lane = pick;
-            wl = &one;
-            split_hit = hit;
-            known = &split_hit;
-            continue;
-        }
-        if (event == PATH_SURFACE && job->options->ppm_direct == PPM_DIRECT_SAMPLE) {
-            /* Direct light by light sampling: photons that arrive straight from a light are
-             * not stored, so this sample is the hit point's whole direct term (no MIS). */
-            integ_sample_light(job, wl, &hit, &bsdf, v3_neg(st.dir), &beta, &smp, st.depth,
-                               false, counters, &L);
-        }
-        add_direct(&ppm->stats[pixel], wl, &L);
-        if (event == PATH_END) {
-            return;
-        }
-        break;
-    }
-    /* A diffuse hit: response_i = beta_i albedo_i / pi, in the pass bundle's lane order (the
-     * gather weighs it with the pass bundle's XYZ weights); a split path's single lane also
-     * carries its 1/p. */
-    hp->valid = true;
-    hp->lane = lane;
-    hp->p = hit.p;
-    hp->n = bsdf.frame.n;
-    float *resp = ppm->hp_response + (size_t)pixel * (size_t)ppm->lanes;
-    if (lane < 0) {
-        for (int i = 0; i < wl->count; i++) {
-            resp[i] = beta.v[i] * bsdf.albedo.v[i] * INV_PI_F;
-        }
-    } else {
-        resp[lane] = beta.v[0] * bsdf.albedo.v[0] * INV_PI_F * lane_scale;
-    }
+    eye_follow(ppm, pixel, &ppm->wl, st, &beta, NULL, -1, 1.0f, &smp, counters, row);
 }
 
 static void eye_rows(void *ctx, int begin, int end, int worker)
 {
     Ppm *ppm = ctx;
     for (int y = begin; y < end; y++) {
+        LaneHits *row = &ppm->lane_hits[y];
+        row->count = 0;
         for (int x = 0; x < ppm->width; x++) {
-            eye_path(ppm, y * ppm->width + x, x, y, &ppm->counters[worker]);
+            eye_path(ppm, y * ppm->width + x, x, y, &ppm->counters[worker], row);
         }
     }
 }
@@ -589,15 +646,61 @@ static bool choose_radius_photons(Ppm *ppm)
     return ok ? true : diag_runtime(ppm->diag, NULL, "out of memory choosing the initial radius");
 }
 
+/* The photons within `radius` of one hit point: their flux toward the eye, as XYZ, added to
+ * phi, and how many arrive on the eye's side (M) added to *m. resp[i] is the hit point's
+ * response for pass lane i (only resp[hp->lane] is read for a single-lane hit point). False
+ * when out of memory. */
+static bool gather_point(const Ppm *ppm, const HitPoint *hp, const float *resp, double radius,
+                         PlookScratch *scratch, double phi[3], int *m)
+{
+    const Wavelengths *wl = &ppm->wl;
+    float q[3] = {hp->p.x, hp->p.y, hp->p.z};
+    const int *found_index;
+    int found = plook_within(ppm->lookup, q, (float)radius, scratch, &found_index);
+    if (found < 0) {
+        return false;
+    }
+    /* Summed in ascending global index (the lookup's order): the same rounding for any thread
+     * count. The chunk of each photon therefore only moves forward. */
+    int chunk = 0;
+    for (int k = 0; k < found; k++) {
+        int j = found_index[k];
+        chunk = chunk_of(ppm, j, chunk);
+        int local = j - ppm->chunk_start[chunk];
+        const PhotonInfo *info = &ppm->chunks[chunk].info[local];
+        /* A photon counts where the Lambertian f is non-zero: arriving on the eye's side of
+         * the surface. */
+        if (v3_dot(decode_direction(info->wi), hp->n) <= 0.0f) {
+            continue;
+        }
+        (*m)++;
+        if (hp->lane >= 0 && info->lane >= 0 && hp->lane != info->lane) {
+            continue;   /* different single lanes: different wavelengths */
+        }
+        const float *power = ppm->chunks[chunk].powers + (size_t)local * (size_t)ppm->lanes;
+        int only = hp->lane >= 0 ? hp->lane : info->lane;
+        int lo = only >= 0 ? only : 0;
+        int hi = only >= 0 ? only + 1 : wl->count;
+        for (int i = lo; i < hi; i++) {
+            double contribution = (double)resp[i] * (double)power[i];
+            phi[0] += contribution * (double)wl->weight[i][0];
+            phi[1] += contribution * (double)wl->weight[i][1];
+            phi[2] += contribution * (double)wl->weight[i][2];
+        }
+    }
+    return true;
+}
+
 static void gather_rows(void *ctx, int begin, int end, int worker)
 {
     Ppm *ppm = ctx;
     const RenderJob *job = ppm->job;
-    const Wavelengths *wl = &ppm->wl;
     PlookScratch *scratch = ppm->scratch[worker];
     bool global = job->options->radius_schedule == RADIUS_GLOBAL;
     double alpha = (double)job->options->alpha;
     for (int y = begin; y < end; y++) {
+        const LaneHits *row = &ppm->lane_hits[y];
+        int next = 0;   /* the row's next further hit point */
         for (int x = 0; x < ppm->width; x++) {
             int pixel = y * ppm->width + x;
             const HitPoint *hp = &ppm->hits[pixel];
@@ -610,57 +713,37 @@ static void gather_rows(void *ctx, int begin, int end, int worker)
                 continue;
             }
             double radius = global ? ppm->pass_radius : stat->radius;
-            float q[3] = {hp->p.x, hp->p.y, hp->p.z};
-            const float *resp = ppm->hp_response + (size_t)pixel * (size_t)ppm->lanes;
             double phi[3] = {0.0, 0.0, 0.0};
             int m = 0;
-            const int *found_index;
-            int found = plook_within(ppm->lookup, q, (float)radius, scratch, &found_index);
-            if (found < 0) {
+            const float *resp = ppm->hp_response + (size_t)pixel * (size_t)ppm->lanes;
+            bool ok = gather_point(ppm, hp, resp, radius, scratch, phi, &m);
+            /* A split path's other lanes, in lane order: the pixel's M is the mean over its
+             * hit points (each sees the same photon density), its flux their sum. */
+            int points = 1;
+            float one[SPEC_MAX_LANES];
+            for (; ok && next < row->count && row->pixel[next] == pixel; next++) {
+                const HitPoint *extra = &row->hp[next];
+                one[extra->lane] = row->response[next];
+                ok = gather_point(ppm, extra, one, radius, scratch, phi, &m);
+                points++;
+            }
+            if (!ok) {
                 ppm->failed = true;   /* out of memory; reported after the pass */
                 continue;
-            }
-            /* Summed in ascending global index (the lookup's order): the same rounding for any
-             * thread count. The chunk of each photon therefore only moves forward. */
-            int chunk = 0;
-            for (int k = 0; k < found; k++) {
-                int j = found_index[k];
-                chunk = chunk_of(ppm, j, chunk);
-                int local = j - ppm->chunk_start[chunk];
-                const PhotonInfo *info = &ppm->chunks[chunk].info[local];
-                /* A photon counts where the Lambertian f is non-zero: arriving on the eye's
-                 * side of the surface. */
-                if (v3_dot(decode_direction(info->wi), hp->n) <= 0.0f) {
-                    continue;
-                }
-                m++;
-                if (hp->lane >= 0 && info->lane >= 0 && hp->lane != info->lane) {
-                    continue;   /* different single lanes: different wavelengths */
-                }
-                const float *power =
-                    ppm->chunks[chunk].powers + (size_t)local * (size_t)ppm->lanes;
-                int only = hp->lane >= 0 ? hp->lane : info->lane;
-                int lo = only >= 0 ? only : 0;
-                int hi = only >= 0 ? only + 1 : wl->count;
-                for (int i = lo; i < hi; i++) {
-                    double contribution = (double)resp[i] * (double)power[i];
-                    phi[0] += contribution * (double)wl->weight[i][0];
-                    phi[1] += contribution * (double)wl->weight[i][1];
-                    phi[2] += contribution * (double)wl->weight[i][2];
-                }
             }
             if (!(isfinite(phi[0]) && isfinite(phi[1]) && isfinite(phi[2]))) {
                 continue;
             }
+            double mean_m = (double)m / points;
             if (global) {
                 double area = (double)PI_F * radius * radius;
                 for (int c = 0; c < 3; c++) {
                     stat->tau[c] += phi[c] / area;
                 }
-            } else if (m > 0) {
+            } else if (mean_m > 0.0) {
                 /* Hachisuka et al. 2008, eqs. 6-9. */
-                double n_new = stat->n + alpha * m;
-                double ratio = n_new / (stat->n + m);
+                double n_new = stat->n + alpha * mean_m;
+                double ratio = n_new / (stat->n + mean_m);
                 stat->radius *= sqrt(ratio);
                 for (int c = 0; c < 3; c++) {
                     stat->tau[c] = (stat->tau[c] + phi[c]) * ratio;
@@ -712,6 +795,15 @@ static void ppm_pass(void *ctx, int pass)
     }
 
     par_for(job->pool, ppm->height, PPM_ROWS_PER_CHUNK, eye_rows, ppm);
+    size_t lane_hit_count = 0;
+    for (int y = 0; y < ppm->height; y++) {
+        if (ppm->lane_hits[y].failed) {
+            ppm->failed = true;
+            diag_runtime(ppm->diag, NULL, "out of memory storing split eye paths' hit points");
+            return;
+        }
+        lane_hit_count += (size_t)ppm->lane_hits[y].count;
+    }
     par_for(job->pool, ppm->chunk_count, 1, photon_chunks, ppm);
     if (par_cancelled(job->pool)) {
         return;   /* chunks were skipped: the pass loop restores the last whole pass */
@@ -747,6 +839,7 @@ static void ppm_pass(void *ctx, int pass)
     bytes += plook_bytes(ppm->lookup);
     bytes += (size_t)ppm->width * (size_t)ppm->height *
              (sizeof(HitPoint) + sizeof(PixelStat) + sizeof(float) * (size_t)ppm->lanes);
+    bytes += lane_hit_count * (sizeof(int) + sizeof(HitPoint) + sizeof(float));
     if (bytes > ppm->peak_bytes) {
         ppm->peak_bytes = bytes;
     }
@@ -858,6 +951,12 @@ static void ppm_free(Ppm *ppm, int workers)
     free(ppm->stats);
     free(ppm->hits);
     free(ppm->hp_response);
+    for (int y = 0; y < ppm->height && ppm->lane_hits; y++) {
+        free(ppm->lane_hits[y].pixel);
+        free(ppm->lane_hits[y].hp);
+        free(ppm->lane_hits[y].response);
+    }
+    free(ppm->lane_hits);
     free(ppm->chunk_start);
     plook_destroy(ppm->lookup);
 }
@@ -878,12 +977,13 @@ bool ppm_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag
     ppm.stats = calloc(pixels, sizeof(PixelStat));
     ppm.hits = calloc(pixels, sizeof(HitPoint));
     ppm.hp_response = calloc(pixels * (size_t)ppm.lanes, sizeof(float));
+    ppm.lane_hits = calloc((size_t)ppm.height, sizeof(LaneHits));
     ppm.chunks = calloc((size_t)ppm.chunk_count, sizeof(PhotonChunk));
     ppm.scratch = calloc((size_t)workers, sizeof(PlookScratch *));
     ppm.counters = calloc((size_t)workers, sizeof(PathCounters));
     ppm.chunk_start = calloc((size_t)ppm.chunk_count + 1, sizeof(int));
-    if (!ppm.stats || !ppm.hits || !ppm.hp_response || !ppm.chunks || !ppm.scratch ||
-        !ppm.counters || !ppm.chunk_start) {
+    if (!ppm.stats || !ppm.hits || !ppm.hp_response || !ppm.lane_hits || !ppm.chunks ||
+        !ppm.scratch || !ppm.counters || !ppm.chunk_start) {
         ppm_free(&ppm, workers);
         return diag_runtime(diag, NULL, "out of memory for photon mapping at %dx%d",
                             ppm.width, ppm.height);
