@@ -319,11 +319,11 @@ static const OptionField FIELDS[OPTION_COUNT] = {
         .what = "direct-light method",
         .names = ppm_direct_names,
         .name_count = PPM_DIRECT_COUNT,
-        .default_text = "photons",
+        .default_text = "sample",
         .section = PHOTONS,
-        .help = "direct light at the hit points: photons (default), gathered\n"
-                "from every photon as in the paper; sample: by light sampling,\n"
-                "photons counting from their second vertex on (as SPPM)",
+        .help = "direct light at the hit points: sample (default), by light\n"
+                "sampling, photons counting from their second vertex on (as\n"
+                "SPPM); photons: gathered from every photon, as in the paper",
     },
 };
 

@@ -22,7 +22,10 @@
  *      with different seeds divided by sqrt(2) (no reference needed: for an unbiased estimator
  *      that is its standard deviation), at 32 and 128 spp; error x sqrt(spp); CPU seconds per
  *      sample; and the time to an error of 1 % of the mean Y, extrapolated along the measured
- *      log-log slope. */
+ *      log-log slope.
+ *   6. Photon mapping at scale: 64x48 to 1280x960 and 10^4 to 10^6 photons a pass, photons per
+ *      second, lookup share, bytes per hit point and photon, peak memory, 2- over 1-thread
+ *      speed. */
 
 #include <math.h>
 #include <stdio.h>
@@ -321,6 +324,70 @@ static int bench_ppm_render(RenderContext *ctx, const char *path, const char *da
     return 0;
 }
 
+/* Section 6: photon mapping across image sizes and photon counts, on cornell with tristimulus:1
+ * and the default radius: photons per second, the lookup's share of the pass time, bytes per
+ * hit point and per photon record, the pass's peak working set, and 1- against 2-thread speed
+ * (the same render on a 1-thread context: CPU-bound, so the ratio is the scaling). Two passes
+ * each (the first sets the adaptive radius); the largest cases take a while. */
+static int bench_ppm_scale(const char *data_dir, Diag *diag)
+{
+    printf("\n== 6. photon mapping at scale (cornell, tristimulus:1, 2 passes)\n");
+    printf("%10s %9s %10s %8s %9s %9s %9s %10s\n", "size", "photons", "photons/s", "lookup",
+           "B/hit pt", "B/photon", "peak MB", "2T/1T");
+    Scene *scene = scene_load("scenes/cornell.yaml", data_dir, diag);
+    RenderContext *one = render_context_create(data_dir, 1, diag);
+    RenderContext *two = render_context_create(data_dir, 2, diag);
+    if (!scene || !one || !two) {
+        render_context_destroy(one);
+        render_context_destroy(two);
+        scene_destroy(scene);
+        return fail(diag);
+    }
+    const int sizes[4][2] = {{64, 48}, {320, 240}, {640, 480}, {1280, 960}};
+    const int64_t photon_counts[3] = {10000, 100000, 1000000};
+    int status = 0;
+    for (int r = 0; r < 4 && status == 0; r++) {
+        for (int p = 0; p < 3 && status == 0; p++) {
+            RenderOptions opt;
+            if (!render_options_init(&opt, scene, diag)) {
+                status = fail(diag);
+                break;
+            }
+            opt.integrator = INTEGRATOR_PPM;
+            opt.passes = 2;
+            opt.photons = photon_counts[p];
+            opt.time_s = 0.0;
+            opt.width = sizes[r][0];
+            opt.height = sizes[r][1];
+            RenderStats st[2];
+            RenderContext *ctx[2] = {one, two};
+            for (int t = 0; t < 2 && status == 0; t++) {
+                Image image;
+                if (!render_image(ctx[t], scene, &opt, &image, &st[t], diag)) {
+                    status = fail(diag);
+                    break;
+                }
+                image_free(&image);
+            }
+            if (status != 0) {
+                break;
+            }
+            char size[32];
+            snprintf(size, sizeof(size), "%dx%d", sizes[r][0], sizes[r][1]);
+            printf("%10s %9lld %10.0f %7.0f%% %9zu %9zu %9.1f %9.2fx\n", size,
+                   (long long)photon_counts[p], (double)st[1].photons / st[1].seconds,
+                   100.0 * st[1].lookup_seconds / st[1].seconds, st[1].bytes_per_hit_point,
+                   st[1].bytes_per_photon, (double)st[1].peak_bytes / 1048576.0,
+                   st[0].seconds / st[1].seconds);
+            fflush(stdout);
+        }
+    }
+    render_context_destroy(one);
+    render_context_destroy(two);
+    scene_destroy(scene);
+    return status;
+}
+
 /* One pass's worth of positions from the cornell scene: the first hits of the camera rays
  * (hit points) and the diffuse bounces of photon random walks (photons). */
 static void pair_data(const Scene *scene, const Geometry *geom, const LightSet *lights,
@@ -601,6 +668,9 @@ int main(int argc, char **argv)
     }
     if (status == 0 && (only == 0 || only == 5)) {
         status = bench_sampler(ctx, data_dir, &diag);
+    }
+    if (status == 0 && (only == 0 || only == 6)) {
+        status = bench_ppm_scale(data_dir, &diag);
     }
     render_context_destroy(ctx);
     scene_destroy(scene);

@@ -316,6 +316,9 @@ Test(ppm, a_million_passes_stay_finite, .timeout = 600)
     for (int s = 0; s < 2; s++) {
         RenderOptions opt = ppm_options(scene, "tristimulus:1", s ? 200000 : 1000000, 1, 2);
         opt.radius_schedule = schedules[s];
+        /* Photons count from their first vertex: on a lone floor under the light nothing
+         * reaches a second one, and the radius would never shrink. */
+        opt.ppm_direct = PPM_DIRECT_PHOTONS;
         Image image;
         RenderStats stats;
         render_with(ctx, scene, &opt, &image, &stats);
