@@ -169,4 +169,10 @@ bool scene_bounds(const Scene *scene, Vec3 *lo, Vec3 *hi);
  * located Diag error on any problem; nothing is half-loaded. Warnings go to the Diag too. */
 Scene *scene_load(const char *path, const char *data_dir, struct Diag *diag);
 
+/* The same for a scene held in memory: `text` (`len` bytes, no terminator needed, borrowed for
+ * the call) is read as if it were the file at `path`, which names it in messages and whose
+ * directory resolves the scene's relative `file:` references. */
+Scene *scene_load_text(const char *path, const char *text, size_t len, const char *data_dir,
+                       struct Diag *diag);
+
 #endif

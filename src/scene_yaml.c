@@ -1835,9 +1835,22 @@ Scene *scene_load(const char *path, const char *data_dir, Diag *diag)
     if (!read_scene_file(path, &text, &len, diag)) {
         return NULL;
     }
+    Scene *scene = scene_load_text(path, text, len, data_dir, diag);
+    free(text);
+    return scene;
+}
+
+Scene *scene_load_text(const char *path, const char *text, size_t len, const char *data_dir,
+                       Diag *diag)
+{
+    if (len > SCENE_MAX_FILE_BYTES) {
+        SrcLoc at = srcloc_file(path);
+        diag_input(diag, &at, "cannot read scene: larger than %zu MiB",
+                   SCENE_MAX_FILE_BYTES >> 20);
+        return NULL;
+    }
     Scene *scene = scene_create(diag);
     if (!scene) {
-        free(text);
         return NULL;
     }
     Loader ld;
@@ -1849,7 +1862,6 @@ Scene *scene_load(const char *path, const char *data_dir, Diag *diag)
     if (!ld.builtin_index) {
         diag_runtime(diag, NULL, "out of memory");
         scene_destroy(scene);
-        free(text);
         return NULL;
     }
     for (int i = 0; i < spectra_builtin_count; i++) {
@@ -1867,7 +1879,6 @@ Scene *scene_load(const char *path, const char *data_dir, Diag *diag)
         ok = check_flow_depth(ld.file, text, len, diag) && load_document(&ld, &ps, text, len);
         yaml_parser_delete(&ps);
     }
-    free(text);
     free(ld.builtin_index);
     if (!ok) {
         scene_destroy(scene);
