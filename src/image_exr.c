@@ -16,6 +16,7 @@
 #include "atomicfile.h"
 #include "color.h"
 #include "diag.h"
+#include "options.h"
 
 /* The only OpenEXR includer (OpenEXR 3.1 C API, OpenEXRCore). Every exr_result_t is checked
  * and failures carry the library's detailed message, gathered without global state:
@@ -572,6 +573,14 @@ static bool read_contents(const char *path, exr_context_t ctx, Image *image, Exr
     if (width <= 0 || height <= 0 || width > (int64_t)EXR_MAX_WIDTH || height > INT32_MAX) {
         return diag_input(diag, &loc, "unsupported data window (%d, %d) - (%d, %d)", box.min.x,
                           box.min.y, box.max.x, box.max.y);
+    }
+    /* A few header bytes can declare any size; the pixels are allocated before any chunk is
+     * read, so the size is bounded by the largest image tristim renders. */
+    if (width * height > OPTIONS_MAX_PIXELS) {
+        return diag_input(diag, &loc,
+                          "data window of %lld x %lld pixels is larger than the %lld pixels "
+                          "tristim reads",
+                          (long long)width, (long long)height, (long long)OPTIONS_MAX_PIXELS);
     }
     const exr_attr_chlist_t *channels = NULL;
     if (!check(status, exr_get_channels(ctx, 0, &channels), "reading the channel list")) {
