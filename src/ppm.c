@@ -308,7 +308,7 @@ static void chunk_shrink(PhotonChunk *c, int lanes)
 static void store_photon(PhotonChunk *c, int lanes, const Hit *hit, Vec3 dir, int lane,
                          const Spec *power)
 {
-    if (!chunk_reserve(c, lanes)) {
+    if (c->failed || !chunk_reserve(c, lanes)) {
         return;
     }
     int k = c->count++;
@@ -408,7 +408,9 @@ static void photon_chunks(void *ctx, int begin, int end, int worker)
         chunk->count = 0;
         int64_t first = (int64_t)c * PPM_PHOTON_CHUNK;
         int64_t last = first + PPM_PHOTON_CHUNK < total ? first + PPM_PHOTON_CHUNK : total;
-        for (int64_t j = first; j < last; j++) {
+        /* After a failed allocation the pass fails (number_photons): the chunk's other photons
+         * would each retry it, so they are not traced. */
+        for (int64_t j = first; j < last && !chunk->failed; j++) {
             /* Photon j of the pass is point j of the pass's own scrambled sequence. */
             Sampler smp = sampler_init(job->options->sampler, sequence, (uint64_t)j,
                                        rng_seed(job->options->seed, (uint64_t)ppm->pass,
