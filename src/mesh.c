@@ -1,8 +1,10 @@
 #include "mesh.h"
 
 #include <errno.h>
+#include <limits.h>
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
 
@@ -17,16 +19,20 @@
  * triple products of coordinate differences, and (2e12)^3 = 8e36 is still below FLT_MAX. */
 #define MESH_MAX_ABS_COORD 1e12f
 
+/* The longest PLY header read (checked before Assimp sees the file). */
+#define MESH_MAX_PLY_HEADER 65536
 /* Deeper node hierarchies are rejected so a hostile file cannot exhaust the stack. */
 #define MESH_MAX_NODE_DEPTH 512
 
-/* Post-processing applied after the raw data has been validated. Triangulate turns polygons into
- * triangle fans; JoinIdenticalVertices re-indexes (the OBJ importer emits one vertex per face
- * corner). Both read vertices through face indices, so they must not see out-of-range indices,
- * and JoinIdenticalVertices silently merges a NaN vertex into its neighbour. Hence the two-step
- * import. Node transforms are applied by walk_node, not aiProcess_PreTransformVertices, which
- * rejects point clouds with an obscure message instead of letting us say "no triangles". */
-#define MESH_POST_STEPS (aiProcess_Triangulate | aiProcess_JoinIdenticalVertices)
+/* Post-processing applied after the raw data has been validated. JoinIdenticalVertices
+ * re-indexes (the OBJ importer emits one vertex per face corner); it reads vertices through face
+ * indices, so it must not see out-of-range indices, and it silently merges a NaN vertex into its
+ * neighbour. Hence the two-step import. Polygons are split into triangle fans here (add_mesh), not
+ * by aiProcess_Triangulate, which aborts the process on an assertion for some malformed faces
+ * (Assimp 5.2.5, found by tests/fuzz/fuzz_mesh.c). Node transforms are applied by walk_node, not
+ * aiProcess_PreTransformVertices, which rejects point clouds with an obscure message instead of
+ * letting us say "no triangles". */
+#define MESH_POST_STEPS aiProcess_JoinIdenticalVertices
 
 /* State of one pass over the node hierarchy. With positions == NULL the pass only counts; the
  * second pass fills the arrays sized by the first. */
@@ -50,6 +56,33 @@ static Xform xform_from_ai(const struct aiMatrix4x4 *m)
     return x;
 }
 
+/* Assimp 5.2's PLY reader never returns on a header without an `end_header` line: a file that
+ * starts with "ply" must have one (at the start of a line, followed by a line break) within its
+ * first MESH_MAX_PLY_HEADER bytes. */
+static bool check_ply_header(FILE *file, const char *path, const SrcLoc *loc, Diag *diag)
+{
+    static const char END[] = "end_header";
+    const size_t end_len = sizeof(END) - 1;
+    char *head = malloc(MESH_MAX_PLY_HEADER);
+    if (!head) {
+        return diag_runtime(diag, loc, "out of memory reading mesh '%s'", path);
+    }
+    size_t n = fread(head, 1, MESH_MAX_PLY_HEADER, file);
+    bool ok = n < 3 || memcmp(head, "ply", 3) != 0;
+    for (size_t i = 0; !ok && i + end_len < n; i++) {
+        ok = (i == 0 || head[i - 1] == '\n') && memcmp(head + i, END, end_len) == 0 &&
+             (head[i + end_len] == '\n' || head[i + end_len] == '\r');
+    }
+    free(head);
+    if (!ok) {
+        return diag_input(diag, loc,
+                          "cannot load mesh '%s': PLY header without an 'end_header' line in its "
+                          "first %d bytes",
+                          path, MESH_MAX_PLY_HEADER);
+    }
+    return true;
+}
+
 static bool check_file(const char *path, const SrcLoc *loc, Diag *diag)
 {
     struct stat st;
@@ -63,8 +96,9 @@ static bool check_file(const char *path, const SrcLoc *loc, Diag *diag)
     if (!file) {
         return diag_input(diag, loc, "cannot read mesh '%s': %s", path, strerror(errno));
     }
+    bool ok = check_ply_header(file, path, loc, diag);
     fclose(file);
-    return true;
+    return ok;
 }
 
 /* Checks on the data as imported, before any post-processing step reads it: every face index is
@@ -109,11 +143,15 @@ static bool check_raw(const struct aiScene *scene, const char *path, const SrcLo
     return true;
 }
 
+/* Triangles of the fans of the mesh's polygons (n corners give n - 2), saturating at UINT_MAX
+ * (more than add_mesh accepts). Points and lines give none. */
 static unsigned count_triangles(const struct aiMesh *mesh)
 {
     unsigned count = 0;
     for (unsigned f = 0; f < mesh->mNumFaces; f++) {
-        count += mesh->mFaces[f].mNumIndices == 3;
+        unsigned n = mesh->mFaces[f].mNumIndices;
+        unsigned add = n >= 3 ? n - 2 : 0;
+        count = add > UINT_MAX - count ? UINT_MAX : count + add;
     }
     return count;
 }
@@ -158,13 +196,13 @@ static bool add_mesh(MeshWalk *walk, const struct aiMesh *mesh, const Xform *wor
         }
         uint32_t base = (uint32_t)walk->vertex_count;
         uint32_t *idx = walk->indices + 3 * (size_t)walk->triangle_count;
+        /* A polygon v0 v1 ... v(n-1) becomes the fan (v0, vk, vk+1), k = 1 .. n - 2. */
         for (unsigned f = 0; f < mesh->mNumFaces; f++) {
             const struct aiFace *face = &mesh->mFaces[f];
-            if (face->mNumIndices != 3) {
-                continue;
-            }
-            for (int k = 0; k < 3; k++) {
+            for (unsigned k = 1; k + 1 < face->mNumIndices; k++) {
+                *idx++ = base + face->mIndices[0];
                 *idx++ = base + face->mIndices[k];
+                *idx++ = base + face->mIndices[k + 1];
             }
         }
     }

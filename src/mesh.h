@@ -1,9 +1,9 @@
 /* mesh: triangle-mesh import (PLY ASCII and binary, OBJ) through Assimp's C API.
  *
  * This is the only file that includes Assimp. mesh_load reads every triangle of every mesh in the
- * file (polygons are triangulated, points and lines dropped), applies `world_from_object` to the
- * vertices and stores the result in `arena` as a Mesh (world space, padded for Embree; the
- * scene keeps one per mesh file it loads).
+ * file (polygons split into triangle fans, which is exact for convex polygons; points and lines
+ * dropped), applies `world_from_object` to the vertices and stores the result in `arena` as a
+ * Mesh (world space, padded for Embree; the scene keeps one per mesh file it loads).
  * Not thread-safe (Assimp keeps per-call error state); called only while loading a scene.
  */
 #ifndef SRC_MESH_H
