@@ -12,6 +12,10 @@
 /* FLANN is asked for points within radius * (1 + PLOOK_SLACK); the exact test follows. */
 #define PLOOK_SLACK 1e-4f
 #define PLOOK_FIRST_CAPACITY 256
+/* What FLANN's single kd-tree allocates per point, with a margin of about two: its pointer per
+ * point (8 bytes), the reordered copy of the point (12), the index permutation (4) and the nodes
+ * (about 8 at leaves of 20). See plook_build. */
+#define PLOOK_FLANN_BYTES_PER_POINT 32
 
 /* One consecutive slice [first, first + count) of the points, with its own tree. */
 typedef struct PlookPart {
@@ -153,6 +157,14 @@ bool plook_build(PhotonLookup *lookup, ParPool *pool, Diag *diag)
         lookup->parts[p] = (PlookPart){NULL, first, next - first, false};
     }
     lookup->part_count = parts;
+    /* FLANN's C API catches only std::runtime_error: a std::bad_alloc while building would
+     * escape into C and abort the process. So the trees' memory is asked for first, as one
+     * block that is released at once; when that fails, the build is an error instead. */
+    void *probe = malloc((size_t)count * PLOOK_FLANN_BYTES_PER_POINT + 1);
+    if (!probe) {
+        return diag_runtime(diag, NULL, "out of memory (photon lookup over %d records)", count);
+    }
+    free(probe);
     if (pool) {
         par_for(pool, parts, 1, build_parts, lookup);
     } else {
