@@ -213,8 +213,11 @@ bool render_image(RenderContext *ctx, const Scene *scene, const RenderOptions *o
         ok = lights_ready = light_set_init(&job.lights, scene, curves.plain, ctx->color,
                                            options->range_lo, options->range_hi, diag);
     }
+    /* The output image is allocated with the film, so a render that could not hand its result
+     * over fails before it starts, not after it has run. */
     if (ok) {
-        ok = film_init(&film, options->width, options->height, diag);
+        ok = film_init(&film, options->width, options->height, diag) &&
+             image_init(image, options->width, options->height, diag);
     }
     if (ok) {
         stats->threads = par_thread_count(ctx->pool);
@@ -222,7 +225,9 @@ bool render_image(RenderContext *ctx, const Scene *scene, const RenderOptions *o
         ok = integrator_find(options->integrator)(&job, &film, stats, diag);
     }
     if (ok) {
-        ok = film_resolve(&film, image, diag);
+        film_resolve_into(&film, image);
+    } else {
+        image_free(image);
     }
     film_free(&film);
     if (lights_ready) {
