@@ -10,6 +10,8 @@
 #   make install    PREFIX=/usr/local DESTDIR= : binary, libraries, public headers, data, .pc file
 #   make install-check  install under build/install-check and build a program against it
 #   make deps       install missing Debian packages (apt-get; sudo when not root)
+#   make fuzz       FUZZ_SECONDS=60 FUZZ_TARGETS="scene ...": clang's libFuzzer on every parser
+#   make fuzz-merge minimize build/fuzz/found/ into the committed corpora (tests/fuzz/corpus/)
 #   make clean      remove build/, bin/ and out/
 #   make V=1 ...    print full command lines
 
@@ -46,24 +48,30 @@ TST_OBJS := $(patsubst src/%.c,$(TST)/%.o,$(LIB_SRCS))
 DBG_OBJS := $(patsubst src/%.c,$(DBG)/%.o,$(LIB_SRCS))
 TEST_BINS := $(patsubst %,build/tests/%,$(TEST_NAMES))
 
-.PHONY: all render test bench debug headers layers install install-check deps clean
+.PHONY: all render test bench debug headers layers install install-check deps clean fuzz \
+        fuzz-deps fuzz-build fuzz-merge
 .DEFAULT_GOAL := all
 
 all: build/libtristim.a build/libtristim.so bin/tristim
 
 # ---- dependencies -----------------------------------------------------------------------------
 # Runs apt-get only when a package is missing; the check itself takes milliseconds.
-deps:
-	$(Q)missing=""; for p in $(DEBIAN_PACKAGES); do \
+# $(call install_missing,PACKAGES,WHAT)
+define install_missing
+	$(Q)missing=""; for p in $(1); do \
 	    dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "install ok installed" || \
 	        missing="$$missing $$p"; \
 	done; \
 	if [ -n "$$missing" ]; then \
-	    echo "deps: installing$$missing"; \
+	    echo "$(2): installing$$missing"; \
 	    if [ "$$(id -u)" -eq 0 ]; then sudo=""; else sudo="sudo"; fi; \
 	    $$sudo apt-get update -qq && \
 	    DEBIAN_FRONTEND=noninteractive $$sudo apt-get install -y -qq $$missing >/dev/null || exit 1; \
 	fi
+endef
+
+deps:
+	$(call install_missing,$(DEBIAN_PACKAGES),deps)
 
 # ---- release build ----------------------------------------------------------------------------
 $(REL)/%.o: src/%.c | $(REL)
@@ -140,6 +148,14 @@ test: deps
 	        LSAN_OPTIONS=suppressions=tests/lsan.supp:print_suppressions=0 \
 	        $$t --jobs=2 || failed="$$failed $$t$${sampler:+($$sampler)}"; \
 	done; \
+	for f in $(FUZZ_NAMES); do \
+	    echo "== fuzz corpus $$f"; \
+	    ASAN_OPTIONS=detect_leaks=1:fast_unwind_on_malloc=0 \
+	        LSAN_OPTIONS=suppressions=tests/lsan.supp:print_suppressions=0 \
+	        build/tests/replay_$$f tests/fuzz/corpus/$$f $$(ls -d tests/fuzz/regress/$$f 2>/dev/null) \
+	        || failed="$$failed replay_$$f"; \
+	done; \
+	echo "== resource limits"; sh tests/limits.sh bin/tristim || failed="$$failed limits.sh"; \
 	if [ -n "$$failed" ]; then echo "FAILED:$$failed"; exit 1; fi; echo "all tests passed"
 
 # The render tests run a second time with the random sampler (the first run uses the default,
@@ -148,7 +164,63 @@ SAMPLER_RERUN := $(patsubst %,random:build/tests/%,test_render test_ppm test_mod
                    test_scenes)
 
 .PHONY: test-binaries
-test-binaries: $(TST)/tristim $(TEST_BINS)
+test-binaries: $(TST)/tristim $(TEST_BINS) $(REPLAY_BINS)
+
+# ---- fuzzing ----------------------------------------------------------------------------------
+# One target per parser: tests/fuzz/fuzz_<name>.c (see tests/fuzz/harness.h). Adding a target is
+# that file plus its seed line in tests/fuzz/seed.sh. `make fuzz` builds each with clang's
+# libFuzzer and the sanitizers and runs them one after another, FUZZ_SECONDS each, on one core;
+# new inputs go to build/fuzz/found/<name>, crashes to build/fuzz/crashes/<name>. Inputs that
+# once crashed are kept, named, in tests/fuzz/regress/<name>/ (never minimized away). `make test`
+# replays corpora and regressions with the test compiler (replay.c), so it needs no clang.
+FUZZ_NAMES := $(patsubst tests/fuzz/fuzz_%.c,%,$(wildcard tests/fuzz/fuzz_*.c))
+FUZZ_TARGETS ?= $(FUZZ_NAMES)
+FUZZ_SECONDS ?= 60
+FUZZ_CC := clang
+FUZZ_PACKAGES := clang libclang-rt-14-dev
+# clang warns, unlike gcc, on float arguments promoted to double by prototyped calls.
+FUZZ_FLAGS := -O1 -g -DTRISTIM_ASSERTS $(SANITIZE) -Wno-double-promotion
+FZ := build/fuzz
+FZ_OBJS := $(patsubst src/%.c,$(FZ)/obj/%.o,$(LIB_SRCS))
+FUZZ_SUPPORT := $(FZ)/obj/harness.o
+REPLAY_SUPPORT := build/tests/fuzz/harness.o build/tests/fuzz/replay.o
+REPLAY_BINS := $(patsubst %,build/tests/replay_%,$(FUZZ_NAMES))
+
+.SECONDARY: $(FZ_OBJS) $(FUZZ_SUPPORT) $(patsubst %,$(FZ)/obj/fuzz_%.o,$(FUZZ_NAMES)) \
+            $(REPLAY_SUPPORT) $(patsubst %,build/tests/fuzz/fuzz_%.o,$(FUZZ_NAMES))
+
+fuzz-deps:
+	$(call install_missing,$(FUZZ_PACKAGES),fuzz-deps)
+
+fuzz-build: fuzz-deps
+	$(Q)$(MAKE) --no-print-directory $(patsubst %,$(FZ)/fuzz_%,$(FUZZ_TARGETS))
+
+fuzz: fuzz-build
+	$(Q)sh tests/fuzz/run.sh $(FUZZ_SECONDS) $(FUZZ_TARGETS)
+
+fuzz-merge: fuzz-build
+	$(Q)sh tests/fuzz/run.sh merge $(FUZZ_TARGETS)
+
+$(FZ)/obj/%.o: src/%.c | $(FZ)/obj
+	@echo "  FUZZCC  $@"
+	$(Q)$(FUZZ_CC) $(BASE_CFLAGS) $(FUZZ_FLAGS) -fsanitize=fuzzer-no-link -MMD -MP -c $< -o $@
+
+$(FZ)/obj/%.o: tests/fuzz/%.c | $(FZ)/obj
+	@echo "  FUZZCC  $@"
+	$(Q)$(FUZZ_CC) $(BASE_CFLAGS) $(FUZZ_FLAGS) -fsanitize=fuzzer-no-link -Isrc -MMD -MP \
+	    -c $< -o $@
+
+$(FZ)/fuzz_%: $(FZ)/obj/fuzz_%.o $(FUZZ_SUPPORT) $(FZ_OBJS)
+	@echo "  LD      $@"
+	$(Q)$(FUZZ_CC) $(SANITIZE) -fsanitize=fuzzer -pthread -o $@ $^ $(LIBS)
+
+build/tests/fuzz/%.o: tests/fuzz/%.c | build/tests/fuzz
+	@echo "  CC      $@"
+	$(Q)$(CC) $(BASE_CFLAGS) $(TEST_FLAGS) -Isrc -MMD -MP -c $< -o $@
+
+build/tests/replay_%: build/tests/fuzz/fuzz_%.o $(REPLAY_SUPPORT) $(TST_OBJS)
+	@echo "  LD      $@"
+	$(Q)$(CC) $(SANITIZE) -pthread -o $@ $^ $(LIBS)
 
 # ---- header self-containment ------------------------------------------------------------------
 HEADER_CHECKS := $(patsubst src/%.h,build/headers/%.ok,$(HEADERS))
@@ -205,10 +277,11 @@ install-check: all
 	$(Q)./$(ICHECK)/use >/dev/null
 
 # ---- directories and cleaning -----------------------------------------------------------------
-$(REL) $(TST) $(DBG) build/tests build/headers bin:
+$(REL) $(TST) $(DBG) $(FZ)/obj build/tests build/tests/fuzz build/headers bin:
 	$(Q)mkdir -p $@
 
 clean:
 	rm -rf build bin out
 
--include $(wildcard $(REL)/*.d $(TST)/*.d $(DBG)/*.d build/tests/*.d)
+-include $(wildcard $(REL)/*.d $(TST)/*.d $(DBG)/*.d build/tests/*.d build/tests/fuzz/*.d \
+    $(FZ)/obj/*.d)
