@@ -4,8 +4,8 @@
 #include <limits.h>
 #include <math.h>
 #include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <sys/stat.h>
 
 #include <assimp/cimport.h>
@@ -19,8 +19,6 @@
  * triple products of coordinate differences, and (2e12)^3 = 8e36 is still below FLT_MAX. */
 #define MESH_MAX_ABS_COORD 1e12f
 
-/* The longest PLY header read (checked before Assimp sees the file). */
-#define MESH_MAX_PLY_HEADER 65536
 /* Deeper node hierarchies are rejected so a hostile file cannot exhaust the stack. */
 #define MESH_MAX_NODE_DEPTH 512
 
@@ -56,29 +54,92 @@ static Xform xform_from_ai(const struct aiMatrix4x4 *m)
     return x;
 }
 
-/* Assimp 5.2's PLY reader never returns on a header without an `end_header` line: a file that
- * starts with "ply" must have one (at the start of a line, followed by a line break) within its
- * first MESH_MAX_PLY_HEADER bytes. */
-static bool check_ply_header(FILE *file, const char *path, const SrcLoc *loc, Diag *diag)
+/* What the scan before Assimp has seen of the file so far (check_text). */
+typedef struct TextScan {
+    uint64_t offset;       /* bytes scanned */
+    uint64_t line;         /* 1-based line of the current byte */
+    char head[32];         /* the current line's first bytes, NUL-terminated */
+    size_t head_len;
+    bool comment;          /* an OBJ comment runs to the end of the line */
+    bool ply;              /* the file starts with "ply" */
+    bool in_header;        /* PLY: before the end_header line */
+    bool binary;           /* PLY: format binary_*: the body is not text */
+} TextScan;
+
+static bool is_text_byte(unsigned char c)
 {
-    static const char END[] = "end_header";
-    const size_t end_len = sizeof(END) - 1;
-    char *head = malloc(MESH_MAX_PLY_HEADER);
-    if (!head) {
-        return diag_runtime(diag, loc, "out of memory reading mesh '%s'", path);
+    return c == '\t' || c == '\n' || c == '\r' || (c >= 0x20 && c < 0x7f);
+}
+
+/* The end of a line: a PLY header line may end the header or declare a binary body. */
+static void end_line(TextScan *scan)
+{
+    if (scan->ply && scan->in_header) {
+        size_t n = scan->head_len;
+        if (n > 0 && scan->head[n - 1] == '\r') {
+            scan->head[--n] = '\0';
+        }
+        if (strcmp(scan->head, "end_header") == 0) {
+            scan->in_header = false;
+        } else if (strncmp(scan->head, "format binary", 13) == 0) {
+            scan->binary = true;
+        }
     }
-    size_t n = fread(head, 1, MESH_MAX_PLY_HEADER, file);
-    bool ok = n < 3 || memcmp(head, "ply", 3) != 0;
-    for (size_t i = 0; !ok && i + end_len < n; i++) {
-        ok = (i == 0 || head[i - 1] == '\n') && memcmp(head + i, END, end_len) == 0 &&
-             (head[i + end_len] == '\n' || head[i + end_len] == '\r');
+    scan->line++;
+    scan->head_len = 0;
+    scan->head[0] = '\0';
+    scan->comment = false;
+}
+
+/* Assimp 5.2.5 mishandles some malformed files beyond what a caller can recover from: its PLY
+ * reader never returns on a header without an `end_header` line, and its OBJ reader corrupted
+ * the heap on a vertex line holding bytes 0xff (both found by tests/fuzz/fuzz_mesh.c). So only
+ * text reaches it as text: OBJ files, PLY headers and every body but the binary body of a
+ * .ply file hold tabs, line breaks and printable ASCII (OBJ comments may hold anything), and a
+ * PLY header ends with an `end_header` line. */
+static bool check_text(FILE *file, const char *path, const SrcLoc *loc, Diag *diag)
+{
+    /* Assimp picks the reader by the file's extension: a binary body reaches the PLY reader
+     * only when the name ends in .ply. */
+    size_t path_len = strlen(path);
+    bool ply_name = path_len >= 4 && strcasecmp(path + path_len - 4, ".ply") == 0;
+    TextScan scan;
+    memset(&scan, 0, sizeof(scan));
+    scan.line = 1;
+    unsigned char block[4096];
+    size_t got;
+    while ((got = fread(block, 1, sizeof(block), file)) > 0) {
+        for (size_t i = 0; i < got; i++, scan.offset++) {
+            unsigned char c = block[i];
+            if (scan.offset == 2) {
+                scan.ply = scan.head_len == 2 && memcmp(scan.head, "pl", 2) == 0 && c == 'y';
+                scan.in_header = scan.ply;
+            }
+            if (scan.ply && !scan.in_header && scan.binary && ply_name) {
+                return true;
+            }
+            scan.comment = scan.comment || (!scan.ply && c == '#');
+            if (!scan.comment && !is_text_byte(c)) {
+                return diag_input(diag, loc,
+                                  "cannot load mesh '%s': line %llu holds byte 0x%02x, expected "
+                                  "text (%s)",
+                                  path, (unsigned long long)scan.line, c,
+                                  scan.ply ? "a PLY header or ASCII body" : "OBJ");
+            }
+            if (c == '\n') {
+                end_line(&scan);
+            } else if (scan.head_len + 1 < sizeof(scan.head)) {
+                scan.head[scan.head_len++] = (char)c;
+                scan.head[scan.head_len] = '\0';
+            }
+        }
     }
-    free(head);
-    if (!ok) {
-        return diag_input(diag, loc,
-                          "cannot load mesh '%s': PLY header without an 'end_header' line in its "
-                          "first %d bytes",
-                          path, MESH_MAX_PLY_HEADER);
+    if (ferror(file)) {
+        return diag_input(diag, loc, "cannot read mesh '%s': read error", path);
+    }
+    if (scan.ply && scan.in_header) {
+        return diag_input(diag, loc, "cannot load mesh '%s': PLY header without an "
+                          "'end_header' line", path);
     }
     return true;
 }
@@ -96,7 +157,7 @@ static bool check_file(const char *path, const SrcLoc *loc, Diag *diag)
     if (!file) {
         return diag_input(diag, loc, "cannot read mesh '%s': %s", path, strerror(errno));
     }
-    bool ok = check_ply_header(file, path, loc, diag);
+    bool ok = check_text(file, path, loc, diag);
     fclose(file);
     return ok;
 }
