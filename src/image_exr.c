@@ -8,6 +8,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <sys/types.h>
 #include <unistd.h>
 
@@ -484,8 +485,48 @@ static void bind_decode_channels(exr_decode_pipeline_t *dec, Image *image, int r
     }
 }
 
-static bool read_pixels(exr_context_t ctx, const exr_attr_box2i_t *box, Image *image,
-                        ExrStatus *status)
+/* The most bytes a chunk of `packed` bytes can decompress to: deflate (ZIP, ZIPS, and PXR24
+ * after its 24-bit packing of floats) reaches at most 1032:1, OpenEXR's RLE 64:1 (a run of 128
+ * bytes in 2); UINT64_MAX where the method has no simple bound (PIZ, B44, DWA). */
+static uint64_t max_unpacked_size(uint8_t compression, uint64_t packed)
+{
+    uint64_t ratio = 0;
+    switch ((exr_compression_t)compression) {
+    case EXR_COMPRESSION_NONE:
+        ratio = 1;
+        break;
+    case EXR_COMPRESSION_RLE:
+        ratio = 64;
+        break;
+    case EXR_COMPRESSION_ZIPS:
+    case EXR_COMPRESSION_ZIP:
+        ratio = 1032;
+        break;
+    case EXR_COMPRESSION_PXR24:
+        ratio = 1376;
+        break;
+    case EXR_COMPRESSION_PIZ:
+    case EXR_COMPRESSION_B44:
+    case EXR_COMPRESSION_B44A:
+    case EXR_COMPRESSION_DWAA:
+    case EXR_COMPRESSION_DWAB:
+    case EXR_COMPRESSION_LAST_TYPE:
+        return UINT64_MAX;
+    }
+    return packed > (UINT64_MAX - 4096) / ratio ? UINT64_MAX : ratio * packed + 4096;
+}
+
+/* A chunk must lie inside the file and not claim more decompressed bytes than its method can
+ * produce: the decoder allocates both sizes before it looks at the data, so a corrupt chunk
+ * table or a few bytes claiming gigabytes would otherwise cost that much memory. */
+static bool chunk_is_plausible(const exr_chunk_info_t *ci, uint64_t file_size)
+{
+    return ci->data_offset <= file_size && ci->packed_size <= file_size - ci->data_offset &&
+           ci->unpacked_size <= max_unpacked_size(ci->compression, ci->packed_size);
+}
+
+static bool read_pixels(exr_context_t ctx, const exr_attr_box2i_t *box, uint64_t file_size,
+                        Image *image, ExrStatus *status)
 {
     const int part = 0;
     int32_t lines = 0;
@@ -508,6 +549,10 @@ static bool read_pixels(exr_context_t ctx, const exr_attr_box2i_t *box, Image *i
         int64_t row0 = (int64_t)ci.start_y - box->min.y;
         if (row0 < 0 || ci.height < 0 || ci.height > image->height - row0) {
             ok = check(status, EXR_ERR_CORRUPT_CHUNK, "locating a chunk");
+            break;
+        }
+        if (!chunk_is_plausible(&ci, file_size)) {
+            ok = check(status, EXR_ERR_CORRUPT_CHUNK, "checking a chunk's sizes");
             break;
         }
         if (!initialized) {
@@ -592,7 +637,11 @@ static bool read_contents(const char *path, exr_context_t ctx, Image *image, Exr
     if (!image_init(image, (int)width, (int)height, diag)) {
         return false;
     }
-    if (!read_pixels(ctx, &box, image, status)) {
+    struct stat st;
+    if (stat(path, &st) != 0 || st.st_size < 0) {
+        return diag_input(diag, &loc, "cannot read OpenEXR file: %s", strerror(errno));
+    }
+    if (!read_pixels(ctx, &box, (uint64_t)st.st_size, image, status)) {
         return report_read_failure(path, status, diag);
     }
     return true;
