@@ -66,9 +66,11 @@ typedef struct TextScan {
     bool binary;           /* PLY: format binary_*: the body is not text */
 } TextScan;
 
-static bool is_text_byte(unsigned char c)
+/* Tabs, line breaks and printable ASCII; in a comment also the bytes of UTF-8 (0x80 - 0xf4). */
+static bool is_text_byte(unsigned char c, bool comment)
 {
-    return c == '\t' || c == '\n' || c == '\r' || (c >= 0x20 && c < 0x7f);
+    return c == '\t' || c == '\n' || c == '\r' || (c >= 0x20 && c < 0x7f) ||
+           (comment && c >= 0x80 && c <= 0xf4);
 }
 
 /* The end of a line: a PLY header line may end the header or declare a binary body. */
@@ -93,10 +95,10 @@ static void end_line(TextScan *scan)
 
 /* Assimp 5.2.5 mishandles some malformed files beyond what a caller can recover from: its PLY
  * reader never returns on a header without an `end_header` line, and its OBJ reader corrupted
- * the heap on a vertex line holding bytes 0xff (both found by tests/fuzz/fuzz_mesh.c). So only
+ * the heap after lines holding NUL and 0xff bytes (found by tests/fuzz/fuzz_mesh.c). So only
  * text reaches it as text: OBJ files, PLY headers and every body but the binary body of a
- * .ply file hold tabs, line breaks and printable ASCII (OBJ comments may hold anything), and a
- * PLY header ends with an `end_header` line. */
+ * .ply file hold tabs, line breaks and printable ASCII (OBJ comments UTF-8 too), and a PLY
+ * header ends with an `end_header` line. */
 static bool check_text(FILE *file, const char *path, const SrcLoc *loc, Diag *diag)
 {
     /* Assimp picks the reader by the file's extension: a binary body reaches the PLY reader
@@ -119,7 +121,7 @@ static bool check_text(FILE *file, const char *path, const SrcLoc *loc, Diag *di
                 return true;
             }
             scan.comment = scan.comment || (!scan.ply && c == '#');
-            if (!scan.comment && !is_text_byte(c)) {
+            if (!is_text_byte(c, scan.comment)) {
                 return diag_input(diag, loc,
                                   "cannot load mesh '%s': line %llu holds byte 0x%02x, expected "
                                   "text (%s)",
