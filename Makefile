@@ -152,8 +152,8 @@ test: deps
 	    echo "== fuzz corpus $$f"; \
 	    ASAN_OPTIONS=detect_leaks=1:fast_unwind_on_malloc=0 \
 	        LSAN_OPTIONS=suppressions=tests/lsan.supp:print_suppressions=0 \
-	        build/tests/replay_$$f tests/fuzz/corpus/$$f $$(ls -d tests/fuzz/regress/$$f 2>/dev/null) \
-	        || failed="$$failed replay_$$f"; \
+	        build/tests/replay_$$f tests/fuzz/corpus/$$f \
+	        $$(ls -d tests/fuzz/regress/$$f 2>/dev/null) || failed="$$failed replay_$$f"; \
 	done; \
 	echo "== resource limits"; sh tests/limits.sh bin/tristim || failed="$$failed limits.sh"; \
 	if [ -n "$$failed" ]; then echo "FAILED:$$failed"; exit 1; fi; echo "all tests passed"
@@ -168,7 +168,7 @@ test-binaries: $(TST)/tristim $(TEST_BINS) $(REPLAY_BINS)
 
 # ---- fuzzing ----------------------------------------------------------------------------------
 # One target per parser: tests/fuzz/fuzz_<name>.c (see tests/fuzz/harness.h). Adding a target is
-# that file plus its seed line in tests/fuzz/seed.sh. `make fuzz` builds each with clang's
+# that file plus its seed line in tests/fuzz/run.sh. `make fuzz` builds each with clang's
 # libFuzzer and the sanitizers and runs them one after another, FUZZ_SECONDS each, on one core;
 # new inputs go to build/fuzz/found/<name>, crashes to build/fuzz/crashes/<name>. Inputs that
 # once crashed are kept, named, in tests/fuzz/regress/<name>/ (never minimized away). `make test`
@@ -198,7 +198,8 @@ fuzz-build: fuzz-deps
 fuzz: fuzz-build
 	$(Q)sh tests/fuzz/run.sh $(FUZZ_SECONDS) $(FUZZ_TARGETS)
 
-fuzz-merge: fuzz-build
+# The EXR seeds are rendered by bin/tristim.
+fuzz-merge: fuzz-build all
 	$(Q)sh tests/fuzz/run.sh merge $(FUZZ_TARGETS)
 
 $(FZ)/obj/%.o: src/%.c | $(FZ)/obj
