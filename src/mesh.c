@@ -64,7 +64,22 @@ typedef struct TextScan {
     bool ply;              /* the file starts with "ply" */
     bool in_header;        /* PLY: before the end_header line */
     bool binary;           /* PLY: format binary_*: the body is not text */
+    int formats;           /* PLY: format lines seen */
+    bool bad_header_line;  /* PLY: a header line no PLY header holds */
 } TextScan;
+
+/* The words a PLY header line may start with (after the "ply" line). */
+static bool is_ply_header_line(const char *line)
+{
+    static const char *const WORDS[] = {"format ", "comment", "obj_info", "element ",
+                                        "property ", "end_header"};
+    for (size_t i = 0; i < sizeof(WORDS) / sizeof(WORDS[0]); i++) {
+        if (strncmp(line, WORDS[i], strlen(WORDS[i])) == 0) {
+            return true;
+        }
+    }
+    return false;
+}
 
 /* Tabs, line breaks and printable ASCII; in a comment also the bytes of UTF-8 (0x80 - 0xf4). */
 static bool is_text_byte(unsigned char c, bool comment)
@@ -83,8 +98,11 @@ static void end_line(TextScan *scan)
         }
         if (strcmp(scan->head, "end_header") == 0) {
             scan->in_header = false;
-        } else if (strncmp(scan->head, "format binary", 13) == 0) {
-            scan->binary = true;
+        } else if (scan->line > 1 && !is_ply_header_line(scan->head)) {
+            scan->bad_header_line = true;
+        } else if (strncmp(scan->head, "format ", 7) == 0) {
+            scan->formats++;
+            scan->binary = strncmp(scan->head, "format binary", 13) == 0;
         }
     }
     scan->line++;
@@ -98,7 +116,8 @@ static void end_line(TextScan *scan)
  * the heap after lines holding NUL and 0xff bytes (found by tests/fuzz/fuzz_mesh.c). So only
  * text reaches it as text: OBJ files, PLY headers and every body but the binary body of a
  * .ply file hold tabs, line breaks and printable ASCII (OBJ comments UTF-8 too), and a PLY
- * header ends with an `end_header` line. */
+ * header holds one format line and only header lines, and ends with an `end_header` line (its
+ * reader corrupted the heap after a header with two format lines and stray text). */
 static bool check_text(FILE *file, const char *path, const SrcLoc *loc, Diag *diag)
 {
     /* Assimp picks the reader by the file's extension: a binary body reaches the PLY reader
@@ -130,6 +149,13 @@ static bool check_text(FILE *file, const char *path, const SrcLoc *loc, Diag *di
             }
             if (c == '\n') {
                 end_line(&scan);
+                if (scan.bad_header_line || scan.formats > 1) {
+                    return diag_input(diag, loc,
+                                      "cannot load mesh '%s': line %llu is not a PLY header "
+                                      "line (expected format, comment, obj_info, element, "
+                                      "property or end_header, one format line)",
+                                      path, (unsigned long long)(scan.line - 1));
+                }
             } else if (scan.head_len + 1 < sizeof(scan.head)) {
                 scan.head[scan.head_len++] = (char)c;
                 scan.head[scan.head_len] = '\0';
@@ -138,6 +164,10 @@ static bool check_text(FILE *file, const char *path, const SrcLoc *loc, Diag *di
     }
     if (ferror(file)) {
         return diag_input(diag, loc, "cannot read mesh '%s': read error", path);
+    }
+    if (scan.ply && scan.formats != 1) {
+        return diag_input(diag, loc, "cannot load mesh '%s': PLY header without a format line",
+                          path);
     }
     if (scan.ply && scan.in_header) {
         return diag_input(diag, loc, "cannot load mesh '%s': PLY header without an "
