@@ -4,6 +4,7 @@
 #include <limits.h>
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <strings.h>
 #include <sys/stat.h>
@@ -54,12 +55,18 @@ static Xform xform_from_ai(const struct aiMatrix4x4 *m)
     return x;
 }
 
+/* Longest line the scan before Assimp reads whole; a longer OBJ f, l or p line is an error. */
+#define MESH_MAX_TEXT_LINE 4096
+
 /* What the scan before Assimp has seen of the file so far (check_text). */
 typedef struct TextScan {
     uint64_t offset;       /* bytes scanned */
     uint64_t line;         /* 1-based line of the current byte */
-    char head[32];         /* the current line's first bytes, NUL-terminated */
+    char head[MESH_MAX_TEXT_LINE];  /* the current line's first bytes, NUL-terminated */
     size_t head_len;
+    bool long_line;        /* the current line did not fit in head */
+    uint64_t counts[3];    /* OBJ: v, vt and vn lines so far */
+    bool bad_reference;    /* OBJ: a face, line or point refers to an element not yet given */
     bool comment;          /* an OBJ comment runs to the end of the line */
     bool ply;              /* the file starts with "ply" */
     bool in_header;        /* PLY: before the end_header line */
@@ -88,9 +95,65 @@ static bool is_text_byte(unsigned char c, bool comment)
            (comment && c >= 0x80 && c <= 0xf4);
 }
 
-/* The end of a line: a PLY header line may end the header or declare a binary body. */
+/* OBJ: each corner "v", "v/vt", "v//vn" or "v/vt/vn" of an f, l or p line must refer to an
+ * element given before it (1-based, or negative counting back). */
+static bool obj_references_ok(const char *line, const uint64_t counts[3])
+{
+    const char *p = line + 1;
+    while (*p) {
+        while (*p == ' ' || *p == '\t' || *p == '\r') {
+            p++;
+        }
+        if (*p == '\0' || *p == '#') {
+            return true;
+        }
+        for (int k = 0; k < 3 && *p && *p != ' ' && *p != '\t' && *p != '\r'; k++) {
+            if (*p != '/') {
+                char *end = NULL;
+                long long index = strtoll(p, &end, 10);
+                uint64_t count = counts[k];
+                bool in_range = index > 0 ? (uint64_t)index <= count
+                                          : index < 0 && (uint64_t)(-(index + 1)) < count;
+                if (end == p || !in_range) {
+                    return false;
+                }
+                p = end;
+            }
+            if (*p == '/') {
+                p++;
+            }
+        }
+        if (*p && *p != ' ' && *p != '\t' && *p != '\r') {
+            return false;
+        }
+    }
+    return true;
+}
+
+/* OBJ lines that give elements or refer to them (see obj_references_ok). */
+static void obj_line(TextScan *scan)
+{
+    static const char *const GIVES[3] = {"v", "vt", "vn"};
+    const char *line = scan->head;
+    size_t word = strcspn(line, " \t\r");
+    for (int k = 0; k < 3; k++) {
+        if (word == strlen(GIVES[k]) && strncmp(line, GIVES[k], word) == 0) {
+            scan->counts[k]++;
+        }
+    }
+    if (word == 1 && (line[0] == 'f' || line[0] == 'l' || line[0] == 'p')) {
+        scan->bad_reference = scan->bad_reference || scan->long_line ||
+                              !obj_references_ok(line, scan->counts);
+    }
+}
+
+/* The end of a line: a PLY header line may end the header or declare a binary body; an OBJ
+ * line may give or refer to elements. */
 static void end_line(TextScan *scan)
 {
+    if (!scan->ply) {
+        obj_line(scan);
+    }
     if (scan->ply && scan->in_header) {
         size_t n = scan->head_len;
         if (n > 0 && scan->head[n - 1] == '\r') {
@@ -108,6 +171,7 @@ static void end_line(TextScan *scan)
     scan->line++;
     scan->head_len = 0;
     scan->head[0] = '\0';
+    scan->long_line = false;
     scan->comment = false;
 }
 
@@ -117,7 +181,10 @@ static void end_line(TextScan *scan)
  * text reaches it as text: OBJ files, PLY headers and every body but the binary body of a
  * .ply file hold tabs, line breaks and printable ASCII (OBJ comments UTF-8 too), and a PLY
  * header holds one format line and only header lines, and ends with an `end_header` line (its
- * reader corrupted the heap after a header with two format lines and stray text). */
+ * reader corrupted the heap after a header with two format lines and stray text). In OBJ files
+ * every face, line and point refers only to vertices, texture coordinates and normals given
+ * before it: the OBJ reader writes out of bounds otherwise (heap corruption after a face
+ * without vertices). */
 static bool check_text(FILE *file, const char *path, const SrcLoc *loc, Diag *diag)
 {
     /* Assimp picks the reader by the file's extension: a binary body reaches the PLY reader
@@ -149,6 +216,12 @@ static bool check_text(FILE *file, const char *path, const SrcLoc *loc, Diag *di
             }
             if (c == '\n') {
                 end_line(&scan);
+                if (scan.bad_reference) {
+                    return diag_input(diag, loc,
+                                      "cannot load mesh '%s': line %llu refers to a vertex, "
+                                      "texture coordinate or normal not given before it",
+                                      path, (unsigned long long)(scan.line - 1));
+                }
                 if (scan.bad_header_line || scan.formats > 1) {
                     return diag_input(diag, loc,
                                       "cannot load mesh '%s': line %llu is not a PLY header "
@@ -159,11 +232,20 @@ static bool check_text(FILE *file, const char *path, const SrcLoc *loc, Diag *di
             } else if (scan.head_len + 1 < sizeof(scan.head)) {
                 scan.head[scan.head_len++] = (char)c;
                 scan.head[scan.head_len] = '\0';
+            } else {
+                scan.long_line = true;
             }
         }
     }
     if (ferror(file)) {
         return diag_input(diag, loc, "cannot read mesh '%s': read error", path);
+    }
+    end_line(&scan);
+    if (scan.bad_reference) {
+        return diag_input(diag, loc,
+                          "cannot load mesh '%s': line %llu refers to a vertex, texture "
+                          "coordinate or normal not given before it",
+                          path, (unsigned long long)(scan.line - 1));
     }
     if (scan.ply && scan.formats != 1) {
         return diag_input(diag, loc, "cannot load mesh '%s': PLY header without a format line",
