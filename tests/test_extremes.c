@@ -40,7 +40,7 @@ typedef struct Case {
     double light;            /* every emitter's scale times this */
     double reflectance;      /* the diffuse walls */
     double thickness_nm;     /* the thin film */
-    bool grazing;            /* camera along the filmed floor at 89.9 degrees from its normal */
+    bool grazing;            /* camera along the filmed floor, ~89.98 degrees from its normal */
     float range_lo, range_hi;
     int width, height;
     int samples;             /* spp (pt) or passes (ppm) */
@@ -59,7 +59,7 @@ static void scene_text(const Case *c, char *out, size_t out_len)
     double s = c->scale;
     double eye_y = c->grazing ? 0.001 : 1.0;
     double target_y = c->grazing ? 0.0 : 0.8;
-    double target_z = c->grazing ? 0.573 : 0.0;   /* tan(89.9 deg) * 0.001 ~ 0.573 */
+    double target_z = c->grazing ? 0.573 : 0.0;   /* atan(3.573 / 0.001) ~ 89.98 deg */
     int n = snprintf(
         out, out_len,
         "camera: {location: [0, %.9g, %.9g], look_at: [0, %.9g, %.9g], angle: 50,"
