@@ -1,9 +1,12 @@
 #include "mesh.h"
 
 #include <errno.h>
+#include <limits.h>
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <sys/stat.h>
 
 #include <assimp/cimport.h>
@@ -20,13 +23,15 @@
 /* Deeper node hierarchies are rejected so a hostile file cannot exhaust the stack. */
 #define MESH_MAX_NODE_DEPTH 512
 
-/* Post-processing applied after the raw data has been validated. Triangulate turns polygons into
- * triangle fans; JoinIdenticalVertices re-indexes (the OBJ importer emits one vertex per face
- * corner). Both read vertices through face indices, so they must not see out-of-range indices,
- * and JoinIdenticalVertices silently merges a NaN vertex into its neighbour. Hence the two-step
- * import. Node transforms are applied by walk_node, not aiProcess_PreTransformVertices, which
- * rejects point clouds with an obscure message instead of letting us say "no triangles". */
-#define MESH_POST_STEPS (aiProcess_Triangulate | aiProcess_JoinIdenticalVertices)
+/* Post-processing applied after the raw data has been validated. JoinIdenticalVertices
+ * re-indexes (the OBJ importer emits one vertex per face corner); it reads vertices through face
+ * indices, so it must not see out-of-range indices, and it silently merges a NaN vertex into its
+ * neighbour. Hence the two-step import. Polygons are split into triangle fans here (add_mesh), not
+ * by aiProcess_Triangulate, which aborts the process on an assertion for some malformed faces
+ * (Assimp 5.2.5, found by tests/fuzz/fuzz_mesh.c). Node transforms are applied by walk_node, not
+ * aiProcess_PreTransformVertices, which rejects point clouds with an obscure message instead of
+ * letting us say "no triangles". */
+#define MESH_POST_STEPS aiProcess_JoinIdenticalVertices
 
 /* State of one pass over the node hierarchy. With positions == NULL the pass only counts; the
  * second pass fills the arrays sized by the first. */
@@ -50,6 +55,209 @@ static Xform xform_from_ai(const struct aiMatrix4x4 *m)
     return x;
 }
 
+/* Longest line the scan before Assimp reads whole; a longer OBJ f, l or p line is an error. */
+#define MESH_MAX_TEXT_LINE 4096
+
+/* What the scan before Assimp has seen of the file so far (check_text). */
+typedef struct TextScan {
+    uint64_t offset;       /* bytes scanned */
+    uint64_t line;         /* 1-based line of the current byte */
+    char head[MESH_MAX_TEXT_LINE];  /* the current line's first bytes, NUL-terminated */
+    size_t head_len;
+    bool long_line;        /* the current line did not fit in head */
+    uint64_t counts[3];    /* OBJ: v, vt and vn lines so far */
+    bool bad_reference;    /* OBJ: a face, line or point refers to an element not yet given */
+    bool comment;          /* an OBJ comment runs to the end of the line */
+    bool ply;              /* the file starts with "ply" */
+    bool in_header;        /* PLY: before the end_header line */
+    bool binary;           /* PLY: format binary_*: the body is not text */
+    int formats;           /* PLY: format lines seen */
+    bool bad_header_line;  /* PLY: a header line no PLY header holds */
+} TextScan;
+
+/* The words a PLY header line may start with (after the "ply" line). */
+static bool is_ply_header_line(const char *line)
+{
+    static const char *const WORDS[] = {"format ", "comment", "obj_info", "element ",
+                                        "property ", "end_header"};
+    for (size_t i = 0; i < sizeof(WORDS) / sizeof(WORDS[0]); i++) {
+        if (strncmp(line, WORDS[i], strlen(WORDS[i])) == 0) {
+            return true;
+        }
+    }
+    return false;
+}
+
+/* Tabs, line breaks and printable ASCII; in a comment also the bytes of UTF-8 (0x80 - 0xf4). */
+static bool is_text_byte(unsigned char c, bool comment)
+{
+    return c == '\t' || c == '\n' || c == '\r' || (c >= 0x20 && c < 0x7f) ||
+           (comment && c >= 0x80 && c <= 0xf4);
+}
+
+/* OBJ: each corner "v", "v/vt", "v//vn" or "v/vt/vn" of an f, l or p line must refer to an
+ * element given before it (1-based, or negative counting back). */
+static bool obj_references_ok(const char *line, const uint64_t counts[3])
+{
+    const char *p = line + 1;
+    while (*p) {
+        while (*p == ' ' || *p == '\t' || *p == '\r') {
+            p++;
+        }
+        if (*p == '\0' || *p == '#') {
+            return true;
+        }
+        for (int k = 0; k < 3 && *p && *p != ' ' && *p != '\t' && *p != '\r'; k++) {
+            if (*p != '/') {
+                char *end = NULL;
+                long long index = strtoll(p, &end, 10);
+                uint64_t count = counts[k];
+                bool in_range = index > 0 ? (uint64_t)index <= count
+                                          : index < 0 && (uint64_t)(-(index + 1)) < count;
+                if (end == p || !in_range) {
+                    return false;
+                }
+                p = end;
+            }
+            if (*p == '/') {
+                p++;
+            }
+        }
+        if (*p && *p != ' ' && *p != '\t' && *p != '\r') {
+            return false;
+        }
+    }
+    return true;
+}
+
+/* OBJ lines that give elements or refer to them (see obj_references_ok). */
+static void obj_line(TextScan *scan)
+{
+    static const char *const GIVES[3] = {"v", "vt", "vn"};
+    const char *line = scan->head;
+    size_t word = strcspn(line, " \t\r");
+    for (int k = 0; k < 3; k++) {
+        if (word == strlen(GIVES[k]) && strncmp(line, GIVES[k], word) == 0) {
+            scan->counts[k]++;
+        }
+    }
+    if (word == 1 && (line[0] == 'f' || line[0] == 'l' || line[0] == 'p')) {
+        scan->bad_reference = scan->bad_reference || scan->long_line ||
+                              !obj_references_ok(line, scan->counts);
+    }
+}
+
+/* The end of a line: a PLY header line may end the header or declare a binary body; an OBJ
+ * line may give or refer to elements. */
+static void end_line(TextScan *scan)
+{
+    if (!scan->ply) {
+        obj_line(scan);
+    }
+    if (scan->ply && scan->in_header) {
+        size_t n = scan->head_len;
+        if (n > 0 && scan->head[n - 1] == '\r') {
+            scan->head[--n] = '\0';
+        }
+        if (strcmp(scan->head, "end_header") == 0) {
+            scan->in_header = false;
+        } else if (scan->line > 1 && !is_ply_header_line(scan->head)) {
+            scan->bad_header_line = true;
+        } else if (strncmp(scan->head, "format ", 7) == 0) {
+            scan->formats++;
+            scan->binary = strncmp(scan->head, "format binary", 13) == 0;
+        }
+    }
+    scan->line++;
+    scan->head_len = 0;
+    scan->head[0] = '\0';
+    scan->long_line = false;
+    scan->comment = false;
+}
+
+/* Assimp 5.2.5 mishandles some malformed files beyond what a caller can recover from: its PLY
+ * reader never returns on a header without an `end_header` line, and its OBJ reader corrupted
+ * the heap after lines holding NUL and 0xff bytes (found by tests/fuzz/fuzz_mesh.c). So only
+ * text reaches it as text: OBJ files, PLY headers and every body but the binary body of a
+ * .ply file hold tabs, line breaks and printable ASCII (OBJ comments UTF-8 too), and a PLY
+ * header holds one format line and only header lines, and ends with an `end_header` line (its
+ * reader corrupted the heap after a header with two format lines and stray text). In OBJ files
+ * every face, line and point refers only to vertices, texture coordinates and normals given
+ * before it: the OBJ reader writes out of bounds otherwise (heap corruption after a face
+ * without vertices). */
+static bool check_text(FILE *file, const char *path, const SrcLoc *loc, Diag *diag)
+{
+    /* Assimp picks the reader by the file's extension: a binary body reaches the PLY reader
+     * only when the name ends in .ply. */
+    size_t path_len = strlen(path);
+    bool ply_name = path_len >= 4 && strcasecmp(path + path_len - 4, ".ply") == 0;
+    TextScan scan;
+    memset(&scan, 0, sizeof(scan));
+    scan.line = 1;
+    unsigned char block[4096];
+    size_t got;
+    while ((got = fread(block, 1, sizeof(block), file)) > 0) {
+        for (size_t i = 0; i < got; i++, scan.offset++) {
+            unsigned char c = block[i];
+            if (scan.offset == 2) {
+                scan.ply = scan.head_len == 2 && memcmp(scan.head, "pl", 2) == 0 && c == 'y';
+                scan.in_header = scan.ply;
+            }
+            if (scan.ply && !scan.in_header && scan.binary && ply_name) {
+                return true;
+            }
+            scan.comment = scan.comment || (!scan.ply && c == '#');
+            if (!is_text_byte(c, scan.comment)) {
+                return diag_input(diag, loc,
+                                  "cannot load mesh '%s': line %llu holds byte 0x%02x, expected "
+                                  "text (%s)",
+                                  path, (unsigned long long)scan.line, c,
+                                  scan.ply ? "a PLY header or ASCII body" : "OBJ");
+            }
+            if (c == '\n') {
+                end_line(&scan);
+                if (scan.bad_reference) {
+                    return diag_input(diag, loc,
+                                      "cannot load mesh '%s': line %llu refers to a vertex, "
+                                      "texture coordinate or normal not given before it",
+                                      path, (unsigned long long)(scan.line - 1));
+                }
+                if (scan.bad_header_line || scan.formats > 1) {
+                    return diag_input(diag, loc,
+                                      "cannot load mesh '%s': line %llu is not a PLY header "
+                                      "line (expected format, comment, obj_info, element, "
+                                      "property or end_header, one format line)",
+                                      path, (unsigned long long)(scan.line - 1));
+                }
+            } else if (scan.head_len + 1 < sizeof(scan.head)) {
+                scan.head[scan.head_len++] = (char)c;
+                scan.head[scan.head_len] = '\0';
+            } else {
+                scan.long_line = true;
+            }
+        }
+    }
+    if (ferror(file)) {
+        return diag_input(diag, loc, "cannot read mesh '%s': read error", path);
+    }
+    end_line(&scan);
+    if (scan.bad_reference) {
+        return diag_input(diag, loc,
+                          "cannot load mesh '%s': line %llu refers to a vertex, texture "
+                          "coordinate or normal not given before it",
+                          path, (unsigned long long)(scan.line - 1));
+    }
+    if (scan.ply && scan.formats != 1) {
+        return diag_input(diag, loc, "cannot load mesh '%s': PLY header without a format line",
+                          path);
+    }
+    if (scan.ply && scan.in_header) {
+        return diag_input(diag, loc, "cannot load mesh '%s': PLY header without an "
+                          "'end_header' line", path);
+    }
+    return true;
+}
+
 static bool check_file(const char *path, const SrcLoc *loc, Diag *diag)
 {
     struct stat st;
@@ -63,8 +271,9 @@ static bool check_file(const char *path, const SrcLoc *loc, Diag *diag)
     if (!file) {
         return diag_input(diag, loc, "cannot read mesh '%s': %s", path, strerror(errno));
     }
+    bool ok = check_text(file, path, loc, diag);
     fclose(file);
-    return true;
+    return ok;
 }
 
 /* Checks on the data as imported, before any post-processing step reads it: every face index is
@@ -109,11 +318,15 @@ static bool check_raw(const struct aiScene *scene, const char *path, const SrcLo
     return true;
 }
 
+/* Triangles of the fans of the mesh's polygons (n corners give n - 2), saturating at UINT_MAX
+ * (more than add_mesh accepts). Points and lines give none. */
 static unsigned count_triangles(const struct aiMesh *mesh)
 {
     unsigned count = 0;
     for (unsigned f = 0; f < mesh->mNumFaces; f++) {
-        count += mesh->mFaces[f].mNumIndices == 3;
+        unsigned n = mesh->mFaces[f].mNumIndices;
+        unsigned add = n >= 3 ? n - 2 : 0;
+        count = add > UINT_MAX - count ? UINT_MAX : count + add;
     }
     return count;
 }
@@ -158,13 +371,13 @@ static bool add_mesh(MeshWalk *walk, const struct aiMesh *mesh, const Xform *wor
         }
         uint32_t base = (uint32_t)walk->vertex_count;
         uint32_t *idx = walk->indices + 3 * (size_t)walk->triangle_count;
+        /* A polygon v0 v1 ... v(n-1) becomes the fan (v0, vk, vk+1), k = 1 .. n - 2. */
         for (unsigned f = 0; f < mesh->mNumFaces; f++) {
             const struct aiFace *face = &mesh->mFaces[f];
-            if (face->mNumIndices != 3) {
-                continue;
-            }
-            for (int k = 0; k < 3; k++) {
+            for (unsigned k = 1; k + 1 < face->mNumIndices; k++) {
+                *idx++ = base + face->mIndices[0];
                 *idx++ = base + face->mIndices[k];
+                *idx++ = base + face->mIndices[k + 1];
             }
         }
     }
