@@ -73,6 +73,8 @@ typedef struct TextScan {
     bool binary;           /* PLY: format binary_*: the body is not text */
     int formats;           /* PLY: format lines seen */
     bool bad_header_line;  /* PLY: a header line no PLY header holds */
+    uint64_t file_size;    /* bytes in the file (stat) */
+    bool bad_count;        /* PLY: an element count larger than the file could hold */
 } TextScan;
 
 /* The words a PLY header line may start with (after the "ply" line). */
@@ -147,6 +149,25 @@ static void obj_line(TextScan *scan)
     }
 }
 
+/* A PLY "element NAME COUNT" line: every element takes at least one byte of the body, so a
+ * count above the file's size is malformed (Assimp would try to allocate for it: a 50-digit
+ * face count asked for 30 GB; found by tests/fuzz/fuzz_mesh.c). */
+static bool ply_count_ok(const char *line, uint64_t file_size)
+{
+    const char *last = strrchr(line, ' ');
+    if (!last || last[1] < '0' || last[1] > '9') {
+        return true;   /* not a count: Assimp's own header parser reports it */
+    }
+    uint64_t count = 0;
+    for (const char *c = last + 1; *c >= '0' && *c <= '9'; c++) {
+        if (count > file_size) {
+            return false;
+        }
+        count = 10 * count + (uint64_t)(*c - '0');
+    }
+    return count <= file_size;
+}
+
 /* The end of a line: a PLY header line may end the header or declare a binary body; an OBJ
  * line may give or refer to elements. */
 static void end_line(TextScan *scan)
@@ -166,6 +187,8 @@ static void end_line(TextScan *scan)
         } else if (strncmp(scan->head, "format ", 7) == 0) {
             scan->formats++;
             scan->binary = strncmp(scan->head, "format binary", 13) == 0;
+        } else if (strncmp(scan->head, "element ", 8) == 0) {
+            scan->bad_count = scan->bad_count || !ply_count_ok(scan->head, scan->file_size);
         }
     }
     scan->line++;
@@ -185,7 +208,8 @@ static void end_line(TextScan *scan)
  * every face, line and point refers only to vertices, texture coordinates and normals given
  * before it: the OBJ reader writes out of bounds otherwise (heap corruption after a face
  * without vertices). */
-static bool check_text(FILE *file, const char *path, const SrcLoc *loc, Diag *diag)
+static bool check_text(FILE *file, uint64_t file_size, const char *path, const SrcLoc *loc,
+                       Diag *diag)
 {
     /* Assimp picks the reader by the file's extension: a binary body reaches the PLY reader
      * only when the name ends in .ply. */
@@ -194,6 +218,7 @@ static bool check_text(FILE *file, const char *path, const SrcLoc *loc, Diag *di
     TextScan scan;
     memset(&scan, 0, sizeof(scan));
     scan.line = 1;
+    scan.file_size = file_size;
     unsigned char block[4096];
     size_t got;
     while ((got = fread(block, 1, sizeof(block), file)) > 0) {
@@ -221,6 +246,13 @@ static bool check_text(FILE *file, const char *path, const SrcLoc *loc, Diag *di
                                       "cannot load mesh '%s': line %llu refers to a vertex, "
                                       "texture coordinate or normal not given before it",
                                       path, (unsigned long long)(scan.line - 1));
+                }
+                if (scan.bad_count) {
+                    return diag_input(diag, loc,
+                                      "cannot load mesh '%s': line %llu declares more elements "
+                                      "than the file's %llu bytes could hold",
+                                      path, (unsigned long long)(scan.line - 1),
+                                      (unsigned long long)scan.file_size);
                 }
                 if (scan.bad_header_line || scan.formats > 1) {
                     return diag_input(diag, loc,
@@ -271,7 +303,7 @@ static bool check_file(const char *path, const SrcLoc *loc, Diag *diag)
     if (!file) {
         return diag_input(diag, loc, "cannot read mesh '%s': %s", path, strerror(errno));
     }
-    bool ok = check_text(file, path, loc, diag);
+    bool ok = check_text(file, (uint64_t)st.st_size, path, loc, diag);
     fclose(file);
     return ok;
 }

@@ -489,6 +489,21 @@ Test(mesh, ply_face_index_out_of_range)
     expect_error(path, NULL, expect, NULL);
 }
 
+/* An element count no file of this size could hold is refused before Assimp sees it (Assimp
+ * would try to allocate for every element: 30 GB for this one, found by fuzzing). */
+Test(mesh, ply_element_count_beyond_the_file)
+{
+    char path[512];
+    tmp_file(path, sizeof(path), "mesh_huge_count.ply",
+             "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+             "property float z\nelement face 12345678901234567890123456789012345678901234567890\n"
+             "property list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n"
+             "3 0 1 2\n");
+    char expect[1024];
+    snprintf(expect, sizeof(expect), "cannot load mesh '%s': line 7 declares more elements", path);
+    expect_error(path, NULL, expect, "bytes could hold");
+}
+
 Test(mesh, transform_makes_vertex_infinite)
 {
     Xform xform = xform_scale(v3(INFINITY, 1.0f, 1.0f));
