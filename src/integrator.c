@@ -9,6 +9,7 @@
 #include "render_state.h"
 #include "rng.h"
 #include "scene.h"
+#include "wl_auto.h"
 
 typedef struct IntegratorEntry {
     IntegratorKind kind;
@@ -78,6 +79,7 @@ PathEvent integ_follow(const RenderJob *job, const Wavelengths *wl, PathState *s
             counters->rays++;
             found = geom_intersect(job->geom, st->origin, st->dir, INFINITY, hit);
         }
+        counters->lanes += (uint64_t)wl->count;
         if (!found) {
             if (L && lights->has_background) {
                 float w = st->prev_delta
@@ -143,6 +145,7 @@ void integ_sample_light(const RenderJob *job, const Wavelengths *wl, const Hit *
     }
     Vec3 origin = geom_spawn(hit, ls.wi);
     counters->rays++;
+    counters->lanes += (uint64_t)wl->count;
     bool blocked = ls.infinite ? geom_occluded(job->geom, origin, ls.wi, INFINITY)
                                : geom_occluded(job->geom, origin, v3_sub(ls.target, origin), 1.0f);
     if (blocked) {
@@ -185,6 +188,10 @@ static void save_state(const RenderJob *job, const PassLoop *loop, const LoopSta
     render_state_clear(state);
     render_state_put_identity(state, opt);
     render_state_put(state, LOOP_TAG, ls, sizeof(*ls));
+    if (job->wavelengths_auto) {
+        /* auto's choice: a resume renders on with it (render.c reads it back). */
+        render_state_put(state, "wl_auto", job->wavelengths_auto, sizeof(WlAutoReport));
+    }
     loop->save(loop->ctx, state);
     if (opt->checkpoint_save) {
         opt->checkpoint_save(state, opt->checkpoint_user);
@@ -320,12 +327,14 @@ bool integ_run_passes(const RenderJob *job, const PassLoop *loop, RenderStats *s
 void integ_save_counters(const PathCounters *counters, int workers, const char *tag,
                          RenderState *state)
 {
-    uint64_t total[4] = {0, 0, 0, 0};
+    uint64_t total[6] = {0, 0, 0, 0, 0, 0};
     for (int w = 0; w < workers; w++) {
         total[0] += counters[w].rays;
         total[1] += counters[w].paths;
         total[2] += counters[w].nonfinite;
         total[3] += counters[w].splits;
+        total[4] += counters[w].lanes;
+        total[5] += counters[w].lookup_records;
     }
     render_state_put(state, tag, total, sizeof(total));
 }
@@ -333,16 +342,19 @@ void integ_save_counters(const PathCounters *counters, int workers, const char *
 bool integ_load_counters(PathCounters *counters, int workers, const char *tag,
                          const RenderState *state, Diag *diag)
 {
-    uint64_t total[4];
+    uint64_t total[6];
     if (!render_state_get(state, tag, total, sizeof(total), diag)) {
         return false;
     }
     for (int w = 0; w < workers; w++) {
         counters[w].rays = counters[w].paths = counters[w].nonfinite = counters[w].splits = 0;
+        counters[w].lanes = counters[w].lookup_records = 0;
     }
     counters[0].rays = total[0];
     counters[0].paths = total[1];
     counters[0].nonfinite = total[2];
     counters[0].splits = total[3];
+    counters[0].lanes = total[4];
+    counters[0].lookup_records = total[5];
     return true;
 }

@@ -24,6 +24,7 @@ struct Diag;
 struct Film;
 struct ParPool;
 struct Scene;
+struct WlAutoReport;
 
 typedef struct RenderJob {
     const struct Scene *scene;
@@ -35,6 +36,8 @@ typedef struct RenderJob {
     Camera camera;
     LightSet lights;
     CurveSet curves;             /* the scene's spectra prepared for this render, per role */
+    const struct WlAutoReport *wavelengths_auto;  /* auto's pilot and choice, kept in the
+                                                     checkpoint (NULL: a fixed mode) */
 } RenderJob;
 
 /* Which sequence a path's sampler belongs to (sampler.h): seeds differ per stream. */
@@ -67,7 +70,10 @@ typedef struct PathCounters {
     uint64_t paths;             /* camera samples (pt) or eye paths (ppm) */
     uint64_t nonfinite;         /* samples dropped as NaN or Inf */
     uint64_t splits;            /* bundles split at dispersive interfaces */
-    char pad[32];
+    uint64_t lanes;             /* lanes shaded: per hit and per shadow ray, the bundle's lanes
+                                   (counted work for wavelength auto's cost model, wl_auto.h) */
+    uint64_t lookup_records;    /* ppm: photon records a gather's lookups returned */
+    char pad[16];
 } PathCounters;
 
 /* Where a path stands between two vertices. */

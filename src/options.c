@@ -75,7 +75,11 @@ static const OptionField FIELDS[OPTION_COUNT] = {
                 "                     (spectral:400 = the paper's 'Spectral')\n"
                 "  rgb, xyz           three channels, spectra converted before\n"
                 "                     rendering: fast, but biased (the paper's\n"
-                "                     'RGB' and 'XYZ')",
+                "                     'RGB' and 'XYZ')\n"
+                "  auto               a pilot (at most 10% of the samples) measures\n"
+                "                     variance x counted cost of tristimulus:1/5,\n"
+                "                     tristimulus-mis:1/5, hero:3/15, spectral:16\n"
+                "                     and renders with the best (--explain-wavelengths)",
     },
     {
         .id = OPT_WAVELENGTH_SEQUENCE,
@@ -324,6 +328,21 @@ static const OptionField FIELDS[OPTION_COUNT] = {
         .help = "direct light at the hit points: photons (default), gathered\n"
                 "from every photon as in the paper; sample: by light sampling,\n"
                 "photons counting from their second vertex on (as SPPM)",
+    },
+    {
+        .id = OPT_AUTO_LANE_COST,
+        .scene_path = "render.auto_lane_cost",
+        .flag = "--auto-lane-cost",
+        .metavar = "NS",
+        .type = OPTION_NUMBER,
+        .offset = OFFSET(auto_lane_cost),
+        .is_double = true,
+        .max = 1e9,
+        .what = "lane cost",
+        .default_text = "0",
+        .section = SAMPLING,
+        .help = "wavelengths auto: cost of shading one lane in ns, against 190 ns\n"
+                "per ray (default 0: the constant measured by make bench)",
     },
 };
 

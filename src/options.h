@@ -78,6 +78,7 @@ typedef enum OptionId {
     OPT_RADIUS_ADAPT,
     OPT_RADIUS_SCHEDULE,
     OPT_PPM_DIRECT,
+    OPT_AUTO_LANE_COST,
     OPTION_COUNT
 } OptionId;
 
@@ -154,6 +155,8 @@ typedef struct RenderOptions {
                                    footprint radius everywhere */
     RadiusSchedule radius_schedule;
     PpmDirect ppm_direct;
+    double auto_lane_cost;      /* wavelengths auto: ns per lane shaded; 0 = the measured
+                                   constant WL_AUTO_COST_LANE_NS (wl_auto.h) */
     OptionOrigin origin[OPTION_COUNT];  /* where each value came from (error messages only) */
 
     /* ---- set by the program, not by a scene or a flag ---- */

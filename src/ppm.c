@@ -620,6 +620,7 @@ static void gather_rows(void *ctx, int begin, int end, int worker)
                 ppm->failed = true;   /* out of memory; reported after the pass */
                 continue;
             }
+            ppm->counters[worker].lookup_records += (uint64_t)found;
             /* Summed in ascending global index (the lookup's order): the same rounding for any
              * thread count. The chunk of each photon therefore only moves forward. */
             int chunk = 0;
@@ -642,6 +643,7 @@ static void gather_rows(void *ctx, int begin, int end, int worker)
                 int only = hp->lane >= 0 ? hp->lane : info->lane;
                 int lo = only >= 0 ? only : 0;
                 int hi = only >= 0 ? only + 1 : wl->count;
+                ppm->counters[worker].lanes += (uint64_t)(hi - lo);
                 for (int i = lo; i < hi; i++) {
                     double contribution = (double)resp[i] * (double)power[i];
                     phi[0] += contribution * (double)wl->weight[i][0];
@@ -913,6 +915,8 @@ bool ppm_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag
         stats->rays += ppm.counters[w].rays;
         stats->paths += ppm.counters[w].paths;
         stats->splits += ppm.counters[w].splits;
+        stats->lane_evals += ppm.counters[w].lanes;
+        stats->lookup_records += ppm.counters[w].lookup_records;
     }
     stats->photons = ppm.photons_emitted;
     stats->photons_stored = ppm.photons_stored;

@@ -62,8 +62,13 @@ static double per_second(double count, double seconds)
 void progress_format_summary(const RenderOptions *opt, const RenderStats *st, char *out,
                              size_t cap)
 {
-    char mode[48], sample_rate[32], ray_rate[32], photon_rate[32];
-    options_format_value(opt, OPT_WAVELENGTHS, mode, sizeof(mode));
+    char mode[512], sample_rate[32], ray_rate[32], photon_rate[32];
+    if (st->wavelengths_auto.count > 0) {
+        /* The chosen mode and every candidate's predicted efficiency. */
+        wl_auto_format_line(&st->wavelengths_auto, mode, sizeof(mode));
+    } else {
+        options_format_value(opt, OPT_WAVELENGTHS, mode, sizeof(mode));
+    }
     progress_format_rate(per_second((double)st->paths, st->seconds), sample_rate,
                          sizeof(sample_rate));
     progress_format_rate(per_second((double)st->rays, st->seconds), ray_rate, sizeof(ray_rate));

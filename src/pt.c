@@ -202,6 +202,7 @@ bool pt_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag)
         stats->paths += counters[i].paths;
         stats->nonfinite += counters[i].nonfinite;
         stats->splits += counters[i].splits;
+        stats->lane_evals += counters[i].lanes;
     }
     free(counters);
     return ok;

@@ -4,6 +4,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "color.h"
 #include "diag.h"
@@ -14,7 +15,10 @@
 #include "light.h"
 #include "material.h"
 #include "parallel.h"
+#include "render_state.h"
+#include "rng.h"
 #include "scene.h"
+#include "wl_auto.h"
 
 struct RenderContext {
     char data_dir[4096];
@@ -105,9 +109,15 @@ bool render_validate(const RenderContext *ctx, const Scene *scene, const RenderO
         return false;
     }
     ASSERT(integrator_find(options->integrator) != NULL);
+    /* auto's candidates are all spectral modes: the range checks of one of them hold for
+     * every one. */
+    WavelengthMode candidates[WL_AUTO_MAX_CANDIDATES];
+    wl_auto_candidates(candidates);
+    WavelengthMode checked = options->wavelengths.kind == WL_AUTO ? candidates[0]
+                                                                   : options->wavelengths;
     WavelengthSampler sampler;
     char why[256];
-    if (!wl_sampler_init(&sampler, &options->wavelengths, options->sequence, options->range_lo,
+    if (!wl_sampler_init(&sampler, &checked, options->sequence, options->range_lo,
                          options->range_hi, ctx->color, why, sizeof(why))) {
         return options_error(diag, options, OPT_RANGE, "%s", why);
     }
@@ -126,11 +136,11 @@ typedef struct PreparedCurves {
 } PreparedCurves;
 
 static bool prepare_curves(PreparedCurves *out, const Scene *scene, const Color *color,
-                           const RenderOptions *options, Diag *diag)
+                           const RenderOptions *options, const WavelengthMode *mode, Diag *diag)
 {
     float lo = options->range_lo;
     float hi = options->range_hi;
-    bool channels = wl_mode_is_channels(&options->wavelengths);
+    bool channels = wl_mode_is_channels(mode);
     size_t n = (size_t)scene->spectrum_count;
     /* Array 0 is the plain (per-wavelength) curves; channel modes add one converted array for
      * each of ROLE_EMISSION and ROLE_REFLECTANCE. */
@@ -171,7 +181,7 @@ static bool prepare_curves(PreparedCurves *out, const Scene *scene, const Color 
             for (size_t i = 0; i < n; i++) {
                 converted[i] = curves[i];
                 converted[i].has_channels =
-                    spec_curve_channels(color, &curves[i], role, options->wavelengths.kind, lo,
+                    spec_curve_channels(color, &curves[i], role, mode->kind, lo,
                                         hi, converted[i].channel);
             }
             out->set.by_role[role] = converted;
@@ -180,22 +190,24 @@ static bool prepare_curves(PreparedCurves *out, const Scene *scene, const Color 
     return true;
 }
 
-bool render_image(RenderContext *ctx, const Scene *scene, const RenderOptions *options,
-                  Image *image, RenderStats *stats, Diag *diag)
+/* One render with the sampled mode `mode` (options->wavelengths may say auto: the checkpoint's
+ * identity keeps what the user asked for; `report` then goes into the checkpoint too). The
+ * options are valid. */
+static bool render_fixed(RenderContext *ctx, const Scene *scene, const RenderOptions *options,
+                         const WavelengthMode *mode, const WlAutoReport *report, Image *image,
+                         RenderStats *stats, Diag *diag)
 {
     memset(stats, 0, sizeof(*stats));
     memset(image, 0, sizeof(*image));
-    if (!render_validate(ctx, scene, options, diag)) {
-        return false;
-    }
     RenderJob job;
     memset(&job, 0, sizeof(job));
     job.scene = scene;
     job.options = options;
     job.color = ctx->color;
     job.pool = ctx->pool;
+    job.wavelengths_auto = report;
     char why[256];
-    wl_sampler_init(&job.sampler, &options->wavelengths, options->sequence, options->range_lo,
+    wl_sampler_init(&job.sampler, mode, options->sequence, options->range_lo,
                     options->range_hi, ctx->color, why, sizeof(why));
     job.camera = cam_create(&scene->camera, options->width, options->height);
     PreparedCurves curves = {NULL, NULL, {{NULL}}};
@@ -203,7 +215,7 @@ bool render_image(RenderContext *ctx, const Scene *scene, const RenderOptions *o
     Film film;
     memset(&film, 0, sizeof(film));
     bool lights_ready = false;
-    bool ok = prepare_curves(&curves, scene, ctx->color, options, diag);
+    bool ok = prepare_curves(&curves, scene, ctx->color, options, mode, diag);
     if (ok) {
         job.curves = curves.set;
         geom = geom_create(ctx->device, scene, diag);
@@ -231,5 +243,158 @@ bool render_image(RenderContext *ctx, const Scene *scene, const RenderOptions *o
     }
     geom_destroy(geom);
     free(curves.block);
+    return ok;
+}
+
+/* ---- wavelengths auto: the pilot ---------------------------------------------------------- */
+
+/* Samples (pt) or passes (ppm) of each of a candidate's two pilot images. ppm needs more: its
+ * wavelengths are drawn once per pass for the whole image. */
+#define PILOT_SAMPLES_PT 2
+#define PILOT_SAMPLES_PPM 4
+/* The pilot's share of the render's samples (passes), at most. */
+#define PILOT_SHARE 0.1
+/* The budget a pilot assumes when only a time limit bounds the render. */
+#define PILOT_DEFAULT_BUDGET 64
+
+/* The options of pilot image `half` (0 or 1) of candidate `index`: `mode`, `samples` samples
+ * (passes) at width x height, its own seed, no callbacks, no checkpoint. */
+static RenderOptions pilot_options(const RenderOptions *options, const WavelengthMode *mode,
+                                   int index, int half, int samples, int width, int height)
+{
+    RenderOptions o = *options;
+    o.wavelengths = *mode;
+    uint64_t image = (uint64_t)(2 * index + half);
+    o.seed = rng_mix64(options->seed ^ 0x9E3779B97F4A7C15ull ^ (image << 40));
+    o.spp = samples;
+    o.first_sample = 0;
+    o.passes = samples;
+    o.first_pass = 0;
+    o.time_s = 0.0;
+    double pixel_ratio = (double)width * height / ((double)options->width * options->height);
+    o.photons = (int64_t)fmax(1.0, floor((double)options->photons * pixel_ratio));
+    o.width = width;
+    o.height = height;
+    o.progress = NULL;
+    o.checkpoint = NULL;
+    o.checkpoint_save = NULL;
+    o.checkpoint_load = NULL;
+    o.state_path = NULL;
+    o.resume = NULL;
+    return o;
+}
+
+static WlWork work_of(const RenderStats *stats)
+{
+    WlWork w = {stats->rays, stats->lane_evals, stats->photons_stored, stats->lookup_records};
+    return w;
+}
+
+static double clock_now(clockid_t clock)
+{
+    struct timespec ts;
+    clock_gettime(clock, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* Measure every candidate and choose (wl_auto.h). The pilot's size follows from the options
+ * alone: per candidate two images of `samples` samples at a resolution scaled so that all of
+ * them together hold at most PILOT_SHARE of the render's samples (pixels times samples).
+ *
+ * The pilot's images are discarded: the final render uses its own seed, so its samples are
+ * independent of the pilot's, and conditioned on the choice it is the chosen mode's unbiased
+ * estimator. Keeping pilot samples would make the image depend on the choice they made. */
+static bool run_pilot(RenderContext *ctx, const Scene *scene, const RenderOptions *options,
+                      WlAutoReport *report, Diag *diag)
+{
+    double cpu_start = clock_now(CLOCK_PROCESS_CPUTIME_ID);
+    double wall_start = clock_now(CLOCK_MONOTONIC);
+    memset(report, 0, sizeof(*report));
+    WavelengthMode modes[WL_AUTO_MAX_CANDIDATES];
+    int count = wl_auto_candidates(modes);
+    bool ppm = options->integrator == INTEGRATOR_PPM;
+    int samples = ppm ? PILOT_SAMPLES_PPM : PILOT_SAMPLES_PT;
+    int budget = ppm ? options->passes : options->spp;
+    if (budget <= 0) {
+        budget = PILOT_DEFAULT_BUDGET;
+    }
+    double fraction = fmin(1.0, PILOT_SHARE * budget / (2.0 * count * samples));
+    double side = sqrt(fraction);
+    int width = (int)fmax(1.0, floor(options->width * side));
+    int height = (int)fmax(1.0, floor(options->height * side));
+    report->count = count;
+    report->pilot_width = width;
+    report->pilot_height = height;
+    report->pilot_samples = samples;
+    WlCosts costs = wl_auto_costs(options->auto_lane_cost);
+    double pilot_cost = 0.0;
+    double per_sample_min = INFINITY;
+    bool ok = true;
+    for (int c = 0; c < count && ok; c++) {
+        Image half[2];
+        memset(half, 0, sizeof(half));
+        double cost = 0.0;
+        for (int h = 0; h < 2 && ok; h++) {
+            RenderOptions o = pilot_options(options, &modes[c], c, h, samples, width, height);
+            RenderStats st;
+            ok = render_fixed(ctx, scene, &o, &modes[c], NULL, &half[h], &st, diag);
+            WlWork work = work_of(&st);
+            cost += wl_auto_cost(&costs, &work);
+        }
+        if (ok) {
+            size_t values = (size_t)3 * (size_t)width * (size_t)height;
+            WlAutoCandidate *cand = &report->candidates[c];
+            cand->mode = modes[c];
+            cand->variance = wl_auto_pair_variance(half[0].xyz, half[1].xyz, values, samples);
+            cand->cost_ns = cost / (2.0 * samples * (double)width * height);
+            per_sample_min = fmin(per_sample_min, cand->cost_ns);
+            pilot_cost += cost;
+        }
+        image_free(&half[0]);
+        image_free(&half[1]);
+    }
+    if (!ok) {
+        return false;
+    }
+    wl_auto_choose(report);
+    double final_cost = report->candidates[report->chosen].cost_ns * (double)budget *
+                        options->width * options->height;
+    report->pilot_share = final_cost > 0.0 ? pilot_cost / final_cost : 0.0;
+    report->pilot_cpu_seconds = clock_now(CLOCK_PROCESS_CPUTIME_ID) - cpu_start;
+    report->pilot_seconds = clock_now(CLOCK_MONOTONIC) - wall_start;
+    return true;
+}
+
+#define AUTO_TAG "wl_auto"
+
+bool render_image(RenderContext *ctx, const Scene *scene, const RenderOptions *options,
+                  Image *image, RenderStats *stats, Diag *diag)
+{
+    memset(stats, 0, sizeof(*stats));
+    memset(image, 0, sizeof(*image));
+    if (!render_validate(ctx, scene, options, diag)) {
+        return false;
+    }
+    if (options->wavelengths.kind != WL_AUTO) {
+        return render_fixed(ctx, scene, options, &options->wavelengths, NULL, image, stats,
+                            diag);
+    }
+    /* A resumed render keeps the choice its checkpoint recorded (a pilot for the resumed
+     * budget might choose otherwise). */
+    WlAutoReport report;
+    if (options->resume && render_state_find(options->resume, AUTO_TAG, NULL)) {
+        if (!render_state_get(options->resume, AUTO_TAG, &report, sizeof(report), diag)) {
+            return false;
+        }
+    } else if (!run_pilot(ctx, scene, options, &report, diag)) {
+        return false;
+    }
+    RenderOptions final = *options;
+    if (final.time_s > 0.0) {
+        final.time_s = fmax(final.time_s - report.pilot_seconds, 1e-3);
+    }
+    bool ok = render_fixed(ctx, scene, &final, wl_auto_chosen(&report), &report, image, stats,
+                           diag);
+    stats->wavelengths_auto = report;
     return ok;
 }

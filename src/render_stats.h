@@ -10,6 +10,7 @@
 #include <stddef.h>
 
 #include "common.h"
+#include "wl_auto.h"
 
 typedef struct RenderStats {
     double seconds;             /* wall time of the rendering passes */
@@ -19,6 +20,8 @@ typedef struct RenderStats {
     uint64_t rays;              /* closest-hit plus shadow rays */
     uint64_t nonfinite;         /* samples dropped because a value was NaN or Inf */
     uint64_t splits;            /* lane bundles split at dispersive interfaces */
+    uint64_t lane_evals;        /* lanes shaded (per hit, shadow ray and gathered photon) */
+    uint64_t lookup_records;    /* ppm: photon records returned by the gathers' lookups */
     /* ppm */
     uint64_t photons;           /* emitted */
     uint64_t photons_stored;    /* records kept at diffuse surfaces */
@@ -31,6 +34,8 @@ typedef struct RenderStats {
     int threads;
     int lanes;                  /* lanes per bundle */
     bool stopped;               /* ended by the stop flag */
+    WlAutoReport wavelengths_auto;  /* --wavelengths auto: the pilot and the choice (count 0
+                                       otherwise); the counts above are the final render's */
 } RenderStats;
 
 #endif

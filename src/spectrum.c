@@ -17,6 +17,7 @@ const char *const wl_mode_kind_names[WL_MODE_KIND_COUNT] = {
     [WL_TRISTIMULUS] = "tristimulus",
     [WL_TRISTIMULUS_MIS] = "tristimulus-mis",
     [WL_HERO] = "hero",
+    [WL_AUTO] = "auto",
 };
 
 const char *const wl_sequence_names[WL_SEQ_COUNT] = {
@@ -29,7 +30,7 @@ const char *const wl_sequence_names[WL_SEQ_COUNT] = {
 
 static bool mode_has_count(WavelengthModeKind kind)
 {
-    return kind != WL_RGB && kind != WL_XYZ;
+    return kind != WL_RGB && kind != WL_XYZ && kind != WL_AUTO;
 }
 
 /* Largest count a mode accepts: its lanes must fit SPEC_MAX_LANES. */
@@ -53,7 +54,7 @@ bool wl_mode_parse(const char *text, WavelengthMode *mode, char *why, size_t why
     if (kind < 0) {
         snprintf(why, why_len,
                  "unknown wavelength mode '%s' (expected rgb, xyz, spectral:N, tristimulus:K, "
-                 "tristimulus-mis:K or hero:N)", text);
+                 "tristimulus-mis:K, hero:N or auto)", text);
         return false;
     }
     WavelengthModeKind k = (WavelengthModeKind)kind;
@@ -106,6 +107,7 @@ int wl_mode_lane_count(const WavelengthMode *mode)
     case WL_TRISTIMULUS:
     case WL_TRISTIMULUS_MIS:
         return 3 * mode->n;
+    case WL_AUTO:
     case WL_MODE_KIND_COUNT:
         break;
     }
@@ -125,6 +127,7 @@ int wl_mode_random_count(const WavelengthMode *mode)
     case WL_TRISTIMULUS:
     case WL_TRISTIMULUS_MIS:
         return 3 * mode->n;   /* the paper's independent samples */
+    case WL_AUTO:
     case WL_MODE_KIND_COUNT:
         break;
     }
@@ -134,7 +137,7 @@ int wl_mode_random_count(const WavelengthMode *mode)
 
 bool wl_mode_is_channels(const WavelengthMode *mode)
 {
-    return !mode_has_count(mode->kind);
+    return mode->kind == WL_RGB || mode->kind == WL_XYZ;
 }
 
 float wl_channel_wavelength(WavelengthModeKind kind, int channel)
@@ -156,6 +159,11 @@ bool wl_sampler_init(WavelengthSampler *sampler, const WavelengthMode *mode,
         snprintf(why, why_len,
                  "wavelength range %g:%g nm lies outside the colour-matching functions' %g:%g nm",
                  (double)lo, (double)hi, (double)color->table_lo, (double)color->table_hi);
+        return false;
+    }
+    if (mode->kind == WL_AUTO) {
+        snprintf(why, why_len, "wavelength mode 'auto' is resolved to a sampled mode before "
+                 "rendering");
         return false;
     }
     double integral[3];
@@ -359,6 +367,7 @@ void wl_sample(const WavelengthSampler *sampler, const float *u, Wavelengths *ou
         }
         return;
     }
+    case WL_AUTO:
     case WL_MODE_KIND_COUNT:
         break;
     }

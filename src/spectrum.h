@@ -52,6 +52,8 @@ typedef enum WavelengthModeKind {
     WL_TRISTIMULUS,      /* tristimulus:K, the paper's method */
     WL_TRISTIMULUS_MIS,  /* tristimulus-mis:K: the same lanes, balance-heuristic weights */
     WL_HERO,             /* hero:N: N lanes stratified in the CDF of the CMF mixture */
+    WL_AUTO,             /* auto: the render picks one of the modes above by a pilot
+                            (wl_auto.h); never sampled itself */
     WL_MODE_KIND_COUNT
 } WavelengthModeKind;
 
@@ -62,14 +64,14 @@ typedef struct WavelengthMode {
     int n;          /* spectral, hero: lanes; tristimulus(-mis): lanes per component; else 0 */
 } WavelengthMode;
 
-/* Parse "rgb", "xyz", "spectral:N", "tristimulus:K", "tristimulus-mis:K" or "hero:N". On
+/* Parse "rgb", "xyz", "spectral:N", "tristimulus:K", "tristimulus-mis:K", "hero:N" or "auto". On
  * failure writes a human-readable reason (what was expected) into `why` and returns false. */
 bool wl_mode_parse(const char *text, WavelengthMode *mode, char *why, size_t why_len);
 
 /* Canonical text of a mode, e.g. "tristimulus:1", "rgb". */
 void wl_mode_format(const WavelengthMode *mode, char *out, size_t out_len);
 
-/* Lanes a bundle of this mode carries. */
+/* Lanes a bundle of this mode carries (not for auto, which is resolved before sampling). */
 int wl_mode_lane_count(const WavelengthMode *mode);
 
 /* How many uniform numbers wl_sample consumes for this mode (0 for rgb and xyz). */
@@ -111,7 +113,8 @@ typedef struct WavelengthSampler {
     float channel_weight[3][3];   /* rgb/xyz: weight of channel lane c toward X, Y, Z */
 } WavelengthSampler;
 
-/* Validate mode against range and color tables. Returns false with a reason in `why`. */
+/* Validate mode against range and color tables. Returns false with a reason in `why` (also for
+ * auto: the render resolves it to a sampled mode first). */
 bool wl_sampler_init(WavelengthSampler *sampler, const WavelengthMode *mode,
                      WavelengthSequence sequence, float lo, float hi, const struct Color *color,
                      char *why, size_t why_len);

@@ -1,0 +1,129 @@
+#include "wl_auto.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+WlCosts wl_auto_costs(double lane_ns)
+{
+    WlCosts costs = {WL_AUTO_COST_RAY_NS, WL_AUTO_COST_LANE_NS, WL_AUTO_COST_PHOTON_NS,
+                     WL_AUTO_COST_LOOKUP_NS};
+    if (lane_ns > 0.0) {
+        costs.lane = lane_ns;
+    }
+    return costs;
+}
+
+double wl_auto_cost(const WlCosts *costs, const WlWork *work)
+{
+    return costs->ray * (double)work->rays + costs->lane * (double)work->lanes +
+           costs->photon * (double)work->photons_stored +
+           costs->lookup * (double)work->lookup_records;
+}
+
+int wl_auto_candidates(WavelengthMode *modes)
+{
+    static const WavelengthMode CANDIDATES[] = {
+        {WL_TRISTIMULUS, 1}, {WL_TRISTIMULUS, 5}, {WL_TRISTIMULUS_MIS, 1},
+        {WL_TRISTIMULUS_MIS, 5}, {WL_HERO, 3}, {WL_HERO, 15}, {WL_SPECTRAL, 16},
+    };
+    int n = (int)ARRAY_LEN(CANDIDATES);
+    ASSERT(n <= WL_AUTO_MAX_CANDIDATES);
+    for (int i = 0; i < n; i++) {
+        modes[i] = CANDIDATES[i];
+    }
+    return n;
+}
+
+double wl_auto_pair_variance(const float *a, const float *b, size_t values, int samples)
+{
+    double sum = 0.0;
+    for (size_t i = 0; i < values; i++) {
+        double d = (double)a[i] - (double)b[i];
+        sum += d * d;
+    }
+    return values > 0 ? (double)samples * sum / (2.0 * (double)values) : 0.0;
+}
+
+/* Whether candidate i beats candidate j: smaller variance * cost, then cheaper. */
+static bool is_better(const WlAutoCandidate *i, const WlAutoCandidate *j)
+{
+    double pi = i->variance * i->cost_ns;
+    double pj = j->variance * j->cost_ns;
+    if (pi != pj) {
+        return pi < pj;
+    }
+    return i->cost_ns < j->cost_ns;
+}
+
+void wl_auto_choose(WlAutoReport *report)
+{
+    ASSERT(report->count >= 1);
+    int best = 0;
+    for (int i = 1; i < report->count; i++) {
+        if (is_better(&report->candidates[i], &report->candidates[best])) {
+            best = i;
+        }
+    }
+    report->chosen = best;
+    const WlAutoCandidate *b = &report->candidates[best];
+    double best_product = b->variance * b->cost_ns;
+    for (int i = 0; i < report->count; i++) {
+        WlAutoCandidate *c = &report->candidates[i];
+        double product = c->variance * c->cost_ns;
+        /* A zero-variance best (an exact mode on a constant image) leaves the others at 0
+         * unless they are exact too; then cost alone ranks them. */
+        if (best_product > 0.0) {
+            c->efficiency = best_product / product;
+        } else if (product > 0.0) {
+            c->efficiency = 0.0;
+        } else {
+            c->efficiency = b->cost_ns / c->cost_ns;
+        }
+    }
+}
+
+const WavelengthMode *wl_auto_chosen(const WlAutoReport *report)
+{
+    return &report->candidates[report->chosen].mode;
+}
+
+void wl_auto_format_line(const WlAutoReport *report, char *out, size_t cap)
+{
+    char name[64];
+    wl_mode_format(wl_auto_chosen(report), name, sizeof(name));
+    size_t used = 0;
+    int n = snprintf(out, cap, "%s (auto; efficiency", name);
+    used = n > 0 ? (size_t)n : 0;
+    for (int i = 0; i < report->count && used < cap; i++) {
+        wl_mode_format(&report->candidates[i].mode, name, sizeof(name));
+        n = snprintf(out + used, cap - used, "%s %s %.2f", i == 0 ? "" : ",", name,
+                     report->candidates[i].efficiency);
+        used += n > 0 ? (size_t)n : 0;
+    }
+    if (used < cap) {
+        snprintf(out + used, cap - used, ")");
+    }
+}
+
+void wl_auto_format_table(const WlAutoReport *report, char *out, size_t cap)
+{
+    size_t used = 0;
+    int n = snprintf(out, cap,
+                     "wavelengths auto: pilot of 2 x %d %s at %dx%d per candidate, %.1f%% of "
+                     "the render's counted cost\n"
+                     "  %-18s %14s %12s %11s\n",
+                     report->pilot_samples, "samples (passes)", report->pilot_width,
+                     report->pilot_height, 100.0 * report->pilot_share, "mode",
+                     "variance/sample", "cost/sample", "efficiency");
+    used = n > 0 ? (size_t)n : 0;
+    for (int i = 0; i < report->count && used < cap; i++) {
+        const WlAutoCandidate *c = &report->candidates[i];
+        char name[64];
+        wl_mode_format(&c->mode, name, sizeof(name));
+        n = snprintf(out + used, cap - used, "%s %-18s %14.4g %9.0f ns %11.3f\n",
+                     i == report->chosen ? "*" : " ", name, c->variance, c->cost_ns,
+                     c->efficiency);
+        used += n > 0 ? (size_t)n : 0;
+    }
+}

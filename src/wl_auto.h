@@ -1,0 +1,98 @@
+/* wl_auto: `--wavelengths auto` — the candidate modes, the counted-work cost model and the
+ * choice among the candidates by a pilot's measurements.
+ *
+ * The method (the paper's open problem: how many wavelengths, drawn how): for each candidate
+ * the pilot (render.c) renders two independent small images and measures
+ *   variance  v_c, per sample, of a pixel's XYZ estimate (eq. 12's mean over pixels and X, Y, Z):
+ *             v_c = s * mean((A - B)^2) / 2 for two estimates A, B of s samples each;
+ *   cost      c_c, per sample, from counted work (rays, lanes shaded, photon records stored,
+ *             records returned by lookups) times per-unit weights in ns (WlCosts);
+ * and the render uses the candidate of least v_c * c_c: the error after time T is
+ * sqrt(v_c c_c / T), so efficiency 1 / (v_c c_c) is what a fixed time buys. Nothing here reads
+ * a clock: for given work counts and images the choice is the same on any machine and for any
+ * thread count. The weights are constants measured by `make bench` (section "auto costs") on
+ * the reference machine; the lane weight can be overridden (render.auto_lane_cost), and the
+ * ratio of lane to ray cost is what decides between few and many lanes.
+ *
+ * Plain data, no allocation, reentrant.
+ */
+#ifndef SRC_WL_AUTO_H
+#define SRC_WL_AUTO_H
+
+#include <stddef.h>
+
+#include "common.h"
+#include "spectrum.h"
+
+/* Per-unit costs in ns, measured by `make bench` ("auto costs"; release build, one thread). */
+#define WL_AUTO_COST_RAY_NS 190.0       /* one closest-hit or shadow ray, its hit set-up */
+#define WL_AUTO_COST_LANE_NS 14.0       /* one lane shaded: BSDF, emission, gather per lane */
+#define WL_AUTO_COST_PHOTON_NS 60.0     /* one photon record stored and indexed */
+#define WL_AUTO_COST_LOOKUP_NS 6.0      /* one photon record returned by a gather's lookup */
+
+/* The most candidates a report holds. */
+#define WL_AUTO_MAX_CANDIDATES 8
+
+/* Counted work of a render (RenderStats' counters). */
+typedef struct WlWork {
+    uint64_t rays;
+    uint64_t lanes;
+    uint64_t photons_stored;
+    uint64_t lookup_records;
+} WlWork;
+
+/* Per-unit weights, ns. */
+typedef struct WlCosts {
+    double ray, lane, photon, lookup;
+} WlCosts;
+
+/* The constants above; a lane weight > 0 replaces WL_AUTO_COST_LANE_NS. */
+WlCosts wl_auto_costs(double lane_ns);
+
+/* The cost of `work` in ns under `costs`. */
+double wl_auto_cost(const WlCosts *costs, const WlWork *work);
+
+/* The candidates, in report order, into modes[0..WL_AUTO_MAX_CANDIDATES); returns how many:
+ * tristimulus:1, tristimulus:5, tristimulus-mis:1, tristimulus-mis:5, hero:3, hero:15,
+ * spectral:16. */
+int wl_auto_candidates(WavelengthMode *modes);
+
+/* Variance per sample of a pixel estimate from two independent estimates `a` and `b` of
+ * `samples` samples each: samples * mean over the `values` entries of (a - b)^2 / 2. */
+double wl_auto_pair_variance(const float *a, const float *b, size_t values, int samples);
+
+typedef struct WlAutoCandidate {
+    WavelengthMode mode;
+    double variance;            /* per sample, of a pixel's XYZ (eq. 12 units squared) */
+    double cost_ns;             /* per sample (a camera sample, or a pass per pixel in ppm) */
+    double efficiency;          /* relative: 1 / (variance cost), best candidate = 1 */
+} WlAutoCandidate;
+
+/* What auto measured and chose. count == 0: the render did not use auto. */
+typedef struct WlAutoReport {
+    int count;
+    int chosen;                 /* index into candidates */
+    int pilot_width, pilot_height;  /* the pilot's images */
+    int pilot_samples;          /* samples (ppm: passes) of each of a candidate's two images */
+    double pilot_share;         /* pilot's counted cost / the final render's */
+    double pilot_seconds;       /* the pilot's wall time (taken off a time limit; never
+                                   decides anything) */
+    double pilot_cpu_seconds;   /* its CPU time (reported) */
+    WlAutoCandidate candidates[WL_AUTO_MAX_CANDIDATES];
+} WlAutoReport;
+
+/* Choose: the candidate of least variance * cost (ties: the cheaper, then the earlier), and
+ * set every candidate's relative efficiency. Requires count >= 1. */
+void wl_auto_choose(WlAutoReport *report);
+
+/* The chosen mode. */
+const WavelengthMode *wl_auto_chosen(const WlAutoReport *report);
+
+/* One line: "hero:15 (auto; efficiency tristimulus:1 0.41, ...)". */
+void wl_auto_format_line(const WlAutoReport *report, char *out, size_t cap);
+
+/* The table of --explain-wavelengths: one row per candidate (mode, variance, cost, relative
+ * efficiency, the chosen one marked), with the pilot's size. */
+void wl_auto_format_table(const WlAutoReport *report, char *out, size_t cap);
+
+#endif
