@@ -227,7 +227,8 @@ uint64_t cmp_max_ulps(const Image *image, const Image *reference)
 }
 
 void cmp_write_json(FILE *out, const char *image_name, const char *reference_name,
-                    const Image *image, const Image *reference, const CmpRect *rects, int count)
+                    const Image *image, const Image *reference, const CmpRect *rects, int count,
+                    const CmpWavelengths *wavelengths)
 {
     fprintf(out, "{\"image\": ");
     write_json_string(out, image_name);
@@ -255,7 +256,21 @@ void cmp_write_json(FILE *out, const char *image_name, const char *reference_nam
         }
         fprintf(out, "}");
     }
-    fprintf(out, "]}\n");
+    fprintf(out, "]");
+    if (wavelengths && wavelengths->count > 0) {
+        fprintf(out, ", \"wavelengths\": {\"chosen\": ");
+        write_json_string(out, wavelengths->chosen);
+        fprintf(out, ", \"candidates\": [");
+        for (int i = 0; i < wavelengths->count; i++) {
+            fprintf(out, "%s{\"mode\": ", i ? ", " : "");
+            write_json_string(out, wavelengths->modes[i]);
+            fprintf(out, ", \"efficiency\": ");
+            write_json_number(out, wavelengths->efficiency[i]);
+            fprintf(out, "}");
+        }
+        fprintf(out, "]}");
+    }
+    fprintf(out, "}\n");
 }
 
 void cmp_write_table(FILE *out, const char *image_name, const char *reference_name,

@@ -76,16 +76,27 @@ bool emap_write(const char *path, const struct Image *image, const struct Image 
  * +0 and -0 equal). What a merge of ranges is checked by against the single render. */
 uint64_t cmp_max_ulps(const struct Image *image, const struct Image *reference);
 
+/* What an image says about `--wavelengths auto` (render_meta_read_wavelengths): the chosen
+ * mode and each candidate's predicted efficiency relative to the best. count 0: not auto. */
+#define CMP_MAX_MODES 8
+typedef struct CmpWavelengths {
+    char chosen[32];
+    int count;
+    char modes[CMP_MAX_MODES][32];
+    double efficiency[CMP_MAX_MODES];
+} CmpWavelengths;
+
 /* The report of `tristim compare` for each rectangle (RMSE, mean XYZ of image and reference,
  * relative errors) and the whole image's cmp_max_ulps, written to `out`: an aligned text table,
- * or one JSON object with the names, the size, "max_ulps" and a "regions" array (non-finite
- * numbers as null). */
+ * or one JSON object with the names, the size, "max_ulps", a "regions" array (non-finite
+ * numbers as null) and, when `wavelengths` is not NULL and holds auto's choice, the object
+ * "wavelengths": {"chosen": mode, "candidates": [{"mode": m, "efficiency": e}, ...]}. */
 void cmp_write_table(FILE *out, const char *image_name, const char *reference_name,
                      const struct Image *image, const struct Image *reference,
                      const CmpRect *rects, int count);
 void cmp_write_json(FILE *out, const char *image_name, const char *reference_name,
                     const struct Image *image, const struct Image *reference,
-                    const CmpRect *rects, int count);
+                    const CmpRect *rects, int count, const CmpWavelengths *wavelengths);
 
 /* The scene's regions as rectangles scaled from the camera's resolution to width x height, at
  * most `cap` of them (in scene order); returns how many. */

@@ -24,6 +24,7 @@
 #include "progress.h"
 #include "render.h"
 #include "render_meta.h"
+#include "wl_auto.h"
 #include "render_state.h"
 #include "rng.h"
 #include "scene.h"
@@ -111,6 +112,9 @@ static const char *const HELP_TAIL[] = {
     "\n",
     "Other\n"
     "  --quiet                  no progress line (the one-line summary is still printed)\n"
+    "  --explain-wavelengths    after the render, print --wavelengths auto's table: each\n"
+    "                           candidate's variance and counted cost per sample and its\n"
+    "                           efficiency relative to the chosen one\n"
     "  -h, --help               this text\n"
     "  --version                version and library versions\n"
     "\n"
@@ -165,7 +169,7 @@ static int fail_option(const char *fmt, ...)
 static const char *const CLI_FLAGS[] = {
     "-o", "--output", "--png", "--exposure", "--tonemap", "--threads", "--reference", "--curve",
     "--curve-every", "--checkpoint", "--checkpoint-every", "--resume", "--quiet", "--dry-run",
-    "--help",
+    "--explain-wavelengths", "--help",
 };
 
 typedef struct CliOptions {
@@ -176,6 +180,7 @@ typedef struct CliOptions {
     ToneMap tonemap;
     bool quiet;
     bool dry_run;
+    bool explain_wavelengths;   /* --explain-wavelengths: print auto's table */
     int threads;
     const char *reference;
     const char *curve;
@@ -289,6 +294,10 @@ static int parse_render_args(int argc, char **argv, CliOptions *o)
         if (strcmp(arg, "-h") == 0 || strcmp(arg, "--help") == 0) {
             print_help();
             return -1;
+        }
+        if (strcmp(arg, "--explain-wavelengths") == 0) {
+            o->explain_wavelengths = true;
+            continue;
         }
         if (strcmp(arg, "--quiet") == 0 || strcmp(arg, "--dry-run") == 0) {
             o->quiet |= arg[2] == 'q';
@@ -533,6 +542,22 @@ static void render_command_summary(const RenderCommand *cmd)
     }
 }
 
+/* --explain-wavelengths: auto's table on stdout (or why there is none). */
+static void explain_wavelengths(const RenderCommand *cmd)
+{
+    const WlAutoReport *report = &cmd->stats.wavelengths_auto;
+    if (report->count == 0) {
+        char mode[64];
+        options_format_value(&cmd->options, OPT_WAVELENGTHS, mode, sizeof(mode));
+        printf("wavelengths %s: a fixed mode, nothing was chosen (--wavelengths auto "
+               "chooses)\n", mode);
+        return;
+    }
+    char table[4096];
+    wl_auto_format_table(report, table, sizeof(table));
+    fputs(table, stdout);
+}
+
 /* --dry-run: every option's value and origin, one per line, on stdout. */
 static void print_resolved(const RenderCommand *cmd)
 {
@@ -573,6 +598,9 @@ static int run_render(const CliOptions *cli)
             status = report(&diag);
         } else {
             render_command_summary(&cmd);
+            if (cli->explain_wavelengths) {
+                explain_wavelengths(&cmd);
+            }
             if (cmd.stats.stopped && interrupted) {
                 status = 128 + (int)interrupted;
             }
@@ -709,7 +737,10 @@ static int run_compare(const CompareArgs *a)
         (a->error_map && !emap_write(a->error_map, &image, &reference, a->error_max, &diag))) {
         status = report(&diag);
     } else if (a->json) {
-        cmp_write_json(stdout, a->image, a->reference, &image, &reference, rects, count);
+        CmpWavelengths wavelengths;
+        render_meta_read_wavelengths(a->image, &wavelengths);
+        cmp_write_json(stdout, a->image, a->reference, &image, &reference, rects, count,
+                       &wavelengths);
     } else {
         cmp_write_table(stdout, a->image, a->reference, &image, &reference, rects, count);
     }

@@ -58,9 +58,49 @@ void render_meta_init(RenderMeta *meta, const char *scene_path, const RenderOpti
     add(meta, "tristim.seconds", "%.3f", stats->seconds);
     add(meta, "tristim.first", "%d", options->integrator == INTEGRATOR_PPM
                                          ? options->first_pass : options->first_sample);
+    const WlAutoReport *report = &stats->wavelengths_auto;
+    if (report->count > 0) {
+        char mode[32];
+        wl_mode_format(wl_auto_chosen(report), mode, sizeof(mode));
+        add(meta, "tristim.wavelengths_chosen", "%s", mode);
+        char table[RENDER_META_VALUE_LEN];
+        size_t used = 0;
+        table[0] = '\0';
+        for (int i = 0; i < report->count && used < sizeof(table); i++) {
+            wl_mode_format(&report->candidates[i].mode, mode, sizeof(mode));
+            int n = snprintf(table + used, sizeof(table) - used, "%s%s %.4g", i ? "; " : "",
+                             mode, report->candidates[i].efficiency);
+            used += n > 0 ? (size_t)n : 0;
+        }
+        add(meta, "tristim.wavelengths_auto", "%s", table);
+    }
     char key[17];
     render_state_key(options, key);
     add(meta, "tristim.key", "%s", key);
+}
+
+void render_meta_read_wavelengths(const char *path, CmpWavelengths *out)
+{
+    memset(out, 0, sizeof(*out));
+    char table[RENDER_META_VALUE_LEN];
+    if (!exr_read_string_attribute(path, "tristim.wavelengths_chosen", out->chosen,
+                                   sizeof(out->chosen)) ||
+        !exr_read_string_attribute(path, "tristim.wavelengths_auto", table, sizeof(table))) {
+        out->chosen[0] = '\0';
+        return;
+    }
+    /* "mode efficiency; mode efficiency; ..." as render_meta_init writes it. */
+    char *save = NULL;
+    for (char *item = strtok_r(table, ";", &save); item && out->count < CMP_MAX_MODES;
+         item = strtok_r(NULL, ";", &save)) {
+        char mode[32];
+        double efficiency;
+        if (sscanf(item, " %31s %lf", mode, &efficiency) == 2) {
+            snprintf(out->modes[out->count], sizeof(out->modes[0]), "%s", mode);
+            out->efficiency[out->count] = efficiency;
+            out->count++;
+        }
+    }
 }
 
 void render_meta_init_merged(RenderMeta *meta, double weight, int count)

@@ -8,7 +8,9 @@
  *     tristim.sequence, tristim.range_nm, tristim.seed, tristim.max_depth, tristim.seconds,
  *     and tristim.spp (pt) or tristim.passes, tristim.photons, tristim.radius (ppm);
  *     tristim.first (the first sample or pass: the image holds [first, first + spp) of the
- *     sequence) and tristim.key (render_state_key: renders with equal keys differ only in
+ *     sequence); with wavelengths auto tristim.wavelengths_chosen (the mode rendered) and
+ *     tristim.wavelengths_auto ("mode efficiency; ..." per candidate, relative to the best),
+ *     and tristim.key (render_state_key: renders with equal keys differ only in
  *     seed and range);
  *     a merge writes tristim.version, tristim.spp (the total weight) and tristim.merged, and
  *     when its inputs share a key the key, the descriptive attributes of the first input and,
@@ -19,6 +21,7 @@
 #define SRC_RENDER_META_H
 
 #include "common.h"
+#include "compare.h"
 #include "image.h"
 #include "options.h"
 #include "render_stats.h"
@@ -43,6 +46,10 @@ void render_meta_init_merged(RenderMeta *meta, double weight, int count);
 /* The weight of an EXR in a merge: its tristim.spp or tristim.passes. Input error (naming the
  * file) when neither is present and positive. */
 bool render_meta_read_weight(const char *path, double *weight, struct Diag *diag);
+
+/* The wavelengths auto attributes of the EXR at `path` into `out` (count 0 when it has none:
+ * not an auto render, or unreadable). */
+void render_meta_read_wavelengths(const char *path, CmpWavelengths *out);
 
 /* `tristim merge`: read the EXRs at paths[0..count), weight each by render_meta_read_weight,
  * write their weighted mean to `out_path` (atomically, with render_meta_init_merged's
