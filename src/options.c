@@ -341,7 +341,7 @@ static const OptionField FIELDS[OPTION_COUNT] = {
         .what = "lane cost",
         .default_text = "0",
         .section = SAMPLING,
-        .help = "wavelengths auto: cost of shading one lane in ns, against 190 ns\n"
+        .help = "wavelengths auto: cost of shading one lane in ns, against 180 ns\n"
                 "per ray (default 0: the constant measured by make bench)",
     },
 };

@@ -24,11 +24,13 @@
 #include "common.h"
 #include "spectrum.h"
 
-/* Per-unit costs in ns, measured by `make bench` ("auto costs"; release build, one thread). */
-#define WL_AUTO_COST_RAY_NS 190.0       /* one closest-hit or shadow ray, its hit set-up */
-#define WL_AUTO_COST_LANE_NS 14.0       /* one lane shaded: BSDF, emission, gather per lane */
-#define WL_AUTO_COST_PHOTON_NS 60.0     /* one photon record stored and indexed */
-#define WL_AUTO_COST_LOOKUP_NS 6.0      /* one photon record returned by a gather's lookup */
+/* Per-unit costs in ns, fitted by `make bench` (section 6, "auto costs": release build, one
+ * thread, on the 2-core reference machine; the fit predicts each run's CPU time within about
+ * 20 %). A lane costs little next to a ray: shading is vectorised over lanes, a ray is not. */
+#define WL_AUTO_COST_RAY_NS 180.0       /* one closest-hit or shadow ray, its hit set-up */
+#define WL_AUTO_COST_LANE_NS 5.2        /* one lane shaded: BSDF, emission, gather per lane */
+#define WL_AUTO_COST_PHOTON_NS 340.0    /* one photon record stored and indexed */
+#define WL_AUTO_COST_LOOKUP_NS 250.0    /* one photon record returned by a gather's lookup */
 
 /* The most candidates a report holds. */
 #define WL_AUTO_MAX_CANDIDATES 8

@@ -22,7 +22,12 @@
  *      with different seeds divided by sqrt(2) (no reference needed: for an unbiased estimator
  *      that is its standard deviation), at 32 and 128 spp; error x sqrt(spp); CPU seconds per
  *      sample; and the time to an error of 1 % of the mean Y, extrapolated along the measured
- *      log-log slope. */
+ *      log-log slope.
+ *   6. Auto costs: the per-unit weights of `--wavelengths auto`'s cost model (wl_auto.h). On one
+ *      thread, pt and ppm renders of cornell and of the dispersion scene in modes of 3 to 400
+ *      lanes; a least-squares fit of CPU ns = w_ray rays + w_lane lanes + w_photon records
+ *      stored + w_lookup records returned by lookups, next to the constants in wl_auto.h and
+ *      each run's predicted / measured time. */
 
 #include <math.h>
 #include <stdio.h>
@@ -44,6 +49,7 @@
 #include "sampling.h"
 #include "spectra_builtin.h"
 #include "table.h"
+#include "wl_auto.h"
 #include <time.h>
 
 static int fail(const Diag *diag)
@@ -570,6 +576,178 @@ static int bench_sampler(RenderContext *ctx, const char *data_dir, Diag *diag)
     return 0;
 }
 
+/* Solve the n x n system a x = b in place (Gaussian elimination, partial pivoting); false when
+ * singular. */
+static bool solve_linear(double a[4][4], double b[4], int n, double x[4])
+{
+    for (int col = 0; col < n; col++) {
+        int pivot = col;
+        for (int r = col + 1; r < n; r++) {
+            pivot = fabs(a[r][col]) > fabs(a[pivot][col]) ? r : pivot;
+        }
+        if (!(fabs(a[pivot][col]) > 0.0)) {
+            return false;
+        }
+        for (int c = 0; c < n; c++) {
+            double t = a[col][c];
+            a[col][c] = a[pivot][c];
+            a[pivot][c] = t;
+        }
+        double t = b[col];
+        b[col] = b[pivot];
+        b[pivot] = t;
+        for (int r = col + 1; r < n; r++) {
+            double f = a[r][col] / a[col][col];
+            for (int c = col; c < n; c++) {
+                a[r][c] -= f * a[col][c];
+            }
+            b[r] -= f * b[col];
+        }
+    }
+    for (int r = n - 1; r >= 0; r--) {
+        double sum = b[r];
+        for (int c = r + 1; c < n; c++) {
+            sum -= a[r][c] * x[c];
+        }
+        x[r] = sum / a[r][r];
+    }
+    return true;
+}
+
+/* One run of section 6: `photons` per pass for ppm. */
+typedef struct CostRun {
+    const char *scene;
+    IntegratorKind integrator;
+    const char *mode;
+    int spp;
+    int width, height;
+    int64_t photons;
+} CostRun;
+
+static bool cost_render(RenderContext *ctx, const char *data_dir, const CostRun *run,
+                        RenderStats *st, Diag *diag)
+{
+    Scene *scene = scene_load(run->scene, data_dir, diag);
+    RenderOptions opt;
+    char why[256];
+    bool ok = scene && render_options_init(&opt, scene, diag);
+    if (ok && !wl_mode_parse(run->mode, &opt.wavelengths, why, sizeof(why))) {
+        ok = diag_input(diag, NULL, "%s", why);
+    }
+    if (ok) {
+        opt.integrator = run->integrator;
+        opt.spp = run->spp;
+        opt.passes = run->spp;
+        if (run->photons > 0) {
+            opt.photons = run->photons;
+        }
+        opt.time_s = 0.0;
+        opt.width = run->width;
+        opt.height = run->height;
+        Image image;
+        ok = render_image(ctx, scene, &opt, &image, st, diag);
+        if (ok) {
+            image_free(&image);
+        }
+    }
+    scene_destroy(scene);
+    return ok;
+}
+
+/* Least squares for `n` weights over runs [first, last): CPU ns minus the known part `known`
+ * against work columns col[0..n), relative residuals (each run weighs alike). */
+static bool fit_weights(double work[][4], const double *ns, const double *known, int first,
+                        int last, const int *col, int n, double *x)
+{
+    double a[4][4] = {{0.0}};
+    double b[4] = {0.0};
+    for (int i = first; i < last; i++) {
+        double w = 1.0 / (ns[i] * ns[i]);
+        for (int r = 0; r < n; r++) {
+            for (int c = 0; c < n; c++) {
+                a[r][c] += w * work[i][col[r]] * work[i][col[c]];
+            }
+            b[r] += w * work[i][col[r]] * (ns[i] - known[i]);
+        }
+    }
+    return solve_linear(a, b, n, x);
+}
+
+static int bench_auto_costs(const char *data_dir, Diag *diag)
+{
+    /* pt runs first (rays and lanes), then ppm (photon records and lookup records). */
+    static const CostRun runs[] = {
+        {"scenes/cornell.yaml", INTEGRATOR_PT, "tristimulus:1", 16, 160, 120, 0},
+        {"scenes/cornell.yaml", INTEGRATOR_PT, "tristimulus:5", 16, 160, 120, 0},
+        {"scenes/cornell.yaml", INTEGRATOR_PT, "hero:15", 16, 160, 120, 0},
+        {"scenes/cornell.yaml", INTEGRATOR_PT, "spectral:16", 16, 160, 120, 0},
+        {"scenes/dispersion.yaml", INTEGRATOR_PT, "tristimulus:1", 16, 160, 120, 0},
+        {"scenes/dispersion.yaml", INTEGRATOR_PT, "hero:15", 16, 160, 120, 0},
+        {"scenes/cornell.yaml", INTEGRATOR_PPM, "tristimulus:1", 8, 160, 120, 20000},
+        {"scenes/cornell.yaml", INTEGRATOR_PPM, "tristimulus:1", 8, 160, 120, 80000},
+        {"scenes/cornell.yaml", INTEGRATOR_PPM, "hero:15", 8, 40, 30, 80000},
+        {"scenes/cornell.yaml", INTEGRATOR_PPM, "tristimulus:1", 8, 320, 240, 20000},
+    };
+    enum { RUNS = sizeof(runs) / sizeof(runs[0]), PT_RUNS = 6 };
+    RenderContext *ctx = render_context_create(data_dir, 1, diag);
+    if (!ctx) {
+        return fail(diag);
+    }
+    double work[RUNS][4];
+    double ns[RUNS];
+    printf("== 6. auto costs: CPU ns against counted work (1 thread)\n");
+    printf("%-22s %-4s %-14s %12s %12s %10s %10s %8s\n", "scene", "int", "mode", "rays",
+           "lanes", "photons", "lookups", "cpu s");
+    for (int i = 0; i < RUNS; i++) {
+        RenderStats st;
+        if (!cost_render(ctx, data_dir, &runs[i], &st, diag)) {
+            render_context_destroy(ctx);
+            return fail(diag);
+        }
+        work[i][0] = (double)st.rays;
+        work[i][1] = (double)st.lane_evals;
+        work[i][2] = (double)st.photons_stored;
+        work[i][3] = (double)st.lookup_records;
+        ns[i] = st.cpu_seconds * 1e9;
+        printf("%-22s %-4s %-14s %12.0f %12.0f %10.0f %10.0f %8.3f\n", runs[i].scene,
+               integrator_names[runs[i].integrator], runs[i].mode, work[i][0], work[i][1],
+               work[i][2], work[i][3], st.cpu_seconds);
+    }
+    render_context_destroy(ctx);
+    double x[4];
+    double zero[RUNS] = {0.0};
+    double known[RUNS];
+    const int pt_cols[2] = {0, 1};
+    const int ppm_cols[2] = {2, 3};
+    if (!fit_weights(work, ns, zero, 0, PT_RUNS, pt_cols, 2, x)) {
+        printf("the fit is singular\n\n");
+        return 0;
+    }
+    for (int i = 0; i < RUNS; i++) {
+        known[i] = x[0] * work[i][0] + x[1] * work[i][1];
+    }
+    if (!fit_weights(work, ns, known, PT_RUNS, RUNS, ppm_cols, 2, x + 2)) {
+        printf("the fit is singular\n\n");
+        return 0;
+    }
+    WlCosts constants = wl_auto_costs(0.0);
+    printf("fit (ns per unit):  ray %.1f  lane %.2f  photon record %.1f  lookup record %.2f\n",
+           x[0], x[1], x[2], x[3]);
+    printf("wl_auto.h:          ray %.1f  lane %.2f  photon record %.1f  lookup record %.2f\n",
+           constants.ray, constants.lane, constants.photon, constants.lookup);
+    printf("%-22s %-14s %12s %12s\n", "run", "mode", "fit/cpu", "const/cpu");
+    for (int i = 0; i < RUNS; i++) {
+        WlWork wk = {(uint64_t)work[i][0], (uint64_t)work[i][1], (uint64_t)work[i][2],
+                     (uint64_t)work[i][3]};
+        double fit = x[0] * work[i][0] + x[1] * work[i][1] + x[2] * work[i][2] +
+                     x[3] * work[i][3];
+        printf("%-22s %-14s %12.2f %12.2f\n", runs[i].scene, runs[i].mode, fit / ns[i],
+               wl_auto_cost(&constants, &wk) / ns[i]);
+    }
+    printf("\n");
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     const char *scene_path = argc > 1 ? argv[1] : "scenes/cornell.yaml";
@@ -601,6 +779,9 @@ int main(int argc, char **argv)
     }
     if (status == 0 && (only == 0 || only == 5)) {
         status = bench_sampler(ctx, data_dir, &diag);
+    }
+    if (status == 0 && (only == 0 || only == 6)) {
+        status = bench_auto_costs(data_dir, &diag);
     }
     render_context_destroy(ctx);
     scene_destroy(scene);
