@@ -257,15 +257,17 @@ static bool render_fixed(RenderContext *ctx, const Scene *scene, const RenderOpt
 /* The budget a pilot assumes when only a time limit bounds the render. */
 #define PILOT_DEFAULT_BUDGET 64
 
-/* The options of pilot image `half` (0 or 1) of candidate `index`: `mode`, `samples` samples
+/* The options of a candidate's pilot image `half` (0 or 1): `mode`, `samples` samples
  * (passes) at width x height, its own seed, no callbacks, no checkpoint. */
 static RenderOptions pilot_options(const RenderOptions *options, const WavelengthMode *mode,
-                                   int index, int half, int samples, int width, int height)
+                                   int half, int samples, int width, int height)
 {
     RenderOptions o = *options;
     o.wavelengths = *mode;
-    uint64_t image = (uint64_t)(2 * index + half);
-    o.seed = rng_mix64(options->seed ^ 0x9E3779B97F4A7C15ull ^ (image << 40));
+    /* Common random numbers: every candidate's image `half` has the same seed, so their path
+     * samples share what the modes do not change and the ranking errs less than each
+     * estimate does. */
+    o.seed = rng_mix64(options->seed ^ 0x9E3779B97F4A7C15ull ^ ((uint64_t)(half + 1) << 40));
     o.spp = samples;
     o.first_sample = 0;
     o.passes = samples;
@@ -297,15 +299,15 @@ static double clock_now(clockid_t clock)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-/* Measure every candidate and choose (wl_auto.h). The pilot's size follows from the options
- * alone: per candidate two images of `samples` samples at a resolution scaled so that all of
- * them together hold at most PILOT_SHARE of the render's samples (pixels times samples).
+/* The pilot's size follows from the options alone: per candidate two images of `samples`
+ * samples at a resolution scaled so that all of them together hold at most PILOT_SHARE of the
+ * render's samples (pixels times samples).
  *
  * The pilot's images are discarded: the final render uses its own seed, so its samples are
  * independent of the pilot's, and conditioned on the choice it is the chosen mode's unbiased
  * estimator. Keeping pilot samples would make the image depend on the choice they made. */
-static bool run_pilot(RenderContext *ctx, const Scene *scene, const RenderOptions *options,
-                      WlAutoReport *report, Diag *diag)
+bool render_choose_wavelengths(RenderContext *ctx, const Scene *scene,
+                               const RenderOptions *options, WlAutoReport *report, Diag *diag)
 {
     double cpu_start = clock_now(CLOCK_PROCESS_CPUTIME_ID);
     double wall_start = clock_now(CLOCK_MONOTONIC);
@@ -328,14 +330,13 @@ static bool run_pilot(RenderContext *ctx, const Scene *scene, const RenderOption
     report->pilot_samples = samples;
     WlCosts costs = wl_auto_costs(options->auto_lane_cost);
     double pilot_cost = 0.0;
-    double per_sample_min = INFINITY;
     bool ok = true;
     for (int c = 0; c < count && ok; c++) {
         Image half[2];
         memset(half, 0, sizeof(half));
         double cost = 0.0;
         for (int h = 0; h < 2 && ok; h++) {
-            RenderOptions o = pilot_options(options, &modes[c], c, h, samples, width, height);
+            RenderOptions o = pilot_options(options, &modes[c], h, samples, width, height);
             RenderStats st;
             ok = render_fixed(ctx, scene, &o, &modes[c], NULL, &half[h], &st, diag);
             WlWork work = work_of(&st);
@@ -347,7 +348,6 @@ static bool run_pilot(RenderContext *ctx, const Scene *scene, const RenderOption
             cand->mode = modes[c];
             cand->variance = wl_auto_pair_variance(half[0].xyz, half[1].xyz, values, samples);
             cand->cost_ns = cost / (2.0 * samples * (double)width * height);
-            per_sample_min = fmin(per_sample_min, cand->cost_ns);
             pilot_cost += cost;
         }
         image_free(&half[0]);
@@ -386,7 +386,7 @@ bool render_image(RenderContext *ctx, const Scene *scene, const RenderOptions *o
         if (!render_state_get(options->resume, AUTO_TAG, &report, sizeof(report), diag)) {
             return false;
         }
-    } else if (!run_pilot(ctx, scene, options, &report, diag)) {
+    } else if (!render_choose_wavelengths(ctx, scene, options, &report, diag)) {
         return false;
     }
     RenderOptions final = *options;

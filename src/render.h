@@ -57,7 +57,22 @@ void render_options_resolve(RenderOptions *options, const struct Scene *scene,
 bool render_validate(const RenderContext *ctx, const struct Scene *scene,
                      const RenderOptions *options, struct Diag *diag);
 
-/* Render. On success `image` holds the mean XYZ per pixel. */
+struct WlAutoReport;
+
+/* `--wavelengths auto`'s pilot alone (render_image runs it when options->wavelengths is auto;
+ * here the options' own mode is ignored): renders every candidate of wl_auto.h small, twice,
+ * with seeds derived from options->seed, and fills `report` with each one's variance, counted
+ * cost and efficiency and the choice. At most a tenth of the render's samples (passes; with
+ * only a time limit, of 64), never timed by the clock: the choice is the same for any thread
+ * count. The pilot's images are not part of the render: it draws its own samples. */
+bool render_choose_wavelengths(RenderContext *ctx, const struct Scene *scene,
+                               const RenderOptions *options, struct WlAutoReport *report,
+                               struct Diag *diag);
+
+/* Render. On success `image` holds the mean XYZ per pixel. With wavelengths auto it runs the
+ * pilot first (or, resuming, takes the choice the checkpoint recorded), renders with the
+ * chosen mode and puts the pilot's report into stats->wavelengths_auto; a time limit then
+ * covers the pilot too. */
 bool render_image(RenderContext *ctx, const struct Scene *scene, const RenderOptions *options,
                   struct Image *image, RenderStats *stats, struct Diag *diag);
 
