@@ -327,7 +327,7 @@ bool integ_run_passes(const RenderJob *job, const PassLoop *loop, RenderStats *s
 void integ_save_counters(const PathCounters *counters, int workers, const char *tag,
                          RenderState *state)
 {
-    uint64_t total[6] = {0, 0, 0, 0, 0, 0};
+    uint64_t total[7] = {0, 0, 0, 0, 0, 0, 0};
     for (int w = 0; w < workers; w++) {
         total[0] += counters[w].rays;
         total[1] += counters[w].paths;
@@ -335,6 +335,7 @@ void integ_save_counters(const PathCounters *counters, int workers, const char *
         total[3] += counters[w].splits;
         total[4] += counters[w].lanes;
         total[5] += counters[w].lookup_records;
+        total[6] += counters[w].lanes_drawn;
     }
     render_state_put(state, tag, total, sizeof(total));
 }
@@ -342,13 +343,13 @@ void integ_save_counters(const PathCounters *counters, int workers, const char *
 bool integ_load_counters(PathCounters *counters, int workers, const char *tag,
                          const RenderState *state, Diag *diag)
 {
-    uint64_t total[6];
+    uint64_t total[7];
     if (!render_state_get(state, tag, total, sizeof(total), diag)) {
         return false;
     }
     for (int w = 0; w < workers; w++) {
         counters[w].rays = counters[w].paths = counters[w].nonfinite = counters[w].splits = 0;
-        counters[w].lanes = counters[w].lookup_records = 0;
+        counters[w].lanes = counters[w].lookup_records = counters[w].lanes_drawn = 0;
     }
     counters[0].rays = total[0];
     counters[0].paths = total[1];
@@ -356,5 +357,6 @@ bool integ_load_counters(PathCounters *counters, int workers, const char *tag,
     counters[0].splits = total[3];
     counters[0].lanes = total[4];
     counters[0].lookup_records = total[5];
+    counters[0].lanes_drawn = total[6];
     return true;
 }

@@ -73,7 +73,8 @@ typedef struct PathCounters {
     uint64_t lanes;             /* lanes shaded: per hit and per shadow ray, the bundle's lanes
                                    (counted work for wavelength auto's cost model, wl_auto.h) */
     uint64_t lookup_records;    /* ppm: photon records a gather's lookups returned */
-    char pad[16];
+    uint64_t lanes_drawn;       /* pt: lanes drawn by CDF inversion (wl_mode_inverted_lanes) */
+    char pad[8];
 } PathCounters;
 
 /* Where a path stands between two vertices. */

@@ -76,7 +76,7 @@ static const OptionField FIELDS[OPTION_COUNT] = {
                 "  rgb, xyz           three channels, spectra converted before\n"
                 "                     rendering: fast, but biased (the paper's\n"
                 "                     'RGB' and 'XYZ')\n"
-                "  auto               a pilot (at most 10% of the samples) measures\n"
+                "  auto               a pilot (at most 5% of the samples) measures\n"
                 "                     variance x counted cost of tristimulus:1/5,\n"
                 "                     tristimulus-mis:1/5, hero:3/15, spectral:16\n"
                 "                     and renders with the best (--explain-wavelengths)",
@@ -341,7 +341,7 @@ static const OptionField FIELDS[OPTION_COUNT] = {
         .what = "lane cost",
         .default_text = "0",
         .section = SAMPLING,
-        .help = "wavelengths auto: cost of shading one lane in ns, against 180 ns\n"
+        .help = "wavelengths auto: cost of shading one lane in ns, against 160 ns\n"
                 "per ray (default 0: the constant measured by make bench)",
     },
 };

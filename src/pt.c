@@ -26,6 +26,7 @@ typedef struct PtPass {
     PathCounters *counters;     /* one per worker */
     int pass;
     int first_vertex_dim;       /* after the pixel and (if the sampler's) wavelength dimensions */
+    int inverted_lanes;         /* wl_mode_inverted_lanes of the mode, per camera sample */
     uint32_t points[SOBOL_DIMS];  /* the pass's unscrambled Sobol' points (sampler_points) */
 } PtPass;
 
@@ -124,6 +125,7 @@ static void pt_rows(void *ctx, int begin, int end, int worker)
             wl_uniforms(&job->sampler, job->options->seed, pixel, (uint64_t)pass->pass, &smp,
                         SAMPLE_DIM_CAMERA_END, u_wl);
             wl_sample(&job->sampler, u_wl, &wl);
+            counters->lanes_drawn += (uint64_t)pass->inverted_lanes;
             float jx;
             float jy;
             sampler_get2(&smp, SAMPLE_DIM_PIXEL, &jx, &jy);
@@ -192,7 +194,8 @@ bool pt_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag)
     int wavelength_dims = job->sampler.sequence == WL_SEQ_SAMPLER
                               ? wl_mode_random_count(&job->sampler.mode)
                               : 0;
-    PtPass pass = {job, film, counters, 0, SAMPLE_DIM_CAMERA_END + wavelength_dims, {0}};
+    PtPass pass = {job, film, counters, 0, SAMPLE_DIM_CAMERA_END + wavelength_dims,
+                   wl_mode_inverted_lanes(&job->sampler.mode), {0}};
     uint64_t per_pass = (uint64_t)job->camera.width * (uint64_t)job->camera.height;
     PassLoop loop = {pt_pass, pt_resolve, pt_save, pt_load, &pass, job->options->first_sample,
                      job->options->spp, per_pass, 0};
@@ -203,6 +206,7 @@ bool pt_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag)
         stats->nonfinite += counters[i].nonfinite;
         stats->splits += counters[i].splits;
         stats->lane_evals += counters[i].lanes;
+        stats->lanes_drawn += counters[i].lanes_drawn;
     }
     free(counters);
     return ok;

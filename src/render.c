@@ -190,12 +190,49 @@ static bool prepare_curves(PreparedCurves *out, const Scene *scene, const Color 
     return true;
 }
 
-/* One render with the sampled mode `mode` (options->wavelengths may say auto: the checkpoint's
- * identity keeps what the user asked for; `report` then goes into the checkpoint too). The
- * options are valid. */
-static bool render_fixed(RenderContext *ctx, const Scene *scene, const RenderOptions *options,
-                         const WavelengthMode *mode, const WlAutoReport *report, Image *image,
-                         RenderStats *stats, Diag *diag)
+/* What renders of one scene and range share, whatever their resolution and (spectral) mode:
+ * the prepared curves, the Embree geometry and the lights. The pilot builds it once for all its
+ * images. */
+typedef struct RenderSetup {
+    PreparedCurves curves;
+    Geometry *geom;
+    LightSet lights;
+    bool lights_ready;
+} RenderSetup;
+
+static bool setup_init(RenderSetup *setup, RenderContext *ctx, const Scene *scene,
+                       const RenderOptions *options, const WavelengthMode *mode, Diag *diag)
+{
+    memset(setup, 0, sizeof(*setup));
+    bool ok = prepare_curves(&setup->curves, scene, ctx->color, options, mode, diag);
+    if (ok) {
+        setup->geom = geom_create(ctx->device, scene, diag);
+        ok = setup->geom != NULL;
+    }
+    if (ok) {
+        ok = setup->lights_ready = light_set_init(&setup->lights, scene, setup->curves.plain,
+                                                  ctx->color, options->range_lo,
+                                                  options->range_hi, diag);
+    }
+    return ok;
+}
+
+static void setup_free(RenderSetup *setup)
+{
+    if (setup->lights_ready) {
+        light_set_free(&setup->lights);
+    }
+    geom_destroy(setup->geom);
+    free(setup->curves.block);
+}
+
+/* One render with the sampled mode `mode` on `setup` (made for a mode of the same kind of
+ * curves: channels or not). options->wavelengths may say auto: the checkpoint's identity keeps
+ * what the user asked for, and `report` then goes into the checkpoint too. The options are
+ * valid. */
+static bool render_on(RenderContext *ctx, const Scene *scene, const RenderOptions *options,
+                      const WavelengthMode *mode, const WlAutoReport *report,
+                      const RenderSetup *setup, Image *image, RenderStats *stats, Diag *diag)
 {
     memset(stats, 0, sizeof(*stats));
     memset(image, 0, sizeof(*image));
@@ -210,25 +247,12 @@ static bool render_fixed(RenderContext *ctx, const Scene *scene, const RenderOpt
     wl_sampler_init(&job.sampler, mode, options->sequence, options->range_lo,
                     options->range_hi, ctx->color, why, sizeof(why));
     job.camera = cam_create(&scene->camera, options->width, options->height);
-    PreparedCurves curves = {NULL, NULL, {{NULL}}};
-    Geometry *geom = NULL;
+    job.curves = setup->curves.set;
+    job.geom = setup->geom;
+    job.lights = setup->lights;
     Film film;
     memset(&film, 0, sizeof(film));
-    bool lights_ready = false;
-    bool ok = prepare_curves(&curves, scene, ctx->color, options, mode, diag);
-    if (ok) {
-        job.curves = curves.set;
-        geom = geom_create(ctx->device, scene, diag);
-        ok = geom != NULL;
-    }
-    if (ok) {
-        job.geom = geom;
-        ok = lights_ready = light_set_init(&job.lights, scene, curves.plain, ctx->color,
-                                           options->range_lo, options->range_hi, diag);
-    }
-    if (ok) {
-        ok = film_init(&film, options->width, options->height, diag);
-    }
+    bool ok = film_init(&film, options->width, options->height, diag);
     if (ok) {
         stats->threads = par_thread_count(ctx->pool);
         stats->lanes = job.sampler.lane_count;
@@ -238,11 +262,19 @@ static bool render_fixed(RenderContext *ctx, const Scene *scene, const RenderOpt
         ok = film_resolve(&film, image, diag);
     }
     film_free(&film);
-    if (lights_ready) {
-        light_set_free(&job.lights);
-    }
-    geom_destroy(geom);
-    free(curves.block);
+    return ok;
+}
+
+static bool render_fixed(RenderContext *ctx, const Scene *scene, const RenderOptions *options,
+                         const WavelengthMode *mode, const WlAutoReport *report, Image *image,
+                         RenderStats *stats, Diag *diag)
+{
+    memset(stats, 0, sizeof(*stats));
+    memset(image, 0, sizeof(*image));
+    RenderSetup setup;
+    bool ok = setup_init(&setup, ctx, scene, options, mode, diag) &&
+              render_on(ctx, scene, options, mode, report, &setup, image, stats, diag);
+    setup_free(&setup);
     return ok;
 }
 
@@ -252,8 +284,10 @@ static bool render_fixed(RenderContext *ctx, const Scene *scene, const RenderOpt
  * wavelengths are drawn once per pass for the whole image. */
 #define PILOT_SAMPLES_PT 2
 #define PILOT_SAMPLES_PPM 4
-/* The pilot's share of the render's samples (passes), at most. */
-#define PILOT_SHARE 0.1
+/* The pilot's share of the render's samples (passes), at most: half the issue's 10 %, since the
+ * candidates cost up to 1.6 times the cheapest per sample and a pilot that finds the cheap
+ * mode best is pure overhead. */
+#define PILOT_SHARE 0.05
 /* The budget a pilot assumes when only a time limit bounds the render. */
 #define PILOT_DEFAULT_BUDGET 64
 
@@ -288,7 +322,8 @@ static RenderOptions pilot_options(const RenderOptions *options, const Wavelengt
 
 static WlWork work_of(const RenderStats *stats)
 {
-    WlWork w = {stats->rays, stats->lane_evals, stats->photons_stored, stats->lookup_records};
+    WlWork w = {stats->rays, stats->lane_evals, stats->photons_stored, stats->lookup_records,
+                stats->lanes_drawn};
     return w;
 }
 
@@ -330,7 +365,9 @@ bool render_choose_wavelengths(RenderContext *ctx, const Scene *scene,
     report->pilot_samples = samples;
     WlCosts costs = wl_auto_costs(options->auto_lane_cost);
     double pilot_cost = 0.0;
-    bool ok = true;
+    /* Every candidate is a spectral mode: one setup serves them all. */
+    RenderSetup setup;
+    bool ok = setup_init(&setup, ctx, scene, options, &modes[0], diag);
     for (int c = 0; c < count && ok; c++) {
         Image half[2];
         memset(half, 0, sizeof(half));
@@ -338,7 +375,7 @@ bool render_choose_wavelengths(RenderContext *ctx, const Scene *scene,
         for (int h = 0; h < 2 && ok; h++) {
             RenderOptions o = pilot_options(options, &modes[c], h, samples, width, height);
             RenderStats st;
-            ok = render_fixed(ctx, scene, &o, &modes[c], NULL, &half[h], &st, diag);
+            ok = render_on(ctx, scene, &o, &modes[c], NULL, &setup, &half[h], &st, diag);
             WlWork work = work_of(&st);
             cost += wl_auto_cost(&costs, &work);
         }
@@ -353,6 +390,7 @@ bool render_choose_wavelengths(RenderContext *ctx, const Scene *scene,
         image_free(&half[0]);
         image_free(&half[1]);
     }
+    setup_free(&setup);
     if (!ok) {
         return false;
     }

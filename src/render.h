@@ -62,7 +62,7 @@ struct WlAutoReport;
 /* `--wavelengths auto`'s pilot alone (render_image runs it when options->wavelengths is auto;
  * here the options' own mode is ignored): renders every candidate of wl_auto.h small, twice,
  * with seeds derived from options->seed, and fills `report` with each one's variance, counted
- * cost and efficiency and the choice. At most a tenth of the render's samples (passes; with
+ * cost and efficiency and the choice. At most a twentieth of the render's samples (passes; with
  * only a time limit, of 64), never timed by the clock: the choice is the same for any thread
  * count. The pilot's images are not part of the render: it draws its own samples. */
 bool render_choose_wavelengths(RenderContext *ctx, const struct Scene *scene,

@@ -115,6 +115,25 @@ int wl_mode_lane_count(const WavelengthMode *mode)
     return 0;
 }
 
+int wl_mode_inverted_lanes(const WavelengthMode *mode)
+{
+    switch (mode->kind) {
+    case WL_RGB:
+    case WL_XYZ:
+    case WL_SPECTRAL:
+        return 0;
+    case WL_HERO:
+    case WL_TRISTIMULUS:
+    case WL_TRISTIMULUS_MIS:
+        return wl_mode_lane_count(mode);
+    case WL_AUTO:
+    case WL_MODE_KIND_COUNT:
+        break;
+    }
+    ASSERT(!"bad mode");
+    return 0;
+}
+
 int wl_mode_random_count(const WavelengthMode *mode)
 {
     switch (mode->kind) {

@@ -74,6 +74,11 @@ void wl_mode_format(const WavelengthMode *mode, char *out, size_t out_len);
 /* Lanes a bundle of this mode carries (not for auto, which is resolved before sampling). */
 int wl_mode_lane_count(const WavelengthMode *mode);
 
+/* Lanes wl_sample draws by inverting a CDF (a search per lane): 3K for tristimulus(-mis):K, N
+ * for hero:N, 0 for spectral:N (stratified, no search) and the channel modes. Counted work for
+ * wavelengths auto's cost model. */
+int wl_mode_inverted_lanes(const WavelengthMode *mode);
+
 /* How many uniform numbers wl_sample consumes for this mode (0 for rgb and xyz). */
 int wl_mode_random_count(const WavelengthMode *mode);
 

@@ -7,7 +7,7 @@
 WlCosts wl_auto_costs(double lane_ns)
 {
     WlCosts costs = {WL_AUTO_COST_RAY_NS, WL_AUTO_COST_LANE_NS, WL_AUTO_COST_PHOTON_NS,
-                     WL_AUTO_COST_LOOKUP_NS};
+                     WL_AUTO_COST_LOOKUP_NS, WL_AUTO_COST_DRAW_NS};
     if (lane_ns > 0.0) {
         costs.lane = lane_ns;
     }
@@ -18,7 +18,8 @@ double wl_auto_cost(const WlCosts *costs, const WlWork *work)
 {
     return costs->ray * (double)work->rays + costs->lane * (double)work->lanes +
            costs->photon * (double)work->photons_stored +
-           costs->lookup * (double)work->lookup_records;
+           costs->lookup * (double)work->lookup_records +
+           costs->draw * (double)work->lanes_drawn;
 }
 
 int wl_auto_candidates(WavelengthMode *modes)
@@ -111,10 +112,11 @@ void wl_auto_format_table(const WlAutoReport *report, char *out, size_t cap)
     size_t used = 0;
     int n = snprintf(out, cap,
                      "wavelengths auto: pilot of 2 x %d %s at %dx%d per candidate, %.1f%% of "
-                     "the render's counted cost\n"
+                     "the render's counted cost, %.3f s CPU\n"
                      "  %-18s %14s %12s %11s\n",
                      report->pilot_samples, "samples (passes)", report->pilot_width,
-                     report->pilot_height, 100.0 * report->pilot_share, "mode",
+                     report->pilot_height, 100.0 * report->pilot_share,
+                     report->pilot_cpu_seconds, "mode",
                      "variance/sample", "cost/sample", "efficiency");
     used = n > 0 ? (size_t)n : 0;
     for (int i = 0; i < report->count && used < cap; i++) {

@@ -5,8 +5,9 @@
  * the pilot (render.c) renders two independent small images and measures
  *   variance  v_c, per sample, of a pixel's XYZ estimate (eq. 12's mean over pixels and X, Y, Z):
  *             v_c = s * mean((A - B)^2) / 2 for two estimates A, B of s samples each;
- *   cost      c_c, per sample, from counted work (rays, lanes shaded, photon records stored,
- *             records returned by lookups) times per-unit weights in ns (WlCosts);
+ *   cost      c_c, per sample, from counted work (rays, lanes shaded, lanes drawn by CDF
+ *             inversion, photon records stored, records returned by lookups) times per-unit
+ *             weights in ns (WlCosts);
  * and the render uses the candidate of least v_c * c_c: the error after time T is
  * sqrt(v_c c_c / T), so efficiency 1 / (v_c c_c) is what a fixed time buys. Nothing here reads
  * a clock: for given work counts and images the choice is the same on any machine and for any
@@ -25,12 +26,15 @@
 #include "spectrum.h"
 
 /* Per-unit costs in ns, fitted by `make bench` (section 6, "auto costs": release build, one
- * thread, on the 2-core reference machine; the fit predicts each run's CPU time within about
- * 20 %). A lane costs little next to a ray: shading is vectorised over lanes, a ray is not. */
-#define WL_AUTO_COST_RAY_NS 180.0       /* one closest-hit or shadow ray, its hit set-up */
-#define WL_AUTO_COST_LANE_NS 5.2        /* one lane shaded: BSDF, emission, gather per lane */
-#define WL_AUTO_COST_PHOTON_NS 340.0    /* one photon record stored and indexed */
-#define WL_AUTO_COST_LOOKUP_NS 250.0    /* one photon record returned by a gather's lookup */
+ * thread, on the shared 2-core reference machine; the fit predicts each run's CPU time within
+ * about 35 %, the photon-mapping weights least well). A lane costs little next to a ray:
+ * shading is vectorised over lanes, a ray is not; drawing a lane by CDF inversion costs ten
+ * lanes' shading, which is why spectral:16 is cheaper than hero:15 in cheap scenes. */
+#define WL_AUTO_COST_RAY_NS 160.0       /* one closest-hit or shadow ray, its hit set-up */
+#define WL_AUTO_COST_LANE_NS 4.7        /* one lane shaded: BSDF, emission, gather per lane */
+#define WL_AUTO_COST_PHOTON_NS 600.0    /* one photon record stored and indexed */
+#define WL_AUTO_COST_LOOKUP_NS 135.0    /* one photon record returned by a gather's lookup */
+#define WL_AUTO_COST_DRAW_NS 52.0       /* one lane drawn by CDF inversion (a search) */
 
 /* The most candidates a report holds. */
 #define WL_AUTO_MAX_CANDIDATES 8
@@ -41,11 +45,12 @@ typedef struct WlWork {
     uint64_t lanes;
     uint64_t photons_stored;
     uint64_t lookup_records;
+    uint64_t lanes_drawn;
 } WlWork;
 
 /* Per-unit weights, ns. */
 typedef struct WlCosts {
-    double ray, lane, photon, lookup;
+    double ray, lane, photon, lookup, draw;
 } WlCosts;
 
 /* The constants above; a lane weight > 0 replaces WL_AUTO_COST_LANE_NS. */

@@ -41,9 +41,10 @@ Test(wl_auto, cost_is_the_weighted_work)
 {
     WlCosts costs = wl_auto_costs(0.0);
     cr_assert_float_eq(costs.lane, WL_AUTO_COST_LANE_NS, 1e-12);
-    WlWork work = {10, 100, 3, 7};
+    WlWork work = {10, 100, 3, 7, 30};
     double expect = 10 * WL_AUTO_COST_RAY_NS + 100 * WL_AUTO_COST_LANE_NS +
-                    3 * WL_AUTO_COST_PHOTON_NS + 7 * WL_AUTO_COST_LOOKUP_NS;
+                    3 * WL_AUTO_COST_PHOTON_NS + 7 * WL_AUTO_COST_LOOKUP_NS +
+                    30 * WL_AUTO_COST_DRAW_NS;
     cr_assert_float_eq(wl_auto_cost(&costs, &work), expect, 1e-9);
     costs = wl_auto_costs(2.5);
     cr_assert_float_eq(costs.lane, 2.5, 1e-12);
@@ -130,7 +131,8 @@ static void measure_fixed(RenderContext *ctx, const Scene *scene, int spp, int r
                 sum[i] += (double)image.xyz[i];
                 sum2[i] += (double)image.xyz[i] * (double)image.xyz[i];
             }
-            WlWork work = {st.rays, st.lane_evals, st.photons_stored, st.lookup_records};
+            WlWork work = {st.rays, st.lane_evals, st.photons_stored, st.lookup_records,
+                           st.lanes_drawn};
             cost += wl_auto_cost(&costs, &work);
             image_free(&image);
         }
@@ -187,12 +189,12 @@ static void check_choice(const char *path, int width, int height, int budget, in
 
 Test(wl_auto, furnace_constant_spectra, .timeout = 300)
 {
-    check_choice("scenes/furnace.yaml", 24, 18, 64, 64, 8);
+    check_choice("scenes/furnace.yaml", 24, 18, 128, 128, 8);
 }
 
 Test(wl_auto, saturated_patches_under_f12, .timeout = 300)
 {
-    check_choice("tests/scenes/f12_panels.yaml", 32, 16, 64, 64, 8);
+    check_choice("tests/scenes/f12_panels.yaml", 32, 16, 128, 128, 8);
 }
 
 /* FIXME(issue 13): fails. The pilot (1.4 % of the budget per candidate) rarely sees the
@@ -201,12 +203,12 @@ Test(wl_auto, saturated_patches_under_f12, .timeout = 300)
  * as the statement of what auto should do here; see CLOSING-13 for the measurement. */
 Test(wl_auto, dispersive_prism, .timeout = 300, .disabled = true)
 {
-    check_choice("scenes/dispersion.yaml", 32, 24, 64, 64, 24);
+    check_choice("scenes/dispersion.yaml", 32, 24, 128, 128, 24);
 }
 
 Test(wl_auto, grey_box_under_d65, .timeout = 300)
 {
-    check_choice("tests/scenes/grey_box_d65.yaml", 24, 18, 64, 64, 8);
+    check_choice("tests/scenes/grey_box_d65.yaml", 24, 18, 128, 128, 8);
 }
 
 /* ---- determinism and resume ----------------------------------------------------------------- */
