@@ -50,6 +50,10 @@ REL_OBJS := $(patsubst src/%.c,$(REL)/%.o,$(LIB_SRCS))
 TST_OBJS := $(patsubst src/%.c,$(TST)/%.o,$(LIB_SRCS))
 DBG_OBJS := $(patsubst src/%.c,$(DBG)/%.o,$(LIB_SRCS))
 TEST_BINS := $(patsubst %,build/tests/%,$(TEST_NAMES))
+# One replay binary per fuzz target (tests/fuzz/fuzz_NAME.c; see "fuzzing" below). Defined here:
+# test-binaries names them as prerequisites, which make expands where the rule is read.
+FUZZ_NAMES := $(patsubst tests/fuzz/fuzz_%.c,%,$(wildcard tests/fuzz/fuzz_*.c))
+REPLAY_BINS := $(patsubst %,build/tests/replay_%,$(FUZZ_NAMES))
 
 .PHONY: all render test bench debug headers layers install install-check deps deps-slurm \
         reference slurm-check clean fuzz fuzz-deps fuzz-build fuzz-merge
@@ -199,7 +203,6 @@ test-binaries: $(TST)/tristim $(TEST_BINS) $(REPLAY_BINS)
 # new inputs go to build/fuzz/found/<name>, crashes to build/fuzz/crashes/<name>. Inputs that
 # once crashed are kept, named, in tests/fuzz/regress/<name>/ (never minimized away). `make test`
 # replays corpora and regressions with the test compiler (replay.c), so it needs no clang.
-FUZZ_NAMES := $(patsubst tests/fuzz/fuzz_%.c,%,$(wildcard tests/fuzz/fuzz_*.c))
 FUZZ_TARGETS ?= $(FUZZ_NAMES)
 FUZZ_SECONDS ?= 60
 FUZZ_CC := clang
@@ -210,7 +213,6 @@ FZ := build/fuzz
 FZ_OBJS := $(patsubst src/%.c,$(FZ)/obj/%.o,$(LIB_SRCS))
 FUZZ_SUPPORT := $(FZ)/obj/harness.o
 REPLAY_SUPPORT := build/tests/fuzz/harness.o build/tests/fuzz/replay.o
-REPLAY_BINS := $(patsubst %,build/tests/replay_%,$(FUZZ_NAMES))
 
 .SECONDARY: $(FZ_OBJS) $(FUZZ_SUPPORT) $(patsubst %,$(FZ)/obj/fuzz_%.o,$(FUZZ_NAMES)) \
             $(REPLAY_SUPPORT) $(patsubst %,build/tests/fuzz/fuzz_%.o,$(FUZZ_NAMES))

@@ -653,7 +653,7 @@ static bool choose_radius_photons(Ppm *ppm)
  * response for pass lane i (only resp[hp->lane] is read for a single-lane hit point). False
  * when out of memory. */
 static bool gather_point(const Ppm *ppm, const HitPoint *hp, const float *resp, double radius,
-                         PlookScratch *scratch, double phi[3], int *m)
+                         PlookScratch *scratch, PathCounters *counters, double phi[3], int *m)
 {
     const Wavelengths *wl = &ppm->wl;
     float q[3] = {hp->p.x, hp->p.y, hp->p.z};
@@ -662,6 +662,7 @@ static bool gather_point(const Ppm *ppm, const HitPoint *hp, const float *resp, 
     if (found < 0) {
         return false;
     }
+    counters->lookup_records += (uint64_t)found;
     /* Summed in ascending global index (the lookup's order): the same rounding for any thread
      * count. The chunk of each photon therefore only moves forward. */
     int chunk = 0;
@@ -683,6 +684,7 @@ static bool gather_point(const Ppm *ppm, const HitPoint *hp, const float *resp, 
         int only = hp->lane >= 0 ? hp->lane : info->lane;
         int lo = only >= 0 ? only : 0;
         int hi = only >= 0 ? only + 1 : wl->count;
+        counters->lanes += (uint64_t)(hi - lo);
         for (int i = lo; i < hi; i++) {
             double contribution = (double)resp[i] * (double)power[i];
             phi[0] += contribution * (double)wl->weight[i][0];
@@ -718,7 +720,8 @@ static void gather_rows(void *ctx, int begin, int end, int worker)
             double phi[3] = {0.0, 0.0, 0.0};
             int m = 0;
             const float *resp = ppm->hp_response + (size_t)pixel * (size_t)ppm->lanes;
-            bool ok = gather_point(ppm, hp, resp, radius, scratch, phi, &m);
+            PathCounters *counters = &ppm->counters[worker];
+            bool ok = gather_point(ppm, hp, resp, radius, scratch, counters, phi, &m);
             /* A split path's other lanes, in lane order: the pixel's M is the mean over its
              * hit points (each sees the same photon density), its flux their sum. */
             int points = 1;
@@ -726,7 +729,7 @@ static void gather_rows(void *ctx, int begin, int end, int worker)
             for (; ok && next < row->count && row->pixel[next] == pixel; next++) {
                 const HitPoint *extra = &row->hp[next];
                 one[extra->lane] = row->response[next];
-                ok = gather_point(ppm, extra, one, radius, scratch, phi, &m);
+                ok = gather_point(ppm, extra, one, radius, scratch, counters, phi, &m);
                 points++;
             }
             if (!ok) {
@@ -1015,6 +1018,8 @@ bool ppm_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag
         stats->rays += ppm.counters[w].rays;
         stats->paths += ppm.counters[w].paths;
         stats->splits += ppm.counters[w].splits;
+        stats->lane_evals += ppm.counters[w].lanes;
+        stats->lookup_records += ppm.counters[w].lookup_records;
     }
     stats->photons = ppm.photons_emitted;
     stats->photons_stored = ppm.photons_stored;
