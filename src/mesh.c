@@ -198,6 +198,24 @@ static void end_line(TextScan *scan)
     scan->comment = false;
 }
 
+/* The verdicts end_line leaves on the line just ended (OBJ references, PLY element counts). */
+static bool line_ok(const TextScan *scan, const char *path, const SrcLoc *loc, Diag *diag)
+{
+    unsigned long long line = (unsigned long long)(scan->line - 1);
+    if (scan->bad_reference) {
+        return diag_input(diag, loc,
+                          "cannot load mesh '%s': line %llu refers to a vertex, texture "
+                          "coordinate or normal not given before it", path, line);
+    }
+    if (scan->bad_count) {
+        return diag_input(diag, loc,
+                          "cannot load mesh '%s': line %llu declares more elements than the "
+                          "file's %llu bytes could hold", path, line,
+                          (unsigned long long)scan->file_size);
+    }
+    return true;
+}
+
 /* Assimp 5.2.5 mishandles some malformed files beyond what a caller can recover from: its PLY
  * reader never returns on a header without an `end_header` line, and its OBJ reader corrupted
  * the heap after lines holding NUL and 0xff bytes (found by tests/fuzz/fuzz_mesh.c). So only
@@ -241,18 +259,8 @@ static bool check_text(FILE *file, uint64_t file_size, const char *path, const S
             }
             if (c == '\n') {
                 end_line(&scan);
-                if (scan.bad_reference) {
-                    return diag_input(diag, loc,
-                                      "cannot load mesh '%s': line %llu refers to a vertex, "
-                                      "texture coordinate or normal not given before it",
-                                      path, (unsigned long long)(scan.line - 1));
-                }
-                if (scan.bad_count) {
-                    return diag_input(diag, loc,
-                                      "cannot load mesh '%s': line %llu declares more elements "
-                                      "than the file's %llu bytes could hold",
-                                      path, (unsigned long long)(scan.line - 1),
-                                      (unsigned long long)scan.file_size);
+                if (!line_ok(&scan, path, loc, diag)) {
+                    return false;
                 }
                 if (scan.bad_header_line || scan.formats > 1) {
                     return diag_input(diag, loc,
@@ -273,11 +281,8 @@ static bool check_text(FILE *file, uint64_t file_size, const char *path, const S
         return diag_input(diag, loc, "cannot read mesh '%s': read error", path);
     }
     end_line(&scan);
-    if (scan.bad_reference) {
-        return diag_input(diag, loc,
-                          "cannot load mesh '%s': line %llu refers to a vertex, texture "
-                          "coordinate or normal not given before it",
-                          path, (unsigned long long)(scan.line - 1));
+    if (!line_ok(&scan, path, loc, diag)) {
+        return false;
     }
     if (scan.ply && scan.formats != 1) {
         return diag_input(diag, loc, "cannot load mesh '%s': PLY header without a format line",

@@ -123,7 +123,30 @@ static void test_query(const float *points, int n, int q, Rng *rng, float query[
     }
 }
 
-Test(photon_lookup, matches_brute_force_for_any_part_count)
+/* 200 queries (test_query) against brute force; returns how many points they found in all. */
+static long check_queries(const PhotonLookup *lookup, const float *points, int n,
+                          PlookScratch *scratch, int *expected, const char *label)
+{
+    Rng qrng = rng_seed(5, 0, 0, 0);   /* the same queries for every index */
+    long total = 0;
+    for (int q = 0; q < 200; q++) {
+        float query[3];
+        float radius;
+        test_query(points, n, q, &qrng, query, &radius);
+        char what[96];
+        snprintf(what, sizeof(what), "%s, query %d", label, q);
+        expect_brute_force(lookup, points, n, query, radius, scratch, expected, what);
+        const int *ignored;
+        total += plook_within(lookup, query, radius, scratch, &ignored);
+    }
+    return total;
+}
+
+/* Both indexes answer exactly as brute force: the kd-trees for one part (no pool), 2, 3 and 7
+ * parts; the hash grid with cells of the typical radius, far smaller ones (queries spanning
+ * many cells, and the scan-everything fallback) and one cell holding everything. The same
+ * lookup and scratch are reused throughout. */
+Test(photon_lookup, matches_brute_force_for_any_part_count_and_cell_size)
 {
     const int n = 20000;
     Rng rng = rng_seed(4, 0, 0, 0);
@@ -134,59 +157,23 @@ Test(photon_lookup, matches_brute_force_for_any_part_count)
     PhotonLookup *lookup = plook_create(&diag);
     PlookScratch *scratch = plook_scratch_create(&diag);
     cr_assert(lookup && scratch, "%s", diag.error);
-    /* One part (no pool), then 2, 3 and 7 parts; the same lookup and scratch are reused. */
     const int threads[4] = {0, 2, 3, 7};
     for (int t = 0; t < 4; t++) {
         ParPool *pool = threads[t] ? par_create(threads[t], &diag) : NULL;
         cr_assert(threads[t] == 0 || pool, "%s", diag.error);
         build(lookup, points, n, pool);
-        Rng qrng = rng_seed(5, 0, 0, 0);   /* the same queries for every part count */
-        long total = 0;
-        for (int q = 0; q < 200; q++) {
-            float query[3];
-            float radius;
-            test_query(points, n, q, &qrng, query, &radius);
-            char what[64];
-            snprintf(what, sizeof(what), "%d parts, query %d", threads[t] ? threads[t] : 1, q);
-            expect_brute_force(lookup, points, n, query, radius, scratch, expected, what);
-            const int *ignored;
-            total += plook_within(lookup, query, radius, scratch, &ignored);
-        }
+        char label[32];
+        snprintf(label, sizeof(label), "%d parts", threads[t] ? threads[t] : 1);
+        long total = check_queries(lookup, points, n, scratch, expected, label);
         cr_assert_gt(total, 40000);   /* the big queries did overflow the first buffer */
         par_destroy(pool);
     }
-    plook_scratch_destroy(scratch);
-    plook_destroy(lookup);
-    free(expected);
-    free(points);
-}
-
-/* The hash grid answers exactly as brute force (and the trees): cells of the typical radius,
- * far smaller ones (queries spanning many cells, and the scan-everything fallback) and one
- * cell holding everything. */
-Test(photon_lookup, the_grid_matches_brute_force_at_any_cell_size)
-{
-    const int n = 20000;
-    Rng rng = rng_seed(4, 0, 0, 0);
-    float *points = photon_like_points(n, &rng);
-    int *expected = malloc(sizeof(int) * (size_t)n);
-    Diag diag;
-    diag_init(&diag);
-    PhotonLookup *lookup = plook_create(&diag);
-    PlookScratch *scratch = plook_scratch_create(&diag);
-    cr_assert(lookup && scratch, "%s", diag.error);
     const float cells[4] = {0.052f, 0.3f, 0.004f, 10.0f};
     for (int c = 0; c < 4; c++) {
         build_index(lookup, points, n, NULL, cells[c], false);
-        Rng qrng = rng_seed(5, 0, 0, 0);
-        for (int q = 0; q < 200; q++) {
-            float query[3];
-            float radius;
-            test_query(points, n, q, &qrng, query, &radius);
-            char what[64];
-            snprintf(what, sizeof(what), "cell %g, query %d", (double)cells[c], q);
-            expect_brute_force(lookup, points, n, query, radius, scratch, expected, what);
-        }
+        char label[32];
+        snprintf(label, sizeof(label), "grid cell %g", (double)cells[c]);
+        check_queries(lookup, points, n, scratch, expected, label);
     }
     /* Queries far outside the points, and points all in one spot. */
     float far[3] = {1e30f, -1e30f, 5.0f};

@@ -18,9 +18,22 @@ seeds() {
     scene) ls tests/data/*.yaml tests/scenes/*.yaml scenes/*.yaml ;;
     table) ls tests/scenes/data/*.csv tests/data/*.csv cmf/illuminant_*.csv cmf/sellmeier.csv ;;
     exr) ls build/fuzz/seed-exr/*.exr 2>/dev/null ;;
+    checkpoint) ls build/fuzz/seed-checkpoint/*.state 2>/dev/null ;;
     mesh) ls tests/data/meshes/* tests/data/empty.ply tests/scenes/models/*.ply \
              scenes/models/polyhedron.ply ;;
     esac
+}
+
+# Checkpoint seeds are generated: a pt and a ppm render's checkpoints (refused by the fuzz
+# binary's identity, another build, until mutations reach the section walk).
+make_checkpoint_seeds() {
+    dir=build/fuzz/seed-checkpoint
+    mkdir -p "$dir"
+    [ -x bin/tristim ] || { echo "run.sh: build bin/tristim first (make)" >&2; return 1; }
+    bin/tristim render tests/scenes/loader_minimal.yaml --resolution 4x3 --spp 2 \
+        --checkpoint "$dir/pt.state" -o "$dir/pt.exr" >/dev/null 2>&1 &&
+    bin/tristim render tests/scenes/loader_minimal.yaml --integrator ppm --resolution 4x3 \
+        --passes 2 --photons 64 --checkpoint "$dir/ppm.state" -o "$dir/ppm.exr" >/dev/null 2>&1
 }
 
 # EXR seeds are generated: small renders of both integrators, and a merge of the two.
@@ -48,6 +61,7 @@ status=0
 if [ "$mode" = merge ]; then
     for t in "$@"; do
         [ "$t" = exr ] && { make_exr_seeds || exit 1; }
+        [ "$t" = checkpoint ] && { make_checkpoint_seeds || exit 1; }
         seed=build/fuzz/seed/$t
         fresh=build/fuzz/merged/$t
         rm -rf "$seed" "$fresh"
