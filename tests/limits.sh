@@ -54,9 +54,12 @@ expect_oom ppm_hit_points 6000000 "$bin" render "$tiny" --resolution 32768x4096 
 expect_oom ppm_photons 700000 "$bin" render scenes/cornell.yaml --resolution 8x8 \
     --integrator ppm --passes 1 --photons 50000000
 
-# 4.7e6 photon records fit in 560 MB, their kd-tree does not (or, near the boundary, the records
-# themselves): FLANN would throw std::bad_alloc through C and abort.
-expect_oom ppm_lookup 560000 "$bin" render scenes/cornell.yaml --resolution 8x8 \
-    --integrator ppm --passes 1 --photons 400000
+# 4.3e6 photon records fit in 450 MB, the first pass's kd-tree (for the adaptive radius) does
+# not: FLANN would throw std::bad_alloc through C and abort. One malloc arena: each thread's own
+# arena reserves 64 MB of address space whenever that thread first allocates, which moved the
+# boundary from run to run (560 MB failed in one run and fitted in the next). With one arena,
+# measured: 360 MB fails storing the records, 420 and 480 MB fail at the tree, 560 MB fits.
+expect_oom ppm_lookup 450000 env MALLOC_ARENA_MAX=1 "$bin" render scenes/cornell.yaml \
+    --resolution 8x8 --integrator ppm --passes 1 --photons 400000
 
 exit $failed
