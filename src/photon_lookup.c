@@ -392,14 +392,20 @@ static int compare_ints(const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
-/* |point i - query|^2 < r2, in double from the stored floats. */
-static bool point_within(const PhotonLookup *lookup, int i, const float query[3], double r2)
+/* |point i - query|^2 in double from the stored floats: the one exact distance every answer
+ * (grid, trees, k nearest) is decided by. */
+static double distance2(const PhotonLookup *lookup, int i, const float query[3])
 {
     const float *pt = lookup->points + 3 * (size_t)i;
     double dx = (double)pt[0] - (double)query[0];
     double dy = (double)pt[1] - (double)query[1];
     double dz = (double)pt[2] - (double)query[2];
-    return dx * dx + dy * dy + dz * dz < r2;
+    return dx * dx + dy * dy + dz * dz;
+}
+
+static bool point_within(const PhotonLookup *lookup, int i, const float query[3], double r2)
+{
+    return distance2(lookup, i, query) < r2;
 }
 
 /* Appends part `part`'s points strictly within `radius` of `query`, ascending and as global
@@ -442,11 +448,7 @@ static int search_part(const PhotonLookup *lookup, const PlookPart *part, const 
     int kept = 0;
     for (int i = 0; i < found; i++) {
         int global = part->first + scratch->raw[i];
-        const float *pt = lookup->points + 3 * (size_t)global;
-        double dx = (double)pt[0] - (double)query[0];
-        double dy = (double)pt[1] - (double)query[1];
-        double dz = (double)pt[2] - (double)query[2];
-        if (dx * dx + dy * dy + dz * dz < r2) {
+        if (point_within(lookup, global, query, r2)) {
             out[kept++] = global;
         }
     }
@@ -588,11 +590,8 @@ bool plook_kth_distance(const PhotonLookup *lookup, const float query[3], int k,
             return false;
         }
         for (int i = 0; i < nn; i++) {
-            const float *pt = lookup->points + 3 * (size_t)(part->first + scratch->raw[i]);
-            double dx = (double)pt[0] - (double)query[0];
-            double dy = (double)pt[1] - (double)query[1];
-            double dz = (double)pt[2] - (double)query[2];
-            scratch->distances[total++] = sqrt(dx * dx + dy * dy + dz * dz);
+            int global = part->first + scratch->raw[i];
+            scratch->distances[total++] = sqrt(distance2(lookup, global, query));
         }
     }
     qsort(scratch->distances, (size_t)total, sizeof(double), compare_doubles);
