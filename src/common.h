@@ -3,13 +3,16 @@
  * Contract: header-only, no state. ASSERT checks programmer errors; it aborts in debug and test
  * builds (TRISTIM_ASSERTS defined) and compiles to nothing in release builds. SrcLoc is a 1-based
  * position in an input file; its `file` pointer is borrowed (usually from the Scene's arena).
+ * str_appendf builds text in a caller's buffer.
  */
 #ifndef SRC_COMMON_H
 #define SRC_COMMON_H
 
+#include <stdarg.h>
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 
 #define TRISTIM_VERSION "0.1.0"
 
@@ -28,6 +31,20 @@
 #else
 #define ASSERT(cond) ((void)0)
 #endif
+
+/* Append to out[cap] at *used as snprintf would, advancing *used by the full length even when
+ * it does not fit (so `*used >= cap` afterwards says the text was truncated). */
+static inline void str_appendf(char *out, size_t cap, size_t *used, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
+
+static inline void str_appendf(char *out, size_t cap, size_t *used, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    int n = vsnprintf(*used < cap ? out + *used : NULL, *used < cap ? cap - *used : 0, fmt, ap);
+    va_end(ap);
+    *used += n > 0 ? (size_t)n : 0;
+}
 
 /* A position in an input file, 1-based line and column; line 0 means "no position". */
 typedef struct SrcLoc {

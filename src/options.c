@@ -1012,18 +1012,6 @@ void options_format_exact(const RenderOptions *options, OptionId id, char *out, 
     format_value(options, id, true, out, cap);
 }
 
-/* Append to out[cap] as snprintf would, tracking the full length in *used. */
-static void append(char *out, size_t cap, size_t *used, const char *fmt, ...)
-    __attribute__((format(printf, 4, 5)));
-
-static void append(char *out, size_t cap, size_t *used, const char *fmt, ...)
-{
-    va_list ap;
-    va_start(ap, fmt);
-    int n = vsnprintf(*used < cap ? out + *used : NULL, *used < cap ? cap - *used : 0, fmt, ap);
-    va_end(ap);
-    *used += n > 0 ? (size_t)n : 0;
-}
 
 #define HELP_COLUMN 27   /* where the help text starts, after "  --flag METAVAR" */
 
@@ -1038,22 +1026,22 @@ size_t options_format_help(char *out, size_t cap)
         const OptionField *field = &FIELDS[i];
         if (!section || strcmp(section, field->section) != 0) {
             section = field->section;
-            append(out, cap, &used, "%s%s\n", i ? "\n" : "", section);
+            str_appendf(out, cap, &used, "%s%s\n", i ? "\n" : "", section);
         }
         char head[64];
         snprintf(head, sizeof(head), "  %s %s", field->flag, field->metavar);
-        append(out, cap, &used, "%-*s", HELP_COLUMN - 1, head);
+        str_appendf(out, cap, &used, "%-*s", HELP_COLUMN - 1, head);
         if ((int)strlen(head) >= HELP_COLUMN - 1) {
-            append(out, cap, &used, "\n%*s", HELP_COLUMN - 1, "");
+            str_appendf(out, cap, &used, "\n%*s", HELP_COLUMN - 1, "");
         }
         for (const char *line = field->help; *line;) {
             const char *end = strchr(line, '\n');
             int len = end ? (int)(end - line) : (int)strlen(line);
-            append(out, cap, &used, " %.*s\n", len, line);
+            str_appendf(out, cap, &used, " %.*s\n", len, line);
             line += len;
             if (*line == '\n') {
                 line++;
-                append(out, cap, &used, "%*s", HELP_COLUMN - 1, "");
+                str_appendf(out, cap, &used, "%*s", HELP_COLUMN - 1, "");
             }
         }
     }

@@ -153,18 +153,6 @@ bool render_state_get(const RenderState *state, const char *tag, void *data, siz
 
 /* ---- identity ---------------------------------------------------------------------------- */
 
-/* Append a `key value` line to out[cap] at *used (truncation is caught by the caller). */
-static void line(char *out, size_t cap, size_t *used, const char *fmt, ...)
-    __attribute__((format(printf, 4, 5)));
-
-static void line(char *out, size_t cap, size_t *used, const char *fmt, ...)
-{
-    va_list ap;
-    va_start(ap, fmt);
-    int n = vsnprintf(*used < cap ? out + *used : NULL, *used < cap ? cap - *used : 0, fmt, ap);
-    va_end(ap);
-    *used += n > 0 ? (size_t)n : 0;
-}
 
 /* The identity text of a render. `full`: the build, the seed and the first sample (pass) too
  * (a checkpoint's); otherwise what every range of one sequence shares (the key's). */
@@ -172,11 +160,11 @@ static void identity_text(const RenderOptions *options, bool full, char *out, si
 {
     size_t used = 0;
     out[0] = '\0';
-    line(out, cap, &used, "version %s\n", TRISTIM_VERSION);
+    str_appendf(out, cap, &used, "version %s\n", TRISTIM_VERSION);
     if (full) {
-        line(out, cap, &used, "build %016llx\n", (unsigned long long)options->build_hash);
+        str_appendf(out, cap, &used, "build %016llx\n", (unsigned long long)options->build_hash);
     }
-    line(out, cap, &used, "scene %016llx\n", (unsigned long long)options->scene_hash);
+    str_appendf(out, cap, &used, "scene %016llx\n", (unsigned long long)options->scene_hash);
     for (int id = 0; id < OPTION_COUNT; id++) {
         bool limit = id == OPT_SPP || id == OPT_PASSES || id == OPT_TIME;
         bool range = id == OPT_SEED || id == OPT_FIRST_SAMPLE || id == OPT_FIRST_PASS;
@@ -185,7 +173,7 @@ static void identity_text(const RenderOptions *options, bool full, char *out, si
         }
         char value[256];
         options_format_exact(options, (OptionId)id, value, sizeof(value));
-        line(out, cap, &used, "%s %s\n", options_field((OptionId)id)->scene_path, value);
+        str_appendf(out, cap, &used, "%s %s\n", options_field((OptionId)id)->scene_path, value);
     }
     ASSERT(used < cap);
 }
