@@ -299,10 +299,10 @@ static bool build_grid(PhotonLookup *lookup, float cell, Diag *diag)
     return true;
 }
 
-bool plook_build(PhotonLookup *lookup, ParPool *pool, float max_radius, bool nearest, Diag *diag)
+bool plook_build(PhotonLookup *lookup, ParPool *pool, float max_radius, bool trees, Diag *diag)
 {
     destroy_trees(lookup);
-    if (nearest || !(max_radius > 0.0f)) {
+    if (trees || !(max_radius > 0.0f)) {
         return build_trees(lookup, pool, diag);
     }
     return build_grid(lookup, max_radius, diag);
@@ -559,18 +559,33 @@ static int compare_doubles(const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
-bool plook_kth_distance(const PhotonLookup *lookup, const float query[3], int k,
-                        PlookScratch *scratch, double *distance)
+/* The grid's k-th nearest: the points within `cap` (the grid's radius query) hold the k nearest
+ * whenever the k-th is nearer than `cap`, so their k-th smallest exact distance is the answer;
+ * with fewer than k of them the k-th nearest lies at `cap` or beyond. */
+static bool kth_distance_grid(const PhotonLookup *lookup, const float query[3], int k,
+                              float cap, PlookScratch *scratch, double *distance)
 {
-    ASSERT(k >= 1);
-    ASSERT(lookup->have_trees || lookup->count == 0);
-    *distance = INFINITY;
-    if (lookup->count < k) {
+    int found = search_grid(lookup, query, cap, scratch);
+    if (found < 0 || !reserve_distances(scratch, found)) {
+        return false;
+    }
+    if (found < k) {
         return true;
     }
-    /* Each part's k nearest (FLANN's exact kNN); the k-th nearest of the whole set is among
-     * them. Their distances are recomputed in double and the union sorted, so the answer does
-     * not depend on how the set is split. */
+    for (int i = 0; i < found; i++) {
+        scratch->distances[i] = sqrt(distance2(lookup, scratch->result[i], query));
+    }
+    qsort(scratch->distances, (size_t)found, sizeof(double), compare_doubles);
+    *distance = scratch->distances[k - 1];
+    return true;
+}
+
+/* The trees' k-th nearest: each part's k nearest (FLANN's exact kNN); the k-th nearest of the
+ * whole set is among them. Their distances are recomputed in double and the union sorted, so
+ * the answer does not depend on how the set is split. */
+static bool kth_distance_trees(const PhotonLookup *lookup, const float query[3], int k,
+                               PlookScratch *scratch, double *distance)
+{
     int64_t needed = (int64_t)k * lookup->part_count;
     if (needed > INT32_MAX || (k > scratch->raw_capacity && !grow_raw(scratch, k)) ||
         !reserve_distances(scratch, needed)) {
@@ -599,11 +614,27 @@ bool plook_kth_distance(const PhotonLookup *lookup, const float query[3], int k,
     return true;
 }
 
-size_t plook_bytes_per_point(bool nearest)
+bool plook_kth_distance(const PhotonLookup *lookup, const float query[3], int k, float cap,
+                        PlookScratch *scratch, double *distance)
+{
+    ASSERT(k >= 1);
+    *distance = INFINITY;
+    if (lookup->count < k || !(cap > 0.0f)) {
+        return true;
+    }
+    bool ok = lookup->have_grid ? kth_distance_grid(lookup, query, k, cap, scratch, distance)
+                                : kth_distance_trees(lookup, query, k, scratch, distance);
+    if (ok && !(*distance < (double)cap)) {
+        *distance = INFINITY;
+    }
+    return ok;
+}
+
+size_t plook_bytes_per_point(bool trees)
 {
     /* The lookup's copy, then either its grid entry and (at most two) bucket starts, or FLANN's
      * (reordered) copy, its index permutation and tree nodes (~1 per 10 points). */
-    return 3 * sizeof(float) + (nearest ? 3 * sizeof(float) + sizeof(int) + 8 : 3 * sizeof(int));
+    return 3 * sizeof(float) + (trees ? 3 * sizeof(float) + sizeof(int) + 8 : 3 * sizeof(int));
 }
 
 size_t plook_bytes(const PhotonLookup *lookup)

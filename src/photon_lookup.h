@@ -1,12 +1,11 @@
 /* photon_lookup: the photon index, exact fixed-radius search over a pass's 3-D points, on FLANN.
  *
  * This is the only file that includes FLANN, and the only one that knows how the index is laid
- * out: a PhotonLookup holds one copy of the points and indexes it either with a hash grid (for
- * fixed-radius queries: a linear build, see plook_build) or, where k-nearest queries are needed
- * too, by splitting it into consecutive slices ("parts"), one exact kd-tree
- * (FLANN_INDEX_KDTREE_SINGLE) per slice, so the trees are built in parallel (FLANN builds on one
- * thread). Callers see one point set numbered 0..count-1 in the order they wrote it, and get
- * those global indices back.
+ * out: a PhotonLookup holds one copy of the points and indexes it either with a hash grid (a
+ * linear build, see plook_build: what photon mapping uses) or by splitting it into consecutive
+ * slices ("parts"), one exact kd-tree (FLANN_INDEX_KDTREE_SINGLE) per slice, built in parallel
+ * (FLANN builds on one thread). Callers see one point set numbered 0..count-1 in the order they
+ * wrote it, and get those global indices back.
  *
  * Building a point set, per pass: plook_fill returns the lookup's buffer for `count` points;
  * the caller writes point i at [3i, 3i+3) (x, y, z, world space) and calls plook_build. The
@@ -54,16 +53,16 @@ void plook_destroy(PhotonLookup *lookup);
 float *plook_fill(PhotonLookup *lookup, int count, struct Diag *diag);
 
 /* Indexes the points written since plook_fill for radius queries up to `max_radius` (larger
- * ones stay exact, only slower) and, when `nearest`, for plook_kth_distance too.
- *   - Without `nearest`: a hash grid with cells of side max_radius, built by one counting sort
- *     in global index order on this thread (linear, no tree): a query visits the buckets of
- *     the cells its ball touches (at most 8 for a radius up to max_radius).
- *   - With `nearest` (or a max_radius that is not > 0): FLANN exact kd-trees, one per part,
- *     one part per thread of `pool` (NULL: one part, built on this thread); the radius queries
- *     then use the trees.
- * Both answer radius queries identically (exact, ascending). False (Diag runtime error) when
- * out of memory or FLANN fails; the lookup is then empty. */
-bool plook_build(PhotonLookup *lookup, struct ParPool *pool, float max_radius, bool nearest,
+ * ones stay exact, only slower).
+ *   - By default: a hash grid with cells of side max_radius, built by one counting sort in
+ *     global index order on this thread (linear, no tree): a query visits the buckets of the
+ *     cells its ball touches (at most 8 for a radius up to max_radius).
+ *   - With `trees` (or a max_radius that is not > 0): FLANN exact kd-trees, one per part, one
+ *     part per thread of `pool` (NULL: one part, built on this thread). The same answers to
+ *     every query, slower to build (measured in bench section 4): the independent check of
+ *     the grid in the tests and the bench.
+ * False (Diag runtime error) when out of memory or FLANN fails; the lookup is then empty. */
+bool plook_build(PhotonLookup *lookup, struct ParPool *pool, float max_radius, bool trees,
                  struct Diag *diag);
 
 /* Number of points in the current set (0 before any build). */
@@ -81,17 +80,18 @@ int plook_within(const PhotonLookup *lookup, const float query[3], float radius,
                  PlookScratch *scratch, const int **indices);
 
 /* The distance from `query` to its k-th nearest point (k >= 1; |p - q| computed in double from
- * the stored floats), into *distance: +infinity when the set has fewer than k points. A function
- * of the point set, the query and k only (not of the part count). False when the scratch
- * cannot grow (out of memory). */
-bool plook_kth_distance(const PhotonLookup *lookup, const float query[3], int k,
+ * the stored floats) when that is below `cap`, into *distance; +infinity when it is not (or the
+ * set has fewer than k points). The grid answers it from the points within `cap`, the trees by
+ * FLANN's k nearest: the same number, a function of the point set, the query, k and cap only
+ * (not of the index or the part count). False when the scratch cannot grow (out of memory). */
+bool plook_kth_distance(const PhotonLookup *lookup, const float query[3], int k, float cap,
                         PlookScratch *scratch, double *distance);
 
 /* Bytes the lookup holds for its current point set (its point copy and the grid, or FLANN's
  * reordered copy, permutation and tree: an estimate), for statistics. */
 size_t plook_bytes(const PhotonLookup *lookup);
-/* The same per point for an index built with or without `nearest`:
- * plook_bytes(l) == plook_count(l) * plook_bytes_per_point(nearest). */
-size_t plook_bytes_per_point(bool nearest);
+/* The same per point for an index built with or without `trees`:
+ * plook_bytes(l) == plook_count(l) * plook_bytes_per_point(trees). */
+size_t plook_bytes_per_point(bool trees);
 
 #endif

@@ -578,7 +578,8 @@ static bool initial_radius(const Ppm *ppm, const HitPoint *hp, PixelStat *stat,
     double distance = INFINITY;
     float q[3] = {hp->p.x, hp->p.y, hp->p.z};
     if (ppm->radius_photons > 0 &&
-        !plook_kth_distance(ppm->lookup, q, ppm->radius_photons, scratch, &distance)) {
+        !plook_kth_distance(ppm->lookup, q, ppm->radius_photons, (float)ppm->r0, scratch,
+                            &distance)) {
         return false;
     }
     stat->radius = fmax(fmin(distance, ppm->r0), 1e-3 * ppm->r0);
@@ -761,21 +762,6 @@ static void gather_rows(void *ctx, int begin, int end, int worker)
 
 /* ---- the pass -------------------------------------------------------------------------------- */
 
-/* Whether this pass sets some pixel's initial radius from its K-th nearest photon: when the
- * radius adapts and a pixel has its first hit point. */
-static bool needs_nearest(const Ppm *ppm)
-{
-    if (ppm->radius_adapt <= 0.0) {
-        return false;
-    }
-    for (int i = 0; i < ppm->width * ppm->height; i++) {
-        if (ppm->hits[i].valid && ppm->stats[i].radius == 0.0) {
-            return true;
-        }
-    }
-    return false;
-}
-
 static void ppm_pass(void *ctx, int pass)
 {
     Ppm *ppm = ctx;
@@ -822,11 +808,11 @@ static void ppm_pass(void *ctx, int pass)
     int count = ppm->photon_count;
     ppm->photons_stored += (uint64_t)count;
     double t0 = now_seconds();
-    /* Radii only shrink, so r0 bounds every query of the progressive schedule. kNN queries
-     * (new pixels' initial radii) need FLANN's trees; every other pass, the grid. */
+    /* Radii only shrink, so r0 bounds every query of the progressive schedule, the k-th nearest
+     * of initial_radius included. */
     bool global = job->options->radius_schedule == RADIUS_GLOBAL;
     float max_radius = (float)(global ? ppm->pass_radius : ppm->r0);
-    if (!plook_build(ppm->lookup, job->pool, max_radius, needs_nearest(ppm), ppm->diag)) {
+    if (!plook_build(ppm->lookup, job->pool, max_radius, false, ppm->diag)) {
         ppm->failed = true;
         return;
     }

@@ -41,9 +41,9 @@ static float *photon_like_points(int n, Rng *rng)
 }
 
 /* Copies `n` points into the lookup and indexes them: a hash grid of cell `max_radius`, or
- * kd-trees on `pool` (NULL: one part) when `nearest`. */
+ * kd-trees on `pool` (NULL: one part) when `trees`. */
 static void build_index(PhotonLookup *lookup, const float *points, int n, ParPool *pool,
-                        float max_radius, bool nearest)
+                        float max_radius, bool trees)
 {
     Diag diag;
     diag_init(&diag);
@@ -52,9 +52,9 @@ static void build_index(PhotonLookup *lookup, const float *points, int n, ParPoo
     if (n > 0) {
         memcpy(dst, points, sizeof(float) * 3 * (size_t)n);
     }
-    cr_assert(plook_build(lookup, pool, max_radius, nearest, &diag), "%s", diag.error);
+    cr_assert(plook_build(lookup, pool, max_radius, trees, &diag), "%s", diag.error);
     cr_assert_eq(plook_count(lookup), n);
-    cr_assert_eq(plook_bytes(lookup), (size_t)n * plook_bytes_per_point(nearest));
+    cr_assert_eq(plook_bytes(lookup), (size_t)n * plook_bytes_per_point(trees));
 }
 
 /* The kd-trees. */
@@ -372,9 +372,11 @@ static int compare_doubles(const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
-/* The k-th nearest distance equals brute force's (sorted exact distances), for any part count,
- * k from 1 to more than a part holds, duplicates included; fewer than k points give infinity. */
-Test(photon_lookup, kth_distance_matches_brute_force_for_any_part_count)
+/* The k-th nearest distance equals brute force's (sorted exact distances) when it is below the
+ * cap and is infinity otherwise, for the trees with any part count and for the grid, k from 1
+ * to more than a part holds, duplicates included, caps from below the nearest point to beyond
+ * the farthest; fewer than k points give infinity. */
+Test(photon_lookup, kth_distance_matches_brute_force_for_trees_and_grid)
 {
     const int n = 3000;
     Rng rng = rng_seed(6, 0, 0, 0);
@@ -386,11 +388,15 @@ Test(photon_lookup, kth_distance_matches_brute_force_for_any_part_count)
     PhotonLookup *lookup = plook_create(&diag);
     PlookScratch *scratch = plook_scratch_create(&diag);
     cr_assert(lookup && scratch, "%s", diag.error);
-    const int threads[3] = {0, 2, 5};
+    const int threads[4] = {0, 2, 5, -1};   /* -1: the grid */
     const int ks[5] = {1, 2, 16, 700, 2999};
-    for (int t = 0; t < 3; t++) {
-        ParPool *pool = threads[t] ? par_create(threads[t], &diag) : NULL;
-        build(lookup, points, n, pool);
+    for (int t = 0; t < 4; t++) {
+        ParPool *pool = threads[t] > 0 ? par_create(threads[t], &diag) : NULL;
+        if (threads[t] < 0) {
+            build_index(lookup, points, n, NULL, 0.05f, false);
+        } else {
+            build(lookup, points, n, pool);
+        }
         Rng qrng = rng_seed(7, 0, 0, 0);
         for (int q = 0; q < 40; q++) {
             float query[3];
@@ -405,14 +411,19 @@ Test(photon_lookup, kth_distance_matches_brute_force_for_any_part_count)
                 distances[i] = sqrt(d2);
             }
             qsort(distances, (size_t)n, sizeof(double), compare_doubles);
+            const float caps[3] = {radius, 4.0f * radius, 10.0f};
             for (int j = 0; j < 5; j++) {
-                double got = -1.0;
-                cr_assert(plook_kth_distance(lookup, query, ks[j], scratch, &got));
-                cr_assert_eq(got, distances[ks[j] - 1], "%d parts, query %d, k %d: %.9g vs %.9g",
-                             threads[t] ? threads[t] : 1, q, ks[j], got, distances[ks[j] - 1]);
+                for (int c = 0; c < 3; c++) {
+                    double got = -1.0;
+                    double want = distances[ks[j] - 1] < (double)caps[c] ? distances[ks[j] - 1]
+                                                                         : (double)INFINITY;
+                    cr_assert(plook_kth_distance(lookup, query, ks[j], caps[c], scratch, &got));
+                    cr_assert_eq(got, want, "index %d, query %d, k %d, cap %g: %.9g vs %.9g",
+                                 threads[t], q, ks[j], (double)caps[c], got, want);
+                }
             }
             double none = 0.0;
-            cr_assert(plook_kth_distance(lookup, query, n + 1, scratch, &none));
+            cr_assert(plook_kth_distance(lookup, query, n + 1, 10.0f, scratch, &none));
             cr_assert(isinf(none));
         }
         par_destroy(pool);
