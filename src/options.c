@@ -25,6 +25,12 @@ const char *const ppm_direct_names[PPM_DIRECT_COUNT] = {
     [PPM_DIRECT_PHOTONS] = "photons",
 };
 
+const char *const ppm_index_names[PPM_INDEX_COUNT] = {
+    [PPM_INDEX_AUTO] = "auto",
+    [PPM_INDEX_HIT_POINTS] = "hit-points",
+    [PPM_INDEX_PHOTONS] = "photons",
+};
+
 #define OFFSET(field) offsetof(RenderOptions, field)
 #define SAMPLING "render: sampling (each overrides the scene's render: block)"
 #define PHOTONS "render: photon mapping (--integrator ppm)"
@@ -328,6 +334,24 @@ static const OptionField FIELDS[OPTION_COUNT] = {
         .help = "direct light at the hit points: sample (default), by light\n"
                 "sampling, photons counting from their second vertex on (as\n"
                 "SPPM); photons: gathered from every photon, as in the paper",
+    },
+    {
+        .id = OPT_PPM_INDEX,
+        .scene_path = "render.ppm_index",
+        .flag = "--ppm-index",
+        .metavar = "auto|hit-points|photons",
+        .type = OPTION_CHOICE,
+        .offset = OFFSET(ppm_index),
+        .what = "photon-mapping index",
+        .names = ppm_index_names,
+        .name_count = PPM_INDEX_COUNT,
+        .default_text = "auto",
+        .section = PHOTONS,
+        .help = "which set a pass indexes: photons (records, looked up by\n"
+                "each hit point; faster), hit-points (photons look up the hit\n"
+                "points as they are traced: no records, memory bounded), or\n"
+                "auto (default): photons while 16 records a photon would fit\n"
+                "in 256 MB. The images agree up to rounding",
     },
     {
         .id = OPT_AUTO_LANE_COST,

@@ -53,6 +53,19 @@ typedef enum PpmDirect {
 
 extern const char *const ppm_direct_names[PPM_DIRECT_COUNT];
 
+/* Which set of a photon-mapping pass is indexed (ppm.c): the hit points, which photons look up
+ * as they are traced (no photon records), or the photon records, which each hit point looks up
+ * after the photon pass. auto: the photon records while they would fit in a memory bound
+ * (ppm.c's index_hit_points). The images agree up to rounding. */
+typedef enum PpmIndex {
+    PPM_INDEX_AUTO,
+    PPM_INDEX_HIT_POINTS,
+    PPM_INDEX_PHOTONS,
+    PPM_INDEX_COUNT
+} PpmIndex;
+
+extern const char *const ppm_index_names[PPM_INDEX_COUNT];
+
 /* Image size limits, shared by camera.resolution and --resolution. */
 #define OPTIONS_MAX_SIDE 32768
 #define OPTIONS_MAX_PIXELS ((int64_t)1 << 27)
@@ -78,6 +91,7 @@ typedef enum OptionId {
     OPT_RADIUS_ADAPT,
     OPT_RADIUS_SCHEDULE,
     OPT_PPM_DIRECT,
+    OPT_PPM_INDEX,
     OPT_AUTO_LANE_COST,
     OPTION_COUNT
 } OptionId;
@@ -155,6 +169,7 @@ typedef struct RenderOptions {
                                    footprint radius everywhere */
     RadiusSchedule radius_schedule;
     PpmDirect ppm_direct;
+    PpmIndex ppm_index;
     double auto_lane_cost;      /* wavelengths auto: ns per lane shaded; 0 = the measured
                                    constant WL_AUTO_COST_LANE_NS (wl_auto.h) */
     OptionOrigin origin[OPTION_COUNT];  /* where each value came from (error messages only) */

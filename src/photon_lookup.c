@@ -29,17 +29,22 @@ typedef struct PlookPart {
 } PlookPart;
 
 /* The radius index: a hash grid of cubic cells of side `cell`. A point's cell (ix, iy, iz) is
- * floor((p - origin) / cell) per axis; cells hash into `bucket_count` (a power of two) buckets;
- * bucket b's points are items[start[b] .. start[b + 1]), ascending in global index. Distinct
- * cells may share a bucket: that only adds candidates, which the exact test drops. */
+ * floor((p - origin) / cell) per axis; cells hash into `bucket_count` (a power of two) buckets.
+ * The points are stored again in bucket order (counting sort, stable): bucket b's points are
+ * the slots start[b] .. start[b + 1), ascending in global index, with their positions, payloads
+ * and global indices at those slots, so a query reads each bucket as one run. Distinct cells
+ * may share a bucket: that only adds candidates, which the exact test drops. */
 typedef struct PlookGrid {
     float origin[3];
     float cell;
     uint32_t bucket_count;
     int *start;            /* bucket_count + 1 */
-    int *items;            /* count */
+    float *points;         /* 3 per slot */
+    unsigned char *payload; /* payload_bytes per slot */
+    int *index;            /* the global index at each slot */
     size_t capacity;       /* buckets start[] holds room for */
-    int item_capacity;
+    int slot_capacity;
+    size_t payload_capacity;   /* bytes */
 } PlookGrid;
 
 struct PhotonLookup {
@@ -48,7 +53,10 @@ struct PhotonLookup {
     bool have_grid;         /* radius queries use the grid (else the trees) */
     bool have_trees;        /* FLANN trees were built (kNN queries need them) */
     float *points;          /* 3 floats per point, in global index order */
+    unsigned char *payload; /* payload_bytes per point, in global index order */
+    size_t payload_bytes;
     int capacity;           /* points the buffer holds */
+    size_t payload_capacity;   /* bytes the payload buffer holds */
     int count;              /* points in the current set (0 until built) */
     int filled;             /* points written since plook_fill, awaiting plook_build */
     PlookPart *parts;
@@ -115,12 +123,16 @@ void plook_destroy(PhotonLookup *lookup)
     destroy_trees(lookup);
     free(lookup->parts);
     free(lookup->points);
+    free(lookup->payload);
     free(lookup->grid.start);
-    free(lookup->grid.items);
+    free(lookup->grid.points);
+    free(lookup->grid.payload);
+    free(lookup->grid.index);
     free(lookup);
 }
 
-float *plook_fill(PhotonLookup *lookup, int count, Diag *diag)
+float *plook_fill(PhotonLookup *lookup, int count, size_t payload_bytes, void **payload,
+                  Diag *diag)
 {
     ASSERT(count >= 0);
     destroy_trees(lookup);
@@ -140,6 +152,24 @@ float *plook_fill(PhotonLookup *lookup, int count, Diag *diag)
             return NULL;
         }
         lookup->capacity = count;
+    }
+    size_t bytes = payload_bytes * ((size_t)count + 1);
+    if (payload_bytes > 0 && bytes / payload_bytes != (size_t)count + 1) {
+        diag_runtime(diag, NULL, "too many points for the photon lookup (%d)", count);
+        return NULL;
+    }
+    if (bytes > lookup->payload_capacity || !lookup->payload) {
+        free(lookup->payload);
+        lookup->payload = malloc(bytes + 1);
+        lookup->payload_capacity = lookup->payload ? bytes : 0;
+        if (!lookup->payload) {
+            diag_runtime(diag, NULL, "out of memory (%d photon records)", count);
+            return NULL;
+        }
+    }
+    lookup->payload_bytes = payload_bytes;
+    if (payload) {
+        *payload = lookup->payload;
     }
     lookup->filled = count;
     return lookup->points;
@@ -212,10 +242,11 @@ static bool build_trees(PhotonLookup *lookup, ParPool *pool, Diag *diag)
 /* The bucket of cell (ix, iy, iz): a multiplicative hash of the three coordinates. */
 static uint32_t grid_bucket(const PlookGrid *grid, int64_t ix, int64_t iy, int64_t iz)
 {
-    uint64_t h = (uint64_t)ix * 0x9E3779B97F4A7C15u;
-    h ^= (uint64_t)iy * 0xC2B2AE3D27D4EB4Fu;
-    h ^= (uint64_t)iz * 0x165667B19E3779F9u;
+    uint64_t h = (uint64_t)(ix >> 2) * 0x9E3779B97F4A7C15u;
+    h ^= (uint64_t)(iy >> 2) * 0xC2B2AE3D27D4EB4Fu;
+    h ^= (uint64_t)(iz >> 2) * 0x165667B19E3779F9u;
     h ^= h >> 29;
+    h = (h << 6) | (uint64_t)((ix & 3) | (iy & 3) << 2 | (iz & 3) << 4);
     return (uint32_t)h & (grid->bucket_count - 1u);
 }
 
@@ -233,7 +264,30 @@ static uint32_t point_bucket(const PlookGrid *grid, const float *p)
                        grid_coord(grid, p[2], 2));
 }
 
-/* Counting sort of the points into their buckets, in global index order. */
+static bool reserve_grid(PlookGrid *grid, uint32_t buckets, int count, size_t payload_bytes)
+{
+    if ((size_t)buckets + 1 > grid->capacity) {
+        free(grid->start);
+        grid->start = malloc(sizeof(int) * ((size_t)buckets + 1));
+        grid->capacity = grid->start ? (size_t)buckets + 1 : 0;
+    }
+    if (count > grid->slot_capacity || !grid->points) {
+        free(grid->points);
+        free(grid->index);
+        grid->points = malloc(sizeof(float) * 3 * ((size_t)count + 1));   /* + 1: never 0 */
+        grid->index = malloc(sizeof(int) * ((size_t)count + 1));
+        grid->slot_capacity = grid->points && grid->index ? count : 0;
+    }
+    size_t bytes = payload_bytes * (size_t)count;
+    if (bytes > grid->payload_capacity || !grid->payload) {
+        free(grid->payload);
+        grid->payload = malloc(bytes + 1);
+        grid->payload_capacity = grid->payload ? bytes : 0;
+    }
+    return grid->start && grid->slot_capacity >= count && grid->payload;
+}
+
+/* Counting sort of the points (and their payloads) into bucket order, stable in global index. */
 static bool build_grid(PhotonLookup *lookup, float cell, Diag *diag)
 {
     PlookGrid *grid = &lookup->grid;
@@ -260,19 +314,10 @@ static bool build_grid(PhotonLookup *lookup, float cell, Diag *diag)
         buckets <<= 1;
     }
     grid->bucket_count = buckets;
-    if ((size_t)buckets + 1 > grid->capacity) {
-        free(grid->start);
-        grid->start = malloc(sizeof(int) * ((size_t)buckets + 1));
-        grid->capacity = grid->start ? (size_t)buckets + 1 : 0;
-    }
-    if (count > grid->item_capacity || !grid->items) {
-        free(grid->items);
-        grid->items = malloc(sizeof(int) * ((size_t)count + 1));   /* + 1: never malloc(0) */
-        grid->item_capacity = grid->items ? count : 0;
-    }
-    /* The bucket of each point, kept in items[] until the scatter below. */
+    size_t pb = lookup->payload_bytes;
+    /* The bucket of each point, kept until the scatter below. */
     int *bucket_of = malloc(sizeof(int) * ((size_t)count + 1));
-    if (!grid->start || !grid->items || !bucket_of) {
+    if (!reserve_grid(grid, buckets, count, pb) || !bucket_of) {
         free(bucket_of);
         return diag_runtime(diag, NULL, "out of memory (photon grid over %d points)", count);
     }
@@ -287,7 +332,12 @@ static bool build_grid(PhotonLookup *lookup, float cell, Diag *diag)
     }
     /* Scatter in index order through a moving cursor (start[b] is restored afterwards). */
     for (int i = 0; i < count; i++) {
-        grid->items[grid->start[bucket_of[i]]++] = i;
+        int slot = grid->start[bucket_of[i]]++;
+        memcpy(grid->points + 3 * (size_t)slot, lookup->points + 3 * (size_t)i, 3 * sizeof(float));
+        if (pb > 0) {
+            memcpy(grid->payload + pb * (size_t)slot, lookup->payload + pb * (size_t)i, pb);
+        }
+        grid->index[slot] = i;
     }
     for (uint32_t b = buckets; b > 0; b--) {
         grid->start[b] = grid->start[b - 1];
@@ -392,11 +442,18 @@ static int compare_ints(const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
-/* |point i - query|^2 in double from the stored floats: the one exact distance every answer
- * (grid, trees, k nearest) is decided by. */
-static double distance2(const PhotonLookup *lookup, int i, const float query[3])
+/* The position at a slot: the grid's bucket-ordered copy, or the points in global order (the
+ * trees, whose slots are global indices). */
+static const float *slot_point(const PhotonLookup *lookup, int slot)
 {
-    const float *pt = lookup->points + 3 * (size_t)i;
+    return (lookup->have_grid ? lookup->grid.points : lookup->points) + 3 * (size_t)slot;
+}
+
+/* |point at slot - query|^2 in double from the stored floats: the one exact distance every
+ * answer (grid, trees, k nearest) is decided by. */
+static double distance2(const PhotonLookup *lookup, int slot, const float query[3])
+{
+    const float *pt = slot_point(lookup, slot);
     double dx = (double)pt[0] - (double)query[0];
     double dy = (double)pt[1] - (double)query[1];
     double dz = (double)pt[2] - (double)query[2];
@@ -458,8 +515,9 @@ static int search_part(const PhotonLookup *lookup, const PlookPart *part, const 
     return kept;
 }
 
-/* The grid's answer: every bucket of the cells the query's ball touches, visited once each,
- * then the exact test; sorted, as the buckets' runs interleave. */
+/* The grid's answer: every bucket of the cells the query's ball touches, visited once each in
+ * cell order (z, y, x), and within each bucket its slots in order (ascending global index),
+ * through the exact test. */
 static int search_grid(const PhotonLookup *lookup, const float query[3], float radius,
                        PlookScratch *scratch)
 {
@@ -507,31 +565,27 @@ static int search_grid(const PhotonLookup *lookup, const float query[3], float r
                 if (!reserve_result(scratch, (int64_t)total + (end - first))) {
                     return -1;
                 }
-                for (int j = first; j < end; j++) {
-                    int i = grid->items[j];
-                    if (point_within(lookup, i, query, r2)) {
-                        scratch->result[total++] = i;
+                for (int slot = first; slot < end; slot++) {
+                    if (point_within(lookup, slot, query, r2)) {
+                        scratch->result[total++] = slot;
                     }
                 }
             }
         }
     }
-    if (total > 1 && visited_count > 1) {
-        qsort(scratch->result, (size_t)total, sizeof(int), compare_ints);
-    }
     return total;
 }
 
 int plook_within(const PhotonLookup *lookup, const float query[3], float radius,
-                 PlookScratch *scratch, const int **indices)
+                 PlookScratch *scratch, const int **slots)
 {
-    *indices = scratch->result;
+    *slots = scratch->result;
     if (lookup->count == 0 || !(radius > 0.0f)) {
         return 0;
     }
     if (lookup->have_grid) {
         int found = search_grid(lookup, query, radius, scratch);
-        *indices = scratch->result;
+        *slots = scratch->result;
         return found;
     }
     /* Parts are consecutive slices searched in order, each part's result ascending: the whole
@@ -548,7 +602,7 @@ int plook_within(const PhotonLookup *lookup, const float query[3], float radius,
         }
         total += kept;
     }
-    *indices = scratch->result;
+    *slots = scratch->result;
     return total;
 }
 
@@ -630,14 +684,28 @@ bool plook_kth_distance(const PhotonLookup *lookup, const float query[3], int k,
     return ok;
 }
 
-size_t plook_bytes_per_point(bool trees)
+size_t plook_bytes_per_point(bool trees, size_t payload_bytes)
 {
-    /* The lookup's copy, then either its grid entry and (at most two) bucket starts, or FLANN's
-     * (reordered) copy, its index permutation and tree nodes (~1 per 10 points). */
-    return 3 * sizeof(float) + (trees ? 3 * sizeof(float) + sizeof(int) + 8 : 3 * sizeof(int));
+    /* The lookup's copy and its payload, then either the grid's bucket-ordered copy of both, its
+     * global index and (at most two) bucket starts, or FLANN's (reordered) copy, its index
+     * permutation and tree nodes (~1 per 10 points). */
+    size_t own = 3 * sizeof(float) + payload_bytes;
+    return own + (trees ? 3 * sizeof(float) + sizeof(int) + 8 : own + 3 * sizeof(int));
 }
 
 size_t plook_bytes(const PhotonLookup *lookup)
 {
-    return (size_t)lookup->count * plook_bytes_per_point(lookup->have_trees);
+    return (size_t)lookup->count * plook_bytes_per_point(lookup->have_trees,
+                                                         lookup->payload_bytes);
+}
+
+int plook_index(const PhotonLookup *lookup, int slot)
+{
+    return lookup->have_grid ? lookup->grid.index[slot] : slot;
+}
+
+const void *plook_payload(const PhotonLookup *lookup, int slot)
+{
+    const unsigned char *base = lookup->have_grid ? lookup->grid.payload : lookup->payload;
+    return base + lookup->payload_bytes * (size_t)slot;
 }

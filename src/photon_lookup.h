@@ -1,27 +1,33 @@
 /* photon_lookup: the photon index, exact fixed-radius search over a pass's 3-D points, on FLANN.
  *
  * This is the only file that includes FLANN, and the only one that knows how the index is laid
- * out: a PhotonLookup holds one copy of the points and indexes it either with a hash grid (a
- * linear build, see plook_build: what photon mapping uses) or by splitting it into consecutive
- * slices ("parts"), one exact kd-tree (FLANN_INDEX_KDTREE_SINGLE) per slice, built in parallel
- * (FLANN builds on one thread). Callers see one point set numbered 0..count-1 in the order they
- * wrote it, and get those global indices back.
+ * out: a PhotonLookup holds one copy of the points, each with a fixed-size payload that the
+ * caller reads back with the answer (photon mapping: a photon's direction and power), and
+ * indexes it either with a hash grid (a linear build, see plook_build: what photon mapping
+ * uses) or by splitting it into consecutive slices ("parts"), one exact kd-tree
+ * (FLANN_INDEX_KDTREE_SINGLE) per slice, built in parallel (FLANN builds on one thread).
+ * Callers number the points 0..count-1 (global indices) in the order they write them; queries
+ * answer with slots, the index's own numbering, which plook_index maps to global indices and
+ * plook_payload to payloads. The grid stores points and payloads again in cell order, so a
+ * query and the reads of its answer run through contiguous memory.
  *
- * Building a point set, per pass: plook_fill returns the lookup's buffer for `count` points;
- * the caller writes point i at [3i, 3i+3) (x, y, z, world space) and calls plook_build. The
- * number of parts is the pool's thread count; results never depend on it.
+ * Building a point set, per pass: plook_fill returns the lookup's buffers for `count` points
+ * and their payloads; the caller writes point i at [3i, 3i+3) (x, y, z, world space) and its
+ * payload at [i * payload_bytes, (i + 1) * payload_bytes), then calls plook_build. The number
+ * of parts is the pool's thread count; results never depend on it.
  *
- * Exactness and order: plook_within returns the global index of every point strictly within
- * `radius` of the query (|p - q| < radius, computed in double from the stored floats), each
- * once, in ascending global index. FLANN is asked with a slightly larger radius and every
- * candidate is re-tested here; a full result buffer is retried bigger. So the result is a
- * function of the points, the query and the radius only — not of the part count, the thread
- * count or FLANN's internal order — and anything summed over it in result order rounds the same
- * way for any thread count.
+ * Exactness and order: plook_within returns every point strictly within `radius` of the query
+ * (|p - q| < radius, computed in double from the stored floats), each once. FLANN is asked
+ * with a slightly larger radius and every candidate is re-tested here; a full result buffer is
+ * retried bigger. The order is the index's: for the trees ascending global index, for the grid
+ * cell by cell and ascending global index within a cell's bucket. So the result, order
+ * included, is a function of the points, the query, the radius and the index kind only — not
+ * of the part count, the thread count or FLANN's internal order — and anything summed over it
+ * in result order rounds the same way for any thread count.
  *
  * Ownership: a PhotonLookup owns its point copy, its trees and its part table
  * (plook_create / plook_destroy). A PlookScratch owns one thread's search buffers
- * (plook_scratch_create / plook_scratch_destroy); the indices a query returns are borrowed
+ * (plook_scratch_create / plook_scratch_destroy); the slots a query returns are borrowed
  * from the scratch and stay valid until that scratch's next query or its destruction.
  *
  * Threads: plook_fill and plook_build must not overlap any query on the same lookup, and
@@ -46,17 +52,20 @@ PhotonLookup *plook_create(struct Diag *diag);
 void plook_destroy(PhotonLookup *lookup);
 
 /* Discards the current point set and returns the lookup's buffer for `count` >= 0 points
- * (3 * count floats, x y z per point, in global index order), to be written by the caller and
- * then indexed by plook_build. The buffer is owned by the lookup and valid until the next
- * plook_fill or plook_destroy. NULL (Diag runtime error) when out of memory; the lookup is then
- * empty. Until plook_build returns true, queries find nothing. */
-float *plook_fill(PhotonLookup *lookup, int count, struct Diag *diag);
+ * (3 * count floats, x y z per point, in global index order) and, in *payload (when not NULL),
+ * the buffer for their payloads (payload_bytes each, 0 allowed, same order), to be written by
+ * the caller and then indexed by plook_build. The buffers are owned by the lookup and valid
+ * until the next plook_fill or plook_destroy. NULL (Diag runtime error) when out of memory;
+ * the lookup is then empty. Until plook_build returns true, queries find nothing. */
+float *plook_fill(PhotonLookup *lookup, int count, size_t payload_bytes, void **payload,
+                  struct Diag *diag);
 
 /* Indexes the points written since plook_fill for radius queries up to `max_radius` (larger
  * ones stay exact, only slower).
  *   - By default: a hash grid with cells of side max_radius, built by one counting sort in
- *     global index order on this thread (linear, no tree): a query visits the buckets of the
- *     cells its ball touches (at most 8 for a radius up to max_radius).
+ *     global index order on this thread (linear, no tree) that copies points and payloads into
+ *     cell order: a query visits the buckets of the cells its ball touches (at most 8 for a
+ *     radius up to max_radius).
  *   - With `trees` (or a max_radius that is not > 0): FLANN exact kd-trees, one per part, one
  *     part per thread of `pool` (NULL: one part, built on this thread). The same answers to
  *     every query, slower to build (measured in bench section 4): the independent check of
@@ -73,11 +82,18 @@ PlookScratch *plook_scratch_create(struct Diag *diag);
 /* NULL is a no-op. */
 void plook_scratch_destroy(PlookScratch *scratch);
 
-/* The global indices of the points strictly within `radius` of `query` (world space), ascending,
- * into *indices (borrowed from `scratch`, see above). Returns how many, or -1 when the scratch
- * cannot grow (out of memory). A radius of 0, a negative radius or NaN finds nothing. */
+/* The slots of the points strictly within `radius` of `query` (world space), in the index's
+ * order (see above), into *slots (borrowed from `scratch`, see above). Returns how many, or -1
+ * when the scratch cannot grow (out of memory). A radius of 0, a negative radius or NaN finds
+ * nothing. */
 int plook_within(const PhotonLookup *lookup, const float query[3], float radius,
-                 PlookScratch *scratch, const int **indices);
+                 PlookScratch *scratch, const int **slots);
+
+/* The global index of the point at `slot` (0 <= slot < plook_count). */
+int plook_index(const PhotonLookup *lookup, int slot);
+/* The payload of the point at `slot` (payload_bytes of plook_fill, valid until the next
+ * plook_fill, plook_build or plook_destroy). */
+const void *plook_payload(const PhotonLookup *lookup, int slot);
 
 /* The distance from `query` to its k-th nearest point (k >= 1; |p - q| computed in double from
  * the stored floats) when that is below `cap`, into *distance; +infinity when it is not (or the
@@ -90,8 +106,8 @@ bool plook_kth_distance(const PhotonLookup *lookup, const float query[3], int k,
 /* Bytes the lookup holds for its current point set (its point copy and the grid, or FLANN's
  * reordered copy, permutation and tree: an estimate), for statistics. */
 size_t plook_bytes(const PhotonLookup *lookup);
-/* The same per point for an index built with or without `trees`:
- * plook_bytes(l) == plook_count(l) * plook_bytes_per_point(trees). */
-size_t plook_bytes_per_point(bool trees);
+/* The same per point for an index built with or without `trees` over points with payloads of
+ * `payload_bytes`: plook_bytes(l) == plook_count(l) * plook_bytes_per_point(trees, bytes). */
+size_t plook_bytes_per_point(bool trees, size_t payload_bytes);
 
 #endif

@@ -33,6 +33,7 @@
 
 #include "diag.h"
 #include "film.h"
+#include "hit_grid.h"
 #include "image.h"
 #include "integrator.h"
 #include "parallel.h"
@@ -43,6 +44,19 @@
 
 #define PPM_PHOTON_CHUNK 4096
 #define PPM_ROWS_PER_CHUNK 1
+/* Passes that index the hit points (deposit passes) trace their photons in batches of this many
+ * chunks, reducing the batch's deposits before the next one, so their memory is bounded by a
+ * batch whatever the photons per pass. */
+#define PPM_BATCH_CHUNKS 8
+/* Deposits are reduced in this many ranges of pixels, in parallel (a constant: the reduction
+ * order must not depend on the thread count). */
+#define PPM_RANGES 64
+/* render.ppm_index auto's bound on the photon index's memory (index_hit_points), assuming this
+ * many records per photon (a white closed box stores about 12). */
+#define PPM_PHOTON_INDEX_BYTES (256.0 * 1048576.0)
+#define PPM_RECORDS_PER_PHOTON 16.0
+/* One deposit in this many is timed (and counted this many times) for the lookup's share. */
+#define PPM_TIMING_STRIDE 16
 /* Bounds of initial_radius's K. At least 16 photons keep a first gather's noise moderate. At
  * most 256: a pixel's error per pass is mostly its eye path's (one jittered hit point), so
  * thousands of photons per gather buy little and cost a gather per photon. Measured on cornell
@@ -83,13 +97,20 @@ typedef struct LaneHits {
     bool failed;         /* out of memory (reported after the pass) */
 } LaneHits;
 
-/* One stored photon; its position is in the chunk's positions (3 floats), its per-lane power
- * in the chunk's powers (lanes floats, split weights included). Kept small: with 10^6 photons
- * a pass and ~12 records per photon in a white room, every byte is 12 MB. */
-typedef struct PhotonInfo {
+/* One stored photon (passes that index the photons), the photon lookup's payload; its position
+ * is the lookup's point. record_bytes(lanes) each: kept small, as with 10^6 photons a pass and
+ * ~12 records per photon in a white room every byte is 12 MB. */
+typedef struct PhotonRecord {
     int16_t wi[2];       /* toward where it came from, octahedral encoding (~1e-4 rad) */
     int16_t lane;        /* -1: every lane; otherwise the one lane it carries */
-} PhotonInfo;
+    int16_t unused;
+    float power[];       /* per lane, split weights included (0 but for `lane` if single) */
+} PhotonRecord;
+
+static size_t record_bytes(int lanes)
+{
+    return sizeof(PhotonRecord) + sizeof(float) * (size_t)lanes;
+}
 
 /* Octahedral encoding of a unit vector into two signed 16-bit numbers (Cigolle et al. 2014). */
 static void encode_direction(Vec3 d, int16_t out[2])
@@ -123,11 +144,44 @@ static Vec3 decode_direction(const int16_t in[2])
     return v3_normalize(d);
 }
 
+/* A deposit pass's hit point as a photon's deposit reads it, all in one cache line for three
+ * lanes (target_of: Ppm's targets hold target_stride bytes each). Its centre and radius are in
+ * Ppm's centres and radii, the arrays the hit grid indexes. */
+typedef struct Target {
+    Vec3 n;              /* unit normal on the eye's side */
+    int16_t lane;        /* -1: every lane; else the one lane */
+    bool late;           /* its pixel has no radius yet: the ball is r0 and every photon within
+                            it is kept, both sides, until settle_late picks the radius */
+    float rw[];          /* per lane (one for a single-lane target), the response times the
+                            lane's XYZ weights: 3 floats each */
+} Target;
+
+/* One photon record within one target's ball, in a deposit pass. */
+typedef struct Pair {
+    int target;
+    double distance2;    /* |photon - hit point|^2, as the photon index computes it */
+    float xyz[3];        /* its flux toward the eye (0 for a photon of another single lane) */
+    bool front;          /* arriving on the eye's side: counts toward M */
+} Pair;
+
+typedef struct PairList {
+    int count, capacity;
+    Pair *pairs;
+} PairList;
+
+/* A target's sums over one pass. */
+typedef struct TargetSum {
+    double phi[3];
+    int64_t m;
+} TargetSum;
+
 typedef struct PhotonChunk {
     int count, capacity;
     float *positions;
-    PhotonInfo *info;
-    float *powers;
+    unsigned char *records;   /* record_bytes each */
+    PairList *lists;     /* deposit passes: this chunk's PPM_RANGES pair lists */
+    unsigned ticks;      /* deposits so far, for the timing stride */
+    double deposit_seconds;
     bool failed;         /* out of memory while tracing (reported after the pass) */
 } PhotonChunk;
 
@@ -143,6 +197,23 @@ typedef struct Ppm {
     int *chunk_start;            /* first global photon index of each chunk (+ the total) */
     int photon_count;
     PhotonLookup *lookup;        /* the pass's photon positions, by global photon index */
+    PhotonLookup *first_lookup;  /* the first batch's (PPM_BATCH_CHUNKS chunks), which set
+                                    initial radii, in passes that have new pixels */
+    /* Deposit passes (the hit points indexed; see deposit_pass). */
+    bool deposit;
+    HitGrid *grid;
+    int target_count, target_capacity;
+    unsigned char *targets;      /* target_stride bytes each (target_of) */
+    size_t target_stride;
+    float *centres;              /* 3 per target */
+    float *radii;
+    TargetSum *sums;
+    int *target_range;           /* the reduction range of each target's pixel */
+    int *pixel_targets;          /* pixels + 1: pixel p's targets are [pt[p], pt[p + 1]) */
+    PairList *pair_lists;        /* PPM_BATCH_CHUNKS x PPM_RANGES, reused batch after batch */
+    PairList *late_pairs;        /* PPM_RANGES: a batch's pairs of late targets, chunk order */
+    int batch_first;             /* the first chunk of the batch in flight */
+    size_t batch_pairs;          /* the largest batch's pairs, for the peak memory */
     PlookScratch **scratch;      /* one per worker */
     PathCounters *counters;      /* one per worker */
     Wavelengths wl;              /* the pass's bundle */
@@ -157,6 +228,7 @@ typedef struct Ppm {
     uint64_t photons_emitted;
     uint64_t photons_stored;
     double lookup_seconds;
+    int64_t hit_index_passes;    /* passes that indexed the hit points */
     size_t peak_bytes;
     bool failed;
     Diag *diag;
@@ -330,15 +402,11 @@ static bool chunk_reserve(PhotonChunk *c, int lanes)
     if (positions) {
         c->positions = positions;
     }
-    PhotonInfo *info = realloc(c->info, sizeof(PhotonInfo) * (size_t)capacity);
-    if (info) {
-        c->info = info;
+    unsigned char *records = realloc(c->records, record_bytes(lanes) * (size_t)capacity);
+    if (records) {
+        c->records = records;
     }
-    float *powers = realloc(c->powers, sizeof(float) * (size_t)lanes * (size_t)capacity);
-    if (powers) {
-        c->powers = powers;
-    }
-    if (!positions || !info || !powers) {
+    if (!positions || !records) {
         c->failed = true;
         return false;
     }
@@ -346,33 +414,14 @@ static bool chunk_reserve(PhotonChunk *c, int lanes)
     return true;
 }
 
-/* Give back what doubling left unused in the info and power arrays, which stay in memory until
- * the gather (the slack of hundreds of chunks adds up). All or nothing: on a failed allocation
- * the larger arrays are kept. Positions are freed after the pass's concatenation anyway. */
-static void chunk_shrink(PhotonChunk *c, int lanes)
+/* Frees a chunk's records (after number_photons copied them into the lookup). */
+static void chunk_release(PhotonChunk *c)
 {
-    if (c->failed || c->count == c->capacity || c->count == 0) {
-        return;
-    }
-    PhotonInfo *info = malloc(sizeof(PhotonInfo) * (size_t)c->count);
-    float *powers = malloc(sizeof(float) * (size_t)lanes * (size_t)c->count);
-    float *positions = malloc(sizeof(float) * 3 * (size_t)c->count);
-    if (!info || !powers || !positions) {
-        free(info);
-        free(powers);
-        free(positions);
-        return;
-    }
-    memcpy(info, c->info, sizeof(PhotonInfo) * (size_t)c->count);
-    memcpy(powers, c->powers, sizeof(float) * (size_t)lanes * (size_t)c->count);
-    memcpy(positions, c->positions, sizeof(float) * 3 * (size_t)c->count);
-    free(c->info);
-    free(c->powers);
     free(c->positions);
-    c->info = info;
-    c->powers = powers;
-    c->positions = positions;
-    c->capacity = c->count;
+    free(c->records);
+    c->positions = NULL;
+    c->records = NULL;
+    c->capacity = 0;
 }
 
 static void store_photon(PhotonChunk *c, int lanes, const Hit *hit, Vec3 dir, int lane,
@@ -385,17 +434,116 @@ static void store_photon(PhotonChunk *c, int lanes, const Hit *hit, Vec3 dir, in
     c->positions[3 * k + 0] = hit->p.x;
     c->positions[3 * k + 1] = hit->p.y;
     c->positions[3 * k + 2] = hit->p.z;
-    encode_direction(v3_neg(dir), c->info[k].wi);
-    c->info[k].lane = (int16_t)lane;
-    float *dst = c->powers + (size_t)k * (size_t)lanes;
+    PhotonRecord *rec = (PhotonRecord *)(void *)(c->records + record_bytes(lanes) * (size_t)k);
+    encode_direction(v3_neg(dir), rec->wi);
+    rec->lane = (int16_t)lane;
+    rec->unused = 0;
     if (lane < 0) {
         for (int i = 0; i < lanes; i++) {
-            dst[i] = power->v[i];
+            rec->power[i] = power->v[i];
         }
     } else {
         for (int i = 0; i < lanes; i++) {
-            dst[i] = i == lane ? power->v[0] : 0.0f;
+            rec->power[i] = i == lane ? power->v[0] : 0.0f;
         }
+    }
+}
+
+static Target *target_of(const Ppm *ppm, int t)
+{
+    return (Target *)(void *)(ppm->targets + (size_t)t * ppm->target_stride);
+}
+
+static bool pair_list_push(PairList *list, const Pair *pair)
+{
+    if (list->count == list->capacity) {
+        int capacity = list->capacity ? 2 * list->capacity : 256;
+        Pair *grown = list->capacity < INT32_MAX / 2
+                          ? realloc(list->pairs, sizeof(Pair) * (size_t)capacity) : NULL;
+        if (!grown) {
+            return false;
+        }
+        list->pairs = grown;
+        list->capacity = capacity;
+    }
+    list->pairs[list->count++] = *pair;
+    return true;
+}
+
+/* The photon at `q` (arriving along `dir`, lane `lane`, `power`) into the candidates that hold
+ * it: a pair per target whose ball holds it strictly (|q - centre| < radius, in double from
+ * the floats, as the photon index's test), arriving on the eye's side or, for a late target,
+ * on either side. */
+static void deposit_into(Ppm *ppm, PhotonChunk *chunk, const HgridItem *items, const int *balls,
+                         const uint64_t *tags, uint64_t tag, int count, const float q[3],
+                         Vec3 dir, int lane, const Spec *power, PathCounters *counters)
+{
+    for (int k = 0; k < count; k++) {
+        const HgridItem *item = &items[k];
+        double dx = (double)q[0] - (double)item->centre[0];
+        double dy = (double)q[1] - (double)item->centre[1];
+        double dz = (double)q[2] - (double)item->centre[2];
+        double d2 = dx * dx + dy * dy + dz * dz;
+        double r = (double)item->radius;
+        if (!(d2 < r * r) || (tags && tags[k] != tag)) {
+            continue;
+        }
+        int t = balls[k];
+        const Target *tg = target_of(ppm, t);
+        bool front = v3_dot(dir, tg->n) < 0.0f;
+        if (!front && !tg->late) {
+            continue;
+        }
+        Pair pair = {t, d2, {0.0f, 0.0f, 0.0f}, front};
+        if (front) {
+            /* The target's response times the XYZ weights, per lane (add_target). */
+            const float *rw = tg->rw;
+            if (tg->lane >= 0 || lane >= 0) {
+                bool other = tg->lane >= 0 && lane >= 0 && tg->lane != lane;
+                float pw = lane >= 0 ? power->v[0] : power->v[tg->lane];
+                const float *w = tg->lane >= 0 ? rw : rw + 3 * lane;
+                for (int ch = 0; ch < 3 && !other; ch++) {
+                    pair.xyz[ch] = pw * w[ch];
+                }
+                counters->lanes += !other;
+            } else {
+                float x = 0.0f;
+                float y = 0.0f;
+                float z = 0.0f;
+                for (int i = 0; i < power->count; i++) {
+                    x += power->v[i] * rw[3 * i + 0];
+                    y += power->v[i] * rw[3 * i + 1];
+                    z += power->v[i] * rw[3 * i + 2];
+                }
+                pair.xyz[0] = x;
+                pair.xyz[1] = y;
+                pair.xyz[2] = z;
+                counters->lanes += (uint64_t)power->count;
+            }
+        }
+        counters->lookup_records++;
+        if (!pair_list_push(&chunk->lists[ppm->target_range[t]], &pair)) {
+            chunk->failed = true;
+            return;
+        }
+    }
+}
+
+/* A deposit pass's photon record: straight into the hit points that hold it. */
+static void deposit_photon(Ppm *ppm, PhotonChunk *chunk, const Hit *hit, Vec3 dir, int lane,
+                           const Spec *power, PathCounters *counters)
+{
+    chunk->count++;   /* records, for the statistics */
+    bool timed = chunk->ticks++ % PPM_TIMING_STRIDE == 0;
+    double t0 = timed ? now_seconds() : 0.0;
+    float q[3] = {hit->p.x, hit->p.y, hit->p.z};
+    HgridCandidates c = hgrid_candidates(ppm->grid, q);
+    deposit_into(ppm, chunk, c.cell, c.cell_ball, c.cell_tag, c.tag, c.cell_count, q, dir, lane,
+                 power, counters);
+    deposit_into(ppm, chunk, c.wide, c.wide_ball, NULL, 0, c.wide_count, q, dir, lane, power,
+                 counters);
+    if (timed) {
+        chunk->deposit_seconds += (now_seconds() - t0) * PPM_TIMING_STRIDE;
     }
 }
 
@@ -452,7 +600,11 @@ static void trace_photon(Ppm *ppm, PhotonChunk *chunk, const Wavelengths *wl, in
         /* With direct light sampled at the hit points, a photon counts from its second vertex
          * on (after a specular bounce too: caustics come only from photons). */
         if (st.depth > 0 || ppm->job->options->ppm_direct == PPM_DIRECT_PHOTONS) {
-            store_photon(chunk, ppm->lanes, &hit, st.dir, lane, power);
+            if (ppm->deposit) {
+                deposit_photon(ppm, chunk, &hit, st.dir, lane, power, counters);
+            } else {
+                store_photon(chunk, ppm->lanes, &hit, st.dir, lane, power);
+            }
         }
         Vec3 wo = v3_neg(st.dir);
         float u1;
@@ -476,6 +628,9 @@ static void photon_chunks(void *ctx, int begin, int end, int worker)
     for (int c = begin; c < end; c++) {
         PhotonChunk *chunk = &ppm->chunks[c];
         chunk->count = 0;
+        if (ppm->deposit) {
+            chunk->lists = ppm->pair_lists + (size_t)(c - ppm->batch_first) * PPM_RANGES;
+        }
         int64_t first = (int64_t)c * PPM_PHOTON_CHUNK;
         int64_t last = first + PPM_PHOTON_CHUNK < total ? first + PPM_PHOTON_CHUNK : total;
         /* After a failed allocation the pass fails (number_photons): the chunk's other photons
@@ -508,13 +663,34 @@ static void photon_chunks(void *ctx, int begin, int end, int worker)
             trace_photon(ppm, chunk, &ppm->wl, -1, integ_path_start(origin, es.dir), &power,
                          NULL, &smp, &ppm->counters[worker]);
         }
-        chunk_shrink(chunk, ppm->lanes);
     }
 }
 
+/* The chunks of the batch in flight (deposit passes). */
+static void photon_chunks_batch(void *ctx, int begin, int end, int worker)
+{
+    const Ppm *ppm = ctx;
+    photon_chunks(ctx, ppm->batch_first + begin, ppm->batch_first + end, worker);
+}
+
+/* Whether some pixel gets its first hit point this pass with an adaptive initial radius: then
+ * the pass's first batch of photons sets its radius (initial_radius). */
+static bool new_pixels(const Ppm *ppm)
+{
+    if (ppm->radius_adapt <= 0.0) {
+        return false;
+    }
+    for (int i = 0; i < ppm->width * ppm->height; i++) {
+        if (ppm->hits[i].valid && ppm->stats[i].radius == 0.0) {
+            return true;
+        }
+    }
+    return false;
+}
+
 /* Number the pass's photon records in chunk order (deterministic for any thread count) and
- * hand their positions to the lookup in that order; the rest of each record stays in its
- * chunk. */
+ * hand them, positions and records, to the lookup in that order (and the first batch's
+ * positions to the first lookup, in passes with new pixels); the chunks' copies are freed. */
 static bool number_photons(Ppm *ppm)
 {
     int total = 0;
@@ -529,60 +705,75 @@ static bool number_photons(Ppm *ppm)
         total += ppm->chunks[c].count;
     }
     ppm->chunk_start[ppm->chunk_count] = total;
-    float *positions = plook_fill(ppm->lookup, total, ppm->diag);
+    size_t bytes = record_bytes(ppm->lanes);
+    void *records = NULL;
+    float *positions = plook_fill(ppm->lookup, total, bytes, &records, ppm->diag);
     if (!positions) {
         return false;
+    }
+    if (new_pixels(ppm)) {
+        int batch = ppm->chunk_count < PPM_BATCH_CHUNKS ? ppm->chunk_count : PPM_BATCH_CHUNKS;
+        int first_total = ppm->chunk_start[batch];
+        float *first = plook_fill(ppm->first_lookup, first_total, 0, NULL, ppm->diag);
+        if (!first) {
+            return false;
+        }
+        for (int c = 0; c < batch; c++) {
+            if (ppm->chunks[c].count > 0) {
+                memcpy(first + 3 * (size_t)ppm->chunk_start[c], ppm->chunks[c].positions,
+                       sizeof(float) * 3 * (size_t)ppm->chunks[c].count);
+            }
+        }
+        if (!plook_build(ppm->first_lookup, NULL, (float)ppm->r0, false, ppm->diag)) {
+            return false;
+        }
     }
     for (int c = 0; c < ppm->chunk_count; c++) {
         PhotonChunk *chunk = &ppm->chunks[c];
         if (chunk->count > 0) {
             memcpy(positions + 3 * (size_t)ppm->chunk_start[c], chunk->positions,
                    sizeof(float) * 3 * (size_t)chunk->count);
+            memcpy((unsigned char *)records + bytes * (size_t)ppm->chunk_start[c],
+                   chunk->records, bytes * (size_t)chunk->count);
         }
-        /* The chunk's positions are no longer needed: release them now, so the pass's peak
-         * holds one copy. Info and powers stay (the gather reads them in place). */
-        free(chunk->positions);
-        chunk->positions = NULL;
+        /* Released now, so that the pass's peak holds the lookup's copies only. */
+        chunk_release(chunk);
     }
     ppm->photon_count = total;
     return true;
 }
 
-/* The chunk holding global photon index j, given that it is chunk `lo` or a later one (binary
- * search over chunk_start from `lo`). */
-static int chunk_of(const Ppm *ppm, int j, int lo)
-{
-    int hi = ppm->chunk_count;
-    while (hi - lo > 1) {
-        int mid = (lo + hi) / 2;
-        if (ppm->chunk_start[mid] <= j) {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    return lo;
-}
-
 /* ---- gather and progressive update ------------------------------------------------------------ */
 
-/* A pixel's radius, set at its first hit point: the distance to the K-th nearest photon of this
- * pass (K = ppm->radius_photons, chosen by choose_radius_photons), at most the footprint radius
- * r0 and at least r0 / 1000; r0 itself when K is 0. Where photons crowd (a caustic's focus) the
- * gather starts small, so its blur is small; elsewhere it starts at r0. The K-th photon lies on
- * the radius and is not counted (strictly within), so this pass's estimate is the (K - 1) /
- * area one, unbiased for a uniform density. */
+/* The initial radius for a K-th nearest photon at `distance` (double): at most r0, at least
+ * r0 / 1000, and a float (gathers test |p - q| < (float)radius) no larger than the distance, so
+ * the K-th photon itself is never counted. Both indexes set radii through here. */
+static double radius_from_kth(const Ppm *ppm, double distance)
+{
+    float r = (float)fmax(fmin(distance, ppm->r0), 1e-3 * ppm->r0);
+    if ((double)r > distance) {
+        r = nextafterf(r, 0.0f);
+    }
+    return (double)r;
+}
+
+/* A pixel's radius, set at its first hit point: the distance to the K-th nearest photon of the
+ * pass's first batch (K = ppm->radius_photons, chosen by choose_radius_photons), at most the
+ * footprint radius r0 and at least r0 / 1000; r0 itself when K is 0. Where photons crowd (a
+ * caustic's focus) the gather starts small, so its blur is small; elsewhere it starts at r0.
+ * The K-th photon lies on the radius and is not counted (strictly within), so this pass's
+ * estimate is the (K - 1) / area one, unbiased for a uniform density. */
 static bool initial_radius(const Ppm *ppm, const HitPoint *hp, PixelStat *stat,
                            PlookScratch *scratch)
 {
     double distance = INFINITY;
     float q[3] = {hp->p.x, hp->p.y, hp->p.z};
     if (ppm->radius_photons > 0 &&
-        !plook_kth_distance(ppm->lookup, q, ppm->radius_photons, (float)ppm->r0, scratch,
+        !plook_kth_distance(ppm->first_lookup, q, ppm->radius_photons, (float)ppm->r0, scratch,
                             &distance)) {
         return false;
     }
-    stat->radius = fmax(fmin(distance, ppm->r0), 1e-3 * ppm->r0);
+    stat->radius = radius_from_kth(ppm, distance);
     return true;
 }
 
@@ -600,7 +791,7 @@ static void count_rows(void *ctx, int begin, int end, int worker)
             }
             float q[3] = {hp->p.x, hp->p.y, hp->p.z};
             const int *found_index;
-            int found = plook_within(ppm->lookup, q, (float)ppm->r0, ppm->scratch[worker],
+            int found = plook_within(ppm->first_lookup, q, (float)ppm->r0, ppm->scratch[worker],
                                      &found_index);
             if (found < 0) {
                 ppm->failed = true;
@@ -618,12 +809,30 @@ static int compare_counts(const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
+/* K from ppm->crowd (-1: no new hit point at that pixel; its buffer is reordered): radius_adapt
+ * times the median count, within [PPM_MIN_RADIUS_PHOTONS, PPM_MAX_RADIUS_PHOTONS]. */
+static void choose_k_from_crowds(Ppm *ppm, size_t pixels)
+{
+    size_t valid = 0;
+    for (size_t i = 0; i < pixels; i++) {
+        if (ppm->crowd[i] >= 0) {
+            ppm->crowd[valid++] = ppm->crowd[i];
+        }
+    }
+    if (valid > 0) {
+        qsort(ppm->crowd, valid, sizeof(int), compare_counts);
+        double k = ceil(ppm->radius_adapt * (double)ppm->crowd[valid / 2]);
+        ppm->radius_photons = (int)fmin(fmax(k, PPM_MIN_RADIUS_PHOTONS), PPM_MAX_RADIUS_PHOTONS);
+    }
+}
+
 /* K for initial_radius, fixed at the first pass with hit points: radius_adapt times the median
  * count of photons within r0 over that pass's hit points, within [PPM_MIN_RADIUS_PHOTONS,
- * PPM_MAX_RADIUS_PHOTONS]. So a pixel's first gather holds at most radius_adapt times the
- * typical pixel's photons: where photons crowd well above the image's typical density the
- * radius starts below r0, whatever the photon count per pass; and no gather starts with more
- * than 256 photons. */
+ * PPM_MAX_RADIUS_PHOTONS], counting the photons of the pass's first batch (PPM_BATCH_CHUNKS
+ * chunks) as every initial radius does. So a pixel's first gather holds at most radius_adapt
+ * times the typical pixel's photons: where photons crowd well above the image's typical density
+ * the radius starts below r0, whatever the photon count per pass; and no gather starts with
+ * more than 256 photons. */
 static bool choose_radius_photons(Ppm *ppm)
 {
     size_t pixels = (size_t)ppm->width * (size_t)ppm->height;
@@ -632,17 +841,9 @@ static bool choose_radius_photons(Ppm *ppm)
         return diag_runtime(ppm->diag, NULL, "out of memory choosing the initial radius");
     }
     par_for(ppm->job->pool, ppm->height, PPM_ROWS_PER_CHUNK, count_rows, ppm);
-    size_t valid = 0;
-    for (size_t i = 0; i < pixels; i++) {
-        if (ppm->crowd[i] >= 0) {
-            ppm->crowd[valid++] = ppm->crowd[i];
-        }
-    }
     bool ok = !ppm->failed;
-    if (ok && valid > 0) {
-        qsort(ppm->crowd, valid, sizeof(int), compare_counts);
-        double k = ceil(ppm->radius_adapt * (double)ppm->crowd[valid / 2]);
-        ppm->radius_photons = (int)fmin(fmax(k, PPM_MIN_RADIUS_PHOTONS), PPM_MAX_RADIUS_PHOTONS);
+    if (ok) {
+        choose_k_from_crowds(ppm, pixels);
     }
     free(ppm->crowd);
     ppm->crowd = NULL;
@@ -664,25 +865,21 @@ static bool gather_point(const Ppm *ppm, const HitPoint *hp, const float *resp, 
         return false;
     }
     counters->lookup_records += (uint64_t)found;
-    /* Summed in ascending global index (the lookup's order): the same rounding for any thread
-     * count. The chunk of each photon therefore only moves forward. */
-    int chunk = 0;
+    /* Summed in the lookup's order, a function of the photons and the query only: the same
+     * rounding for any thread count. */
     for (int k = 0; k < found; k++) {
-        int j = found_index[k];
-        chunk = chunk_of(ppm, j, chunk);
-        int local = j - ppm->chunk_start[chunk];
-        const PhotonInfo *info = &ppm->chunks[chunk].info[local];
+        const PhotonRecord *rec = plook_payload(ppm->lookup, found_index[k]);
         /* A photon counts where the Lambertian f is non-zero: arriving on the eye's side of
          * the surface. */
-        if (v3_dot(decode_direction(info->wi), hp->n) <= 0.0f) {
+        if (v3_dot(decode_direction(rec->wi), hp->n) <= 0.0f) {
             continue;
         }
         (*m)++;
-        if (hp->lane >= 0 && info->lane >= 0 && hp->lane != info->lane) {
+        if (hp->lane >= 0 && rec->lane >= 0 && hp->lane != rec->lane) {
             continue;   /* different single lanes: different wavelengths */
         }
-        const float *power = ppm->chunks[chunk].powers + (size_t)local * (size_t)ppm->lanes;
-        int only = hp->lane >= 0 ? hp->lane : info->lane;
+        const float *power = rec->power;
+        int only = hp->lane >= 0 ? hp->lane : rec->lane;
         int lo = only >= 0 ? only : 0;
         int hi = only >= 0 ? only + 1 : wl->count;
         counters->lanes += (uint64_t)(hi - lo);
@@ -696,13 +893,38 @@ static bool gather_point(const Ppm *ppm, const HitPoint *hp, const float *resp, 
     return true;
 }
 
+/* A pixel's pass: flux phi (XYZ) and mean photon count mean_m over its hit points, gathered
+ * within `radius`, into its statistics. */
+static void update_pixel(const Ppm *ppm, PixelStat *stat, const double phi[3], double mean_m,
+                         double radius)
+{
+    if (!(isfinite(phi[0]) && isfinite(phi[1]) && isfinite(phi[2]))) {
+        return;
+    }
+    if (ppm->job->options->radius_schedule == RADIUS_GLOBAL) {
+        double area = (double)PI_F * radius * radius;
+        for (int c = 0; c < 3; c++) {
+            stat->tau[c] += phi[c] / area;
+        }
+    } else if (mean_m > 0.0) {
+        /* Hachisuka et al. 2008, eqs. 6-9. */
+        double alpha = (double)ppm->job->options->alpha;
+        double n_new = stat->n + alpha * mean_m;
+        double ratio = n_new / (stat->n + mean_m);
+        stat->radius *= sqrt(ratio);
+        for (int c = 0; c < 3; c++) {
+            stat->tau[c] = (stat->tau[c] + phi[c]) * ratio;
+        }
+        stat->n = n_new;
+    }
+}
+
 static void gather_rows(void *ctx, int begin, int end, int worker)
 {
     Ppm *ppm = ctx;
     const RenderJob *job = ppm->job;
     PlookScratch *scratch = ppm->scratch[worker];
     bool global = job->options->radius_schedule == RADIUS_GLOBAL;
-    double alpha = (double)job->options->alpha;
     for (int y = begin; y < end; y++) {
         const LaneHits *row = &ppm->lane_hits[y];
         int next = 0;   /* the row's next further hit point */
@@ -737,30 +959,447 @@ static void gather_rows(void *ctx, int begin, int end, int worker)
                 ppm->failed = true;   /* out of memory; reported after the pass */
                 continue;
             }
-            if (!(isfinite(phi[0]) && isfinite(phi[1]) && isfinite(phi[2]))) {
-                continue;
-            }
-            double mean_m = (double)m / points;
-            if (global) {
-                double area = (double)PI_F * radius * radius;
-                for (int c = 0; c < 3; c++) {
-                    stat->tau[c] += phi[c] / area;
-                }
-            } else if (mean_m > 0.0) {
-                /* Hachisuka et al. 2008, eqs. 6-9. */
-                double n_new = stat->n + alpha * mean_m;
-                double ratio = n_new / (stat->n + mean_m);
-                stat->radius *= sqrt(ratio);
-                for (int c = 0; c < 3; c++) {
-                    stat->tau[c] = (stat->tau[c] + phi[c]) * ratio;
-                }
-                stat->n = n_new;
-            }
+            update_pixel(ppm, stat, phi, (double)m / points, radius);
         }
     }
 }
 
+/* ---- deposit passes: the hit points indexed, photons deposited as they are traced ---------- */
+
+/* The pixels of reduction range r: [r P / PPM_RANGES, (r + 1) P / PPM_RANGES). */
+static int range_first_pixel(const Ppm *ppm, int r)
+{
+    return (int)((int64_t)ppm->width * ppm->height * r / PPM_RANGES);
+}
+
+static bool reserve_targets(Ppm *ppm, int count)
+{
+    if (count <= ppm->target_capacity && ppm->targets) {
+        return true;
+    }
+    int capacity = count + count / 4 + 16;
+    unsigned char *targets = realloc(ppm->targets, ppm->target_stride * (size_t)capacity);
+    if (targets) {
+        ppm->targets = targets;
+    }
+    float *centres = realloc(ppm->centres, sizeof(float) * 3 * (size_t)capacity);
+    if (centres) {
+        ppm->centres = centres;
+    }
+    float *radii = realloc(ppm->radii, sizeof(float) * (size_t)capacity);
+    if (radii) {
+        ppm->radii = radii;
+    }
+    TargetSum *sums = realloc(ppm->sums, sizeof(TargetSum) * (size_t)capacity);
+    if (sums) {
+        ppm->sums = sums;
+    }
+    int *range = realloc(ppm->target_range, sizeof(int) * (size_t)capacity);
+    if (range) {
+        ppm->target_range = range;
+    }
+    if (!targets || !centres || !radii || !sums || !range) {
+        return false;
+    }
+    ppm->target_capacity = capacity;
+    return true;
+}
+
+static void add_target(Ppm *ppm, int t, int pixel, const HitPoint *hp, const float *resp,
+                       double radius, bool late, int range)
+{
+    (void)pixel;
+    Target *tg = target_of(ppm, t);
+    tg->n = hp->n;
+    tg->lane = (int16_t)hp->lane;
+    tg->late = late;
+    float *rw = tg->rw;
+    int lanes = hp->lane >= 0 ? 1 : ppm->wl.count;
+    for (int i = 0; i < lanes; i++) {
+        const float *w = ppm->wl.weight[hp->lane >= 0 ? hp->lane : i];
+        for (int ch = 0; ch < 3; ch++) {
+            rw[3 * i + ch] = resp[i] * w[ch];
+        }
+    }
+    ppm->centres[3 * (size_t)t + 0] = hp->p.x;
+    ppm->centres[3 * (size_t)t + 1] = hp->p.y;
+    ppm->centres[3 * (size_t)t + 2] = hp->p.z;
+    ppm->radii[t] = (float)radius;
+    ppm->target_range[t] = range;
+    memset(&ppm->sums[t], 0, sizeof(TargetSum));
+}
+
+/* The pass's targets, pixel by pixel (its hit point, then its split lanes' in lane order), and
+ * the grid over their balls: the pixel's radius, the pass's radius (global schedule) or, for a
+ * pixel without a radius yet, r0 (late: settle_late picks the radius from the first batch). */
+static bool build_targets(Ppm *ppm, size_t lane_hit_count)
+{
+    size_t pixels = (size_t)ppm->width * (size_t)ppm->height;
+    if (pixels + lane_hit_count > INT32_MAX || !reserve_targets(ppm, (int)(pixels +
+                                                                           lane_hit_count))) {
+        return diag_runtime(ppm->diag, NULL, "out of memory indexing the hit points");
+    }
+    bool global = ppm->job->options->radius_schedule == RADIUS_GLOBAL;
+    int t = 0;
+    int range = 0;
+    for (int y = 0; y < ppm->height; y++) {
+        const LaneHits *row = &ppm->lane_hits[y];
+        int next = 0;
+        for (int x = 0; x < ppm->width; x++) {
+            int pixel = y * ppm->width + x;
+            while (range + 1 < PPM_RANGES && pixel >= range_first_pixel(ppm, range + 1)) {
+                range++;
+            }
+            ppm->pixel_targets[pixel] = t;
+            const HitPoint *hp = &ppm->hits[pixel];
+            if (!hp->valid) {
+                continue;
+            }
+            PixelStat *stat = &ppm->stats[pixel];
+            if (!global && stat->radius == 0.0 && ppm->radius_adapt <= 0.0) {
+                stat->radius = ppm->r0;   /* initial_radius without adaptation */
+            }
+            bool late = !global && stat->radius == 0.0;
+            double radius = global ? ppm->pass_radius : late ? ppm->r0 : stat->radius;
+            const float *resp = ppm->hp_response + (size_t)pixel * (size_t)ppm->lanes;
+            add_target(ppm, t++, pixel, hp, hp->lane >= 0 ? resp + hp->lane : resp, radius, late,
+                       range);
+            for (; next < row->count && row->pixel[next] == pixel; next++) {
+                add_target(ppm, t++, pixel, &row->hp[next], &row->response[next], radius, late,
+                           range);
+            }
+        }
+    }
+    ppm->pixel_targets[pixels] = t;
+    ppm->target_count = t;
+    return hgrid_build(ppm->grid, ppm->centres, ppm->radii, t, ppm->diag);
+}
+
+/* A batch's pairs of range r, chunk by chunk: a settled target's pairs into its sums; a late
+ * one's kept, in order, for settle_late. */
+static void reduce_ranges(void *ctx, int begin, int end, int worker)
+{
+    (void)worker;
+    Ppm *ppm = ctx;
+    int chunks = ppm->chunk_count - ppm->batch_first;
+    chunks = chunks < PPM_BATCH_CHUNKS ? chunks : PPM_BATCH_CHUNKS;
+    for (int r = begin; r < end; r++) {
+        PairList *late = &ppm->late_pairs[r];
+        late->count = 0;
+        for (int c = 0; c < chunks; c++) {
+            PairList *list = &ppm->pair_lists[(size_t)c * PPM_RANGES + (size_t)r];
+            for (int k = 0; k < list->count; k++) {
+                const Pair *pair = &list->pairs[k];
+                if (target_of(ppm, pair->target)->late) {
+                    if (!pair_list_push(late, pair)) {
+                        ppm->failed = true;
+                    }
+                    continue;
+                }
+                TargetSum *sum = &ppm->sums[pair->target];
+                for (int ch = 0; ch < 3; ch++) {
+                    sum->phi[ch] += (double)pair->xyz[ch];
+                }
+                sum->m++;
+            }
+            list->count = 0;
+        }
+    }
+}
+
+/* Orders range r's late pairs by target, keeping each target's in chunk order (a counting
+ * sort): pairs of target t end up in sorted[offset[t - t0] .. offset[t - t0 + 1]). */
+static bool sort_late(const Ppm *ppm, int r, Pair **sorted, int **offset, int *t0)
+{
+    const PairList *late = &ppm->late_pairs[r];
+    int first = ppm->pixel_targets[range_first_pixel(ppm, r)];
+    int last = ppm->pixel_targets[range_first_pixel(ppm, r + 1)];
+    *t0 = first;
+    *offset = calloc((size_t)(last - first) + 1, sizeof(int));
+    *sorted = malloc(sizeof(Pair) * ((size_t)late->count + 1));
+    if (!*offset || !*sorted) {
+        return false;
+    }
+    for (int k = 0; k < late->count; k++) {
+        (*offset)[late->pairs[k].target - first + 1]++;
+    }
+    for (int t = 0; t < last - first; t++) {
+        (*offset)[t + 1] += (*offset)[t];
+    }
+    for (int k = 0; k < late->count; k++) {
+        int slot = late->pairs[k].target - first;
+        (*sorted)[(*offset)[slot]++] = late->pairs[k];
+    }
+    for (int t = last - first; t > 0; t--) {
+        (*offset)[t] = (*offset)[t - 1];
+    }
+    (*offset)[0] = 0;
+    return true;
+}
+
+static int compare_doubles(const void *a, const void *b)
+{
+    double x = *(const double *)a;
+    double y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+/* Range r's late pixels: the crowd of each (its first target's pairs: every photon within r0,
+ * either side) into ppm->crowd when `count_only`; otherwise its radius (initial_radius's rule,
+ * from the same photons: the K-th nearest, within [r0 / 1000, r0]) and, within it, its
+ * targets' pairs into their sums. */
+static void settle_ranges(Ppm *ppm, int r, bool count_only)
+{
+    Pair *sorted = NULL;
+    int *offset = NULL;
+    int t0 = 0;
+    double *distances = NULL;
+    if (!sort_late(ppm, r, &sorted, &offset, &t0)) {
+        ppm->failed = true;
+    }
+    for (int pixel = range_first_pixel(ppm, r);
+         !ppm->failed && pixel < range_first_pixel(ppm, r + 1); pixel++) {
+        int first = ppm->pixel_targets[pixel];
+        int last = ppm->pixel_targets[pixel + 1];
+        if (first == last || !target_of(ppm, first)->late) {
+            continue;
+        }
+        const Pair *own = sorted + offset[first - t0];
+        int own_count = offset[first - t0 + 1] - offset[first - t0];
+        if (count_only) {
+            ppm->crowd[pixel] = own_count;
+            continue;
+        }
+        double distance = INFINITY;
+        int k = ppm->radius_photons;
+        if (k > 0 && own_count >= k) {
+            free(distances);
+            distances = malloc(sizeof(double) * (size_t)own_count);
+            if (!distances) {
+                ppm->failed = true;
+                break;
+            }
+            for (int i = 0; i < own_count; i++) {
+                distances[i] = sqrt(own[i].distance2);
+            }
+            qsort(distances, (size_t)own_count, sizeof(double), compare_doubles);
+            distance = distances[k - 1];
+        }
+        double radius = radius_from_kth(ppm, distance);
+        double r2 = radius * radius;
+        ppm->stats[pixel].radius = radius;
+        for (int t = first; t < last; t++) {
+            target_of(ppm, t)->late = false;
+            ppm->radii[t] = (float)radius;
+            TargetSum *sum = &ppm->sums[t];
+            for (int i = offset[t - t0]; i < offset[t - t0 + 1]; i++) {
+                const Pair *pair = &sorted[i];
+                if (pair->front && pair->distance2 < r2) {
+                    for (int ch = 0; ch < 3; ch++) {
+                        sum->phi[ch] += (double)pair->xyz[ch];
+                    }
+                    sum->m++;
+                }
+            }
+        }
+    }
+    free(distances);
+    free(sorted);
+    free(offset);
+}
+
+static void count_late(void *ctx, int begin, int end, int worker)
+{
+    (void)worker;
+    for (int r = begin; r < end; r++) {
+        settle_ranges(ctx, r, true);
+    }
+}
+
+static void settle_late(void *ctx, int begin, int end, int worker)
+{
+    (void)worker;
+    for (int r = begin; r < end; r++) {
+        settle_ranges(ctx, r, false);
+    }
+}
+
+/* After a batch: its pairs reduced, and late pixels (the first batch's) settled. */
+static bool finish_batch(Ppm *ppm, bool any_late)
+{
+    par_for(ppm->job->pool, PPM_RANGES, 1, reduce_ranges, ppm);
+    if (!ppm->failed && any_late && ppm->radius_adapt > 0.0 && ppm->radius_photons == 0) {
+        size_t pixels = (size_t)ppm->width * (size_t)ppm->height;
+        ppm->crowd = malloc(sizeof(int) * pixels);
+        if (!ppm->crowd) {
+            return diag_runtime(ppm->diag, NULL, "out of memory choosing the initial radius");
+        }
+        for (size_t i = 0; i < pixels; i++) {
+            ppm->crowd[i] = -1;
+        }
+        par_for(ppm->job->pool, PPM_RANGES, 1, count_late, ppm);
+        choose_k_from_crowds(ppm, pixels);
+        free(ppm->crowd);
+        ppm->crowd = NULL;
+    }
+    if (!ppm->failed && any_late) {
+        par_for(ppm->job->pool, PPM_RANGES, 1, settle_late, ppm);
+        /* The settled balls shrank from r0: the later batches look them up at their radius. */
+        if (!ppm->failed) {
+            hgrid_shrink(ppm->grid, ppm->radii);
+        }
+    }
+    return ppm->failed ? diag_runtime(ppm->diag, NULL, "out of memory in the photon deposit")
+                       : true;
+}
+
+/* The pass's sums into the pixels: flux summed over a pixel's targets in order, M their
+ * mean. */
+static void combine_rows(void *ctx, int begin, int end, int worker)
+{
+    (void)worker;
+    Ppm *ppm = ctx;
+    bool global = ppm->job->options->radius_schedule == RADIUS_GLOBAL;
+    for (int pixel = begin * ppm->width; pixel < end * ppm->width; pixel++) {
+        int first = ppm->pixel_targets[pixel];
+        int last = ppm->pixel_targets[pixel + 1];
+        if (first == last) {
+            continue;
+        }
+        double phi[3] = {0.0, 0.0, 0.0};
+        int64_t m = 0;
+        for (int t = first; t < last; t++) {
+            for (int ch = 0; ch < 3; ch++) {
+                phi[ch] += ppm->sums[t].phi[ch];
+            }
+            m += ppm->sums[t].m;
+        }
+        PixelStat *stat = &ppm->stats[pixel];
+        double radius = global ? ppm->pass_radius : stat->radius;
+        update_pixel(ppm, stat, phi, (double)m / (last - first), radius);
+    }
+}
+
+/* A pass that indexes its hit points: photons traced batch by batch, each record deposited into
+ * the hit points whose ball holds it; no photon records. Order: a target's sums add its pairs
+ * in chunk order and, within a chunk, in tracing order, whatever the thread count. */
+static void deposit_pass(Ppm *ppm, size_t lane_hit_count)
+{
+    const RenderJob *job = ppm->job;
+    double t0 = now_seconds();
+    if (!build_targets(ppm, lane_hit_count)) {
+        ppm->failed = true;
+        return;
+    }
+    bool any_late = false;
+    for (int t = 0; t < ppm->target_count && !any_late; t++) {
+        any_late = target_of(ppm, t)->late;
+    }
+    double lookup = now_seconds() - t0;
+    for (int c = 0; c < ppm->chunk_count; c++) {
+        ppm->chunks[c].deposit_seconds = 0.0;
+    }
+    for (int first = 0; first < ppm->chunk_count; first += PPM_BATCH_CHUNKS) {
+        ppm->batch_first = first;
+        int count = ppm->chunk_count - first < PPM_BATCH_CHUNKS ? ppm->chunk_count - first
+                                                                 : PPM_BATCH_CHUNKS;
+        par_for(job->pool, count, 1, photon_chunks_batch, ppm);
+        if (par_cancelled(job->pool)) {
+            return;   /* the pass loop restores the last whole pass */
+        }
+        size_t pairs = 0;
+        for (int c = first; c < first + count; c++) {
+            if (ppm->chunks[c].failed) {
+                ppm->failed = true;
+                diag_runtime(ppm->diag, NULL, "out of memory in the photon deposit");
+                return;
+            }
+            for (int r = 0; r < PPM_RANGES; r++) {
+                pairs += (size_t)ppm->chunks[c].lists[r].count;
+            }
+        }
+        ppm->batch_pairs = pairs > ppm->batch_pairs ? pairs : ppm->batch_pairs;
+        double t1 = now_seconds();
+        if (!finish_batch(ppm, any_late)) {
+            ppm->failed = true;
+            return;
+        }
+        any_late = false;   /* settled in the first batch */
+        lookup += now_seconds() - t1;
+    }
+    double t2 = now_seconds();
+    par_for(job->pool, ppm->height, PPM_ROWS_PER_CHUNK, combine_rows, ppm);
+    lookup += now_seconds() - t2;
+    for (int c = 0; c < ppm->chunk_count; c++) {
+        lookup += ppm->chunks[c].deposit_seconds;
+    }
+    ppm->lookup_seconds += lookup;
+    ppm->photons_emitted += (uint64_t)job->options->photons;
+}
+
 /* ---- the pass -------------------------------------------------------------------------------- */
+
+/* Whether passes index their hit points (deposit_pass) rather than their photon records
+ * (photon_pass): render.ppm_index; auto takes the photon records while they would fit in
+ * PPM_PHOTON_INDEX_BYTES at PPM_RECORDS_PER_PHOTON records per photon, and the hit points
+ * beyond. Measured (cornell, tristimulus:1, 200 000 photons, one thread, CPU s per pass,
+ * photon index / hit-point index): 64x48 0.83 / 0.88, 160x120 0.92 / 0.99, 320x240 0.99 / 1.19,
+ * 640x480 1.28 / 1.86; with spectral:16 at 64x48 1.11 / 1.09 with a peak of 430 / 21 MB. The
+ * photon index is faster where it fits; the hit-point index needs no photon records, so its
+ * memory is bounded by a batch whatever the photons per pass. A function of the options
+ * alone, so every pass of a render, and of any range of it, decides alike. */
+static bool index_hit_points(const Ppm *ppm)
+{
+    switch (ppm->job->options->ppm_index) {
+    case PPM_INDEX_HIT_POINTS:
+        return true;
+    case PPM_INDEX_PHOTONS:
+        return false;
+    case PPM_INDEX_AUTO:
+    case PPM_INDEX_COUNT:
+        break;
+    }
+    double records = (double)ppm->job->options->photons * PPM_RECORDS_PER_PHOTON;
+    double bytes = records * (double)plook_bytes_per_point(false, record_bytes(ppm->lanes));
+    return bytes > PPM_PHOTON_INDEX_BYTES;
+}
+
+/* A pass that indexes its photon records: every photon traced and stored, then each hit point
+ * gathers the records within its radius. False when the pass failed or was cancelled. */
+static bool photon_pass(Ppm *ppm)
+{
+    const RenderJob *job = ppm->job;
+    par_for(job->pool, ppm->chunk_count, 1, photon_chunks, ppm);
+    if (par_cancelled(job->pool)) {
+        return false;   /* chunks were skipped: the pass loop restores the last whole pass */
+    }
+    ppm->photons_emitted += (uint64_t)job->options->photons;
+    if (!number_photons(ppm)) {
+        ppm->failed = true;
+        return false;
+    }
+    ppm->photons_stored += (uint64_t)ppm->photon_count;
+    double t0 = now_seconds();
+    /* Radii only shrink, so r0 bounds every query of the progressive schedule, the k-th nearest
+     * of initial_radius included. */
+    bool global = job->options->radius_schedule == RADIUS_GLOBAL;
+    float max_radius = (float)(global ? ppm->pass_radius : ppm->r0);
+    if (!plook_build(ppm->lookup, job->pool, max_radius, false, ppm->diag)) {
+        ppm->failed = true;
+        return false;
+    }
+    if (ppm->radius_adapt > 0.0 && ppm->radius_photons == 0 && !choose_radius_photons(ppm)) {
+        ppm->failed = true;
+        return false;
+    }
+    par_for(job->pool, ppm->height, PPM_ROWS_PER_CHUNK, gather_rows, ppm);
+    ppm->lookup_seconds += now_seconds() - t0;
+    if (ppm->failed) {
+        diag_runtime(ppm->diag, NULL, "out of memory in the photon gather");
+        return false;
+    }
+    return true;
+}
 
 static void ppm_pass(void *ctx, int pass)
 {
@@ -795,42 +1434,29 @@ static void ppm_pass(void *ctx, int pass)
         }
         lane_hit_count += (size_t)ppm->lane_hits[y].count;
     }
-    par_for(job->pool, ppm->chunk_count, 1, photon_chunks, ppm);
-    if (par_cancelled(job->pool)) {
-        return;   /* chunks were skipped: the pass loop restores the last whole pass */
+    size_t bytes = (size_t)ppm->width * (size_t)ppm->height *
+                       (sizeof(HitPoint) + sizeof(PixelStat) + sizeof(float) * (size_t)ppm->lanes) +
+                   lane_hit_count * (sizeof(int) + sizeof(HitPoint) + sizeof(float));
+    ppm->deposit = index_hit_points(ppm);
+    if (ppm->deposit) {
+        ppm->hit_index_passes++;
+        ppm->batch_pairs = 0;
+        deposit_pass(ppm, lane_hit_count);
+        if (ppm->failed || par_cancelled(job->pool)) {
+            return;
+        }
+        for (int c = 0; c < ppm->chunk_count; c++) {
+            ppm->photons_stored += (uint64_t)ppm->chunks[c].count;
+        }
+        bytes += (size_t)ppm->target_count * (ppm->target_stride + 5 * sizeof(float) +
+                                              sizeof(TargetSum)) +
+                 hgrid_bytes(ppm->grid) + ppm->batch_pairs * sizeof(Pair);
+    } else {
+        if (!photon_pass(ppm)) {
+            return;
+        }
+        bytes += plook_bytes(ppm->lookup);
     }
-    ppm->photons_emitted += (uint64_t)job->options->photons;
-
-    if (!number_photons(ppm)) {
-        ppm->failed = true;
-        return;
-    }
-    int count = ppm->photon_count;
-    ppm->photons_stored += (uint64_t)count;
-    double t0 = now_seconds();
-    /* Radii only shrink, so r0 bounds every query of the progressive schedule, the k-th nearest
-     * of initial_radius included. */
-    bool global = job->options->radius_schedule == RADIUS_GLOBAL;
-    float max_radius = (float)(global ? ppm->pass_radius : ppm->r0);
-    if (!plook_build(ppm->lookup, job->pool, max_radius, false, ppm->diag)) {
-        ppm->failed = true;
-        return;
-    }
-    if (ppm->radius_adapt > 0.0 && ppm->radius_photons == 0 && !choose_radius_photons(ppm)) {
-        ppm->failed = true;
-        return;
-    }
-    par_for(job->pool, ppm->height, PPM_ROWS_PER_CHUNK, gather_rows, ppm);
-    ppm->lookup_seconds += now_seconds() - t0;
-    if (ppm->failed) {
-        diag_runtime(ppm->diag, NULL, "out of memory in the photon gather");
-        return;
-    }
-    size_t bytes = (size_t)count * (sizeof(PhotonInfo) + sizeof(float) * (size_t)ppm->lanes);
-    bytes += plook_bytes(ppm->lookup);
-    bytes += (size_t)ppm->width * (size_t)ppm->height *
-             (sizeof(HitPoint) + sizeof(PixelStat) + sizeof(float) * (size_t)ppm->lanes);
-    bytes += lane_hit_count * (sizeof(int) + sizeof(HitPoint) + sizeof(float));
     if (bytes > ppm->peak_bytes) {
         ppm->peak_bytes = bytes;
     }
@@ -887,6 +1513,7 @@ typedef struct PpmScalars {
     double lookup_seconds;
     uint64_t peak_bytes;
     int64_t radius_photons;      /* the adaptive radius's K, chosen in the first pass */
+    int64_t hit_index_passes;
 } PpmScalars;
 
 /* The one place that says what a checkpoint of photon mapping holds: the per-pixel statistics
@@ -898,7 +1525,8 @@ static void ppm_state_save(void *ctx, RenderState *state)
 {
     const Ppm *ppm = ctx;
     PpmScalars sc = {ppm->pass, ppm->photons_emitted, ppm->photons_stored, ppm->pass_radius,
-                     ppm->lookup_seconds, (uint64_t)ppm->peak_bytes, ppm->radius_photons};
+                     ppm->lookup_seconds, (uint64_t)ppm->peak_bytes, ppm->radius_photons,
+                     ppm->hit_index_passes};
     size_t pixels = (size_t)ppm->width * (size_t)ppm->height;
     render_state_put(state, "ppm.pixels", ppm->stats, pixels * sizeof(PixelStat));
     render_state_put(state, "ppm.scalars", &sc, sizeof(sc));
@@ -923,6 +1551,7 @@ static bool ppm_state_load(void *ctx, const RenderState *state, Diag *diag)
     ppm->lookup_seconds = sc.lookup_seconds;
     ppm->peak_bytes = (size_t)sc.peak_bytes;
     ppm->radius_photons = (int)sc.radius_photons;
+    ppm->hit_index_passes = sc.hit_index_passes;
     return true;
 }
 
@@ -930,8 +1559,7 @@ static void ppm_free(Ppm *ppm, int workers)
 {
     for (int c = 0; c < ppm->chunk_count && ppm->chunks; c++) {
         free(ppm->chunks[c].positions);
-        free(ppm->chunks[c].info);
-        free(ppm->chunks[c].powers);
+        free(ppm->chunks[c].records);
     }
     free(ppm->chunks);
     for (int w = 0; w < workers && ppm->scratch; w++) {
@@ -950,6 +1578,22 @@ static void ppm_free(Ppm *ppm, int workers)
     free(ppm->lane_hits);
     free(ppm->chunk_start);
     plook_destroy(ppm->lookup);
+    plook_destroy(ppm->first_lookup);
+    hgrid_destroy(ppm->grid);
+    free(ppm->targets);
+    free(ppm->centres);
+    free(ppm->radii);
+    free(ppm->sums);
+    free(ppm->target_range);
+    free(ppm->pixel_targets);
+    for (int i = 0; i < PPM_BATCH_CHUNKS * PPM_RANGES && ppm->pair_lists; i++) {
+        free(ppm->pair_lists[i].pairs);
+    }
+    free(ppm->pair_lists);
+    for (int r = 0; r < PPM_RANGES && ppm->late_pairs; r++) {
+        free(ppm->late_pairs[r].pairs);
+    }
+    free(ppm->late_pairs);
 }
 
 bool ppm_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag)
@@ -962,6 +1606,8 @@ bool ppm_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag
     ppm.width = job->camera.width;
     ppm.height = job->camera.height;
     ppm.lanes = job->sampler.lane_count;
+    /* Whole cache lines per target, so a deposit's read of one is one line for three lanes. */
+    ppm.target_stride = (sizeof(Target) + 3 * sizeof(float) * (size_t)ppm.lanes + 63) / 64 * 64;
     size_t pixels = (size_t)ppm.width * (size_t)ppm.height;
     int64_t chunks = (job->options->photons + PPM_PHOTON_CHUNK - 1) / PPM_PHOTON_CHUNK;
     ppm.chunk_count = (int)chunks;
@@ -973,14 +1619,20 @@ bool ppm_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag
     ppm.scratch = calloc((size_t)workers, sizeof(PlookScratch *));
     ppm.counters = calloc((size_t)workers, sizeof(PathCounters));
     ppm.chunk_start = calloc((size_t)ppm.chunk_count + 1, sizeof(int));
+    ppm.pixel_targets = calloc(pixels + 1, sizeof(int));
+    ppm.pair_lists = calloc((size_t)PPM_BATCH_CHUNKS * PPM_RANGES, sizeof(PairList));
+    ppm.late_pairs = calloc(PPM_RANGES, sizeof(PairList));
     if (!ppm.stats || !ppm.hits || !ppm.hp_response || !ppm.lane_hits || !ppm.chunks ||
-        !ppm.scratch || !ppm.counters || !ppm.chunk_start) {
+        !ppm.scratch || !ppm.counters || !ppm.chunk_start || !ppm.pixel_targets ||
+        !ppm.pair_lists || !ppm.late_pairs) {
         ppm_free(&ppm, workers);
         return diag_runtime(diag, NULL, "out of memory for photon mapping at %dx%d",
                             ppm.width, ppm.height);
     }
     ppm.lookup = plook_create(diag);
-    bool have_scratch = ppm.lookup != NULL;
+    ppm.first_lookup = ppm.lookup ? plook_create(diag) : NULL;
+    ppm.grid = ppm.first_lookup ? hgrid_create(diag) : NULL;
+    bool have_scratch = ppm.grid != NULL;
     for (int w = 0; w < workers && have_scratch; w++) {
         ppm.scratch[w] = plook_scratch_create(diag);
         have_scratch = ppm.scratch[w] != NULL;
@@ -1010,6 +1662,7 @@ bool ppm_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag
     stats->photons = ppm.photons_emitted;
     stats->photons_stored = ppm.photons_stored;
     stats->lookup_seconds = ppm.lookup_seconds;
+    stats->hit_index_passes = (int)ppm.hit_index_passes;
     stats->initial_radius = ppm.r0;
     stats->final_min_radius = ppm.pass_radius;
     if (job->options->radius_schedule == RADIUS_PROGRESSIVE) {
@@ -1022,9 +1675,7 @@ bool ppm_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag
     }
     stats->bytes_per_hit_point =
         sizeof(HitPoint) + sizeof(PixelStat) + sizeof(float) * (size_t)ppm.lanes;
-    /* Info and power in the chunk; the position and its index in the lookup. */
-    stats->bytes_per_photon = sizeof(PhotonInfo) + sizeof(float) * (size_t)ppm.lanes +
-                              plook_bytes_per_point(false);
+    stats->bytes_per_photon = plook_bytes_per_point(false, record_bytes(ppm.lanes));
     stats->peak_bytes = ppm.peak_bytes;
     if (ok) {
         /* The estimate becomes the film's one "sample", so the caller resolves it as usual. */

@@ -77,15 +77,21 @@ void progress_format_summary(const RenderOptions *opt, const RenderStats *st, ch
     const char *stopped = st->stopped ? " (interrupted)" : "";
     int n;
     if (opt->integrator == INTEGRATOR_PPM) {
+        char records[64] = "";
+        if (st->hit_index_passes < st->passes) {
+            snprintf(records, sizeof(records), ", %zu B per photon record", st->bytes_per_photon);
+        }
         n = snprintf(out, cap,
                      "%dx%d, ppm (%s radius, r0 %.3g), %s, %d passes of %lld photons%s in "
-                     "%.2f s (%sphotons/s, lookup %.0f%% of the time, %zu B per hit point, %zu "
-                     "B per photon, peak %.1f MB, ", opt->width, opt->height,
-                     radius_schedule_names[opt->radius_schedule], st->initial_radius, mode,
-                     st->passes, (long long)opt->photons, stopped, st->seconds, photon_rate,
+                     "%.2f s (%sphotons/s, %.1f records each, hit points indexed in %d of %d "
+                     "passes, lookup %.0f%% of the time, %zu B per hit point%s, peak %.1f MB, ",
+                     opt->width, opt->height, radius_schedule_names[opt->radius_schedule],
+                     st->initial_radius, mode, st->passes, (long long)opt->photons, stopped,
+                     st->seconds, photon_rate,
+                     st->photons > 0 ? (double)st->photons_stored / (double)st->photons : 0.0,
+                     st->hit_index_passes, st->passes,
                      100.0 * per_second(st->lookup_seconds, st->seconds),
-                     st->bytes_per_hit_point, st->bytes_per_photon,
-                     (double)st->peak_bytes / 1048576.0);
+                     st->bytes_per_hit_point, records, (double)st->peak_bytes / 1048576.0);
     } else {
         n = snprintf(out, cap, "%dx%d, %s, %s, %d spp%s in %.2f s (%ssamples/s, %srays/s, ",
                      opt->width, opt->height, integrator_names[opt->integrator], mode,

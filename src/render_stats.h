@@ -26,12 +26,14 @@ typedef struct RenderStats {
     /* ppm */
     uint64_t photons;           /* emitted */
     uint64_t photons_stored;    /* records kept at diffuse surfaces */
-    double lookup_seconds;      /* building and searching the photon kd-trees */
+    double lookup_seconds;      /* building and searching the index (hit points or photons) */
+    int hit_index_passes;       /* passes that indexed the hit points (the rest: the photons) */
     double initial_radius;      /* the r0 used */
     double final_min_radius;    /* smallest pixel radius at the end (the last pass's, global) */
     size_t bytes_per_hit_point;
-    size_t bytes_per_photon;
-    size_t peak_bytes;          /* largest pass working set: hit points, photons, kd-tree */
+    size_t bytes_per_photon;    /* per photon record, in passes that index the photons */
+    size_t peak_bytes;          /* largest pass working set: hit points, photons or deposits,
+                                   the index */
     int threads;
     int lanes;                  /* lanes per bundle */
     bool stopped;               /* ended by the stop flag */

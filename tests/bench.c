@@ -464,7 +464,7 @@ static void time_pairs(const float *a, int na, const float *b, int nb, float rad
 {
     double t0 = wall_seconds();
     PhotonLookup *lookup = plook_create(diag);
-    float *points = lookup ? plook_fill(lookup, na, diag) : NULL;
+    float *points = lookup ? plook_fill(lookup, na, 0, NULL, diag) : NULL;
     bool built = false;
     if (points) {
         memcpy(points, a, sizeof(float) * 3 * (size_t)na);

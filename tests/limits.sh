@@ -50,16 +50,17 @@ expect_oom pt_image 4500000 "$bin" render "$tiny" --resolution 32768x4096 --spp 
 # Film and image fit in 6 GB, photon mapping's hit points (108 bytes a pixel) do not.
 expect_oom ppm_hit_points 6000000 "$bin" render "$tiny" --resolution 32768x4096 \
     --integrator ppm --passes 1 --photons 100
-# 5e7 photons in cornell's closed room store about 6e8 records: far beyond 700 MB.
+# The photon index (--ppm-index photons) stores every record: 5e7 photons in cornell's closed
+# room store about 6e8 records, far beyond 700 MB. (The hit-point index, auto's choice here,
+# stores none: the same render runs in 3.5 MB, but takes minutes.)
 expect_oom ppm_photons 700000 "$bin" render scenes/cornell.yaml --resolution 8x8 \
-    --integrator ppm --passes 1 --photons 50000000
+    --integrator ppm --passes 1 --photons 50000000 --ppm-index photons
 
-# 4.3e6 photon records fit in 450 MB, the first pass's kd-tree (for the adaptive radius) does
-# not: FLANN would throw std::bad_alloc through C and abort. One malloc arena: each thread's own
-# arena reserves 64 MB of address space whenever that thread first allocates, which moved the
-# boundary from run to run (560 MB failed in one run and fitted in the next). With one arena,
-# measured: 360 MB fails storing the records, 420 and 480 MB fail at the tree, 560 MB fits.
+# 4.3e6 photon records (32 bytes each with tristimulus:1) fit in 450 MB once, not with the
+# grid's cell-ordered copy beside them. One malloc arena: each thread's own arena reserves 64 MB
+# of address space whenever that thread first allocates, which moved the boundary from run to
+# run. With one arena, measured: 450 MB fails, 600 MB fits.
 expect_oom ppm_lookup 450000 env MALLOC_ARENA_MAX=1 "$bin" render scenes/cornell.yaml \
-    --resolution 8x8 --integrator ppm --passes 1 --photons 400000
+    --resolution 8x8 --integrator ppm --passes 1 --photons 400000 --ppm-index photons
 
 exit $failed

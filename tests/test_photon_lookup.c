@@ -40,21 +40,25 @@ static float *photon_like_points(int n, Rng *rng)
     return points;
 }
 
-/* Copies `n` points into the lookup and indexes them: a hash grid of cell `max_radius`, or
- * kd-trees on `pool` (NULL: one part) when `trees`. */
+/* Copies `n` points into the lookup, each with its index as its payload, and indexes them: a
+ * hash grid of cell `max_radius`, or kd-trees on `pool` (NULL: one part) when `trees`. */
 static void build_index(PhotonLookup *lookup, const float *points, int n, ParPool *pool,
                         float max_radius, bool trees)
 {
     Diag diag;
     diag_init(&diag);
-    float *dst = plook_fill(lookup, n, &diag);
+    void *payload = NULL;
+    float *dst = plook_fill(lookup, n, sizeof(int), &payload, &diag);
     cr_assert_not_null(dst, "%s", diag.error);
     if (n > 0) {
         memcpy(dst, points, sizeof(float) * 3 * (size_t)n);
     }
+    for (int i = 0; i < n; i++) {
+        memcpy((char *)payload + sizeof(int) * (size_t)i, &i, sizeof(int));
+    }
     cr_assert(plook_build(lookup, pool, max_radius, trees, &diag), "%s", diag.error);
     cr_assert_eq(plook_count(lookup), n);
-    cr_assert_eq(plook_bytes(lookup), (size_t)n * plook_bytes_per_point(trees));
+    cr_assert_eq(plook_bytes(lookup), (size_t)n * plook_bytes_per_point(trees, sizeof(int)));
 }
 
 /* The kd-trees. */
@@ -82,23 +86,39 @@ static int brute_force(const float *points, int n, const float query[3], float r
     return count;
 }
 
-/* The result equals brute force element by element (so it is ascending, without repeats). */
+static int compare_ints(const void *a, const void *b)
+{
+    int x = *(const int *)a;
+    int y = *(const int *)b;
+    return (x > y) - (x < y);
+}
+
+/* The result, as global indices and sorted, equals brute force element by element (so it has
+ * no repeats), and every slot's payload is its point's (build_index: the index). */
 static void expect_brute_force(const PhotonLookup *lookup, const float *points, int n,
                                const float query[3], float radius, PlookScratch *scratch,
                                int *expected, const char *what)
 {
     int want = brute_force(points, n, query, radius, expected);
-    const int *found_index = NULL;
-    int found = plook_within(lookup, query, radius, scratch, &found_index);
+    const int *found_slot = NULL;
+    int found = plook_within(lookup, query, radius, scratch, &found_slot);
     cr_assert_eq(found, want, "%s: %d found, %d inside (r = %.9g)", what, found, want,
                  (double)radius);
+    int *global = malloc(sizeof(int) * ((size_t)found + 1));
+    cr_assert_not_null(global);
     for (int k = 0; k < found; k++) {
-        cr_assert_eq(found_index[k], expected[k], "%s: result %d is %d, expected %d", what, k,
-                     found_index[k], expected[k]);
-        if (k > 0) {
-            cr_assert_lt(found_index[k - 1], found_index[k], "%s: not ascending", what);
-        }
+        global[k] = plook_index(lookup, found_slot[k]);
+        int payload;
+        memcpy(&payload, plook_payload(lookup, found_slot[k]), sizeof(int));
+        cr_assert_eq(payload, global[k], "%s: slot %d carries %d, not %d", what, found_slot[k],
+                     payload, global[k]);
     }
+    qsort(global, (size_t)found, sizeof(int), compare_ints);
+    for (int k = 0; k < found; k++) {
+        cr_assert_eq(global[k], expected[k], "%s: result %d is %d, expected %d", what, k,
+                     global[k], expected[k]);
+    }
+    free(global);
 }
 
 /* The i-th test query over `points`: at points (the radius boundary through neighbours), at
@@ -222,7 +242,7 @@ Test(photon_lookup, empty_sets_and_fewer_points_than_parts)
     cr_assert_eq(plook_within(lookup, far, 1.0f, fresh, &found_index), 0);
     plook_scratch_destroy(fresh);
     /* Filled but not yet built: the previous set is gone and queries find nothing. */
-    cr_assert_not_null(plook_fill(lookup, 2, &diag));
+    cr_assert_not_null(plook_fill(lookup, 2, 0, NULL, &diag));
     cr_assert_eq(plook_count(lookup), 0);
     cr_assert_eq(plook_within(lookup, origin, 1.0f, scratch, &found_index), 0);
     plook_scratch_destroy(scratch);
@@ -449,8 +469,8 @@ Test(photon_lookup, an_empty_grid_and_a_rebuilt_one)
     float two[6] = {0.0f, 0.0f, 0.0f, 0.05f, 0.0f, 0.0f};
     build_index(lookup, two, 2, NULL, 0.1f, false);
     cr_assert_eq(plook_within(lookup, q, 0.06f, scratch, &found), 2);
-    cr_assert_eq(found[0], 0);
-    cr_assert_eq(found[1], 1);
+    cr_assert_eq(plook_index(lookup, found[0]), 0);
+    cr_assert_eq(plook_index(lookup, found[1]), 1);
     plook_scratch_destroy(scratch);
     plook_destroy(lookup);
 }

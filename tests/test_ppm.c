@@ -256,20 +256,48 @@ Test(ppm, caustics_agree_with_the_path_tracer, .timeout = 900)
     render_context_destroy(ctx);
 }
 
-Test(ppm, bit_identical_for_any_thread_count, .timeout = 300)
+/* Both indexes (render.ppm_index) give the same image for 1 and 3 threads bit for bit, and the
+ * two agree up to rounding (measured ~5e-9 relative): float deposits against double sums, a
+ * quantized against an exact photon direction. They choose the same radii and count the same
+ * photons. 40 000 photons a pass: two
+ * batches of the hit-point index, so new pixels settle their radius in the first and the
+ * second deposits within it. Through SF11 (eye paths and photons split per lane), with the
+ * adaptive radius and with the global schedule. */
+Test(ppm, bit_identical_for_any_thread_count_and_indexes_agree, .timeout = 300)
 {
     Scene *scene = ru_load_text("caustic_det.yaml", caustic_yaml("SF11"));
-    Image images[2];
-    for (int t = 0; t < 2; t++) {
-        RenderContext *ctx = ru_context(t + 1);
-        RenderOptions opt = ppm_options(scene, "tristimulus:1", 6, 5000, 3);
-        RenderStats stats;
-        render_with(ctx, scene, &opt, &images[t], &stats);
-        render_context_destroy(ctx);
+    for (int schedule = 0; schedule < RADIUS_SCHEDULE_COUNT; schedule++) {
+        Image images[2][2];
+        for (int index = 0; index < 2; index++) {
+            for (int t = 0; t < 2; t++) {
+                RenderContext *ctx = ru_context(t == 0 ? 1 : 3);
+                RenderOptions opt = ppm_options(scene, "tristimulus:1", 6, 40000, 3);
+                opt.ppm_index = index == 0 ? PPM_INDEX_PHOTONS : PPM_INDEX_HIT_POINTS;
+                opt.radius_schedule = (RadiusSchedule)schedule;
+                RenderStats stats;
+                render_with(ctx, scene, &opt, &images[index][t], &stats);
+                cr_assert_eq(stats.hit_index_passes, index == 0 ? 0 : 6);
+                render_context_destroy(ctx);
+            }
+            cr_assert_eq(memcmp(images[index][0].xyz, images[index][1].xyz,
+                                sizeof(float) * 3 * 32 * 24), 0, "%s index, %s schedule",
+                         ppm_index_names[index == 0 ? PPM_INDEX_PHOTONS : PPM_INDEX_HIT_POINTS],
+                         radius_schedule_names[schedule]);
+        }
+        CmpRect all = cmp_full_rect(32, 24);
+        CmpStats st;
+        cmp_stats(&images[1][0], &images[0][0], &all, &st);
+        printf("ppm indexes (%s schedule): RMSE %.3g between them, mean Y %.6f vs %.6f\n",
+               radius_schedule_names[schedule], st.rmse, st.mean[1], st.mean_ref[1]);
+        fflush(stdout);
+        cr_assert_gt(st.mean_ref[1], 0.01);
+        cr_assert_lt(st.rmse, 1e-6 * st.mean_ref[1]);
+        cr_assert_lt(fabs(st.rel_error[1]), 1e-7);
+        for (int index = 0; index < 2; index++) {
+            image_free(&images[index][0]);
+            image_free(&images[index][1]);
+        }
     }
-    cr_assert_eq(memcmp(images[0].xyz, images[1].xyz, sizeof(float) * 3 * 32 * 24), 0);
-    image_free(&images[0]);
-    image_free(&images[1]);
     scene_destroy(scene);
 }
 
