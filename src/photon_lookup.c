@@ -516,7 +516,7 @@ static int search_part(const PhotonLookup *lookup, const PlookPart *part, const 
 }
 
 /* The grid's answer: every bucket of the cells the query's ball touches, visited once each in
- * cell order (z, y, x), and within each bucket its slots in order (ascending global index),
+ * ascending bucket order, and within each bucket its slots in order (ascending global index),
  * through the exact test. */
 static int search_grid(const PhotonLookup *lookup, const float query[3], float radius,
                        PlookScratch *scratch)
@@ -546,30 +546,34 @@ static int search_grid(const PhotonLookup *lookup, const float query[3], float r
         }
         return total;
     }
-    uint32_t visited[PLOOK_MAX_CELLS];
-    int visited_count = 0;
+    /* The distinct buckets of the cells, ascending (so the runs are read in memory order). */
+    uint32_t buckets[PLOOK_MAX_CELLS];
+    int n = 0;
     for (int64_t z = lo[2]; z <= hi[2]; z++) {
         for (int64_t y = lo[1]; y <= hi[1]; y++) {
             for (int64_t x = lo[0]; x <= hi[0]; x++) {
                 uint32_t b = grid_bucket(grid, x, y, z);
-                bool seen = false;
-                for (int v = 0; v < visited_count && !seen; v++) {
-                    seen = visited[v] == b;
+                int at = n++;
+                for (; at > 0 && buckets[at - 1] > b; at--) {
+                    buckets[at] = buckets[at - 1];
                 }
-                if (seen) {
-                    continue;
-                }
-                visited[visited_count++] = b;
-                int first = grid->start[b];
-                int end = grid->start[b + 1];
-                if (!reserve_result(scratch, (int64_t)total + (end - first))) {
-                    return -1;
-                }
-                for (int slot = first; slot < end; slot++) {
-                    if (point_within(lookup, slot, query, r2)) {
-                        scratch->result[total++] = slot;
-                    }
-                }
+                buckets[at] = b;
+            }
+        }
+    }
+    for (int i = 0; i < n; i++) {
+        uint32_t b = buckets[i];
+        if (i > 0 && b == buckets[i - 1]) {
+            continue;
+        }
+        int first = grid->start[b];
+        int end = grid->start[b + 1];
+        if (!reserve_result(scratch, (int64_t)total + (end - first))) {
+            return -1;
+        }
+        for (int slot = first; slot < end; slot++) {
+            if (point_within(lookup, slot, query, r2)) {
+                scratch->result[total++] = slot;
             }
         }
     }

@@ -20,7 +20,7 @@
  * (|p - q| < radius, computed in double from the stored floats), each once. FLANN is asked
  * with a slightly larger radius and every candidate is re-tested here; a full result buffer is
  * retried bigger. The order is the index's: for the trees ascending global index, for the grid
- * cell by cell and ascending global index within a cell's bucket. So the result, order
+ * bucket by bucket (ascending) and ascending global index within a bucket. So the result, order
  * included, is a function of the points, the query, the radius and the index kind only — not
  * of the part count, the thread count or FLANN's internal order — and anything summed over it
  * in result order rounds the same way for any thread count.

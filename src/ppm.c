@@ -55,6 +55,12 @@
  * many records per photon (a white closed box stores about 12). */
 #define PPM_PHOTON_INDEX_BYTES (256.0 * 1048576.0)
 #define PPM_RECORDS_PER_PHOTON 16.0
+/* The photon index's cells, in largest gather radii: larger cells mean fewer buckets a query
+ * visits (each a cache miss), smaller ones fewer records that miss its ball. Lookup share of a
+ * pass, 200 000 photons, one thread, 1 / 2 / 3 / 4 radii: cornell 640x480 40 / 35 / 34 / 35 %,
+ * dispersion 640x480 44 / 28 / 27 / 25 %; at 320x240, 2 / 3: cornell 30 / 31 %, dispersion
+ * 14 / 13 %. */
+#define PPM_CELL_RADII 3.0
 /* One deposit in this many is timed (and counted this many times) for the lookup's share. */
 #define PPM_TIMING_STRIDE 16
 /* Bounds of initial_radius's K. At least 16 photons keep a first gather's noise moderate. At
@@ -1330,9 +1336,13 @@ static void deposit_pass(Ppm *ppm, size_t lane_hit_count)
     double t2 = now_seconds();
     par_for(job->pool, ppm->height, PPM_ROWS_PER_CHUNK, combine_rows, ppm);
     lookup += now_seconds() - t2;
+    /* The deposits' time is summed over the workers that traced in parallel: as wall time, the
+     * share of each. */
+    double deposits = 0.0;
     for (int c = 0; c < ppm->chunk_count; c++) {
-        lookup += ppm->chunks[c].deposit_seconds;
+        deposits += ppm->chunks[c].deposit_seconds;
     }
+    lookup += deposits / par_thread_count(job->pool);
     ppm->lookup_seconds += lookup;
     ppm->photons_emitted += (uint64_t)job->options->photons;
 }
@@ -1380,10 +1390,17 @@ static bool photon_pass(Ppm *ppm)
     }
     ppm->photons_stored += (uint64_t)ppm->photon_count;
     double t0 = now_seconds();
-    /* Radii only shrink, so r0 bounds every query of the progressive schedule, the k-th nearest
-     * of initial_radius included. */
+    /* Cells as large as this pass's largest gather: the global radius, or the largest pixel
+     * radius (radii only shrink; a new pixel's is at most r0). */
     bool global = job->options->radius_schedule == RADIUS_GLOBAL;
-    float max_radius = (float)(global ? ppm->pass_radius : ppm->r0);
+    double largest = global ? ppm->pass_radius : 0.0;
+    for (int i = 0; !global && i < ppm->width * ppm->height; i++) {
+        if (ppm->hits[i].valid) {
+            double r = ppm->stats[i].radius;
+            largest = fmax(largest, r > 0.0 ? r : ppm->r0);
+        }
+    }
+    float max_radius = (float)(PPM_CELL_RADII * largest);
     if (!plook_build(ppm->lookup, job->pool, max_radius, false, ppm->diag)) {
         ppm->failed = true;
         return false;

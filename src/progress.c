@@ -83,7 +83,7 @@ void progress_format_summary(const RenderOptions *opt, const RenderStats *st, ch
         }
         n = snprintf(out, cap,
                      "%dx%d, ppm (%s radius, r0 %.3g), %s, %d passes of %lld photons%s in "
-                     "%.2f s (%sphotons/s, %.1f records each, hit points indexed in %d of %d "
+                     "%.2f s (%sphotons/s, %.3g records each, hit points indexed in %d of %d "
                      "passes, lookup %.0f%% of the time, %zu B per hit point%s, peak %.1f MB, ",
                      opt->width, opt->height, radius_schedule_names[opt->radius_schedule],
                      st->initial_radius, mode, st->passes, (long long)opt->photons, stopped,
