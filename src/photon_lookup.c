@@ -287,19 +287,87 @@ static bool reserve_grid(PlookGrid *grid, uint32_t buckets, int count, size_t pa
     return grid->start && grid->slot_capacity >= count && grid->payload;
 }
 
-/* Counting sort of the points (and their payloads) into bucket order, stable in global index. */
-static bool build_grid(PhotonLookup *lookup, float cell, Diag *diag)
+/* The parallel parts of build_grid: the points' bounds per segment, then each point's bucket.
+ * Segments are fixed slices of PLOOK_SEGMENT points, whatever the thread count. */
+#define PLOOK_SEGMENT 16384
+
+typedef struct GridJob {
+    PhotonLookup *lookup;
+    float (*lo)[3];        /* per segment */
+    float (*hi)[3];
+    int *bucket_of;        /* per point */
+} GridJob;
+
+static void segment_bounds(void *ctx, int begin, int end, int worker)
+{
+    (void)worker;
+    GridJob *job = ctx;
+    const float *points = job->lookup->points;
+    int count = job->lookup->filled;
+    for (int seg = begin; seg < end; seg++) {
+        float lo[3] = {FLT_MAX, FLT_MAX, FLT_MAX};
+        float hi[3] = {-FLT_MAX, -FLT_MAX, -FLT_MAX};
+        int last = (int)fmin((double)count, (double)(seg + 1) * PLOOK_SEGMENT);
+        for (int i = seg * PLOOK_SEGMENT; i < last; i++) {
+            for (int k = 0; k < 3; k++) {
+                lo[k] = fminf(lo[k], points[3 * (size_t)i + (size_t)k]);
+                hi[k] = fmaxf(hi[k], points[3 * (size_t)i + (size_t)k]);
+            }
+        }
+        memcpy(job->lo[seg], lo, sizeof(lo));
+        memcpy(job->hi[seg], hi, sizeof(hi));
+    }
+}
+
+static void segment_buckets(void *ctx, int begin, int end, int worker)
+{
+    (void)worker;
+    GridJob *job = ctx;
+    const PhotonLookup *lookup = job->lookup;
+    int count = lookup->filled;
+    for (int seg = begin; seg < end; seg++) {
+        int last = (int)fmin((double)count, (double)(seg + 1) * PLOOK_SEGMENT);
+        for (int i = seg * PLOOK_SEGMENT; i < last; i++) {
+            job->bucket_of[i] = (int)point_bucket(&lookup->grid, lookup->points + 3 * (size_t)i);
+        }
+    }
+}
+
+/* Runs fn over `segments` on the pool, or here without one. */
+static void run_segments(ParPool *pool, int segments, ParFn fn, GridJob *job)
+{
+    if (pool) {
+        par_for(pool, segments, 1, fn, job);
+    } else {
+        fn(job, 0, segments, 0);
+    }
+}
+
+/* Counting sort of the points (and their payloads) into bucket order, stable in global index;
+ * the bounds and the buckets are computed in parallel on `pool` (NULL: here). */
+static bool build_grid(PhotonLookup *lookup, ParPool *pool, float cell, Diag *diag)
 {
     PlookGrid *grid = &lookup->grid;
     int count = lookup->filled;
+    int segments = (count + PLOOK_SEGMENT - 1) / PLOOK_SEGMENT;
+    GridJob job = {lookup, malloc(sizeof(float[3]) * ((size_t)segments + 1)),
+                   malloc(sizeof(float[3]) * ((size_t)segments + 1)), NULL};
+    if (!job.lo || !job.hi) {
+        free(job.lo);
+        free(job.hi);
+        return diag_runtime(diag, NULL, "out of memory (photon grid over %d points)", count);
+    }
+    run_segments(pool, segments, segment_bounds, &job);
     float lo[3] = {FLT_MAX, FLT_MAX, FLT_MAX};
     float hi[3] = {-FLT_MAX, -FLT_MAX, -FLT_MAX};
-    for (int i = 0; i < count; i++) {
+    for (int seg = 0; seg < segments; seg++) {
         for (int k = 0; k < 3; k++) {
-            lo[k] = fminf(lo[k], lookup->points[3 * (size_t)i + (size_t)k]);
-            hi[k] = fmaxf(hi[k], lookup->points[3 * (size_t)i + (size_t)k]);
+            lo[k] = fminf(lo[k], job.lo[seg][k]);
+            hi[k] = fmaxf(hi[k], job.hi[seg][k]);
         }
     }
+    free(job.lo);
+    free(job.hi);
     /* Cells no smaller than the extent / 2^20, so coordinates stay well inside the hash's
      * range and a cell is never below float resolution. */
     float extent = 0.0f;
@@ -321,11 +389,11 @@ static bool build_grid(PhotonLookup *lookup, float cell, Diag *diag)
         free(bucket_of);
         return diag_runtime(diag, NULL, "out of memory (photon grid over %d points)", count);
     }
+    job.bucket_of = bucket_of;
+    run_segments(pool, segments, segment_buckets, &job);
     memset(grid->start, 0, sizeof(int) * ((size_t)buckets + 1));
     for (int i = 0; i < count; i++) {
-        uint32_t b = point_bucket(grid, lookup->points + 3 * (size_t)i);
-        bucket_of[i] = (int)b;
-        grid->start[b + 1]++;
+        grid->start[bucket_of[i] + 1]++;
     }
     for (uint32_t b = 0; b < buckets; b++) {
         grid->start[b + 1] += grid->start[b];
@@ -355,7 +423,7 @@ bool plook_build(PhotonLookup *lookup, ParPool *pool, float max_radius, bool tre
     if (trees || !(max_radius > 0.0f)) {
         return build_trees(lookup, pool, diag);
     }
-    return build_grid(lookup, max_radius, diag);
+    return build_grid(lookup, pool, max_radius, diag);
 }
 
 int plook_count(const PhotonLookup *lookup)

@@ -63,9 +63,10 @@ float *plook_fill(PhotonLookup *lookup, int count, size_t payload_bytes, void **
 /* Indexes the points written since plook_fill for radius queries up to `max_radius` (larger
  * ones stay exact, only slower).
  *   - By default: a hash grid with cells of side max_radius, built by one counting sort in
- *     global index order on this thread (linear, no tree) that copies points and payloads into
- *     cell order: a query visits the buckets of the cells its ball touches (at most 8 for a
- *     radius up to max_radius).
+ *     global index order (linear, no tree; the points' bounds and buckets are computed on the
+ *     threads of `pool`, NULL: this one) that copies points and payloads into cell order: a
+ *     query visits the buckets of the cells its ball touches (at most 8 for a radius up to
+ *     max_radius).
  *   - With `trees` (or a max_radius that is not > 0): FLANN exact kd-trees, one per part, one
  *     part per thread of `pool` (NULL: one part, built on this thread). The same answers to
  *     every query, slower to build (measured in bench section 4): the independent check of

@@ -201,6 +201,8 @@ typedef struct Ppm {
     PhotonChunk *chunks;
     int chunk_count;
     int *chunk_start;            /* first global photon index of each chunk (+ the total) */
+    float *fill_positions;       /* number_photons: the lookup's buffers being filled */
+    unsigned char *fill_records;
     int photon_count;
     PhotonLookup *lookup;        /* the pass's photon positions, by global photon index */
     PhotonLookup *first_lookup;  /* the first batch's (PPM_BATCH_CHUNKS chunks), which set
@@ -694,6 +696,25 @@ static bool new_pixels(const Ppm *ppm)
     return false;
 }
 
+/* Chunks c in [begin, end) into the lookup's buffers at their numbers (number_photons), then
+ * released, so that the pass's peak holds the lookup's copies only. */
+static void copy_chunks(void *ctx, int begin, int end, int worker)
+{
+    (void)worker;
+    Ppm *ppm = ctx;
+    size_t bytes = record_bytes(ppm->lanes);
+    for (int c = begin; c < end; c++) {
+        PhotonChunk *chunk = &ppm->chunks[c];
+        if (chunk->count > 0) {
+            memcpy(ppm->fill_positions + 3 * (size_t)ppm->chunk_start[c], chunk->positions,
+                   sizeof(float) * 3 * (size_t)chunk->count);
+            memcpy(ppm->fill_records + bytes * (size_t)ppm->chunk_start[c], chunk->records,
+                   bytes * (size_t)chunk->count);
+        }
+        chunk_release(chunk);
+    }
+}
+
 /* Number the pass's photon records in chunk order (deterministic for any thread count) and
  * hand them, positions and records, to the lookup in that order (and the first batch's
  * positions to the first lookup, in passes with new pixels); the chunks' copies are freed. */
@@ -734,17 +755,9 @@ static bool number_photons(Ppm *ppm)
             return false;
         }
     }
-    for (int c = 0; c < ppm->chunk_count; c++) {
-        PhotonChunk *chunk = &ppm->chunks[c];
-        if (chunk->count > 0) {
-            memcpy(positions + 3 * (size_t)ppm->chunk_start[c], chunk->positions,
-                   sizeof(float) * 3 * (size_t)chunk->count);
-            memcpy((unsigned char *)records + bytes * (size_t)ppm->chunk_start[c],
-                   chunk->records, bytes * (size_t)chunk->count);
-        }
-        /* Released now, so that the pass's peak holds the lookup's copies only. */
-        chunk_release(chunk);
-    }
+    ppm->fill_positions = positions;
+    ppm->fill_records = records;
+    par_for(ppm->job->pool, ppm->chunk_count, 1, copy_chunks, ppm);
     ppm->photon_count = total;
     return true;
 }

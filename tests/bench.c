@@ -332,14 +332,15 @@ static int bench_ppm_render(RenderContext *ctx, const char *path, const char *da
 
 /* Section 7: photon mapping across image sizes and photon counts, on cornell with tristimulus:1
  * and the default radius: photons per second, the lookup's share of the pass time, bytes per
- * hit point and per photon record, the pass's peak working set, and 1- against 2-thread speed
- * (the same render on a 1-thread context: CPU-bound, so the ratio is the scaling). Two passes
+ * hit point and per photon record (with the photon index), the pass's peak working set, 1-
+ * against 2-thread speed (the same render on a 1-thread context: CPU-bound, so the ratio is the
+ * scaling) and which index auto chose. Two passes
  * each (the first sets the adaptive radius); the largest cases take a while. */
 static int bench_ppm_scale(const char *data_dir, Diag *diag)
 {
     printf("\n== 7. photon mapping at scale (cornell, tristimulus:1, 2 passes)\n");
-    printf("%10s %9s %10s %8s %9s %9s %9s %10s\n", "size", "photons", "photons/s", "lookup",
-           "B/hit pt", "B/photon", "peak MB", "2T/1T");
+    printf("%10s %9s %10s %8s %9s %9s %9s %10s %11s\n", "size", "photons", "photons/s", "lookup",
+           "B/hit pt", "B/record", "peak MB", "2T/1T", "index");
     Scene *scene = scene_load("scenes/cornell.yaml", data_dir, diag);
     RenderContext *one = render_context_create(data_dir, 1, diag);
     RenderContext *two = render_context_create(data_dir, 2, diag);
@@ -380,11 +381,17 @@ static int bench_ppm_scale(const char *data_dir, Diag *diag)
             }
             char size[32];
             snprintf(size, sizeof(size), "%dx%d", sizes[r][0], sizes[r][1]);
-            printf("%10s %9lld %10.0f %7.0f%% %9zu %9zu %9.1f %9.2fx\n", size,
+            /* auto's choice (ppm.c's index_hit_points): the same for every pass here. */
+            bool hits = st[1].hit_index_passes == st[1].passes;
+            char record[16] = "-";
+            if (!hits) {
+                snprintf(record, sizeof(record), "%zu", st[1].bytes_per_photon);
+            }
+            printf("%10s %9lld %10.0f %7.0f%% %9zu %9s %9.1f %9.2fx %11s\n", size,
                    (long long)photon_counts[p], (double)st[1].photons / st[1].seconds,
                    100.0 * st[1].lookup_seconds / st[1].seconds, st[1].bytes_per_hit_point,
-                   st[1].bytes_per_photon, (double)st[1].peak_bytes / 1048576.0,
-                   st[0].seconds / st[1].seconds);
+                   record, (double)st[1].peak_bytes / 1048576.0, st[0].seconds / st[1].seconds,
+                   hits ? "hit points" : "photons");
             fflush(stdout);
         }
     }

@@ -188,13 +188,17 @@ Test(photon_lookup, matches_brute_force_for_any_part_count_and_cell_size)
         cr_assert_gt(total, 40000);   /* the big queries did overflow the first buffer */
         par_destroy(pool);
     }
+    /* The grid, built here and on three threads (its bounds and buckets in parallel). */
+    ParPool *three = par_create(3, &diag);
+    cr_assert_not_null(three, "%s", diag.error);
     const float cells[4] = {0.052f, 0.3f, 0.004f, 10.0f};
     for (int c = 0; c < 4; c++) {
-        build_index(lookup, points, n, NULL, cells[c], false);
+        build_index(lookup, points, n, c % 2 ? three : NULL, cells[c], false);
         char label[32];
         snprintf(label, sizeof(label), "grid cell %g", (double)cells[c]);
         check_queries(lookup, points, n, scratch, expected, label);
     }
+    par_destroy(three);
     /* Queries far outside the points, and points all in one spot. */
     float far[3] = {1e30f, -1e30f, 5.0f};
     const int *ignored;
