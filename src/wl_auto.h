@@ -29,11 +29,13 @@
  * thread, on the shared 2-core reference machine; the fit predicts each run's CPU time within
  * about 35 %, the photon-mapping weights least well). A lane costs little next to a ray:
  * shading is vectorised over lanes, a ray is not; drawing a lane by CDF inversion costs ten
- * lanes' shading, which is why spectral:16 is cheaper than hero:15 in cheap scenes. */
+ * lanes' shading, which is why spectral:16 is cheaper than hero:15 in cheap scenes. The two
+ * photon-mapping weights were refitted after its lookup changed (photon records in cell order,
+ * no per-pass trees: 600 -> 126 ns a record); the ppm runs' fit is within 13 % of CPU time. */
 #define WL_AUTO_COST_RAY_NS 160.0       /* one closest-hit or shadow ray, its hit set-up */
 #define WL_AUTO_COST_LANE_NS 4.7        /* one lane shaded: BSDF, emission, gather per lane */
-#define WL_AUTO_COST_PHOTON_NS 600.0    /* one photon record stored and indexed */
-#define WL_AUTO_COST_LOOKUP_NS 135.0    /* one photon record returned by a gather's lookup */
+#define WL_AUTO_COST_PHOTON_NS 126.0    /* one photon record stored and indexed */
+#define WL_AUTO_COST_LOOKUP_NS 118.0    /* one photon record returned by a gather's lookup */
 #define WL_AUTO_COST_DRAW_NS 52.0       /* one lane drawn by CDF inversion (a search) */
 
 /* The most candidates a report holds. */
