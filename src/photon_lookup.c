@@ -287,8 +287,9 @@ static bool reserve_grid(PlookGrid *grid, uint32_t buckets, int count, size_t pa
     return grid->start && grid->slot_capacity >= count && grid->payload;
 }
 
-/* The parallel parts of build_grid: the points' bounds per segment, then each point's bucket.
- * Segments are fixed slices of PLOOK_SEGMENT points, whatever the thread count. */
+/* The parallel parts of build_grid: the points' bounds per segment, each point's bucket
+ * (segments are fixed slices of PLOOK_SEGMENT points, whatever the thread count), then the
+ * counts and the scatter per range of buckets (one range per thread). */
 #define PLOOK_SEGMENT 16384
 
 typedef struct GridJob {
@@ -296,6 +297,7 @@ typedef struct GridJob {
     float (*lo)[3];        /* per segment */
     float (*hi)[3];
     int *bucket_of;        /* per point */
+    int ranges;            /* range_counts, range_scatter: bucket ranges in all */
 } GridJob;
 
 static void segment_bounds(void *ctx, int begin, int end, int worker)
@@ -333,6 +335,63 @@ static void segment_buckets(void *ctx, int begin, int end, int worker)
     }
 }
 
+/* Range r of `ranges` of the grid's buckets: [B r / ranges, B (r + 1) / ranges). */
+static void bucket_range(const PlookGrid *grid, int r, int ranges, uint32_t *lo, uint32_t *hi)
+{
+    *lo = (uint32_t)((uint64_t)grid->bucket_count * (uint64_t)r / (uint64_t)ranges);
+    *hi = (uint32_t)((uint64_t)grid->bucket_count * (uint64_t)(r + 1) / (uint64_t)ranges);
+}
+
+/* The points per bucket, into start[b + 1], for the buckets of ranges [begin, end) (of as many
+ * ranges as the calling run_segments was given: `job->ranges`). */
+static void range_counts(void *ctx, int begin, int end, int worker)
+{
+    (void)worker;
+    GridJob *job = ctx;
+    PlookGrid *grid = &job->lookup->grid;
+    int count = job->lookup->filled;
+    for (int r = begin; r < end; r++) {
+        uint32_t lo;
+        uint32_t hi;
+        bucket_range(grid, r, job->ranges, &lo, &hi);
+        for (int i = 0; i < count; i++) {
+            uint32_t b = (uint32_t)job->bucket_of[i];
+            if (b >= lo && b < hi) {
+                grid->start[b + 1]++;
+            }
+        }
+    }
+}
+
+/* The points of the buckets of ranges [begin, end), in index order, to their slots. */
+static void range_scatter(void *ctx, int begin, int end, int worker)
+{
+    (void)worker;
+    GridJob *job = ctx;
+    PhotonLookup *lookup = job->lookup;
+    PlookGrid *grid = &lookup->grid;
+    int count = lookup->filled;
+    size_t pb = lookup->payload_bytes;
+    for (int r = begin; r < end; r++) {
+        uint32_t lo;
+        uint32_t hi;
+        bucket_range(grid, r, job->ranges, &lo, &hi);
+        for (int i = 0; i < count; i++) {
+            uint32_t b = (uint32_t)job->bucket_of[i];
+            if (b < lo || b >= hi) {
+                continue;
+            }
+            int slot = grid->start[b]++;
+            memcpy(grid->points + 3 * (size_t)slot, lookup->points + 3 * (size_t)i,
+                   3 * sizeof(float));
+            if (pb > 0) {
+                memcpy(grid->payload + pb * (size_t)slot, lookup->payload + pb * (size_t)i, pb);
+            }
+            grid->index[slot] = i;
+        }
+    }
+}
+
 /* Runs fn over `segments` on the pool, or here without one. */
 static void run_segments(ParPool *pool, int segments, ParFn fn, GridJob *job)
 {
@@ -351,7 +410,7 @@ static bool build_grid(PhotonLookup *lookup, ParPool *pool, float cell, Diag *di
     int count = lookup->filled;
     int segments = (count + PLOOK_SEGMENT - 1) / PLOOK_SEGMENT;
     GridJob job = {lookup, malloc(sizeof(float[3]) * ((size_t)segments + 1)),
-                   malloc(sizeof(float[3]) * ((size_t)segments + 1)), NULL};
+                   malloc(sizeof(float[3]) * ((size_t)segments + 1)), NULL, 1};
     if (!job.lo || !job.hi) {
         free(job.lo);
         free(job.hi);
@@ -391,22 +450,17 @@ static bool build_grid(PhotonLookup *lookup, ParPool *pool, float cell, Diag *di
     }
     job.bucket_of = bucket_of;
     run_segments(pool, segments, segment_buckets, &job);
+    /* Count, then scatter in index order through a moving cursor (start[b], restored after),
+     * each worker for its own range of buckets: a point's slot is fixed by the buckets and the
+     * order alone, so the ranges change nothing. */
     memset(grid->start, 0, sizeof(int) * ((size_t)buckets + 1));
-    for (int i = 0; i < count; i++) {
-        grid->start[bucket_of[i] + 1]++;
-    }
+    int ranges = pool ? par_thread_count(pool) : 1;
+    job.ranges = ranges;
+    run_segments(pool, ranges, range_counts, &job);
     for (uint32_t b = 0; b < buckets; b++) {
         grid->start[b + 1] += grid->start[b];
     }
-    /* Scatter in index order through a moving cursor (start[b] is restored afterwards). */
-    for (int i = 0; i < count; i++) {
-        int slot = grid->start[bucket_of[i]]++;
-        memcpy(grid->points + 3 * (size_t)slot, lookup->points + 3 * (size_t)i, 3 * sizeof(float));
-        if (pb > 0) {
-            memcpy(grid->payload + pb * (size_t)slot, lookup->payload + pb * (size_t)i, pb);
-        }
-        grid->index[slot] = i;
-    }
+    run_segments(pool, ranges, range_scatter, &job);
     for (uint32_t b = buckets; b > 0; b--) {
         grid->start[b] = grid->start[b - 1];
     }

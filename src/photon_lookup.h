@@ -63,8 +63,8 @@ float *plook_fill(PhotonLookup *lookup, int count, size_t payload_bytes, void **
 /* Indexes the points written since plook_fill for radius queries up to `max_radius` (larger
  * ones stay exact, only slower).
  *   - By default: a hash grid with cells of side max_radius, built by one counting sort in
- *     global index order (linear, no tree; the points' bounds and buckets are computed on the
- *     threads of `pool`, NULL: this one) that copies points and payloads into cell order: a
+ *     global index order (linear, no tree; its every step runs on the threads of `pool`,
+ *     NULL: this one, with the same result) that copies points and payloads into cell order: a
  *     query visits the buckets of the cells its ball touches (at most 8 for a radius up to
  *     max_radius).
  *   - With `trees` (or a max_radius that is not > 0): FLANN exact kd-trees, one per part, one
