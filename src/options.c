@@ -348,10 +348,11 @@ static const OptionField FIELDS[OPTION_COUNT] = {
         .default_text = "auto",
         .section = PHOTONS,
         .help = "which set a pass indexes: photons (records, looked up by\n"
-                "each hit point; faster), hit-points (photons look up the hit\n"
-                "points as they are traced: no records, memory bounded), or\n"
-                "auto (default): photons while 16 records a photon would fit\n"
-                "in 256 MB. The images agree up to rounding",
+                "each hit point, in batches of about 128 MB; faster with many\n"
+                "pixels), hit-points (photons look up the hit points as they\n"
+                "are traced: no records, the least memory), or auto (default):\n"
+                "hit-points from 64 photons a pixel on. The images agree up\n"
+                "to rounding",
     },
     {
         .id = OPT_AUTO_LANE_COST,

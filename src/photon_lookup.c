@@ -402,6 +402,16 @@ static void run_segments(ParPool *pool, int segments, ParFn fn, GridJob *job)
     }
 }
 
+static void release_fill(PhotonLookup *lookup)
+{
+    free(lookup->points);
+    free(lookup->payload);
+    lookup->points = NULL;
+    lookup->payload = NULL;
+    lookup->capacity = 0;
+    lookup->payload_capacity = 0;
+}
+
 /* Counting sort of the points (and their payloads) into bucket order, stable in global index;
  * the bounds and the buckets are computed in parallel on `pool` (NULL: here). */
 static bool build_grid(PhotonLookup *lookup, ParPool *pool, float cell, Diag *diag)
@@ -466,6 +476,9 @@ static bool build_grid(PhotonLookup *lookup, ParPool *pool, float cell, Diag *di
     }
     grid->start[0] = 0;
     free(bucket_of);
+    /* The grid holds its own copies: the buffers the caller filled are given back now, so a
+     * pass's peak holds one copy of its records once built. */
+    release_fill(lookup);
     lookup->have_grid = true;
     lookup->count = count;
     return true;
@@ -478,6 +491,25 @@ bool plook_build(PhotonLookup *lookup, ParPool *pool, float max_radius, bool tre
         return build_trees(lookup, pool, diag);
     }
     return build_grid(lookup, pool, max_radius, diag);
+}
+
+void plook_release(PhotonLookup *lookup)
+{
+    destroy_trees(lookup);
+    lookup->filled = 0;
+    release_fill(lookup);
+    PlookGrid *grid = &lookup->grid;
+    free(grid->start);
+    free(grid->points);
+    free(grid->payload);
+    free(grid->index);
+    grid->start = NULL;
+    grid->points = NULL;
+    grid->payload = NULL;
+    grid->index = NULL;
+    grid->capacity = 0;
+    grid->slot_capacity = 0;
+    grid->payload_capacity = 0;
 }
 
 int plook_count(const PhotonLookup *lookup)

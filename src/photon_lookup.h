@@ -55,7 +55,7 @@ void plook_destroy(PhotonLookup *lookup);
  * (3 * count floats, x y z per point, in global index order) and, in *payload (when not NULL),
  * the buffer for their payloads (payload_bytes each, 0 allowed, same order), to be written by
  * the caller and then indexed by plook_build. The buffers are owned by the lookup and valid
- * until the next plook_fill or plook_destroy. NULL (Diag runtime error) when out of memory;
+ * until plook_build (the grid frees them), the next plook_fill or plook_destroy. NULL (Diag runtime error) when out of memory;
  * the lookup is then empty. Until plook_build returns true, queries find nothing. */
 float *plook_fill(PhotonLookup *lookup, int count, size_t payload_bytes, void **payload,
                   struct Diag *diag);
@@ -74,6 +74,11 @@ float *plook_fill(PhotonLookup *lookup, int count, size_t payload_bytes, void **
  * False (Diag runtime error) when out of memory or FLANN fails; the lookup is then empty. */
 bool plook_build(PhotonLookup *lookup, struct ParPool *pool, float max_radius, bool trees,
                  struct Diag *diag);
+
+/* Frees the current point set and every buffer; the lookup is then empty (as created). A build
+ * of the grid gives back plook_fill's buffers by itself (the grid keeps its own copies); this
+ * gives back the grid's too, between batches. */
+void plook_release(PhotonLookup *lookup);
 
 /* Number of points in the current set (0 before any build). */
 int plook_count(const PhotonLookup *lookup);

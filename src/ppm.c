@@ -9,11 +9,16 @@
  *      pt's does (one single-lane path per lane up to 16 lanes, else one lane chosen by
  *      contribution with weight 1/p), each lane path with its own hit point;
  *   3. traces `photons` photons from the lights (chosen by power) with Russian roulette,
- *      storing one record at every non-specular hit; at a dispersive interface a photon splits
- *      by spectrum.h's policy (every lane up to 16 lanes, else one chosen lane);
- *   4. hands the pass's photon positions to the photon lookup (photon_lookup.h), which indexes
- *      them, and, in parallel over pixels (one writer each), gathers the photons within the
- *      pixel's radius:
+ *      keeping one record at every non-specular hit (from the second vertex on with light
+ *      sampling at the hit points); at a dispersive interface a photon splits by spectrum.h's
+ *      policy (every lane up to 16 lanes, else one chosen lane);
+ *   4. finds, for every hit point, the records within its radius, through one of two indexes
+ *      (render.ppm_index; index_hit_points chooses), both in batches of photons so that a
+ *      pass's memory is bounded: the photon index (photon_pass) hands each batch's records to
+ *      the photon lookup (photon_lookup.h), and each hit point gathers from it, in parallel
+ *      over pixels (one writer each); the hit-point index (deposit_pass) lists the hit points
+ *      in a hit grid (hit_grid.h) first, and each record is deposited into the hit points that
+ *      hold it as it is traced, reduced in chunk order after each batch. Then per pixel:
  *          progressive:  N <- N + alpha M,  R <- R sqrt((N + alpha M) / (N + M)),
  *                        tau <- (tau + Phi) (N + alpha M) / (N + M)
  *          global:       one radius r_i = r_1 i^((alpha - 1)/2) for pass i; each pass adds its
@@ -22,9 +27,9 @@
  *      weights (so accumulators never mix wavelengths of different passes).
  * Pixel value: direct / P + tau / (pi R^2 N_emitted) (progressive) or the mean of the pass
  * estimates (global). Accumulators are double, photon counts 64-bit. Photons are traced in
- * fixed chunks whose records are numbered in chunk order (the global photon index), and the
- * lookup returns the photons within a radius in ascending global index, the order they are
- * summed in, so the image is bit-identical for any thread count. */
+ * fixed chunks whose records are numbered in chunk order, and a pixel sums its photons in an
+ * order fixed by the records alone (the lookup's order; chunk order for deposits), so the image
+ * is bit-identical for any thread count. */
 
 #include <math.h>
 #include <stdlib.h>
@@ -51,10 +56,14 @@
 /* Deposits are reduced in this many ranges of pixels, in parallel (a constant: the reduction
  * order must not depend on the thread count). */
 #define PPM_RANGES 64
-/* render.ppm_index auto's bound on the photon index's memory (index_hit_points), assuming this
- * many records per photon (a white closed box stores about 12). */
-#define PPM_PHOTON_INDEX_BYTES (256.0 * 1048576.0)
+/* The photon index traces a pass in batches whose records, at this many per photon (a white
+ * closed box stores about 12), fit in this many bytes with the lookup's copies
+ * (photon_batch_chunks). */
+#define PPM_PHOTON_INDEX_BYTES (128.0 * 1048576.0)
 #define PPM_RECORDS_PER_PHOTON 16.0
+/* render.ppm_index auto: the hit points from this many photons per pixel on
+ * (index_hit_points). */
+#define PPM_HIT_INDEX_PHOTONS 64.0
 /* The photon index's cells, in largest gather radii: larger cells mean fewer buckets a query
  * visits (each a cache miss), smaller ones fewer records that miss its ball. Lookup share of a
  * pass, 200 000 photons, one thread, 1 / 2 / 3 / 4 radii: cornell 640x480 40 / 35 / 34 / 35 %,
@@ -175,6 +184,14 @@ typedef struct PairList {
     Pair *pairs;
 } PairList;
 
+/* A pixel's sums over the batches of a photon-index pass: the flux of its hit points, their
+ * photon count M, and how many hit points it has. */
+typedef struct PassSum {
+    double phi[3];
+    int64_t m;
+    int points;
+} PassSum;
+
 /* A target's sums over one pass. */
 typedef struct TargetSum {
     double phi[3];
@@ -201,6 +218,8 @@ typedef struct Ppm {
     PhotonChunk *chunks;
     int chunk_count;
     int *chunk_start;            /* first global photon index of each chunk (+ the total) */
+    PassSum *pass_sums;          /* per pixel: a photon-index pass's sums over its batches */
+    size_t batch_bytes;          /* the photon index's largest batch, for the peak memory */
     float *fill_positions;       /* number_photons: the lookup's buffers being filled */
     unsigned char *fill_records;
     int photon_count;
@@ -696,14 +715,14 @@ static bool new_pixels(const Ppm *ppm)
     return false;
 }
 
-/* Chunks c in [begin, end) into the lookup's buffers at their numbers (number_photons), then
- * released, so that the pass's peak holds the lookup's copies only. */
-static void copy_chunks(void *ctx, int begin, int end, int worker)
+/* The batch's chunks [begin, end) (from batch_first) into the lookup's buffers at their numbers
+ * (number_photons), then released, so that the pass's peak holds the lookup's copies only. */
+static void copy_batch_chunks(void *ctx, int begin, int end, int worker)
 {
     (void)worker;
     Ppm *ppm = ctx;
     size_t bytes = record_bytes(ppm->lanes);
-    for (int c = begin; c < end; c++) {
+    for (int c = ppm->batch_first + begin; c < ppm->batch_first + end; c++) {
         PhotonChunk *chunk = &ppm->chunks[c];
         if (chunk->count > 0) {
             memcpy(ppm->fill_positions + 3 * (size_t)ppm->chunk_start[c], chunk->positions,
@@ -715,31 +734,34 @@ static void copy_chunks(void *ctx, int begin, int end, int worker)
     }
 }
 
-/* Number the pass's photon records in chunk order (deterministic for any thread count) and
- * hand them, positions and records, to the lookup in that order (and the first batch's
- * positions to the first lookup, in passes with new pixels); the chunks' copies are freed. */
-static bool number_photons(Ppm *ppm)
+/* Number a batch's photon records (chunks [first_chunk, first_chunk + chunks)) in chunk order
+ * (deterministic for any thread count) and hand them, positions and records, to the lookup in
+ * that order (and, in the pass's first batch, the first PPM_BATCH_CHUNKS chunks' positions to
+ * the first lookup when there are new pixels); the chunks' copies are freed. */
+static bool number_photons(Ppm *ppm, int first_chunk, int chunks)
 {
     int total = 0;
-    for (int c = 0; c < ppm->chunk_count; c++) {
+    int end = first_chunk + chunks;
+    for (int c = first_chunk; c < end; c++) {
         if (ppm->chunks[c].failed) {
             return diag_runtime(ppm->diag, NULL, "out of memory storing photons");
         }
         if (ppm->chunks[c].count > INT32_MAX - total) {
-            return diag_runtime(ppm->diag, NULL, "more than 2^31 photon records in a pass");
+            return diag_runtime(ppm->diag, NULL, "more than 2^31 photon records in a batch");
         }
         ppm->chunk_start[c] = total;
         total += ppm->chunks[c].count;
     }
-    ppm->chunk_start[ppm->chunk_count] = total;
+    ppm->chunk_start[end] = total;
     size_t bytes = record_bytes(ppm->lanes);
     void *records = NULL;
     float *positions = plook_fill(ppm->lookup, total, bytes, &records, ppm->diag);
     if (!positions) {
         return false;
     }
-    if (new_pixels(ppm)) {
-        int batch = ppm->chunk_count < PPM_BATCH_CHUNKS ? ppm->chunk_count : PPM_BATCH_CHUNKS;
+    if (first_chunk == 0 && new_pixels(ppm)) {
+        /* The pass's first PPM_BATCH_CHUNKS chunks (photon batches hold at least as many). */
+        int batch = chunks < PPM_BATCH_CHUNKS ? chunks : PPM_BATCH_CHUNKS;
         int first_total = ppm->chunk_start[batch];
         float *first = plook_fill(ppm->first_lookup, first_total, 0, NULL, ppm->diag);
         if (!first) {
@@ -757,7 +779,7 @@ static bool number_photons(Ppm *ppm)
     }
     ppm->fill_positions = positions;
     ppm->fill_records = records;
-    par_for(ppm->job->pool, ppm->chunk_count, 1, copy_chunks, ppm);
+    par_for(ppm->job->pool, chunks, 1, copy_batch_chunks, ppm);
     ppm->photon_count = total;
     return true;
 }
@@ -959,11 +981,11 @@ static void gather_rows(void *ctx, int begin, int end, int worker)
                 continue;
             }
             double radius = global ? ppm->pass_radius : stat->radius;
-            double phi[3] = {0.0, 0.0, 0.0};
+            PassSum *sum = &ppm->pass_sums[pixel];
             int m = 0;
             const float *resp = ppm->hp_response + (size_t)pixel * (size_t)ppm->lanes;
             PathCounters *counters = &ppm->counters[worker];
-            bool ok = gather_point(ppm, hp, resp, radius, scratch, counters, phi, &m);
+            bool ok = gather_point(ppm, hp, resp, radius, scratch, counters, sum->phi, &m);
             /* A split path's other lanes, in lane order: the pixel's M is the mean over its
              * hit points (each sees the same photon density), its flux their sum. */
             int points = 1;
@@ -971,15 +993,33 @@ static void gather_rows(void *ctx, int begin, int end, int worker)
             for (; ok && next < row->count && row->pixel[next] == pixel; next++) {
                 const HitPoint *extra = &row->hp[next];
                 one[extra->lane] = row->response[next];
-                ok = gather_point(ppm, extra, one, radius, scratch, counters, phi, &m);
+                ok = gather_point(ppm, extra, one, radius, scratch, counters, sum->phi, &m);
                 points++;
             }
             if (!ok) {
                 ppm->failed = true;   /* out of memory; reported after the pass */
                 continue;
             }
-            update_pixel(ppm, stat, phi, (double)m / points, radius);
+            sum->m += m;
+            sum->points = points;
         }
+    }
+}
+
+/* After a photon pass's last batch: each pixel's sums into its statistics. */
+static void finish_rows(void *ctx, int begin, int end, int worker)
+{
+    (void)worker;
+    Ppm *ppm = ctx;
+    bool global = ppm->job->options->radius_schedule == RADIUS_GLOBAL;
+    for (int pixel = begin * ppm->width; pixel < end * ppm->width; pixel++) {
+        const PassSum *sum = &ppm->pass_sums[pixel];
+        if (!ppm->hits[pixel].valid || sum->points == 0) {
+            continue;
+        }
+        PixelStat *stat = &ppm->stats[pixel];
+        double radius = global ? ppm->pass_radius : stat->radius;
+        update_pixel(ppm, stat, sum->phi, (double)sum->m / sum->points, radius);
     }
 }
 
@@ -1363,14 +1403,16 @@ static void deposit_pass(Ppm *ppm, size_t lane_hit_count)
 /* ---- the pass -------------------------------------------------------------------------------- */
 
 /* Whether passes index their hit points (deposit_pass) rather than their photon records
- * (photon_pass): render.ppm_index; auto takes the photon records while they would fit in
- * PPM_PHOTON_INDEX_BYTES at PPM_RECORDS_PER_PHOTON records per photon, and the hit points
- * beyond. Measured (cornell, tristimulus:1, 200 000 photons, one thread, CPU s per pass,
- * photon index / hit-point index): 64x48 0.83 / 0.88, 160x120 0.92 / 0.99, 320x240 0.99 / 1.19,
- * 640x480 1.28 / 1.86; with spectral:16 at 64x48 1.11 / 1.09 with a peak of 430 / 21 MB. The
- * photon index is faster where it fits; the hit-point index needs no photon records, so its
- * memory is bounded by a batch whatever the photons per pass. A function of the options
- * alone, so every pass of a render, and of any range of it, decides alike. */
+ * (photon_pass): render.ppm_index; auto takes the hit points where the photons per pass are at
+ * least PPM_HIT_INDEX_PHOTONS times the pixels, the photon records elsewhere. Measured
+ * (cornell, tristimulus:1, 200 000 photons, one thread, CPU s per pass, photon index /
+ * hit-point index): 64x48 0.83 / 0.88, 160x120 0.92 / 0.99, 320x240 0.99 / 1.19, 640x480
+ * 1.28 / 1.86; with spectral:16 at 64x48 1.11 / 1.09 with a peak of 430 / 21 MB. The photon
+ * index is faster once the hit points are many (a photon's deposit costs a few cache misses in
+ * a large grid, a hit point's gather reads runs of records), equal with few, where the
+ * hit-point index needs a twentieth of the memory. Both bound their memory by batches. A
+ * function of the options alone, so every pass of a render, and of any range of it, decides
+ * alike. */
 static bool index_hit_points(const Ppm *ppm)
 {
     switch (ppm->job->options->ppm_index) {
@@ -1382,52 +1424,82 @@ static bool index_hit_points(const Ppm *ppm)
     case PPM_INDEX_COUNT:
         break;
     }
-    double records = (double)ppm->job->options->photons * PPM_RECORDS_PER_PHOTON;
-    double bytes = records * (double)plook_bytes_per_point(false, record_bytes(ppm->lanes));
-    return bytes > PPM_PHOTON_INDEX_BYTES;
+    double pixels = (double)ppm->width * (double)ppm->height;
+    return (double)ppm->job->options->photons >= PPM_HIT_INDEX_PHOTONS * pixels;
 }
 
-/* A pass that indexes its photon records: every photon traced and stored, then each hit point
- * gathers the records within its radius. False when the pass failed or was cancelled. */
+/* The chunks per batch of a pass that indexes its photon records: as many as PPM_RECORDS_PER_PHOTON
+ * records a photon would fit in PPM_PHOTON_INDEX_BYTES with the lookup's copies, and at least
+ * the first batch that sets initial radii. A function of the options alone. */
+static int photon_batch_chunks(const Ppm *ppm)
+{
+    double chunk = PPM_PHOTON_CHUNK * PPM_RECORDS_PER_PHOTON *
+                   (double)plook_bytes_per_point(false, record_bytes(ppm->lanes));
+    double chunks = floor(PPM_PHOTON_INDEX_BYTES / chunk);
+    return chunks > PPM_BATCH_CHUNKS ? (int)fmin(chunks, INT32_MAX) : PPM_BATCH_CHUNKS;
+}
+
+/* A pass that indexes its photon records, batch by batch: the batch's photons traced and
+ * stored, then each hit point gathers the records within its radius, adding to its pixel's
+ * pass sums; the pixels are updated after the last batch. False when the pass failed or was
+ * cancelled. */
 static bool photon_pass(Ppm *ppm)
 {
     const RenderJob *job = ppm->job;
-    par_for(job->pool, ppm->chunk_count, 1, photon_chunks, ppm);
-    if (par_cancelled(job->pool)) {
-        return false;   /* chunks were skipped: the pass loop restores the last whole pass */
-    }
-    ppm->photons_emitted += (uint64_t)job->options->photons;
-    if (!number_photons(ppm)) {
-        ppm->failed = true;
-        return false;
-    }
-    ppm->photons_stored += (uint64_t)ppm->photon_count;
-    double t0 = now_seconds();
-    /* Cells as large as this pass's largest gather: the global radius, or the largest pixel
-     * radius (radii only shrink; a new pixel's is at most r0). */
-    bool global = job->options->radius_schedule == RADIUS_GLOBAL;
-    double largest = global ? ppm->pass_radius : 0.0;
-    for (int i = 0; !global && i < ppm->width * ppm->height; i++) {
-        if (ppm->hits[i].valid) {
-            double r = ppm->stats[i].radius;
-            largest = fmax(largest, r > 0.0 ? r : ppm->r0);
+    size_t pixels = (size_t)ppm->width * (size_t)ppm->height;
+    memset(ppm->pass_sums, 0, sizeof(PassSum) * pixels);
+    int batch = photon_batch_chunks(ppm);
+    double lookup = 0.0;
+    size_t bytes = 0;
+    for (int first = 0; first < ppm->chunk_count; first += batch) {
+        ppm->batch_first = first;
+        int count = ppm->chunk_count - first < batch ? ppm->chunk_count - first : batch;
+        par_for(job->pool, count, 1, photon_chunks_batch, ppm);
+        if (par_cancelled(job->pool)) {
+            return false;   /* chunks were skipped: the pass loop restores the last whole pass */
         }
+        if (!number_photons(ppm, first, count)) {
+            ppm->failed = true;
+            return false;
+        }
+        ppm->photons_stored += (uint64_t)ppm->photon_count;
+        double t0 = now_seconds();
+        /* Cells as large as this pass's largest gather: the global radius, or the largest pixel
+         * radius (radii only shrink; a new pixel's is at most r0). */
+        bool global = job->options->radius_schedule == RADIUS_GLOBAL;
+        double largest = global ? ppm->pass_radius : 0.0;
+        for (size_t i = 0; !global && i < pixels; i++) {
+            if (ppm->hits[i].valid) {
+                double r = ppm->stats[i].radius;
+                largest = fmax(largest, r > 0.0 ? r : ppm->r0);
+            }
+        }
+        float max_radius = (float)(PPM_CELL_RADII * largest);
+        if (!plook_build(ppm->lookup, job->pool, max_radius, false, ppm->diag)) {
+            ppm->failed = true;
+            return false;
+        }
+        if (first == 0 && ppm->radius_adapt > 0.0 && ppm->radius_photons == 0 &&
+            !choose_radius_photons(ppm)) {
+            ppm->failed = true;
+            return false;
+        }
+        par_for(job->pool, ppm->height, PPM_ROWS_PER_CHUNK, gather_rows, ppm);
+        lookup += now_seconds() - t0;
+        if (ppm->failed) {
+            diag_runtime(ppm->diag, NULL, "out of memory in the photon gather");
+            return false;
+        }
+        size_t batch_bytes = plook_bytes(ppm->lookup);
+        bytes = batch_bytes > bytes ? batch_bytes : bytes;
+        /* The next batch's records are traced without this one's beside them. */
+        plook_release(ppm->lookup);
     }
-    float max_radius = (float)(PPM_CELL_RADII * largest);
-    if (!plook_build(ppm->lookup, job->pool, max_radius, false, ppm->diag)) {
-        ppm->failed = true;
-        return false;
-    }
-    if (ppm->radius_adapt > 0.0 && ppm->radius_photons == 0 && !choose_radius_photons(ppm)) {
-        ppm->failed = true;
-        return false;
-    }
-    par_for(job->pool, ppm->height, PPM_ROWS_PER_CHUNK, gather_rows, ppm);
-    ppm->lookup_seconds += now_seconds() - t0;
-    if (ppm->failed) {
-        diag_runtime(ppm->diag, NULL, "out of memory in the photon gather");
-        return false;
-    }
+    double t1 = now_seconds();
+    par_for(job->pool, ppm->height, PPM_ROWS_PER_CHUNK, finish_rows, ppm);
+    ppm->lookup_seconds += lookup + (now_seconds() - t1);
+    ppm->photons_emitted += (uint64_t)job->options->photons;
+    ppm->batch_bytes = bytes;
     return true;
 }
 
@@ -1485,7 +1557,7 @@ static void ppm_pass(void *ctx, int pass)
         if (!photon_pass(ppm)) {
             return;
         }
-        bytes += plook_bytes(ppm->lookup);
+        bytes += ppm->batch_bytes;
     }
     if (bytes > ppm->peak_bytes) {
         ppm->peak_bytes = bytes;
@@ -1616,6 +1688,7 @@ static void ppm_free(Ppm *ppm, int workers)
     free(ppm->sums);
     free(ppm->target_range);
     free(ppm->pixel_targets);
+    free(ppm->pass_sums);
     for (int i = 0; i < PPM_BATCH_CHUNKS * PPM_RANGES && ppm->pair_lists; i++) {
         free(ppm->pair_lists[i].pairs);
     }
@@ -1650,10 +1723,12 @@ bool ppm_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag
     ppm.counters = calloc((size_t)workers, sizeof(PathCounters));
     ppm.chunk_start = calloc((size_t)ppm.chunk_count + 1, sizeof(int));
     ppm.pixel_targets = calloc(pixels + 1, sizeof(int));
+    ppm.pass_sums = calloc(pixels, sizeof(PassSum));
     ppm.pair_lists = calloc((size_t)PPM_BATCH_CHUNKS * PPM_RANGES, sizeof(PairList));
     ppm.late_pairs = calloc(PPM_RANGES, sizeof(PairList));
     if (!ppm.stats || !ppm.hits || !ppm.hp_response || !ppm.lane_hits || !ppm.chunks ||
         !ppm.scratch || !ppm.counters || !ppm.chunk_start || !ppm.pixel_targets ||
+        !ppm.pass_sums ||
         !ppm.pair_lists || !ppm.late_pairs) {
         ppm_free(&ppm, workers);
         return diag_runtime(diag, NULL, "out of memory for photon mapping at %dx%d",

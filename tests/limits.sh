@@ -50,17 +50,17 @@ expect_oom pt_image 4500000 "$bin" render "$tiny" --resolution 32768x4096 --spp 
 # Film and image fit in 6 GB, photon mapping's hit points (108 bytes a pixel) do not.
 expect_oom ppm_hit_points 6000000 "$bin" render "$tiny" --resolution 32768x4096 \
     --integrator ppm --passes 1 --photons 100
-# The photon index (--ppm-index photons) stores every record: 5e7 photons in cornell's closed
-# room store about 6e8 records, far beyond 700 MB. (The hit-point index, auto's choice here,
-# stores none: the same render runs in 3.5 MB, but takes minutes.)
-expect_oom ppm_photons 700000 "$bin" render scenes/cornell.yaml --resolution 8x8 \
-    --integrator ppm --passes 1 --photons 50000000 --ppm-index photons
-
-# 4.3e6 photon records (32 bytes each with tristimulus:1) fit in 450 MB once, not with the
-# grid's cell-ordered copy beside them. One malloc arena: each thread's own arena reserves 64 MB
-# of address space whenever that thread first allocates, which moved the boundary from run to
-# run. With one arena, measured: 450 MB fails, 600 MB fits.
+# Photon records no longer grow with the photons per pass (both indexes work in batches), but a
+# batch of the photon index is never under 8 chunks of 4 096 photons: with spectral:64 (264-byte
+# records) that is about 360 MB of records and their cell-ordered copy, which 300 MB cannot hold
+# (fails storing the records) and 450 MB cannot either (fails at the copy); 600 MB fits. One
+# malloc arena: each thread's own arena reserves 64 MB of address space when that thread first
+# allocates, which moved such boundaries from run to run.
+expect_oom ppm_photons 300000 env MALLOC_ARENA_MAX=1 "$bin" render scenes/cornell.yaml \
+    --resolution 8x8 --integrator ppm --passes 1 --photons 40000 --wavelengths spectral:64 \
+    --ppm-index photons
 expect_oom ppm_lookup 450000 env MALLOC_ARENA_MAX=1 "$bin" render scenes/cornell.yaml \
-    --resolution 8x8 --integrator ppm --passes 1 --photons 400000 --ppm-index photons
+    --resolution 8x8 --integrator ppm --passes 1 --photons 40000 --wavelengths spectral:64 \
+    --ppm-index photons
 
 exit $failed
