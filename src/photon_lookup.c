@@ -342,53 +342,48 @@ static void bucket_range(const PlookGrid *grid, int r, int ranges, uint32_t *lo,
     *hi = (uint32_t)((uint64_t)grid->bucket_count * (uint64_t)(r + 1) / (uint64_t)ranges);
 }
 
-/* The points per bucket, into start[b + 1], for the buckets of ranges [begin, end) (of as many
- * ranges as the calling run_segments was given: `job->ranges`). */
-static void range_counts(void *ctx, int begin, int end, int worker)
+/* Range r's share of the counting sort: with `scatter` false, the points per bucket into
+ * start[b + 1]; with it, the points in index order to their slots (start[b] as the cursor). */
+static void sort_range(GridJob *job, int r, bool scatter)
 {
-    (void)worker;
-    GridJob *job = ctx;
-    PlookGrid *grid = &job->lookup->grid;
-    int count = job->lookup->filled;
-    for (int r = begin; r < end; r++) {
-        uint32_t lo;
-        uint32_t hi;
-        bucket_range(grid, r, job->ranges, &lo, &hi);
-        for (int i = 0; i < count; i++) {
-            uint32_t b = (uint32_t)job->bucket_of[i];
-            if (b >= lo && b < hi) {
-                grid->start[b + 1]++;
-            }
-        }
-    }
-}
-
-/* The points of the buckets of ranges [begin, end), in index order, to their slots. */
-static void range_scatter(void *ctx, int begin, int end, int worker)
-{
-    (void)worker;
-    GridJob *job = ctx;
     PhotonLookup *lookup = job->lookup;
     PlookGrid *grid = &lookup->grid;
     int count = lookup->filled;
     size_t pb = lookup->payload_bytes;
-    for (int r = begin; r < end; r++) {
-        uint32_t lo;
-        uint32_t hi;
-        bucket_range(grid, r, job->ranges, &lo, &hi);
-        for (int i = 0; i < count; i++) {
-            uint32_t b = (uint32_t)job->bucket_of[i];
-            if (b < lo || b >= hi) {
-                continue;
-            }
-            int slot = grid->start[b]++;
-            memcpy(grid->points + 3 * (size_t)slot, lookup->points + 3 * (size_t)i,
-                   3 * sizeof(float));
-            if (pb > 0) {
-                memcpy(grid->payload + pb * (size_t)slot, lookup->payload + pb * (size_t)i, pb);
-            }
-            grid->index[slot] = i;
+    uint32_t lo;
+    uint32_t hi;
+    bucket_range(grid, r, job->ranges, &lo, &hi);
+    for (int i = 0; i < count; i++) {
+        uint32_t b = (uint32_t)job->bucket_of[i];
+        if (b < lo || b >= hi) {
+            continue;
         }
+        if (!scatter) {
+            grid->start[b + 1]++;
+            continue;
+        }
+        int slot = grid->start[b]++;
+        memcpy(grid->points + 3 * (size_t)slot, lookup->points + 3 * (size_t)i, 3 * sizeof(float));
+        if (pb > 0) {
+            memcpy(grid->payload + pb * (size_t)slot, lookup->payload + pb * (size_t)i, pb);
+        }
+        grid->index[slot] = i;
+    }
+}
+
+static void range_counts(void *ctx, int begin, int end, int worker)
+{
+    (void)worker;
+    for (int r = begin; r < end; r++) {
+        sort_range(ctx, r, false);
+    }
+}
+
+static void range_scatter(void *ctx, int begin, int end, int worker)
+{
+    (void)worker;
+    for (int r = begin; r < end; r++) {
+        sort_range(ctx, r, true);
     }
 }
 
