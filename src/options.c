@@ -348,7 +348,7 @@ static const OptionField FIELDS[OPTION_COUNT] = {
         .default_text = "auto",
         .section = PHOTONS,
         .help = "which set a pass indexes: photons (records, looked up by\n"
-                "each hit point, in batches of about 128 MB; faster with many\n"
+                "each hit point, in batches of about 256 MB; faster with many\n"
                 "pixels), hit-points (photons look up the hit points as they\n"
                 "are traced: no records, the least memory), or auto (default):\n"
                 "hit-points from 64 photons a pixel on. The images agree up\n"

@@ -31,8 +31,8 @@ typedef struct PlookPart {
 /* The radius index: a hash grid of cubic cells of side `cell`. A point's cell (ix, iy, iz) is
  * floor((p - origin) / cell) per axis; cells hash into `bucket_count` (a power of two) buckets.
  * The points are stored again in bucket order (counting sort, stable): bucket b's points are
- * the slots start[b] .. start[b + 1), ascending in global index, with their positions, payloads
- * and global indices at those slots, so a query reads each bucket as one run. Distinct cells
+ * the slots start[b] .. start[b + 1), ascending in global index, with their positions and
+ * payloads at those slots, so a query reads each bucket as one run. Distinct cells
  * may share a bucket: that only adds candidates, which the exact test drops. */
 typedef struct PlookGrid {
     float origin[3];
@@ -41,7 +41,6 @@ typedef struct PlookGrid {
     int *start;            /* bucket_count + 1 */
     float *points;         /* 3 per slot */
     unsigned char *payload; /* payload_bytes per slot */
-    int *index;            /* the global index at each slot */
     size_t capacity;       /* buckets start[] holds room for */
     int slot_capacity;
     size_t payload_capacity;   /* bytes */
@@ -127,7 +126,6 @@ void plook_destroy(PhotonLookup *lookup)
     free(lookup->grid.start);
     free(lookup->grid.points);
     free(lookup->grid.payload);
-    free(lookup->grid.index);
     free(lookup);
 }
 
@@ -273,10 +271,8 @@ static bool reserve_grid(PlookGrid *grid, uint32_t buckets, int count, size_t pa
     }
     if (count > grid->slot_capacity || !grid->points) {
         free(grid->points);
-        free(grid->index);
         grid->points = malloc(sizeof(float) * 3 * ((size_t)count + 1));   /* + 1: never 0 */
-        grid->index = malloc(sizeof(int) * ((size_t)count + 1));
-        grid->slot_capacity = grid->points && grid->index ? count : 0;
+        grid->slot_capacity = grid->points ? count : 0;
     }
     size_t bytes = payload_bytes * (size_t)count;
     if (bytes > grid->payload_capacity || !grid->payload) {
@@ -287,50 +283,50 @@ static bool reserve_grid(PlookGrid *grid, uint32_t buckets, int count, size_t pa
     return grid->start && grid->slot_capacity >= count && grid->payload;
 }
 
-/* The parallel parts of build_grid: the points' bounds per segment, each point's bucket
- * (segments are fixed slices of PLOOK_SEGMENT points, whatever the thread count), then the
- * counts and the scatter per range of buckets (one range per thread). */
+/* The parallel parts of build_grid: the points' bounds and buckets span by span (plook_build
+ * cuts the filled buffers into spans of PLOOK_SEGMENT points, whatever the thread count), then
+ * the counts and the scatter per range of buckets (one range per thread). */
 #define PLOOK_SEGMENT 16384
 
 typedef struct GridJob {
     PhotonLookup *lookup;
-    float (*lo)[3];        /* per segment */
+    const PlookSpan *spans;
+    int span_count;
+    int *first;            /* per span: the global index of its first point */
+    float (*lo)[3];        /* per span */
     float (*hi)[3];
     int *bucket_of;        /* per point */
     int ranges;            /* range_counts, range_scatter: bucket ranges in all */
 } GridJob;
 
-static void segment_bounds(void *ctx, int begin, int end, int worker)
+static void span_bounds(void *ctx, int begin, int end, int worker)
 {
     (void)worker;
     GridJob *job = ctx;
-    const float *points = job->lookup->points;
-    int count = job->lookup->filled;
-    for (int seg = begin; seg < end; seg++) {
+    for (int sp = begin; sp < end; sp++) {
         float lo[3] = {FLT_MAX, FLT_MAX, FLT_MAX};
         float hi[3] = {-FLT_MAX, -FLT_MAX, -FLT_MAX};
-        int last = (int)fmin((double)count, (double)(seg + 1) * PLOOK_SEGMENT);
-        for (int i = seg * PLOOK_SEGMENT; i < last; i++) {
+        const float *points = job->spans[sp].points;
+        for (int j = 0; j < job->spans[sp].count; j++) {
             for (int k = 0; k < 3; k++) {
-                lo[k] = fminf(lo[k], points[3 * (size_t)i + (size_t)k]);
-                hi[k] = fmaxf(hi[k], points[3 * (size_t)i + (size_t)k]);
+                lo[k] = fminf(lo[k], points[3 * (size_t)j + (size_t)k]);
+                hi[k] = fmaxf(hi[k], points[3 * (size_t)j + (size_t)k]);
             }
         }
-        memcpy(job->lo[seg], lo, sizeof(lo));
-        memcpy(job->hi[seg], hi, sizeof(hi));
+        memcpy(job->lo[sp], lo, sizeof(lo));
+        memcpy(job->hi[sp], hi, sizeof(hi));
     }
 }
 
-static void segment_buckets(void *ctx, int begin, int end, int worker)
+static void span_buckets(void *ctx, int begin, int end, int worker)
 {
     (void)worker;
     GridJob *job = ctx;
-    const PhotonLookup *lookup = job->lookup;
-    int count = lookup->filled;
-    for (int seg = begin; seg < end; seg++) {
-        int last = (int)fmin((double)count, (double)(seg + 1) * PLOOK_SEGMENT);
-        for (int i = seg * PLOOK_SEGMENT; i < last; i++) {
-            job->bucket_of[i] = (int)point_bucket(&lookup->grid, lookup->points + 3 * (size_t)i);
+    const PlookGrid *grid = &job->lookup->grid;
+    for (int sp = begin; sp < end; sp++) {
+        int *out = job->bucket_of + job->first[sp];
+        for (int j = 0; j < job->spans[sp].count; j++) {
+            out[j] = (int)point_bucket(grid, job->spans[sp].points + 3 * (size_t)j);
         }
     }
 }
@@ -348,26 +344,30 @@ static void sort_range(GridJob *job, int r, bool scatter)
 {
     PhotonLookup *lookup = job->lookup;
     PlookGrid *grid = &lookup->grid;
-    int count = lookup->filled;
     size_t pb = lookup->payload_bytes;
     uint32_t lo;
     uint32_t hi;
     bucket_range(grid, r, job->ranges, &lo, &hi);
-    for (int i = 0; i < count; i++) {
-        uint32_t b = (uint32_t)job->bucket_of[i];
-        if (b < lo || b >= hi) {
-            continue;
+    for (int sp = 0; sp < job->span_count; sp++) {
+        const PlookSpan *span = &job->spans[sp];
+        const int *bucket_of = job->bucket_of + job->first[sp];
+        for (int j = 0; j < span->count; j++) {
+            uint32_t b = (uint32_t)bucket_of[j];
+            if (b < lo || b >= hi) {
+                continue;
+            }
+            if (!scatter) {
+                grid->start[b + 1]++;
+                continue;
+            }
+            int slot = grid->start[b]++;
+            memcpy(grid->points + 3 * (size_t)slot, span->points + 3 * (size_t)j,
+                   3 * sizeof(float));
+            if (pb > 0) {
+                memcpy(grid->payload + pb * (size_t)slot,
+                       (const unsigned char *)span->payload + pb * (size_t)j, pb);
+            }
         }
-        if (!scatter) {
-            grid->start[b + 1]++;
-            continue;
-        }
-        int slot = grid->start[b]++;
-        memcpy(grid->points + 3 * (size_t)slot, lookup->points + 3 * (size_t)i, 3 * sizeof(float));
-        if (pb > 0) {
-            memcpy(grid->payload + pb * (size_t)slot, lookup->payload + pb * (size_t)i, pb);
-        }
-        grid->index[slot] = i;
     }
 }
 
@@ -387,13 +387,13 @@ static void range_scatter(void *ctx, int begin, int end, int worker)
     }
 }
 
-/* Runs fn over `segments` on the pool, or here without one. */
-static void run_segments(ParPool *pool, int segments, ParFn fn, GridJob *job)
+/* Runs fn over `n` items on the pool, or here without one. */
+static void run_segments(ParPool *pool, int n, ParFn fn, GridJob *job)
 {
     if (pool) {
-        par_for(pool, segments, 1, fn, job);
+        par_for(pool, n, 1, fn, job);
     } else {
-        fn(job, 0, segments, 0);
+        fn(job, 0, n, 0);
     }
 }
 
@@ -407,27 +407,36 @@ static void release_fill(PhotonLookup *lookup)
     lookup->payload_capacity = 0;
 }
 
-/* Counting sort of the points (and their payloads) into bucket order, stable in global index;
- * the bounds and the buckets are computed in parallel on `pool` (NULL: here). */
-static bool build_grid(PhotonLookup *lookup, ParPool *pool, float cell, Diag *diag)
+/* Counting sort of the points of `spans` (their concatenation, `count` points, with payloads
+ * of lookup->payload_bytes) into bucket order, stable in global index; every step but the
+ * prefix sums runs on `pool` (NULL: here): the bounds and buckets span by span, the counts and
+ * the scatter per range of buckets. */
+static bool build_grid(PhotonLookup *lookup, ParPool *pool, const PlookSpan *spans,
+                       int span_count, int count, float cell, Diag *diag)
 {
     PlookGrid *grid = &lookup->grid;
-    int count = lookup->filled;
-    int segments = (count + PLOOK_SEGMENT - 1) / PLOOK_SEGMENT;
-    GridJob job = {lookup, malloc(sizeof(float[3]) * ((size_t)segments + 1)),
-                   malloc(sizeof(float[3]) * ((size_t)segments + 1)), NULL, 1};
-    if (!job.lo || !job.hi) {
+    GridJob job = {lookup, spans, span_count, malloc(sizeof(int) * ((size_t)span_count + 1)),
+                   malloc(sizeof(float[3]) * ((size_t)span_count + 1)),
+                   malloc(sizeof(float[3]) * ((size_t)span_count + 1)), NULL, 1};
+    if (!job.first || !job.lo || !job.hi) {
+        free(job.first);
         free(job.lo);
         free(job.hi);
         return diag_runtime(diag, NULL, "out of memory (photon grid over %d points)", count);
     }
-    run_segments(pool, segments, segment_bounds, &job);
+    int total = 0;
+    for (int sp = 0; sp < span_count; sp++) {
+        job.first[sp] = total;
+        total += spans[sp].count;
+    }
+    ASSERT(total == count);
+    run_segments(pool, span_count, span_bounds, &job);
     float lo[3] = {FLT_MAX, FLT_MAX, FLT_MAX};
     float hi[3] = {-FLT_MAX, -FLT_MAX, -FLT_MAX};
-    for (int seg = 0; seg < segments; seg++) {
+    for (int sp = 0; sp < span_count; sp++) {
         for (int k = 0; k < 3; k++) {
-            lo[k] = fminf(lo[k], job.lo[seg][k]);
-            hi[k] = fmaxf(hi[k], job.hi[seg][k]);
+            lo[k] = fminf(lo[k], job.lo[sp][k]);
+            hi[k] = fmaxf(hi[k], job.hi[sp][k]);
         }
     }
     free(job.lo);
@@ -441,20 +450,22 @@ static bool build_grid(PhotonLookup *lookup, ParPool *pool, float cell, Diag *di
     }
     float smallest = fmaxf(extent * 0x1p-20f, FLT_MIN);
     grid->cell = isfinite(cell) && cell > smallest ? cell : fmaxf(extent, smallest);
+    /* About two points a bucket: cells hold many points each (a cell is larger than any
+     * gather), so the buckets stay few and fit in cache. */
     uint32_t buckets = 1;
-    while (buckets < (uint32_t)count && buckets < 0x40000000u) {
+    while (buckets < (uint32_t)count / 2 && buckets < 0x40000000u) {
         buckets <<= 1;
     }
     grid->bucket_count = buckets;
-    size_t pb = lookup->payload_bytes;
     /* The bucket of each point, kept until the scatter below. */
     int *bucket_of = malloc(sizeof(int) * ((size_t)count + 1));
-    if (!reserve_grid(grid, buckets, count, pb) || !bucket_of) {
+    if (!reserve_grid(grid, buckets, count, lookup->payload_bytes) || !bucket_of) {
         free(bucket_of);
+        free(job.first);
         return diag_runtime(diag, NULL, "out of memory (photon grid over %d points)", count);
     }
     job.bucket_of = bucket_of;
-    run_segments(pool, segments, segment_buckets, &job);
+    run_segments(pool, span_count, span_buckets, &job);
     /* Count, then scatter in index order through a moving cursor (start[b], restored after),
      * each worker for its own range of buckets: a point's slot is fixed by the buckets and the
      * order alone, so the ranges change nothing. */
@@ -471,12 +482,52 @@ static bool build_grid(PhotonLookup *lookup, ParPool *pool, float cell, Diag *di
     }
     grid->start[0] = 0;
     free(bucket_of);
-    /* The grid holds its own copies: the buffers the caller filled are given back now, so a
-     * pass's peak holds one copy of its records once built. */
-    release_fill(lookup);
+    free(job.first);
     lookup->have_grid = true;
     lookup->count = count;
     return true;
+}
+
+/* plook_build's grid over the filled buffers: the same sort, over spans of PLOOK_SEGMENT
+ * points (so it runs in parallel); the buffers are given back after (the grid holds its
+ * copies, and a pass's peak one set of records once built). */
+static bool build_grid_filled(PhotonLookup *lookup, ParPool *pool, float cell, Diag *diag)
+{
+    int count = lookup->filled;
+    int span_count = (count + PLOOK_SEGMENT - 1) / PLOOK_SEGMENT;
+    PlookSpan *spans = malloc(sizeof(PlookSpan) * ((size_t)span_count + 1));
+    if (!spans) {
+        return diag_runtime(diag, NULL, "out of memory (photon grid over %d points)", count);
+    }
+    for (int sp = 0; sp < span_count; sp++) {
+        int first = sp * PLOOK_SEGMENT;
+        int n = count - first < PLOOK_SEGMENT ? count - first : PLOOK_SEGMENT;
+        spans[sp] = (PlookSpan){lookup->points + 3 * (size_t)first,
+                                lookup->payload + lookup->payload_bytes * (size_t)first, n};
+    }
+    bool ok = build_grid(lookup, pool, spans, span_count, count, cell, diag);
+    free(spans);
+    release_fill(lookup);
+    return ok;
+}
+
+bool plook_build_spans(PhotonLookup *lookup, ParPool *pool, const PlookSpan *spans,
+                       int span_count, size_t payload_bytes, float max_radius, Diag *diag)
+{
+    destroy_trees(lookup);
+    release_fill(lookup);
+    int64_t total = 0;
+    for (int sp = 0; sp < span_count; sp++) {
+        total += spans[sp].count;
+    }
+    if (total > INT32_MAX - 1) {
+        return diag_runtime(diag, NULL, "too many points for the photon lookup (%lld)",
+                            (long long)total);
+    }
+    lookup->payload_bytes = payload_bytes;
+    lookup->filled = (int)total;
+    float cell = max_radius > 0.0f ? max_radius : INFINITY;
+    return build_grid(lookup, pool, spans, span_count, (int)total, cell, diag);
 }
 
 bool plook_build(PhotonLookup *lookup, ParPool *pool, float max_radius, bool trees, Diag *diag)
@@ -485,7 +536,7 @@ bool plook_build(PhotonLookup *lookup, ParPool *pool, float max_radius, bool tre
     if (trees || !(max_radius > 0.0f)) {
         return build_trees(lookup, pool, diag);
     }
-    return build_grid(lookup, pool, max_radius, diag);
+    return build_grid_filled(lookup, pool, max_radius, diag);
 }
 
 void plook_release(PhotonLookup *lookup)
@@ -497,11 +548,9 @@ void plook_release(PhotonLookup *lookup)
     free(grid->start);
     free(grid->points);
     free(grid->payload);
-    free(grid->index);
     grid->start = NULL;
     grid->points = NULL;
     grid->payload = NULL;
-    grid->index = NULL;
     grid->capacity = 0;
     grid->slot_capacity = 0;
     grid->payload_capacity = 0;
@@ -839,22 +888,17 @@ bool plook_kth_distance(const PhotonLookup *lookup, const float query[3], int k,
 
 size_t plook_bytes_per_point(bool trees, size_t payload_bytes)
 {
-    /* The lookup's copy and its payload, then either the grid's bucket-ordered copy of both, its
-     * global index and (at most two) bucket starts, or FLANN's (reordered) copy, its index
-     * permutation and tree nodes (~1 per 10 points). */
+    /* The lookup's copy and its payload, then either the grid's bucket-ordered copy of both, a
+     * point's bucket while it is sorted and (at most one) bucket start, or FLANN's (reordered)
+     * copy, its index permutation and tree nodes (~1 per 10 points). */
     size_t own = 3 * sizeof(float) + payload_bytes;
-    return own + (trees ? 3 * sizeof(float) + sizeof(int) + 8 : own + 3 * sizeof(int));
+    return own + (trees ? 3 * sizeof(float) + sizeof(int) + 8 : own + 2 * sizeof(int));
 }
 
 size_t plook_bytes(const PhotonLookup *lookup)
 {
     return (size_t)lookup->count * plook_bytes_per_point(lookup->have_trees,
                                                          lookup->payload_bytes);
-}
-
-int plook_index(const PhotonLookup *lookup, int slot)
-{
-    return lookup->have_grid ? lookup->grid.index[slot] : slot;
 }
 
 const void *plook_payload(const PhotonLookup *lookup, int slot)

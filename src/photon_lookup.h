@@ -7,8 +7,8 @@
  * uses) or by splitting it into consecutive slices ("parts"), one exact kd-tree
  * (FLANN_INDEX_KDTREE_SINGLE) per slice, built in parallel (FLANN builds on one thread).
  * Callers number the points 0..count-1 (global indices) in the order they write them; queries
- * answer with slots, the index's own numbering, which plook_index maps to global indices and
- * plook_payload to payloads. The grid stores points and payloads again in cell order, so a
+ * answer with slots, the index's own numbering (the global index for the trees), which
+ * plook_payload maps to payloads (a caller that needs a point's identity puts it there). The grid stores points and payloads again in cell order, so a
  * query and the reads of its answer run through contiguous memory.
  *
  * Building a point set, per pass: plook_fill returns the lookup's buffers for `count` points
@@ -75,6 +75,22 @@ float *plook_fill(PhotonLookup *lookup, int count, size_t payload_bytes, void **
 bool plook_build(PhotonLookup *lookup, struct ParPool *pool, float max_radius, bool trees,
                  struct Diag *diag);
 
+/* Consecutive points and their payloads (payload_bytes each) in a caller's buffers. */
+typedef struct PlookSpan {
+    const float *points;       /* 3 floats per point */
+    const void *payload;
+    int count;
+} PlookSpan;
+
+/* plook_fill and plook_build's grid in one step, over the concatenation of `spans` (global
+ * index: the position in it): the grid copies points and payloads from the spans, which are
+ * read during the call only, so no filled copy exists beside them. Cells of side max_radius
+ * (not > 0: one cell for all). The result is the grid plook_build would build over the same
+ * points filled in the same order. False (Diag runtime error) when out of memory. */
+bool plook_build_spans(PhotonLookup *lookup, struct ParPool *pool, const PlookSpan *spans,
+                       int span_count, size_t payload_bytes, float max_radius,
+                       struct Diag *diag);
+
 /* Frees the current point set and every buffer; the lookup is then empty (as created). A build
  * of the grid gives back plook_fill's buffers by itself (the grid keeps its own copies); this
  * gives back the grid's too, between batches. */
@@ -95,8 +111,6 @@ void plook_scratch_destroy(PlookScratch *scratch);
 int plook_within(const PhotonLookup *lookup, const float query[3], float radius,
                  PlookScratch *scratch, const int **slots);
 
-/* The global index of the point at `slot` (0 <= slot < plook_count). */
-int plook_index(const PhotonLookup *lookup, int slot);
 /* The payload of the point at `slot` (payload_bytes of plook_fill, valid until the next
  * plook_fill, plook_build or plook_destroy). */
 const void *plook_payload(const PhotonLookup *lookup, int slot);

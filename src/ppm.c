@@ -59,7 +59,7 @@
 /* The photon index traces a pass in batches whose records, at this many per photon (a white
  * closed box stores about 12), fit in this many bytes with the lookup's copies
  * (photon_batch_chunks). */
-#define PPM_PHOTON_INDEX_BYTES (128.0 * 1048576.0)
+#define PPM_PHOTON_INDEX_BYTES (256.0 * 1048576.0)
 #define PPM_RECORDS_PER_PHOTON 16.0
 /* render.ppm_index auto: the hit points from this many photons per pixel on
  * (index_hit_points). */
@@ -217,11 +217,9 @@ typedef struct Ppm {
     LaneHits *lane_hits;         /* one per row */
     PhotonChunk *chunks;
     int chunk_count;
-    int *chunk_start;            /* first global photon index of each chunk (+ the total) */
     PassSum *pass_sums;          /* per pixel: a photon-index pass's sums over its batches */
     size_t batch_bytes;          /* the photon index's largest batch, for the peak memory */
-    float *fill_positions;       /* number_photons: the lookup's buffers being filled */
-    unsigned char *fill_records;
+    PlookSpan *spans;            /* a photon-index batch's chunks, for the lookup */
     int photon_count;
     PhotonLookup *lookup;        /* the pass's photon positions, by global photon index */
     PhotonLookup *first_lookup;  /* the first batch's (PPM_BATCH_CHUNKS chunks), which set
@@ -441,7 +439,7 @@ static bool chunk_reserve(PhotonChunk *c, int lanes)
     return true;
 }
 
-/* Frees a chunk's records (after number_photons copied them into the lookup). */
+/* Frees a chunk's records (after the photon lookup copied them). */
 static void chunk_release(PhotonChunk *c)
 {
     free(c->positions);
@@ -660,7 +658,7 @@ static void photon_chunks(void *ctx, int begin, int end, int worker)
         }
         int64_t first = (int64_t)c * PPM_PHOTON_CHUNK;
         int64_t last = first + PPM_PHOTON_CHUNK < total ? first + PPM_PHOTON_CHUNK : total;
-        /* After a failed allocation the pass fails (number_photons): the chunk's other photons
+        /* After a failed allocation the pass fails (batch_spans): the chunk's other photons
          * would each retry it, so they are not traced. */
         for (int64_t j = first; j < last && !chunk->failed; j++) {
             /* Photon j of the pass is point j of the pass's own scrambled sequence. */
@@ -715,72 +713,37 @@ static bool new_pixels(const Ppm *ppm)
     return false;
 }
 
-/* The batch's chunks [begin, end) (from batch_first) into the lookup's buffers at their numbers
- * (number_photons), then released, so that the pass's peak holds the lookup's copies only. */
-static void copy_batch_chunks(void *ctx, int begin, int end, int worker)
+/* A batch's photon records (chunks [first_chunk, first_chunk + chunks)) as spans for the
+ * photon lookup, in chunk order (deterministic for any thread count), into ppm->spans; and, in
+ * the pass's first batch when there are new pixels, the first PPM_BATCH_CHUNKS chunks'
+ * positions indexed by the first lookup. */
+static bool batch_spans(Ppm *ppm, int first_chunk, int chunks)
 {
-    (void)worker;
-    Ppm *ppm = ctx;
-    size_t bytes = record_bytes(ppm->lanes);
-    for (int c = ppm->batch_first + begin; c < ppm->batch_first + end; c++) {
-        PhotonChunk *chunk = &ppm->chunks[c];
-        if (chunk->count > 0) {
-            memcpy(ppm->fill_positions + 3 * (size_t)ppm->chunk_start[c], chunk->positions,
-                   sizeof(float) * 3 * (size_t)chunk->count);
-            memcpy(ppm->fill_records + bytes * (size_t)ppm->chunk_start[c], chunk->records,
-                   bytes * (size_t)chunk->count);
-        }
-        chunk_release(chunk);
-    }
-}
-
-/* Number a batch's photon records (chunks [first_chunk, first_chunk + chunks)) in chunk order
- * (deterministic for any thread count) and hand them, positions and records, to the lookup in
- * that order (and, in the pass's first batch, the first PPM_BATCH_CHUNKS chunks' positions to
- * the first lookup when there are new pixels); the chunks' copies are freed. */
-static bool number_photons(Ppm *ppm, int first_chunk, int chunks)
-{
-    int total = 0;
-    int end = first_chunk + chunks;
-    for (int c = first_chunk; c < end; c++) {
+    int64_t total = 0;
+    for (int c = first_chunk; c < first_chunk + chunks; c++) {
         if (ppm->chunks[c].failed) {
             return diag_runtime(ppm->diag, NULL, "out of memory storing photons");
         }
-        if (ppm->chunks[c].count > INT32_MAX - total) {
-            return diag_runtime(ppm->diag, NULL, "more than 2^31 photon records in a batch");
-        }
-        ppm->chunk_start[c] = total;
-        total += ppm->chunks[c].count;
+        const PhotonChunk *chunk = &ppm->chunks[c];
+        ppm->spans[c - first_chunk] = (PlookSpan){chunk->positions, chunk->records, chunk->count};
+        total += chunk->count;
     }
-    ppm->chunk_start[end] = total;
-    size_t bytes = record_bytes(ppm->lanes);
-    void *records = NULL;
-    float *positions = plook_fill(ppm->lookup, total, bytes, &records, ppm->diag);
-    if (!positions) {
-        return false;
+    if (total > INT32_MAX / 2) {
+        return diag_runtime(ppm->diag, NULL, "more than 2^30 photon records in a batch");
     }
+    ppm->photon_count = (int)total;
     if (first_chunk == 0 && new_pixels(ppm)) {
         /* The pass's first PPM_BATCH_CHUNKS chunks (photon batches hold at least as many). */
-        int batch = chunks < PPM_BATCH_CHUNKS ? chunks : PPM_BATCH_CHUNKS;
-        int first_total = ppm->chunk_start[batch];
-        float *first = plook_fill(ppm->first_lookup, first_total, 0, NULL, ppm->diag);
-        if (!first) {
-            return false;
+        PlookSpan first[PPM_BATCH_CHUNKS];
+        int n = chunks < PPM_BATCH_CHUNKS ? chunks : PPM_BATCH_CHUNKS;
+        for (int c = 0; c < n; c++) {
+            first[c] = (PlookSpan){ppm->chunks[c].positions, NULL, ppm->chunks[c].count};
         }
-        for (int c = 0; c < batch; c++) {
-            if (ppm->chunks[c].count > 0) {
-                memcpy(first + 3 * (size_t)ppm->chunk_start[c], ppm->chunks[c].positions,
-                       sizeof(float) * 3 * (size_t)ppm->chunks[c].count);
-            }
-        }
-        if (!plook_build(ppm->first_lookup, NULL, (float)ppm->r0, false, ppm->diag)) {
+        if (!plook_build_spans(ppm->first_lookup, NULL, first, n, 0, (float)ppm->r0,
+                               ppm->diag)) {
             return false;
         }
     }
-    ppm->fill_positions = positions;
-    ppm->fill_records = records;
-    par_for(ppm->job->pool, chunks, 1, copy_batch_chunks, ppm);
-    ppm->photon_count = total;
     return true;
 }
 
@@ -1458,7 +1421,7 @@ static bool photon_pass(Ppm *ppm)
         if (par_cancelled(job->pool)) {
             return false;   /* chunks were skipped: the pass loop restores the last whole pass */
         }
-        if (!number_photons(ppm, first, count)) {
+        if (!batch_spans(ppm, first, count)) {
             ppm->failed = true;
             return false;
         }
@@ -1475,7 +1438,13 @@ static bool photon_pass(Ppm *ppm)
             }
         }
         float max_radius = (float)(PPM_CELL_RADII * largest);
-        if (!plook_build(ppm->lookup, job->pool, max_radius, false, ppm->diag)) {
+        bool built = plook_build_spans(ppm->lookup, job->pool, ppm->spans, count,
+                                       record_bytes(ppm->lanes), max_radius, ppm->diag);
+        /* The lookup holds its copies: the chunks' records are given back now. */
+        for (int c = first; c < first + count; c++) {
+            chunk_release(&ppm->chunks[c]);
+        }
+        if (!built) {
             ppm->failed = true;
             return false;
         }
@@ -1678,7 +1647,6 @@ static void ppm_free(Ppm *ppm, int workers)
         free(ppm->lane_hits[y].response);
     }
     free(ppm->lane_hits);
-    free(ppm->chunk_start);
     plook_destroy(ppm->lookup);
     plook_destroy(ppm->first_lookup);
     hgrid_destroy(ppm->grid);
@@ -1689,6 +1657,7 @@ static void ppm_free(Ppm *ppm, int workers)
     free(ppm->target_range);
     free(ppm->pixel_targets);
     free(ppm->pass_sums);
+    free(ppm->spans);
     for (int i = 0; i < PPM_BATCH_CHUNKS * PPM_RANGES && ppm->pair_lists; i++) {
         free(ppm->pair_lists[i].pairs);
     }
@@ -1721,14 +1690,14 @@ bool ppm_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag
     ppm.chunks = calloc((size_t)ppm.chunk_count, sizeof(PhotonChunk));
     ppm.scratch = calloc((size_t)workers, sizeof(PlookScratch *));
     ppm.counters = calloc((size_t)workers, sizeof(PathCounters));
-    ppm.chunk_start = calloc((size_t)ppm.chunk_count + 1, sizeof(int));
     ppm.pixel_targets = calloc(pixels + 1, sizeof(int));
     ppm.pass_sums = calloc(pixels, sizeof(PassSum));
+    ppm.spans = calloc((size_t)ppm.chunk_count + 1, sizeof(PlookSpan));
     ppm.pair_lists = calloc((size_t)PPM_BATCH_CHUNKS * PPM_RANGES, sizeof(PairList));
     ppm.late_pairs = calloc(PPM_RANGES, sizeof(PairList));
     if (!ppm.stats || !ppm.hits || !ppm.hp_response || !ppm.lane_hits || !ppm.chunks ||
-        !ppm.scratch || !ppm.counters || !ppm.chunk_start || !ppm.pixel_targets ||
-        !ppm.pass_sums ||
+        !ppm.scratch || !ppm.counters || !ppm.pixel_targets ||
+        !ppm.pass_sums || !ppm.spans ||
         !ppm.pair_lists || !ppm.late_pairs) {
         ppm_free(&ppm, workers);
         return diag_runtime(diag, NULL, "out of memory for photon mapping at %dx%d",

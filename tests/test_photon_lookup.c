@@ -93,8 +93,9 @@ static int compare_ints(const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
-/* The result, as global indices and sorted, equals brute force element by element (so it has
- * no repeats), and every slot's payload is its point's (build_index: the index). */
+/* The result, as global indices (read from the payloads build_index wrote) and sorted, equals
+ * brute force element by element: so it has no repeats, and every slot carries its point's
+ * payload. */
 static void expect_brute_force(const PhotonLookup *lookup, const float *points, int n,
                                const float query[3], float radius, PlookScratch *scratch,
                                int *expected, const char *what)
@@ -107,11 +108,7 @@ static void expect_brute_force(const PhotonLookup *lookup, const float *points, 
     int *global = malloc(sizeof(int) * ((size_t)found + 1));
     cr_assert_not_null(global);
     for (int k = 0; k < found; k++) {
-        global[k] = plook_index(lookup, found_slot[k]);
-        int payload;
-        memcpy(&payload, plook_payload(lookup, found_slot[k]), sizeof(int));
-        cr_assert_eq(payload, global[k], "%s: slot %d carries %d, not %d", what, found_slot[k],
-                     payload, global[k]);
+        memcpy(&global[k], plook_payload(lookup, found_slot[k]), sizeof(int));
     }
     qsort(global, (size_t)found, sizeof(int), compare_ints);
     for (int k = 0; k < found; k++) {
@@ -473,8 +470,69 @@ Test(photon_lookup, an_empty_grid_and_a_rebuilt_one)
     float two[6] = {0.0f, 0.0f, 0.0f, 0.05f, 0.0f, 0.0f};
     build_index(lookup, two, 2, NULL, 0.1f, false);
     cr_assert_eq(plook_within(lookup, q, 0.06f, scratch, &found), 2);
-    cr_assert_eq(plook_index(lookup, found[0]), 0);
-    cr_assert_eq(plook_index(lookup, found[1]), 1);
+    int first;
+    int second;
+    memcpy(&first, plook_payload(lookup, found[0]), sizeof(int));
+    memcpy(&second, plook_payload(lookup, found[1]), sizeof(int));
+    cr_assert(first == 0 && second == 1, "payloads %d, %d", first, second);
     plook_scratch_destroy(scratch);
     plook_destroy(lookup);
+}
+
+/* A grid built from spans (uneven, one empty) answers every query exactly as the grid built
+ * from the same points filled in the same order: the same slots in the same order, with the
+ * same payloads; on no pool and on three threads. */
+Test(photon_lookup, spans_build_the_grid_the_fill_builds)
+{
+    const int n = 20000;
+    Rng rng = rng_seed(9, 0, 0, 0);
+    float *points = photon_like_points(n, &rng);
+    int *ids = malloc(sizeof(int) * (size_t)n);
+    cr_assert_not_null(ids);
+    for (int i = 0; i < n; i++) {
+        ids[i] = i;
+    }
+    Diag diag;
+    diag_init(&diag);
+    ParPool *pool = par_create(3, &diag);
+    PhotonLookup *filled = plook_create(&diag);
+    PhotonLookup *spanned = plook_create(&diag);
+    PlookScratch *a = plook_scratch_create(&diag);
+    PlookScratch *b = plook_scratch_create(&diag);
+    cr_assert(pool && filled && spanned && a && b, "%s", diag.error);
+    const int cuts[5] = {0, 7, 7, 12000, n};   /* spans [0,7) [7,7) [7,12000) [12000,n) */
+    PlookSpan spans[4];
+    for (int s = 0; s < 4; s++) {
+        spans[s] = (PlookSpan){points + 3 * (size_t)cuts[s], ids + cuts[s], cuts[s + 1] - cuts[s]};
+    }
+    for (int t = 0; t < 2; t++) {
+        ParPool *use = t ? pool : NULL;
+        build_index(filled, points, n, use, 0.05f, false);
+        cr_assert(plook_build_spans(spanned, use, spans, 4, sizeof(int), 0.05f, &diag), "%s",
+                  diag.error);
+        cr_assert_eq(plook_count(spanned), n);
+        Rng qrng = rng_seed(10, 0, 0, 0);
+        for (int q = 0; q < 100; q++) {
+            float query[3];
+            float radius;
+            test_query(points, n, q, &qrng, query, &radius);
+            const int *sa;
+            const int *sb;
+            int na = plook_within(filled, query, radius, a, &sa);
+            int nb = plook_within(spanned, query, radius, b, &sb);
+            cr_assert_eq(na, nb, "query %d: %d vs %d", q, na, nb);
+            for (int k = 0; k < na; k++) {
+                cr_assert_eq(sa[k], sb[k]);
+                cr_assert_eq(memcmp(plook_payload(filled, sa[k]), plook_payload(spanned, sb[k]),
+                                    sizeof(int)), 0);
+            }
+        }
+    }
+    plook_scratch_destroy(a);
+    plook_scratch_destroy(b);
+    plook_destroy(filled);
+    plook_destroy(spanned);
+    par_destroy(pool);
+    free(ids);
+    free(points);
 }
