@@ -15,6 +15,7 @@
 
 #include "arena.h"
 #include "diag.h"
+#include "numparse.h"
 
 /* World-space coordinates must stay within +-MESH_MAX_ABS_COORD: Embree's triangle test forms
  * triple products of coordinate differences, and (2e12)^3 = 8e36 is still below FLT_MAX. */
@@ -55,19 +56,25 @@ static Xform xform_from_ai(const struct aiMatrix4x4 *m)
     return x;
 }
 
-/* Longest line the scan before Assimp reads whole; a longer OBJ f, l or p line is an error. */
+/* Longest line the scan before Assimp reads whole; a longer OBJ statement is an error. */
 #define MESH_MAX_TEXT_LINE 4096
 
 /* What the scan before Assimp has seen of the file so far (check_text). */
 typedef struct TextScan {
     uint64_t offset;       /* bytes scanned */
     uint64_t line;         /* 1-based line of the current byte */
+    uint64_t col;          /* 1-based column of the current byte */
     char head[MESH_MAX_TEXT_LINE];  /* the current line's first bytes, NUL-terminated */
     size_t head_len;
     bool long_line;        /* the current line did not fit in head */
-    uint64_t counts[3];    /* OBJ: v, vt and vn lines so far */
-    bool bad_reference;    /* OBJ: a face, line or point refers to an element not yet given */
+    unsigned char prev;    /* the byte before the current one (0 at the start) */
     bool comment;          /* an OBJ comment runs to the end of the line */
+    bool obj;              /* read as OBJ: neither PLY nor named .dae */
+    uint64_t counts[3];    /* OBJ: v, vt and vn statements so far */
+    int v_numbers;         /* OBJ: 3 (or 4) or 6 numbers on every v line; 0 before the first */
+    uint64_t v_line;       /* OBJ: the line of the first v statement */
+    int error_col;         /* OBJ: > 0 when the line just ended is refused: its 1-based column */
+    char error[160];       /* OBJ: what is wrong there */
     bool ply;              /* the file starts with "ply" */
     bool in_header;        /* PLY: before the end_header line */
     bool binary;           /* PLY: format binary_*: the body is not text */
@@ -97,56 +104,277 @@ static bool is_text_byte(unsigned char c, bool comment)
            (comment && c >= 0x80 && c <= 0xf4);
 }
 
-/* OBJ: each corner "v", "v/vt", "v//vn" or "v/vt/vn" of an f, l or p line must refer to an
- * element given before it (1-based, or negative counting back). */
-static bool obj_references_ok(const char *line, const uint64_t counts[3])
+/* Refuse the OBJ line just ended at the token starting at `at` (scan->error holds what is wrong);
+ * returns false. */
+static bool obj_refuse(TextScan *scan, const char *at)
 {
-    const char *p = line + 1;
-    while (*p) {
-        while (*p == ' ' || *p == '\t' || *p == '\r') {
-            p++;
-        }
-        if (*p == '\0' || *p == '#') {
-            return true;
-        }
-        for (int k = 0; k < 3 && *p && *p != ' ' && *p != '\t' && *p != '\r'; k++) {
-            if (*p != '/') {
-                char *end = NULL;
-                long long index = strtoll(p, &end, 10);
-                uint64_t count = counts[k];
-                bool in_range = index > 0 ? (uint64_t)index <= count
-                                          : index < 0 && (uint64_t)(-(index + 1)) < count;
-                if (end == p || !in_range) {
-                    return false;
-                }
-                p = end;
-            }
-            if (*p == '/') {
-                p++;
-            }
-        }
-        if (*p && *p != ' ' && *p != '\t' && *p != '\r') {
+    scan->error_col = (int)(at - scan->head) + 1;
+    return false;
+}
+
+/* The next token of an OBJ line from *p into [*start, *start + *len): false at the end of the
+ * line. Tokens are separated by spaces and tabs; a '\r' only ends a line (check_text refuses it
+ * anywhere else). A '#' is a token too: Assimp 5.2.5 reads on past it in v and f lines. */
+static bool obj_token(const char **p, const char **start, size_t *len)
+{
+    const char *c = *p;
+    while (*c == ' ' || *c == '\t') {
+        c++;
+    }
+    *start = c;
+    if (*c == '\0' || *c == '\r') {
+        *p = c;
+        return false;
+    }
+    while (*c && *c != ' ' && *c != '\t' && *c != '\r') {
+        c++;
+    }
+    *len = (size_t)(c - *start);
+    *p = c;
+    return true;
+}
+
+/* A '#' after the keyword of a v, vt, vn, f, l or p statement: Assimp 5.2.5 counts the numbers
+ * after it and fails on its indices, so comments take lines of their own. Returns false. */
+static bool obj_comment_refused(TextScan *scan, const char *at)
+{
+    snprintf(scan->error, sizeof(scan->error),
+             "a comment after a statement (comments take lines of their own)");
+    return obj_refuse(scan, at);
+}
+
+/* Skip the decimal digits at text[*i]; false when there are none. */
+static bool skip_digits(const char *text, size_t *i)
+{
+    size_t first = *i;
+    while (text[*i] >= '0' && text[*i] <= '9') {
+        (*i)++;
+    }
+    return *i > first;
+}
+
+/* An OBJ number: [+-]digits[.digits][(e|E)[+-]digits], finite in single precision. Assimp counts
+ * a token as a number by its first character (a digit or a sign) and converts it with its own
+ * fast_atof, so ".5", "nan" and "0x1p3" are not numbers here. *value is set when true. */
+static bool obj_number(const char *token, size_t len, double *value)
+{
+    char text[80];
+    if (len >= sizeof(text)) {
+        return false;
+    }
+    memcpy(text, token, len);
+    text[len] = '\0';
+    size_t i = text[0] == '+' || text[0] == '-';
+    if (!skip_digits(text, &i)) {
+        return false;
+    }
+    if (text[i] == '.') {
+        i++;
+        (void)skip_digits(text, &i);
+    }
+    if (text[i] == 'e' || text[i] == 'E') {
+        i++;
+        i += text[i] == '+' || text[i] == '-';
+        if (!skip_digits(text, &i)) {
             return false;
         }
+    }
+    return i == len && num_scan(text, value) == NUM_OK;
+}
+
+/* A v, vt or vn statement (kind 0, 1, 2): Assimp 5.2.5 keeps a v line only with 3, 4 (x y z w)
+ * or 6 (x y z r g b) numbers and drops any other silently, reads 3 numbers for vn even past the
+ * line's end, and gives its vertex colours to the wrong vertices unless every v line has them or
+ * none does (a heap corruption after one-coordinate v lines and stray text; found by
+ * tests/fuzz/fuzz_mesh.c). So what the face references count must be exactly what it keeps. */
+static bool obj_element(TextScan *scan, int kind, const char *p)
+{
+    static const char *const NAMES[3] = {"v", "vt", "vn"};
+    static const char *const EXPECTED[3] = {"3, 4 or 6", "2 or 3", "3"};
+    int n = 0;
+    const char *token = NULL;
+    size_t len = 0;
+    double value = 0.0;
+    double w = 1.0;
+    const char *w_token = NULL;
+    while (obj_token(&p, &token, &len)) {
+        if (token[0] == '#') {
+            return obj_comment_refused(scan, token);
+        }
+        if (!obj_number(token, len, &value)) {
+            snprintf(scan->error, sizeof(scan->error), "expected a finite number, got \"%.*s\"",
+                     (int)(len < 40 ? len : 40), token);
+            return obj_refuse(scan, token);
+        }
+        n += n < INT_MAX;
+        if (n == 4) {
+            w = value;
+            w_token = token;
+        }
+    }
+    bool count_ok = kind == 0 ? n == 3 || n == 4 || n == 6 : kind == 1 ? n == 2 || n == 3 : n == 3;
+    if (!count_ok) {
+        snprintf(scan->error, sizeof(scan->error), "expected %s numbers after \"%s\", got %d",
+                 EXPECTED[kind], NAMES[kind], n);
+        return obj_refuse(scan, token);
+    }
+    if (kind == 0 && n == 4 && w == 0.0) {
+        snprintf(scan->error, sizeof(scan->error),
+                 "expected a w other than 0 (it divides x, y and z), got \"%.*s\"",
+                 (int)strcspn(w_token, " \t\r"), w_token);
+        return obj_refuse(scan, w_token);
+    }
+    if (kind == 0) {
+        int numbers = n == 6 ? 6 : 3;
+        if (scan->v_numbers == 0) {
+            scan->v_numbers = numbers;
+            scan->v_line = scan->line;
+        } else if (scan->v_numbers != numbers) {
+            snprintf(scan->error, sizeof(scan->error),
+                     "expected %s numbers after \"v\", as on line %llu (vertex colours on every "
+                     "v line or on none)", scan->v_numbers == 6 ? "6" : "3 or 4",
+                     (unsigned long long)scan->v_line);
+            return obj_refuse(scan, scan->head);
+        }
+    }
+    scan->counts[kind]++;
+    return true;
+}
+
+/* One index of a corner, text[0, len): -?[1-9][0-9]*, referring to one of the `count` elements
+ * given before it (1-based, or negative counting back from the last). */
+static bool obj_index_ok(const char *text, size_t len, uint64_t count)
+{
+    size_t i = text[0] == '-';
+    if (len <= i || len - i > 18 || text[i] < '1' || text[i] > '9') {
+        return false;
+    }
+    uint64_t index = 0;
+    for (size_t k = i; k < len; k++) {
+        if (text[k] < '0' || text[k] > '9') {
+            return false;
+        }
+        index = 10 * index + (uint64_t)(text[k] - '0');
+    }
+    return index <= count;
+}
+
+/* An f, l or p statement: each corner is v, v/vt, v//vn or v/vt/vn, all of one form, each index
+ * referring to an element given before it (Assimp writes out of bounds otherwise: a heap
+ * corruption after a face without vertices); a face has 3 corners or more, a line 2. */
+static bool obj_primitive(TextScan *scan, char keyword, const char *p)
+{
+    static const char *const ELEMENTS[3] = {"vertex", "texture coordinate", "normal"};
+    int min_corners = keyword == 'f' ? 3 : keyword == 'l' ? 2 : 1;
+    int corners = 0;
+    int first_form = -1;
+    const char *token = NULL;
+    size_t len = 0;
+    while (obj_token(&p, &token, &len)) {
+        if (token[0] == '#') {
+            return obj_comment_refused(scan, token);
+        }
+        const char *part = token;
+        const char *end = token + len;
+        int form = 0;
+        for (int k = 0; k < 3 && part <= end; k++) {
+            const char *slash = memchr(part, '/', (size_t)(end - part));
+            size_t part_len = (size_t)((slash ? slash : end) - part);
+            bool empty_ok = k == 1 && slash != NULL;   /* v//vn */
+            if (part_len == 0 && empty_ok) {
+                part = slash + 1;
+                continue;
+            }
+            if (part_len == 0 || (k == 2 && slash)) {
+                form = -1;
+                break;
+            }
+            if (!obj_index_ok(part, part_len, scan->counts[k])) {
+                bool malformed = !obj_index_ok(part, part_len, UINT64_MAX);
+                if (malformed) {
+                    form = -1;
+                    break;
+                }
+                snprintf(scan->error, sizeof(scan->error),
+                         "\"%.*s\" refers to %s %.*s, but %llu %s given before it",
+                         (int)(len < 40 ? len : 40), token, ELEMENTS[k], (int)part_len, part,
+                         (unsigned long long)scan->counts[k],
+                         scan->counts[k] == 1 ? "is" : "are");
+                return obj_refuse(scan, token);
+            }
+            form |= 1 << k;
+            if (!slash) {
+                break;
+            }
+            part = slash + 1;
+        }
+        if (form < 0) {
+            snprintf(scan->error, sizeof(scan->error),
+                     "expected a corner v, v/vt, v//vn or v/vt/vn (indices 1-based, or negative "
+                     "counting back), got \"%.*s\"", (int)(len < 40 ? len : 40), token);
+            return obj_refuse(scan, token);
+        }
+        if (first_form < 0) {
+            first_form = form;
+        } else if (form != first_form) {
+            snprintf(scan->error, sizeof(scan->error),
+                     "expected every corner in the form of the first, got \"%.*s\"",
+                     (int)(len < 40 ? len : 40), token);
+            return obj_refuse(scan, token);
+        }
+        corners += corners < INT_MAX;
+    }
+    if (corners < min_corners) {
+        snprintf(scan->error, sizeof(scan->error),
+                 "expected at least %d corner%s after \"%c\", got %d", min_corners, min_corners == 1 ? "" : "s", keyword, corners);
+        return obj_refuse(scan, token);
     }
     return true;
 }
 
-/* OBJ lines that give elements or refer to them (see obj_references_ok). */
-static void obj_line(TextScan *scan)
+/* An OBJ line: blank, a comment, or a statement starting at column 1 whose first word is one of
+ * STATEMENTS. Assimp 5.2.5 picks a statement by its first letter, so any other word would be
+ * read as one of these ("lod" as a line, "vtx" as a texture coordinate) or skipped with the
+ * lines it owns (cstype ... end), and the counts the references rely on would differ. */
+static bool obj_line(TextScan *scan)
 {
-    static const char *const GIVES[3] = {"v", "vt", "vn"};
-    const char *line = scan->head;
-    size_t word = strcspn(line, " \t\r");
-    for (int k = 0; k < 3; k++) {
-        if (word == strlen(GIVES[k]) && strncmp(line, GIVES[k], word) == 0) {
-            scan->counts[k]++;
-        }
+    static const char *const STATEMENTS[] = {"v", "vt", "vn", "f", "l", "p", "g", "o", "s",
+                                             "usemtl", "mtllib"};
+    const char *p = scan->head;
+    const char *word = NULL;
+    size_t len = 0;
+    if (!obj_token(&p, &word, &len) || word[0] == '#') {
+        return true;   /* blank or a comment: Assimp skips the line */
     }
-    if (word == 1 && (line[0] == 'f' || line[0] == 'l' || line[0] == 'p')) {
-        scan->bad_reference = scan->bad_reference || scan->long_line ||
-                              !obj_references_ok(line, scan->counts);
+    if (word != scan->head) {
+        snprintf(scan->error, sizeof(scan->error),
+                 "expected a statement at column 1, got \"%.*s\" after blanks",
+                 (int)(len < 40 ? len : 40), word);
+        return obj_refuse(scan, word);
     }
+    if (scan->long_line) {
+        snprintf(scan->error, sizeof(scan->error), "a statement longer than %d bytes",
+                 MESH_MAX_TEXT_LINE - 1);
+        return obj_refuse(scan, word);
+    }
+    size_t known = 0;
+    while (known < sizeof(STATEMENTS) / sizeof(STATEMENTS[0]) &&
+           (strlen(STATEMENTS[known]) != len || strncmp(word, STATEMENTS[known], len) != 0)) {
+        known++;
+    }
+    if (known == sizeof(STATEMENTS) / sizeof(STATEMENTS[0])) {
+        snprintf(scan->error, sizeof(scan->error),
+                 "unknown statement \"%.*s\" (expected v, vt, vn, f, l, p, g, o, s, usemtl, "
+                 "mtllib or a # comment)", (int)(len < 40 ? len : 40), word);
+        return obj_refuse(scan, word);
+    }
+    if (known < 3) {
+        return obj_element(scan, (int)known, p);
+    }
+    if (known < 6) {
+        return obj_primitive(scan, word[0], p);
+    }
+    return true;   /* names: Assimp reads the rest of the line */
 }
 
 /* A PLY "element NAME COUNT" line: every element takes at least one byte of the body, so a
@@ -169,11 +397,11 @@ static bool ply_count_ok(const char *line, uint64_t file_size)
 }
 
 /* The end of a line: a PLY header line may end the header or declare a binary body; an OBJ
- * line may give or refer to elements. */
+ * line is checked (obj_line). */
 static void end_line(TextScan *scan)
 {
-    if (!scan->ply) {
-        obj_line(scan);
+    if (scan->obj && scan->error_col == 0) {
+        (void)obj_line(scan);
     }
     if (scan->ply && scan->in_header) {
         size_t n = scan->head_len;
@@ -192,20 +420,20 @@ static void end_line(TextScan *scan)
         }
     }
     scan->line++;
+    scan->col = 0;
     scan->head_len = 0;
     scan->head[0] = '\0';
     scan->long_line = false;
     scan->comment = false;
 }
 
-/* The verdicts end_line leaves on the line just ended (OBJ references, PLY element counts). */
+/* The verdicts end_line leaves on the line just ended (OBJ statements, PLY element counts). */
 static bool line_ok(const TextScan *scan, const char *path, const SrcLoc *loc, Diag *diag)
 {
     unsigned long long line = (unsigned long long)(scan->line - 1);
-    if (scan->bad_reference) {
-        return diag_input(diag, loc,
-                          "cannot load mesh '%s': line %llu refers to a vertex, texture "
-                          "coordinate or normal not given before it", path, line);
+    if (scan->error_col > 0) {
+        return diag_input(diag, loc, "cannot load mesh '%s': %s:%llu:%d: %s", path, path, line,
+                          scan->error_col, scan->error);
     }
     if (scan->bad_count) {
         return diag_input(diag, loc,
@@ -216,16 +444,35 @@ static bool line_ok(const TextScan *scan, const char *path, const SrcLoc *loc, D
     return true;
 }
 
+/* OBJ: a '\r' other than before a '\n' ends a line for Assimp but not for this scan, and a '\\'
+ * before a line's end joins the next line to it (Assimp's line continuation, even in a comment),
+ * so neither may occur. Called with c the current byte, or -1 at the end of the file. */
+static bool obj_breaks_ok(const TextScan *scan, int c, const char *path, const SrcLoc *loc,
+                          Diag *diag)
+{
+    unsigned long long line = (unsigned long long)scan->line;
+    unsigned long long col = (unsigned long long)scan->col;
+    if (scan->prev == '\r' && c != '\n') {
+        return diag_input(diag, loc, "cannot load mesh '%s': %s:%llu:%llu: a carriage return "
+                          "not followed by a line feed", path, path, line, col - (c >= 0));
+    }
+    if (scan->prev == '\\' && (c == '\n' || c == '\r' || c < 0)) {
+        return diag_input(diag, loc, "cannot load mesh '%s': %s:%llu:%llu: a '\\' at the end "
+                          "of a line (OBJ line continuation is not supported)", path, path, line,
+                          col - (c >= 0));
+    }
+    return true;
+}
+
 /* Assimp 5.2.5 mishandles some malformed files beyond what a caller can recover from: its PLY
  * reader never returns on a header without an `end_header` line, and its OBJ reader corrupted
  * the heap after lines holding NUL and 0xff bytes (found by tests/fuzz/fuzz_mesh.c). So only
  * text reaches it as text: OBJ files, PLY headers and every body but the binary body of a
  * .ply file hold tabs, line breaks and printable ASCII (OBJ comments UTF-8 too), and a PLY
  * header holds one format line and only header lines, and ends with an `end_header` line (its
- * reader corrupted the heap after a header with two format lines and stray text). In OBJ files
- * every face, line and point refers only to vertices, texture coordinates and normals given
- * before it: the OBJ reader writes out of bounds otherwise (heap corruption after a face
- * without vertices). */
+ * reader corrupted the heap after a header with two format lines and stray text). A file that
+ * is neither PLY nor named .dae (Collada) is scanned as OBJ, statement by statement (obj_line),
+ * because Assimp gives the OBJ reader any file it takes for one. */
 static bool check_text(FILE *file, uint64_t file_size, const char *path, const SrcLoc *loc,
                        Diag *diag)
 {
@@ -233,18 +480,22 @@ static bool check_text(FILE *file, uint64_t file_size, const char *path, const S
      * only when the name ends in .ply. */
     size_t path_len = strlen(path);
     bool ply_name = path_len >= 4 && strcasecmp(path + path_len - 4, ".ply") == 0;
+    bool dae_name = path_len >= 4 && strcasecmp(path + path_len - 4, ".dae") == 0;
     TextScan scan;
     memset(&scan, 0, sizeof(scan));
     scan.line = 1;
     scan.file_size = file_size;
+    scan.obj = !dae_name;
     unsigned char block[4096];
     size_t got;
     while ((got = fread(block, 1, sizeof(block), file)) > 0) {
         for (size_t i = 0; i < got; i++, scan.offset++) {
             unsigned char c = block[i];
+            scan.col++;
             if (scan.offset == 2) {
                 scan.ply = scan.head_len == 2 && memcmp(scan.head, "pl", 2) == 0 && c == 'y';
                 scan.in_header = scan.ply;
+                scan.obj = !scan.ply && !dae_name;
             }
             if (scan.ply && !scan.in_header && scan.binary && ply_name) {
                 return true;
@@ -257,6 +508,10 @@ static bool check_text(FILE *file, uint64_t file_size, const char *path, const S
                                   path, (unsigned long long)scan.line, c,
                                   scan.ply ? "a PLY header or ASCII body" : "OBJ");
             }
+            if (scan.obj && !obj_breaks_ok(&scan, c, path, loc, diag)) {
+                return false;
+            }
+            scan.prev = c;
             if (c == '\n') {
                 end_line(&scan);
                 if (!line_ok(&scan, path, loc, diag)) {
@@ -279,6 +534,9 @@ static bool check_text(FILE *file, uint64_t file_size, const char *path, const S
     }
     if (ferror(file)) {
         return diag_input(diag, loc, "cannot read mesh '%s': read error", path);
+    }
+    if (scan.obj && !obj_breaks_ok(&scan, -1, path, loc, diag)) {
+        return false;
     }
     end_line(&scan);
     if (!line_ok(&scan, path, loc, diag)) {

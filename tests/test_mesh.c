@@ -468,12 +468,13 @@ Test(mesh, empty_file)
 Test(mesh, obj_nan_coordinate)
 {
     /* Assimp parses "nan" and, left alone, JoinIdenticalVertices would merge the NaN vertex into
-     * vertex 1 and hand back a degenerate but finite triangle. */
+     * vertex 1 and hand back a degenerate but finite triangle; the scan before Assimp refuses
+     * it. */
     char path[512];
     tmp_file(path, sizeof(path), "mesh_nan.obj", "v 0 0 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n");
-    char expect[1024];
-    snprintf(expect, sizeof(expect), "mesh '%s': vertex (1, ", path);
-    expect_error(path, NULL, expect, "nan, 0) is not finite");
+    char expect[2048];
+    snprintf(expect, sizeof(expect), "cannot load mesh '%s': %s:2:5: ", path, path);
+    expect_error(path, NULL, expect, "expected a finite number, got \"nan\"");
 }
 
 Test(mesh, ply_face_index_out_of_range)
@@ -502,6 +503,70 @@ Test(mesh, ply_element_count_beyond_the_file)
     char expect[1024];
     snprintf(expect, sizeof(expect), "cannot load mesh '%s': line 7 declares more elements", path);
     expect_error(path, NULL, expect, "bytes could hold");
+}
+
+/* The OBJ statements Assimp 5.2.5 misreads are refused before it sees them, at the mesh file's
+ * line and column (scenes/FORMAT.md, "Meshes"); its reader corrupted the heap after
+ * one-coordinate v lines and stray text (found by fuzzing). */
+Test(mesh, obj_statements_assimp_misreads_are_refused)
+{
+    static const struct {
+        const char *text;
+        const char *at;         /* "line:col: " */
+        const char *fragment;
+    } CASES[] = {
+        {"v 1\nv 0 0 0\nv 1 0 0\nf 1 2 3\n", "1:4: ",
+         "expected 3, 4 or 6 numbers after \"v\", got 1"},
+        {"v 0 0 0 x\n", "1:9: ", "expected a finite number, got \"x\""},
+        {"v 0 .5 0\n", "1:5: ", "expected a finite number, got \".5\""},
+        {"v 0 0 1e999\n", "1:7: ", "got \"1e999\""},
+        {"v 0 0 0 # 1 1 1\n", "1:9: ", "a comment after a statement"},
+        {"v 0 0 0 0\n", "1:9: ", "expected a w other than 0"},
+        {"v 0 0 0\nv 1 0 0 1 1 1\n", "2:1: ", "as on line 1 (vertex colours on every v line"},
+        {"vt 0.5\n", "1:7: ", "expected 2 or 3 numbers after \"vt\", got 1"},
+        {"vn 0 1\nf 1 2 3\n", "1:7: ", "expected 3 numbers after \"vn\", got 2"},
+        {"v 0 0 0\nvtx 0 0\n", "2:1: ", "unknown statement \"vtx\""},
+        {"cstype bspline\nv 0 0 0\nend\n", "1:1: ", "unknown statement \"cstype\""},
+        {"v 0 0 0\n  v 1 0 0\n", "2:3: ", "expected a statement at column 1"},
+        {"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n", "4:7: ", "\"4\" refers to vertex 4, but 3 are"},
+        {"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/1 2/1 3/1\n", "4:3: ", "texture coordinate 1, but 0"},
+        {"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3 x\n", "4:9: ", "expected a corner v, v/vt"},
+        {"v 0 0 0\nv 1 0 0\nv 0 1 0\nf /1 2 3\n", "4:3: ", "got \"/1\""},
+        {"v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2 3\n", "5:7: ",
+         "expected every corner in the form of the first"},
+        {"v 0 0 0\nv 1 0 0\nf 1 2\n", "3:6: ", "expected at least 3 corners after \"f\", got 2"},
+        {"v 0 0 0\r1 0 0\n", "1:8: ", "a carriage return not followed by a line feed"},
+        {"# a comment \\\nv 0 0 0\n", "1:13: ", "a '\\' at the end of a line"},
+    };
+    for (size_t i = 0; i < ARRAY_LEN(CASES); i++) {
+        char path[512];
+        tmp_file(path, sizeof(path), "mesh_refused.obj", CASES[i].text);
+        char expect[2048];
+        snprintf(expect, sizeof(expect), "cannot load mesh '%s': %s:%s", path, path, CASES[i].at);
+        expect_error(path, NULL, expect, CASES[i].fragment);
+    }
+}
+
+/* What the OBJ scan accepts: w and vertex colours, v//vn and negative corners, CRLF line ends,
+ * comments on lines of their own (indented too), names and materials. */
+Test(mesh, obj_statements_the_scan_accepts)
+{
+    char path[512];
+    tmp_file(path, sizeof(path), "mesh_accepted.obj",
+             "# exporter 1.0\r\nmtllib none.mtl\r\no quad\r\ng part\r\ns off\r\n"
+             "v -1 -1 0 1\r\nv 1 -1 0 1\r\nv 1 1 0 1\r\nv -1 1 0 1\r\n   # indented\r\n"
+             "vn 0 0 1\r\nvt 0 0\r\nvt 1 0 0\r\nusemtl any\r\nf 1//1 2//1 3//1\r\n"
+             "f -4//-1 -2//1 -1//1\r\n");
+    static const double vertices[][3] = {{-1, -1, 0}, {1, -1, 0}, {1, 1, 0}, {-1, 1, 0}};
+    static const int faces[][4] = {{0, 1, 2, -1}, {0, 2, 3, -1}};
+    ExpectMesh expect = {4, vertices, 2, faces, 2};
+    check_mesh_file(path, &expect);
+    tmp_file(path, sizeof(path), "mesh_colours.obj",
+             "v 0 0 0 1 0 0\nv 1 0 0 0 1 0\nv 0 1 0 0 0 1\nf 1 2 3\n");
+    static const double tri[][3] = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+    static const int tri_faces[][4] = {{0, 1, 2, -1}};
+    ExpectMesh expect_tri = {3, tri, 1, tri_faces, 1};
+    check_mesh_file(path, &expect_tri);
 }
 
 Test(mesh, transform_makes_vertex_infinite)
