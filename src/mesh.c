@@ -379,21 +379,26 @@ static bool obj_line(TextScan *scan)
 
 /* A PLY "element NAME COUNT" line: every element takes at least one byte of the body, so a
  * count above the file's size is malformed (Assimp would try to allocate for it: a 50-digit
- * face count asked for 30 GB; found by tests/fuzz/fuzz_mesh.c). */
+ * face count asked for 30 GB, and a 14-digit one followed by stray text ran for minutes; found
+ * by tests/fuzz/fuzz_mesh.c). The count is the digits starting the third word, as Assimp's
+ * header parser reads it, whatever follows them. */
 static bool ply_count_ok(const char *line, uint64_t file_size)
 {
-    const char *last = strrchr(line, ' ');
-    if (!last || last[1] < '0' || last[1] > '9') {
-        return true;   /* not a count: Assimp's own header parser reports it */
+    const char *c = line + strlen("element");
+    for (int word = 0; word < 2; word++) {
+        c += strspn(c, " \t");
+        if (word == 0) {
+            c += strcspn(c, " \t");
+        }
     }
     uint64_t count = 0;
-    for (const char *c = last + 1; *c >= '0' && *c <= '9'; c++) {
+    for (; *c >= '0' && *c <= '9'; c++) {
         if (count > file_size) {
             return false;
         }
         count = 10 * count + (uint64_t)(*c - '0');
     }
-    return count <= file_size;
+    return count <= file_size;   /* no digits: not a count, Assimp's own parser reports it */
 }
 
 /* The end of a line: a PLY header line may end the header or declare a binary body; an OBJ

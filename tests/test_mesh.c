@@ -503,6 +503,14 @@ Test(mesh, ply_element_count_beyond_the_file)
     char expect[1024];
     snprintf(expect, sizeof(expect), "cannot load mesh '%s': line 7 declares more elements", path);
     expect_error(path, NULL, expect, "bytes could hold");
+    /* The count is the third word, whatever follows it (Assimp ran for minutes on this one). */
+    tmp_file(path, sizeof(path), "mesh_count_then_text.ply",
+             "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+             "property float z\nelement face 12345678901234 int5678\n"
+             "property list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n"
+             "3 0 1 2\n");
+    snprintf(expect, sizeof(expect), "cannot load mesh '%s': line 7 declares more elements", path);
+    expect_error(path, NULL, expect, "bytes could hold");
 }
 
 /* The OBJ statements Assimp 5.2.5 misreads are refused before it sees them, at the mesh file's
