@@ -2,9 +2,9 @@
  * in every wavelength mode, must give finite pixels and finite counters. Where the answer is
  * known (a light scale, which images follow linearly) it is checked too.
  *
- * Renders are tiny (8 x 6 pixels, a few samples or passes), so the whole sweep costs seconds.
- * The million-pass case lives in test_ppm.c (a_million_passes_stay_finite, tristimulus:1); the
- * sweep adds 10^5 passes in every mode. */
+ * Renders are tiny (8 x 6 pixels, a few samples or passes), so the sweep costs seconds but for
+ * its 10^6 passes of one pixel and one photon, in every mode and with either direct-light
+ * setting of ppm (about two and a half minutes of one core under the sanitizers). */
 #include <criterion/criterion.h>
 #include <math.h>
 #include <stdio.h>
@@ -233,19 +233,21 @@ Test(extremes, images_of_1x1_and_32768x1)
     render_context_destroy(ctx);
 }
 
-Test(extremes, many_passes_in_every_mode, .timeout = 300)
+/* `passes` passes of one photon for the one pixel, with ppm_direct `direct`, in every mode. */
+static void many_passes(PpmDirect direct, int passes)
 {
-    /* One pixel, one photon a pass, as test_ppm.c's million passes: 10^5 passes with photons
-     * for every mode, 10^4 with light sampling at the hit points. */
     RenderContext *ctx = ru_context(1);
     Case c = base_case("passes");
     c.width = 1;
     c.height = 1;
+    c.samples = passes;
     char text[4096];
     scene_text(&c, text, sizeof(text));
     Scene *scene = ru_load_text("extremes_passes.yaml", text);
     for (int i = 1; i < INTEGRATOR_COUNT; i++) {
-        c.samples = INTEGRATORS[i].direct == PPM_DIRECT_PHOTONS ? 100000 : 10000;
+        if (INTEGRATORS[i].direct != direct) {
+            continue;
+        }
         for (int m = 0; m < MODE_COUNT; m++) {
             Image image;
             render_case(ctx, scene, &c, &INTEGRATORS[i], MODES[m], &image);
@@ -254,6 +256,18 @@ Test(extremes, many_passes_in_every_mode, .timeout = 300)
     }
     scene_destroy(scene);
     render_context_destroy(ctx);
+}
+
+/* 10^6 passes in every mode, for each direct-light setting of ppm: two tests of about the same
+ * cost (~75 s of one core each under the sanitizers), so Criterion runs them side by side. */
+Test(extremes, a_million_passes_in_every_mode, .timeout = 900)
+{
+    many_passes(PPM_DIRECT_PHOTONS, 1000000);
+}
+
+Test(extremes, a_million_light_sampling_passes_in_every_mode, .timeout = 900)
+{
+    many_passes(PPM_DIRECT_SAMPLE, 1000000);
 }
 
 /* The images of the reference case (light scale 1), to compare the scaled ones against. */
