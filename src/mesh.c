@@ -73,8 +73,8 @@ typedef struct TextScan {
     uint64_t counts[3];    /* OBJ: v, vt and vn statements so far */
     int v_numbers;         /* OBJ: 3 (or 4) or 6 numbers on every v line; 0 before the first */
     uint64_t v_line;       /* OBJ: the line of the first v statement */
-    int error_col;         /* OBJ: > 0 when the line just ended is refused: its 1-based column */
-    char error[160];       /* OBJ: what is wrong there */
+    int error_col;         /* > 0 when the line just ended is refused: its 1-based column */
+    char error[160];       /* what is wrong there */
     bool ply;              /* the file starts with "ply" */
     bool in_header;        /* PLY: before the end_header line */
     bool binary;           /* PLY: format binary_*: the body is not text */
@@ -104,18 +104,19 @@ static bool is_text_byte(unsigned char c, bool comment)
            (comment && c >= 0x80 && c <= 0xf4);
 }
 
-/* Refuse the OBJ line just ended at the token starting at `at` (scan->error holds what is wrong);
+/* Refuse the line just ended at the token starting at `at` (scan->error holds what is wrong);
  * returns false. */
-static bool obj_refuse(TextScan *scan, const char *at)
+static bool scan_refuse(TextScan *scan, const char *at)
 {
     scan->error_col = (int)(at - scan->head) + 1;
     return false;
 }
 
-/* The next token of an OBJ line from *p into [*start, *start + *len): false at the end of the
- * line. Tokens are separated by spaces and tabs; a '\r' only ends a line (check_text refuses it
- * anywhere else). A '#' is a token too: Assimp 5.2.5 reads on past it in v and f lines. */
-static bool obj_token(const char **p, const char **start, size_t *len)
+/* The next token of an OBJ line or a PLY body line from *p into [*start, *start + *len): false
+ * at the end of the line. Tokens are separated by spaces and tabs; a '\r' only ends a line
+ * (check_text refuses it anywhere else in OBJ). A '#' is a token too: Assimp 5.2.5 reads on past
+ * it in v and f lines. */
+static bool next_token(const char **p, const char **start, size_t *len)
 {
     const char *c = *p;
     while (*c == ' ' || *c == '\t') {
@@ -140,7 +141,7 @@ static bool obj_comment_refused(TextScan *scan, const char *at)
 {
     snprintf(scan->error, sizeof(scan->error),
              "a comment after a statement (comments take lines of their own)");
-    return obj_refuse(scan, at);
+    return scan_refuse(scan, at);
 }
 
 /* Skip the decimal digits at text[*i]; false when there are none. */
@@ -197,14 +198,14 @@ static bool obj_element(TextScan *scan, int kind, const char *p)
     double value = 0.0;
     double w = 1.0;
     const char *w_token = NULL;
-    while (obj_token(&p, &token, &len)) {
+    while (next_token(&p, &token, &len)) {
         if (token[0] == '#') {
             return obj_comment_refused(scan, token);
         }
         if (!obj_number(token, len, &value)) {
             snprintf(scan->error, sizeof(scan->error), "expected a finite number, got \"%.*s\"",
                      (int)(len < 40 ? len : 40), token);
-            return obj_refuse(scan, token);
+            return scan_refuse(scan, token);
         }
         n += n < INT_MAX;
         if (n == 4) {
@@ -216,13 +217,13 @@ static bool obj_element(TextScan *scan, int kind, const char *p)
     if (!count_ok) {
         snprintf(scan->error, sizeof(scan->error), "expected %s numbers after \"%s\", got %d",
                  EXPECTED[kind], NAMES[kind], n);
-        return obj_refuse(scan, token);
+        return scan_refuse(scan, token);
     }
     if (kind == 0 && n == 4 && w == 0.0) {
         snprintf(scan->error, sizeof(scan->error),
                  "expected a w other than 0 (it divides x, y and z), got \"%.*s\"",
                  (int)strcspn(w_token, " \t\r"), w_token);
-        return obj_refuse(scan, w_token);
+        return scan_refuse(scan, w_token);
     }
     if (kind == 0) {
         int numbers = n == 6 ? 6 : 3;
@@ -234,7 +235,7 @@ static bool obj_element(TextScan *scan, int kind, const char *p)
                      "expected %s numbers after \"v\", as on line %llu (vertex colours on every "
                      "v line or on none)", scan->v_numbers == 6 ? "6" : "3 or 4",
                      (unsigned long long)scan->v_line);
-            return obj_refuse(scan, scan->head);
+            return scan_refuse(scan, scan->head);
         }
     }
     scan->counts[kind]++;
@@ -270,7 +271,7 @@ static bool obj_primitive(TextScan *scan, char keyword, const char *p)
     int first_form = -1;
     const char *token = NULL;
     size_t len = 0;
-    while (obj_token(&p, &token, &len)) {
+    while (next_token(&p, &token, &len)) {
         if (token[0] == '#') {
             return obj_comment_refused(scan, token);
         }
@@ -300,7 +301,7 @@ static bool obj_primitive(TextScan *scan, char keyword, const char *p)
                          (int)(len < 40 ? len : 40), token, ELEMENTS[k], (int)part_len, part,
                          (unsigned long long)scan->counts[k],
                          scan->counts[k] == 1 ? "is" : "are");
-                return obj_refuse(scan, token);
+                return scan_refuse(scan, token);
             }
             form |= 1 << k;
             if (!slash) {
@@ -312,7 +313,7 @@ static bool obj_primitive(TextScan *scan, char keyword, const char *p)
             snprintf(scan->error, sizeof(scan->error),
                      "expected a corner v, v/vt, v//vn or v/vt/vn (indices 1-based, or negative "
                      "counting back), got \"%.*s\"", (int)(len < 40 ? len : 40), token);
-            return obj_refuse(scan, token);
+            return scan_refuse(scan, token);
         }
         if (first_form < 0) {
             first_form = form;
@@ -320,14 +321,15 @@ static bool obj_primitive(TextScan *scan, char keyword, const char *p)
             snprintf(scan->error, sizeof(scan->error),
                      "expected every corner in the form of the first, got \"%.*s\"",
                      (int)(len < 40 ? len : 40), token);
-            return obj_refuse(scan, token);
+            return scan_refuse(scan, token);
         }
         corners += corners < INT_MAX;
     }
     if (corners < min_corners) {
         snprintf(scan->error, sizeof(scan->error),
-                 "expected at least %d corner%s after \"%c\", got %d", min_corners, min_corners == 1 ? "" : "s", keyword, corners);
-        return obj_refuse(scan, token);
+                 "expected at least %d corner%s after \"%c\", got %d", min_corners,
+                 min_corners == 1 ? "" : "s", keyword, corners);
+        return scan_refuse(scan, token);
     }
     return true;
 }
@@ -343,19 +345,19 @@ static bool obj_line(TextScan *scan)
     const char *p = scan->head;
     const char *word = NULL;
     size_t len = 0;
-    if (!obj_token(&p, &word, &len) || word[0] == '#') {
+    if (!next_token(&p, &word, &len) || word[0] == '#') {
         return true;   /* blank or a comment: Assimp skips the line */
     }
     if (word != scan->head) {
         snprintf(scan->error, sizeof(scan->error),
                  "expected a statement at column 1, got \"%.*s\" after blanks",
                  (int)(len < 40 ? len : 40), word);
-        return obj_refuse(scan, word);
+        return scan_refuse(scan, word);
     }
     if (scan->long_line) {
         snprintf(scan->error, sizeof(scan->error), "a statement longer than %d bytes",
                  MESH_MAX_TEXT_LINE - 1);
-        return obj_refuse(scan, word);
+        return scan_refuse(scan, word);
     }
     size_t known = 0;
     while (known < sizeof(STATEMENTS) / sizeof(STATEMENTS[0]) &&
@@ -366,7 +368,7 @@ static bool obj_line(TextScan *scan)
         snprintf(scan->error, sizeof(scan->error),
                  "unknown statement \"%.*s\" (expected v, vt, vn, f, l, p, g, o, s, usemtl, "
                  "mtllib or a # comment)", (int)(len < 40 ? len : 40), word);
-        return obj_refuse(scan, word);
+        return scan_refuse(scan, word);
     }
     if (known < 3) {
         return obj_element(scan, (int)known, p);
@@ -401,12 +403,71 @@ static bool ply_count_ok(const char *line, uint64_t file_size)
     return count <= file_size;   /* no digits: not a count, Assimp's own parser reports it */
 }
 
-/* The end of a line: a PLY header line may end the header or declare a binary body; an OBJ
- * line is checked (obj_line). */
+/* Largest integer an ASCII PLY body may hold. Assimp 5.2.5 reserves room for a list's items as
+ * soon as it reads the count, whatever the count's declared type (a 26-digit corner count ran it
+ * out of memory; found by tests/fuzz/fuzz_mesh.c), so no integer, nor the integer part of a
+ * number, may exceed the file's size in bytes or 2^24, whichever is larger: counts and indices
+ * need no more, integral coordinates up to 2^24 pass in any file. */
+static bool ply_body_line(TextScan *scan)
+{
+    if (scan->long_line) {
+        snprintf(scan->error, sizeof(scan->error), "a body line longer than %d bytes",
+                 MESH_MAX_TEXT_LINE - 1);
+        return scan_refuse(scan, scan->head);
+    }
+    uint64_t limit = scan->file_size > (1u << 24) ? scan->file_size : (1u << 24);
+    const char *p = scan->head;
+    const char *token = NULL;
+    size_t len = 0;
+    while (next_token(&p, &token, &len)) {
+        uint64_t value = 0;
+        for (size_t i = token[0] == '+' || token[0] == '-'; i < len; i++) {
+            if (token[i] < '0' || token[i] > '9') {
+                break;
+            }
+            value = 10 * value + (uint64_t)(token[i] - '0');
+            if (value > limit) {
+                snprintf(scan->error, sizeof(scan->error),
+                         "expected a number below %llu (the file's size, or 2^24), got \"%.*s\"",
+                         (unsigned long long)limit + 1, (int)(len < 40 ? len : 40), token);
+                return scan_refuse(scan, token);
+            }
+        }
+    }
+    return true;
+}
+
+/* A PLY "property list COUNT_TYPE ITEM_TYPE NAME" line: the count's type is an integer type
+ * (Assimp would convert a float count to an allocation size). */
+static bool ply_list_ok(TextScan *scan)
+{
+    static const char *const COUNT_TYPES[] = {"char", "uchar", "short", "ushort", "int", "uint",
+                                              "int8", "uint8", "int16", "uint16", "int32",
+                                              "uint32"};
+    const char *type = scan->head + strlen("property list");
+    type += strspn(type, " \t");
+    size_t len = strcspn(type, " \t");
+    for (size_t i = 0; i < sizeof(COUNT_TYPES) / sizeof(COUNT_TYPES[0]); i++) {
+        if (strlen(COUNT_TYPES[i]) == len && strncmp(type, COUNT_TYPES[i], len) == 0) {
+            return true;
+        }
+    }
+    snprintf(scan->error, sizeof(scan->error),
+             "expected an integer type for the list's count (char, uchar, short, ushort, int, "
+             "uint, int8 ... uint32), got \"%.*s\"", (int)(len < 40 ? len : 40), type);
+    return scan_refuse(scan, type);
+}
+
+/* The end of a line: a PLY header line may end the header or declare a binary body, its list
+ * properties and ASCII body lines are checked (ply_list_ok, ply_body_line), and so are OBJ
+ * lines (obj_line). */
 static void end_line(TextScan *scan)
 {
     if (scan->obj && scan->error_col == 0) {
         (void)obj_line(scan);
+    }
+    if (scan->ply && !scan->in_header && !scan->binary && scan->error_col == 0) {
+        (void)ply_body_line(scan);
     }
     if (scan->ply && scan->in_header) {
         size_t n = scan->head_len;
@@ -422,6 +483,8 @@ static void end_line(TextScan *scan)
             scan->binary = strncmp(scan->head, "format binary", 13) == 0;
         } else if (strncmp(scan->head, "element ", 8) == 0) {
             scan->bad_count = scan->bad_count || !ply_count_ok(scan->head, scan->file_size);
+        } else if (strncmp(scan->head, "property list ", 14) == 0 && scan->error_col == 0) {
+            (void)ply_list_ok(scan);
         }
     }
     scan->line++;
@@ -432,7 +495,8 @@ static void end_line(TextScan *scan)
     scan->comment = false;
 }
 
-/* The verdicts end_line leaves on the line just ended (OBJ statements, PLY element counts). */
+/* The verdicts end_line leaves on the line just ended (OBJ statements, PLY lists, element counts
+ * and body numbers). */
 static bool line_ok(const TextScan *scan, const char *path, const SrcLoc *loc, Diag *diag)
 {
     unsigned long long line = (unsigned long long)(scan->line - 1);

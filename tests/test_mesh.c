@@ -577,6 +577,35 @@ Test(mesh, obj_statements_the_scan_accepts)
     check_mesh_file(path, &expect_tri);
 }
 
+/* Assimp reserves a list's items as soon as it reads the count: an ASCII body's numbers are at
+ * most the file's size or 2^24, and a list's count has an integer type (a 26-digit corner count
+ * ran it out of memory; found by fuzzing). */
+Test(mesh, ply_list_counts_assimp_would_allocate_for)
+{
+    static const char *const HEADER =
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+        "property float z\nelement face 1\n";
+    static const struct {
+        const char *rest;
+        const char *at;
+        const char *fragment;
+    } CASES[] = {
+        {"property list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n"
+         "30666666666666666666666661 0 1 2\n", "13:1: ", "expected a number below 16777217"},
+        {"property list float int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n",
+         "8:15: ", "integer type for the list's count"},
+    };
+    for (size_t i = 0; i < ARRAY_LEN(CASES); i++) {
+        char text[512];
+        snprintf(text, sizeof(text), "%s%s", HEADER, CASES[i].rest);
+        char path[512];
+        tmp_file(path, sizeof(path), "mesh_list_count.ply", text);
+        char expect[2048];
+        snprintf(expect, sizeof(expect), "cannot load mesh '%s': %s:%s", path, path, CASES[i].at);
+        expect_error(path, NULL, expect, CASES[i].fragment);
+    }
+}
+
 Test(mesh, transform_makes_vertex_infinite)
 {
     Xform xform = xform_scale(v3(INFINITY, 1.0f, 1.0f));
