@@ -184,10 +184,10 @@ static bool obj_number(const char *token, size_t len, double *value)
 }
 
 /* A v, vt or vn statement (kind 0, 1, 2): Assimp 5.2.5 keeps a v line only with 3, 4 (x y z w)
- * or 6 (x y z r g b) numbers and drops any other silently, reads 3 numbers for vn even past the
- * line's end, and gives its vertex colours to the wrong vertices unless every v line has them or
- * none does (a heap corruption after one-coordinate v lines and stray text; found by
- * tests/fuzz/fuzz_mesh.c). So what the face references count must be exactly what it keeps. */
+ * or 6 (x y z r g b) numbers and drops any other silently (a heap corruption after
+ * one-coordinate v lines and stray text; found by tests/fuzz/fuzz_mesh.c), reads 3 numbers for
+ * vn even past the line's end, and reads its vertex colours by vertex index, past their end
+ * unless every v line has them or none does. So what the references count is what it keeps. */
 static bool obj_element(TextScan *scan, int kind, const char *p)
 {
     static const char *const NAMES[3] = {"v", "vt", "vn"};
