@@ -44,7 +44,8 @@ materials:
   black: {type: diffuse, reflectance: 0}
 
 objects:
-  - {type: mesh, file: models/polyhedron.ply, material: glass, scale: 1.5, translate: [0, 4, 0]}
+  - {type: mesh, file: models/polyhedron.ply, material: glass, scale: 1.5,
+     translate: [0, 4, 0], shading: flat}   # a cut gem: every facet flat
   # The floor: 24 x 24 in y = 0, facing up (u x v = +y).
   - {type: quad, corner: [-12, 0, -12], u: [0, 0, 24], v: [24, 0, 0], material: white}
   # The spotlight's tube: four walls from y = 4.8 to 5.11 around the emitter at y = 5.1.

@@ -32,6 +32,7 @@ typedef struct PrimInfo {
     int light;              /* or -1 */
     const float *positions; /* triangles: xyz per vertex */
     const uint32_t *indices;
+    const float *normals;   /* triangles: unit vertex normals, or NULL (flat) */
     Vec3 center;            /* sphere */
     float radius;
     float offset;           /* spawn distance */
@@ -176,9 +177,9 @@ static PrimInfo *commit_and_attach(Geometry *geom, RTCGeometry g, PrimKind kind,
 }
 
 /* Attach a triangle geometry over (possibly shared) buffers; records its PrimInfo. */
-static bool attach_triangles(Geometry *geom, const float *positions, int vertex_count,
-                             const uint32_t *indices, int triangle_count, int object, int light,
-                             Diag *diag)
+static bool attach_triangles(Geometry *geom, const float *positions, const float *normals,
+                             int vertex_count, const uint32_t *indices, int triangle_count,
+                             int object, int light, Diag *diag)
 {
     RTCGeometry g = rtcNewGeometry(geom->device->device, RTC_GEOMETRY_TYPE_TRIANGLE);
     if (!g) {
@@ -194,6 +195,7 @@ static bool attach_triangles(Geometry *geom, const float *positions, int vertex_
     }
     info->positions = positions;
     info->indices = indices;
+    info->normals = normals;
     info->offset = fmaxf(max_abs_coordinate(positions, vertex_count), FLT_MIN) *
                    GEOM_OFFSET_RELATIVE;
     Vec3 lo = v3(INFINITY, INFINITY, INFINITY);
@@ -261,7 +263,7 @@ static bool attach_shape(Geometry *geom, const Scene *scene, const Shape *shape,
             return false;
         }
         quad_vertices(shape->corner, shape->u, shape->v, v);
-        return attach_triangles(geom, v, 4, QUAD_INDICES, 2, object, light, diag);
+        return attach_triangles(geom, v, NULL, 4, QUAD_INDICES, 2, object, light, diag);
     }
     case SHAPE_BOX: {
         /* One triangle geometry per box: 6 faces x 4 vertices, 12 triangles. */
@@ -280,12 +282,12 @@ static bool attach_shape(Geometry *geom, const Scene *scene, const Shape *shape,
                 indices[6 * f + i] = (uint32_t)(4 * f) + QUAD_INDICES[i];
             }
         }
-        return attach_triangles(geom, v, 24, indices, 12, object, light, diag);
+        return attach_triangles(geom, v, NULL, 24, indices, 12, object, light, diag);
     }
     case SHAPE_MESH: {
         const Mesh *mesh = &scene->meshes[shape->mesh];
-        return attach_triangles(geom, mesh->positions, mesh->vertex_count, mesh->indices,
-                                mesh->triangle_count, object, light, diag);
+        return attach_triangles(geom, mesh->positions, mesh->normals, mesh->vertex_count,
+                                mesh->indices, mesh->triangle_count, object, light, diag);
     }
     case SHAPE_KIND_COUNT:
         break;
@@ -387,6 +389,25 @@ static void init_rayhit(struct RTCRayHit *rh, Vec3 origin, Vec3 dir, float t_max
     rh->hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
 }
 
+/* The interpolated vertex normal at barycentrics (u, v), unit, on ng's side of the triangle;
+ * ng itself where the interpolation has no direction (zero or non-finite: degenerate faces, or
+ * vertex normals that cancel). */
+static Vec3 shading_normal(const float *normals, const uint32_t *tri, float u, float v, Vec3 ng)
+{
+    const float *n0 = normals + 3 * (size_t)tri[0];
+    const float *n1 = normals + 3 * (size_t)tri[1];
+    const float *n2 = normals + 3 * (size_t)tri[2];
+    float w = 1.0f - u - v;
+    Vec3 n = v3(w * n0[0] + u * n1[0] + v * n2[0], w * n0[1] + u * n1[1] + v * n2[1],
+                w * n0[2] + u * n1[2] + v * n2[2]);
+    float len = v3_length(n);
+    if (!(len > 0.0f) || !isfinite(len)) {
+        return ng;
+    }
+    n = v3_scale(n, 1.0f / len);
+    return v3_dot(n, ng) < 0.0f ? v3_neg(n) : n;
+}
+
 bool geom_intersect(const Geometry *geom, Vec3 origin, Vec3 dir, float t_max, Hit *hit)
 {
     struct RTCIntersectContext context;
@@ -402,6 +423,10 @@ bool geom_intersect(const Geometry *geom, Vec3 origin, Vec3 dir, float t_max, Hi
     hit->object = info->object;
     hit->light = info->light;
     hit->offset = info->offset;
+    Vec3 ng = v3(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);
+    float len = v3_length(ng);
+    hit->ng = len > 0.0f ? v3_scale(ng, 1.0f / len) : v3_scale(dir, -1.0f / v3_length(dir));
+    hit->ns = hit->ng;
     switch (info->kind) {
     case PRIM_TRIANGLES: {
         const uint32_t *tri = info->indices + 3 * (size_t)rh.hit.primID;
@@ -413,25 +438,25 @@ bool geom_intersect(const Geometry *geom, Vec3 origin, Vec3 dir, float t_max, Hi
         /* From the vertices, not origin + t dir: the error then scales with the triangle's
          * coordinates, not with the ray's length. */
         hit->p = v3_add(v3_add(v3_scale(a, 1.0f - u - v), v3_scale(b, u)), v3_scale(c, v));
+        if (info->normals) {
+            hit->ns = shading_normal(info->normals, tri, u, v, hit->ng);
+        }
         break;
     }
     case PRIM_SPHERE: {
         Vec3 p = v3_madd(origin, dir, rh.ray.tfar);
         Vec3 d = v3_sub(p, info->center);
-        float len = v3_length(d);
-        if (!(len > 0.0f)) {
+        float dist = v3_length(d);
+        if (!(dist > 0.0f)) {
             d = v3(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);
-            len = v3_length(d);
+            dist = v3_length(d);
         }
-        hit->p = v3_madd(info->center, d, info->radius / len);
+        hit->p = v3_madd(info->center, d, info->radius / dist);
         break;
     }
     case PRIM_KIND_COUNT:
         break;
     }
-    Vec3 ng = v3(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);
-    float len = v3_length(ng);
-    hit->ng = len > 0.0f ? v3_scale(ng, 1.0f / len) : v3_scale(dir, -1.0f / v3_length(dir));
     return true;
 }
 

@@ -13,6 +13,10 @@
  * the primitive's coordinates; geom_spawn moves a ray origin by that distance along the
  * geometric normal, to the side the new ray leaves on. Rays then start at t = 0. This is
  * scale-invariant: the same image results at scene scale 1e-3 and 1e4.
+ *
+ * Shading normals: a mesh with vertex normals (Mesh.normals) is shaded smooth with `ns`; the
+ * geometric normal stays what decides sides (which side a ray leaves on, what is inside glass),
+ * so interpolated normals never let light through a surface (material.h says how).
  */
 #ifndef SRC_GEOMETRY_H
 #define SRC_GEOMETRY_H
@@ -30,6 +34,8 @@ typedef struct Hit {
     float t;             /* ray parameter, in units of |dir| */
     Vec3 p;              /* world-space hit point, on the surface */
     Vec3 ng;             /* unit geometric normal: quad u x v, box outward, sphere outward */
+    Vec3 ns;             /* unit shading normal, on ng's side (ns . ng >= 0): a smooth mesh's
+                            vertex normals interpolated with the barycentrics; ng elsewhere */
     float offset;        /* spawn distance that clears this surface's rounding error */
     int object;          /* index into Scene.objects, or -1 */
     int light;           /* index into Scene.lights, or -1 */

@@ -107,7 +107,7 @@ PathEvent integ_follow(const RenderJob *job, const Wavelengths *wl, PathState *s
         }
         const Material *material = &scene->materials[scene->objects[hit->object].material];
         Vec3 wo = v3_neg(st->dir);
-        mat_bsdf_init(bsdf, material, &job->curves, wl, hit->ng, wo);
+        mat_bsdf_init(bsdf, material, &job->curves, wl, hit->ng, hit->ns, wo);
         if (bsdf->dispersive) {
             return PATH_SPLIT;
         }

@@ -25,6 +25,14 @@
  *               substrate and is absorbed. Evaluated per lane at its wavelength (channel
  *               lanes: at their representative wavelength).
  * Conductor and thin film are two-sided like diffuse; all three smooth kinds are delta BSDFs.
+ *
+ * Shading normals (smooth meshes): every lobe is oriented by the shading normal, bent toward
+ * the geometric normal where wo's mirror image would fall below the surface (Keller et al.
+ * 2017); the geometric normal decides sides. A direction that leaves on the wrong side of the
+ * real surface (a diffuse sample below it, a reflection below it, a refraction back above it)
+ * carries nothing, so no light passes through a surface; photons from a diffuse bounce carry
+ * Veach's adjoint factor |wo.ns| |wi.ng| / (|wo.ng| |wi.ns|). With ns = ng all of this is the
+ * flat BSDF exactly.
  */
 #ifndef SRC_MATERIAL_H
 #define SRC_MATERIAL_H
@@ -42,6 +50,7 @@ typedef enum TransportMode { TRANSPORT_RADIANCE, TRANSPORT_IMPORTANCE, TRANSPORT
 typedef struct Bsdf {
     MaterialKind kind;
     Frame frame;          /* frame.n: shading normal on wo's side */
+    Vec3 ng;              /* geometric normal on wo's side: what decides sides */
     float cos_o;          /* |wo . n| */
     Spec albedo;          /* diffuse: reflectance; smooth kinds: Fresnel reflectance per lane */
     Spec eta;             /* dielectric: relative index eta_t / eta_i per lane (wo's side is i);
@@ -50,10 +59,11 @@ typedef struct Bsdf {
     bool dispersive;      /* dielectric: the lanes' indices differ: split before sampling */
 } Bsdf;
 
-/* Prepare the BSDF of `material` at a hit with geometric normal `ng`, seen from `wo`.
- * `curves` are the render's prepared spectra, per role, indexed like Scene.spectra. */
+/* Prepare the BSDF of `material` at a hit with geometric normal `ng` and shading normal `ns`
+ * (ns . ng >= 0; ns = ng on flat surfaces), seen from `wo`. `curves` are the render's
+ * prepared spectra, per role, indexed like Scene.spectra. */
 void mat_bsdf_init(Bsdf *bsdf, const Material *material, const CurveSet *curves,
-                   const Wavelengths *wl, Vec3 ng, Vec3 wo);
+                   const Wavelengths *wl, Vec3 ng, Vec3 ns, Vec3 wo);
 
 /* True when the BSDF is a Dirac delta (no NEE possible). */
 bool mat_is_delta(const Bsdf *bsdf);

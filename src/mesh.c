@@ -44,6 +44,7 @@ typedef struct MeshWalk {
     int triangle_count;
     float *positions;      /* fill pass: 3 * total vertices (+ padding) */
     uint32_t *indices;     /* fill pass: 3 * total triangles */
+    float *normals;        /* fill pass: 3 * total vertices */
 } MeshWalk;
 
 /* Only the affine part is kept: the importers we support produce no projective node matrices. */
@@ -368,6 +369,70 @@ static unsigned count_triangles(const struct aiMesh *mesh)
     return count;
 }
 
+/* The cofactor matrix of x's linear part, det(A) A^-T: it maps the cross product of two edges
+ * to the cross product of the transformed edges, (A a) x (A b) = cof(A) (a x b), so a file's
+ * normal keeps its side of the transformed face even under a mirroring transform. */
+static Vec3 cofactor_apply(const Xform *x, Vec3 n)
+{
+    const float (*a)[4] = x->m;
+    Vec3 c0 = v3(a[1][1] * a[2][2] - a[1][2] * a[2][1], a[1][2] * a[2][0] - a[1][0] * a[2][2],
+                 a[1][0] * a[2][1] - a[1][1] * a[2][0]);
+    Vec3 c1 = v3(a[0][2] * a[2][1] - a[0][1] * a[2][2], a[0][0] * a[2][2] - a[0][2] * a[2][0],
+                 a[0][1] * a[2][0] - a[0][0] * a[2][1]);
+    Vec3 c2 = v3(a[0][1] * a[1][2] - a[0][2] * a[1][1], a[0][2] * a[1][0] - a[0][0] * a[1][2],
+                 a[0][0] * a[1][1] - a[0][1] * a[1][0]);
+    return v3(v3_dot(c0, n), v3_dot(c1, n), v3_dot(c2, n));
+}
+
+/* Unit vertex normals of one appended mesh (vertices [base, base + count) of the walk): the
+ * file's normal where it has a finite, non-zero one, otherwise the area-weighted mean of the
+ * adjacent faces' normals (each face adds (b - a) x (c - a), twice its area times its unit
+ * normal). A vertex with neither (only degenerate faces) gets (0, 0, 0): the geometry then
+ * shades it with the face normal. */
+static void fill_normals(MeshWalk *walk, const struct aiMesh *mesh, const Xform *world_from_mesh,
+                         uint32_t base, const uint32_t *first, const uint32_t *end)
+{
+    float *normals = walk->normals + 3 * (size_t)base;
+    const float *positions = walk->positions;
+    for (unsigned i = 0; i < 3 * mesh->mNumVertices; i++) {
+        normals[i] = 0.0f;
+    }
+    for (const uint32_t *t = first; t < end; t += 3) {
+        Vec3 p[3];
+        for (int k = 0; k < 3; k++) {
+            const float *q = positions + 3 * (size_t)t[k];
+            p[k] = v3(q[0], q[1], q[2]);
+        }
+        Vec3 n = v3_cross(v3_sub(p[1], p[0]), v3_sub(p[2], p[0]));
+        if (!v3_is_finite(n)) {
+            continue;
+        }
+        for (int k = 0; k < 3; k++) {
+            float *out = walk->normals + 3 * (size_t)t[k];
+            out[0] += n.x;
+            out[1] += n.y;
+            out[2] += n.z;
+        }
+    }
+    for (unsigned i = 0; i < mesh->mNumVertices; i++) {
+        float *out = normals + 3 * (size_t)i;
+        Vec3 n = v3(out[0], out[1], out[2]);
+        if (mesh->mNormals) {
+            const struct aiVector3D *f = &mesh->mNormals[i];
+            Vec3 file = cofactor_apply(world_from_mesh, v3((float)f->x, (float)f->y, (float)f->z));
+            float len = v3_length(file);
+            if (isfinite(len) && len > 0.0f) {
+                n = file;
+            }
+        }
+        float len = v3_length(n);
+        n = isfinite(len) && len > 0.0f ? v3_scale(n, 1.0f / len) : v3(0.0f, 0.0f, 0.0f);
+        out[0] = n.x;
+        out[1] = n.y;
+        out[2] = n.z;
+    }
+}
+
 /* Append one instance of `mesh` placed by `world_from_mesh`. Meshes without triangles (points,
  * lines) contribute nothing, not even vertices. */
 static bool add_mesh(MeshWalk *walk, const struct aiMesh *mesh, const Xform *world_from_mesh)
@@ -417,6 +482,8 @@ static bool add_mesh(MeshWalk *walk, const struct aiMesh *mesh, const Xform *wor
                 *idx++ = base + face->mIndices[k + 1];
             }
         }
+        fill_normals(walk, mesh, world_from_mesh, base,
+                     walk->indices + 3 * (size_t)walk->triangle_count, idx);
     }
     walk->vertex_count += (int)mesh->mNumVertices;
     walk->triangle_count += (int)triangles;
@@ -461,7 +528,7 @@ static bool build_mesh(const struct aiScene *scene, const char *path, const SrcL
     if (!scene->mRootNode) {
         return diag_input(diag, loc, "mesh '%s' has no triangles", path);
     }
-    MeshWalk walk = {scene, path, loc, diag, 0, 0, NULL, NULL};
+    MeshWalk walk = {scene, path, loc, diag, 0, 0, NULL, NULL, NULL};
     if (!walk_node(&walk, scene->mRootNode, world_from_object, 0)) {
         return false;
     }
@@ -486,6 +553,10 @@ static bool build_mesh(const struct aiScene *scene, const char *path, const SrcL
     if (!indices) {
         return false;
     }
+    float *normals = arena_alloc(arena, float_count, sizeof(float), diag);
+    if (!normals) {
+        return false;
+    }
     char *path_copy = arena_strdup(arena, path, diag);
     if (!path_copy) {
         return false;
@@ -495,6 +566,7 @@ static bool build_mesh(const struct aiScene *scene, const char *path, const SrcL
     walk.triangle_count = 0;
     walk.positions = positions;
     walk.indices = indices;
+    walk.normals = normals;
     if (!walk_node(&walk, scene->mRootNode, world_from_object, 0)) {
         return false;
     }
@@ -505,6 +577,7 @@ static bool build_mesh(const struct aiScene *scene, const char *path, const SrcL
     mesh->triangle_count = triangle_count;
     mesh->positions = positions;
     mesh->indices = indices;
+    mesh->normals = normals;
     return true;
 }
 

@@ -3,7 +3,11 @@
  * This is the only file that includes Assimp. mesh_load reads every triangle of every mesh in the
  * file (polygons split into triangle fans, which is exact for convex polygons; points and lines
  * dropped), applies `world_from_object` to the vertices and stores the result in `arena` as a
- * Mesh (world space, padded for Embree; the scene keeps one per mesh file it loads).
+ * Mesh (world space, padded for Embree; the scene keeps one per mesh file it loads), with one
+ * unit shading normal per vertex: the file's (PLY nx ny nz, OBJ vn) transformed by the inverse
+ * transpose, or else the area-weighted mean of the faces around the vertex. Vertices that
+ * Assimp finds identical (position and normal) are joined first, so a mesh written as separate
+ * triangles still gets smooth normals.
  * Not thread-safe (Assimp keeps per-call error state); called only while loading a scene.
  */
 #ifndef SRC_MESH_H
@@ -23,6 +27,9 @@ typedef struct Mesh {
     int triangle_count;
     float *positions;            /* scene arena */
     uint32_t *indices;           /* scene arena */
+    float *normals;              /* 3 * vertex_count: unit world-space vertex normals ((0, 0, 0)
+                                    where no face defines one), or NULL: shade with the face
+                                    normal (scene arena) */
 } Mesh;
 
 /* Import `path`. `loc` is the scene node that named the file: errors (missing or unreadable

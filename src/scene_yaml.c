@@ -1228,6 +1228,14 @@ static bool parse_mesh(Loader *ld, const yaml_node_t *map, const char *path, Sha
     Xform b = xform_compose(&ry, &a);
     Xform c = xform_compose(&rz, &b);
     Xform world_from_object = xform_compose(&t, &c);
+    /* shading: smooth (default: vertex normals) or flat (face normals, e.g. a cut gem). */
+    static const char *const shading_names[] = {"smooth", "flat"};
+    int shading = 0;
+    const yaml_node_t *shading_node = map_find(ld, map, "shading");
+    if (shading_node && !get_choice(ld, shading_node, join_key(sub, path, "shading"),
+                                    "mesh shading", shading_names, 2, &shading)) {
+        return false;
+    }
     Mesh mesh;
     memset(&mesh, 0, sizeof(mesh));
     SrcLoc file_loc = loc_of(ld, file_node);
@@ -1236,6 +1244,9 @@ static bool parse_mesh(Loader *ld, const yaml_node_t *map, const char *path, Sha
     bool ok = mesh_load(resolved, &file_loc, &world_from_object, &ld->scene->arena, &mesh, &inner);
     if (!forward(ld, &inner, &file_loc, file_path) || !ok) {
         return false;
+    }
+    if (shading == 1) {
+        mesh.normals = NULL;   /* computed, but unused: they stay in the arena */
     }
     if (!mesh.path) {
         mesh.path = arena_strdup(&ld->scene->arena, resolved, ld->diag);
@@ -1360,12 +1371,12 @@ static bool parse_object(Loader *ld, const yaml_node_t *node, const char *path)
 {
     static const char *const all_keys[] = {"type", "center", "radius", "corner", "u", "v",
                                            "min", "max", "file", "scale", "rotate", "translate",
-                                           "material"};
+                                           "shading", "material"};
     static const char *const sphere[] = {"type", "center", "radius", "material"};
     static const char *const quad[] = {"type", "corner", "u", "v", "material"};
     static const char *const box[] = {"type", "min", "max", "material"};
     static const char *const mesh[] = {"type", "file", "scale", "rotate", "translate",
-                                       "material"};
+                                       "shading", "material"};
     static const char *const *const keys[SHAPE_KIND_COUNT] = {
         [SHAPE_SPHERE] = sphere, [SHAPE_QUAD] = quad, [SHAPE_BOX] = box, [SHAPE_MESH] = mesh};
     static const int key_counts[SHAPE_KIND_COUNT] = {

@@ -1,13 +1,16 @@
-/* Ray queries on Embree: hit positions and normals, and robustness of spawned rays against
- * self-intersection at scene scales 1e-3, 1 and 1e4. */
+/* Ray queries on Embree: hit positions and normals, shading normals of smooth meshes, and
+ * robustness of spawned rays against self-intersection at scene scales 1e-3, 1 and 1e4. */
 #include <criterion/criterion.h>
 #include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
 
 #include "diag.h"
 #include "geometry.h"
 #include "rng.h"
 #include "sampling.h"
 #include "scene.h"
+#include "testutil.h"
 
 static GeomDevice *device;
 
@@ -213,4 +216,164 @@ Test(geometry, raw_ray_benchmark_counts_hits)
     cr_assert_gt(rate, 0.0);
     geom_destroy(g);
     scene_destroy(scene);
+}
+
+/* ---- shading normals ------------------------------------------------------------------------ */
+
+#define TEST_PI 3.14159265358979323846
+
+/* Load `path` through mesh_load with `xform` and add it as object 0; `flat` drops the normals
+ * as `shading: flat` does. */
+static void add_mesh_file(Scene *scene, const char *path, const Xform *xform, bool flat)
+{
+    Diag diag;
+    diag_init(&diag);
+    SrcLoc loc = {"test.yaml", 1, 1};
+    Mesh mesh = {0};
+    cr_assert(mesh_load(path, &loc, xform, &scene->arena, &mesh, &diag), "%s", diag.error);
+    if (flat) {
+        mesh.normals = NULL;
+    }
+    Object o = {0};
+    o.shape.kind = SHAPE_MESH;
+    o.shape.mesh = scene_add_mesh(scene, &mesh, &diag);
+    cr_assert_geq(o.shape.mesh, 0);
+    cr_assert_geq(scene_add_object(scene, &o, &diag), 0);
+}
+
+static float angle_deg(Vec3 a, Vec3 b)
+{
+    float c = v3_dot(a, b) / (v3_length(a) * v3_length(b));
+    return (float)(acos((double)fmaxf(-1.0f, fminf(1.0f, c))) * 180.0 / TEST_PI);
+}
+
+/* The area-weighted vertex normals of a fine UV sphere, interpolated, are the analytic normal
+ * far closer than its faces are: O(h^2) against O(h). */
+Test(geometry, smooth_sphere_mesh_normals_match_the_sphere)
+{
+    char path[512];
+    tu_tmp_path(path, sizeof(path), "uv_sphere.ply");
+    cr_assert(tu_write_uv_sphere(path, 96, 48), "cannot write %s", path);
+    Scene *scene = new_scene();
+    Xform id = xform_identity();
+    add_mesh_file(scene, path, &id, false);
+    Geometry *g = build(scene);
+    Rng rng = rng_seed(11, 0, 0, 0);
+    float worst_ns = 0.0f;
+    float worst_ng = 0.0f;
+    double mean_ns = 0.0;
+    double mean_ng = 0.0;
+    for (int k = 0; k < 4000; k++) {
+        Vec3 dir = smp_uniform_sphere(rng_uniform(&rng), rng_uniform(&rng));
+        Vec3 origin = v3_scale(dir, -3.0f);
+        Vec3 jitter = v3_scale(smp_uniform_sphere(rng_uniform(&rng), rng_uniform(&rng)), 0.3f);
+        Hit hit;
+        cr_assert(geom_intersect(g, origin, v3_sub(jitter, origin), INFINITY, &hit));
+        Vec3 analytic = v3_normalize(hit.p);
+        cr_assert(v3_is_finite(hit.ns));
+        cr_assert_float_eq(v3_length(hit.ns), 1.0f, 1e-5f);
+        cr_assert_geq(v3_dot(hit.ns, hit.ng), 0.0f);
+        worst_ns = fmaxf(worst_ns, angle_deg(hit.ns, analytic));
+        worst_ng = fmaxf(worst_ng, angle_deg(hit.ng, analytic));
+        mean_ns += (double)angle_deg(hit.ns, analytic) / 4000.0;
+        mean_ng += (double)angle_deg(hit.ng, analytic) / 4000.0;
+    }
+    printf("uv sphere 96x48: angle to the analytic normal, mean %.4f and worst %.4f deg "
+           "shading, mean %.3f and worst %.3f deg face\n", mean_ns, (double)worst_ns, mean_ng,
+           (double)worst_ng);
+    /* Measured: mean 0.047, worst 0.60 deg (by the poles' long thin triangles); the faces
+     * mean 1.28, worst 2.62 deg. */
+    cr_assert_lt(worst_ns, 1.0f, "shading normal %.4f deg off", (double)worst_ns);
+    cr_assert_lt(mean_ns, 0.1 * mean_ng, "shading %.4f vs faces %.4f deg", mean_ns, mean_ng);
+    geom_destroy(g);
+
+    /* shading: flat keeps the face normal. */
+    Scene *flat = new_scene();
+    add_mesh_file(flat, path, &id, true);
+    g = build(flat);
+    Hit hit;
+    cr_assert(geom_intersect(g, v3(0.1f, 0.2f, -3.0f), v3(0, 0, 1), INFINITY, &hit));
+    cr_assert(hit.ns.x == hit.ng.x && hit.ns.y == hit.ng.y && hit.ns.z == hit.ng.z);
+    geom_destroy(g);
+    scene_destroy(flat);
+    scene_destroy(scene);
+}
+
+/* A planar mesh keeps its face normal; a file's normals are used, transformed by the inverse
+ * transpose (here of a non-uniform scale). */
+Test(geometry, planar_mesh_and_file_normals)
+{
+    char path[512];
+    tu_tmp_path(path, sizeof(path), "plane_grid.obj");
+    cr_assert(tu_write_file(path, "v 0 0 0\nv 1 0 0\nv 2 0.0 0\nv 0 1 0\nv 1 1 0\nv 2 1 0\n"
+                                  "f 1 2 5\nf 1 5 4\nf 2 3 6\nf 2 6 5\n"));
+    Scene *scene = new_scene();
+    Xform id = xform_identity();
+    add_mesh_file(scene, path, &id, false);
+    Geometry *g = build(scene);
+    Rng rng = rng_seed(5, 0, 0, 0);
+    for (int k = 0; k < 200; k++) {
+        Vec3 target = v3(2.0f * rng_uniform(&rng), rng_uniform(&rng), 0.0f);
+        Hit hit;
+        cr_assert(geom_intersect(g, v3(1, 0.5f, 2), v3_sub(target, v3(1, 0.5f, 2)), INFINITY,
+                                 &hit));
+        cr_assert_float_eq(hit.ng.z, 1.0f, 1e-6f);
+        cr_assert_float_eq(hit.ns.z, 1.0f, 1e-6f, "ns (%g %g %g)", (double)hit.ns.x,
+                           (double)hit.ns.y, (double)hit.ns.z);
+    }
+    geom_destroy(g);
+    scene_destroy(scene);
+
+    tu_tmp_path(path, sizeof(path), "tilted_normals.obj");
+    cr_assert(tu_write_file(path, "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvn 0.6 0 0.8\n"
+                                  "f 1//1 2//1 3//1\nf 1//1 3//1 4//1\n"));
+    scene = new_scene();
+    Xform stretch = xform_scale(v3(2, 1, 1));
+    add_mesh_file(scene, path, &stretch, false);
+    g = build(scene);
+    Hit hit;
+    cr_assert(geom_intersect(g, v3(0.7f, 0.4f, 1), v3(0, 0, -1), INFINITY, &hit));
+    /* cof(diag(2, 1, 1)) = diag(1, 2, 2): (0.6, 0, 1.6) / |.|. */
+    Vec3 expect = v3_normalize(v3(0.6f, 0.0f, 1.6f));
+    cr_assert_lt(angle_deg(hit.ns, expect), 1e-3f, "ns (%g %g %g)", (double)hit.ns.x,
+                 (double)hit.ns.y, (double)hit.ns.z);
+    geom_destroy(g);
+    scene_destroy(scene);
+}
+
+/* Vertex normals that are zero or cancel give the face normal, never NaN, and a shading normal
+ * is never on the other side of the face. */
+Test(geometry, degenerate_vertex_normals_fall_back_to_the_face)
+{
+    static float positions[3 * 3 + 1] = {0, 0, 0, 1, 0, 0, 0, 1, 0, 0};
+    static uint32_t indices[3] = {0, 1, 2};
+    static float zero[9] = {0};
+    static float opposed[9] = {0, 0, 1, 0, 0, -1, 0, 0, -1};
+    const float *sets[2] = {zero, opposed};
+    for (int s = 0; s < 2; s++) {
+        Scene *scene = new_scene();
+        Diag diag;
+        diag_init(&diag);
+        Mesh mesh = {"memory", 3, 1, positions, indices, (float *)sets[s]};
+        Object o = {0};
+        o.shape.kind = SHAPE_MESH;
+        o.shape.mesh = scene_add_mesh(scene, &mesh, &diag);
+        cr_assert_geq(scene_add_object(scene, &o, &diag), 0);
+        Geometry *g = build(scene);
+        Rng rng = rng_seed(3, (uint64_t)s, 0, 0);
+        for (int k = 0; k < 500; k++) {
+            float u = rng_uniform(&rng);
+            float v = rng_uniform(&rng) * (1.0f - u);
+            Hit hit;
+            cr_assert(geom_intersect(g, v3(u, v, 1), v3(0, 0, -1), INFINITY, &hit));
+            cr_assert(v3_is_finite(hit.ns));
+            cr_assert_float_eq(v3_length(hit.ns), 1.0f, 1e-5f);
+            cr_assert_geq(v3_dot(hit.ns, hit.ng), 0.0f);
+            if (s == 0) {
+                cr_assert(hit.ns.x == hit.ng.x && hit.ns.y == hit.ng.y && hit.ns.z == hit.ng.z);
+            }
+        }
+        geom_destroy(g);
+        scene_destroy(scene);
+    }
 }

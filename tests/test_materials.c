@@ -73,7 +73,7 @@ Test(materials, prism_refracts_each_lane_at_its_snell_angle)
     Vec3 entry_n = v3(0, 0, -1);
     Vec3 wo = v3((float)sin(theta1), 0.0f, (float)-cos(theta1));   /* toward the source */
     Bsdf bsdf;
-    mat_bsdf_init(&bsdf, &m, &set, &wl, entry_n, wo);
+    mat_bsdf_init(&bsdf, &m, &set, &wl, entry_n, entry_n, wo);
     cr_assert(bsdf.dispersive);   /* the bundle must split here */
     double previous = -1.0;
     for (int lane = 0; lane < wl.count; lane++) {
@@ -81,7 +81,7 @@ Test(materials, prism_refracts_each_lane_at_its_snell_angle)
         Wavelengths one;
         wl_single_lane(&wl, lane, 1.0f, &one);
         Bsdf in;
-        mat_bsdf_init(&in, &m, &set, &one, entry_n, wo);
+        mat_bsdf_init(&in, &m, &set, &one, entry_n, entry_n, wo);
         cr_assert(!in.dispersive);
         BsdfSample bs;
         Spec w;
@@ -100,7 +100,7 @@ Test(materials, prism_refracts_each_lane_at_its_snell_angle)
         Vec3 exit_n = v3((float)-sin(apex), 0.0f, (float)cos(apex));
         Vec3 wo2 = v3_neg(inside);
         Bsdf out;
-        mat_bsdf_init(&out, &m, &set, &one, exit_n, wo2);
+        mat_bsdf_init(&out, &m, &set, &one, exit_n, exit_n, wo2);
         cr_assert(mat_sample(&out, wo2, 0.999f, 0.5f, TRANSPORT_RADIANCE, &bs, &w));
         cr_assert(bs.refracted);
         /* Radiance leaving the glass gains n^2 (it was scaled by 1/n^2 entering). */
@@ -130,6 +130,78 @@ static const char *glass_furnace_yaml(const char *ior)
              "objects: [{type: sphere, center: [0, 0, 0], radius: 1, material: glass}]\n"
              "render: {max_depth: 400}\n", ior);
     return text;
+}
+
+/* A shading normal tilted 40 degrees from the geometric one (a smooth mesh near its terminator)
+ * never sends light through the real surface: diffuse and mirror samples leave on wo's side of
+ * ng, refraction crosses it, and the diffuse lobe evaluates to 0 below it. Every wo over the
+ * geometric hemisphere, grazing included. */
+Test(materials, shading_normals_never_cross_the_surface)
+{
+    Color *color = load_color();
+    Curve half = curve_constant(0.5f);
+    Curve index = curve_constant(1.5f);
+    CurveSet set;
+    for (int r = 0; r < ROLE_COUNT; r++) {
+        set.by_role[r] = r == ROLE_REFLECTANCE ? &half : &index;
+    }
+    WavelengthMode mode;
+    WavelengthSampler sampler;
+    char why[256];
+    cr_assert(wl_mode_parse("tristimulus:1", &mode, why, sizeof(why)));
+    cr_assert(wl_sampler_init(&sampler, &mode, WL_SEQ_RANDOM, 380, 780, color, why, sizeof(why)));
+    float u[3] = {0.3f, 0.5f, 0.7f};
+    Wavelengths wl;
+    wl_sample(&sampler, u, &wl);
+    Vec3 ng = v3(0, 0, 1);
+    Vec3 ns = v3((float)sin(40.0 * 3.14159265358979 / 180.0), 0.0f,
+                 (float)cos(40.0 * 3.14159265358979 / 180.0));
+    const MaterialKind kinds[3] = {MAT_DIFFUSE, MAT_CONDUCTOR, MAT_DIELECTRIC};
+    Rng rng = rng_seed(9, 0, 0, 0);
+    int produced[3] = {0, 0, 0};
+    for (int k = 0; k < 3; k++) {
+        Material m;
+        memset(&m, 0, sizeof(m));
+        m.kind = kinds[k];
+        for (int i = 0; i < 20000; i++) {
+            /* wo anywhere above the geometric surface, from either side of ng's frame. */
+            Vec3 wo = smp_uniform_sphere(rng_uniform(&rng), rng_uniform(&rng));
+            wo.z = fabsf(wo.z);
+            bool below = i % 2;
+            Vec3 g = below ? v3_neg(ng) : ng;
+            Vec3 n = below ? v3_neg(ns) : ns;
+            if (below) {
+                wo.z = -wo.z;
+            }
+            Bsdf bsdf;
+            mat_bsdf_init(&bsdf, &m, &set, &wl, g, n, wo);
+            float cos_o = v3_dot(wo, g);
+            Spec f;
+            Vec3 under = smp_uniform_sphere(rng_uniform(&rng), rng_uniform(&rng));
+            if (v3_dot(under, g) * cos_o > 0.0f) {
+                under = v3_neg(under);
+            }
+            mat_eval(&bsdf, wo, under, &f);
+            cr_assert(spec_is_black(&f), "eval below the surface is not 0");
+            BsdfSample bs;
+            Spec weight;
+            if (!mat_sample(&bsdf, wo, rng_uniform(&rng), rng_uniform(&rng),
+                            TRANSPORT_IMPORTANCE, &bs, &weight)) {
+                continue;
+            }
+            produced[k]++;
+            float side = v3_dot(bs.wi, g) * cos_o;
+            cr_assert(bs.refracted ? side < 0.0f : side > 0.0f,
+                      "kind %d: wi (%g %g %g) on the wrong side of the surface", k,
+                      (double)bs.wi.x, (double)bs.wi.y, (double)bs.wi.z);
+            for (int l = 0; l < weight.count; l++) {
+                cr_assert(isfinite(weight.v[l]) && weight.v[l] >= 0.0f);
+            }
+        }
+        /* Nearly every sample survives: the bent normal keeps mirror directions above. */
+        cr_assert_gt(produced[k], 15000, "kind %d: only %d of 20000 samples", k, produced[k]);
+    }
+    color_destroy(color);
 }
 
 Test(materials, glass_furnace_is_white_for_every_mode, .timeout = 300)

@@ -196,6 +196,72 @@ Test(render, closed_sphere_interreflection_at_three_scales, .timeout = 180)
     render_context_destroy(ctx);
 }
 
+/* The same closed sphere as a smooth-shaded mesh (a 96 x 48 UV sphere, area-weighted vertex
+ * normals): interpolated shading normals must neither add nor lose energy over many bounces,
+ * in the path tracer and in photon mapping (whose photons carry the shading normal's adjoint
+ * factor), and shading flat gives the same. The mesh is inscribed in the sphere, which moves
+ * the closed form by under 0.1 %. */
+static const char *closed_mesh_yaml(const char *integrator, const char *shading)
+{
+    static char text[1024];
+    snprintf(text, sizeof(text),
+             "camera: {location: [0, 0, 0.5], look_at: [0, 0, 1], angle: 60,"
+             " resolution: [24, 24]}\n"
+             "materials: {wall: {type: diffuse, reflectance: {constant: 0.5}}}\n"
+             "objects: [{type: mesh, file: uv_sphere_closed.ply, shading: %s,"
+             " material: wall}]\n"
+             "lights: [{type: sphere, center: [0, 0, 0], radius: 0.25, emission: E,"
+             " scale: 1}]\n"
+             "render: {integrator: %s, max_depth: 64, passes: 48, photons: 20000}\n",
+             shading, integrator);
+    return text;
+}
+
+Test(render, smooth_mesh_closed_sphere_conserves_energy, .timeout = 240)
+{
+    char path[512];
+    tu_tmp_path(path, sizeof(path), "uv_sphere_closed.ply");
+    cr_assert(tu_write_uv_sphere(path, 96, 48), "cannot write %s", path);
+    RenderContext *ctx = ru_context(2);
+    const double expected = closed_sphere_radiance(0.5, 1.0, 0.25);
+    const char *integrators[2] = {"pt", "ppm"};
+    const char *shadings[2] = {"smooth", "flat"};
+    for (int i = 0; i < 2; i++) {
+        for (int s = 0; s < 2; s++) {
+            Scene *scene = ru_load_text("closed_mesh.yaml",
+                                        closed_mesh_yaml(integrators[i], shadings[s]));
+            Diag diag;
+            diag_init(&diag);
+            RenderOptions opt;
+            ru_options(scene, &opt);
+            opt.spp = 128;
+            opt.seed = 11;
+            Image image;
+            RenderStats stats;
+            cr_assert(render_image(ctx, scene, &opt, &image, &stats, &diag), "%s", diag.error);
+            cr_assert_eq(stats.nonfinite, 0);
+            double sum = 0.0;
+            double sum2 = 0.0;
+            int n = image.width * image.height;
+            for (int p = 0; p < n; p++) {
+                double y = (double)image.xyz[3 * p + 1];
+                sum += y;
+                sum2 += y * y;
+            }
+            double mean = sum / n;
+            double se = sqrt(fmax(sum2 / n - mean * mean, 0.0) / n);
+            printf("closed mesh sphere, %s, %s: Y = %.6f (expected %.6f, pixel se %.2g)\n",
+                   integrators[i], shadings[s], mean, expected, se);
+            cr_assert_float_eq(mean, expected, 0.01 * expected + 4.0 * se,
+                               "%s %s: %.6f vs %.6f", integrators[i], shadings[s], mean,
+                               expected);
+            image_free(&image);
+            scene_destroy(scene);
+        }
+    }
+    render_context_destroy(ctx);
+}
+
 /* ---- a uniform emitter seen directly --------------------------------------------------------- */
 
 Test(render, uniform_emitter_has_its_luminance_and_d65_chromaticity, .timeout = 60)

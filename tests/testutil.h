@@ -28,4 +28,9 @@ bool tu_file_exists(const char *path);
 /* Write `text` to `path` (overwriting). */
 bool tu_write_file(const char *path, const char *text);
 
+/* Write a UV sphere of radius 1 about the origin as an ASCII PLY without normals: nu segments
+ * around y, nv rings (nu (nv - 1) + 2 vertices, 2 nu (nv - 1) triangles), wound counter-
+ * clockwise seen from outside. False when it cannot be written. */
+bool tu_write_uv_sphere(const char *path, int nu, int nv);
+
 #endif
