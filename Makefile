@@ -13,6 +13,8 @@
 #   make deps-slurm the same for Slurm (slurm-wlm, munge): only for scripts/slurm/
 #   make reference  SCENE=... [SLURM=1]: a reference in checkpointed ranges (make_reference.py)
 #   make slurm-check  as root: a one-node Slurm, 4-task arrays, merges against local runs
+#   make experiments  [SCALE=full|quick] [-j2]: the paper's figures 5, 8, 9 and 11 and the
+#                   time-to-error table into out/experiments/ (scripts/experiments/Makefile)
 #   make fuzz       FUZZ_SECONDS=60 FUZZ_TARGETS="scene ...": clang's libFuzzer on every parser
 #   make fuzz-merge minimize build/fuzz/found/ into the committed corpora (tests/fuzz/corpus/)
 #   make clean      remove build/, bin/ and out/
@@ -56,7 +58,7 @@ FUZZ_NAMES := $(patsubst tests/fuzz/fuzz_%.c,%,$(wildcard tests/fuzz/fuzz_*.c))
 REPLAY_BINS := $(patsubst %,build/tests/replay_%,$(FUZZ_NAMES))
 
 .PHONY: all render test bench debug headers layers install install-check deps deps-slurm \
-        reference slurm-check clean fuzz fuzz-deps fuzz-build fuzz-merge
+        reference slurm-check experiments clean fuzz fuzz-deps fuzz-build fuzz-merge
 .DEFAULT_GOAL := all
 
 all: build/libtristim.a build/libtristim.so bin/tristim
@@ -136,6 +138,12 @@ reference: all
 
 slurm-check:
 	sh scripts/slurm/local_test.sh
+
+# The paper's experiments (docs/experiments.md): references, every method for equal time, the
+# figures and tables. SCALE=full (640x480, the default) or quick (160x120, minutes); run with
+# -j2 to render two at a time. Python 3's standard library draws the plots (SVG).
+experiments: all
+	$(Q)$(MAKE) --no-print-directory -f scripts/experiments/Makefile $(if $(SCALE),SCALE=$(SCALE))
 
 # ---- debug build ------------------------------------------------------------------------------
 $(DBG)/%.o: src/%.c | $(DBG)
