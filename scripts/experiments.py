@@ -8,6 +8,7 @@ and 11 and a time-to-error table, from make.
     experiments.py referr SCENE HALF0.exr HALF1.exr OUT.json [--tristim BIN]
     experiments.py report --scale S --out DIR --scene NAME=RUNDIR:REFDIR... --time SEC
                         [--tristim BIN]
+    experiments.py png IMAGE.exr OUT.png [--exposure EV]
 
 key: a hash of the tristim binary, the scene file, every mesh file it names and the words (the
 reference's options). A reference lives in a directory named by it, so it is reused while the
@@ -28,6 +29,8 @@ report: from every method's error curve (tristim render --curve), draws the figu
 scale, and writes table.md / table.csv (time to given RMSEs per method, speed-up over
 Spectral) and report.md. A figure whose smallest plotted error is under 5 times its
 reference's error estimate says so on the figure and in the report.
+png: an sRGB preview of an EXR (XYZ to linear sRGB by paper eq. 5, times 2^EV, clamped, the
+sRGB curve), for pictures of finished references.
 Python 3's standard library only; never used by the build or the tests.
 """
 import argparse
@@ -37,11 +40,14 @@ import json
 import math
 import os
 import re
+import struct
 import subprocess
 import sys
+import zlib
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
+from exr import read_xyz  # noqa: E402
 from svgplot import loglog  # noqa: E402
 
 # The methods in plotting order: the paper's five, then tristim's own.
@@ -294,6 +300,38 @@ def cmd_report(a):
     return 0
 
 
+# ---- png -------------------------------------------------------------------------------------
+
+SRGB_FROM_XYZ = ((3.2404542, -1.5371385, -0.4985314), (-0.9692660, 1.8760108, 0.0415560),
+                 (0.0556434, -0.2040259, 1.0572252))
+
+
+def cmd_png(a):
+    width, height, xyz = read_xyz(a.image)
+    gain = 2.0 ** a.exposure
+    rows = bytearray()
+    for y in range(height):
+        rows.append(0)
+        for x in range(width):
+            p = xyz[3 * (y * width + x):3 * (y * width + x) + 3]
+            for m in SRGB_FROM_XYZ:
+                v = min(max(gain * (m[0] * p[0] + m[1] * p[1] + m[2] * p[2]), 0.0), 1.0)
+                v = 12.92 * v if v <= 0.0031308 else 1.055 * v ** (1 / 2.4) - 0.055
+                rows.append(int(v * 255 + 0.5))
+
+    def chunk(kind, data):
+        body = kind + data
+        return struct.pack(">I", len(data)) + body + struct.pack(">I", zlib.crc32(body))
+
+    header = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)
+    png = (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header)
+           + chunk(b"IDAT", zlib.compress(bytes(rows), 9)) + chunk(b"IEND", b""))
+    with open(a.output + ".tmp", "wb") as f:
+        f.write(png)
+    os.replace(a.output + ".tmp", a.output)
+    return 0
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -324,9 +362,13 @@ def main():
     p.add_argument("--scene", action="append", required=True)
     p.add_argument("--time", type=float, required=True)
     p.add_argument("--tristim", default=os.path.join(HERE, "..", "bin", "tristim"))
+    g = sub.add_parser("png")
+    g.add_argument("image")
+    g.add_argument("output")
+    g.add_argument("--exposure", type=float, default=0.0)
     a = ap.parse_args()
-    return {"key": cmd_key, "half": cmd_half, "referr": cmd_referr,
-            "report": cmd_report}[a.cmd](a)
+    return {"key": cmd_key, "half": cmd_half, "referr": cmd_referr, "report": cmd_report,
+            "png": cmd_png}[a.cmd](a)
 
 
 if __name__ == "__main__":

@@ -112,7 +112,8 @@ def main():
         return 2
     r["pass"] = r["chromatic_share"] >= a.min_share and r["sectors"] >= a.sectors
     r["criterion"] = ("share of bright pixels (Y >= %g x p99) with C*ab >= %g at least %g, "
-                      "and at least %d of six 60-degree hue sectors where they are >= %g of the bright pixels"
+                      "and at least %d of six 60-degree hue sectors where they are >= %g of the "
+                      "bright pixels"
                       % (a.bright, a.chroma, a.min_share, a.sectors, a.sector_share))
     print("%s: region %s %s, %d bright pixels of %d (Y >= %.4g); C*ab >= %g: %.1f %%; "
           "hue sectors 0-60-...-360: %s -> %d occupied: %s"
