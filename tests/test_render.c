@@ -151,6 +151,22 @@ static double closed_sphere_radiance(double a, double le, double s)
     return a * le * s * s / (1.0 - a * (1.0 - s * s));
 }
 
+/* The mean Y over the image, and its standard error as a mean of independent pixels. */
+static double mean_y(const Image *image, double *se)
+{
+    double sum = 0.0;
+    double sum2 = 0.0;
+    int n = image->width * image->height;
+    for (int p = 0; p < n; p++) {
+        double y = (double)image->xyz[3 * p + 1];
+        sum += y;
+        sum2 += y * y;
+    }
+    double mean = sum / n;
+    *se = sqrt(fmax(sum2 / n - mean * mean, 0.0) / n);
+    return mean;
+}
+
 static const char *closed_sphere_yaml(double scale)
 {
     static char text[1024];
@@ -176,16 +192,8 @@ Test(render, closed_sphere_interreflection_at_three_scales, .timeout = 180)
         Scene *scene = ru_load_text("closed_sphere.yaml", closed_sphere_yaml(scales[i]));
         Image image;
         ru_render(ctx, scene, modes[i], -1, 128, 11, 0, 0, &image);
-        double sum = 0.0;
-        double sum2 = 0.0;
-        int n = image.width * image.height;
-        for (int p = 0; p < n; p++) {
-            double y = (double)image.xyz[3 * p + 1];
-            sum += y;
-            sum2 += y * y;
-        }
-        double mean = sum / n;
-        double se = sqrt(fmax(sum2 / n - mean * mean, 0.0) / n);
+        double se;
+        double mean = mean_y(&image, &se);
         printf("closed sphere scale %g (%s): Y = %.6f (expected %.6f, pixel se %.2g)\n",
                scales[i], modes[i], mean, expected, se);
         cr_assert_float_eq(mean, expected, 0.005 * expected + 4.0 * se,
@@ -240,16 +248,8 @@ Test(render, smooth_mesh_closed_sphere_conserves_energy, .timeout = 240)
             RenderStats stats;
             cr_assert(render_image(ctx, scene, &opt, &image, &stats, &diag), "%s", diag.error);
             cr_assert_eq(stats.nonfinite, 0);
-            double sum = 0.0;
-            double sum2 = 0.0;
-            int n = image.width * image.height;
-            for (int p = 0; p < n; p++) {
-                double y = (double)image.xyz[3 * p + 1];
-                sum += y;
-                sum2 += y * y;
-            }
-            double mean = sum / n;
-            double se = sqrt(fmax(sum2 / n - mean * mean, 0.0) / n);
+            double se;
+            double mean = mean_y(&image, &se);
             printf("closed mesh sphere, %s, %s: Y = %.6f (expected %.6f, pixel se %.2g)\n",
                    integrators[i], shadings[s], mean, expected, se);
             cr_assert_float_eq(mean, expected, 0.01 * expected + 4.0 * se,

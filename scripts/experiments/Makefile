@@ -32,23 +32,17 @@ REFMODE_dispersion := spectral:16
 REFMODE_cornell := spectral:16
 REFMODE_thinfilm := hero:15
 
-ifeq ($(SCALE),quick)
-RES := 160x120
-TIME := 5
-REF_N_dispersion := 1000
-REF_N_cornell := 2048
-REF_N_thinfilm := 1536
-PHOTONS_dispersion := 50000
-else ifeq ($(SCALE),full)
-RES := 640x480
-TIME := 30
-REF_N_dispersion := 4500
-REF_N_cornell := 2048
-REF_N_thinfilm := 1920
-PHOTONS_dispersion := 200000
-else
+ifeq ($(filter quick full,$(SCALE)),)
 $(error SCALE must be quick or full, got '$(SCALE)')
 endif
+# $(call pick,QUICK,FULL): the setting of this scale.
+pick = $(if $(filter quick,$(SCALE)),$(1),$(2))
+RES := $(call pick,160x120,640x480)
+TIME := $(call pick,5,30)
+REF_N_dispersion := $(call pick,1000,4500)
+REF_N_cornell := $(call pick,2048,2048)
+REF_N_thinfilm := $(call pick,1536,1920)
+PHOTONS_dispersion := $(call pick,50000,200000)
 EVERY := $(shell python3 -c 'print($(TIME) / 40)')
 
 .DELETE_ON_ERROR:
