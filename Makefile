@@ -142,7 +142,8 @@ slurm-check:
 # The paper's experiments (docs/experiments.md): references, every method for equal time, the
 # figures and tables. SCALE=full (640x480, the default) or quick (160x120, minutes); run with
 # -j2 to render two at a time. Python 3's standard library draws the plots (SVG).
-experiments: all
+experiments: deps
+	$(Q)$(MAKE) --no-print-directory all
 	$(Q)$(MAKE) --no-print-directory -f scripts/experiments/Makefile $(if $(SCALE),SCALE=$(SCALE))
 
 # ---- debug build ------------------------------------------------------------------------------
