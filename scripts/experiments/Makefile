@@ -41,7 +41,7 @@ RES := $(call pick,160x120,640x480)
 TIME := $(call pick,5,30)
 REF_N_dispersion := $(call pick,1000,4500)
 REF_N_cornell := $(call pick,2048,2048)
-REF_N_thinfilm := $(call pick,1536,1920)
+REF_N_thinfilm := $(call pick,1536,1024)
 PHOTONS_dispersion := $(call pick,50000,200000)
 EVERY := $(shell python3 -c 'print($(TIME) / 40)')
 
