@@ -403,16 +403,31 @@ static void eye_path(Ppm *ppm, int pixel, int x, int y, PathCounters *counters, 
     eye_follow(ppm, pixel, &ppm->wl, st, &beta, NULL, -1, 1.0f, &smp, counters, row);
 }
 
+/* Adds a worker's counters, kept on its stack while it works (neighbouring workers' counters
+ * and chunks share cache lines: written per ray, they made two threads slower than one). */
+static void add_counters(PathCounters *into, const PathCounters *from)
+{
+    into->rays += from->rays;
+    into->paths += from->paths;
+    into->nonfinite += from->nonfinite;
+    into->splits += from->splits;
+    into->lanes += from->lanes;
+    into->lookup_records += from->lookup_records;
+    into->lanes_drawn += from->lanes_drawn;
+}
+
 static void eye_rows(void *ctx, int begin, int end, int worker)
 {
     Ppm *ppm = ctx;
+    PathCounters counters = {0};
     for (int y = begin; y < end; y++) {
         LaneHits *row = &ppm->lane_hits[y];
         row->count = 0;
         for (int x = 0; x < ppm->width; x++) {
-            eye_path(ppm, y * ppm->width + x, x, y, &ppm->counters[worker], row);
+            eye_path(ppm, y * ppm->width + x, x, y, &counters, row);
         }
     }
+    add_counters(&ppm->counters[worker], &counters);
 }
 
 /* ---- photon pass ------------------------------------------------------------------------------ */
@@ -650,8 +665,11 @@ static void photon_chunks(void *ctx, int begin, int end, int worker)
     const LightSet *lights = &job->lights;
     int64_t total = job->options->photons;
     uint64_t sequence = integ_sequence_seed(job, (uint64_t)ppm->pass, INTEG_STREAM_PHOTON);
+    PathCounters counters = {0};
     for (int c = begin; c < end; c++) {
-        PhotonChunk *chunk = &ppm->chunks[c];
+        /* Worked on as a local copy, written back at the end (see add_counters). */
+        PhotonChunk local = ppm->chunks[c];
+        PhotonChunk *chunk = &local;
         chunk->count = 0;
         if (ppm->deposit) {
             chunk->lists = ppm->pair_lists + (size_t)(c - ppm->batch_first) * PPM_RANGES;
@@ -686,9 +704,11 @@ static void photon_chunks(void *ctx, int begin, int end, int worker)
             spec_scale(&power, es.power_scale);
             Vec3 origin = v3_madd(es.origin, es.normal, es.offset);
             trace_photon(ppm, chunk, &ppm->wl, -1, integ_path_start(origin, es.dir), &power,
-                         NULL, &smp, &ppm->counters[worker]);
+                         NULL, &smp, &counters);
         }
+        ppm->chunks[c] = local;
     }
+    add_counters(&ppm->counters[worker], &counters);
 }
 
 /* The chunks of the batch in flight (deposit passes). */
@@ -928,6 +948,7 @@ static void gather_rows(void *ctx, int begin, int end, int worker)
     Ppm *ppm = ctx;
     const RenderJob *job = ppm->job;
     PlookScratch *scratch = ppm->scratch[worker];
+    PathCounters local_counters = {0};
     bool global = job->options->radius_schedule == RADIUS_GLOBAL;
     for (int y = begin; y < end; y++) {
         const LaneHits *row = &ppm->lane_hits[y];
@@ -947,7 +968,7 @@ static void gather_rows(void *ctx, int begin, int end, int worker)
             PassSum *sum = &ppm->pass_sums[pixel];
             int m = 0;
             const float *resp = ppm->hp_response + (size_t)pixel * (size_t)ppm->lanes;
-            PathCounters *counters = &ppm->counters[worker];
+            PathCounters *counters = &local_counters;
             bool ok = gather_point(ppm, hp, resp, radius, scratch, counters, sum->phi, &m);
             /* A split path's other lanes, in lane order: the pixel's M is the mean over its
              * hit points (each sees the same photon density), its flux their sum. */
@@ -967,6 +988,7 @@ static void gather_rows(void *ctx, int begin, int end, int worker)
             sum->points = points;
         }
     }
+    add_counters(&ppm->counters[worker], &local_counters);
 }
 
 /* After a photon pass's last batch: each pixel's sums into its statistics. */
