@@ -1049,10 +1049,9 @@ static bool reserve_targets(Ppm *ppm, int count)
     return true;
 }
 
-static void add_target(Ppm *ppm, int t, int pixel, const HitPoint *hp, const float *resp,
+static void add_target(Ppm *ppm, int t, const HitPoint *hp, const float *resp,
                        double radius, bool late, int range)
 {
-    (void)pixel;
     Target *tg = target_of(ppm, t);
     tg->n = hp->n;
     tg->lane = (int16_t)hp->lane;
@@ -1106,10 +1105,10 @@ static bool build_targets(Ppm *ppm, size_t lane_hit_count)
             bool late = !global && stat->radius == 0.0;
             double radius = global ? ppm->pass_radius : late ? ppm->r0 : stat->radius;
             const float *resp = ppm->hp_response + (size_t)pixel * (size_t)ppm->lanes;
-            add_target(ppm, t++, pixel, hp, hp->lane >= 0 ? resp + hp->lane : resp, radius, late,
+            add_target(ppm, t++, hp, hp->lane >= 0 ? resp + hp->lane : resp, radius, late,
                        range);
             for (; next < row->count && row->pixel[next] == pixel; next++) {
-                add_target(ppm, t++, pixel, &row->hp[next], &row->response[next], radius, late,
+                add_target(ppm, t++, &row->hp[next], &row->response[next], radius, late,
                            range);
             }
         }
@@ -1201,8 +1200,8 @@ static void settle_ranges(Ppm *ppm, int r, bool count_only)
     if (!sort_late(ppm, r, &sorted, &offset, &t0)) {
         ppm->failed = true;
     }
-    for (int pixel = range_first_pixel(ppm, r);
-         !ppm->failed && pixel < range_first_pixel(ppm, r + 1); pixel++) {
+    int end = range_first_pixel(ppm, r + 1);
+    for (int pixel = range_first_pixel(ppm, r); !ppm->failed && pixel < end; pixel++) {
         int first = ppm->pixel_targets[pixel];
         int last = ppm->pixel_targets[pixel + 1];
         if (first == last || !target_of(ppm, first)->late) {
