@@ -44,6 +44,8 @@ typedef struct PlookGrid {
     size_t capacity;       /* buckets start[] holds room for */
     int slot_capacity;
     size_t payload_capacity;   /* bytes */
+    int *bucket_of;        /* build scratch: each point's bucket until the scatter */
+    int bucket_of_capacity;
 } PlookGrid;
 
 struct PhotonLookup {
@@ -126,6 +128,7 @@ void plook_destroy(PhotonLookup *lookup)
     free(lookup->grid.start);
     free(lookup->grid.points);
     free(lookup->grid.payload);
+    free(lookup->grid.bucket_of);
     free(lookup);
 }
 
@@ -280,7 +283,13 @@ static bool reserve_grid(PlookGrid *grid, uint32_t buckets, int count, size_t pa
         grid->payload = malloc(bytes + 1);
         grid->payload_capacity = grid->payload ? bytes : 0;
     }
-    return grid->start && grid->slot_capacity >= count && grid->payload;
+    if (count > grid->bucket_of_capacity || !grid->bucket_of) {
+        free(grid->bucket_of);
+        grid->bucket_of = malloc(sizeof(int) * ((size_t)count + 1));
+        grid->bucket_of_capacity = grid->bucket_of ? count : 0;
+    }
+    return grid->start && grid->slot_capacity >= count && grid->payload &&
+           grid->bucket_of_capacity >= count;
 }
 
 /* The parallel parts of build_grid: the points' bounds and buckets span by span (plook_build
@@ -457,14 +466,11 @@ static bool build_grid(PhotonLookup *lookup, ParPool *pool, const PlookSpan *spa
         buckets <<= 1;
     }
     grid->bucket_count = buckets;
-    /* The bucket of each point, kept until the scatter below. */
-    int *bucket_of = malloc(sizeof(int) * ((size_t)count + 1));
-    if (!reserve_grid(grid, buckets, count, lookup->payload_bytes) || !bucket_of) {
-        free(bucket_of);
+    if (!reserve_grid(grid, buckets, count, lookup->payload_bytes)) {
         free(job.first);
         return diag_runtime(diag, NULL, "out of memory (photon grid over %d points)", count);
     }
-    job.bucket_of = bucket_of;
+    job.bucket_of = grid->bucket_of;
     run_segments(pool, span_count, span_buckets, &job);
     /* Count, then scatter in index order through a moving cursor (start[b], restored after),
      * each worker for its own range of buckets: a point's slot is fixed by the buckets and the
@@ -481,7 +487,6 @@ static bool build_grid(PhotonLookup *lookup, ParPool *pool, const PlookSpan *spa
         grid->start[b] = grid->start[b - 1];
     }
     grid->start[0] = 0;
-    free(bucket_of);
     free(job.first);
     lookup->have_grid = true;
     lookup->count = count;
@@ -539,22 +544,6 @@ bool plook_build(PhotonLookup *lookup, ParPool *pool, float max_radius, bool tre
     return build_grid_filled(lookup, pool, max_radius, diag);
 }
 
-void plook_release(PhotonLookup *lookup)
-{
-    destroy_trees(lookup);
-    lookup->filled = 0;
-    release_fill(lookup);
-    PlookGrid *grid = &lookup->grid;
-    free(grid->start);
-    free(grid->points);
-    free(grid->payload);
-    grid->start = NULL;
-    grid->points = NULL;
-    grid->payload = NULL;
-    grid->capacity = 0;
-    grid->slot_capacity = 0;
-    grid->payload_capacity = 0;
-}
 
 int plook_count(const PhotonLookup *lookup)
 {

@@ -25,8 +25,10 @@
  * of the part count, the thread count or FLANN's internal order — and anything summed over it
  * in result order rounds the same way for any thread count.
  *
- * Ownership: a PhotonLookup owns its point copy, its trees and its part table
- * (plook_create / plook_destroy). A PlookScratch owns one thread's search buffers
+ * Ownership: a PhotonLookup owns its point copy, its trees, its part table and its grid
+ * (plook_create / plook_destroy); the grid's buffers are kept from one build to the next (a
+ * build allocates only when it needs more), so a lookup holds what its largest build held
+ * until it is destroyed. A PlookScratch owns one thread's search buffers
  * (plook_scratch_create / plook_scratch_destroy); the slots a query returns are borrowed
  * from the scratch and stay valid until that scratch's next query or its destruction.
  *
@@ -90,11 +92,6 @@ typedef struct PlookSpan {
 bool plook_build_spans(PhotonLookup *lookup, struct ParPool *pool, const PlookSpan *spans,
                        int span_count, size_t payload_bytes, float max_radius,
                        struct Diag *diag);
-
-/* Frees the current point set and every buffer; the lookup is then empty (as created). A build
- * of the grid gives back plook_fill's buffers by itself (the grid keeps its own copies); this
- * gives back the grid's too, between batches. */
-void plook_release(PhotonLookup *lookup);
 
 /* Number of points in the current set (0 before any build). */
 int plook_count(const PhotonLookup *lookup);

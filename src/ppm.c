@@ -454,14 +454,22 @@ static bool chunk_reserve(PhotonChunk *c, int lanes)
     return true;
 }
 
-/* Frees a chunk's records (after the photon lookup copied them). */
-static void chunk_release(PhotonChunk *c)
+/* After the photon lookup copied chunk `from`'s records: its buffers go to chunk `to`, which
+ * is traced next in their place (so a pass allocates, and the kernel zeroes, its record memory
+ * once, not every batch and pass; the memory held is what the batch held). */
+static void chunk_hand_over(PhotonChunk *from, PhotonChunk *to)
 {
-    free(c->positions);
-    free(c->records);
-    c->positions = NULL;
-    c->records = NULL;
-    c->capacity = 0;
+    if (from == to) {
+        return;
+    }
+    free(to->positions);
+    free(to->records);
+    to->positions = from->positions;
+    to->records = from->records;
+    to->capacity = from->capacity;
+    from->positions = NULL;
+    from->records = NULL;
+    from->capacity = 0;
 }
 
 static void store_photon(PhotonChunk *c, int lanes, const Hit *hit, Vec3 dir, int lane,
@@ -759,7 +767,7 @@ static bool batch_spans(Ppm *ppm, int first_chunk, int chunks)
         for (int c = 0; c < n; c++) {
             first[c] = (PlookSpan){ppm->chunks[c].positions, NULL, ppm->chunks[c].count};
         }
-        if (!plook_build_spans(ppm->first_lookup, NULL, first, n, 0, (float)ppm->r0,
+        if (!plook_build_spans(ppm->first_lookup, ppm->job->pool, first, n, 0, (float)ppm->r0,
                                ppm->diag)) {
             return false;
         }
@@ -1461,9 +1469,11 @@ static bool photon_pass(Ppm *ppm)
         float max_radius = (float)(PPM_CELL_RADII * largest);
         bool built = plook_build_spans(ppm->lookup, job->pool, ppm->spans, count,
                                        record_bytes(ppm->lanes), max_radius, ppm->diag);
-        /* The lookup holds its copies: the chunks' records are given back now. */
+        /* The lookup holds its copies: the chunks' buffers go to the chunks traced next, the
+         * next batch's or, after the last batch, the next pass's first. */
         for (int c = first; c < first + count; c++) {
-            chunk_release(&ppm->chunks[c]);
+            int next = c + batch < ppm->chunk_count ? c + batch : c - first;
+            chunk_hand_over(&ppm->chunks[c], &ppm->chunks[next]);
         }
         if (!built) {
             ppm->failed = true;
@@ -1482,8 +1492,8 @@ static bool photon_pass(Ppm *ppm)
         }
         size_t batch_bytes = plook_bytes(ppm->lookup);
         bytes = batch_bytes > bytes ? batch_bytes : bytes;
-        /* The next batch's records are traced without this one's beside them. */
-        plook_release(ppm->lookup);
+        /* The lookup's buffers are kept for the next batch: with the chunks' they hold what
+         * this batch's build held. */
     }
     double t1 = now_seconds();
     par_for(job->pool, ppm->height, PPM_ROWS_PER_CHUNK, finish_rows, ppm);
