@@ -15,6 +15,11 @@
 #define PLOOK_FIRST_CAPACITY 256
 /* A grid query visiting more cells than this scans every point instead. */
 #define PLOOK_MAX_CELLS 343
+/* The grid's float pre-test (search_grid): squared distances within this relative margin of
+ * the squared radius go to the exact test, and it runs only for squared radii in this range. */
+#define PLOOK_FLOAT_MARGIN 1e-6f
+#define PLOOK_FLOAT_MIN_R2 0x1p-100f
+#define PLOOK_FLOAT_MAX_R2 0x1p100f
 /* What FLANN's single kd-tree allocates per point, with a margin of about two: its pointer per
  * point (8 bytes), the reordered copy of the point (12), the index permutation (4) and the nodes
  * (about 8 at leaves of 20). See build_trees. */
@@ -733,6 +738,14 @@ static int search_grid(const PhotonLookup *lookup, const float query[3], float r
         }
         return total;
     }
+    /* Most candidates are far outside or well inside the ball: a float distance decides them
+     * (its relative error is below 5 * 2^-24, far inside PLOOK_FLOAT_MARGIN), and only those
+     * within the margin of the radius take the exact double test, so the answer is the exact
+     * test's. Not where the squares could leave float's normal range. */
+    float r2f = (float)r2;
+    bool prefilter = r2f > PLOOK_FLOAT_MIN_R2 && r2f < PLOOK_FLOAT_MAX_R2;
+    float inside = r2f * (1.0f - PLOOK_FLOAT_MARGIN);
+    float outside = r2f * (1.0f + PLOOK_FLOAT_MARGIN);
     /* The distinct buckets of the cells, ascending (so the runs are read in memory order). */
     uint32_t buckets[PLOOK_MAX_CELLS];
     int n = 0;
@@ -759,6 +772,20 @@ static int search_grid(const PhotonLookup *lookup, const float query[3], float r
             return -1;
         }
         for (int slot = first; slot < end; slot++) {
+            const float *pt = grid->points + 3 * (size_t)slot;
+            if (prefilter) {
+                float dx = pt[0] - query[0];
+                float dy = pt[1] - query[1];
+                float dz = pt[2] - query[2];
+                float d2 = dx * dx + dy * dy + dz * dz;
+                if (d2 > outside) {
+                    continue;
+                }
+                if (d2 < inside) {
+                    scratch->result[total++] = slot;
+                    continue;
+                }
+            }
             if (point_within(lookup, slot, query, r2)) {
                 scratch->result[total++] = slot;
             }

@@ -309,6 +309,50 @@ Test(photon_lookup, radius_zero_and_points_on_the_radius)
     par_destroy(pool);
 }
 
+/* The grid decides most candidates by a float distance and sends those near the radius to the
+ * exact double test: points placed at relative distances from 1 - 1e-4 to 1 + 1e-4 of the
+ * radius (inside and outside the float test's margin, both sides), at scales from 1e-12 to
+ * 1e12 (where the pre-test is off and on), must be answered as brute force answers. */
+Test(photon_lookup, grid_answers_points_near_the_radius_as_the_exact_test)
+{
+    enum { PER_SCALE = 2000 };
+    const double scales[] = {1e-12, 1e-3, 1.0, 7.5e4, 1e12};
+    float *points = malloc(sizeof(float) * 3 * PER_SCALE);
+    int *expected = malloc(sizeof(int) * PER_SCALE);
+    cr_assert(points && expected);
+    Diag diag;
+    diag_init(&diag);
+    PhotonLookup *lookup = plook_create(&diag);
+    PlookScratch *scratch = plook_scratch_create(&diag);
+    cr_assert(lookup && scratch, "%s", diag.error);
+    Rng rng = rng_init(12345, 1);
+    for (size_t s = 0; s < sizeof(scales) / sizeof(scales[0]); s++) {
+        const float q[3] = {(float)(0.3 * scales[s]), (float)(-1.7 * scales[s]),
+                            (float)(2.2 * scales[s])};
+        float radius = (float)(0.25 * scales[s]);
+        for (int i = 0; i < PER_SCALE; i++) {
+            double u = 2.0 * (double)rng_uniform(&rng) - 1.0;
+            double phi = 6.283185307179586 * (double)rng_uniform(&rng);
+            double rel = 1.0 + 1e-4 * pow(10.0, -4.0 * (double)(i % 97) / 96.0) *
+                                   (i % 2 ? 1.0 : -1.0);
+            double d = rel * (double)radius;
+            double t = sqrt(fmax(0.0, 1.0 - u * u));
+            points[3 * i + 0] = (float)((double)q[0] + d * t * cos(phi));
+            points[3 * i + 1] = (float)((double)q[1] + d * t * sin(phi));
+            points[3 * i + 2] = (float)((double)q[2] + d * u);
+        }
+        for (int c = 0; c < 2; c++) {
+            build_index(lookup, points, PER_SCALE, NULL, radius * (c ? 3.0f : 0.7f), false);
+            expect_brute_force(lookup, points, PER_SCALE, q, radius, scratch, expected,
+                               "near the radius");
+        }
+    }
+    plook_scratch_destroy(scratch);
+    plook_destroy(lookup);
+    free(points);
+    free(expected);
+}
+
 /* ---- concurrent queries --------------------------------------------------------------------- */
 
 typedef struct QueryJob {
