@@ -8,6 +8,7 @@
 #include <flann/flann.h>
 
 #include "diag.h"
+#include "order_stat.h"
 #include "parallel.h"
 
 /* FLANN is asked for points within radius * (1 + PLOOK_SLACK); the exact test follows. */
@@ -824,13 +825,6 @@ int plook_within(const PhotonLookup *lookup, const float query[3], float radius,
     return total;
 }
 
-static int compare_doubles(const void *a, const void *b)
-{
-    double x = *(const double *)a;
-    double y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
 /* The grid's k-th nearest: the points within `cap` (the grid's radius query) hold the k nearest
  * whenever the k-th is nearer than `cap`, so their k-th smallest exact distance is the answer;
  * with fewer than k of them the k-th nearest lies at `cap` or beyond. */
@@ -844,17 +838,17 @@ static bool kth_distance_grid(const PhotonLookup *lookup, const float query[3], 
     if (found < k) {
         return true;
     }
+    /* Squared distances: the square root is monotonic, so it is taken of the k-th alone. */
     for (int i = 0; i < found; i++) {
-        scratch->distances[i] = sqrt(distance2(lookup, scratch->result[i], query));
+        scratch->distances[i] = distance2(lookup, scratch->result[i], query);
     }
-    qsort(scratch->distances, (size_t)found, sizeof(double), compare_doubles);
-    *distance = scratch->distances[k - 1];
+    *distance = sqrt(order_stat_kth(scratch->distances, (size_t)found, (size_t)k));
     return true;
 }
 
 /* The trees' k-th nearest: each part's k nearest (FLANN's exact kNN); the k-th nearest of the
- * whole set is among them. Their distances are recomputed in double and the union sorted, so
- * the answer does not depend on how the set is split. */
+ * whole set is among them. Their distances are recomputed in double and the k-th smallest of
+ * the union taken, so the answer does not depend on how the set is split. */
 static bool kth_distance_trees(const PhotonLookup *lookup, const float query[3], int k,
                                PlookScratch *scratch, double *distance)
 {
@@ -878,11 +872,10 @@ static bool kth_distance_trees(const PhotonLookup *lookup, const float query[3],
         }
         for (int i = 0; i < nn; i++) {
             int global = part->first + scratch->raw[i];
-            scratch->distances[total++] = sqrt(distance2(lookup, global, query));
+            scratch->distances[total++] = distance2(lookup, global, query);
         }
     }
-    qsort(scratch->distances, (size_t)total, sizeof(double), compare_doubles);
-    *distance = scratch->distances[k - 1];
+    *distance = sqrt(order_stat_kth(scratch->distances, (size_t)total, (size_t)k));
     return true;
 }
 

@@ -41,6 +41,7 @@
 #include "hit_grid.h"
 #include "image.h"
 #include "integrator.h"
+#include "order_stat.h"
 #include "parallel.h"
 #include "photon_lookup.h"
 #include "render_state.h"
@@ -1188,13 +1189,6 @@ static bool sort_late(const Ppm *ppm, int r, Pair **sorted, int **offset, int *t
     return true;
 }
 
-static int compare_doubles(const void *a, const void *b)
-{
-    double x = *(const double *)a;
-    double y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
 /* Range r's late pixels: the crowd of each (its first target's pairs: every photon within r0,
  * either side) into ppm->crowd when `count_only`; otherwise its radius (initial_radius's rule,
  * from the same photons: the K-th nearest, within [r0 / 1000, r0]) and, within it, its
@@ -1231,10 +1225,9 @@ static void settle_ranges(Ppm *ppm, int r, bool count_only)
                 break;
             }
             for (int i = 0; i < own_count; i++) {
-                distances[i] = sqrt(own[i].distance2);
+                distances[i] = own[i].distance2;
             }
-            qsort(distances, (size_t)own_count, sizeof(double), compare_doubles);
-            distance = distances[k - 1];
+            distance = sqrt(order_stat_kth(distances, (size_t)own_count, (size_t)k));
         }
         double radius = radius_from_kth(ppm, distance);
         double r2 = radius * radius;
