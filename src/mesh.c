@@ -3,11 +3,13 @@
 #include <errno.h>
 #include <limits.h>
 #include <math.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
 #include <sys/stat.h>
+#include <sys/types.h>
 
 #include <assimp/cimport.h>
 #include <assimp/postprocess.h>
@@ -60,6 +62,43 @@ static Xform xform_from_ai(const struct aiMatrix4x4 *m)
 /* Longest line the scan before Assimp reads whole; a longer OBJ statement is an error. */
 #define MESH_MAX_TEXT_LINE 4096
 
+/* Most elements and properties a binary PLY header may declare (real files have a handful; a
+ * fixed bound keeps the scan's state on the stack). */
+#define MESH_PLY_MAX_ELEMENTS 64
+#define MESH_PLY_MAX_PROPERTIES 256
+
+/* One property of a PLY element as a binary body lays it out: a scalar of item_size bytes, or a
+ * list: a count of count_size bytes, then that many items of item_size bytes. */
+typedef struct PlyProperty {
+    uint8_t count_size;    /* 0 for a scalar */
+    bool count_signed;
+    uint8_t item_size;
+    char name[32];         /* for messages; truncated */
+} PlyProperty;
+
+/* One element of a PLY header: `count` instances of its properties, in header order. */
+typedef struct PlyElement {
+    uint64_t count;
+    int first_property;    /* index into PlyLayout.properties */
+    int property_count;
+    char name[32];         /* for messages; truncated */
+} PlyElement;
+
+/* A PLY header as Assimp 5.2.5 reads it, built line by line (ply_header_line): the elements of a
+ * binary body in the order the body holds them (check_binary_body walks it). */
+typedef struct PlyLayout {
+    PlyElement elements[MESH_PLY_MAX_ELEMENTS];
+    int element_count;
+    PlyProperty properties[MESH_PLY_MAX_PROPERTIES];
+    int property_count;
+    bool in_properties;    /* the line before was an element or property line */
+    uint64_t vertex_line;  /* the line of the vertex element; 0 before it */
+    uint64_t face_line;    /* the line of the face or tristrips element; 0 before it */
+    bool big_endian;       /* format binary_big_endian */
+    uint64_t cr_line;      /* the first '\r' in the header: its line and column; 0 if none */
+    uint64_t cr_col;
+} PlyLayout;
+
 /* What the scan before Assimp has seen of the file so far (check_text). */
 typedef struct TextScan {
     uint64_t offset;       /* bytes scanned */
@@ -83,6 +122,7 @@ typedef struct TextScan {
     bool bad_header_line;  /* PLY: a header line no PLY header holds */
     uint64_t file_size;    /* bytes in the file (stat) */
     bool bad_count;        /* PLY: an element count larger than the file could hold */
+    PlyLayout layout;      /* PLY: the header so far */
 } TextScan;
 
 /* The words a PLY header line may start with (after the "ply" line). */
@@ -438,25 +478,274 @@ static bool ply_body_line(TextScan *scan)
     return true;
 }
 
+/* A PLY scalar type as Assimp 5.2.5 names it (PLY::Property::ParseDataType), with its size in
+ * a binary body. */
+typedef struct PlyType {
+    const char *name;
+    uint8_t size;          /* bytes */
+    bool is_signed;
+    bool is_integer;
+} PlyType;
+
+/* The type named text[0, len), or NULL for a name Assimp does not know. */
+static const PlyType *ply_type(const char *text, size_t len)
+{
+    static const PlyType TYPES[] = {
+        {"char", 1, true, true},     {"int8", 1, true, true},      {"uchar", 1, false, true},
+        {"uint8", 1, false, true},   {"short", 2, true, true},     {"int16", 2, true, true},
+        {"ushort", 2, false, true},  {"uint16", 2, false, true},   {"int", 4, true, true},
+        {"int32", 4, true, true},    {"uint", 4, false, true},     {"uint32", 4, false, true},
+        {"float", 4, true, false},   {"float32", 4, true, false},  {"double", 8, true, false},
+        {"float64", 8, true, false}, {"double64", 8, true, false},
+    };
+    for (size_t i = 0; i < sizeof(TYPES) / sizeof(TYPES[0]); i++) {
+        if (strlen(TYPES[i].name) == len && strncmp(text, TYPES[i].name, len) == 0) {
+            return &TYPES[i];
+        }
+    }
+    return NULL;
+}
+
 /* A PLY "property list COUNT_TYPE ITEM_TYPE NAME" line: the count's type is an integer type
  * (Assimp would convert a float count to an allocation size). */
 static bool ply_list_ok(TextScan *scan)
 {
-    static const char *const COUNT_TYPES[] = {"char", "uchar", "short", "ushort", "int", "uint",
-                                              "int8", "uint8", "int16", "uint16", "int32",
-                                              "uint32"};
     const char *type = scan->head + strlen("property list");
     type += strspn(type, " \t");
     size_t len = strcspn(type, " \t");
-    for (size_t i = 0; i < sizeof(COUNT_TYPES) / sizeof(COUNT_TYPES[0]); i++) {
-        if (strlen(COUNT_TYPES[i]) == len && strncmp(type, COUNT_TYPES[i], len) == 0) {
-            return true;
-        }
+    const PlyType *count_type = ply_type(type, len);
+    if (count_type && count_type->is_integer) {
+        return true;
     }
     snprintf(scan->error, sizeof(scan->error),
              "expected an integer type for the list's count (char, uchar, short, ushort, int, "
              "uint, int8 ... uint32), got \"%.*s\"", (int)(len < 40 ? len : 40), type);
     return scan_refuse(scan, type);
+}
+
+/* Copy text[0, len) into name (32 bytes), truncated. */
+static void copy_name(char name[32], const char *text, size_t len)
+{
+    size_t n = len < 31 ? len : 31;
+    memcpy(name, text, n);
+    name[n] = '\0';
+}
+
+/* *value = the decimal digits text[0, len); false when there are none, another byte, or a
+ * value above 2^32 - 1 (Assimp reads counts as unsigned int). */
+static bool ply_count_word(const char *text, size_t len, uint64_t *value)
+{
+    *value = 0;
+    for (size_t i = 0; i < len; i++) {
+        if (text[i] < '0' || text[i] > '9') {
+            return false;
+        }
+        *value = 10 * *value + (uint64_t)(text[i] - '0');
+        if (*value > UINT32_MAX) {
+            return false;
+        }
+    }
+    return len > 0;
+}
+
+/* The value of the digits starting text[0, len) (0 if none), saturating at 2^32. */
+static uint64_t leading_count(const char *text, size_t len)
+{
+    uint64_t value = 0;
+    for (size_t i = 0; i < len && text[i] >= '0' && text[i] <= '9'; i++) {
+        value = value > UINT32_MAX ? value : 10 * value + (uint64_t)(text[i] - '0');
+    }
+    return value > UINT32_MAX ? (uint64_t)UINT32_MAX + 1 : value;
+}
+
+/* A PLY "element NAME COUNT" line. In any PLY, one element holds the vertices and one the faces
+ * (face or tristrips): Assimp 5.2.5 sizes its vertex and face arrays by the first such element
+ * and writes a later one's instances into them unchecked (a heap overflow, seen under
+ * valgrind). And for an element it does not know (it knows vertex, face, tristrips, edge and
+ * material) it reads the count from the name, the digits starting it (so usually 0), which must
+ * be the declared count: otherwise it reads the body without that element's instances, or
+ * reserves room for as many as the name's digits say (an 80-digit name asked for 64 GB; found
+ * by tests/fuzz/fuzz_mesh.c). In a binary PLY the line is also what the body layout needs: a
+ * count of decimal digits below 2^32 (Assimp reads it as an unsigned int). */
+static bool ply_element(TextScan *scan)
+{
+    static const char *const KNOWN[] = {"vertex", "face", "tristrips", "edge", "material"};
+    PlyLayout *ply = &scan->layout;
+    const char *p = scan->head + strlen("element");
+    const char *name = NULL;
+    size_t name_len = 0;
+    const char *count = NULL;
+    size_t count_len = 0;
+    bool has_name = next_token(&p, &name, &name_len);
+    bool has_count = has_name && next_token(&p, &count, &count_len);
+    bool known = false;
+    for (size_t i = 0; has_name && i < sizeof(KNOWN) / sizeof(KNOWN[0]); i++) {
+        known = known || (strlen(KNOWN[i]) == name_len && strncmp(name, KNOWN[i], name_len) == 0);
+    }
+    if (known) {
+        bool vertex = name[0] == 'v';
+        bool face = name[0] == 'f' || name[0] == 't';   /* face or tristrips */
+        uint64_t *first = vertex ? &ply->vertex_line : face ? &ply->face_line : NULL;
+        if (first && *first > 0) {
+            snprintf(scan->error, sizeof(scan->error),
+                     "a second %s element (the first is on line %llu; Assimp would write this "
+                     "one's instances into the first one's arrays)",
+                     vertex ? "vertex" : "face or tristrips", (unsigned long long)*first);
+            return scan_refuse(scan, name);
+        }
+        if (first) {
+            *first = scan->line;
+        }
+    }
+    uint64_t declared = has_count ? leading_count(count, count_len) : 0;
+    uint64_t read = has_name ? leading_count(name, name_len) : 0;
+    if (has_name && !known && read != declared) {
+        snprintf(scan->error, sizeof(scan->error),
+                 "element \"%.*s\" declares %llu instances, but Assimp reads %s%llu for an "
+                 "element it does not know (vertex, face, tristrips, edge, material)",
+                 (int)(name_len < 32 ? name_len : 32), name, (unsigned long long)declared,
+                 read > UINT32_MAX ? "over " : "",
+                 (unsigned long long)(read > UINT32_MAX ? UINT32_MAX : read));
+        return scan_refuse(scan, has_count ? count : name);
+    }
+    if (!scan->binary) {
+        return true;
+    }
+    if (!has_count || !ply_count_word(count, count_len, &declared)) {
+        snprintf(scan->error, sizeof(scan->error),
+                 "expected \"element NAME COUNT\", COUNT below 2^32 in decimal digits, got "
+                 "\"%.60s\"", scan->head);
+        return scan_refuse(scan, has_count ? count : scan->head);
+    }
+    if (ply->element_count == MESH_PLY_MAX_ELEMENTS) {
+        snprintf(scan->error, sizeof(scan->error), "more than %d elements in a binary PLY header",
+                 MESH_PLY_MAX_ELEMENTS);
+        return scan_refuse(scan, scan->head);
+    }
+    PlyElement *element = &ply->elements[ply->element_count++];
+    element->count = declared;
+    element->first_property = ply->property_count;
+    element->property_count = 0;
+    copy_name(element->name, name, name_len);
+    return true;
+}
+
+/* A "property TYPE NAME" or "property list COUNT_TYPE ITEM_TYPE NAME" line of a binary PLY: a
+ * type Assimp knows (it drops a property of another type, and would read the body without it),
+ * a name, and the line right after its element's line or another property line (Assimp ends an
+ * element's properties at any other line, a comment too, and drops the properties after it). */
+static bool ply_property(TextScan *scan)
+{
+    PlyLayout *ply = &scan->layout;
+    if (!ply->in_properties) {
+        snprintf(scan->error, sizeof(scan->error),
+                 "a property line that does not follow its element line or another property "
+                 "line (Assimp drops it after a comment, obj_info or blank line)");
+        return scan_refuse(scan, scan->head);
+    }
+    const char *p = scan->head + strlen("property");
+    const char *word = NULL;
+    size_t len = 0;
+    PlyProperty prop = {0, false, 0, ""};
+    bool has_word = next_token(&p, &word, &len);
+    bool list = has_word && len == 4 && strncmp(word, "list", 4) == 0;
+    for (int k = 0; k < (list ? 2 : 1); k++) {
+        if (list) {
+            has_word = next_token(&p, &word, &len);
+        }
+        const PlyType *type = has_word ? ply_type(word, len) : NULL;
+        if (!type) {
+            snprintf(scan->error, sizeof(scan->error),
+                     "expected a PLY type (char, uchar, short, ushort, int, uint, float, double or "
+                     "int8 ... float64), got \"%.*s\"", has_word ? (int)(len < 40 ? len : 40) : 0,
+                     word);
+            return scan_refuse(scan, word);
+        }
+        if (list && k == 0) {
+            prop.count_size = type->size;
+            prop.count_signed = type->is_signed;
+        } else {
+            prop.item_size = type->size;
+        }
+    }
+    if (!next_token(&p, &word, &len)) {
+        snprintf(scan->error, sizeof(scan->error), "expected a property name after its type");
+        return scan_refuse(scan, word);
+    }
+    copy_name(prop.name, word, len);
+    if (ply->element_count == 0 || ply->property_count == MESH_PLY_MAX_PROPERTIES) {
+        snprintf(scan->error, sizeof(scan->error),
+                 "more than %d properties in a binary PLY header", MESH_PLY_MAX_PROPERTIES);
+        return scan_refuse(scan, scan->head);
+    }
+    ply->properties[ply->property_count++] = prop;
+    ply->elements[ply->element_count - 1].property_count++;
+    return true;
+}
+
+/* A "format ..." line: a binary body is little or big endian, as its word says (Assimp reads
+ * any other binary_* word as little endian). */
+static bool ply_format_ok(TextScan *scan)
+{
+    const char *p = scan->head + strlen("format");
+    const char *word = NULL;
+    size_t len = 0;
+    (void)next_token(&p, &word, &len);
+    if (len == 20 && strncmp(word, "binary_little_endian", 20) == 0) {
+        return true;
+    }
+    if (len == 17 && strncmp(word, "binary_big_endian", 17) == 0) {
+        scan->layout.big_endian = true;
+        return true;
+    }
+    snprintf(scan->error, sizeof(scan->error),
+             "expected a format ascii, binary_little_endian or binary_big_endian, got \"%.*s\"",
+             (int)(len < 40 ? len : 40), word);
+    return scan_refuse(scan, word);
+}
+
+/* One line of a PLY header (the "ply" line included): it may end the header, and its format,
+ * element and property lines build scan->layout (ply_format_ok, ply_element, ply_list_ok,
+ * ply_property). */
+static void ply_header_line(TextScan *scan)
+{
+    PlyLayout *ply = &scan->layout;
+    const char *cr = memchr(scan->head, '\r', scan->head_len);
+    if (cr && ply->cr_line == 0) {
+        ply->cr_line = scan->line;
+        ply->cr_col = (uint64_t)(cr - scan->head) + 1;
+    }
+    size_t n = scan->head_len;
+    if (n > 0 && scan->head[n - 1] == '\r') {
+        scan->head[--n] = '\0';
+    }
+    bool listed = false;
+    if (strcmp(scan->head, "end_header") == 0) {
+        scan->in_header = false;
+    } else if (scan->line > 1 && !is_ply_header_line(scan->head)) {
+        scan->bad_header_line = true;
+    } else if (strncmp(scan->head, "format ", 7) == 0) {
+        scan->formats++;
+        scan->binary = strncmp(scan->head, "format binary", 13) == 0;
+        if (scan->binary && scan->error_col == 0) {
+            (void)ply_format_ok(scan);
+        }
+    } else if (strncmp(scan->head, "element ", 8) == 0) {
+        scan->bad_count = scan->bad_count || !ply_count_ok(scan->head, scan->file_size);
+        listed = true;
+        if (!scan->bad_count && scan->error_col == 0) {
+            (void)ply_element(scan);
+        }
+    } else if (strncmp(scan->head, "property ", 9) == 0) {
+        listed = true;
+        if (strncmp(scan->head, "property list ", 14) == 0 && scan->error_col == 0) {
+            (void)ply_list_ok(scan);
+        }
+        if (scan->binary && scan->error_col == 0) {
+            (void)ply_property(scan);
+        }
+    }
+    ply->in_properties = listed;
 }
 
 /* The end of a line: a PLY header line may end the header or declare a binary body, its list
@@ -471,22 +760,7 @@ static void end_line(TextScan *scan)
         (void)ply_body_line(scan);
     }
     if (scan->ply && scan->in_header) {
-        size_t n = scan->head_len;
-        if (n > 0 && scan->head[n - 1] == '\r') {
-            scan->head[--n] = '\0';
-        }
-        if (strcmp(scan->head, "end_header") == 0) {
-            scan->in_header = false;
-        } else if (scan->line > 1 && !is_ply_header_line(scan->head)) {
-            scan->bad_header_line = true;
-        } else if (strncmp(scan->head, "format ", 7) == 0) {
-            scan->formats++;
-            scan->binary = strncmp(scan->head, "format binary", 13) == 0;
-        } else if (strncmp(scan->head, "element ", 8) == 0) {
-            scan->bad_count = scan->bad_count || !ply_count_ok(scan->head, scan->file_size);
-        } else if (strncmp(scan->head, "property list ", 14) == 0 && scan->error_col == 0) {
-            (void)ply_list_ok(scan);
-        }
+        ply_header_line(scan);
     }
     scan->line++;
     scan->col = 0;
@@ -534,6 +808,149 @@ static bool obj_breaks_ok(const TextScan *scan, int c, const char *path, const S
     return true;
 }
 
+/* A binary PLY body read a block at a time (check_binary_body). */
+typedef struct BodyReader {
+    FILE *file;
+    uint64_t block_start;  /* file offset of block[0] */
+    size_t block_len;
+    unsigned char block[4096];
+} BodyReader;
+
+/* The `size` bytes (at most 8) at file offset `at`, which the caller knows lie within the file;
+ * false on a read error (or a file that shrank since it was measured). */
+static bool body_bytes(BodyReader *reader, uint64_t at, size_t size, unsigned char *out)
+{
+    if (at < reader->block_start || at + size > reader->block_start + reader->block_len) {
+        if (fseeko(reader->file, (off_t)at, SEEK_SET) != 0) {
+            return false;
+        }
+        reader->block_start = at;
+        reader->block_len = fread(reader->block, 1, sizeof(reader->block), reader->file);
+        if (reader->block_len < size) {
+            return false;
+        }
+    }
+    memcpy(out, reader->block + (at - reader->block_start), size);
+    return true;
+}
+
+/* The integer of `size` bytes (at most 4) in the body's byte order. */
+static int64_t body_integer(const unsigned char *bytes, size_t size, bool is_signed,
+                            bool big_endian)
+{
+    uint64_t value = 0;
+    for (size_t i = 0; i < size; i++) {
+        value = value << 8 | bytes[big_endian ? i : size - 1 - i];
+    }
+    uint64_t sign = (uint64_t)1 << (8 * size - 1);
+    return is_signed && (value & sign) ? (int64_t)value - (int64_t)(2 * sign) : (int64_t)value;
+}
+
+/* Refuse a binary PLY body at file offset `at`; returns false. */
+static bool body_refuse(const char *path, const SrcLoc *loc, Diag *diag, uint64_t at,
+                        const char *fmt, ...)
+{
+    char what[200];
+    va_list args;
+    va_start(args, fmt);
+    vsnprintf(what, sizeof(what), fmt, args);
+    va_end(args);
+    return diag_input(diag, loc, "cannot load mesh '%s': %s: byte offset %llu: %s", path, path,
+                      (unsigned long long)at, what);
+}
+
+/* The body of a binary PLY, from scan->offset to the end of the file, against its header
+ * (scan->layout). Assimp 5.2.5 reads it without bounds of its own: a list's count is an
+ * allocation size (a negative one becomes 2^32 - 1), and at the file's end it reads on through
+ * whatever its buffer holds instead of failing. So every element's instances, in header order,
+ * must fit: each list count non-negative and its items within the bytes left. The body must
+ * also end where the header says: Assimp ignores trailing bytes, but a body that does not end
+ * there is one the header does not describe (an element Assimp counts otherwise, an exporter
+ * that wrote something else), so its numbers would be misread. Vertex coordinates are not
+ * checked here: check_raw refuses non-finite ones before any post-processing reads them. */
+static bool check_binary_body(const TextScan *scan, FILE *file, const char *path,
+                              const SrcLoc *loc, Diag *diag)
+{
+    const PlyLayout *ply = &scan->layout;
+    if (ply->cr_line > 0) {
+        return diag_input(diag, loc, "cannot load mesh '%s': %s:%llu:%llu: a carriage return in "
+                          "the header of a binary PLY (Assimp would start the body before the "
+                          "line feed after end_header)", path, path,
+                          (unsigned long long)ply->cr_line, (unsigned long long)ply->cr_col);
+    }
+    BodyReader reader = {file, 0, 0, {0}};
+    const uint64_t end = scan->file_size;
+    uint64_t at = scan->offset;
+    for (int e = 0; e < ply->element_count; e++) {
+        const PlyElement *element = &ply->elements[e];
+        const PlyProperty *props = ply->properties + element->first_property;
+        uint64_t row = 0;   /* bytes an instance takes when it holds no list */
+        bool lists = false;
+        for (int k = 0; k < element->property_count; k++) {
+            row += props[k].item_size;
+            lists = lists || props[k].count_size > 0;
+        }
+        if (element->property_count == 0) {
+            continue;
+        }
+        if (!lists && element->count > (end - at) / row) {
+            uint64_t whole = (end - at) / row;
+            return body_refuse(path, loc, diag, at + whole * row,
+                               "the file ends inside %s %llu of %llu (%llu bytes each), before "
+                               "the header's end", element->name, (unsigned long long)whole,
+                               (unsigned long long)element->count, (unsigned long long)row);
+        }
+        if (!lists) {
+            at += element->count * row;
+            continue;
+        }
+        for (uint64_t i = 0; i < element->count; i++) {
+            for (int k = 0; k < element->property_count; k++) {
+                const PlyProperty *prop = &props[k];
+                uint64_t items = 1;
+                if (prop->count_size > 0 && prop->count_size <= end - at) {
+                    unsigned char bytes[4];
+                    if (!body_bytes(&reader, at, prop->count_size, bytes)) {
+                        return diag_runtime(diag, loc, "cannot read mesh '%s': read error",
+                                            path);
+                    }
+                    int64_t count = body_integer(bytes, prop->count_size, prop->count_signed,
+                                                 ply->big_endian);
+                    if (count < 0) {
+                        return body_refuse(path, loc, diag, at,
+                                           "list '%s' of %s %llu has %lld items, expected 0 or "
+                                           "more", prop->name, element->name,
+                                           (unsigned long long)i, (long long)count);
+                    }
+                    at += prop->count_size;
+                    if ((uint64_t)count > (end - at) / prop->item_size) {
+                        return body_refuse(path, loc, diag, at - prop->count_size,
+                                           "list '%s' of %s %llu has %lld items of %u bytes, "
+                                           "but the file holds %llu more bytes", prop->name,
+                                           element->name, (unsigned long long)i,
+                                           (long long)count, (unsigned)prop->item_size,
+                                           (unsigned long long)(end - at));
+                    }
+                    items = (uint64_t)count;
+                } else if (prop->count_size > 0 || prop->item_size > end - at) {
+                    return body_refuse(path, loc, diag, at,
+                                       "the file ends inside %s %llu of %llu (property '%s'), "
+                                       "before the header's end", element->name,
+                                       (unsigned long long)i, (unsigned long long)element->count,
+                                       prop->name);
+                }
+                at += items * prop->item_size;
+            }
+        }
+    }
+    if (at != end) {
+        return body_refuse(path, loc, diag, at,
+                           "%llu bytes after the last element the header declares (expected "
+                           "the file to end there)", (unsigned long long)(end - at));
+    }
+    return true;
+}
+
 /* Assimp 5.2.5 mishandles some malformed files beyond what a caller can recover from: its PLY
  * reader never returns on a header without an `end_header` line, and its OBJ reader corrupted
  * the heap after lines holding NUL and 0xff bytes (found by tests/fuzz/fuzz_mesh.c). So only
@@ -568,7 +985,7 @@ static bool check_text(FILE *file, uint64_t file_size, const char *path, const S
                 scan.obj = !scan.ply && !dae_name;
             }
             if (scan.ply && !scan.in_header && scan.binary && ply_name) {
-                return true;
+                return check_binary_body(&scan, file, path, loc, diag);
             }
             scan.comment = scan.comment || (!scan.ply && c == '#');
             if (!is_text_byte(c, scan.comment)) {
@@ -619,6 +1036,9 @@ static bool check_text(FILE *file, uint64_t file_size, const char *path, const S
     if (scan.ply && scan.in_header) {
         return diag_input(diag, loc, "cannot load mesh '%s': PLY header without an "
                           "'end_header' line", path);
+    }
+    if (scan.ply && scan.binary && ply_name) {
+        return check_binary_body(&scan, file, path, loc, diag);   /* the body is empty */
     }
     return true;
 }

@@ -208,44 +208,65 @@ static void check_mesh_file(const char *path, const ExpectMesh *expect)
     arena_free(&arena);
 }
 
-static void put_u32_le(FILE *file, uint32_t v)
+/* Bytes of a binary PLY body, built in the byte order the test names. */
+typedef struct Body {
+    unsigned char data[512];
+    size_t len;
+    bool big_endian;
+} Body;
+
+/* Append the low `size` bytes of v. */
+static void body_put(Body *body, uint32_t v, int size)
 {
-    unsigned char b[4] = {(unsigned char)(v & 0xff), (unsigned char)((v >> 8) & 0xff),
-                          (unsigned char)((v >> 16) & 0xff), (unsigned char)((v >> 24) & 0xff)};
-    cr_assert_eq(fwrite(b, 1, 4, file), 4u);
+    cr_assert_leq(body->len + (size_t)size, sizeof(body->data));
+    for (int i = 0; i < size; i++) {
+        int shift = 8 * (body->big_endian ? size - 1 - i : i);
+        body->data[body->len++] = (unsigned char)((v >> shift) & 0xff);
+    }
 }
 
-static void put_f32_le(FILE *file, float f)
+static void body_put_f32(Body *body, float f)
 {
     uint32_t bits;
     memcpy(&bits, &f, sizeof(bits));
-    put_u32_le(file, bits);
+    body_put(body, bits, 4);
 }
 
-static void write_binary_ply(const char *path)
+/* Write `header` and then the body to `path`. */
+static void write_ply_file(const char *path, const char *header, const Body *body)
 {
     FILE *file = fopen(path, "wb");
     cr_assert_not_null(file, "cannot write %s", path);
+    cr_assert_eq(fwrite(header, 1, strlen(header), file), strlen(header));
+    cr_assert_eq(fwrite(body->data, 1, body->len, file), body->len);
+    cr_assert_eq(fclose(file), 0);
+}
+
+/* binary_vertices and binary_faces as a binary PLY (float x y z, a uchar count of int corners). */
+static void write_binary_ply(const char *path, bool big_endian)
+{
     int vertex_count = (int)ARRAY_LEN(binary_vertices);
     int face_count = (int)ARRAY_LEN(binary_faces);
-    fprintf(file,
-            "ply\nformat binary_little_endian 1.0\ncomment tristim test\n"
-            "element vertex %d\nproperty float x\nproperty float y\nproperty float z\n"
-            "element face %d\nproperty list uchar int vertex_indices\nend_header\n",
-            vertex_count, face_count);
+    char header[512];
+    snprintf(header, sizeof(header),
+             "ply\nformat binary_%s_endian 1.0\ncomment tristim test\n"
+             "element vertex %d\nproperty float x\nproperty float y\nproperty float z\n"
+             "element face %d\nproperty list uchar int vertex_indices\nend_header\n",
+             big_endian ? "big" : "little", vertex_count, face_count);
+    Body body = {{0}, 0, big_endian};
     for (int v = 0; v < vertex_count; v++) {
         for (int k = 0; k < 3; k++) {
-            put_f32_le(file, (float)binary_vertices[v][k]);
+            body_put_f32(&body, (float)binary_vertices[v][k]);
         }
     }
     for (int f = 0; f < face_count; f++) {
-        unsigned char n = binary_faces[f][3] >= 0 ? 4 : 3;
-        cr_assert_eq(fwrite(&n, 1, 1, file), 1u);
+        int n = binary_faces[f][3] >= 0 ? 4 : 3;
+        body_put(&body, (uint32_t)n, 1);
         for (int k = 0; k < n; k++) {
-            put_u32_le(file, (uint32_t)binary_faces[f][k]);
+            body_put(&body, (uint32_t)binary_faces[f][k], 4);
         }
     }
-    cr_assert_eq(fclose(file), 0);
+    write_ply_file(path, header, &body);
 }
 
 static void tmp_file(char *path, size_t len, const char *name, const char *text)
@@ -298,13 +319,41 @@ Test(mesh, obj_quad_and_triangle_reindexed)
     check_mesh_file("tests/data/meshes/quad_tri.obj", &expect);
 }
 
-Test(mesh, binary_little_endian_ply)
+Test(mesh, binary_ply_in_both_byte_orders)
 {
-    char path[512];
-    tu_tmp_path(path, sizeof(path), "mesh_binary.ply");
-    write_binary_ply(path);
-    ExpectMesh expect = {8, binary_vertices, 3, binary_faces, 4};
-    check_mesh_file(path, &expect);
+    for (int big_endian = 0; big_endian < 2; big_endian++) {
+        char path[512];
+        tu_tmp_path(path, sizeof(path), big_endian ? "mesh_binary_be.ply" : "mesh_binary.ply");
+        write_binary_ply(path, big_endian);
+        ExpectMesh expect = {8, binary_vertices, 3, binary_faces, 4};
+        check_mesh_file(path, &expect);
+    }
+}
+
+/* The binary PLYs the repository ships pass the body check: the example scenes' models and the
+ * big-endian test mesh (one of the fuzzer's seeds). */
+Test(mesh, shipped_binary_plys_load)
+{
+    static const struct {
+        const char *path;
+        int vertex_count;
+        int triangle_count;
+    } FILES[] = {
+        {"scenes/models/polyhedron.ply", 41, 78},
+        {"scenes/models/torus.ply", 8192, 16384},
+        {"tests/data/meshes/tetra_be.ply", 4, 4},
+    };
+    for (size_t i = 0; i < ARRAY_LEN(FILES); i++) {
+        Arena arena;
+        arena_init(&arena);
+        Diag diag;
+        Mesh mesh;
+        Xform identity = xform_identity();
+        cr_assert(load(FILES[i].path, &identity, &arena, &mesh, &diag), "%s", diag.error);
+        cr_assert_eq(mesh.vertex_count, FILES[i].vertex_count, "%s", FILES[i].path);
+        cr_assert_eq(mesh.triangle_count, FILES[i].triangle_count, "%s", FILES[i].path);
+        arena_free(&arena);
+    }
 }
 
 Test(mesh, obj_objects_with_two_materials_are_concatenated)
@@ -604,6 +653,167 @@ Test(mesh, ply_list_counts_assimp_would_allocate_for)
         snprintf(expect, sizeof(expect), "cannot load mesh '%s': %s:%s", path, path, CASES[i].at);
         expect_error(path, NULL, expect, CASES[i].fragment);
     }
+}
+
+/* The header of the binary triangle the body tests share: three float vertices and one face of
+ * a COUNT_TYPE count of int corners (%s: little or big, %s: the count's type). */
+static const char *const TRIANGLE_HEADER =
+    "ply\nformat binary_%s_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+    "property float z\nelement face 1\nproperty list %s int vertex_indices\nend_header\n";
+
+/* The triangle (0 0 0) (1 0 0) (0 1 0), its face's count `count` in `count_size` bytes (written
+ * in the order `count_big_endian` says), then the corners 0 1 2. */
+static Body triangle_body(bool big_endian, int count_size, uint32_t count, bool count_big_endian)
+{
+    static const float VERTICES[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+    Body body = {{0}, 0, big_endian};
+    for (int i = 0; i < 9; i++) {
+        body_put_f32(&body, VERTICES[i]);
+    }
+    body.big_endian = count_big_endian;
+    body_put(&body, count, count_size);
+    body.big_endian = big_endian;
+    for (uint32_t k = 0; k < 3; k++) {
+        body_put(&body, k, 4);
+    }
+    return body;
+}
+
+/* Assimp 5.2.5 reads a binary PLY body without bounds (a list count is an allocation size, a
+ * negative one 2^32 - 1; past the end it reads whatever its buffer holds), so the body must be
+ * exactly what the header declares, refused at its byte offset (scenes/FORMAT.md, "Meshes"). */
+Test(mesh, binary_ply_bodies_the_header_does_not_describe)
+{
+    static const struct {
+        bool big_endian;
+        const char *count_type;
+        int count_size;
+        uint32_t count;
+        bool count_big_endian;
+        long cut;              /* bytes to drop from the end (negative: zero bytes to add) */
+        long at;               /* byte offset of the refusal, from the body's start */
+        const char *fragment;
+    } CASES[] = {
+        /* A valid body first, in both byte orders. */
+        {false, "uchar", 1, 3, false, 0, -1, NULL},
+        {true, "ushort", 2, 3, true, 0, -1, NULL},
+        /* Truncated: inside the corners, inside the count, inside the vertices. */
+        {false, "uchar", 1, 3, false, 3, 36, "face 0 has 3 items of 4 bytes, but the file holds "
+         "9 more bytes"},
+        {false, "int", 4, 3, false, 14, 36, "the file ends inside face 0 of 1 (property "
+         "'vertex_indices')"},
+        {false, "uchar", 1, 3, false, 20, 24, "the file ends inside vertex 2 of 3 (12 bytes each)"},
+        /* A count past the end, a huge one, a negative one. */
+        {false, "uchar", 1, 200, false, 0, 36, "has 200 items of 4 bytes, but the file holds 12"},
+        {false, "uint", 4, 0xffffffffu, false, 0, 36, "has 4294967295 items"},
+        {true, "int", 4, 0xffffffffu, true, 0, 36, "has -1 items, expected 0 or more"},
+        {false, "char", 1, 0xfe, false, 0, 36, "has -2 items, expected 0 or more"},
+        /* A big-endian file whose count was written little endian: 3 reads as 50331648. */
+        {true, "int", 4, 3, false, 0, 36, "has 50331648 items of 4 bytes"},
+        {false, "short", 2, 3, true, 0, 36, "has 768 items of 4 bytes"},
+        /* Bytes after the last element. */
+        {false, "uchar", 1, 3, false, -7, 49, "7 bytes after the last element the header "
+         "declares"},
+    };
+    for (size_t i = 0; i < ARRAY_LEN(CASES); i++) {
+        char header[512];
+        snprintf(header, sizeof(header), TRIANGLE_HEADER, CASES[i].big_endian ? "big" : "little",
+                 CASES[i].count_type);
+        Body body = triangle_body(CASES[i].big_endian, CASES[i].count_size, CASES[i].count,
+                                  CASES[i].count_big_endian);
+        if (CASES[i].cut >= 0) {
+            body.len -= (size_t)CASES[i].cut;
+        } else {
+            body.len += (size_t)-CASES[i].cut;   /* data[] is zero past len */
+        }
+        char path[512];
+        tu_tmp_path(path, sizeof(path), "mesh_binary_body.ply");
+        write_ply_file(path, header, &body);
+        if (!CASES[i].fragment) {
+            static const double vertices[][3] = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+            static const int faces[][4] = {{0, 1, 2, -1}};
+            ExpectMesh expect = {3, vertices, 1, faces, 1};
+            check_mesh_file(path, &expect);
+            continue;
+        }
+        char expect[2048];
+        snprintf(expect, sizeof(expect), "cannot load mesh '%s': %s: byte offset %ld: ", path,
+                 path, (long)strlen(header) + CASES[i].at);
+        expect_error(path, NULL, expect, CASES[i].fragment);
+    }
+}
+
+/* Header lines Assimp 5.2.5 reads otherwise than the PLY format says are refused at their line
+ * and column: in any PLY a second vertex or face element (Assimp writes its instances into the
+ * first one's arrays: the heap corruption fuzz_mesh found), in a binary one anything that would
+ * make Assimp lay the body out differently from the header. */
+Test(mesh, ply_headers_assimp_misreads_are_refused)
+{
+    static const char *const VERTEX =
+        "element vertex 3\nproperty float x\nproperty float y\nproperty float z\n";
+    static const char *const FACE = "element face 1\nproperty list uchar int vertex_indices\n";
+    static const char *const ASCII_BODY = "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+    static const struct {
+        const char *format;
+        const char *before;    /* header lines before the vertex element */
+        const char *between;   /* header lines between the vertex and the face element */
+        const char *at;        /* "line:col: " */
+        const char *fragment;
+    } CASES[] = {
+        {"ascii", "", "element vertex 40\nproperty float x\n", "7:9: ",
+         "a second vertex element (the first is on line 3"},
+        {"binary_little_endian", "element vertex 1\nproperty uchar x\n", "", "5:9: ",
+         "a second vertex element"},
+        {"ascii", "", "element tristrips 1\nproperty list int int vertex_indices\n", "9:9: ",
+         "a second face or tristrips element (the first is on line 7"},
+        {"binary_little_endian", "element foo 2\nproperty float q\n", "", "3:13: ",
+         "element \"foo\" declares 2 instances, but Assimp reads 0"},
+        {"binary_big_endian", "element vertex_extra 1\nproperty float q\n", "", "3:22: ",
+         "but Assimp reads 0 for an element it does not know"},
+        {"ascii", "element 666666666666face 0\n", "", "3:26: ",
+         "declares 0 instances, but Assimp reads over 4294967295"},
+        {"ascii", "element camera 1\nproperty float q\n", "", "3:16: ",
+         "element \"camera\" declares 1 instances, but Assimp reads 0"},
+        {"binary_little_endian", "", "element edge 1x\n", "7:14: ", "expected \"element NAME "
+         "COUNT\""},
+        {"binary_little_endian", "comment 2\nproperty float q\n", "", "4:1: ",
+         "a property line that does not follow its element line"},
+        {"binary_little_endian", "", "comment normals\nproperty float nx\n", "8:1: ",
+         "a property line that does not follow"},
+        {"binary_little_endian", "", "element edge 0\nproperty half q\n", "8:10: ",
+         "expected a PLY type"},
+        {"binary_little_endian", "", "element edge 0\nproperty list uchar\n", "8:20: ",
+         "expected a PLY type"},
+        {"binary_little_endian", "", "element edge 0\nproperty float\n", "8:15: ",
+         "expected a property name after its type"},
+        {"binary_middle_endian", "", "", "2:8: ", "expected a format ascii, "
+         "binary_little_endian or binary_big_endian"},
+    };
+    for (size_t i = 0; i < ARRAY_LEN(CASES); i++) {
+        char text[1024];
+        snprintf(text, sizeof(text), "ply\nformat %s 1.0\n%s%s%s%send_header\n%s",
+                 CASES[i].format, CASES[i].before, VERTEX, CASES[i].between, FACE,
+                 strcmp(CASES[i].format, "ascii") == 0 ? ASCII_BODY : "");
+        char path[512];
+        tmp_file(path, sizeof(path), "mesh_refused_header.ply", text);
+        char expect[2048];
+        snprintf(expect, sizeof(expect), "cannot load mesh '%s': %s:%s", path, path, CASES[i].at);
+        expect_error(path, NULL, expect, CASES[i].fragment);
+    }
+    /* A carriage return anywhere in a binary header: Assimp would start the body at the line
+     * feed after end_header. */
+    char header[512];
+    snprintf(header, sizeof(header), TRIANGLE_HEADER, "little", "uchar");
+    char crlf[600];
+    snprintf(crlf, sizeof(crlf), "ply\r\n%s", header + strlen("ply\n"));
+    Body body = triangle_body(false, 1, 3, false);
+    char path[512];
+    tu_tmp_path(path, sizeof(path), "mesh_binary_crlf.ply");
+    write_ply_file(path, crlf, &body);
+    char expect[2048];
+    snprintf(expect, sizeof(expect), "cannot load mesh '%s': %s:1:4: a carriage return in the "
+             "header of a binary PLY", path, path);
+    expect_error(path, NULL, expect, NULL);
 }
 
 Test(mesh, transform_makes_vertex_infinite)
