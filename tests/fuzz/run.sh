@@ -36,18 +36,22 @@ make_checkpoint_seeds() {
         --passes 2 --photons 64 --checkpoint "$dir/ppm.state" -o "$dir/ppm.exr" >/dev/null 2>&1
 }
 
-# EXR seeds are generated: small renders of both integrators, and a merge of the two.
+# EXR seeds are generated: small renders of both integrators, and a merge of two pt renders
+# with different seeds (merge refuses renders with other options, another integrator too).
 make_exr_seeds() {
     dir=build/fuzz/seed-exr
     mkdir -p "$dir"
     [ -x bin/tristim ] || { echo "run.sh: build bin/tristim first (make)" >&2; return 1; }
-    bin/tristim render tests/scenes/loader_minimal.yaml --resolution 4x3 --spp 1 --seed 2 \
-        -o "$dir/pt.exr" >/dev/null 2>&1 &&
+    for seed in 2 3; do
+        bin/tristim render tests/scenes/loader_minimal.yaml --resolution 4x3 --spp 1 \
+            --seed $seed -o "$dir/pt$seed.exr" >/dev/null 2>&1 || return 1
+    done
     bin/tristim render tests/scenes/loader_minimal.yaml --integrator ppm --resolution 4x3 \
         --passes 2 --photons 64 -o "$dir/ppm.exr" >/dev/null 2>&1 &&
     bin/tristim render tests/scenes/loader_minimal.yaml --resolution 1x1 --spp 1 \
         --wavelengths spectral:4 -o "$dir/one.exr" >/dev/null 2>&1 &&
-    bin/tristim merge "$dir/merged.exr" "$dir/pt.exr" "$dir/ppm.exr" >/dev/null 2>&1
+    bin/tristim merge "$dir/merged.exr" "$dir/pt2.exr" "$dir/pt3.exr" >/dev/null 2>&1 ||
+        { echo "run.sh: cannot render or merge the EXR seeds" >&2; return 1; }
 }
 
 if [ "$#" -lt 2 ]; then
