@@ -95,7 +95,8 @@ typedef struct PlyLayout {
     uint64_t vertex_line;  /* the line of the vertex element; 0 before it */
     uint64_t face_line;    /* the line of the face or tristrips element; 0 before it */
     bool big_endian;       /* format binary_big_endian */
-    uint64_t cr_line;      /* the first '\r' in the header: its line and column; 0 if none */
+    uint64_t cr_line;      /* the first '\r' not before a '\n' in the header: its line and
+                              column; 0 if none */
     uint64_t cr_col;
 } PlyLayout;
 
@@ -710,14 +711,14 @@ static bool ply_format_ok(TextScan *scan)
 static void ply_header_line(TextScan *scan)
 {
     PlyLayout *ply = &scan->layout;
-    const char *cr = memchr(scan->head, '\r', scan->head_len);
-    if (cr && ply->cr_line == 0) {
-        ply->cr_line = scan->line;
-        ply->cr_col = (uint64_t)(cr - scan->head) + 1;
-    }
     size_t n = scan->head_len;
     if (n > 0 && scan->head[n - 1] == '\r') {
         scan->head[--n] = '\0';
+    }
+    const char *cr = memchr(scan->head, '\r', n);
+    if (cr && ply->cr_line == 0) {
+        ply->cr_line = scan->line;
+        ply->cr_col = (uint64_t)(cr - scan->head) + 1;
     }
     bool listed = false;
     if (strcmp(scan->head, "end_header") == 0) {
@@ -873,9 +874,9 @@ static bool check_binary_body(const TextScan *scan, FILE *file, const char *path
 {
     const PlyLayout *ply = &scan->layout;
     if (ply->cr_line > 0) {
-        return diag_input(diag, loc, "cannot load mesh '%s': %s:%llu:%llu: a carriage return in "
-                          "the header of a binary PLY (Assimp would start the body before the "
-                          "line feed after end_header)", path, path,
+        /* Assimp ends a header line there (and reads the rest as another), this scan does not. */
+        return diag_input(diag, loc, "cannot load mesh '%s': %s:%llu:%llu: a carriage return "
+                          "not followed by a line feed in the header of a binary PLY", path, path,
                           (unsigned long long)ply->cr_line, (unsigned long long)ply->cr_col);
     }
     BodyReader reader = {file, 0, 0, {0}};

@@ -800,19 +800,37 @@ Test(mesh, ply_headers_assimp_misreads_are_refused)
         snprintf(expect, sizeof(expect), "cannot load mesh '%s': %s:%s", path, path, CASES[i].at);
         expect_error(path, NULL, expect, CASES[i].fragment);
     }
-    /* A carriage return anywhere in a binary header: Assimp would start the body at the line
-     * feed after end_header. */
+    /* CRLF line ends in a binary header load; a carriage return inside a header line ends the
+     * line for Assimp (it would read two properties here), so it is refused. */
     char header[512];
     snprintf(header, sizeof(header), TRIANGLE_HEADER, "little", "uchar");
-    char crlf[600];
-    snprintf(crlf, sizeof(crlf), "ply\r\n%s", header + strlen("ply\n"));
     Body body = triangle_body(false, 1, 3, false);
     char path[512];
     tu_tmp_path(path, sizeof(path), "mesh_binary_crlf.ply");
+    char crlf[600];
+    size_t len = 0;
+    for (const char *c = header; *c && len + 2 < sizeof(crlf); c++) {
+        if (*c == '\n') {
+            crlf[len++] = '\r';
+        }
+        crlf[len++] = *c;
+    }
+    crlf[len] = '\0';
     write_ply_file(path, crlf, &body);
+    static const double vertices[][3] = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+    static const int faces[][4] = {{0, 1, 2, -1}};
+    ExpectMesh expect_mesh = {3, vertices, 1, faces, 1};
+    check_mesh_file(path, &expect_mesh);
+    char lone_cr[600];
+    snprintf(lone_cr, sizeof(lone_cr), "%s", header);
+    char *y = strstr(lone_cr, "\nproperty float y");
+    cr_assert_not_null(y);
+    *y = '\r';
+    tu_tmp_path(path, sizeof(path), "mesh_binary_lone_cr.ply");
+    write_ply_file(path, lone_cr, &body);
     char expect[2048];
-    snprintf(expect, sizeof(expect), "cannot load mesh '%s': %s:1:4: a carriage return in the "
-             "header of a binary PLY", path, path);
+    snprintf(expect, sizeof(expect), "cannot load mesh '%s': %s:4:17: a carriage return not "
+             "followed by a line feed in the header of a binary PLY", path, path);
     expect_error(path, NULL, expect, NULL);
 }
 
