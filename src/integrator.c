@@ -108,6 +108,9 @@ PathEvent integ_follow(const RenderJob *job, const Wavelengths *wl, PathState *s
         const Material *material = &scene->materials[scene->objects[hit->object].material];
         Vec3 wo = v3_neg(st->dir);
         mat_bsdf_init(bsdf, material, &job->curves, wl, hit->ng, hit->ns, wo);
+        if (material->kind == MAT_THIN_FILM) {
+            counters->film_lanes += (uint64_t)wl->count;
+        }
         if (bsdf->dispersive) {
             return PATH_SPLIT;
         }
@@ -327,7 +330,7 @@ bool integ_run_passes(const RenderJob *job, const PassLoop *loop, RenderStats *s
 void integ_save_counters(const PathCounters *counters, int workers, const char *tag,
                          RenderState *state)
 {
-    uint64_t total[7] = {0, 0, 0, 0, 0, 0, 0};
+    uint64_t total[8] = {0, 0, 0, 0, 0, 0, 0, 0};
     for (int w = 0; w < workers; w++) {
         total[0] += counters[w].rays;
         total[1] += counters[w].paths;
@@ -336,6 +339,7 @@ void integ_save_counters(const PathCounters *counters, int workers, const char *
         total[4] += counters[w].lanes;
         total[5] += counters[w].lookup_records;
         total[6] += counters[w].lanes_drawn;
+        total[7] += counters[w].film_lanes;
     }
     render_state_put(state, tag, total, sizeof(total));
 }
@@ -343,13 +347,14 @@ void integ_save_counters(const PathCounters *counters, int workers, const char *
 bool integ_load_counters(PathCounters *counters, int workers, const char *tag,
                          const RenderState *state, Diag *diag)
 {
-    uint64_t total[7];
+    uint64_t total[8];
     if (!render_state_get(state, tag, total, sizeof(total), diag)) {
         return false;
     }
     for (int w = 0; w < workers; w++) {
         counters[w].rays = counters[w].paths = counters[w].nonfinite = counters[w].splits = 0;
         counters[w].lanes = counters[w].lookup_records = counters[w].lanes_drawn = 0;
+        counters[w].film_lanes = 0;
     }
     counters[0].rays = total[0];
     counters[0].paths = total[1];
@@ -358,5 +363,6 @@ bool integ_load_counters(PathCounters *counters, int workers, const char *tag,
     counters[0].lanes = total[4];
     counters[0].lookup_records = total[5];
     counters[0].lanes_drawn = total[6];
+    counters[0].film_lanes = total[7];
     return true;
 }

@@ -64,7 +64,7 @@ typedef bool (*IntegratorFn)(const RenderJob *job, struct Film *film, RenderStat
 
 /* ---- the path machinery shared by the integrators ------------------------------------------ */
 
-/* Per-worker counters, padded so workers never share a cache line. */
+/* Per-worker counters: eight words, one cache line. */
 typedef struct PathCounters {
     uint64_t rays;              /* closest-hit and shadow rays */
     uint64_t paths;             /* camera samples (pt) or eye paths (ppm) */
@@ -74,7 +74,8 @@ typedef struct PathCounters {
                                    (counted work for wavelength auto's cost model, wl_auto.h) */
     uint64_t lookup_records;    /* ppm: photon records a gather's lookups returned */
     uint64_t lanes_drawn;       /* pt: lanes drawn by CDF inversion (wl_mode_inverted_lanes) */
-    char pad[8];
+    uint64_t film_lanes;        /* lanes of thin-film BSDFs set up (each one's interference
+                                   Fresnel, optics_thin_film: far dearer than a lane's shading) */
 } PathCounters;
 
 /* Where a path stands between two vertices. */

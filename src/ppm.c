@@ -414,6 +414,7 @@ static void add_counters(PathCounters *into, const PathCounters *from)
     into->lanes += from->lanes;
     into->lookup_records += from->lookup_records;
     into->lanes_drawn += from->lanes_drawn;
+    into->film_lanes += from->film_lanes;
 }
 
 static void eye_rows(void *ctx, int begin, int end, int worker)
@@ -1763,6 +1764,7 @@ bool ppm_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag
         stats->splits += ppm.counters[w].splits;
         stats->lane_evals += ppm.counters[w].lanes;
         stats->lookup_records += ppm.counters[w].lookup_records;
+        stats->film_lanes += ppm.counters[w].film_lanes;
     }
     stats->photons = ppm.photons_emitted;
     stats->photons_stored = ppm.photons_stored;

@@ -207,6 +207,7 @@ bool pt_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag)
         stats->splits += counters[i].splits;
         stats->lane_evals += counters[i].lanes;
         stats->lanes_drawn += counters[i].lanes_drawn;
+        stats->film_lanes += counters[i].film_lanes;
     }
     free(counters);
     return ok;

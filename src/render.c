@@ -328,7 +328,7 @@ static RenderOptions pilot_options(const RenderOptions *options, const Wavelengt
 static WlWork work_of(const RenderStats *stats)
 {
     WlWork w = {stats->rays, stats->lane_evals, stats->photons_stored, stats->lookup_records,
-                stats->lanes_drawn};
+                stats->lanes_drawn, stats->film_lanes};
     return w;
 }
 

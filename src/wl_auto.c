@@ -7,7 +7,7 @@
 WlCosts wl_auto_costs(double lane_ns)
 {
     WlCosts costs = {WL_AUTO_COST_RAY_NS, WL_AUTO_COST_LANE_NS, WL_AUTO_COST_PHOTON_NS,
-                     WL_AUTO_COST_LOOKUP_NS, WL_AUTO_COST_DRAW_NS};
+                     WL_AUTO_COST_LOOKUP_NS, WL_AUTO_COST_DRAW_NS, WL_AUTO_COST_FILM_NS};
     if (lane_ns > 0.0) {
         costs.lane = lane_ns;
     }
@@ -19,7 +19,7 @@ double wl_auto_cost(const WlCosts *costs, const WlWork *work)
     return costs->ray * (double)work->rays + costs->lane * (double)work->lanes +
            costs->photon * (double)work->photons_stored +
            costs->lookup * (double)work->lookup_records +
-           costs->draw * (double)work->lanes_drawn;
+           costs->draw * (double)work->lanes_drawn + costs->film * (double)work->film_lanes;
 }
 
 int wl_auto_candidates(WavelengthMode *modes)

@@ -6,8 +6,8 @@
  *   variance  v_c, per sample, of a pixel's XYZ estimate (eq. 12's mean over pixels and X, Y, Z):
  *             v_c = s * mean((A - B)^2) / 2 for two estimates A, B of s samples each;
  *   cost      c_c, per sample, from counted work (rays, lanes shaded, lanes drawn by CDF
- *             inversion, photon records stored, records returned by lookups) times per-unit
- *             weights in ns (WlCosts);
+ *             inversion, lanes of thin-film BSDFs, photon records stored, records returned by
+ *             lookups) times per-unit weights in ns (WlCosts);
  * and the render uses the candidate of least v_c * c_c: the error after time T is
  * sqrt(v_c c_c / T), so efficiency 1 / (v_c c_c) is what a fixed time buys. Nothing here reads
  * a clock: for given work counts and images the choice is the same on any machine and for any
@@ -26,17 +26,23 @@
 #include "spectrum.h"
 
 /* Per-unit costs in ns, fitted by `make bench` (section 6, "auto costs": release build, one
- * thread, on the shared 2-core reference machine; the fit predicts each run's CPU time within
- * about 35 %, the photon-mapping weights least well). A lane costs little next to a ray:
- * shading is vectorised over lanes, a ray is not; drawing a lane by CDF inversion costs ten
- * lanes' shading, which is why spectral:16 is cheaper than hero:15 in cheap scenes. The two
- * photon-mapping weights were refitted after its lookup changed (photon records in cell order,
- * no per-pass trees: 600 -> 126 ns a record); the ppm runs' fit is within 13 % of CPU time. */
-#define WL_AUTO_COST_RAY_NS 160.0       /* one closest-hit or shadow ray, its hit set-up */
-#define WL_AUTO_COST_LANE_NS 4.7        /* one lane shaded: BSDF, emission, gather per lane */
-#define WL_AUTO_COST_PHOTON_NS 126.0    /* one photon record stored and indexed */
-#define WL_AUTO_COST_LOOKUP_NS 118.0    /* one photon record returned by a gather's lookup */
-#define WL_AUTO_COST_DRAW_NS 52.0       /* one lane drawn by CDF inversion (a search) */
+ * thread, on the shared 2-core reference machine; the constants predict each run's CPU time
+ * within about 20 %, the thin-film scene's candidates within 0.83-1.21). A lane costs little
+ * next to a ray: shading is vectorised over lanes, a ray is not; drawing a lane by CDF
+ * inversion costs thirty lanes' shading, which is why spectral:16 is cheaper than hero:15 in
+ * cheap scenes. A thin film's lane is the exception: its interference Fresnel
+ * (optics_thin_film, double precision, both polarisations) costs two rays' worth. Before it
+ * was counted (as one ordinary lane), the model put spectral:16 at tristimulus:1's cost on
+ * scenes/thinfilm.yaml (629 against 625 ns a sample) where its CPU time is 1.85 times as
+ * much, and every candidate there at about half its CPU time. Fitted with it, the lane
+ * weight fell from 4.7 to 1.9 ns and the ppm weights, fitted on top of the pt ones, moved
+ * with it (photon record 126 -> 75, lookup record 118 -> 145). */
+#define WL_AUTO_COST_RAY_NS 172.0       /* one closest-hit or shadow ray, its hit set-up */
+#define WL_AUTO_COST_LANE_NS 1.9        /* one lane shaded: BSDF, emission, gather per lane */
+#define WL_AUTO_COST_PHOTON_NS 75.0     /* one photon record stored and indexed */
+#define WL_AUTO_COST_LOOKUP_NS 145.0    /* one photon record returned by a gather's lookup */
+#define WL_AUTO_COST_DRAW_NS 60.0       /* one lane drawn by CDF inversion (a search) */
+#define WL_AUTO_COST_FILM_NS 355.0      /* one thin-film lane: its interference Fresnel */
 
 /* The most candidates a report holds. */
 #define WL_AUTO_MAX_CANDIDATES 8
@@ -48,11 +54,12 @@ typedef struct WlWork {
     uint64_t photons_stored;
     uint64_t lookup_records;
     uint64_t lanes_drawn;
+    uint64_t film_lanes;
 } WlWork;
 
 /* Per-unit weights, ns. */
 typedef struct WlCosts {
-    double ray, lane, photon, lookup, draw;
+    double ray, lane, photon, lookup, draw, film;
 } WlCosts;
 
 /* The constants above; a lane weight > 0 replaces WL_AUTO_COST_LANE_NS. */

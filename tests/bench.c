@@ -24,10 +24,12 @@
  *      sample; and the time to an error of 1 % of the mean Y, extrapolated along the measured
  *      log-log slope.
  *   6. Auto costs: the per-unit weights of `--wavelengths auto`'s cost model (wl_auto.h). On one
- *      thread, pt and ppm renders of cornell and of the dispersion scene in modes of 3 to 400
- *      lanes; a least-squares fit of CPU ns = w_ray rays + w_lane lanes + w_draw lanes drawn by
- *      CDF inversion + w_photon records stored + w_lookup records returned by lookups, next to
- *      the constants in wl_auto.h and each run's predicted / measured time.
+ *      thread, pt renders of cornell, the dispersion scene, the F12 panels and the thin-film
+ *      scene (every auto candidate) and ppm renders of cornell, in modes of 3 to 16 lanes; a
+ *      least-squares fit of CPU ns = w_ray rays + w_lane lanes + w_draw lanes drawn by CDF
+ *      inversion + w_film thin-film lanes + w_photon records stored + w_lookup records returned
+ *      by lookups, next to the constants in wl_auto.h and each run's predicted / measured
+ *      time.
  *   7. Photon mapping at scale: 64x48 to 1280x960 and 10^4 to 10^6 photons a pass, photons per
  *      second, lookup share, bytes per hit point and photon, peak memory, 2- over 1-thread
  *      speed. */
@@ -730,7 +732,7 @@ static bool cost_render(RenderContext *ctx, const char *data_dir, const CostRun 
 
 /* Least squares for `n` weights over runs [first, last): CPU ns minus the known part `known`
  * against work columns col[0..n), relative residuals (each run weighs alike). */
-static bool fit_weights(double work[][5], const double *ns, const double *known, int first,
+static bool fit_weights(double work[][6], const double *ns, const double *known, int first,
                         int last, const int *col, int n, double *x)
 {
     double a[4][4] = {{0.0}};
@@ -761,21 +763,28 @@ static int bench_auto_costs(const char *data_dir, Diag *diag)
         {"tests/scenes/f12_panels.yaml", INTEGRATOR_PT, "spectral:16", 32, 160, 80, 0},
         {"tests/scenes/f12_panels.yaml", INTEGRATOR_PT, "hero:15", 32, 160, 80, 0},
         {"tests/scenes/f12_panels.yaml", INTEGRATOR_PT, "tristimulus:1", 32, 160, 80, 0},
+        {"scenes/thinfilm.yaml", INTEGRATOR_PT, "tristimulus:1", 16, 160, 120, 0},
+        {"scenes/thinfilm.yaml", INTEGRATOR_PT, "tristimulus:5", 16, 160, 120, 0},
+        {"scenes/thinfilm.yaml", INTEGRATOR_PT, "tristimulus-mis:1", 16, 160, 120, 0},
+        {"scenes/thinfilm.yaml", INTEGRATOR_PT, "tristimulus-mis:5", 16, 160, 120, 0},
+        {"scenes/thinfilm.yaml", INTEGRATOR_PT, "hero:3", 16, 160, 120, 0},
+        {"scenes/thinfilm.yaml", INTEGRATOR_PT, "hero:15", 16, 160, 120, 0},
+        {"scenes/thinfilm.yaml", INTEGRATOR_PT, "spectral:16", 16, 160, 120, 0},
         {"scenes/cornell.yaml", INTEGRATOR_PPM, "tristimulus:1", 8, 160, 120, 20000},
         {"scenes/cornell.yaml", INTEGRATOR_PPM, "tristimulus:1", 8, 160, 120, 80000},
         {"scenes/cornell.yaml", INTEGRATOR_PPM, "hero:15", 8, 40, 30, 80000},
         {"scenes/cornell.yaml", INTEGRATOR_PPM, "tristimulus:1", 8, 320, 240, 20000},
     };
-    enum { RUNS = sizeof(runs) / sizeof(runs[0]), PT_RUNS = 9 };
+    enum { RUNS = sizeof(runs) / sizeof(runs[0]), PT_RUNS = 16 };
     RenderContext *ctx = render_context_create(data_dir, 1, diag);
     if (!ctx) {
         return fail(diag);
     }
-    double work[RUNS][5];
+    double work[RUNS][6];
     double ns[RUNS];
     printf("== 6. auto costs: CPU ns against counted work (1 thread)\n");
-    printf("%-22s %-4s %-14s %12s %12s %10s %10s %8s\n", "scene", "int", "mode", "rays",
-           "lanes", "photons", "lookups", "cpu s");
+    printf("%-22s %-4s %-17s %10s %10s %9s %9s %9s %8s\n", "scene", "int", "mode", "rays",
+           "lanes", "film", "photons", "lookups", "cpu s");
     for (int i = 0; i < RUNS; i++) {
         RenderStats st;
         if (!cost_render(ctx, data_dir, &runs[i], &st, diag)) {
@@ -787,42 +796,44 @@ static int bench_auto_costs(const char *data_dir, Diag *diag)
         work[i][2] = (double)st.photons_stored;
         work[i][3] = (double)st.lookup_records;
         work[i][4] = (double)st.lanes_drawn;
+        work[i][5] = (double)st.film_lanes;
         ns[i] = st.cpu_seconds * 1e9;
-        printf("%-22s %-4s %-14s %12.0f %12.0f %10.0f %10.0f %8.3f\n", runs[i].scene,
+        printf("%-22s %-4s %-17s %10.0f %10.0f %9.0f %9.0f %9.0f %8.3f\n", runs[i].scene,
                integrator_names[runs[i].integrator], runs[i].mode, work[i][0], work[i][1],
-               work[i][2], work[i][3], st.cpu_seconds);
+               work[i][5], work[i][2], work[i][3], st.cpu_seconds);
     }
     render_context_destroy(ctx);
-    /* x: ray, lane, draw, then photon, lookup. */
-    double x[5];
+    /* x: ray, lane, draw, film, then photon, lookup. */
+    double x[6];
     double zero[RUNS] = {0.0};
     double known[RUNS];
-    const int pt_cols[3] = {0, 1, 4};
+    const int pt_cols[4] = {0, 1, 4, 5};
     const int ppm_cols[2] = {2, 3};
-    if (!fit_weights(work, ns, zero, 0, PT_RUNS, pt_cols, 3, x)) {
+    if (!fit_weights(work, ns, zero, 0, PT_RUNS, pt_cols, 4, x)) {
         printf("the fit is singular\n\n");
         return 0;
     }
     for (int i = 0; i < RUNS; i++) {
-        known[i] = x[0] * work[i][0] + x[1] * work[i][1] + x[2] * work[i][4];
+        known[i] = x[0] * work[i][0] + x[1] * work[i][1] + x[2] * work[i][4] +
+                   x[3] * work[i][5];
     }
-    if (!fit_weights(work, ns, known, PT_RUNS, RUNS, ppm_cols, 2, x + 3)) {
+    if (!fit_weights(work, ns, known, PT_RUNS, RUNS, ppm_cols, 2, x + 4)) {
         printf("the fit is singular\n\n");
         return 0;
     }
     WlCosts constants = wl_auto_costs(0.0);
-    printf("fit (ns per unit):  ray %.1f  lane %.2f  drawn lane %.1f  photon record %.1f  "
-           "lookup record %.2f\n", x[0], x[1], x[2], x[3], x[4]);
-    printf("wl_auto.h:          ray %.1f  lane %.2f  drawn lane %.1f  photon record %.1f  "
-           "lookup record %.2f\n", constants.ray, constants.lane, constants.draw,
-           constants.photon, constants.lookup);
-    printf("%-22s %-14s %12s %12s\n", "run", "mode", "fit/cpu", "const/cpu");
+    printf("fit (ns per unit):  ray %.1f  lane %.2f  drawn lane %.1f  film lane %.1f  "
+           "photon record %.1f  lookup record %.2f\n", x[0], x[1], x[2], x[3], x[4], x[5]);
+    printf("wl_auto.h:          ray %.1f  lane %.2f  drawn lane %.1f  film lane %.1f  "
+           "photon record %.1f  lookup record %.2f\n", constants.ray, constants.lane,
+           constants.draw, constants.film, constants.photon, constants.lookup);
+    printf("%-22s %-17s %12s %12s\n", "run", "mode", "fit/cpu", "const/cpu");
     for (int i = 0; i < RUNS; i++) {
         WlWork wk = {(uint64_t)work[i][0], (uint64_t)work[i][1], (uint64_t)work[i][2],
-                     (uint64_t)work[i][3], (uint64_t)work[i][4]};
+                     (uint64_t)work[i][3], (uint64_t)work[i][4], (uint64_t)work[i][5]};
         double fit = x[0] * work[i][0] + x[1] * work[i][1] + x[2] * work[i][4] +
-                     x[3] * work[i][2] + x[4] * work[i][3];
-        printf("%-22s %-14s %12.2f %12.2f\n", runs[i].scene, runs[i].mode, fit / ns[i],
+                     x[3] * work[i][5] + x[4] * work[i][2] + x[5] * work[i][3];
+        printf("%-22s %-17s %12.2f %12.2f\n", runs[i].scene, runs[i].mode, fit / ns[i],
                wl_auto_cost(&constants, &wk) / ns[i]);
     }
     printf("\n");
