@@ -82,7 +82,7 @@ static const OptionField FIELDS[OPTION_COUNT] = {
                 "  rgb, xyz           three channels, spectra converted before\n"
                 "                     rendering: fast, but biased (the paper's\n"
                 "                     'RGB' and 'XYZ')\n"
-                "  auto               a pilot (at most 5% of the samples) measures\n"
+                "  auto               a pilot (about 6% of the counted cost) measures\n"
                 "                     variance x counted cost of tristimulus:1/5,\n"
                 "                     tristimulus-mis:1/5, hero:3/15, spectral:16\n"
                 "                     and renders with the best (--explain-wavelengths)",

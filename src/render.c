@@ -271,14 +271,13 @@ static bool render_on(RenderContext *ctx, const Scene *scene, const RenderOption
 }
 
 static bool render_fixed(RenderContext *ctx, const Scene *scene, const RenderOptions *options,
-                         const WavelengthMode *mode, const WlAutoReport *report, Image *image,
-                         RenderStats *stats, Diag *diag)
+                         const WavelengthMode *mode, Image *image, RenderStats *stats, Diag *diag)
 {
     memset(stats, 0, sizeof(*stats));
     memset(image, 0, sizeof(*image));
     RenderSetup setup;
     bool ok = setup_init(&setup, ctx, scene, options, mode, diag) &&
-              render_on(ctx, scene, options, mode, report, &setup, image, stats, diag);
+              render_on(ctx, scene, options, mode, NULL, &setup, image, stats, diag);
     setup_free(&setup);
     return ok;
 }
@@ -289,10 +288,26 @@ static bool render_fixed(RenderContext *ctx, const Scene *scene, const RenderOpt
  * wavelengths are drawn once per pass for the whole image. */
 #define PILOT_SAMPLES_PT 2
 #define PILOT_SAMPLES_PPM 4
-/* The pilot's share of the render's samples (passes), at most: half the issue's 10 %, since the
- * candidates cost up to 1.6 times the cheapest per sample and a pilot that finds the cheap
- * mode best is pure overhead. */
-#define PILOT_SHARE 0.05
+/* The pilot runs in two rounds (successive halving, sized by counted cost):
+ *   round 1: every candidate, at one resolution holding PILOT_ROUND1_SHARE of the render's
+ *            samples (pixels x samples) for all of them together;
+ *   round 2: the candidates within PILOT_KEEP_FACTOR of round 1's best efficiency, at most
+ *            PILOT_KEEP of them (the most efficient), at one resolution such that both rounds'
+ *            counted cost is PILOT_SHARE of the cheapest survivor's counted cost for the whole
+ *            render. The render uses a survivor, so that is a lower bound on its cost: the
+ *            pilot's counted cost is at most PILOT_SHARE of the render's, unless round 1
+ *            alone exceeds it (candidates dearer per sample than the survivors by more than
+ *            PILOT_SHARE / PILOT_ROUND1_SHARE on average), when round 2 is not run; round 2
+ *            is not run either when it would not be at least PILOT_MIN_GROWTH times round 1's
+ *            size.
+ * Half the issue's 10 % bound goes to counted cost: the pilot's uncounted work (per image
+ * set-up, the variance pass) and the counting model's error (bench section 6: within about
+ * 30 %) come out of the rest. */
+#define PILOT_ROUND1_SHARE 0.015
+#define PILOT_SHARE 0.06
+#define PILOT_KEEP_FACTOR 2.5
+#define PILOT_KEEP 3
+#define PILOT_MIN_GROWTH 2.0
 /* The budget a pilot assumes when only a time limit bounds the render. */
 #define PILOT_DEFAULT_BUDGET 64
 
@@ -339,15 +354,80 @@ static double clock_now(clockid_t clock)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-/* The pilot's size follows from the options alone: per candidate two images of `samples`
- * samples at a resolution scaled so that all of them together hold at most PILOT_SHARE of the
- * render's samples (pixels times samples).
+/* A pilot image size holding `fraction` (<= 1 is used) of the render's pixels, its aspect. */
+static void pilot_size(const RenderOptions *options, double fraction, int *width, int *height)
+{
+    double side = sqrt(fmin(1.0, fraction));
+    *width = (int)fmax(1.0, floor(options->width * side));
+    *height = (int)fmax(1.0, floor(options->height * side));
+}
+
+/* One pilot round: candidates `which[0..n)` (report indices, modes set) measured at width x
+ * height; adds the round's counted cost in ns to *spent. */
+static bool pilot_round(RenderContext *ctx, const Scene *scene, const RenderOptions *options,
+                        const RenderSetup *setup, const int *which, int n, int round, int width,
+                        int height, WlAutoReport *report, double *spent, Diag *diag)
+{
+    WlCosts costs = wl_auto_costs(options->auto_lane_cost);
+    int samples = report->pilot_samples;
+    report->rounds = round;
+    report->pilot_width[round - 1] = width;
+    report->pilot_height[round - 1] = height;
+    bool ok = true;
+    for (int k = 0; k < n && ok; k++) {
+        WlAutoCandidate *cand = &report->candidates[which[k]];
+        Image half[2];
+        memset(half, 0, sizeof(half));
+        double cost = 0.0;
+        for (int h = 0; h < 2 && ok; h++) {
+            RenderOptions o = pilot_options(options, &cand->mode, h, samples, width, height);
+            RenderStats st;
+            ok = render_on(ctx, scene, &o, &cand->mode, NULL, setup, &half[h], &st, diag);
+            WlWork work = work_of(&st);
+            cost += wl_auto_cost(&costs, &work);
+        }
+        if (ok) {
+            size_t values = (size_t)3 * (size_t)width * (size_t)height;
+            cand->round = round;
+            cand->variance = wl_auto_pair_variance(half[0].xyz, half[1].xyz, values, samples);
+            cand->cost_ns = cost / (2.0 * samples * (double)width * height);
+            *spent += cost;
+        }
+        image_free(&half[0]);
+        image_free(&half[1]);
+    }
+    return ok;
+}
+
+/* Round 1's survivors into which[], best first; returns how many (>= 1). */
+static int pilot_survivors(const WlAutoReport *report, int *which)
+{
+    int n = 0;
+    for (int i = 0; i < report->count; i++) {
+        if (report->candidates[i].efficiency * PILOT_KEEP_FACTOR < 1.0) {
+            continue;
+        }
+        /* Insertion by efficiency, ties in report order: deterministic. */
+        int at = n;
+        while (at > 0 && report->candidates[which[at - 1]].efficiency <
+                             report->candidates[i].efficiency) {
+            which[at] = which[at - 1];
+            at--;
+        }
+        which[at] = i;
+        n++;
+    }
+    return n < PILOT_KEEP ? n : PILOT_KEEP;
+}
+
+/* The pilot on `setup` (see PILOT_SHARE for its size; it follows from the options and the
+ * counted work alone, never from a clock).
  *
  * The pilot's images are discarded: the final render uses its own seed, so its samples are
  * independent of the pilot's, and conditioned on the choice it is the chosen mode's unbiased
  * estimator. Keeping pilot samples would make the image depend on the choice they made. */
-bool render_choose_wavelengths(RenderContext *ctx, const Scene *scene,
-                               const RenderOptions *options, WlAutoReport *report, Diag *diag)
+static bool choose_on(RenderContext *ctx, const Scene *scene, const RenderOptions *options,
+                      const RenderSetup *setup, WlAutoReport *report, Diag *diag)
 {
     double cpu_start = clock_now(CLOCK_PROCESS_CPUTIME_ID);
     double wall_start = clock_now(CLOCK_MONOTONIC);
@@ -360,52 +440,60 @@ bool render_choose_wavelengths(RenderContext *ctx, const Scene *scene,
     if (budget <= 0) {
         budget = PILOT_DEFAULT_BUDGET;
     }
-    double fraction = fmin(1.0, PILOT_SHARE * budget / (2.0 * count * samples));
-    double side = sqrt(fraction);
-    int width = (int)fmax(1.0, floor(options->width * side));
-    int height = (int)fmax(1.0, floor(options->height * side));
+    double render_samples = (double)budget * options->width * options->height;
     report->count = count;
-    report->pilot_width = width;
-    report->pilot_height = height;
     report->pilot_samples = samples;
-    WlCosts costs = wl_auto_costs(options->auto_lane_cost);
-    double pilot_cost = 0.0;
-    /* Every candidate is a spectral mode: one setup serves them all. */
-    RenderSetup setup;
-    bool ok = setup_init(&setup, ctx, scene, options, &modes[0], diag);
-    for (int c = 0; c < count && ok; c++) {
-        Image half[2];
-        memset(half, 0, sizeof(half));
-        double cost = 0.0;
-        for (int h = 0; h < 2 && ok; h++) {
-            RenderOptions o = pilot_options(options, &modes[c], h, samples, width, height);
-            RenderStats st;
-            ok = render_on(ctx, scene, &o, &modes[c], NULL, &setup, &half[h], &st, diag);
-            WlWork work = work_of(&st);
-            cost += wl_auto_cost(&costs, &work);
-        }
-        if (ok) {
-            size_t values = (size_t)3 * (size_t)width * (size_t)height;
-            WlAutoCandidate *cand = &report->candidates[c];
-            cand->mode = modes[c];
-            cand->variance = wl_auto_pair_variance(half[0].xyz, half[1].xyz, values, samples);
-            cand->cost_ns = cost / (2.0 * samples * (double)width * height);
-            pilot_cost += cost;
-        }
-        image_free(&half[0]);
-        image_free(&half[1]);
+    int which[WL_AUTO_MAX_CANDIDATES];
+    for (int c = 0; c < count; c++) {
+        report->candidates[c].mode = modes[c];
+        which[c] = c;
     }
-    setup_free(&setup);
-    if (!ok) {
+    int width;
+    int height;
+    pilot_size(options, PILOT_ROUND1_SHARE * budget / (2.0 * count * samples), &width, &height);
+    double spent = 0.0;
+    if (!pilot_round(ctx, scene, options, setup, which, count, 1, width, height, report, &spent,
+                     diag)) {
         return false;
     }
     wl_auto_choose(report);
-    double final_cost = report->candidates[report->chosen].cost_ns * (double)budget *
-                        options->width * options->height;
-    report->pilot_share = final_cost > 0.0 ? pilot_cost / final_cost : 0.0;
+    int kept = pilot_survivors(report, which);
+    double cheapest = report->candidates[which[0]].cost_ns;
+    double per_pixel = 0.0;
+    for (int k = 0; k < kept; k++) {
+        cheapest = fmin(cheapest, report->candidates[which[k]].cost_ns);
+        per_pixel += 2.0 * samples * report->candidates[which[k]].cost_ns;
+    }
+    double left = PILOT_SHARE * cheapest * render_samples - spent;
+    double pixels = per_pixel > 0.0 ? left / per_pixel : 0.0;
+    int width2;
+    int height2;
+    pilot_size(options, pixels / ((double)options->width * options->height), &width2, &height2);
+    if (kept > 1 && (double)width2 * height2 >= PILOT_MIN_GROWTH * width * height) {
+        if (!pilot_round(ctx, scene, options, setup, which, kept, 2, width2, height2, report,
+                         &spent, diag)) {
+            return false;
+        }
+        wl_auto_choose(report);
+    }
+    double final_cost = report->candidates[report->chosen].cost_ns * render_samples;
+    report->pilot_share = final_cost > 0.0 ? spent / final_cost : 0.0;
     report->pilot_cpu_seconds = clock_now(CLOCK_PROCESS_CPUTIME_ID) - cpu_start;
     report->pilot_seconds = clock_now(CLOCK_MONOTONIC) - wall_start;
     return true;
+}
+
+bool render_choose_wavelengths(RenderContext *ctx, const Scene *scene,
+                               const RenderOptions *options, WlAutoReport *report, Diag *diag)
+{
+    /* Every candidate is a spectral mode: one setup serves them all. */
+    WavelengthMode modes[WL_AUTO_MAX_CANDIDATES];
+    wl_auto_candidates(modes);
+    RenderSetup setup;
+    bool ok = setup_init(&setup, ctx, scene, options, &modes[0], diag) &&
+              choose_on(ctx, scene, options, &setup, report, diag);
+    setup_free(&setup);
+    return ok;
 }
 
 #define AUTO_TAG "wl_auto"
@@ -419,25 +507,31 @@ bool render_image(RenderContext *ctx, const Scene *scene, const RenderOptions *o
         return false;
     }
     if (options->wavelengths.kind != WL_AUTO) {
-        return render_fixed(ctx, scene, options, &options->wavelengths, NULL, image, stats,
-                            diag);
+        return render_fixed(ctx, scene, options, &options->wavelengths, image, stats, diag);
     }
     /* A resumed render keeps the choice its checkpoint recorded (a pilot for the resumed
      * budget might choose otherwise). */
     WlAutoReport report;
-    if (options->resume && render_state_find(options->resume, AUTO_TAG, NULL)) {
-        if (!render_state_get(options->resume, AUTO_TAG, &report, sizeof(report), diag)) {
-            return false;
-        }
-    } else if (!render_choose_wavelengths(ctx, scene, options, &report, diag)) {
-        return false;
+    memset(&report, 0, sizeof(report));
+    /* The pilot and the render share one setup: all candidates are spectral modes. */
+    WavelengthMode modes[WL_AUTO_MAX_CANDIDATES];
+    wl_auto_candidates(modes);
+    RenderSetup setup;
+    bool ok = setup_init(&setup, ctx, scene, options, &modes[0], diag);
+    if (ok && options->resume && render_state_find(options->resume, AUTO_TAG, NULL)) {
+        ok = render_state_get(options->resume, AUTO_TAG, &report, sizeof(report), diag);
+    } else if (ok) {
+        ok = choose_on(ctx, scene, options, &setup, &report, diag);
     }
     RenderOptions final = *options;
     if (final.time_s > 0.0) {
         final.time_s = fmax(final.time_s - report.pilot_seconds, 1e-3);
     }
-    bool ok = render_fixed(ctx, scene, &final, wl_auto_chosen(&report), &report, image, stats,
-                           diag);
-    stats->wavelengths_auto = report;
+    if (ok) {
+        ok = render_on(ctx, scene, &final, wl_auto_chosen(&report), &report, &setup, image,
+                       stats, diag);
+        stats->wavelengths_auto = report;
+    }
+    setup_free(&setup);
     return ok;
 }

@@ -61,10 +61,12 @@ struct WlAutoReport;
 
 /* `--wavelengths auto`'s pilot alone (render_image runs it when options->wavelengths is auto;
  * here the options' own mode is ignored): renders every candidate of wl_auto.h small, twice,
- * with seeds derived from options->seed, and fills `report` with each one's variance, counted
- * cost and efficiency and the choice. At most a twentieth of the render's samples (passes; with
- * only a time limit, of 64), never timed by the clock: the choice is the same for any thread
- * count. The pilot's images are not part of the render: it draws its own samples. */
+ * with seeds derived from options->seed, then the best few of them larger (successive
+ * halving), and fills `report` with each one's variance, counted cost and efficiency and the
+ * choice. Its counted cost is at most about 6 % of the render's (render.c, PILOT_SHARE; with
+ * only a time limit, of a 64-sample render), never timed by the clock: the choice is the same
+ * for any thread count. The pilot's images are not part of the render: it draws its own
+ * samples. */
 bool render_choose_wavelengths(RenderContext *ctx, const struct Scene *scene,
                                const RenderOptions *options, struct WlAutoReport *report,
                                struct Diag *diag);

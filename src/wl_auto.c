@@ -60,9 +60,14 @@ static bool is_better(const WlAutoCandidate *i, const WlAutoCandidate *j)
 void wl_auto_choose(WlAutoReport *report)
 {
     ASSERT(report->count >= 1);
-    int best = 0;
+    int round = report->candidates[0].round;
     for (int i = 1; i < report->count; i++) {
-        if (is_better(&report->candidates[i], &report->candidates[best])) {
+        round = report->candidates[i].round > round ? report->candidates[i].round : round;
+    }
+    int best = -1;
+    for (int i = 0; i < report->count; i++) {
+        if (report->candidates[i].round == round &&
+            (best < 0 || is_better(&report->candidates[i], &report->candidates[best]))) {
             best = i;
         }
     }
@@ -71,6 +76,9 @@ void wl_auto_choose(WlAutoReport *report)
     double best_product = b->variance * b->cost_ns;
     for (int i = 0; i < report->count; i++) {
         WlAutoCandidate *c = &report->candidates[i];
+        if (c->round != round) {
+            continue;
+        }
         double product = c->variance * c->cost_ns;
         /* A zero-variance best (an exact mode on a constant image) leaves the others at 0
          * unless they are exact too; then cost alone ranks them. */
@@ -111,20 +119,29 @@ void wl_auto_format_table(const WlAutoReport *report, char *out, size_t cap)
 {
     size_t used = 0;
     int n = snprintf(out, cap,
-                     "wavelengths auto: pilot of 2 x %d %s at %dx%d per candidate, %.1f%% of "
-                     "the render's counted cost, %.3f s CPU\n"
-                     "  %-18s %14s %12s %11s\n",
-                     report->pilot_samples, "samples (passes)", report->pilot_width,
-                     report->pilot_height, 100.0 * report->pilot_share,
-                     report->pilot_cpu_seconds, "mode",
-                     "variance/sample", "cost/sample", "efficiency");
+                     "wavelengths auto: pilot of 2 x %d %s per candidate at %dx%d",
+                     report->pilot_samples, "samples (passes)", report->pilot_width[0],
+                     report->pilot_height[0]);
     used = n > 0 ? (size_t)n : 0;
+    if (report->rounds > 1 && used < cap) {
+        n = snprintf(out + used, cap - used, ", then for those marked 2 at %dx%d",
+                     report->pilot_width[1], report->pilot_height[1]);
+        used += n > 0 ? (size_t)n : 0;
+    }
+    if (used < cap) {
+        n = snprintf(out + used, cap - used,
+                     "; %.1f%% of the render's counted cost, %.3f s CPU\n"
+                     "  %-18s %5s %14s %12s %11s\n",
+                     100.0 * report->pilot_share, report->pilot_cpu_seconds, "mode", "round",
+                     "variance/sample", "cost/sample", "efficiency");
+        used += n > 0 ? (size_t)n : 0;
+    }
     for (int i = 0; i < report->count && used < cap; i++) {
         const WlAutoCandidate *c = &report->candidates[i];
         char name[64];
         wl_mode_format(&c->mode, name, sizeof(name));
-        n = snprintf(out + used, cap - used, "%s %-18s %14.4g %9.0f ns %11.3f\n",
-                     i == report->chosen ? "*" : " ", name, c->variance, c->cost_ns,
+        n = snprintf(out + used, cap - used, "%s %-18s %5d %14.4g %9.0f ns %11.3f\n",
+                     i == report->chosen ? "*" : " ", name, c->round, c->variance, c->cost_ns,
                      c->efficiency);
         used += n > 0 ? (size_t)n : 0;
     }

@@ -79,16 +79,19 @@ double wl_auto_pair_variance(const float *a, const float *b, size_t values, int 
 
 typedef struct WlAutoCandidate {
     WavelengthMode mode;
-    double variance;            /* per sample, of a pixel's XYZ (eq. 12 units squared) */
+    int round;                  /* the last pilot round it took part in: 1 or 2 */
+    double variance;            /* per sample, of a pixel's XYZ (eq. 12 units squared), in
+                                   that round */
     double cost_ns;             /* per sample (a camera sample, or a pass per pixel in ppm) */
-    double efficiency;          /* relative: 1 / (variance cost), best candidate = 1 */
+    double efficiency;          /* relative: 1 / (variance cost), best of its round = 1 */
 } WlAutoCandidate;
 
 /* What auto measured and chose. count == 0: the render did not use auto. */
 typedef struct WlAutoReport {
     int count;
     int chosen;                 /* index into candidates */
-    int pilot_width, pilot_height;  /* the pilot's images */
+    int rounds;                 /* pilot rounds run: 1, or 2 (successive halving) */
+    int pilot_width[2], pilot_height[2];  /* each round's images */
     int pilot_samples;          /* samples (ppm: passes) of each of a candidate's two images */
     double pilot_share;         /* pilot's counted cost / the final render's */
     double pilot_seconds;       /* the pilot's wall time (taken off a time limit; never
@@ -97,8 +100,10 @@ typedef struct WlAutoReport {
     WlAutoCandidate candidates[WL_AUTO_MAX_CANDIDATES];
 } WlAutoReport;
 
-/* Choose: the candidate of least variance * cost (ties: the cheaper, then the earlier), and
- * set every candidate's relative efficiency. Requires count >= 1. */
+/* Choose among the candidates of the latest round (the highest `round`; a round's images
+ * share one resolution, so only their variances compare): the one of least variance * cost
+ * (ties: the cheaper, then the earlier), and set their efficiencies relative to it; those of
+ * earlier rounds keep theirs. Requires count >= 1. */
 void wl_auto_choose(WlAutoReport *report);
 
 /* The chosen mode. */

@@ -84,6 +84,34 @@ Test(wl_auto, least_variance_times_cost_wins)
     cr_assert_float_eq(r.candidates[0].efficiency, 0.0, 1e-12);
 }
 
+Test(wl_auto, the_latest_round_decides)
+{
+    WlAutoReport r;
+    memset(&r, 0, sizeof(r));
+    WavelengthMode modes[WL_AUTO_MAX_CANDIDATES];
+    r.count = wl_auto_candidates(modes);
+    for (int i = 0; i < r.count; i++) {
+        r.candidates[i].mode = modes[i];
+        r.candidates[i].round = 1;
+        r.candidates[i].variance = 1.0;
+        r.candidates[i].cost_ns = 100.0;
+    }
+    r.candidates[0].variance = 0.5;
+    wl_auto_choose(&r);
+    cr_assert_eq(r.chosen, 0);
+    cr_assert_float_eq(r.candidates[3].efficiency, 0.5, 1e-12);
+    /* Round 2 measured 1 and 3 only (another resolution): candidate 0, best in round 1, is no
+     * longer compared, and the others keep their round-1 efficiencies. */
+    r.candidates[1].round = r.candidates[3].round = 2;
+    r.candidates[1].variance = 2.0;
+    r.candidates[3].variance = 1.0;
+    wl_auto_choose(&r);
+    cr_assert_eq(r.chosen, 3);
+    cr_assert_float_eq(r.candidates[1].efficiency, 0.5, 1e-12);
+    cr_assert_float_eq(r.candidates[0].efficiency, 1.0, 1e-12);
+    cr_assert_float_eq(r.candidates[2].efficiency, 0.5, 1e-12);
+}
+
 /* ---- on purpose-built scenes ---------------------------------------------------------------- */
 
 /* Options for the scene at width x height with `mode` and `spp` samples of seed `seed`. */
@@ -161,6 +189,8 @@ static void check_choice(const char *path, int width, int height, int budget, in
     Diag diag;
     diag_init(&diag);
     cr_assert(render_choose_wavelengths(ctx, scene, &opt, &report, &diag), "%s", diag.error);
+    /* The pilot's counted cost: within the 10 % of the render's. */
+    cr_assert_leq(report.pilot_share, 0.10, "%s: pilot share %.3f", path, report.pilot_share);
     double efficiency[WL_AUTO_MAX_CANDIDATES];
     measure_fixed(ctx, scene, spp, runs, width, height, &report, efficiency);
     int best = 0;
