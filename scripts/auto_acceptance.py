@@ -3,17 +3,24 @@
 candidate mode and `auto` (pilot included) need to reach a target RMSE against a long
 reference.
 
-For every mode, renders at several sample counts on one thread, timed by the process's user
-CPU time (not the wall clock: the machine is shared), with the RMSE from `tristim compare
---json`; the time to the target is interpolated log-log between the two renders that bracket
-it; the target is the lowest RMSE a fixed mode reaches at 64 spp. Prints a Markdown table.
+For every mode, renders at several sample counts (pt: samples per pixel; ppm: passes of a fixed
+number of photons) on one thread, timed by the process's user CPU time (not the wall clock:
+the machine is shared; the least of --repeat runs), with the RMSE from `tristim compare --json`; the time to the target is
+interpolated log-log between the two renders that bracket it; the target is the lowest RMSE a
+fixed mode reaches at the middle count (64). The reference is a long render of the same
+integrator (ppm: its progressive radius converges; pt: unbiased), cached under
+build/auto_acceptance/ by scene, integrator, resolution, mode, length and photons. For auto it
+also reports the pilot's CPU share: the pilot's CPU seconds (--explain-wavelengths) over the
+whole run's user CPU, at each count. Prints a Markdown table.
 
-    python3 scripts/auto_acceptance.py [--res 48x36] [--ref-spp 8192] SCENE.yaml ...
+    python3 scripts/auto_acceptance.py [--res 48x36] [--integrator pt|ppm] [--ref-n 8192]
+                                       [--photons 20000] [--ref-mode hero:15] SCENE.yaml ...
 """
 import argparse
 import json
 import math
 import os
+import re
 import resource
 import subprocess
 import sys
@@ -21,29 +28,45 @@ import tempfile
 
 CANDIDATES = ["tristimulus:1", "tristimulus:5", "tristimulus-mis:1", "tristimulus-mis:5",
               "hero:3", "hero:15", "spectral:16"]
-SPPS = [16, 32, 64, 128, 256]
+COUNTS = [16, 32, 64, 128, 256]
+CACHE = "build/auto_acceptance"
 
 
-def render(tristim, scene, mode, spp, res, seed, out):
-    """Render and return (user CPU seconds of the child, its summary line)."""
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime
-    p = subprocess.run([tristim, "render", scene, "--wavelengths", mode, "--spp", str(spp),
-                        "--resolution", res, "--seed", str(seed), "--threads", "1", "--quiet",
-                        "-o", out], capture_output=True, text=True, check=True)
-    after = resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime
-    return after - before, p.stderr.strip()
+def render(args, scene, mode, n, seed, out, explain=False, repeat=1):
+    """Render `repeat` times (the same image); return (the least user CPU seconds of the child,
+    the pilot's CPU seconds in that run or None)."""
+    count = ["--passes", str(n), "--photons", str(args.photons)] if args.integrator == "ppm" \
+        else ["--spp", str(n)]
+    command = [args.tristim, "render", scene, "--integrator", args.integrator,
+               "--wavelengths", mode, "--resolution", args.res, "--seed", str(seed),
+               "--threads", "1", "--quiet", "-o", out] + count + args.extra
+    if explain:
+        command.append("--explain-wavelengths")
+    runs = []
+    for _ in range(repeat):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime
+        p = subprocess.run(command, capture_output=True, text=True, check=True)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime
+        pilot = re.search(r"counted cost, ([0-9.]+) s CPU", p.stdout)
+        runs.append((after - before, float(pilot.group(1)) if pilot else None))
+    return min(runs, key=lambda r: r[0])
 
 
 def rmse(tristim, image, reference):
     p = subprocess.run([tristim, "compare", image, reference, "--json"], capture_output=True,
                        text=True, check=True)
     report = json.loads(p.stdout)
-    return report["regions"][0]["rmse"], report.get("wavelengths", {}).get("chosen")
+    # null: a non-finite error (an overflowing pixel); it counts as never reaching the target.
+    e = report["regions"][0]["rmse"]
+    return (float("inf") if e is None else e), report.get("wavelengths", {}).get("chosen")
 
 
 def time_to(points, target):
     """CPU time at which the RMSE curve first reaches `target`: log-log interpolation between
     the two bracketing renders (extrapolation along the last two when none reaches it)."""
+    points = [p for p in points if math.isfinite(p[1])]
+    if len(points) < 2:
+        return float("inf")
     for (t0, e0), (t1, e1) in zip(points, points[1:]):
         if e1 <= target < e0 or (e0 <= target and t0 == points[0][0]):
             if e0 <= target:
@@ -57,13 +80,20 @@ def time_to(points, target):
     return math.exp(math.log(t1) + slope * (math.log(target) - math.log(e1)))
 
 
-def table_row(name, curves, chosen):
-    middle = SPPS.index(64)
+HEADER = ("| scene | integrator, resolution | best fixed mode | its time (s) | auto's choice "
+          "(per count) | auto's time (s) | auto / best | target RMSE | pilot CPU share |\n"
+          "|---|---|---|---|---|---|---|---|---|")
+
+
+def table_row(name, setting, curves, chosen, shares):
+    middle = COUNTS.index(64)
     target = min(curves[m][middle][1] for m in CANDIDATES)
     times = {m: time_to(curves[m], target) for m in curves}
     best = min(CANDIDATES, key=lambda m: times[m])
-    return "| %s | %s | %.3f | %s | %.3f | %.2f | %.4g |" % (
-        name, best, times[best], chosen, times["auto"], times["auto"] / times[best], target)
+    share = "%.1f-%.1f %%" % (100 * min(shares), 100 * max(shares)) if shares else "?"
+    return "| %s | %s | %s | %.3f | %s | %.3f | %.2f | %.4g | %s |" % (
+        name, setting, best, times[best], chosen, times["auto"], times["auto"] / times[best],
+        target, share)
 
 
 def from_log(path):
@@ -71,14 +101,15 @@ def from_log(path):
     scenes = {}
     for line in open(path):
         parts = line.split()
-        if len(parts) < 3:
+        if len(parts) < 3 or "s:" not in parts[2]:
             continue
         name, mode = parts[0], parts[1].rstrip(":")
         points = [tuple(float(v.rstrip("s")) for v in p.split("s:")) for p in parts[2:]]
         scenes.setdefault(name, {})[mode] = points
+    print(HEADER)
     for name, curves in scenes.items():
         if "auto" in curves and all(m in curves for m in CANDIDATES):
-            print(table_row(name, curves, "?"))
+            print(table_row(name, "?", curves, "?", []))
 
 
 def main():
@@ -86,35 +117,58 @@ def main():
     ap.add_argument("scenes", nargs="*")
     ap.add_argument("--from-log", help="recompute the table from an earlier run's stderr")
     ap.add_argument("--res", default="48x36")
-    ap.add_argument("--ref-spp", type=int, default=8192)
+    ap.add_argument("--integrator", default="pt", choices=["pt", "ppm"])
+    ap.add_argument("--ref-n", type=int, default=8192,
+                    help="the reference's samples per pixel (pt) or passes (ppm)")
+    ap.add_argument("--ref-mode", default="hero:15")
+    ap.add_argument("--photons", type=int, default=20000, help="ppm: photons per pass")
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="renders per point; the least CPU time counts (timing noise)")
     ap.add_argument("--tristim", default="bin/tristim")
+    ap.add_argument("extra", nargs=argparse.REMAINDER,
+                    help="after --: further render options for every render")
     args = ap.parse_args()
+    args.extra = [a for a in args.extra if a != "--"]
     if args.from_log:
         from_log(args.from_log)
         return
     tmp = tempfile.mkdtemp(prefix="auto_acceptance_")
-    print("| scene | best fixed mode | its time (s) | auto's choice | auto's time (s) | "
-          "auto / best | target RMSE |")
-    print("|---|---|---|---|---|---|---|")
+    os.makedirs(CACHE, exist_ok=True)
+    print(HEADER)
     for scene in args.scenes:
         name = os.path.splitext(os.path.basename(scene))[0]
-        res = args.res
-        ref = os.path.join(tmp, name + "_ref.exr")
-        render(args.tristim, scene, "hero:15", args.ref_spp, res, 999, ref)
+        setting = "%s, %s" % (args.integrator, args.res)
+        key = "%s-%s-%s-%s-%d" % (name, args.integrator, args.res, args.ref_mode.replace(":", "_"),
+                                  args.ref_n)
+        if args.integrator == "ppm":
+            key += "-%d" % args.photons
+        if args.extra:
+            key += "-" + re.sub(r"[^A-Za-z0-9_.]+", "_", "".join(args.extra))
+        ref = os.path.join(CACHE, key + ".exr")
+        if not os.path.exists(ref):
+            render(args, scene, args.ref_mode, args.ref_n, 999, ref + ".tmp.exr")
+            os.rename(ref + ".tmp.exr", ref)
         curves = {}
-        chosen = None
+        choices = []
+        shares = []
         for mode in CANDIDATES + ["auto"]:
             points = []
-            for spp in SPPS:
-                out = os.path.join(tmp, "%s_%s_%d.exr" % (name, mode.replace(":", "_"), spp))
-                cpu, _ = render(args.tristim, scene, mode, spp, res, 1, out)
+            for n in COUNTS:
+                out = os.path.join(tmp, "%s_%s_%d.exr" % (name, mode.replace(":", "_"), n))
+                cpu, pilot = render(args, scene, mode, n, 1, out, explain=mode == "auto",
+                                    repeat=args.repeat)
                 e, c = rmse(args.tristim, out, ref)
-                chosen = c or chosen
+                if c:
+                    choices.append(c)
+                if pilot is not None:
+                    shares.append(pilot / cpu)
                 points.append((max(cpu, 1e-3), e))
             curves[mode] = points
             print("  %s %s: %s" % (name, mode, " ".join("%.3fs:%.4g" % p for p in points)),
                   file=sys.stderr)
-        print(table_row(name, curves, chosen))
+        print("  %s auto chose %s; pilot CPU shares %s" % (
+            name, " ".join(choices), " ".join("%.3f" % s for s in shares)), file=sys.stderr)
+        print(table_row(name, setting, curves, "/".join(choices), shares))
         sys.stdout.flush()
 
 
