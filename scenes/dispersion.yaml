@@ -67,7 +67,14 @@ regions:
   floor: [140, 196, 500, 480]
 
 render:
-  integrator: pt
+  # ppm: the caustic rainbow is the image, and the path tracer reaches the floor's caustic only
+  # by hitting the small light through the gem. Measured at 48x36 on one thread against a
+  # 2048-pass ppm reference (scripts/auto_acceptance.py): ppm's RMSE is 0.0010 after 0.7 s
+  # (hero:15, 64 passes of 20000 photons), pt's 0.0052 after 0.4 s and still 0.0052 after
+  # 1.5 s (hero:3, 256 and 1024 spp): pt does not converge toward it in any affordable time.
+  integrator: ppm
+  photons: 200000
+  passes: 100
   wavelengths: tristimulus:1
   spp: 64
   max_depth: 16

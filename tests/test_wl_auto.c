@@ -227,10 +227,16 @@ Test(wl_auto, saturated_patches_under_f12, .timeout = 300)
     check_choice("tests/scenes/f12_panels.yaml", 32, 16, 128, 128, 8);
 }
 
-/* FIXME(issue 13): fails. The pilot (1.4 % of the budget per candidate) rarely sees the
- * caustic paths through the gem, so it finds tristimulus:1 best by far, while 24 renders of
- * 64 spp find hero:3 best and tristimulus:1 at about 0.4 of its efficiency. Kept, disabled,
- * as the statement of what auto should do here; see CLOSING-13 for the measurement. */
+/* FIXME(issue 13): fails, in both integrators. pt: the pilot rarely sees the caustic paths
+ * through the gem, so it finds tristimulus:1 best by far, while 24 renders of 64 spp find
+ * hero:3 best and tristimulus:1 at about 0.4 of its efficiency. ppm (the scene's integrator
+ * since issue 13; scripts/auto_acceptance.py, 48x36, 20000 photons a pass): hero:15,
+ * spectral:16 and tristimulus:5 reach half tristimulus:1's RMSE at 1.2 times its CPU per
+ * pass, but the pilot, whose images get photons in proportion to their pixels (a few hundred
+ * a pass), measures the same variance for every candidate (4.5e-5 per pass, photon noise) and
+ * picks the cheapest, tristimulus:1: 14 times the best mode's time to the target. Kept,
+ * disabled, as the statement of what auto should do here; the check would need passes and
+ * photons set for ppm (options_for sets spp only). */
 Test(wl_auto, dispersive_prism, .timeout = 300, .disabled = true)
 {
     check_choice("scenes/dispersion.yaml", 32, 24, 128, 128, 24);
