@@ -4,8 +4,10 @@ candidate mode and `auto` (pilot included) need to reach a target RMSE against a
 reference.
 
 For every mode, renders at several sample counts (pt: samples per pixel; ppm: passes of a fixed
-number of photons) on one thread, timed by the process's user CPU time (not the wall clock:
-the machine is shared; the least of --repeat runs), with the RMSE from `tristim compare --json`; the time to the target is
+number of photons) on one thread with --seeds seeds, timed by the process's user CPU time (not
+the wall clock: the machine is shared; the mean over seeds of the least of --repeat runs), with
+the RMSE from `tristim compare --json` (the root of the mean over seeds of its square: scenes
+with fireflies make one seed's error a lottery); the time to the target is
 interpolated log-log between the two renders that bracket it; the target is the lowest RMSE a
 fixed mode reaches at the middle count (64). The reference is a long render of the same
 integrator (ppm: its progressive radius converges; pt: unbiased), cached under
@@ -81,7 +83,7 @@ def time_to(points, target):
 
 
 HEADER = ("| scene | integrator, resolution | best fixed mode | its time (s) | auto's choice "
-          "(per count) | auto's time (s) | auto / best | target RMSE | pilot CPU share |\n"
+          "(per count, seed 1) | auto's time (s) | auto / best | target RMSE | pilot CPU share |\n"
           "|---|---|---|---|---|---|---|---|---|")
 
 
@@ -122,7 +124,8 @@ def main():
                     help="the reference's samples per pixel (pt) or passes (ppm)")
     ap.add_argument("--ref-mode", default="hero:15")
     ap.add_argument("--photons", type=int, default=20000, help="ppm: photons per pass")
-    ap.add_argument("--repeat", type=int, default=3,
+    ap.add_argument("--seeds", type=int, default=4, help="seeds per point (1, 2, ...)")
+    ap.add_argument("--repeat", type=int, default=1,
                     help="renders per point; the least CPU time counts (timing noise)")
     ap.add_argument("--tristim", default="bin/tristim")
     ap.add_argument("extra", nargs=argparse.REMAINDER,
@@ -155,18 +158,24 @@ def main():
             points = []
             for n in COUNTS:
                 out = os.path.join(tmp, "%s_%s_%d.exr" % (name, mode.replace(":", "_"), n))
-                cpu, pilot = render(args, scene, mode, n, 1, out, explain=mode == "auto",
-                                    repeat=args.repeat)
-                e, c = rmse(args.tristim, out, ref)
-                if c:
-                    choices.append(c)
-                if pilot is not None:
-                    shares.append(pilot / cpu)
-                points.append((max(cpu, 1e-3), e))
+                cpus = []
+                squares = []
+                for seed in range(1, args.seeds + 1):
+                    cpu, pilot = render(args, scene, mode, n, seed, out, explain=mode == "auto",
+                                        repeat=args.repeat)
+                    e, c = rmse(args.tristim, out, ref)
+                    if c and seed == 1:
+                        choices.append(c)
+                    if pilot is not None:
+                        shares.append(pilot / cpu)
+                    cpus.append(cpu)
+                    squares.append(e * e)
+                points.append((max(sum(cpus) / len(cpus), 1e-3),
+                               math.sqrt(sum(squares) / len(squares))))
             curves[mode] = points
             print("  %s %s: %s" % (name, mode, " ".join("%.3fs:%.4g" % p for p in points)),
                   file=sys.stderr)
-        print("  %s auto chose %s; pilot CPU shares %s" % (
+        print("  %s auto chose (seed 1) %s; pilot CPU shares %s" % (
             name, " ".join(choices), " ".join("%.3f" % s for s in shares)), file=sys.stderr)
         print(table_row(name, setting, curves, "/".join(choices), shares))
         sys.stdout.flush()
