@@ -226,12 +226,25 @@ static void setup_free(RenderSetup *setup)
     free(setup->curves.block);
 }
 
-/* One render with the sampled mode `mode` on `setup` (made for a mode of the same kind of
+/* The wavelength sampler of `mode` for renders with `options` (valid: it cannot fail). Its
+ * set-up integrates the colour-matching functions over the range, which costs as much as a
+ * few hundred samples: the pilot builds one per candidate, not one per image. */
+static void sampler_for(WavelengthSampler *sampler, const WavelengthMode *mode,
+                        const RenderOptions *options, const Color *color)
+{
+    char why[256];
+    bool ok = wl_sampler_init(sampler, mode, options->sequence, options->range_lo,
+                              options->range_hi, color, why, sizeof(why));
+    ASSERT(ok);
+    (void)ok;
+}
+
+/* One render with `sampler` (a sampled mode) on `setup` (made for a mode of the same kind of
  * curves: channels or not). options->wavelengths may say auto: the checkpoint's identity keeps
  * what the user asked for, and `report` then goes into the checkpoint too. The options are
  * valid. */
 static bool render_on(RenderContext *ctx, const Scene *scene, const RenderOptions *options,
-                      const WavelengthMode *mode, const WlAutoReport *report,
+                      const WavelengthSampler *sampler, const WlAutoReport *report,
                       const RenderSetup *setup, Image *image, RenderStats *stats, Diag *diag)
 {
     memset(stats, 0, sizeof(*stats));
@@ -243,9 +256,7 @@ static bool render_on(RenderContext *ctx, const Scene *scene, const RenderOption
     job.color = ctx->color;
     job.pool = ctx->pool;
     job.wavelengths_auto = report;
-    char why[256];
-    wl_sampler_init(&job.sampler, mode, options->sequence, options->range_lo,
-                    options->range_hi, ctx->color, why, sizeof(why));
+    job.sampler = *sampler;
     job.camera = cam_create(&scene->camera, options->width, options->height);
     job.curves = setup->curves.set;
     job.geom = setup->geom;
@@ -275,9 +286,11 @@ static bool render_fixed(RenderContext *ctx, const Scene *scene, const RenderOpt
 {
     memset(stats, 0, sizeof(*stats));
     memset(image, 0, sizeof(*image));
+    WavelengthSampler sampler;
+    sampler_for(&sampler, mode, options, ctx->color);
     RenderSetup setup;
     bool ok = setup_init(&setup, ctx, scene, options, mode, diag) &&
-              render_on(ctx, scene, options, mode, NULL, &setup, image, stats, diag);
+              render_on(ctx, scene, options, &sampler, NULL, &setup, image, stats, diag);
     setup_free(&setup);
     return ok;
 }
@@ -362,11 +375,12 @@ static void pilot_size(const RenderOptions *options, double fraction, int *width
     *height = (int)fmax(1.0, floor(options->height * side));
 }
 
-/* One pilot round: candidates `which[0..n)` (report indices, modes set) measured at width x
- * height; adds the round's counted cost in ns to *spent. */
+/* One pilot round: candidates `which[0..n)` (report indices, modes set; samplers[i] is
+ * candidate i's) measured at width x height; adds the round's counted cost in ns to *spent. */
 static bool pilot_round(RenderContext *ctx, const Scene *scene, const RenderOptions *options,
-                        const RenderSetup *setup, const int *which, int n, int round, int width,
-                        int height, WlAutoReport *report, double *spent, Diag *diag)
+                        const RenderSetup *setup, const WavelengthSampler *samplers,
+                        const int *which, int n, int round, int width, int height,
+                        WlAutoReport *report, double *spent, Diag *diag)
 {
     WlCosts costs = wl_auto_costs(options->auto_lane_cost);
     int samples = report->pilot_samples;
@@ -382,7 +396,8 @@ static bool pilot_round(RenderContext *ctx, const Scene *scene, const RenderOpti
         for (int h = 0; h < 2 && ok; h++) {
             RenderOptions o = pilot_options(options, &cand->mode, h, samples, width, height);
             RenderStats st;
-            ok = render_on(ctx, scene, &o, &cand->mode, NULL, setup, &half[h], &st, diag);
+            ok = render_on(ctx, scene, &o, &samplers[which[k]], NULL, setup, &half[h], &st,
+                           diag);
             WlWork work = work_of(&st);
             cost += wl_auto_cost(&costs, &work);
         }
@@ -444,16 +459,23 @@ static bool choose_on(RenderContext *ctx, const Scene *scene, const RenderOption
     report->count = count;
     report->pilot_samples = samples;
     int which[WL_AUTO_MAX_CANDIDATES];
+    WavelengthSampler *samplers = calloc((size_t)count, sizeof(*samplers));
+    if (!samplers) {
+        return diag_runtime(diag, NULL, "out of memory");
+    }
     for (int c = 0; c < count; c++) {
         report->candidates[c].mode = modes[c];
+        sampler_for(&samplers[c], &modes[c], options, ctx->color);
         which[c] = c;
     }
     int width;
     int height;
     pilot_size(options, PILOT_ROUND1_SHARE * budget / (2.0 * count * samples), &width, &height);
     double spent = 0.0;
-    if (!pilot_round(ctx, scene, options, setup, which, count, 1, width, height, report, &spent,
-                     diag)) {
+    bool ok = pilot_round(ctx, scene, options, setup, samplers, which, count, 1, width, height,
+                          report, &spent, diag);
+    if (!ok) {
+        free(samplers);
         return false;
     }
     wl_auto_choose(report);
@@ -470,11 +492,15 @@ static bool choose_on(RenderContext *ctx, const Scene *scene, const RenderOption
     int height2;
     pilot_size(options, pixels / ((double)options->width * options->height), &width2, &height2);
     if (kept > 1 && (double)width2 * height2 >= PILOT_MIN_GROWTH * width * height) {
-        if (!pilot_round(ctx, scene, options, setup, which, kept, 2, width2, height2, report,
-                         &spent, diag)) {
-            return false;
+        ok = pilot_round(ctx, scene, options, setup, samplers, which, kept, 2, width2, height2,
+                         report, &spent, diag);
+        if (ok) {
+            wl_auto_choose(report);
         }
-        wl_auto_choose(report);
+    }
+    free(samplers);
+    if (!ok) {
+        return false;
     }
     double final_cost = report->candidates[report->chosen].cost_ns * render_samples;
     report->pilot_share = final_cost > 0.0 ? spent / final_cost : 0.0;
@@ -528,8 +554,9 @@ bool render_image(RenderContext *ctx, const Scene *scene, const RenderOptions *o
         final.time_s = fmax(final.time_s - report.pilot_seconds, 1e-3);
     }
     if (ok) {
-        ok = render_on(ctx, scene, &final, wl_auto_chosen(&report), &report, &setup, image,
-                       stats, diag);
+        WavelengthSampler sampler;
+        sampler_for(&sampler, wl_auto_chosen(&report), options, ctx->color);
+        ok = render_on(ctx, scene, &final, &sampler, &report, &setup, image, stats, diag);
         stats->wavelengths_auto = report;
     }
     setup_free(&setup);
