@@ -230,13 +230,16 @@ Test(wl_auto, saturated_patches_under_f12, .timeout = 300)
 /* FIXME(issue 13): fails, in both integrators. pt: the pilot rarely sees the caustic paths
  * through the gem, so it finds tristimulus:1 best by far, while 24 renders of 64 spp find
  * hero:3 best and tristimulus:1 at about 0.4 of its efficiency. ppm (the scene's integrator
- * since issue 13; scripts/auto_acceptance.py, 48x36, 20000 photons a pass): hero:15,
- * spectral:16 and tristimulus:5 reach half tristimulus:1's RMSE at 1.2 times its CPU per
- * pass, but the pilot, whose images get photons in proportion to their pixels (a few hundred
- * a pass), measures the same variance for every candidate (4.5e-5 per pass, photon noise) and
- * picks the cheapest, tristimulus:1: 14 times the best mode's time to the target. Kept,
- * disabled, as the statement of what auto should do here; the check would need passes and
- * photons set for ppm (options_for sets spp only). */
+ * since issue 13; scripts/auto_acceptance.py, 48x36, 20000 photons a pass, 4 seeds):
+ * tristimulus:5, hero:15 and spectral:16 reach the target RMSE (0.00107) in 0.6 s, auto picks
+ * tristimulus:1 and needs 26 times as long. What it misses is bias, not variance: with the
+ * progressive radius a dispersive split stores a record per lane (hero:15 0.031 records a
+ * photon, tristimulus:1 0.006), so 15-lane radii shrink faster; two independent renders differ
+ * alike in both modes (variance per pass 5.3e-5 and 4.0e-5), and with --radius-schedule global
+ * their errors agree (0.00248, 0.00249 at 256 passes). check_choice's own measure (variance
+ * across runs x counted cost) is as blind to that bias as the pilot, so a ppm version of it
+ * would test nothing here (and it sets spp only: ppm needs passes and photons). Kept,
+ * disabled, as the statement of what auto should do in pt. */
 Test(wl_auto, dispersive_prism, .timeout = 300, .disabled = true)
 {
     check_choice("scenes/dispersion.yaml", 32, 24, 128, 128, 24);
