@@ -41,10 +41,10 @@ Test(wl_auto, cost_is_the_weighted_work)
 {
     WlCosts costs = wl_auto_costs(0.0);
     cr_assert_float_eq(costs.lane, WL_AUTO_COST_LANE_NS, 1e-12);
-    WlWork work = {10, 100, 3, 7, 30};
+    WlWork work = {10, 100, 3, 7, 30, 45};
     double expect = 10 * WL_AUTO_COST_RAY_NS + 100 * WL_AUTO_COST_LANE_NS +
                     3 * WL_AUTO_COST_PHOTON_NS + 7 * WL_AUTO_COST_LOOKUP_NS +
-                    30 * WL_AUTO_COST_DRAW_NS;
+                    30 * WL_AUTO_COST_DRAW_NS + 45 * WL_AUTO_COST_FILM_NS;
     cr_assert_float_eq(wl_auto_cost(&costs, &work), expect, 1e-9);
     costs = wl_auto_costs(2.5);
     cr_assert_float_eq(costs.lane, 2.5, 1e-12);
@@ -82,6 +82,34 @@ Test(wl_auto, least_variance_times_cost_wins)
     cr_assert_eq(r.chosen, 2);
     cr_assert_float_eq(r.candidates[5].efficiency, 102.0 / 105.0, 1e-12);
     cr_assert_float_eq(r.candidates[0].efficiency, 0.0, 1e-12);
+}
+
+Test(wl_auto, the_latest_round_decides)
+{
+    WlAutoReport r;
+    memset(&r, 0, sizeof(r));
+    WavelengthMode modes[WL_AUTO_MAX_CANDIDATES];
+    r.count = wl_auto_candidates(modes);
+    for (int i = 0; i < r.count; i++) {
+        r.candidates[i].mode = modes[i];
+        r.candidates[i].round = 1;
+        r.candidates[i].variance = 1.0;
+        r.candidates[i].cost_ns = 100.0;
+    }
+    r.candidates[0].variance = 0.5;
+    wl_auto_choose(&r);
+    cr_assert_eq(r.chosen, 0);
+    cr_assert_float_eq(r.candidates[3].efficiency, 0.5, 1e-12);
+    /* Round 2 measured 1 and 3 only (another resolution): candidate 0, best in round 1, is no
+     * longer compared, and the others keep their round-1 efficiencies. */
+    r.candidates[1].round = r.candidates[3].round = 2;
+    r.candidates[1].variance = 2.0;
+    r.candidates[3].variance = 1.0;
+    wl_auto_choose(&r);
+    cr_assert_eq(r.chosen, 3);
+    cr_assert_float_eq(r.candidates[1].efficiency, 0.5, 1e-12);
+    cr_assert_float_eq(r.candidates[0].efficiency, 1.0, 1e-12);
+    cr_assert_float_eq(r.candidates[2].efficiency, 0.5, 1e-12);
 }
 
 /* ---- on purpose-built scenes ---------------------------------------------------------------- */
@@ -132,7 +160,7 @@ static void measure_fixed(RenderContext *ctx, const Scene *scene, int spp, int r
                 sum2[i] += (double)image.xyz[i] * (double)image.xyz[i];
             }
             WlWork work = {st.rays, st.lane_evals, st.photons_stored, st.lookup_records,
-                           st.lanes_drawn};
+                           st.lanes_drawn, st.film_lanes};
             cost += wl_auto_cost(&costs, &work);
             image_free(&image);
         }
@@ -161,6 +189,8 @@ static void check_choice(const char *path, int width, int height, int budget, in
     Diag diag;
     diag_init(&diag);
     cr_assert(render_choose_wavelengths(ctx, scene, &opt, &report, &diag), "%s", diag.error);
+    /* The pilot's counted cost: within the issue's 10 % of the render's. */
+    cr_assert_leq(report.pilot_share, 0.10, "%s: pilot share %.3f", path, report.pilot_share);
     double efficiency[WL_AUTO_MAX_CANDIDATES];
     measure_fixed(ctx, scene, spp, runs, width, height, &report, efficiency);
     int best = 0;
@@ -197,10 +227,19 @@ Test(wl_auto, saturated_patches_under_f12, .timeout = 300)
     check_choice("tests/scenes/f12_panels.yaml", 32, 16, 128, 128, 8);
 }
 
-/* FIXME(issue 13): fails. The pilot (1.4 % of the budget per candidate) rarely sees the
- * caustic paths through the gem, so it finds tristimulus:1 best by far, while 24 renders of
- * 64 spp find hero:3 best and tristimulus:1 at about 0.4 of its efficiency. Kept, disabled,
- * as the statement of what auto should do here; see CLOSING-13 for the measurement. */
+/* FIXME(issue 13): fails, in both integrators. pt: the pilot rarely sees the caustic paths
+ * through the gem, so it finds tristimulus:1 best by far, while 24 renders of 64 spp find
+ * hero:3 best and tristimulus:1 at about 0.4 of its efficiency. ppm (the scene's integrator
+ * since issue 13; scripts/auto_acceptance.py, 48x36, 20000 photons a pass, 4 seeds):
+ * tristimulus:5, hero:15 and spectral:16 reach the target RMSE (0.00107) in 0.6 s, auto picks
+ * tristimulus:1 and needs 26 times as long. What it misses is bias, not variance: with the
+ * progressive radius a dispersive split stores a record per lane (hero:15 0.031 records a
+ * photon, tristimulus:1 0.006), so 15-lane radii shrink faster; two independent renders differ
+ * alike in both modes (variance per pass 5.3e-5 and 4.0e-5), and with --radius-schedule global
+ * their errors agree (0.00248, 0.00249 at 256 passes). check_choice's own measure (variance
+ * across runs x counted cost) is as blind to that bias as the pilot, so a ppm version of it
+ * would test nothing here (and it sets spp only: ppm needs passes and photons). Kept,
+ * disabled, as the statement of what auto should do in pt. */
 Test(wl_auto, dispersive_prism, .timeout = 300, .disabled = true)
 {
     check_choice("scenes/dispersion.yaml", 32, 24, 128, 128, 24);
