@@ -226,6 +226,38 @@ static bool bind_encode_channels(exr_encode_pipeline_t *enc, const Image *image,
 /* Chunks must go out in increasing y (INCREASING_Y line order): the library refuses any other
  * order, yet exr_finish still returns success afterwards, hence every exr_encoding_run is
  * checked. */
+/* OpenEXR 3.1's ZIP encoder keeps a compressed chunk that is exactly as long as the raw one
+ * (it falls back to raw only when compression makes the chunk longer), but readers, OpenEXR's
+ * own included, take a chunk whose stored size equals its raw size for uncompressed: such a
+ * chunk reads back as garbage. It happens (a 48x36 thinfilm render's last 4 rows;
+ * tests/test_image.c). This wrapper around the library's compressor stores those chunks raw,
+ * as the format means them. */
+typedef struct ExrCompressor {
+    exr_result_t (*library)(exr_encode_pipeline_t *pipeline);
+} ExrCompressor;
+
+static exr_result_t compress_never_same_size(exr_encode_pipeline_t *enc)
+{
+    const ExrCompressor *compressor = enc->encoding_user_data;
+    exr_result_t rv = compressor->library(enc);
+    if (rv == EXR_ERR_SUCCESS && enc->compressed_bytes == enc->packed_bytes &&
+        enc->compressed_buffer != enc->packed_buffer) {
+        memcpy(enc->compressed_buffer, enc->packed_buffer, enc->packed_bytes);
+    }
+    return rv;
+}
+
+/* The library's compressor of `enc` replaced by the wrapper (after it was chosen or the
+ * pipeline updated; a NULL compressor, no compression, stays NULL). */
+static void wrap_compressor(exr_encode_pipeline_t *enc, ExrCompressor *compressor)
+{
+    if (enc->compress_fn && enc->compress_fn != compress_never_same_size) {
+        compressor->library = enc->compress_fn;
+        enc->compress_fn = compress_never_same_size;
+    }
+    enc->encoding_user_data = compressor;
+}
+
 static bool write_chunks(exr_context_t ctx, const Image *image, ExrStatus *status)
 {
     const int part = 0;
@@ -243,6 +275,7 @@ static bool write_chunks(exr_context_t ctx, const Image *image, ExrStatus *statu
         return check(status, EXR_ERR_OUT_OF_MEMORY, "allocating the RGB rows");
     }
     exr_encode_pipeline_t enc = EXR_ENCODE_PIPELINE_INITIALIZER;
+    ExrCompressor compressor = {NULL};
     bool initialized = false;
     bool ok = true;
     for (int y = 0; ok && y < image->height; y += lines) {
@@ -264,6 +297,9 @@ static bool write_chunks(exr_context_t ctx, const Image *image, ExrStatus *statu
         if (ok && y == 0) {
             ok = check(status, exr_encoding_choose_default_routines(ctx, part, &enc),
                        "choosing encoder routines");
+        }
+        if (ok) {
+            wrap_compressor(&enc, &compressor);
         }
         ok = ok && check(status, exr_encoding_run(ctx, part, &enc), "encoding a chunk");
     }

@@ -318,6 +318,43 @@ Test(image, exr_round_trip_bit_exact)
     image_free(&image);
 }
 
+/* A 48x36 render (thinfilm, hero:3, 16 spp) whose last chunk of 4 rows ZIP-compresses to
+ * exactly its raw 3456 bytes: OpenEXR 3.1's encoder kept the compressed bytes, and every reader
+ * (OpenEXR's too) takes a chunk as long as its raw size for uncompressed, so the rows read
+ * back as garbage (|X| ~ 1e38). The data, X Y Z floats little-endian, is in tests/data. */
+Test(image, exr_round_trip_of_a_chunk_that_compresses_to_its_own_size)
+{
+    enum { W = 48, H = 36 };
+    FILE *f = fopen("tests/data/exr_zip_same_size_48x36.xyz", "rb");
+    cr_assert_not_null(f);
+    Diag diag;
+    diag_init(&diag);
+    Image image;
+    cr_assert(image_init(&image, W, H, &diag));
+    unsigned char raw[4];
+    for (int i = 0; i < 3 * W * H; i++) {
+        cr_assert_eq(fread(raw, 1, 4, f), 4u);
+        uint32_t bits = (uint32_t)raw[0] | (uint32_t)raw[1] << 8 | (uint32_t)raw[2] << 16 |
+                        (uint32_t)raw[3] << 24;
+        memcpy(&image.xyz[i], &bits, 4);
+    }
+    fclose(f);
+    char path[512];
+    tu_tmp_path(path, sizeof(path), "image_same_size_chunk.exr");
+    ImageMeta meta;
+    fill_meta(&meta);
+    cr_assert(exr_write(path, &image, &meta, &diag), "%s", diag.error);
+    Image back;
+    cr_assert(exr_read(path, &back, &diag), "%s", diag.error);
+    for (int i = 0; i < 3 * W * H; i++) {
+        cr_assert(memcmp(&image.xyz[i], &back.xyz[i], 4) == 0,
+                  "float %d (row %d): wrote %g, read %g", i, i / (3 * W), (double)image.xyz[i],
+                  (double)back.xyz[i]);
+    }
+    image_free(&back);
+    image_free(&image);
+}
+
 Test(image, exr_layout_checked_with_raw_api)
 {
     char path[512];
