@@ -327,20 +327,47 @@ bool integ_run_passes(const RenderJob *job, const PassLoop *loop, RenderStats *s
     return ok;
 }
 
+void integ_counters_add(PathCounters *into, const PathCounters *from)
+{
+    into->rays += from->rays;
+    into->paths += from->paths;
+    into->nonfinite += from->nonfinite;
+    into->splits += from->splits;
+    into->lanes += from->lanes;
+    into->lookup_records += from->lookup_records;
+    into->lanes_drawn += from->lanes_drawn;
+    into->film_lanes += from->film_lanes;
+}
+
+static PathCounters counters_sum(const PathCounters *counters, int workers)
+{
+    PathCounters sum = {0};
+    for (int w = 0; w < workers; w++) {
+        integ_counters_add(&sum, &counters[w]);
+    }
+    return sum;
+}
+
+void integ_counters_into_stats(const PathCounters *counters, int workers, RenderStats *stats)
+{
+    PathCounters sum = counters_sum(counters, workers);
+    stats->rays += sum.rays;
+    stats->paths += sum.paths;
+    stats->nonfinite += sum.nonfinite;
+    stats->splits += sum.splits;
+    stats->lane_evals += sum.lanes;
+    stats->lookup_records += sum.lookup_records;
+    stats->lanes_drawn += sum.lanes_drawn;
+    stats->film_lanes += sum.film_lanes;
+}
+
 void integ_save_counters(const PathCounters *counters, int workers, const char *tag,
                          RenderState *state)
 {
-    uint64_t total[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-    for (int w = 0; w < workers; w++) {
-        total[0] += counters[w].rays;
-        total[1] += counters[w].paths;
-        total[2] += counters[w].nonfinite;
-        total[3] += counters[w].splits;
-        total[4] += counters[w].lanes;
-        total[5] += counters[w].lookup_records;
-        total[6] += counters[w].lanes_drawn;
-        total[7] += counters[w].film_lanes;
-    }
+    /* The checkpoint section's layout: eight totals in this order. */
+    PathCounters sum = counters_sum(counters, workers);
+    uint64_t total[8] = {sum.rays, sum.paths, sum.nonfinite, sum.splits, sum.lanes,
+                         sum.lookup_records, sum.lanes_drawn, sum.film_lanes};
     render_state_put(state, tag, total, sizeof(total));
 }
 
@@ -352,9 +379,7 @@ bool integ_load_counters(PathCounters *counters, int workers, const char *tag,
         return false;
     }
     for (int w = 0; w < workers; w++) {
-        counters[w].rays = counters[w].paths = counters[w].nonfinite = counters[w].splits = 0;
-        counters[w].lanes = counters[w].lookup_records = counters[w].lanes_drawn = 0;
-        counters[w].film_lanes = 0;
+        counters[w] = (PathCounters){0};
     }
     counters[0].rays = total[0];
     counters[0].paths = total[1];

@@ -183,6 +183,12 @@ typedef struct PassLoop {
 bool integ_run_passes(const RenderJob *job, const PassLoop *loop, RenderStats *stats,
                       struct Diag *diag);
 
+/* `from`'s counts added to `into`'s, field by field. */
+void integ_counters_add(PathCounters *into, const PathCounters *from);
+
+/* The per-worker counters, summed, added to the statistics' counts. */
+void integ_counters_into_stats(const PathCounters *counters, int workers, RenderStats *stats);
+
 /* Add (save) or restore (load) the per-worker path counters, summed, as the checkpoint section
  * `tag`: restored into worker 0, so totals continue. */
 void integ_save_counters(const PathCounters *counters, int workers, const char *tag,

@@ -406,18 +406,6 @@ static void eye_path(Ppm *ppm, int pixel, int x, int y, PathCounters *counters, 
 
 /* Adds a worker's counters, kept on its stack while it works (neighbouring workers' counters
  * and chunks share cache lines: written per ray, they made two threads slower than one). */
-static void add_counters(PathCounters *into, const PathCounters *from)
-{
-    into->rays += from->rays;
-    into->paths += from->paths;
-    into->nonfinite += from->nonfinite;
-    into->splits += from->splits;
-    into->lanes += from->lanes;
-    into->lookup_records += from->lookup_records;
-    into->lanes_drawn += from->lanes_drawn;
-    into->film_lanes += from->film_lanes;
-}
-
 static void eye_rows(void *ctx, int begin, int end, int worker)
 {
     Ppm *ppm = ctx;
@@ -429,7 +417,7 @@ static void eye_rows(void *ctx, int begin, int end, int worker)
             eye_path(ppm, y * ppm->width + x, x, y, &counters, row);
         }
     }
-    add_counters(&ppm->counters[worker], &counters);
+    integ_counters_add(&ppm->counters[worker], &counters);
 }
 
 /* ---- photon pass ------------------------------------------------------------------------------ */
@@ -677,7 +665,8 @@ static void photon_chunks(void *ctx, int begin, int end, int worker)
     uint64_t sequence = integ_sequence_seed(job, (uint64_t)ppm->pass, INTEG_STREAM_PHOTON);
     PathCounters counters = {0};
     for (int c = begin; c < end; c++) {
-        /* Worked on as a local copy, written back at the end (see add_counters). */
+        /* Worked on as a local copy, written back at the end: neighbouring workers' chunks
+         * share cache lines. */
         PhotonChunk local = ppm->chunks[c];
         PhotonChunk *chunk = &local;
         chunk->count = 0;
@@ -718,7 +707,7 @@ static void photon_chunks(void *ctx, int begin, int end, int worker)
         }
         ppm->chunks[c] = local;
     }
-    add_counters(&ppm->counters[worker], &counters);
+    integ_counters_add(&ppm->counters[worker], &counters);
 }
 
 /* The chunks of the batch in flight (deposit passes). */
@@ -998,7 +987,7 @@ static void gather_rows(void *ctx, int begin, int end, int worker)
             sum->points = points;
         }
     }
-    add_counters(&ppm->counters[worker], &local_counters);
+    integ_counters_add(&ppm->counters[worker], &local_counters);
 }
 
 /* After a photon pass's last batch: each pixel's sums into its statistics. */
@@ -1751,14 +1740,7 @@ bool ppm_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag
                      (uint64_t)job->options->photons};
     bool ok = integ_run_passes(job, &loop, stats, diag);
     ok = ok && !ppm.failed;
-    for (int w = 0; w < workers; w++) {
-        stats->rays += ppm.counters[w].rays;
-        stats->paths += ppm.counters[w].paths;
-        stats->splits += ppm.counters[w].splits;
-        stats->lane_evals += ppm.counters[w].lanes;
-        stats->lookup_records += ppm.counters[w].lookup_records;
-        stats->film_lanes += ppm.counters[w].film_lanes;
-    }
+    integ_counters_into_stats(ppm.counters, workers, stats);
     stats->photons = ppm.photons_emitted;
     stats->photons_stored = ppm.photons_stored;
     stats->lookup_seconds = ppm.lookup_seconds;

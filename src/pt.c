@@ -200,15 +200,7 @@ bool pt_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag)
     PassLoop loop = {pt_pass, pt_resolve, pt_save, pt_load, &pass, job->options->first_sample,
                      job->options->spp, per_pass, 0};
     bool ok = integ_run_passes(job, &loop, stats, diag);
-    for (int i = 0; i < workers; i++) {
-        stats->rays += counters[i].rays;
-        stats->paths += counters[i].paths;
-        stats->nonfinite += counters[i].nonfinite;
-        stats->splits += counters[i].splits;
-        stats->lane_evals += counters[i].lanes;
-        stats->lanes_drawn += counters[i].lanes_drawn;
-        stats->film_lanes += counters[i].film_lanes;
-    }
+    integ_counters_into_stats(counters, workers, stats);
     free(counters);
     return ok;
 }
