@@ -13,12 +13,12 @@
 #include "numparse.h"
 
 /* Longest line the scan before Assimp reads whole; a longer OBJ statement is an error. */
-#define MESH_MAX_TEXT_LINE 4096
+#define MESH_SCAN_MAX_TEXT_LINE 4096
 
 /* Most elements and properties a binary PLY header may declare (real files have a handful; a
  * fixed bound keeps the scan's state on the stack). */
-#define MESH_PLY_MAX_ELEMENTS 64
-#define MESH_PLY_MAX_PROPERTIES 256
+#define MESH_SCAN_PLY_MAX_ELEMENTS 64
+#define MESH_SCAN_PLY_MAX_PROPERTIES 256
 
 /* One property of a PLY element as a binary body lays it out: a scalar of item_size bytes, or a
  * list: a count of count_size bytes, then that many items of item_size bytes. */
@@ -40,9 +40,9 @@ typedef struct PlyElement {
 /* A PLY header as Assimp 5.2.5 reads it, built line by line (ply_header_line): the elements of a
  * binary body in the order the body holds them (check_binary_body walks it). */
 typedef struct PlyLayout {
-    PlyElement elements[MESH_PLY_MAX_ELEMENTS];
+    PlyElement elements[MESH_SCAN_PLY_MAX_ELEMENTS];
     int element_count;
-    PlyProperty properties[MESH_PLY_MAX_PROPERTIES];
+    PlyProperty properties[MESH_SCAN_PLY_MAX_PROPERTIES];
     int property_count;
     bool in_properties;    /* the line before was an element or property line */
     uint64_t vertex_line;  /* the line of the vertex element; 0 before it */
@@ -58,7 +58,7 @@ typedef struct TextScan {
     uint64_t offset;       /* bytes scanned */
     uint64_t line;         /* 1-based line of the current byte */
     uint64_t col;          /* 1-based column of the current byte */
-    char head[MESH_MAX_TEXT_LINE];  /* the current line's first bytes, NUL-terminated */
+    char head[MESH_SCAN_MAX_TEXT_LINE];  /* the current line's first bytes, NUL-terminated */
     size_t head_len;
     bool long_line;        /* the current line did not fit in head */
     unsigned char prev;    /* the byte before the current one (0 at the start) */
@@ -351,7 +351,7 @@ static bool obj_line(TextScan *scan)
     }
     if (scan->long_line) {
         snprintf(scan->error, sizeof(scan->error), "a statement longer than %d bytes",
-                 MESH_MAX_TEXT_LINE - 1);
+                 MESH_SCAN_MAX_TEXT_LINE - 1);
         return scan_refuse(scan, word);
     }
     size_t known = 0;
@@ -407,7 +407,7 @@ static bool ply_body_line(TextScan *scan)
 {
     if (scan->long_line) {
         snprintf(scan->error, sizeof(scan->error), "a body line longer than %d bytes",
-                 MESH_MAX_TEXT_LINE - 1);
+                 MESH_SCAN_MAX_TEXT_LINE - 1);
         return scan_refuse(scan, scan->head);
     }
     uint64_t limit = scan->file_size > (1u << 24) ? scan->file_size : (1u << 24);
@@ -571,9 +571,9 @@ static bool ply_element(TextScan *scan)
                  "\"%.60s\"", scan->head);
         return scan_refuse(scan, has_count ? count : scan->head);
     }
-    if (ply->element_count == MESH_PLY_MAX_ELEMENTS) {
+    if (ply->element_count == MESH_SCAN_PLY_MAX_ELEMENTS) {
         snprintf(scan->error, sizeof(scan->error), "more than %d elements in a binary PLY header",
-                 MESH_PLY_MAX_ELEMENTS);
+                 MESH_SCAN_PLY_MAX_ELEMENTS);
         return scan_refuse(scan, scan->head);
     }
     PlyElement *element = &ply->elements[ply->element_count++];
@@ -627,9 +627,9 @@ static bool ply_property(TextScan *scan)
         return scan_refuse(scan, word);
     }
     copy_name(prop.name, word, len);
-    if (ply->element_count == 0 || ply->property_count == MESH_PLY_MAX_PROPERTIES) {
+    if (ply->element_count == 0 || ply->property_count == MESH_SCAN_PLY_MAX_PROPERTIES) {
         snprintf(scan->error, sizeof(scan->error),
-                 "more than %d properties in a binary PLY header", MESH_PLY_MAX_PROPERTIES);
+                 "more than %d properties in a binary PLY header", MESH_SCAN_PLY_MAX_PROPERTIES);
         return scan_refuse(scan, scan->head);
     }
     ply->properties[ply->property_count++] = prop;
@@ -821,7 +821,7 @@ static bool body_refuse(const char *path, const SrcLoc *loc, Diag *diag, uint64_
  * also end where the header says: Assimp ignores trailing bytes, but a body that does not end
  * there is one the header does not describe (an element Assimp counts otherwise, an exporter
  * that wrote something else), so its numbers would be misread. Vertex coordinates are not
- * checked here: check_raw refuses non-finite ones before any post-processing reads them. */
+ * checked here: mesh.c refuses non-finite ones before any post-processing reads them. */
 static bool check_binary_body(const TextScan *scan, FILE *file, const char *path,
                               const SrcLoc *loc, Diag *diag)
 {
