@@ -1,6 +1,7 @@
 /* mesh: triangle-mesh import (PLY ASCII and binary, OBJ) through Assimp's C API.
  *
- * This is the only file that includes Assimp. mesh_load reads every triangle of every mesh in the
+ * This is the only file that includes Assimp. mesh_load has mesh_scan check the file first
+ * (mesh_scan.h: what Assimp cannot be given), then reads every triangle of every mesh in the
  * file (polygons split into triangle fans, which is exact for convex polygons; points and lines
  * dropped), applies `world_from_object` to the vertices and stores the result in `arena` as a
  * Mesh (world space, padded for Embree; the scene keeps one per mesh file it loads), with one
@@ -33,8 +34,9 @@ typedef struct Mesh {
 } Mesh;
 
 /* Import `path`. `loc` is the scene node that named the file: errors (missing or unreadable
- * file, a file Assimp cannot parse, no triangles, non-finite or out-of-range coordinates, more
- * than 2^31 - 1 vertices or triangles) are input errors reported there and name the file. */
+ * file, a file the scan refuses (mesh_scan.h), a file Assimp cannot parse, no triangles,
+ * non-finite or out-of-range coordinates, more than 2^31 - 1 vertices or triangles) are input
+ * errors reported there and name the file. */
 bool mesh_load(const char *path, const SrcLoc *loc, const Xform *world_from_object,
                struct Arena *arena, Mesh *mesh, struct Diag *diag);
 
