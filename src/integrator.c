@@ -223,7 +223,7 @@ bool integ_run_passes(const RenderJob *job, const PassLoop *loop, RenderStats *s
     const RenderOptions *opt = job->options;
     Image estimate = {0, 0, NULL};
     if (opt->checkpoint &&
-        !image_init(&estimate, job->camera.width, job->camera.height, diag)) {
+        !image_init(&estimate, job->width, job->height, diag)) {
         return false;
     }
     LoopState ls = {0, 0.0, 0.0, -INFINITY, 0.0};

@@ -26,6 +26,13 @@ struct ParPool;
 struct Scene;
 struct WlAutoReport;
 
+/* Which of the camera frame's pixels a render computes: film pixel (i, j) is frame pixel
+ * (x0 + step i, y0 + step j). Every pixel: step 1, x0 = y0 = 0. pt only (RenderOptions'
+ * pixel_step). */
+typedef struct PixelLattice {
+    int step, x0, y0;
+} PixelLattice;
+
 typedef struct RenderJob {
     const struct Scene *scene;
     const RenderOptions *options;
@@ -33,7 +40,9 @@ typedef struct RenderJob {
     const struct Geometry *geom;
     struct ParPool *pool;
     WavelengthSampler sampler;
-    Camera camera;
+    Camera camera;               /* the whole frame, options->width x height */
+    PixelLattice lattice;
+    int width, height;           /* the film's and the image's: the frame's, or the lattice's */
     LightSet lights;
     CurveSet curves;             /* the scene's spectra prepared for this render, per role */
     const struct WlAutoReport *wavelengths_auto;  /* auto's pilot and choice, kept in the

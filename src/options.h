@@ -175,6 +175,10 @@ typedef struct RenderOptions {
     OptionOrigin origin[OPTION_COUNT];  /* where each value came from (error messages only) */
 
     /* ---- set by the program, not by a scene or a flag ---- */
+    int pixel_step;             /* pt, > 1: only the pixels (s/2 + s i, s/2 + s j) of the width x
+                                   height frame, s = pixel_step, into an image of as many (the
+                                   pilot of wavelengths auto: real pixels at a render's sample
+                                   count, at a fraction of its cost); 0 or 1: every pixel */
     RenderProgressFn progress;  /* may be NULL */
     void *progress_user;
     RenderCheckpointFn checkpoint;  /* the estimate callback (error curves), may be NULL: called

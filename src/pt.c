@@ -110,13 +110,18 @@ static void pt_rows(void *ctx, int begin, int end, int worker)
     const PtPass *pass = ctx;
     const RenderJob *job = pass->job;
     PathCounters *counters = &pass->counters[worker];
-    int width = job->camera.width;
+    const PixelLattice *lattice = &job->lattice;
+    int width = pass->film->width;
     float u_wl[SPEC_MAX_LANES];
     Wavelengths wl;
     Spec beta;
     for (int y = begin; y < end; y++) {
+        int frame_y = lattice->y0 + lattice->step * y;
         for (int x = 0; x < width; x++) {
-            uint64_t pixel = (uint64_t)y * (uint64_t)width + (uint64_t)x;
+            /* Seeds and rays are the frame pixel's: a lattice render's pixel is the full
+             * render's pixel, sample for sample. */
+            int frame_x = lattice->x0 + lattice->step * x;
+            uint64_t pixel = (uint64_t)frame_y * (uint64_t)job->camera.width + (uint64_t)frame_x;
             uint64_t sample = (uint64_t)pass->pass;
             Sampler smp = sampler_init(job->options->sampler,
                                        integ_sequence_seed(job, pixel, INTEG_STREAM_CAMERA),
@@ -129,8 +134,8 @@ static void pt_rows(void *ctx, int begin, int end, int worker)
             float jx;
             float jy;
             sampler_get2(&smp, SAMPLE_DIM_PIXEL, &jx, &jy);
-            float px = (float)x + jx;
-            float py = (float)y + jy;
+            float px = (float)frame_x + jx;
+            float py = (float)frame_y + jy;
             PathState st =
                 integ_path_start(job->camera.origin, cam_direction(&job->camera, px, py));
             spec_fill(&beta, wl.count, 1.0f);
@@ -155,7 +160,7 @@ static void pt_pass(void *ctx, int pass_index)
     PtPass *pass = ctx;
     pass->pass = pass_index;
     sampler_points((uint32_t)pass_index, pass->points);
-    par_for(pass->job->pool, pass->job->camera.height, 1, pt_rows, pass);
+    par_for(pass->job->pool, pass->film->height, 1, pt_rows, pass);
     pass->film->samples_per_pixel++;
 }
 
@@ -196,7 +201,7 @@ bool pt_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag)
                               : 0;
     PtPass pass = {job, film, counters, 0, SAMPLE_DIM_CAMERA_END + wavelength_dims,
                    wl_mode_inverted_lanes(&job->sampler.mode), {0}};
-    uint64_t per_pass = (uint64_t)job->camera.width * (uint64_t)job->camera.height;
+    uint64_t per_pass = (uint64_t)film->width * (uint64_t)film->height;
     PassLoop loop = {pt_pass, pt_resolve, pt_save, pt_load, &pass, job->options->first_sample,
                      job->options->spp, per_pass, 0};
     bool ok = integ_run_passes(job, &loop, stats, diag);

@@ -258,6 +258,18 @@ static bool render_on(RenderContext *ctx, const Scene *scene, const RenderOption
     job.wavelengths_auto = report;
     job.sampler = *sampler;
     job.camera = cam_create(&scene->camera, options->width, options->height);
+    int width = options->width;
+    int height = options->height;
+    job.lattice = (PixelLattice){1, 0, 0};
+    if (options->pixel_step > 1) {
+        int s = options->pixel_step;
+        job.lattice = (PixelLattice){s, s / 2 < width ? s / 2 : width - 1,
+                                     s / 2 < height ? s / 2 : height - 1};
+        width = (width - job.lattice.x0 + s - 1) / s;
+        height = (height - job.lattice.y0 + s - 1) / s;
+    }
+    job.width = width;
+    job.height = height;
     job.curves = setup->curves.set;
     job.geom = setup->geom;
     job.lights = setup->lights;
@@ -265,8 +277,7 @@ static bool render_on(RenderContext *ctx, const Scene *scene, const RenderOption
     memset(&film, 0, sizeof(film));
     /* The output image is allocated with the film, so a render that could not hand its result
      * over fails before it starts, not after it has run. */
-    bool ok = film_init(&film, options->width, options->height, diag) &&
-              image_init(image, options->width, options->height, diag);
+    bool ok = film_init(&film, width, height, diag) && image_init(image, width, height, diag);
     if (ok) {
         stats->threads = par_thread_count(ctx->pool);
         stats->lanes = job.sampler.lane_count;
@@ -297,37 +308,57 @@ static bool render_fixed(RenderContext *ctx, const Scene *scene, const RenderOpt
 
 /* ---- wavelengths auto: the pilot ---------------------------------------------------------- */
 
-/* Samples (pt) or passes (ppm) of each of a candidate's two pilot images. ppm needs more: its
+/* Samples (pt) or passes (ppm) of each of a candidate's two round-1 images. ppm needs more: its
  * wavelengths are drawn once per pass for the whole image. */
 #define PILOT_SAMPLES_PT 2
 #define PILOT_SAMPLES_PPM 4
 /* The pilot runs in two rounds (successive halving, sized by counted cost):
- *   round 1: every candidate, at one resolution holding PILOT_ROUND1_SHARE of the render's
- *            samples (pixels x samples) for all of them together;
- *   round 2: the candidates within PILOT_KEEP_FACTOR of round 1's best efficiency, at most
- *            PILOT_KEEP of them (the most efficient), at one resolution such that both rounds'
- *            counted cost is PILOT_SHARE of the cheapest survivor's counted cost for the whole
- *            render. The render uses a survivor, so that is a lower bound on its cost: the
- *            pilot's counted cost is at most PILOT_SHARE of the render's, unless round 1
- *            alone exceeds it (candidates dearer per sample than the survivors by more than
- *            PILOT_SHARE / PILOT_ROUND1_SHARE on average), when round 2 is not run; round 2
- *            is not run either when it would not be at least PILOT_MIN_GROWTH times round 1's
- *            size.
+ *   round 1: every candidate, on a downscaled image of PILOT_SAMPLES_* samples a pixel,
+ *            holding PILOT_ROUND1_SHARE of the render's samples (pixels x samples) for all of
+ *            them together;
+ *   round 2: the PILOT_KEEP most efficient candidates of round 1 within PILOT_KEEP_FACTOR
+ *            of its best, and the most efficient of the other kind of mode (few-lane or
+ *            many-lane) if none of them is (pilot_survivors), such that both rounds' counted
+ *            cost is PILOT_SHARE of the cheapest survivor's counted cost for the whole render.
+ *            The render uses a survivor, so that is a lower bound on its cost: the pilot's
+ *            counted cost is at most PILOT_SHARE of the render's, unless round 1 alone exceeds
+ *            it (candidates dearer per sample than the survivors by more than PILOT_SHARE /
+ *            PILOT_ROUND1_SHARE on average), when round 2 is not run; nor is it when it would
+ *            not hold at least PILOT_MIN_GROWTH times round 1's samples a candidate.
+ * pt's round 2 renders real pixels at the render's own sample count: a lattice of the frame's
+ * pixels (RenderOptions' pixel_step), at least PILOT_LATTICE_MIN_PIXELS of them (fewer samples
+ * a pixel where the budget does not stretch to that). Sobol' points make a mode's variance per
+ * sample fall with the sample count, and faster the more lanes stratify the spectrum per
+ * sample (scenes/thinfilm.yaml, per sample: spectral:16 0.066 at 16 spp and 0.021 at 64,
+ * tristimulus-mis:1 0.073 and 0.068), so a 2-sample image ranks few-lane modes first where
+ * the render, at its sample count, finds many-lane ones better. ppm's round 2 is round 1's
+ * kind of image, larger (its wavelengths are per pass, not per sample).
  * Half the issue's 10 % bound goes to counted cost: the pilot's uncounted work (per image
  * set-up, the variance pass) and the counting model's error (bench section 6: within about
  * 30 %) come out of the rest. */
-#define PILOT_ROUND1_SHARE 0.015
+#define PILOT_ROUND1_SHARE 0.01
 #define PILOT_SHARE 0.06
 #define PILOT_KEEP_FACTOR 2.5
-#define PILOT_KEEP 3
+#define PILOT_KEEP 3   /* and one more where the kinds need it (pilot_survivors) */
 #define PILOT_MIN_GROWTH 2.0
+#define PILOT_LATTICE_MIN_PIXELS 48
 /* The budget a pilot assumes when only a time limit bounds the render. */
 #define PILOT_DEFAULT_BUDGET 64
+/* Few-lane modes (at most this many lanes a sample) and many-lane ones: their variances per
+ * sample fall differently with the sample count (above), so round 1's 2-sample ranking does not
+ * compare the two kinds. */
+#define PILOT_FEW_LANES 3
 
-/* The options of a candidate's pilot image `half` (0 or 1): `mode`, `samples` samples
- * (passes) at width x height, its own seed, no callbacks, no checkpoint. */
+/* One round's images: width x height (the frame, with a lattice of `step` > 1: the image is
+ * the lattice's), `samples` samples (passes) a pixel. */
+typedef struct PilotShape {
+    int width, height, step, samples;
+} PilotShape;
+
+/* The options of a candidate's pilot image `half` (0 or 1): `mode`, `shape`, its own seed,
+ * no callbacks, no checkpoint. */
 static RenderOptions pilot_options(const RenderOptions *options, const WavelengthMode *mode,
-                                   int half, int samples, int width, int height)
+                                   int half, const PilotShape *shape)
 {
     RenderOptions o = *options;
     o.wavelengths = *mode;
@@ -335,15 +366,17 @@ static RenderOptions pilot_options(const RenderOptions *options, const Wavelengt
      * samples share what the modes do not change and the ranking errs less than each
      * estimate does. */
     o.seed = rng_mix64(options->seed ^ 0x9E3779B97F4A7C15ull ^ ((uint64_t)(half + 1) << 40));
-    o.spp = samples;
+    o.spp = shape->samples;
     o.first_sample = 0;
-    o.passes = samples;
+    o.passes = shape->samples;
     o.first_pass = 0;
     o.time_s = 0.0;
-    double pixel_ratio = (double)width * height / ((double)options->width * options->height);
+    double pixel_ratio =
+        (double)shape->width * shape->height / ((double)options->width * options->height);
     o.photons = (int64_t)fmax(1.0, floor((double)options->photons * pixel_ratio));
-    o.width = width;
-    o.height = height;
+    o.width = shape->width;
+    o.height = shape->height;
+    o.pixel_step = shape->step;
     o.progress = NULL;
     o.checkpoint = NULL;
     o.checkpoint_save = NULL;
@@ -367,26 +400,54 @@ static double clock_now(clockid_t clock)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-/* A pilot image size holding `fraction` (<= 1 is used) of the render's pixels, its aspect. */
-static void pilot_size(const RenderOptions *options, double fraction, int *width, int *height)
+/* A downscaled image holding `fraction` (<= 1 is used) of the render's pixels, its aspect. */
+static PilotShape pilot_downscaled(const RenderOptions *options, double fraction, int samples)
 {
     double side = sqrt(fmin(1.0, fraction));
-    *width = (int)fmax(1.0, floor(options->width * side));
-    *height = (int)fmax(1.0, floor(options->height * side));
+    PilotShape shape = {(int)fmax(1.0, floor(options->width * side)),
+                        (int)fmax(1.0, floor(options->height * side)), 1, samples};
+    return shape;
+}
+
+/* How many pixels an image of `shape` has (render_on's lattice). */
+static double shape_pixels(const PilotShape *shape)
+{
+    int s = shape->step;
+    if (s <= 1) {
+        return (double)shape->width * shape->height;
+    }
+    int x0 = s / 2 < shape->width ? s / 2 : shape->width - 1;
+    int y0 = s / 2 < shape->height ? s / 2 : shape->height - 1;
+    return (double)((shape->width - x0 + s - 1) / s) * (double)((shape->height - y0 + s - 1) / s);
+}
+
+/* The densest lattice of the frame's pixels with at most `pixels` of them (every pixel when
+ * that many fit; one pixel at least), at `samples` samples a pixel. */
+static PilotShape pilot_lattice(const RenderOptions *options, double pixels, int samples)
+{
+    double frame = (double)options->width * options->height;
+    PilotShape shape = {options->width, options->height,
+                        (int)fmax(1.0, floor(sqrt(frame / fmax(pixels, 1.0)))), samples};
+    int longest = options->width > options->height ? options->width : options->height;
+    while (shape_pixels(&shape) > pixels && shape.step <= longest) {
+        shape.step++;
+    }
+    return shape;
 }
 
 /* One pilot round: candidates `which[0..n)` (report indices, modes set; samplers[i] is
- * candidate i's) measured at width x height; adds the round's counted cost in ns to *spent. */
+ * candidate i's) measured on images of `shape`; adds the round's counted cost in ns to
+ * *spent. */
 static bool pilot_round(RenderContext *ctx, const Scene *scene, const RenderOptions *options,
                         const RenderSetup *setup, const WavelengthSampler *samplers,
-                        const int *which, int n, int round, int width, int height,
+                        const int *which, int n, int round, const PilotShape *shape,
                         WlAutoReport *report, double *spent, Diag *diag)
 {
     WlCosts costs = wl_auto_costs(options->auto_lane_cost);
-    int samples = report->pilot_samples;
+    int samples = shape->samples;
     report->rounds = round;
-    report->pilot_width[round - 1] = width;
-    report->pilot_height[round - 1] = height;
+    report->pilot_samples[round - 1] = samples;
+    report->pilot_step[round - 1] = shape->step > 1 ? shape->step : 1;
     bool ok = true;
     for (int k = 0; k < n && ok; k++) {
         WlAutoCandidate *cand = &report->candidates[which[k]];
@@ -394,7 +455,7 @@ static bool pilot_round(RenderContext *ctx, const Scene *scene, const RenderOpti
         memset(half, 0, sizeof(half));
         double cost = 0.0;
         for (int h = 0; h < 2 && ok; h++) {
-            RenderOptions o = pilot_options(options, &cand->mode, h, samples, width, height);
+            RenderOptions o = pilot_options(options, &cand->mode, h, shape);
             RenderStats st;
             ok = render_on(ctx, scene, &o, &samplers[which[k]], NULL, setup, &half[h], &st,
                            diag);
@@ -402,10 +463,13 @@ static bool pilot_round(RenderContext *ctx, const Scene *scene, const RenderOpti
             cost += wl_auto_cost(&costs, &work);
         }
         if (ok) {
-            size_t values = (size_t)3 * (size_t)width * (size_t)height;
+            double pixels = (double)half[0].width * half[0].height;
+            report->pilot_width[round - 1] = half[0].width;
+            report->pilot_height[round - 1] = half[0].height;
             cand->round = round;
-            cand->variance = wl_auto_pair_variance(half[0].xyz, half[1].xyz, values, samples);
-            cand->cost_ns = cost / (2.0 * samples * (double)width * height);
+            cand->variance =
+                wl_auto_pair_variance(half[0].xyz, half[1].xyz, (size_t)(3.0 * pixels), samples);
+            cand->cost_ns = cost / (2.0 * samples * pixels);
             *spent += cost;
         }
         image_free(&half[0]);
@@ -414,25 +478,48 @@ static bool pilot_round(RenderContext *ctx, const Scene *scene, const RenderOpti
     return ok;
 }
 
-/* Round 1's survivors into which[], best first; returns how many (>= 1). */
+/* Whether round 1's candidate `i` is more efficient than `j` (ties: report order). */
+static bool ranks_before(const WlAutoReport *report, int i, int j)
+{
+    double ei = report->candidates[i].efficiency;
+    double ej = report->candidates[j].efficiency;
+    return ei > ej || (ei == ej && i < j);
+}
+
+/* Round 1's survivors into which[], best first; returns how many (>= 1): the PILOT_KEEP most
+ * efficient within PILOT_KEEP_FACTOR of the best, and the most efficient mode of the other
+ * kind (few-lane or many-lane) if none of them is: round 1's 2-sample variances do not
+ * compare the two kinds (above). */
 static int pilot_survivors(const WlAutoReport *report, int *which)
 {
+    int order[WL_AUTO_MAX_CANDIDATES];
     int n = 0;
     for (int i = 0; i < report->count; i++) {
-        if (report->candidates[i].efficiency * PILOT_KEEP_FACTOR < 1.0) {
-            continue;
-        }
-        /* Insertion by efficiency, ties in report order: deterministic. */
         int at = n;
-        while (at > 0 && report->candidates[which[at - 1]].efficiency <
-                             report->candidates[i].efficiency) {
-            which[at] = which[at - 1];
+        while (at > 0 && ranks_before(report, i, order[at - 1])) {
+            order[at] = order[at - 1];
             at--;
         }
-        which[at] = i;
+        order[at] = i;
         n++;
     }
-    return n < PILOT_KEEP ? n : PILOT_KEEP;
+    int kept = 0;
+    bool kind_kept[2] = {false, false};   /* [1]: a few-lane mode */
+    for (int k = 0; k < n && kept < PILOT_KEEP; k++) {
+        if (k == 0 || report->candidates[order[k]].efficiency * PILOT_KEEP_FACTOR >= 1.0) {
+            int lanes = wl_mode_lane_count(&report->candidates[order[k]].mode);
+            kind_kept[lanes <= PILOT_FEW_LANES] = true;
+            which[kept++] = order[k];
+        }
+    }
+    for (int k = 0; k < n; k++) {
+        int few = wl_mode_lane_count(&report->candidates[order[k]].mode) <= PILOT_FEW_LANES;
+        if (!kind_kept[few]) {
+            which[kept++] = order[k];   /* ranks after those kept: best first holds */
+            break;
+        }
+    }
+    return kept;
 }
 
 /* The pilot on `setup` (see PILOT_SHARE for its size; it follows from the options and the
@@ -455,9 +542,9 @@ static bool choose_on(RenderContext *ctx, const Scene *scene, const RenderOption
     if (budget <= 0) {
         budget = PILOT_DEFAULT_BUDGET;
     }
-    double render_samples = (double)budget * options->width * options->height;
+    double frame = (double)options->width * options->height;
+    double render_samples = (double)budget * frame;
     report->count = count;
-    report->pilot_samples = samples;
     int which[WL_AUTO_MAX_CANDIDATES];
     WavelengthSampler *samplers = calloc((size_t)count, sizeof(*samplers));
     if (!samplers) {
@@ -468,12 +555,11 @@ static bool choose_on(RenderContext *ctx, const Scene *scene, const RenderOption
         sampler_for(&samplers[c], &modes[c], options, ctx->color);
         which[c] = c;
     }
-    int width;
-    int height;
-    pilot_size(options, PILOT_ROUND1_SHARE * budget / (2.0 * count * samples), &width, &height);
+    PilotShape first =
+        pilot_downscaled(options, PILOT_ROUND1_SHARE * budget / (2.0 * count * samples), samples);
     double spent = 0.0;
-    bool ok = pilot_round(ctx, scene, options, setup, samplers, which, count, 1, width, height,
-                          report, &spent, diag);
+    bool ok = pilot_round(ctx, scene, options, setup, samplers, which, count, 1, &first, report,
+                          &spent, diag);
     if (!ok) {
         free(samplers);
         return false;
@@ -481,19 +567,26 @@ static bool choose_on(RenderContext *ctx, const Scene *scene, const RenderOption
     wl_auto_choose(report);
     int kept = pilot_survivors(report, which);
     double cheapest = report->candidates[which[0]].cost_ns;
-    double per_pixel = 0.0;
+    double per_sample = 0.0;   /* ns of one sample of every survivor's two images */
     for (int k = 0; k < kept; k++) {
         cheapest = fmin(cheapest, report->candidates[which[k]].cost_ns);
-        per_pixel += 2.0 * samples * report->candidates[which[k]].cost_ns;
+        per_sample += 2.0 * report->candidates[which[k]].cost_ns;
     }
     double left = PILOT_SHARE * cheapest * render_samples - spent;
-    double pixels = per_pixel > 0.0 ? left / per_pixel : 0.0;
-    int width2;
-    int height2;
-    pilot_size(options, pixels / ((double)options->width * options->height), &width2, &height2);
-    if (kept > 1 && (double)width2 * height2 >= PILOT_MIN_GROWTH * width * height) {
-        ok = pilot_round(ctx, scene, options, setup, samplers, which, kept, 2, width2, height2,
-                         report, &spent, diag);
+    double affordable = per_sample > 0.0 ? left / per_sample : 0.0;   /* pixels x samples */
+    PilotShape second;
+    if (ppm) {
+        second = pilot_downscaled(options, affordable / (samples * frame), samples);
+    } else {
+        /* At the render's sample count where that leaves enough pixels. */
+        int at = (int)fmin((double)budget, floor(affordable / PILOT_LATTICE_MIN_PIXELS));
+        at = at > samples ? at : samples;
+        second = pilot_lattice(options, affordable / at, at);
+    }
+    if (kept > 1 && shape_pixels(&second) * second.samples >=
+                        PILOT_MIN_GROWTH * shape_pixels(&first) * first.samples) {
+        ok = pilot_round(ctx, scene, options, setup, samplers, which, kept, 2, &second, report,
+                         &spent, diag);
         if (ok) {
             wl_auto_choose(report);
         }

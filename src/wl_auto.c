@@ -120,13 +120,18 @@ void wl_auto_format_table(const WlAutoReport *report, char *out, size_t cap)
     size_t used = 0;
     int n = snprintf(out, cap,
                      "wavelengths auto: pilot of 2 x %d %s per candidate at %dx%d",
-                     report->pilot_samples, "samples (passes)", report->pilot_width[0],
+                     report->pilot_samples[0], "samples (passes)", report->pilot_width[0],
                      report->pilot_height[0]);
     used = n > 0 ? (size_t)n : 0;
     if (report->rounds > 1 && used < cap) {
-        n = snprintf(out + used, cap - used, ", then for those marked 2 at %dx%d",
-                     report->pilot_width[1], report->pilot_height[1]);
+        n = snprintf(out + used, cap - used, ", then for those marked 2: 2 x %d at %dx%d%s",
+                     report->pilot_samples[1], report->pilot_width[1], report->pilot_height[1],
+                     report->pilot_step[1] > 1 ? " pixels of the frame" : "");
         used += n > 0 ? (size_t)n : 0;
+        if (report->pilot_step[1] > 1 && used < cap) {
+            n = snprintf(out + used, cap - used, " (every %dth)", report->pilot_step[1]);
+            used += n > 0 ? (size_t)n : 0;
+        }
     }
     if (used < cap) {
         n = snprintf(out + used, cap - used,

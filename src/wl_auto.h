@@ -92,7 +92,10 @@ typedef struct WlAutoReport {
     int chosen;                 /* index into candidates */
     int rounds;                 /* pilot rounds run: 1, or 2 (successive halving) */
     int pilot_width[2], pilot_height[2];  /* each round's images */
-    int pilot_samples;          /* samples (ppm: passes) of each of a candidate's two images */
+    int pilot_step[2];          /* 1: a downscaled frame; > 1: the frame's pixels on a lattice
+                                   of this step (pt's round 2) */
+    int pilot_samples[2];       /* samples (ppm: passes) a pixel of each of a candidate's two
+                                   images, each round */
     double pilot_share;         /* pilot's counted cost / the final render's */
     double pilot_seconds;       /* the pilot's wall time (taken off a time limit; never
                                    decides anything) */

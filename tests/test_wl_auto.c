@@ -232,14 +232,20 @@ Test(wl_auto, saturated_patches_under_f12, .timeout = 300)
  * hero:3 best and tristimulus:1 at about 0.4 of its efficiency. ppm (the scene's integrator
  * since issue 13; scripts/auto_acceptance.py, 48x36, 20000 photons a pass, 4 seeds):
  * tristimulus:5, hero:15 and spectral:16 reach the target RMSE (0.00107) in 0.6 s, auto picks
- * tristimulus:1 and needs 26 times as long. What it misses is bias, not variance: with the
- * progressive radius a dispersive split stores a record per lane (hero:15 0.031 records a
- * photon, tristimulus:1 0.006), so 15-lane radii shrink faster; two independent renders differ
- * alike in both modes (variance per pass 5.3e-5 and 4.0e-5), and with --radius-schedule global
- * their errors agree (0.00248, 0.00249 at 256 passes). check_choice's own measure (variance
- * across runs x counted cost) is as blind to that bias as the pilot, so a ppm version of it
- * would test nothing here (and it sets spp only: ppm needs passes and photons). Kept,
- * disabled, as the statement of what auto should do in pt. */
+ * tristimulus:1 and needs 19-26 times as long. What it misses is bias, not variance, and the
+ * bias comes from the adaptive initial radius: a pixel's first radius is the distance to its
+ * K-th nearest photon record, and a dispersive split stores one record per lane (0.0305
+ * records a photon in tristimulus:5, 0.0061 in tristimulus:1: nearly every record here is a
+ * split photon's), so 15-lane modes start with smaller radii. At 256 passes, seeds 1 and 7:
+ * tristimulus:1 errs 0.0017 and 0.0014 against the reference while its two renders differ by
+ * 0.00093 (bias ~0.0013), tristimulus:5 0.00057 and 0.00062, differing by 0.00068 (bias
+ * ~0.0004); with --radius-adapt 0 both err 0.0018. The radius's later shrinking is not it:
+ * the progressive ratio (N + alpha M) / (N + M) does not change when every M is scaled alike,
+ * and counting a split photon's records 1/parts toward M (tried) left tristimulus:1 at
+ * 0.00167. check_choice's own measure (variance across runs x counted cost) is as blind to
+ * that bias as the pilot, so a ppm version of it would test nothing here (and it sets spp
+ * only: ppm needs passes and photons). Kept, disabled, as the statement of what auto should
+ * do in pt. */
 Test(wl_auto, dispersive_prism, .timeout = 300, .disabled = true)
 {
     check_choice("scenes/dispersion.yaml", 32, 24, 128, 128, 24);
@@ -248,6 +254,86 @@ Test(wl_auto, dispersive_prism, .timeout = 300, .disabled = true)
 Test(wl_auto, grey_box_under_d65, .timeout = 300)
 {
     check_choice("tests/scenes/grey_box_d65.yaml", 24, 18, 128, 128, 8);
+}
+
+/* ---- the pilot's lattice of pixels ---------------------------------------------------------- */
+
+/* pt's pilot renders real pixels at a render's sample count: a lattice render's pixel (i, j) is
+ * the full render's pixel (s/2 + s i, s/2 + s j), bit for bit (the same frame, seeds, rays). */
+Test(wl_auto, a_lattice_render_is_the_full_render_at_its_pixels, .timeout = 120)
+{
+    RenderContext *ctx = ru_context(2);
+    Scene *scene = ru_load_file("scenes/thinfilm.yaml");
+    RenderOptions opt = options_for(scene, "spectral:16", 6, 3, 29, 17);
+    opt.integrator = INTEGRATOR_PT;
+    Diag diag;
+    diag_init(&diag);
+    Image full;
+    RenderStats st;
+    cr_assert(render_image(ctx, scene, &opt, &full, &st, &diag), "%s", diag.error);
+    const int steps[] = {2, 5, 16, 29, 40};
+    for (size_t k = 0; k < sizeof(steps) / sizeof(steps[0]); k++) {
+        int s = steps[k];
+        opt.pixel_step = s;
+        Image part;
+        cr_assert(render_image(ctx, scene, &opt, &part, &st, &diag), "%s", diag.error);
+        int x0 = s / 2 < 29 ? s / 2 : 28;
+        int y0 = s / 2 < 17 ? s / 2 : 16;
+        cr_assert_eq(part.width, (29 - x0 + s - 1) / s, "step %d: width %d", s, part.width);
+        cr_assert_eq(part.height, (17 - y0 + s - 1) / s, "step %d: height %d", s, part.height);
+        cr_assert_eq(st.paths, (uint64_t)part.width * (uint64_t)part.height * 6u);
+        for (int j = 0; j < part.height; j++) {
+            for (int i = 0; i < part.width; i++) {
+                const float *a = ru_pixel(&part, i, j);
+                const float *b = ru_pixel(&full, x0 + s * i, y0 + s * j);
+                cr_assert(memcmp(a, b, 3 * sizeof(float)) == 0,
+                          "step %d: pixel (%d, %d) %g %g %g, the full render's %g %g %g", s, i,
+                          j, (double)a[0], (double)a[1], (double)a[2], (double)b[0],
+                          (double)b[1], (double)b[2]);
+            }
+        }
+        image_free(&part);
+    }
+    image_free(&full);
+    /* ppm's eye pass renders the whole frame: a lattice is refused, not half done. */
+    opt.integrator = INTEGRATOR_PPM;
+    opt.pixel_step = 4;
+    opt.passes = 1;
+    opt.photons = 1000;
+    Image none;
+    cr_assert(!render_image(ctx, scene, &opt, &none, &st, &diag));
+    cr_assert(strstr(diag.error, "lattice") != NULL, "%s", diag.error);
+    scene_destroy(scene);
+    render_context_destroy(ctx);
+}
+
+/* On a scene where many lanes pay at the render's sample count and not at 2 samples a pixel
+ * (thin-film interference: Sobol' points stratify 16 lanes' wavelengths much better), the
+ * pilot's second round, at the render's samples, picks a 16-lane mode; its first round, at 2
+ * samples, would not (before round 2 measured at the render's samples, the pilot chose
+ * tristimulus-mis:1 here at 32, 64 and 128 spp). */
+Test(wl_auto, thin_film_at_the_render_sample_count_picks_many_lanes, .timeout = 120)
+{
+    RenderContext *ctx = ru_context(2);
+    Scene *scene = ru_load_file("scenes/thinfilm.yaml");
+    RenderOptions opt = options_for(scene, "auto", 128, 1, 160, 120);
+    opt.integrator = INTEGRATOR_PT;
+    /* Sobol' points are what make many lanes pay (with random numbers 3-lane modes win). */
+    opt.sampler = SAMPLER_SOBOL;
+    opt.sequence = WL_SEQ_SAMPLER;
+    WlAutoReport report;
+    Diag diag;
+    diag_init(&diag);
+    cr_assert(render_choose_wavelengths(ctx, scene, &opt, &report, &diag), "%s", diag.error);
+    char table[4096];
+    wl_auto_format_table(&report, table, sizeof(table));
+    cr_assert_eq(report.rounds, 2, "%s", table);
+    cr_assert_gt(report.pilot_step[1], 1, "%s", table);
+    cr_assert_eq(report.pilot_samples[1], 128, "%s", table);
+    cr_assert_geq(wl_mode_lane_count(wl_auto_chosen(&report)), 15, "%s", table);
+    cr_assert_leq(report.pilot_share, 0.10, "%s", table);
+    scene_destroy(scene);
+    render_context_destroy(ctx);
 }
 
 /* ---- determinism and resume ----------------------------------------------------------------- */
