@@ -129,7 +129,8 @@ void wl_auto_format_table(const WlAutoReport *report, char *out, size_t cap)
                      report->pilot_step[1] > 1 ? " pixels of the frame" : "");
         used += n > 0 ? (size_t)n : 0;
         if (report->pilot_step[1] > 1 && used < cap) {
-            n = snprintf(out + used, cap - used, " (every %dth)", report->pilot_step[1]);
+            n = snprintf(out + used, cap - used, " (a lattice of step %d)",
+                         report->pilot_step[1]);
             used += n > 0 ? (size_t)n : 0;
         }
     }
