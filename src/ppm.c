@@ -1684,7 +1684,7 @@ static void ppm_free(Ppm *ppm, int workers)
 
 bool ppm_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag)
 {
-    if (job->lattice.step != 1) {
+    if (job->lattice.step > 1) {
         /* The eye pass, the hit points' index and the initial radius's footprint are the
          * whole frame's; only pt's pilot renders a lattice (render.c). */
         return diag_runtime(diag, NULL, "ppm renders every pixel (a pixel lattice is pt's)");
