@@ -33,6 +33,23 @@ typedef struct PixelLattice {
     int step, x0, y0;
 } PixelLattice;
 
+/* The lattice of `step` (> 1; 1 or less: every pixel) over a width x height frame, starting at
+ * the middle of the first step (clamped into the frame), and its columns and rows. */
+static inline PixelLattice pixel_lattice(int width, int height, int step, int *columns,
+                                         int *rows)
+{
+    if (step <= 1) {
+        *columns = width;
+        *rows = height;
+        return (PixelLattice){1, 0, 0};
+    }
+    PixelLattice l = {step, step / 2 < width ? step / 2 : width - 1,
+                      step / 2 < height ? step / 2 : height - 1};
+    *columns = (width - l.x0 + step - 1) / step;
+    *rows = (height - l.y0 + step - 1) / step;
+    return l;
+}
+
 typedef struct RenderJob {
     const struct Scene *scene;
     const RenderOptions *options;

@@ -258,16 +258,10 @@ static bool render_on(RenderContext *ctx, const Scene *scene, const RenderOption
     job.wavelengths_auto = report;
     job.sampler = *sampler;
     job.camera = cam_create(&scene->camera, options->width, options->height);
-    int width = options->width;
-    int height = options->height;
-    job.lattice = (PixelLattice){1, 0, 0};
-    if (options->pixel_step > 1) {
-        int s = options->pixel_step;
-        job.lattice = (PixelLattice){s, s / 2 < width ? s / 2 : width - 1,
-                                     s / 2 < height ? s / 2 : height - 1};
-        width = (width - job.lattice.x0 + s - 1) / s;
-        height = (height - job.lattice.y0 + s - 1) / s;
-    }
+    int width;
+    int height;
+    job.lattice =
+        pixel_lattice(options->width, options->height, options->pixel_step, &width, &height);
     job.width = width;
     job.height = height;
     job.curves = setup->curves.set;
@@ -412,13 +406,10 @@ static PilotShape pilot_downscaled(const RenderOptions *options, double fraction
 /* How many pixels an image of `shape` has (render_on's lattice). */
 static double shape_pixels(const PilotShape *shape)
 {
-    int s = shape->step;
-    if (s <= 1) {
-        return (double)shape->width * shape->height;
-    }
-    int x0 = s / 2 < shape->width ? s / 2 : shape->width - 1;
-    int y0 = s / 2 < shape->height ? s / 2 : shape->height - 1;
-    return (double)((shape->width - x0 + s - 1) / s) * (double)((shape->height - y0 + s - 1) / s);
+    int columns;
+    int rows;
+    pixel_lattice(shape->width, shape->height, shape->step, &columns, &rows);
+    return (double)columns * rows;
 }
 
 /* The densest lattice of the frame's pixels with at most `pixels` of them (every pixel when
@@ -463,13 +454,12 @@ static bool pilot_round(RenderContext *ctx, const Scene *scene, const RenderOpti
             cost += wl_auto_cost(&costs, &work);
         }
         if (ok) {
-            double pixels = (double)half[0].width * half[0].height;
+            size_t pixels = (size_t)half[0].width * (size_t)half[0].height;
             report->pilot_width[round - 1] = half[0].width;
             report->pilot_height[round - 1] = half[0].height;
             cand->round = round;
-            cand->variance =
-                wl_auto_pair_variance(half[0].xyz, half[1].xyz, (size_t)(3.0 * pixels), samples);
-            cand->cost_ns = cost / (2.0 * samples * pixels);
+            cand->variance = wl_auto_pair_variance(half[0].xyz, half[1].xyz, 3 * pixels, samples);
+            cand->cost_ns = cost / (2.0 * samples * (double)pixels);
             *spent += cost;
         }
         image_free(&half[0]);

@@ -61,8 +61,8 @@ struct WlAutoReport;
 
 /* `--wavelengths auto`'s pilot alone (render_image runs it when options->wavelengths is auto;
  * here the options' own mode is ignored): renders every candidate of wl_auto.h small, twice,
- * with seeds derived from options->seed, then the best few of them larger (successive
- * halving), and fills `report` with each one's variance, counted cost and efficiency and the
+ * with seeds derived from options->seed, then the best few of them again (successive halving;
+ * pt: a lattice of real pixels at the render's sample count), and fills `report` with each one's variance, counted cost and efficiency and the
  * choice. Its counted cost is at most about 6 % of the render's (render.c, PILOT_SHARE; with
  * only a time limit, of a 64-sample render), never timed by the clock: the choice is the same
  * for any thread count. The pilot's images are not part of the render: it draws its own
