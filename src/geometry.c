@@ -42,7 +42,8 @@ struct Geometry {
     GeomDevice *device;
     RTCScene scene;
     PrimInfo *prims;
-    int prim_count;
+    int prim_count;         /* Embree geometries, one PrimInfo each */
+    int64_t primitives;     /* triangles and spheres in them */
     void **blocks;          /* vertex and index arrays built here for quads and boxes */
     int block_count;
     Vec3 bounds_lo, bounds_hi;
@@ -193,6 +194,7 @@ static bool attach_triangles(Geometry *geom, const float *positions, const float
     if (!info) {
         return false;
     }
+    geom->primitives += triangle_count;
     info->positions = positions;
     info->indices = indices;
     info->normals = normals;
@@ -230,6 +232,7 @@ static bool attach_sphere(Geometry *geom, Vec3 center, float radius, int object,
     if (!info) {
         return false;
     }
+    geom->primitives++;
     info->center = center;
     info->radius = radius;
     info->offset = (v3_max_abs(center) + radius) * GEOM_OFFSET_RELATIVE;
@@ -470,9 +473,9 @@ bool geom_occluded(const Geometry *geom, Vec3 origin, Vec3 dir, float t_max)
     return ray.tfar < 0.0f;
 }
 
-int geom_primitive_count(const Geometry *geom)
+int64_t geom_primitive_count(const Geometry *geom)
 {
-    return geom->prim_count;
+    return geom->primitives;
 }
 
 double geom_bench_raw_rays(const Geometry *geom, long count, uint64_t seed, long *hits)

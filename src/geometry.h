@@ -63,8 +63,9 @@ static inline Vec3 geom_spawn(const Hit *hit, Vec3 dir)
     return v3_madd(hit->p, hit->ng, side);
 }
 
-/* Number of Embree geometries (for statistics). */
-int geom_primitive_count(const Geometry *geom);
+/* Number of primitives in the BVH: triangles (quads and boxes included) and spheres. The cost
+ * model of `--wavelengths auto` prices a ray by it (wl_auto.h). */
+int64_t geom_primitive_count(const Geometry *geom);
 
 /* Benchmark: trace `count` random rays (origins uniform in the scene bounds, directions uniform
  * on the sphere, seeded by `seed`) with bare rtcIntersect1 calls on one thread and return the

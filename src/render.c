@@ -275,6 +275,7 @@ static bool render_on(RenderContext *ctx, const Scene *scene, const RenderOption
     if (ok) {
         stats->threads = par_thread_count(ctx->pool);
         stats->lanes = job.sampler.lane_count;
+        stats->primitives = geom_primitive_count(setup->geom);
         ok = integrator_find(options->integrator)(&job, &film, stats, diag);
     }
     if (ok) {
@@ -382,9 +383,9 @@ static RenderOptions pilot_options(const RenderOptions *options, const Wavelengt
 
 static WlWork work_of(const RenderStats *stats)
 {
-    WlWork w = {stats->rays, stats->lane_evals, stats->photons_stored, stats->lookup_records,
-                stats->lanes_drawn, stats->film_lanes};
-    return w;
+    return wl_auto_work(stats->rays, stats->primitives, stats->lane_evals,
+                        stats->photons_stored, stats->lookup_records, stats->lanes_drawn,
+                        stats->film_lanes);
 }
 
 static double clock_now(clockid_t clock)

@@ -37,6 +37,7 @@ typedef struct RenderStats {
                                    the index */
     int threads;
     int lanes;                  /* lanes per bundle */
+    int64_t primitives;         /* triangles and spheres in the scene's BVH */
     bool stopped;               /* ended by the stop flag */
     WlAutoReport wavelengths_auto;  /* --wavelengths auto: the pilot and the choice (count 0
                                        otherwise); the counts above are the final render's */

@@ -6,17 +6,27 @@
 
 WlCosts wl_auto_costs(double lane_ns)
 {
-    WlCosts costs = {WL_AUTO_COST_RAY_NS, WL_AUTO_COST_LANE_NS, WL_AUTO_COST_PHOTON_NS,
-                     WL_AUTO_COST_LOOKUP_NS, WL_AUTO_COST_DRAW_NS, WL_AUTO_COST_FILM_NS};
+    WlCosts costs = {WL_AUTO_COST_RAY_NS,    WL_AUTO_COST_RAY_LEVEL_NS, WL_AUTO_COST_LANE_NS,
+                     WL_AUTO_COST_PHOTON_NS, WL_AUTO_COST_LOOKUP_NS,    WL_AUTO_COST_DRAW_NS,
+                     WL_AUTO_COST_FILM_NS};
     if (lane_ns > 0.0) {
         costs.lane = lane_ns;
     }
     return costs;
 }
 
+WlWork wl_auto_work(uint64_t rays, int64_t primitives, uint64_t lanes, uint64_t photons_stored,
+                    uint64_t lookup_records, uint64_t lanes_drawn, uint64_t film_lanes)
+{
+    WlWork w = {rays, lanes, photons_stored, lookup_records, lanes_drawn, film_lanes,
+                log2(1.0 + (double)(primitives > 0 ? primitives : 0))};
+    return w;
+}
+
 double wl_auto_cost(const WlCosts *costs, const WlWork *work)
 {
-    return costs->ray * (double)work->rays + costs->lane * (double)work->lanes +
+    double ray = costs->ray + costs->ray_level * work->bvh_levels;
+    return ray * (double)work->rays + costs->lane * (double)work->lanes +
            costs->photon * (double)work->photons_stored +
            costs->lookup * (double)work->lookup_records +
            costs->draw * (double)work->lanes_drawn + costs->film * (double)work->film_lanes;

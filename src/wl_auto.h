@@ -5,9 +5,10 @@
  * the pilot (render.c) renders two independent small images and measures
  *   variance  v_c, per sample, of a pixel's XYZ estimate (eq. 12's mean over pixels and X, Y, Z):
  *             v_c = s * mean((A - B)^2) / 2 for two estimates A, B of s samples each;
- *   cost      c_c, per sample, from counted work (rays, lanes shaded, lanes drawn by CDF
- *             inversion, lanes of thin-film BSDFs, photon records stored, records returned by
- *             lookups) times per-unit weights in ns (WlCosts);
+ *   cost      c_c, per sample, from counted work (rays, priced by the depth of the scene's
+ *             BVH; lanes shaded, lanes drawn by CDF inversion, lanes of thin-film BSDFs,
+ *             photon records stored, records returned by lookups) times per-unit weights in
+ *             ns (WlCosts);
  * and the render uses the candidate of least v_c * c_c: the error after time T is
  * sqrt(v_c c_c / T), so efficiency 1 / (v_c c_c) is what a fixed time buys. Nothing here reads
  * a clock: for given work counts and images the choice is the same on any machine and for any
@@ -26,23 +27,32 @@
 #include "spectrum.h"
 
 /* Per-unit costs in ns, fitted by `make bench` (section 6, "auto costs": release build, one
- * thread, on the shared 2-core reference machine; the constants predict each run's CPU time
- * within about 20 %, the thin-film scene's candidates within 0.83-1.21). A lane costs little
- * next to a ray: shading is vectorised over lanes, a ray is not; drawing a lane by CDF
- * inversion costs thirty lanes' shading, which is why spectral:16 is cheaper than hero:15 in
- * cheap scenes. A thin film's lane is the exception: its interference Fresnel
- * (optics_thin_film, double precision, both polarisations) costs two rays' worth. Before it
- * was counted (as one ordinary lane), the model put spectral:16 at tristimulus:1's cost on
- * scenes/thinfilm.yaml (629 against 625 ns a sample) where its CPU time is 1.85 times as
- * much, and every candidate there at about half its CPU time. Fitted with it, the lane
- * weight fell from 4.7 to 1.9 ns and the ppm weights, fitted on top of the pt ones, moved
- * with it (photon record 126 -> 75, lookup record 118 -> 145). */
-#define WL_AUTO_COST_RAY_NS 172.0       /* one closest-hit or shadow ray, its hit set-up */
+ * thread, each run's least CPU time of three, on the shared 2-core reference machine). A lane
+ * costs little next to a ray: shading is vectorised over lanes, a ray is not; drawing a lane
+ * by CDF inversion costs thirty lanes' shading, which is why spectral:16 is cheaper than
+ * hero:15 in cheap scenes. A thin film's lane is the exception: its interference Fresnel
+ * (optics_thin_film, double precision, both polarisations) costs about two rays' worth.
+ *
+ * A ray's cost grows with the scene's BVH: 123 ns plus 8.1 a level, log2(1 + primitives)
+ * (159 ns in cornell's 20 primitives, 256 ns among the thin-film scene's 86 000 triangles).
+ * Timed per closest-hit call in the thin-film scene, a ray that ends on the 70 000-triangle
+ * bunny took 1.05 us, on the 16 000-triangle torus 0.76 us, on the floor 0.32 us, a miss
+ * 0.24 us; in cornell 0.19-0.27 us. With one price for every ray (172 ns) the model put the
+ * thin-film scene's spectral:16 at 2.6 times tristimulus-mis:1's cost per sample where its
+ * CPU time is 1.9-2.1 times (now 2.07), and auto chose tristimulus-mis:1 there at 64 spp for
+ * every seed tried, where spectral:16 is 1.5 times as efficient. The ray, level and film
+ * weights were fitted with the lane and draw weights held at the earlier fit's: a free fit
+ * put the lane at 5-7.8 ns over three runs (the machine's speed changed by 1.5x between
+ * them, and the lane weight is what separates few from many lanes in the cheap scenes), and
+ * the ppm weights are the earlier fit's too (refitted they came out unstable, a photon
+ * record at -82 to 44 ns: collinear with the lookups in section 6's four ppm runs). */
+#define WL_AUTO_COST_RAY_NS 123.0       /* one closest-hit or shadow ray, its hit set-up */
+#define WL_AUTO_COST_RAY_LEVEL_NS 8.1   /* and per level of the BVH (WlWork.bvh_levels) */
 #define WL_AUTO_COST_LANE_NS 1.9        /* one lane shaded: BSDF, emission, gather per lane */
 #define WL_AUTO_COST_PHOTON_NS 75.0     /* one photon record stored and indexed */
 #define WL_AUTO_COST_LOOKUP_NS 145.0    /* one photon record returned by a gather's lookup */
 #define WL_AUTO_COST_DRAW_NS 60.0       /* one lane drawn by CDF inversion (a search) */
-#define WL_AUTO_COST_FILM_NS 355.0      /* one thin-film lane: its interference Fresnel */
+#define WL_AUTO_COST_FILM_NS 257.0      /* one thin-film lane: its interference Fresnel */
 
 /* The most candidates a report holds. */
 #define WL_AUTO_MAX_CANDIDATES 8
@@ -55,11 +65,17 @@ typedef struct WlWork {
     uint64_t lookup_records;
     uint64_t lanes_drawn;
     uint64_t film_lanes;
+    double bvh_levels;   /* log2(1 + primitives in the scene's BVH): a ray costs
+                            ray + ray_level * bvh_levels */
 } WlWork;
+
+/* The work of a render: its counts and the primitives of its scene's BVH (bvh_levels). */
+WlWork wl_auto_work(uint64_t rays, int64_t primitives, uint64_t lanes, uint64_t photons_stored,
+                    uint64_t lookup_records, uint64_t lanes_drawn, uint64_t film_lanes);
 
 /* Per-unit weights, ns. */
 typedef struct WlCosts {
-    double ray, lane, photon, lookup, draw, film;
+    double ray, ray_level, lane, photon, lookup, draw, film;
 } WlCosts;
 
 /* The constants above; a lane weight > 0 replaces WL_AUTO_COST_LANE_NS. */

@@ -654,7 +654,7 @@ static int bench_sampler(RenderContext *ctx, const char *data_dir, Diag *diag)
 
 /* Solve the n x n system a x = b in place (Gaussian elimination, partial pivoting); false when
  * singular. */
-static bool solve_linear(double a[4][4], double b[4], int n, double x[4])
+static bool solve_linear(double a[6][6], double b[6], int n, double x[6])
 {
     for (int col = 0; col < n; col++) {
         int pivot = col;
@@ -732,12 +732,12 @@ static bool cost_render(RenderContext *ctx, const char *data_dir, const CostRun 
 
 /* Least squares for `n` weights over runs [first, last): CPU ns minus the known part `known`
  * against work columns col[0..n), relative residuals (each run weighs alike). */
-static bool fit_weights(double work[][6], const double *ns, const double *known, int first,
+static bool fit_weights(double work[][7], const double *ns, const double *known, int first,
                         int last, const int *col, int n, double *x)
 {
-    double a[4][4] = {{0.0}};
-    double b[4] = {0.0};
-    ASSERT(n <= 4);
+    double a[6][6] = {{0.0}};
+    double b[6] = {0.0};
+    ASSERT(n <= 6);
     for (int i = first; i < last; i++) {
         double w = 1.0 / (ns[i] * ns[i]);
         for (int r = 0; r < n; r++) {
@@ -775,66 +775,83 @@ static int bench_auto_costs(const char *data_dir, Diag *diag)
         {"scenes/cornell.yaml", INTEGRATOR_PPM, "hero:15", 8, 40, 30, 80000},
         {"scenes/cornell.yaml", INTEGRATOR_PPM, "tristimulus:1", 8, 320, 240, 20000},
     };
-    enum { RUNS = sizeof(runs) / sizeof(runs[0]), PT_RUNS = 16 };
+    enum { RUNS = sizeof(runs) / sizeof(runs[0]), PT_RUNS = 16, COST_REPEATS = 3 };
     RenderContext *ctx = render_context_create(data_dir, 1, diag);
     if (!ctx) {
         return fail(diag);
     }
-    double work[RUNS][6];
+    double work[RUNS][7];
+    WlWork works[RUNS];
+    RenderStats run_stats[RUNS];
     double ns[RUNS];
-    printf("== 6. auto costs: CPU ns against counted work (1 thread)\n");
+    printf("== 6. auto costs: CPU ns against counted work (1 thread, least of %d)\n",
+           COST_REPEATS);
     printf("%-22s %-4s %-17s %10s %10s %9s %9s %9s %8s\n", "scene", "int", "mode", "rays",
            "lanes", "film", "photons", "lookups", "cpu s");
+    /* Each run's least CPU time over COST_REPEATS rounds of all runs: on a shared machine a run
+     * is only ever slowed by its neighbours, and one slow spell then spoils one round of a
+     * run, not the fit (single runs' times varied by up to 40 % between runs of equal work). */
     for (int i = 0; i < RUNS; i++) {
-        RenderStats st;
-        if (!cost_render(ctx, data_dir, &runs[i], &st, diag)) {
-            render_context_destroy(ctx);
-            return fail(diag);
+        ns[i] = INFINITY;
+    }
+    for (int round = 0; round < COST_REPEATS; round++) {
+        for (int i = 0; i < RUNS; i++) {
+            RenderStats st;
+            if (!cost_render(ctx, data_dir, &runs[i], &st, diag)) {
+                render_context_destroy(ctx);
+                return fail(diag);
+            }
+            ns[i] = fmin(ns[i], st.cpu_seconds * 1e9);
+            run_stats[i] = st;
         }
+    }
+    for (int i = 0; i < RUNS; i++) {
+        const RenderStats st = run_stats[i];
         work[i][0] = (double)st.rays;
         work[i][1] = (double)st.lane_evals;
         work[i][2] = (double)st.photons_stored;
         work[i][3] = (double)st.lookup_records;
         work[i][4] = (double)st.lanes_drawn;
         work[i][5] = (double)st.film_lanes;
-        ns[i] = st.cpu_seconds * 1e9;
+        works[i] = wl_auto_work(st.rays, st.primitives, st.lane_evals, st.photons_stored,
+                                st.lookup_records, st.lanes_drawn, st.film_lanes);
+        work[i][6] = (double)st.rays * works[i].bvh_levels;
         printf("%-22s %-4s %-17s %10.0f %10.0f %9.0f %9.0f %9.0f %8.3f\n", runs[i].scene,
                integrator_names[runs[i].integrator], runs[i].mode, work[i][0], work[i][1],
-               work[i][5], work[i][2], work[i][3], st.cpu_seconds);
+               work[i][5], work[i][2], work[i][3], ns[i] * 1e-9);
     }
     render_context_destroy(ctx);
-    /* x: ray, lane, draw, film, then photon, lookup. */
-    double x[6];
+    /* x: ray, ray level, lane, draw, film, then photon, lookup. */
+    double x[7];
     double zero[RUNS] = {0.0};
     double known[RUNS];
-    const int pt_cols[4] = {0, 1, 4, 5};
+    const int pt_cols[5] = {0, 6, 1, 4, 5};
     const int ppm_cols[2] = {2, 3};
-    if (!fit_weights(work, ns, zero, 0, PT_RUNS, pt_cols, 4, x)) {
+    if (!fit_weights(work, ns, zero, 0, PT_RUNS, pt_cols, 5, x)) {
         printf("the fit is singular\n\n");
         return 0;
     }
     for (int i = 0; i < RUNS; i++) {
-        known[i] = x[0] * work[i][0] + x[1] * work[i][1] + x[2] * work[i][4] +
-                   x[3] * work[i][5];
+        known[i] = x[0] * work[i][0] + x[1] * work[i][6] + x[2] * work[i][1] +
+                   x[3] * work[i][4] + x[4] * work[i][5];
     }
-    if (!fit_weights(work, ns, known, PT_RUNS, RUNS, ppm_cols, 2, x + 4)) {
+    if (!fit_weights(work, ns, known, PT_RUNS, RUNS, ppm_cols, 2, x + 5)) {
         printf("the fit is singular\n\n");
         return 0;
     }
     WlCosts constants = wl_auto_costs(0.0);
-    printf("fit (ns per unit):  ray %.1f  lane %.2f  drawn lane %.1f  film lane %.1f  "
-           "photon record %.1f  lookup record %.2f\n", x[0], x[1], x[2], x[3], x[4], x[5]);
-    printf("wl_auto.h:          ray %.1f  lane %.2f  drawn lane %.1f  film lane %.1f  "
-           "photon record %.1f  lookup record %.2f\n", constants.ray, constants.lane,
-           constants.draw, constants.film, constants.photon, constants.lookup);
+    printf("fit (ns per unit):  ray %.1f + %.2f a BVH level  lane %.2f  drawn lane %.1f  "
+           "film lane %.1f  photon record %.1f  lookup record %.2f\n", x[0], x[1], x[2], x[3],
+           x[4], x[5], x[6]);
+    printf("wl_auto.h:          ray %.1f + %.2f a BVH level  lane %.2f  drawn lane %.1f  "
+           "film lane %.1f  photon record %.1f  lookup record %.2f\n", constants.ray,
+           constants.ray_level, constants.lane, constants.draw, constants.film,
+           constants.photon, constants.lookup);
     printf("%-22s %-17s %12s %12s\n", "run", "mode", "fit/cpu", "const/cpu");
     for (int i = 0; i < RUNS; i++) {
-        WlWork wk = {(uint64_t)work[i][0], (uint64_t)work[i][1], (uint64_t)work[i][2],
-                     (uint64_t)work[i][3], (uint64_t)work[i][4], (uint64_t)work[i][5]};
-        double fit = x[0] * work[i][0] + x[1] * work[i][1] + x[2] * work[i][4] +
-                     x[3] * work[i][5] + x[4] * work[i][2] + x[5] * work[i][3];
+        double fit = known[i] + x[5] * work[i][2] + x[6] * work[i][3];
         printf("%-22s %-17s %12.2f %12.2f\n", runs[i].scene, runs[i].mode, fit / ns[i],
-               wl_auto_cost(&constants, &wk) / ns[i]);
+               wl_auto_cost(&constants, &works[i]) / ns[i]);
     }
     printf("\n");
     return 0;

@@ -88,6 +88,8 @@ Test(geometry, hits_and_normals)
     add_sphere(scene, v3(0, 0, 10), 1.0f);
     add_box(scene, v3(-1, -1, 20), v3(1, 1, 22));
     Geometry *g = build(scene);
+    /* Two triangles for the quad, one sphere, twelve triangles for the box. */
+    cr_assert_eq(geom_primitive_count(g), 15);
     Hit hit;
     /* Direction of length 2: t is in units of |dir|. */
     cr_assert(geom_intersect(g, v3(0.25f, 0.5f, 0), v3(0, 0, 2), INFINITY, &hit));

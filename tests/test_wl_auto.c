@@ -41,11 +41,17 @@ Test(wl_auto, cost_is_the_weighted_work)
 {
     WlCosts costs = wl_auto_costs(0.0);
     cr_assert_float_eq(costs.lane, WL_AUTO_COST_LANE_NS, 1e-12);
-    WlWork work = {10, 100, 3, 7, 30, 45};
-    double expect = 10 * WL_AUTO_COST_RAY_NS + 100 * WL_AUTO_COST_LANE_NS +
-                    3 * WL_AUTO_COST_PHOTON_NS + 7 * WL_AUTO_COST_LOOKUP_NS +
-                    30 * WL_AUTO_COST_DRAW_NS + 45 * WL_AUTO_COST_FILM_NS;
+    /* 1023 primitives: a BVH of log2(1 + 1023) = 10 levels. */
+    WlWork work = wl_auto_work(10, 1023, 100, 3, 7, 30, 45);
+    cr_assert_float_eq(work.bvh_levels, 10.0, 1e-12);
+    double expect = 10 * (WL_AUTO_COST_RAY_NS + 10 * WL_AUTO_COST_RAY_LEVEL_NS) +
+                    100 * WL_AUTO_COST_LANE_NS + 3 * WL_AUTO_COST_PHOTON_NS +
+                    7 * WL_AUTO_COST_LOOKUP_NS + 30 * WL_AUTO_COST_DRAW_NS +
+                    45 * WL_AUTO_COST_FILM_NS;
     cr_assert_float_eq(wl_auto_cost(&costs, &work), expect, 1e-9);
+    /* No primitives (an empty scene): every ray at the base price. */
+    work = wl_auto_work(10, 0, 0, 0, 0, 0, 0);
+    cr_assert_float_eq(wl_auto_cost(&costs, &work), 10 * WL_AUTO_COST_RAY_NS, 1e-9);
     costs = wl_auto_costs(2.5);
     cr_assert_float_eq(costs.lane, 2.5, 1e-12);
 }
@@ -159,8 +165,9 @@ static void measure_fixed(RenderContext *ctx, const Scene *scene, int spp, int r
                 sum[i] += (double)image.xyz[i];
                 sum2[i] += (double)image.xyz[i] * (double)image.xyz[i];
             }
-            WlWork work = {st.rays, st.lane_evals, st.photons_stored, st.lookup_records,
-                           st.lanes_drawn, st.film_lanes};
+            WlWork work = wl_auto_work(st.rays, st.primitives, st.lane_evals,
+                                       st.photons_stored, st.lookup_records, st.lanes_drawn,
+                                       st.film_lanes);
             cost += wl_auto_cost(&costs, &work);
             image_free(&image);
         }
