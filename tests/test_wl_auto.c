@@ -250,7 +250,9 @@ Test(wl_auto, saturated_patches_under_f12, .timeout = 300)
  * the progressive ratio (N + alpha M) / (N + M) does not change when every M is scaled alike,
  * and counting a split photon's records 1/parts toward M (tried) left tristimulus:1 at
  * 0.00167; a bias probe in the pilot (twin images with every initial radius halved) saw none,
- * its downscaled images being too sparse in records for the modes' radii to differ.
+ * its downscaled images being too sparse in records for the modes' radii to differ; and
+ * counting photons, not records, for the initial radius (a split's records 1/parts each)
+ * gave every mode the large radius: all erred 0.0018 at 256 passes (tried, reverted).
  * check_choice's own measure (variance across runs x counted cost) is as blind to that bias as
  * the pilot, so a ppm version of it would test nothing here (and it sets spp only: ppm needs
  * passes and photons). Kept, disabled, as the statement of what auto should do in pt. */
