@@ -26,8 +26,9 @@
 #include "common.h"
 #include "spectrum.h"
 
-/* Per-unit costs in ns, fitted by `make bench` (section 6, "auto costs": release build, one
- * thread, each run's least CPU time of three, on the shared 2-core reference machine). A lane
+/* Per-unit costs in ns, from `make bench` (section 6, "auto costs": release build, one thread,
+ * each run's least CPU time of three rounds, on the shared 2-core reference machine; it prints
+ * its own free fit beside these constants and each run's predicted / measured time). A lane
  * costs little next to a ray: shading is vectorised over lanes, a ray is not; drawing a lane
  * by CDF inversion costs thirty lanes' shading, which is why spectral:16 is cheaper than
  * hero:15 in cheap scenes. A thin film's lane is the exception: its interference Fresnel
@@ -41,7 +42,10 @@
  * thin-film scene's spectral:16 at 2.6 times tristimulus-mis:1's cost per sample where its
  * CPU time is 1.9-2.1 times (now 2.07), and auto chose tristimulus-mis:1 there at 64 spp for
  * every seed tried, where spectral:16 is 1.5 times as efficient. The ray, level and film
- * weights were fitted with the lane and draw weights held at the earlier fit's: a free fit
+ * weights were fitted by least squares (relative residuals) to section 6's 16 pt runs, each
+ * at its least time over four bench runs, with the lane and draw weights held at the earlier
+ * fit's (the fit then predicts those runs within 0.88-1.27, the thin-film scene's seven
+ * within 0.91-1.08): a free fit
  * put the lane at 5-7.8 ns over three runs (the machine's speed changed by 1.5x between
  * them, and the lane weight is what separates few from many lanes in the cheap scenes), and
  * the ppm weights are the earlier fit's too (refitted they came out unstable, a photon
