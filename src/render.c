@@ -439,7 +439,7 @@ static bool pilot_round(RenderContext *ctx, const Scene *scene, const RenderOpti
     int samples = shape->samples;
     report->rounds = round;
     report->pilot_samples[round - 1] = samples;
-    report->pilot_step[round - 1] = shape->step > 1 ? shape->step : 1;
+    report->pilot_step[round - 1] = shape->step;
     bool ok = true;
     for (int k = 0; k < n && ok; k++) {
         WlAutoCandidate *cand = &report->candidates[which[k]];

@@ -780,9 +780,8 @@ static int bench_auto_costs(const char *data_dir, Diag *diag)
     if (!ctx) {
         return fail(diag);
     }
+    WlWork works[RUNS];   /* the same in every round: the counts are deterministic */
     double work[RUNS][7];
-    WlWork works[RUNS];
-    RenderStats run_stats[RUNS];
     double ns[RUNS];
     printf("== 6. auto costs: CPU ns against counted work (1 thread, least of %d)\n",
            COST_REPEATS);
@@ -802,20 +801,19 @@ static int bench_auto_costs(const char *data_dir, Diag *diag)
                 return fail(diag);
             }
             ns[i] = fmin(ns[i], st.cpu_seconds * 1e9);
-            run_stats[i] = st;
+            works[i] = wl_auto_work(st.rays, st.primitives, st.lane_evals, st.photons_stored,
+                                    st.lookup_records, st.lanes_drawn, st.film_lanes);
         }
     }
     for (int i = 0; i < RUNS; i++) {
-        const RenderStats st = run_stats[i];
-        work[i][0] = (double)st.rays;
-        work[i][1] = (double)st.lane_evals;
-        work[i][2] = (double)st.photons_stored;
-        work[i][3] = (double)st.lookup_records;
-        work[i][4] = (double)st.lanes_drawn;
-        work[i][5] = (double)st.film_lanes;
-        works[i] = wl_auto_work(st.rays, st.primitives, st.lane_evals, st.photons_stored,
-                                st.lookup_records, st.lanes_drawn, st.film_lanes);
-        work[i][6] = (double)st.rays * works[i].bvh_levels;
+        const WlWork *w = &works[i];
+        work[i][0] = (double)w->rays;
+        work[i][1] = (double)w->lanes;
+        work[i][2] = (double)w->photons_stored;
+        work[i][3] = (double)w->lookup_records;
+        work[i][4] = (double)w->lanes_drawn;
+        work[i][5] = (double)w->film_lanes;
+        work[i][6] = (double)w->rays * w->bvh_levels;
         printf("%-22s %-4s %-17s %10.0f %10.0f %9.0f %9.0f %9.0f %8.3f\n", runs[i].scene,
                integrator_names[runs[i].integrator], runs[i].mode, work[i][0], work[i][1],
                work[i][5], work[i][2], work[i][3], ns[i] * 1e-9);
