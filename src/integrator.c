@@ -110,6 +110,8 @@ PathEvent integ_follow(const RenderJob *job, const Wavelengths *wl, PathState *s
         mat_bsdf_init(bsdf, material, &job->curves, wl, hit->ng, hit->ns, wo);
         if (material->kind == MAT_THIN_FILM) {
             counters->film_lanes += (uint64_t)wl->count;
+        } else if (material->kind == MAT_CONDUCTOR) {
+            counters->conductor_lanes += (uint64_t)wl->count;
         }
         if (bsdf->dispersive) {
             return PATH_SPLIT;
@@ -337,6 +339,7 @@ void integ_counters_add(PathCounters *into, const PathCounters *from)
     into->lookup_records += from->lookup_records;
     into->lanes_drawn += from->lanes_drawn;
     into->film_lanes += from->film_lanes;
+    into->conductor_lanes += from->conductor_lanes;
 }
 
 static PathCounters counters_sum(const PathCounters *counters, int workers)
@@ -359,22 +362,24 @@ void integ_counters_into_stats(const PathCounters *counters, int workers, Render
     stats->lookup_records += sum.lookup_records;
     stats->lanes_drawn += sum.lanes_drawn;
     stats->film_lanes += sum.film_lanes;
+    stats->conductor_lanes += sum.conductor_lanes;
 }
 
 void integ_save_counters(const PathCounters *counters, int workers, const char *tag,
                          RenderState *state)
 {
-    /* The checkpoint section's layout: eight totals in this order. */
+    /* The checkpoint section's layout: nine totals in this order. */
     PathCounters sum = counters_sum(counters, workers);
-    uint64_t total[8] = {sum.rays, sum.paths, sum.nonfinite, sum.splits, sum.lanes,
-                         sum.lookup_records, sum.lanes_drawn, sum.film_lanes};
+    uint64_t total[9] = {sum.rays, sum.paths, sum.nonfinite, sum.splits, sum.lanes,
+                         sum.lookup_records, sum.lanes_drawn, sum.film_lanes,
+                         sum.conductor_lanes};
     render_state_put(state, tag, total, sizeof(total));
 }
 
 bool integ_load_counters(PathCounters *counters, int workers, const char *tag,
                          const RenderState *state, Diag *diag)
 {
-    uint64_t total[8];
+    uint64_t total[9];
     if (!render_state_get(state, tag, total, sizeof(total), diag)) {
         return false;
     }
@@ -389,5 +394,6 @@ bool integ_load_counters(PathCounters *counters, int workers, const char *tag,
     counters[0].lookup_records = total[5];
     counters[0].lanes_drawn = total[6];
     counters[0].film_lanes = total[7];
+    counters[0].conductor_lanes = total[8];
     return true;
 }

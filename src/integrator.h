@@ -102,6 +102,8 @@ typedef struct PathCounters {
     uint64_t lanes_drawn;       /* pt: lanes drawn by CDF inversion (wl_mode_inverted_lanes) */
     uint64_t film_lanes;        /* lanes of thin-film BSDFs set up (each one's interference
                                    Fresnel, optics_thin_film: far dearer than a lane's shading) */
+    uint64_t conductor_lanes;   /* lanes of smooth-conductor BSDFs set up (each one's curve
+                                   lookups and complex Fresnel: dozens of lanes' shading) */
 } PathCounters;
 
 /* Where a path stands between two vertices. */

@@ -385,7 +385,7 @@ static WlWork work_of(const RenderStats *stats)
 {
     return wl_auto_work(stats->rays, stats->primitives, stats->lane_evals,
                         stats->photons_stored, stats->lookup_records, stats->lanes_drawn,
-                        stats->film_lanes);
+                        stats->film_lanes, stats->conductor_lanes);
 }
 
 static double clock_now(clockid_t clock)

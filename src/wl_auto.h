@@ -6,9 +6,9 @@
  *   variance  v_c, per sample, of a pixel's XYZ estimate (eq. 12's mean over pixels and X, Y, Z):
  *             v_c = s * mean((A - B)^2) / 2 for two estimates A, B of s samples each;
  *   cost      c_c, per sample, from counted work (rays, priced by the depth of the scene's
- *             BVH; lanes shaded, lanes drawn by CDF inversion, lanes of thin-film BSDFs,
- *             photon records stored, records returned by lookups) times per-unit weights in
- *             ns (WlCosts);
+ *             BVH; lanes shaded, lanes drawn by CDF inversion, lanes of thin-film and of
+ *             smooth-conductor BSDFs, photon records stored, records returned by lookups)
+ *             times per-unit weights in ns (WlCosts);
  * and the render uses the candidate of least v_c * c_c: the error after time T is
  * sqrt(v_c c_c / T), so efficiency 1 / (v_c c_c) is what a fixed time buys. Nothing here reads
  * a clock: for given work counts and images the choice is the same on any machine and for any
@@ -49,7 +49,15 @@
  * put the lane at 5-7.8 ns over three runs (the machine's speed changed by 1.5x between
  * them, and the lane weight is what separates few from many lanes in the cheap scenes), and
  * the ppm weights are the earlier fit's too (refitted they came out unstable, a photon
- * record at -82 to 44 ns: collinear with the lookups in section 6's four ppm runs). */
+ * record at -82 to 44 ns: collinear with the lookups in section 6's four ppm runs).
+ *
+ * A smooth conductor's lane costs about 110 ns where its BSDF is set up: two curve lookups (eta
+ * and k at the lane's wavelength) and the complex Fresnel term in double precision
+ * (optics_fresnel_conductor). Priced as an ordinary lane, the model put spectral:16 on
+ * tests/scenes/silicon_spheres.yaml at 0.39 of its CPU time where tristimulus:1 was at 0.74.
+ * Section 6 fits it on that scene's three runs on top of its free fit of the other weights,
+ * and scales it to these constants by the median ratio of their prediction to the free fit's
+ * over the pt runs (146.5 ns x 0.75 in the run that set it). */
 #define WL_AUTO_COST_RAY_NS 123.0       /* one closest-hit or shadow ray, its hit set-up */
 #define WL_AUTO_COST_RAY_LEVEL_NS 8.1   /* and per level of the BVH (WlWork.bvh_levels) */
 #define WL_AUTO_COST_LANE_NS 1.9        /* one lane shaded: BSDF, emission, gather per lane */
@@ -57,6 +65,7 @@
 #define WL_AUTO_COST_LOOKUP_NS 145.0    /* one photon record returned by a gather's lookup */
 #define WL_AUTO_COST_DRAW_NS 60.0       /* one lane drawn by CDF inversion (a search) */
 #define WL_AUTO_COST_FILM_NS 257.0      /* one thin-film lane: its interference Fresnel */
+#define WL_AUTO_COST_CONDUCTOR_NS 110.0 /* one smooth-conductor lane: its complex Fresnel */
 
 /* The most candidates a report holds. */
 #define WL_AUTO_MAX_CANDIDATES 8
@@ -69,17 +78,19 @@ typedef struct WlWork {
     uint64_t lookup_records;
     uint64_t lanes_drawn;
     uint64_t film_lanes;
+    uint64_t conductor_lanes;
     double bvh_levels;   /* log2(1 + primitives in the scene's BVH): a ray costs
                             ray + ray_level * bvh_levels */
 } WlWork;
 
 /* The work of a render: its counts and the primitives of its scene's BVH (bvh_levels). */
 WlWork wl_auto_work(uint64_t rays, int64_t primitives, uint64_t lanes, uint64_t photons_stored,
-                    uint64_t lookup_records, uint64_t lanes_drawn, uint64_t film_lanes);
+                    uint64_t lookup_records, uint64_t lanes_drawn, uint64_t film_lanes,
+                    uint64_t conductor_lanes);
 
 /* Per-unit weights, ns. */
 typedef struct WlCosts {
-    double ray, ray_level, lane, photon, lookup, draw, film;
+    double ray, ray_level, lane, photon, lookup, draw, film, conductor;
 } WlCosts;
 
 /* The constants above; a lane weight > 0 replaces WL_AUTO_COST_LANE_NS. */

@@ -49,6 +49,7 @@
 #include "render.h"
 #include "scene.h"
 #include "light.h"
+#include "order_stat.h"
 #include "photon_lookup.h"
 #include "rng.h"
 #include "sampling.h"
@@ -732,7 +733,7 @@ static bool cost_render(RenderContext *ctx, const char *data_dir, const CostRun 
 
 /* Least squares for `n` weights over runs [first, last): CPU ns minus the known part `known`
  * against work columns col[0..n), relative residuals (each run weighs alike). */
-static bool fit_weights(double work[][7], const double *ns, const double *known, int first,
+static bool fit_weights(double work[][8], const double *ns, const double *known, int first,
                         int last, const int *col, int n, double *x)
 {
     double a[6][6] = {{0.0}};
@@ -774,19 +775,30 @@ static int bench_auto_costs(const char *data_dir, Diag *diag)
         {"scenes/cornell.yaml", INTEGRATOR_PPM, "tristimulus:1", 8, 160, 120, 80000},
         {"scenes/cornell.yaml", INTEGRATOR_PPM, "hero:15", 8, 40, 30, 80000},
         {"scenes/cornell.yaml", INTEGRATOR_PPM, "tristimulus:1", 8, 320, 240, 20000},
+        /* Conductors (their lanes' complex Fresnel), pt: the conductor weight on top of the
+         * fit of the others. */
+        {"tests/scenes/silicon_spheres.yaml", INTEGRATOR_PT, "tristimulus:1", 16, 160, 120, 0},
+        {"tests/scenes/silicon_spheres.yaml", INTEGRATOR_PT, "hero:15", 16, 160, 120, 0},
+        {"tests/scenes/silicon_spheres.yaml", INTEGRATOR_PT, "spectral:16", 16, 160, 120, 0},
     };
-    enum { RUNS = sizeof(runs) / sizeof(runs[0]), PT_RUNS = 16, COST_REPEATS = 3 };
+    enum {
+        RUNS = sizeof(runs) / sizeof(runs[0]),
+        PT_RUNS = 16,
+        PPM_RUNS = 4,
+        METAL_FIRST = PT_RUNS + PPM_RUNS,
+        COST_REPEATS = 3
+    };
     RenderContext *ctx = render_context_create(data_dir, 1, diag);
     if (!ctx) {
         return fail(diag);
     }
     WlWork works[RUNS];   /* the same in every round: the counts are deterministic */
-    double work[RUNS][7];
+    double work[RUNS][8];
     double ns[RUNS];
     printf("== 6. auto costs: CPU ns against counted work (1 thread, least of %d)\n",
            COST_REPEATS);
-    printf("%-22s %-4s %-17s %10s %10s %9s %9s %9s %8s\n", "scene", "int", "mode", "rays",
-           "lanes", "film", "photons", "lookups", "cpu s");
+    printf("%-22s %-4s %-17s %10s %10s %9s %9s %9s %9s %8s\n", "scene", "int", "mode", "rays",
+           "lanes", "film", "conductor", "photons", "lookups", "cpu s");
     /* Each run's least CPU time over COST_REPEATS rounds of all runs: on a shared machine a run
      * is only ever slowed by its neighbours, and one slow spell then spoils one round of a
      * run, not the fit (single runs' times varied by up to 40 % between runs of equal work). */
@@ -802,7 +814,8 @@ static int bench_auto_costs(const char *data_dir, Diag *diag)
             }
             ns[i] = fmin(ns[i], st.cpu_seconds * 1e9);
             works[i] = wl_auto_work(st.rays, st.primitives, st.lane_evals, st.photons_stored,
-                                    st.lookup_records, st.lanes_drawn, st.film_lanes);
+                                    st.lookup_records, st.lanes_drawn, st.film_lanes,
+                                    st.conductor_lanes);
         }
     }
     for (int i = 0; i < RUNS; i++) {
@@ -814,13 +827,14 @@ static int bench_auto_costs(const char *data_dir, Diag *diag)
         work[i][4] = (double)w->lanes_drawn;
         work[i][5] = (double)w->film_lanes;
         work[i][6] = (double)w->rays * w->bvh_levels;
-        printf("%-22s %-4s %-17s %10.0f %10.0f %9.0f %9.0f %9.0f %8.3f\n", runs[i].scene,
+        work[i][7] = (double)w->conductor_lanes;
+        printf("%-22s %-4s %-17s %10.0f %10.0f %9.0f %9.0f %9.0f %9.0f %8.3f\n", runs[i].scene,
                integrator_names[runs[i].integrator], runs[i].mode, work[i][0], work[i][1],
-               work[i][5], work[i][2], work[i][3], ns[i] * 1e-9);
+               work[i][5], work[i][7], work[i][2], work[i][3], ns[i] * 1e-9);
     }
     render_context_destroy(ctx);
-    /* x: ray, ray level, lane, draw, film, then photon, lookup. */
-    double x[7];
+    /* x: ray, ray level, lane, draw, film, then photon, lookup, then conductor. */
+    double x[8];
     double zero[RUNS] = {0.0};
     double known[RUNS];
     const int pt_cols[5] = {0, 6, 1, 4, 5};
@@ -833,21 +847,32 @@ static int bench_auto_costs(const char *data_dir, Diag *diag)
         known[i] = x[0] * work[i][0] + x[1] * work[i][6] + x[2] * work[i][1] +
                    x[3] * work[i][4] + x[4] * work[i][5];
     }
-    if (!fit_weights(work, ns, known, PT_RUNS, RUNS, ppm_cols, 2, x + 5)) {
+    const int metal_cols[1] = {7};
+    if (!fit_weights(work, ns, known, PT_RUNS, METAL_FIRST, ppm_cols, 2, x + 5) ||
+        !fit_weights(work, ns, known, METAL_FIRST, RUNS, metal_cols, 1, x + 7)) {
         printf("the fit is singular\n\n");
         return 0;
     }
     WlCosts constants = wl_auto_costs(0.0);
+    /* The free fit absorbs the machine's speed in this run; wl_auto.h's constants are on the
+     * reference run's scale. The conductor weight on that scale: times the median ratio of the
+     * constants' prediction to the fit's over the pt runs. */
+    double ratio[PT_RUNS];
+    for (int i = 0; i < PT_RUNS; i++) {
+        ratio[i] = wl_auto_cost(&constants, &works[i]) / known[i];
+    }
+    double scale = order_stat_kth(ratio, PT_RUNS, PT_RUNS / 2);
     printf("fit (ns per unit):  ray %.1f + %.2f a BVH level  lane %.2f  drawn lane %.1f  "
-           "film lane %.1f  photon record %.1f  lookup record %.2f\n", x[0], x[1], x[2], x[3],
-           x[4], x[5], x[6]);
+           "film lane %.1f  photon record %.1f  lookup record %.2f  conductor lane %.1f "
+           "(%.1f on wl_auto.h's scale: x %.2f, the constants' median prediction over the "
+           "fit's)\n", x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[7] * scale, scale);
     printf("wl_auto.h:          ray %.1f + %.2f a BVH level  lane %.2f  drawn lane %.1f  "
-           "film lane %.1f  photon record %.1f  lookup record %.2f\n", constants.ray,
-           constants.ray_level, constants.lane, constants.draw, constants.film,
-           constants.photon, constants.lookup);
+           "film lane %.1f  photon record %.1f  lookup record %.2f  conductor lane %.1f\n",
+           constants.ray, constants.ray_level, constants.lane, constants.draw, constants.film,
+           constants.photon, constants.lookup, constants.conductor);
     printf("%-22s %-17s %12s %12s\n", "run", "mode", "fit/cpu", "const/cpu");
     for (int i = 0; i < RUNS; i++) {
-        double fit = known[i] + x[5] * work[i][2] + x[6] * work[i][3];
+        double fit = known[i] + x[5] * work[i][2] + x[6] * work[i][3] + x[7] * work[i][7];
         printf("%-22s %-17s %12.2f %12.2f\n", runs[i].scene, runs[i].mode, fit / ns[i],
                wl_auto_cost(&constants, &works[i]) / ns[i]);
     }

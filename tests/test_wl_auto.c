@@ -42,15 +42,15 @@ Test(wl_auto, cost_is_the_weighted_work)
     WlCosts costs = wl_auto_costs(0.0);
     cr_assert_float_eq(costs.lane, WL_AUTO_COST_LANE_NS, 1e-12);
     /* 1023 primitives: a BVH of log2(1 + 1023) = 10 levels. */
-    WlWork work = wl_auto_work(10, 1023, 100, 3, 7, 30, 45);
+    WlWork work = wl_auto_work(10, 1023, 100, 3, 7, 30, 45, 11);
     cr_assert_float_eq(work.bvh_levels, 10.0, 1e-12);
     double expect = 10 * (WL_AUTO_COST_RAY_NS + 10 * WL_AUTO_COST_RAY_LEVEL_NS) +
                     100 * WL_AUTO_COST_LANE_NS + 3 * WL_AUTO_COST_PHOTON_NS +
                     7 * WL_AUTO_COST_LOOKUP_NS + 30 * WL_AUTO_COST_DRAW_NS +
-                    45 * WL_AUTO_COST_FILM_NS;
+                    45 * WL_AUTO_COST_FILM_NS + 11 * WL_AUTO_COST_CONDUCTOR_NS;
     cr_assert_float_eq(wl_auto_cost(&costs, &work), expect, 1e-9);
     /* No primitives (an empty scene): every ray at the base price. */
-    work = wl_auto_work(10, 0, 0, 0, 0, 0, 0);
+    work = wl_auto_work(10, 0, 0, 0, 0, 0, 0, 0);
     cr_assert_float_eq(wl_auto_cost(&costs, &work), 10 * WL_AUTO_COST_RAY_NS, 1e-9);
     costs = wl_auto_costs(2.5);
     cr_assert_float_eq(costs.lane, 2.5, 1e-12);
@@ -136,6 +136,42 @@ static RenderOptions options_for(const Scene *scene, const char *mode, int spp, 
     return opt;
 }
 
+/* The work the cost model prices by material: every lane of a smooth conductor's BSDF is
+ * counted once where it is set up (conductor_lanes), so the count is a multiple of the mode's
+ * lanes, positive on the silicon spheres and 0 where no conductor is; no thin film, no film
+ * lanes. */
+Test(wl_auto, conductor_lanes_are_counted, .timeout = 60)
+{
+    RenderContext *ctx = ru_context(2);
+    const char *paths[2] = {"tests/scenes/silicon_spheres.yaml", "tests/scenes/grey_box_d65.yaml"};
+    const char *modes[2] = {"tristimulus:1", "spectral:16"};
+    const uint64_t lanes[2] = {3, 16};
+    for (int p = 0; p < 2; p++) {
+        Scene *scene = ru_load_file(paths[p]);
+        for (int m = 0; m < 2; m++) {
+            RenderOptions opt = options_for(scene, modes[m], 2, 1, 16, 12);
+            Diag diag;
+            diag_init(&diag);
+            Image image;
+            RenderStats st;
+            cr_assert(render_image(ctx, scene, &opt, &image, &st, &diag), "%s", diag.error);
+            printf("%s %s: %llu conductor lanes, %llu lanes shaded\n", paths[p], modes[m],
+                   (unsigned long long)st.conductor_lanes, (unsigned long long)st.lane_evals);
+            fflush(stdout);
+            cr_assert_eq(st.film_lanes, 0);
+            cr_assert_eq(st.conductor_lanes % lanes[m], 0);
+            if (p == 0) {
+                cr_assert_gt(st.conductor_lanes, 16 * 12 * lanes[m] / 4, "%s", modes[m]);
+            } else {
+                cr_assert_eq(st.conductor_lanes, 0);
+            }
+            image_free(&image);
+        }
+        scene_destroy(scene);
+    }
+    render_context_destroy(ctx);
+}
+
 /* The measurement the choice is checked against: per candidate, `runs` renders of `spp`
  * samples with independent seeds; variance per sample = spp * the mean over pixels and X, Y, Z
  * of the variance across runs; cost per sample from counted work (the same model the pilot
@@ -167,7 +203,7 @@ static void measure_fixed(RenderContext *ctx, const Scene *scene, int spp, int r
             }
             WlWork work = wl_auto_work(st.rays, st.primitives, st.lane_evals,
                                        st.photons_stored, st.lookup_records, st.lanes_drawn,
-                                       st.film_lanes);
+                                       st.film_lanes, st.conductor_lanes);
             cost += wl_auto_cost(&costs, &work);
             image_free(&image);
         }
@@ -252,7 +288,11 @@ Test(wl_auto, saturated_patches_under_f12, .timeout = 300)
  * 0.00167; a bias probe in the pilot (twin images with every initial radius halved) saw none,
  * its downscaled images being too sparse in records for the modes' radii to differ; and
  * counting photons, not records, for the initial radius (a split's records 1/parts each)
- * gave every mode the large radius: all erred 0.0018 at 256 passes (tried, reverted).
+ * gave every mode the large radius: all erred 0.0018 at 256 passes (tried, reverted); a split's
+ * records counting 16 / parts photons each gave every mode spectral:16's small radii, halving
+ * the 3-lane modes' error here (auto 1.38 times the best fixed mode's time) but multiplying
+ * tristimulus:1's by 6 on test_ppm's SF11 caustic, whose balls then held 2-3 records (tried,
+ * reverted).
  * check_choice's own measure (variance across runs x counted cost) is as blind to that bias as
  * the pilot, so a ppm version of it would test nothing here (and it sets spp only: ppm needs
  * passes and photons). Kept, disabled, as the statement of what auto should do in pt. */
