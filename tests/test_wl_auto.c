@@ -161,6 +161,8 @@ Test(wl_auto, conductor_lanes_are_counted, .timeout = 60)
             cr_assert_eq(st.film_lanes, 0);
             cr_assert_eq(st.conductor_lanes % lanes[m], 0);
             if (p == 0) {
+                /* The spheres fill about a third of the frame: more than one conductor
+                 * vertex per four pixels. */
                 cr_assert_gt(st.conductor_lanes, 16 * 12 * lanes[m] / 4, "%s", modes[m]);
             } else {
                 cr_assert_eq(st.conductor_lanes, 0);
