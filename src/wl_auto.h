@@ -51,13 +51,14 @@
  * the ppm weights are the earlier fit's too (refitted they came out unstable, a photon
  * record at -82 to 44 ns: collinear with the lookups in section 6's four ppm runs).
  *
- * A smooth conductor's lane costs about 110 ns where its BSDF is set up: two curve lookups (eta
+ * A smooth conductor's lane costs about 130 ns where its BSDF is set up: two curve lookups (eta
  * and k at the lane's wavelength) and the complex Fresnel term in double precision
  * (optics_fresnel_conductor). Priced as an ordinary lane, the model put spectral:16 on
  * tests/scenes/silicon_spheres.yaml at 0.39 of its CPU time where tristimulus:1 was at 0.74.
  * Section 6 fits it on that scene's three runs on top of its free fit of the other weights,
  * and scales it to these constants by the median ratio of their prediction to the free fit's
- * over the pt runs (146.5 ns x 0.75 in the run that set it). */
+ * over the pt runs: 146.5 ns x 0.75 = 110 and 184.3 x 0.83 = 152 in two runs, whose mean this
+ * is. */
 #define WL_AUTO_COST_RAY_NS 123.0       /* one closest-hit or shadow ray, its hit set-up */
 #define WL_AUTO_COST_RAY_LEVEL_NS 8.1   /* and per level of the BVH (WlWork.bvh_levels) */
 #define WL_AUTO_COST_LANE_NS 1.9        /* one lane shaded: BSDF, emission, gather per lane */
@@ -65,7 +66,7 @@
 #define WL_AUTO_COST_LOOKUP_NS 145.0    /* one photon record returned by a gather's lookup */
 #define WL_AUTO_COST_DRAW_NS 60.0       /* one lane drawn by CDF inversion (a search) */
 #define WL_AUTO_COST_FILM_NS 257.0      /* one thin-film lane: its interference Fresnel */
-#define WL_AUTO_COST_CONDUCTOR_NS 110.0 /* one smooth-conductor lane: its complex Fresnel */
+#define WL_AUTO_COST_CONDUCTOR_NS 130.0 /* one smooth-conductor lane: its complex Fresnel */
 
 /* The most candidates a report holds. */
 #define WL_AUTO_MAX_CANDIDATES 8
