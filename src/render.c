@@ -381,7 +381,7 @@ static RenderOptions pilot_options(const RenderOptions *options, const Wavelengt
     return o;
 }
 
-static WlWork work_of(const RenderStats *stats)
+WlWork render_counted_work(const RenderStats *stats)
 {
     return wl_auto_work(stats->rays, stats->primitives, stats->lane_evals,
                         stats->photons_stored, stats->lookup_records, stats->lanes_drawn,
@@ -451,7 +451,7 @@ static bool pilot_round(RenderContext *ctx, const Scene *scene, const RenderOpti
             RenderStats st;
             ok = render_on(ctx, scene, &o, &samplers[which[k]], NULL, setup, &half[h], &st,
                            diag);
-            WlWork work = work_of(&st);
+            WlWork work = render_counted_work(&st);
             cost += wl_auto_cost(&costs, &work);
         }
         if (ok) {

@@ -59,6 +59,11 @@ bool render_validate(const RenderContext *ctx, const struct Scene *scene,
 
 struct WlAutoReport;
 
+/* The counted work of a render (its stats' counters and its scene's primitives), as the cost
+ * model of `--wavelengths auto` prices it (wl_auto_cost): the one mapping from RenderStats to
+ * WlWork, for the pilot and for whoever checks or fits the model. */
+WlWork render_counted_work(const RenderStats *stats);
+
 /* `--wavelengths auto`'s pilot alone (render_image runs it when options->wavelengths is auto;
  * here the options' own mode is ignored): renders every candidate of wl_auto.h small, twice,
  * with seeds derived from options->seed, then the best few of them again (successive halving;

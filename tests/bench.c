@@ -813,9 +813,7 @@ static int bench_auto_costs(const char *data_dir, Diag *diag)
                 return fail(diag);
             }
             ns[i] = fmin(ns[i], st.cpu_seconds * 1e9);
-            works[i] = wl_auto_work(st.rays, st.primitives, st.lane_evals, st.photons_stored,
-                                    st.lookup_records, st.lanes_drawn, st.film_lanes,
-                                    st.conductor_lanes);
+            works[i] = render_counted_work(&st);
         }
     }
     for (int i = 0; i < RUNS; i++) {

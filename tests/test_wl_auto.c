@@ -203,9 +203,7 @@ static void measure_fixed(RenderContext *ctx, const Scene *scene, int spp, int r
                 sum[i] += (double)image.xyz[i];
                 sum2[i] += (double)image.xyz[i] * (double)image.xyz[i];
             }
-            WlWork work = wl_auto_work(st.rays, st.primitives, st.lane_evals,
-                                       st.photons_stored, st.lookup_records, st.lanes_drawn,
-                                       st.film_lanes, st.conductor_lanes);
+            WlWork work = render_counted_work(&st);
             cost += wl_auto_cost(&costs, &work);
             image_free(&image);
         }
