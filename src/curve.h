@@ -17,8 +17,8 @@
 /* The lane grid: whole nanometres SPEC_GRID_LO .. SPEC_GRID_LO + SPEC_GRID_COUNT - 1, the span of
  * the CIE tables. A curve whose knots all sit on whole nanometres is linear between grid points,
  * so its values on the grid represent it exactly (curve_tabulate) and a lane evaluates it with
- * one lerp. The colour-matching tables and the lane bundles use the same grid; the SPEC_ prefix
- * is kept from when it lived in the lane module. */
+ * one lerp. The colour-matching tables and the lane bundles use the same grid (hence the lane
+ * module's SPEC_ prefix). */
 #define SPEC_GRID_LO 360
 #define SPEC_GRID_COUNT 471
 

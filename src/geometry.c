@@ -321,7 +321,8 @@ Geometry *geom_create(GeomDevice *device, const Scene *scene, Diag *diag)
     geom->scene = rtcNewScene(device->device);
     bool ok = geom->scene != NULL;
     if (ok) {
-        /* ROBUST: no leaks through shared edges of closed meshes (REFERENCE.md §A). */
+        /* ROBUST: traversal without the optimisations that cost accuracy, so rays do not slip
+         * through the shared edges of closed meshes (Embree 3, rtcSetSceneFlags(3)). */
         rtcSetSceneFlags(geom->scene, RTC_SCENE_FLAG_ROBUST);
         rtcSetSceneBuildQuality(geom->scene, RTC_BUILD_QUALITY_HIGH);
     }
@@ -368,7 +369,9 @@ static inline Vec3 vertex(const PrimInfo *info, uint32_t index)
     return v3(p[0], p[1], p[2]);
 }
 
-/* A ray from t = 0 to t_max; the mask must be non-zero to hit anything (REFERENCE.md §A). */
+/* A ray from t = 0 to t_max. The mask must be non-zero to hit anything: Debian's Embree is built
+ * with ray masks, and a primitive is hit only where ray mask & geometry mask != 0 (Embree 3,
+ * rtcSetGeometryMask(3)). */
 static void init_ray(struct RTCRay *ray, Vec3 origin, Vec3 dir, float t_max)
 {
     ray->org_x = origin.x;

@@ -10,9 +10,9 @@
 /* The median radius is taken over at most this many balls, evenly strided (deterministic). */
 #define HGRID_MEDIAN_SAMPLES 4096
 /* The cell side in median radii. Larger cells list a ball fewer times (fewer, larger runs to
- * scan, sequentially); smaller ones scan fewer balls that miss. Measured on cornell at 320x240,
- * 8 passes of 200 000 photons, one thread, CPU s: 0.5 -> 21.9, 1 -> 13.6, 2 -> 10.2, 3 -> 9.5,
- * 4 -> 9.4 (the cost is the cache misses of a photon's first look, not the scan). */
+ * scan, sequentially); smaller ones scan fewer balls that miss. The cost is the cache misses of
+ * a photon's first look, not the scan, so large cells win: the time falls steeply up to about 3
+ * radii and is flat beyond (docs/measurements.md, hit grid cell size). */
 #define HGRID_CELL_RADII 4.0f
 
 struct HitGrid {

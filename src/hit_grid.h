@@ -3,7 +3,7 @@
  * photon records: see ppm.c's deposit).
  *
  * The points are balls (centre, radius). Space is cut into cubic cells of side `cell`, chosen by
- * the build as the median radius; cells hash into a power-of-two number of buckets, about one
+ * the build as the median radius; cells hash into a power-of-two number of buckets, about
  * two per occupied cell. A ball is listed once for every cell its bounding box overlaps, with a
  * copy of its centre and radius (so a query reads one contiguous run) and the cell's 64-bit
  * hash as a tag (a ball that holds the position may also be listed for another cell sharing

@@ -6,7 +6,7 @@
 #include "sampling.h"
 
 /* The smooth kinds' per-lane Fresnel setup, out of line: the diffuse case, which every path
- * takes, then stays a small leaf-like function (measured: half the instructions per call). */
+ * takes, then stays a small leaf-like function with far fewer instructions per call. */
 static void __attribute__((noinline))
 init_smooth(Bsdf *bsdf, const Material *material, const CurveSet *curves, const Wavelengths *wl,
             bool entering)

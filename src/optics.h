@@ -4,7 +4,8 @@
  * function is thread-safe and reentrant. Programmer errors (arguments outside the domains below,
  * NaN included) are caught by ASSERT; outside debug/test builds they give unspecified results.
  *
- * Conventions (those of the `tmm` package and of REFERENCE.md §F):
+ * Conventions (those of S. J. Byrnes's `tmm` Python package, arXiv:1603.02720, against which
+ * tests/data/thinfilm_golden.csv checks this module; refractiveindex.info's k has the same sign):
  *   - A complex index is n + i k with k >= 0 meaning absorption (fields ~ exp(i(kz - wt))).
  *   - Light arrives from a lossless ambient medium of real index eta_i (or n0) > 0, at angle theta
  *     to the normal given by cos_i = cos(theta) in [0, 1] (1 = normal, 0 = grazing). Callers

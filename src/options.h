@@ -55,8 +55,9 @@ extern const char *const ppm_direct_names[PPM_DIRECT_COUNT];
 
 /* Which set of a photon-mapping pass is indexed (ppm.c): the hit points, which photons look up
  * as they are traced (no photon records), or the photon records, which each hit point looks up
- * after the photon pass. auto: the photon records while they would fit in a memory bound
- * (ppm.c's index_hit_points). The images agree up to rounding. */
+ * after the photon pass. auto: the hit points when a pass traces at least 64 photons a pixel
+ * (PPM_HIT_INDEX_PHOTONS), the photon records otherwise (ppm.c's index_hit_points). The images
+ * agree up to rounding. */
 typedef enum PpmIndex {
     PPM_INDEX_AUTO,
     PPM_INDEX_HIT_POINTS,

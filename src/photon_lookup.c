@@ -87,7 +87,9 @@ static struct FLANNParameters lookup_params(void)
 {
     struct FLANNParameters p = DEFAULT_FLANN_PARAMETERS;
     p.algorithm = FLANN_INDEX_KDTREE_SINGLE;   /* exact, for low dimensions */
-    p.leaf_max_size = 20;                      /* REFERENCE.md §C: faster builds and queries */
+    /* Leaves of 20: for 3-D points, builds and queries are faster and the index smaller than
+     * with 10 (docs/measurements.md, FLANN leaf size). */
+    p.leaf_max_size = 20;
     p.cores = 1;                               /* 0 would start OpenMP on every query */
     p.sorted = 0;
     p.eps = 0.0f;

@@ -35,7 +35,9 @@
  * Threads: plook_fill and plook_build must not overlap any query on the same lookup, and
  * plook_build runs par_for on the pool, so it must not be called from inside a par_for. After
  * plook_build any number of threads may query concurrently, each with its own PlookScratch.
- * FLANN is called with cores = 1 and no logging (REFERENCE.md §C).
+ * FLANN is called with cores = 1 (DEFAULT_FLANN_PARAMETERS' cores = 0 means all cores, an
+ * OpenMP region for every single-point query) and no logging (FLANN 1.9's C wrapper sets the
+ * global log level from every call's parameters, so every caller passes the same).
  */
 #ifndef SRC_PHOTON_LOOKUP_H
 #define SRC_PHOTON_LOOKUP_H

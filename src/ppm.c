@@ -66,19 +66,16 @@
  * (index_hit_points). */
 #define PPM_HIT_INDEX_PHOTONS 64.0
 /* The photon index's cells, in largest gather radii: larger cells mean fewer buckets a query
- * visits (each a cache miss), smaller ones fewer records that miss its ball. Lookup share of a
- * pass, 200 000 photons, one thread, 1 / 2 / 3 / 4 radii: cornell 640x480 40 / 35 / 34 / 35 %,
- * dispersion 640x480 44 / 28 / 27 / 25 %; at 320x240, 2 / 3: cornell 30 / 31 %, dispersion
- * 14 / 13 %. */
+ * visits (each a cache miss), smaller ones fewer records that miss its ball. One radius is
+ * clearly slower; from 2 radii on the lookup's share of a pass changes little
+ * (docs/measurements.md, photon index cell size). */
 #define PPM_CELL_RADII 3.0
 /* One deposit in this many is timed (and counted this many times) for the lookup's share. */
 #define PPM_TIMING_STRIDE 16
 /* Bounds of initial_radius's K. At least 16 photons keep a first gather's noise moderate. At
  * most 256: a pixel's error per pass is mostly its eye path's (one jittered hit point), so
- * thousands of photons per gather buy little and cost a gather per photon. Measured on cornell
- * at 64x48, 20 passes of 200 000 photons, spectral:16, one thread: K <= 4096 took 54.9 CPU s
- * for RMSE 0.0273, 1024 40.3 s / 0.0273, 256 30.1 s / 0.0284, 64 26.9 s / 0.0329; error x
- * sqrt(time) is lowest at 256 (0.156 against 0.202 at 4096: 1.7x sooner to equal error). */
+ * thousands of photons per gather buy little and cost a gather per photon; error x sqrt(time)
+ * is lowest near 256 (docs/measurements.md, initial radius photons). */
 #define PPM_MIN_RADIUS_PHOTONS 16.0
 #define PPM_MAX_RADIUS_PHOTONS 256.0
 
@@ -1379,15 +1376,12 @@ static void deposit_pass(Ppm *ppm, size_t lane_hit_count)
 
 /* Whether passes index their hit points (deposit_pass) rather than their photon records
  * (photon_pass): render.ppm_index; auto takes the hit points where the photons per pass are at
- * least PPM_HIT_INDEX_PHOTONS times the pixels, the photon records elsewhere. Measured
- * (cornell, tristimulus:1, 200 000 photons, one thread, CPU s per pass, photon index /
- * hit-point index): 64x48 0.83 / 0.88, 160x120 0.92 / 0.99, 320x240 0.99 / 1.19, 640x480
- * 1.28 / 1.86; with spectral:16 at 64x48 1.11 / 1.09 with a peak of 430 / 21 MB. The photon
- * index is faster once the hit points are many (a photon's deposit costs a few cache misses in
- * a large grid, a hit point's gather reads runs of records), equal with few, where the
- * hit-point index needs a twentieth of the memory. Both bound their memory by batches. A
- * function of the options alone, so every pass of a render, and of any range of it, decides
- * alike. */
+ * least PPM_HIT_INDEX_PHOTONS times the pixels, the photon records elsewhere. The photon index
+ * is faster once the hit points are many (a photon's deposit costs a few cache misses in a
+ * large grid, a hit point's gather reads runs of records); with few hit points the two are
+ * about as fast and the hit-point index needs far less memory, since it stores no records
+ * (docs/measurements.md, ppm index). Both bound their memory by batches. A function of the
+ * options alone, so every pass of a render, and of any range of it, decides alike. */
 static bool index_hit_points(const Ppm *ppm)
 {
     switch (ppm->job->options->ppm_index) {

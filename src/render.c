@@ -324,13 +324,14 @@ static bool render_fixed(RenderContext *ctx, const Scene *scene, const RenderOpt
  * pixels (RenderOptions' pixel_step), at least PILOT_LATTICE_MIN_PIXELS of them (fewer samples
  * a pixel where the budget does not stretch to that). Sobol' points make a mode's variance per
  * sample fall with the sample count, and faster the more lanes stratify the spectrum per
- * sample (scenes/thinfilm.yaml, per sample: spectral:16 0.066 at 16 spp and 0.021 at 64,
- * tristimulus-mis:1 0.073 and 0.068), so a 2-sample image ranks few-lane modes first where
+ * sample (on scenes/thinfilm.yaml spectral:16's falls severalfold from 16 to 64 spp while
+ * tristimulus-mis:1's hardly moves), so a 2-sample image ranks few-lane modes first where
  * the render, at its sample count, finds many-lane ones better. ppm's round 2 is round 1's
  * kind of image, larger (its wavelengths are per pass, not per sample).
- * Half the issue's 10 % bound goes to counted cost: the pilot's uncounted work (per image
- * set-up, the variance pass) and the counting model's error (bench section 6: within about
- * 30 %) come out of the rest. */
+ * The pilot is to cost at most 10 % of the render; PILOT_SHARE, about half of that, goes to
+ * counted cost, and the rest covers the pilot's uncounted work (per image set-up, the variance
+ * pass) and the counting model's error (bench section 6 prints each run's predicted over
+ * measured time). */
 #define PILOT_ROUND1_SHARE 0.01
 #define PILOT_SHARE 0.06
 #define PILOT_KEEP_FACTOR 2.5

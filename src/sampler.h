@@ -17,8 +17,9 @@
  * or per pass for photons), each dimension with its own hash of it. Dimensions past the table's
  * SOBOL_DIMS get a hash of (sequence_seed, index, dimension): still a function of the sample,
  * no longer low-discrepancy. With SAMPLER_RANDOM every request, whatever its dimension, is the
- * next number of the path's PCG32 stream, in request order — the renderer's numbers before the
- * Sobol' sampler existed.
+ * next number of the path's PCG32 stream, in request order: plain independent numbers, against
+ * which the Sobol' sampler is compared (bench section 5) and tested (`make test` runs the
+ * render tests with both).
  */
 #ifndef SRC_SAMPLER_H
 #define SRC_SAMPLER_H

@@ -26,39 +26,31 @@
 #include "common.h"
 #include "spectrum.h"
 
-/* Per-unit costs in ns, from `make bench` (section 6, "auto costs": release build, one thread,
- * each run's least CPU time of three rounds, on the shared 2-core reference machine; it prints
- * its own free fit beside these constants and each run's predicted / measured time). A lane
- * costs little next to a ray: shading is vectorised over lanes, a ray is not; drawing a lane
- * by CDF inversion costs thirty lanes' shading, which is why spectral:16 is cheaper than
- * hero:15 in cheap scenes. A thin film's lane is the exception: its interference Fresnel
+/* Per-unit costs in ns, fitted by `make bench` section 6 ("auto costs": release build, one
+ * thread, each run's least CPU time of three rounds, on the shared 2-core reference machine; it
+ * prints its own free fit beside these constants and each run's predicted / measured time; the
+ * fits behind the constants are in docs/measurements.md, auto cost model). A lane costs little
+ * next to a ray: shading is vectorised over lanes, a ray is not; drawing a lane by CDF
+ * inversion costs thirty lanes' shading, which is why spectral:16 is cheaper than hero:15 in
+ * cheap scenes. A thin film's lane is the exception: its interference Fresnel
  * (optics_thin_film, double precision, both polarisations) costs about two rays' worth.
  *
- * A ray's cost grows with the scene's BVH: 123 ns plus 8.1 a level, log2(1 + primitives)
- * (159 ns in cornell's 20 primitives, 256 ns among the thin-film scene's 86 000 triangles).
- * Timed per closest-hit call in the thin-film scene, a ray that ends on the 70 000-triangle
- * bunny took 1.05 us, on the 16 000-triangle torus 0.76 us, on the floor 0.32 us, a miss
- * 0.24 us; in cornell 0.19-0.27 us. With one price for every ray (172 ns) the model put the
- * thin-film scene's spectral:16 at 2.6 times tristimulus-mis:1's cost per sample where its
- * CPU time is 1.9-2.1 times (now 2.07), and auto chose tristimulus-mis:1 there at 64 spp for
- * every seed tried, where spectral:16 is 1.5 times as efficient. The ray, level and film
- * weights were fitted by least squares (relative residuals) to section 6's 16 pt runs, each
- * at its least time over four bench runs, with the lane and draw weights held at the earlier
- * fit's (the fit then predicts those runs within 0.88-1.27, the thin-film scene's seven
- * within 0.91-1.08): a free fit
- * put the lane at 5-7.8 ns over three runs (the machine's speed changed by 1.5x between
- * them, and the lane weight is what separates few from many lanes in the cheap scenes), and
- * the ppm weights are the earlier fit's too (refitted they came out unstable, a photon
- * record at -82 to 44 ns: collinear with the lookups in section 6's four ppm runs).
+ * A ray's cost grows with the scene's BVH, so it is priced per level, log2(1 + primitives):
+ * 159 ns in cornell's 20 primitives, 256 ns among the thin-film scene's 86 000 triangles. With
+ * one price for every ray the model overpriced the many-lane modes in the thin-film scene and
+ * chose a 3-lane mode there where spectral:16 is more efficient. The ray, level and film
+ * weights are a least-squares fit (relative residuals) to section 6's pt runs with the lane and
+ * draw weights held fixed: fitted freely, the lane weight follows the shared machine's speed
+ * from run to run, and it is what separates few from many lanes in the cheap scenes. The ppm
+ * weights (photon, lookup) are held fixed too: in section 6's ppm runs photon records are
+ * collinear with lookups, so a fit of both is unstable.
  *
  * A smooth conductor's lane costs about 130 ns where its BSDF is set up: two curve lookups (eta
  * and k at the lane's wavelength) and the complex Fresnel term in double precision
- * (optics_fresnel_conductor). Priced as an ordinary lane, the model put spectral:16 on
- * tests/scenes/silicon_spheres.yaml at 0.39 of its CPU time where tristimulus:1 was at 0.74.
- * Section 6 fits it on that scene's three runs on top of its free fit of the other weights,
- * and scales it to these constants by the median ratio of their prediction to the free fit's
- * over the pt runs: 146.5 ns x 0.75 = 110 and 184.3 x 0.83 = 152 in two runs, whose mean this
- * is. */
+ * (optics_fresnel_conductor); priced as an ordinary lane, it made many-lane modes look cheap on
+ * metals. Section 6 fits it on tests/scenes/silicon_spheres.yaml on top of its free fit of the
+ * other weights and scales it to these constants by the median ratio of their prediction to
+ * the free fit's over the pt runs; the constant is the mean of such scaled fits. */
 #define WL_AUTO_COST_RAY_NS 123.0       /* one closest-hit or shadow ray, its hit set-up */
 #define WL_AUTO_COST_RAY_LEVEL_NS 8.1   /* and per level of the BVH (WlWork.bvh_levels) */
 #define WL_AUTO_COST_LANE_NS 1.9        /* one lane shaded: BSDF, emission, gather per lane */
