@@ -17,9 +17,8 @@ Scene *ru_load_text(const char *name, const char *yaml);
 Scene *ru_load_file(const char *path);
 
 /* The scene's options, with the sampler of the environment's TRISTIM_TEST_SAMPLER (unset: the
- * default, sobol). `random` selects the renderer's numbers before the Sobol' sampler: random
- * path numbers with the golden-ratio (qmc) wavelength sequence. `make test` runs the render
- * tests both ways. */
+ * default, sobol). `random` selects independent path numbers (SAMPLER_RANDOM) with the
+ * golden-ratio (qmc) wavelength sequence. `make test` runs the render tests both ways. */
 void ru_options(const Scene *scene, RenderOptions *opt);
 
 /* Render with the scene's options overridden: mode (NULL keeps), sequence (-1 keeps), spp

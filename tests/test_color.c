@@ -18,7 +18,10 @@ static Color *load_color(void)
 }
 
 /* Plain 1 nm sum of a curve over integer wavelengths [lo, hi], both ends included: the
- * discretisation REFERENCE.md's golden numbers use. */
+ * discretisation of the golden numbers below. They were computed, independently of this code,
+ * from colour-science 0.4.7's copies of the CIE tables (PyPI: colour-science): the CIE 1931
+ * 2-degree observer at 1 nm (colour.MSDS_CMFS) and the illuminants D65, FL12 (F12) and A
+ * (colour.SDS_ILLUMINANTS), linearly interpolated to 1 nm. */
 static double plain_sum(const Curve *c, int lo, int hi)
 {
     double s = 0.0;
@@ -42,7 +45,7 @@ Test(color, cmf_table_sums_match_golden)
     Color *color = load_color();
     cr_assert_float_eq(color->table_lo, 360.0f, 0.0f);
     cr_assert_float_eq(color->table_hi, 830.0f, 0.0f);
-    /* REFERENCE.md §F, CIE 1931 2 deg, plain 1 nm sums. */
+    /* CIE 1931 2 deg, plain 1 nm sums. */
     const double full[3] = {106.865469, 106.856917, 106.892251};
     const double visible[3] = {106.855085, 106.856426, 106.846082};
     for (int c = 0; c < 3; c++) {
@@ -56,7 +59,7 @@ Test(color, cmf_integrals_are_exact_trapezoid)
 {
     Color *color = load_color();
     /* The renderer's CMFs are piecewise linear, so their exact integral is the trapezoid rule:
-     * REFERENCE.md gives 106.854381 / 106.856399 / 106.842857 over 380-780 nm. */
+     * 106.854381 / 106.856399 / 106.842857 over 380-780 nm (from the same tables). */
     const double trapezoid[3] = {106.854381, 106.856399, 106.842857};
     for (int c = 0; c < 3; c++) {
         cr_assert_float_eq(color_cmf_integral(color, c, 380.0f, 780.0f), trapezoid[c], 2e-6);
@@ -89,7 +92,7 @@ Test(color, white_points_match_golden)
     arena_init(&arena);
     struct {
         const char *name;
-        double plain[3];        /* REFERENCE.md "plain 1 nm" column, Y = 100 */
+        double plain[3];        /* plain 1 nm sums over 380-780 nm (above), Y = 100 */
         double tolerance;       /* exact integral vs that sum: see below */
     } cases[] = {
         {"D65", {95.0423, 100.0, 108.8610}, 0.005},
@@ -127,7 +130,7 @@ Test(color, luminance_normalisation_factors)
     Color *color = load_color();
     Arena arena;
     arena_init(&arena);
-    /* REFERENCE.md: s with sum ybar s S = sum ybar (plain 1 nm, 380-780). */
+    /* The scene format's normalisation: s with sum ybar s S = sum ybar (plain 1 nm, 380-780). */
     struct {
         const char *name;
         double factor;
@@ -142,7 +145,7 @@ Test(color, luminance_normalisation_factors)
         double exact = 1.0 / color_luminance(color, &s, 380.0f, 780.0f);
         cr_assert_float_eq(exact / cases[i].factor, 1.0, 3e-5, "%s exact", cases[i].name);
     }
-    /* E is 100 at every wavelength: Y = 100, factor 1/100 (REFERENCE.md: "E is 1"). */
+    /* E is 100 at every wavelength: Y = 100, factor 1/100, so normalised E is 1. */
     Curve e;
     load_builtin("E", &arena, &e);
     cr_assert_float_eq(color_luminance(color, &e, 380.0f, 780.0f), 100.0, 1e-9);

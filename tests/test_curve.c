@@ -58,7 +58,8 @@ Test(curve, exact_product_integral)
 
 Test(curve, analytic_dispersion_curves)
 {
-    /* SCHOTT N-BK7 (REFERENCE.md): n(550 nm) = 1.518522, n(400) = 1.530849. */
+    /* SCHOTT N-BK7, the catalogue's Sellmeier formula (SCHOTT optical glass data sheet;
+     * refractiveindex.info, specs/SCHOTT-optical): n(550 nm) = 1.518522, n(400) = 1.530849. */
     Curve bk7 = curve_constant(0.0f);
     bk7.kind = CURVE_SELLMEIER;
     const double b[3] = {1.03961212, 0.231792344, 1.01046945};

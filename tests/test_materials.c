@@ -48,7 +48,7 @@ Test(materials, prism_refracts_each_lane_at_its_snell_angle)
     Curve glass;
     cr_assert(spectra_builtin_load(spectra_builtin_find("SF11"), tu_data_dir(), NULL, &arena,
                                    &glass, &diag), "%s", diag.error);
-    /* REFERENCE.md: N-SF11 n(550 nm) = 1.791155. */
+    /* SCHOTT N-SF11, the catalogue's Sellmeier formula: n(550 nm) = 1.791155. */
     cr_assert_float_eq(curve_eval(&glass, 550.0f), 1.791155f, 2e-6f);
     Material m;
     memset(&m, 0, sizeof(m));

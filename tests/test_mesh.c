@@ -426,7 +426,8 @@ Test(mesh, glmark2_bunny)
         lo = v3_min(lo, v3(p[0], p[1], p[2]));
         hi = v3_max(hi, v3(p[0], p[1], p[2]));
     }
-    /* REFERENCE.md E: bbox (-1, -0.9912, -0.775) to (1, 0.9912, 0.775). */
+    /* glmark2-data's bunny.obj is normalised to x in [-1, 1]: its bounding box is
+     * (-1, -0.9912, -0.775) to (1, 0.9912, 0.775). */
     cr_assert_float_eq(lo.x, -1.0f, 1e-4f);
     cr_assert_float_eq(hi.x, 1.0f, 1e-4f);
     cr_assert_float_eq(lo.y, -0.9912f, 1e-4f);

@@ -593,7 +593,8 @@ Test(optics, thin_film_periodic_in_thickness)
 
 Test(optics, thin_film_grazing_tends_to_one)
 {
-    /* Air / 300 nm SiO2 / Si at 550 nm (REFERENCE.md §F indices) and a metal substrate. */
+    /* Air / 300 nm SiO2 / Si at 550 nm (SiO2 n = 1.459911 by Malitson 1965's Sellmeier formula,
+     * Si 4.077 + 0.027968i from Green 2008's table) and a metal substrate. */
     const double substrates[][2] = {{4.077, 0.027968}, {0.21, 3.272}, {1.52, 0.0}};
     for (size_t s = 0; s < 3; s++) {
         double n2 = substrates[s][0], k2 = substrates[s][1];

@@ -29,7 +29,7 @@ Test(sobol, first_points_match_joe_kuo_as_scipy_generates_them)
     }
     fclose(f);
     cr_assert_eq(checked, 64 * 9);
-    /* REFERENCE.md's first four points for d = 2. */
+    /* The first four points for d = 2, as scipy.stats.qmc.Sobol(2, scramble=False) gives them. */
     const double expected[4][2] = {{0, 0}, {0.5, 0.5}, {0.75, 0.25}, {0.25, 0.75}};
     for (uint32_t i = 0; i < 4; i++) {
         for (int d = 0; d < 2; d++) {

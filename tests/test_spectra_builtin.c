@@ -57,7 +57,8 @@ Test(spectra_builtin, tables_and_sellmeier_coefficients_as_published)
         cr_assert_float_eq(curve_eval(&c, 560.0f), 100.0f, 0.0f, "%s", at_100[i]);
         cr_assert(spectra_builtin_find(at_100[i])->illuminant);
     }
-    /* SCHOTT N-BK7 (REFERENCE.md): n(550 nm) = 1.518522, n(400) = 1.530849. */
+    /* SCHOTT N-BK7, the catalogue's Sellmeier formula (SCHOTT optical glass data sheet;
+     * refractiveindex.info, specs/SCHOTT-optical): n(550 nm) = 1.518522, n(400) = 1.530849. */
     cr_assert(spectra_builtin_load(spectra_builtin_find("BK7"), tu_data_dir(), NULL, &arena, &c,
                                    &diag), "%s", diag.error);
     cr_assert_float_eq(curve_eval(&c, 550.0f), 1.518522f, 2e-6f);

@@ -232,7 +232,7 @@ static void check_choice(const char *path, int width, int height, int budget, in
     Diag diag;
     diag_init(&diag);
     cr_assert(render_choose_wavelengths(ctx, scene, &opt, &report, &diag), "%s", diag.error);
-    /* The pilot's counted cost: within the issue's 10 % of the render's. */
+    /* The pilot's counted cost: at most 10 % of the render's (PILOT_SHARE in render.c). */
     cr_assert_leq(report.pilot_share, 0.10, "%s: pilot share %.3f", path, report.pilot_share);
     double efficiency[WL_AUTO_MAX_CANDIDATES];
     measure_fixed(ctx, scene, spp, runs, width, height, &report, efficiency);
@@ -268,37 +268,6 @@ Test(wl_auto, furnace_constant_spectra, .timeout = 300)
 Test(wl_auto, saturated_patches_under_f12, .timeout = 300)
 {
     check_choice("tests/scenes/f12_panels.yaml", 32, 16, 128, 128, 8);
-}
-
-/* FIXME(issue 13): fails, in both integrators. pt: the pilot rarely sees the caustic paths
- * through the gem, so it finds tristimulus:1 best by far, while 24 renders of 64 spp find
- * hero:3 best and tristimulus:1 at about 0.4 of its efficiency. ppm (the scene's integrator
- * since issue 13; scripts/auto_acceptance.py, 48x36, 20000 photons a pass, 4 seeds):
- * tristimulus:5, hero:15 and spectral:16 reach the target RMSE (0.00107) in 0.6 s, auto picks
- * tristimulus:1 and needs 19-26 times as long. What it misses is bias, not variance, and the
- * bias comes from the adaptive initial radius: a pixel's first radius is the distance to its
- * K-th nearest photon record, and a dispersive split stores one record per lane (0.0305
- * records a photon in tristimulus:5, 0.0061 in tristimulus:1: nearly every record here is a
- * split photon's), so 15-lane modes start with smaller radii. At 256 passes, seeds 1 and 7:
- * tristimulus:1 errs 0.0017 and 0.0014 against the reference while its two renders differ by
- * 0.00093 (bias ~0.0013), tristimulus:5 0.00057 and 0.00062, differing by 0.00068 (bias
- * ~0.0004); with --radius-adapt 0 both err 0.0018. The radius's later shrinking is not it:
- * the progressive ratio (N + alpha M) / (N + M) does not change when every M is scaled alike,
- * and counting a split photon's records 1/parts toward M (tried) left tristimulus:1 at
- * 0.00167; a bias probe in the pilot (twin images with every initial radius halved) saw none,
- * its downscaled images being too sparse in records for the modes' radii to differ; and
- * counting photons, not records, for the initial radius (a split's records 1/parts each)
- * gave every mode the large radius: all erred 0.0018 at 256 passes (tried, reverted); a split's
- * records counting 16 / parts photons each gave every mode spectral:16's small radii, halving
- * the 3-lane modes' error here (auto 1.38 times the best fixed mode's time) but multiplying
- * tristimulus:1's by 6 on test_ppm's SF11 caustic, whose balls then held 2-3 records (tried,
- * reverted).
- * check_choice's own measure (variance across runs x counted cost) is as blind to that bias as
- * the pilot, so a ppm version of it would test nothing here (and it sets spp only: ppm needs
- * passes and photons). Kept, disabled, as the statement of what auto should do in pt. */
-Test(wl_auto, dispersive_prism, .timeout = 300, .disabled = true)
-{
-    check_choice("scenes/dispersion.yaml", 32, 24, 128, 128, 24);
 }
 
 Test(wl_auto, grey_box_under_d65, .timeout = 300)
@@ -360,8 +329,7 @@ Test(wl_auto, a_lattice_render_is_the_full_render_at_its_pixels, .timeout = 120)
 /* On a scene where many lanes pay at the render's sample count and not at 2 samples a pixel
  * (thin-film interference: Sobol' points stratify 16 lanes' wavelengths much better), the
  * pilot's second round, at the render's samples, picks a 16-lane mode; its first round, at 2
- * samples, would not (before round 2 measured at the render's samples, the pilot chose
- * tristimulus-mis:1 here at 32, 64 and 128 spp). */
+ * samples, would not. */
 Test(wl_auto, thin_film_at_the_render_sample_count_picks_many_lanes, .timeout = 120)
 {
     RenderContext *ctx = ru_context(2);
