@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Acceptance measurement for --wavelengths auto (issue 13): per scene, the CPU time each fixed
+"""Acceptance measurement for --wavelengths auto: per scene, the CPU time each fixed
 candidate mode and `auto` (pilot included) need to reach a target RMSE against a long
 reference.
 

@@ -56,7 +56,8 @@ GLASSES = [
       (650.0, 1.456535, 1e-6), (700.0, 1.455292, 1e-6), (780.0, 1.453671, 1e-6)]),
 ]
 
-# REFERENCE.md section F, Green 2008 columns (table rows, so exact to the printed digits).
+# M. A. Green, Sol. Energ. Mat. Sol. Cells 92, 1305-1310 (2008), intrinsic Si at 300 K: rows of
+# its 10 nm table (so exact to the printed digits), as refractiveindex.info's main/Si/Green-2008.
 SI_CHECK = {
     380: (6.616, 0.946), 400: (5.613, 0.296), 420: (5.119, 0.176), 440: (4.812, 0.107),
     450: (4.691, 0.086302), 460: (4.587, 0.071381), 480: (4.419, 0.055004),

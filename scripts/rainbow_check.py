@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Does the floor of a dispersion render show a rainbow? (issue 12's criterion for scene 1)
+"""Does the floor of a dispersion render show a rainbow? (the check on the paper's scene 1,
+scenes/dispersion.yaml, in docs/experiments.md)
 
     python3 scripts/rainbow_check.py IMAGE.exr [--scene scenes/dispersion.yaml] [--region floor]
         [--bright 0.1] [--chroma 40] [--min-share 0.05] [--sectors 5] [--sector-share 0.005]

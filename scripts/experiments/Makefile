@@ -1,4 +1,4 @@
-# The paper's experiments (issue 12): figures 5, 8, 9 and 11 and a time-to-error table.
+# The paper's experiments (docs/experiments.md): figures 5, 8, 9 and 11 and a time-to-error table.
 # Run from the repository root through the top-level Makefile (which builds bin/tristim first):
 #
 #   make experiments                 the paper's 640x480 (SCALE=full, the default)

@@ -8,7 +8,15 @@
 #
 # Needs root (daemons, /etc/slurm) and apt (make deps-slurm). Not part of `make test`. An
 # existing /etc/slurm/slurm.conf is kept aside and put back afterwards. WORKDIR defaults to
-# out/slurm-test. The set-up is the one of ../shared/REFERENCE.md, section H.
+# out/slurm-test.
+#
+# The set-up (Debian 12: slurm-wlm 22.05, munge 0.5): a munge key (/etc/munge/munge.key, made
+# by mungekey when missing) and munged running as user munge, checked with `munge -n | unmunge`;
+# a minimal slurm.conf (slurm.conf(5)) naming this host as controller and only node with all
+# its CPUs, cons_tres selection by core, and proctrack/linuxproc with task/none, which need no
+# cgroups; state and spool directories under /var/spool, pid files under /run; then slurmctld
+# and slurmd, and a wait until sinfo shows the node idle. The daemons are stopped by their pid
+# files on exit.
 set -eu
 cd "$(dirname "$0")/../.."
 root=$(pwd)
