@@ -402,7 +402,8 @@ static void eye_path(Ppm *ppm, int pixel, int x, int y, PathCounters *counters, 
 }
 
 /* Adds a worker's counters, kept on its stack while it works (neighbouring workers' counters
- * and chunks share cache lines: written per ray, they made two threads slower than one). */
+ * and chunks share cache lines: written there per ray, they would make two threads slower than
+ * one). */
 static void eye_rows(void *ctx, int begin, int end, int worker)
 {
     Ppm *ppm = ctx;

@@ -801,7 +801,7 @@ static int bench_auto_costs(const char *data_dir, Diag *diag)
            "lanes", "film", "conductor", "photons", "lookups", "cpu s");
     /* Each run's least CPU time over COST_REPEATS rounds of all runs: on a shared machine a run
      * is only ever slowed by its neighbours, and one slow spell then spoils one round of a
-     * run, not the fit (single runs' times varied by up to 40 % between runs of equal work). */
+     * run, not the fit (single runs of equal work vary by tens of percent there). */
     for (int i = 0; i < RUNS; i++) {
         ns[i] = INFINITY;
     }

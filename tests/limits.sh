@@ -50,12 +50,12 @@ expect_oom pt_image 4500000 "$bin" render "$tiny" --resolution 32768x4096 --spp 
 # Film and image fit in 6 GB, photon mapping's hit points (108 bytes a pixel) do not.
 expect_oom ppm_hit_points 6000000 "$bin" render "$tiny" --resolution 32768x4096 \
     --integrator ppm --passes 1 --photons 100
-# Photon records no longer grow with the photons per pass (both indexes work in batches), but a
+# Photon records do not grow with the photons per pass (both indexes work in batches), but a
 # batch of the photon index is never under 8 chunks of 4 096 photons: with spectral:64 (264-byte
 # records) that is about 360 MB of records and their cell-ordered copy, which 300 MB cannot hold
 # (fails storing the records) and 450 MB cannot either (fails at the copy); 600 MB fits. One
 # malloc arena: each thread's own arena reserves 64 MB of address space when that thread first
-# allocates, which moved such boundaries from run to run.
+# allocates, which would move such boundaries from run to run.
 expect_oom ppm_photons 300000 env MALLOC_ARENA_MAX=1 "$bin" render scenes/cornell.yaml \
     --resolution 8x8 --integrator ppm --passes 1 --photons 40000 --wavelengths spectral:64 \
     --ppm-index photons
