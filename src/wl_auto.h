@@ -37,8 +37,8 @@
  *
  * A ray's cost grows with the scene's BVH, so it is priced per level, log2(1 + primitives):
  * 159 ns in cornell's 20 primitives, 256 ns among the thin-film scene's 86 000 triangles. With
- * one price for every ray the model overpriced the many-lane modes in the thin-film scene and
- * chose a 3-lane mode there where spectral:16 is more efficient. The ray, level and film
+ * one price for every ray the model would overprice the many-lane modes in the thin-film scene
+ * and choose a 3-lane mode there where spectral:16 is more efficient. The ray, level and film
  * weights are a least-squares fit (relative residuals) to section 6's pt runs with the lane and
  * draw weights held fixed: fitted freely, the lane weight follows the shared machine's speed
  * from run to run, and it is what separates few from many lanes in the cheap scenes. The ppm
@@ -47,10 +47,10 @@
  *
  * A smooth conductor's lane costs about 130 ns where its BSDF is set up: two curve lookups (eta
  * and k at the lane's wavelength) and the complex Fresnel term in double precision
- * (optics_fresnel_conductor); priced as an ordinary lane, it made many-lane modes look cheap on
- * metals. Section 6 fits it on tests/scenes/silicon_spheres.yaml on top of its free fit of the
- * other weights and scales it to these constants by the median ratio of their prediction to
- * the free fit's over the pt runs; the constant is the mean of such scaled fits. */
+ * (optics_fresnel_conductor); priced as an ordinary lane, it would make many-lane modes look
+ * cheap on metals. Section 6 fits it on tests/scenes/silicon_spheres.yaml on top of its free
+ * fit of the other weights and scales it to these constants by the median ratio of their
+ * prediction to the free fit's over the pt runs; the constant is the mean of such scaled fits. */
 #define WL_AUTO_COST_RAY_NS 123.0       /* one closest-hit or shadow ray, its hit set-up */
 #define WL_AUTO_COST_RAY_LEVEL_NS 8.1   /* and per level of the BVH (WlWork.bvh_levels) */
 #define WL_AUTO_COST_LANE_NS 1.9        /* one lane shaded: BSDF, emission, gather per lane */
