@@ -44,6 +44,7 @@
 #include "order_stat.h"
 #include "parallel.h"
 #include "photon_lookup.h"
+#include "ppm_radius.h"
 #include "render_state.h"
 #include "rng.h"
 #include "scene.h"
@@ -83,9 +84,8 @@
 enum { STREAM_WAVELENGTHS = 0, STREAM_EYE = 1, STREAM_PHOTON = 2 };
 
 typedef struct PixelStat {
-    double n;            /* accumulated photon count N (progressive) */
-    double radius;       /* R (progressive) */
-    double tau[3];       /* flux, XYZ (progressive: tau; global: sum of pass estimates) */
+    PpmProgress gather;  /* N and R (progressive); tau: the flux (progressive) or the sum of
+                          * the pass estimates (global) */
     double direct[3];    /* emission seen directly or through specular chains, summed */
 } PixelStat;
 
@@ -723,7 +723,7 @@ static bool new_pixels(const Ppm *ppm)
         return false;
     }
     for (int i = 0; i < ppm->width * ppm->height; i++) {
-        if (ppm->hits[i].valid && ppm->stats[i].radius == 0.0) {
+        if (ppm->hits[i].valid && ppm->stats[i].gather.radius == 0.0) {
             return true;
         }
     }
@@ -794,7 +794,7 @@ static bool initial_radius(const Ppm *ppm, const HitPoint *hp, PixelStat *stat,
                             &distance)) {
         return false;
     }
-    stat->radius = radius_from_kth(ppm, distance);
+    stat->gather.radius = radius_from_kth(ppm, distance);
     return true;
 }
 
@@ -807,7 +807,7 @@ static void count_rows(void *ctx, int begin, int end, int worker)
             int pixel = y * ppm->width + x;
             const HitPoint *hp = &ppm->hits[pixel];
             ppm->crowd[pixel] = -1;
-            if (!hp->valid || ppm->stats[pixel].radius != 0.0) {
+            if (!hp->valid || ppm->stats[pixel].gather.radius != 0.0) {
                 continue;
             }
             float q[3] = {hp->p.x, hp->p.y, hp->p.z};
@@ -925,18 +925,10 @@ static void update_pixel(const Ppm *ppm, PixelStat *stat, const double phi[3], d
     if (ppm->job->options->radius_schedule == RADIUS_GLOBAL) {
         double area = (double)PI_F * radius * radius;
         for (int c = 0; c < 3; c++) {
-            stat->tau[c] += phi[c] / area;
+            stat->gather.tau[c] += phi[c] / area;
         }
-    } else if (mean_m > 0.0) {
-        /* Hachisuka et al. 2008, eqs. 6-9. */
-        double alpha = (double)ppm->job->options->alpha;
-        double n_new = stat->n + alpha * mean_m;
-        double ratio = n_new / (stat->n + mean_m);
-        stat->radius *= sqrt(ratio);
-        for (int c = 0; c < 3; c++) {
-            stat->tau[c] = (stat->tau[c] + phi[c]) * ratio;
-        }
-        stat->n = n_new;
+    } else {
+        ppm_progressive_update(&stat->gather, phi, mean_m, (double)ppm->job->options->alpha);
     }
 }
 
@@ -957,11 +949,12 @@ static void gather_rows(void *ctx, int begin, int end, int worker)
             if (!hp->valid) {
                 continue;
             }
-            if (!global && stat->radius == 0.0 && !initial_radius(ppm, hp, stat, scratch)) {
+            if (!global && stat->gather.radius == 0.0 &&
+                !initial_radius(ppm, hp, stat, scratch)) {
                 ppm->failed = true;   /* out of memory; reported after the pass */
                 continue;
             }
-            double radius = global ? ppm->pass_radius : stat->radius;
+            double radius = global ? ppm->pass_radius : stat->gather.radius;
             PassSum *sum = &ppm->pass_sums[pixel];
             int m = 0;
             const float *resp = ppm->hp_response + (size_t)pixel * (size_t)ppm->lanes;
@@ -1000,7 +993,7 @@ static void finish_rows(void *ctx, int begin, int end, int worker)
             continue;
         }
         PixelStat *stat = &ppm->stats[pixel];
-        double radius = global ? ppm->pass_radius : stat->radius;
+        double radius = global ? ppm->pass_radius : stat->gather.radius;
         update_pixel(ppm, stat, sum->phi, (double)sum->m / sum->points, radius);
     }
 }
@@ -1096,11 +1089,11 @@ static bool build_targets(Ppm *ppm, size_t lane_hit_count)
                 continue;
             }
             PixelStat *stat = &ppm->stats[pixel];
-            if (!global && stat->radius == 0.0 && ppm->radius_adapt <= 0.0) {
-                stat->radius = ppm->r0;   /* initial_radius without adaptation */
+            if (!global && stat->gather.radius == 0.0 && ppm->radius_adapt <= 0.0) {
+                stat->gather.radius = ppm->r0;   /* initial_radius without adaptation */
             }
-            bool late = !global && stat->radius == 0.0;
-            double radius = global ? ppm->pass_radius : late ? ppm->r0 : stat->radius;
+            bool late = !global && stat->gather.radius == 0.0;
+            double radius = global ? ppm->pass_radius : late ? ppm->r0 : stat->gather.radius;
             const float *resp = ppm->hp_response + (size_t)pixel * (size_t)ppm->lanes;
             add_target(ppm, t++, hp, hp->lane >= 0 ? resp + hp->lane : resp, radius, late,
                        range);
@@ -1219,7 +1212,7 @@ static void settle_ranges(Ppm *ppm, int r, bool count_only)
         }
         double radius = radius_from_kth(ppm, distance);
         double r2 = radius * radius;
-        ppm->stats[pixel].radius = radius;
+        ppm->stats[pixel].gather.radius = radius;
         for (int t = first; t < last; t++) {
             target_of(ppm, t)->late = false;
             ppm->radii[t] = (float)radius;
@@ -1307,7 +1300,7 @@ static void combine_rows(void *ctx, int begin, int end, int worker)
             m += ppm->sums[t].m;
         }
         PixelStat *stat = &ppm->stats[pixel];
-        double radius = global ? ppm->pass_radius : stat->radius;
+        double radius = global ? ppm->pass_radius : stat->gather.radius;
         update_pixel(ppm, stat, phi, (double)m / (last - first), radius);
     }
 }
@@ -1440,7 +1433,7 @@ static bool photon_pass(Ppm *ppm)
         double largest = global ? ppm->pass_radius : 0.0;
         for (size_t i = 0; !global && i < pixels; i++) {
             if (ppm->hits[i].valid) {
-                double r = ppm->stats[i].radius;
+                double r = ppm->stats[i].gather.radius;
                 largest = fmax(largest, r > 0.0 ? r : ppm->r0);
             }
         }
@@ -1500,8 +1493,7 @@ static void ppm_pass(void *ctx, int pass)
     wl_sample(&job->sampler, u, &ppm->wl);
     sampler_points((uint32_t)pass, ppm->eye_points);
     if (job->options->radius_schedule == RADIUS_GLOBAL) {
-        ppm->pass_radius = ppm->r0 * pow((double)(pass + 1),
-                                         ((double)job->options->alpha - 1.0) / 2.0);
+        ppm->pass_radius = ppm_global_radius(ppm->r0, pass, (double)job->options->alpha);
     }
 
     par_for(job->pool, ppm->height, PPM_ROWS_PER_CHUNK, eye_rows, ppm);
@@ -1553,10 +1545,10 @@ static void ppm_resolve(void *ctx, Image *image)
         for (int c = 0; c < 3; c++) {
             double indirect;
             if (global) {
-                indirect = s->tau[c] / (photons * passes);
-            } else if (s->radius > 0.0) {
-                double area = (double)PI_F * s->radius * s->radius;
-                indirect = s->tau[c] / (area * (double)ppm->photons_emitted);
+                indirect = s->gather.tau[c] / (photons * passes);
+            } else if (s->gather.radius > 0.0) {
+                double area = (double)PI_F * s->gather.radius * s->gather.radius;
+                indirect = s->gather.tau[c] / (area * (double)ppm->photons_emitted);
             } else {
                 indirect = 0.0;   /* no hit point yet */
             }
@@ -1750,8 +1742,9 @@ bool ppm_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag
     if (job->options->radius_schedule == RADIUS_PROGRESSIVE) {
         stats->final_min_radius = ppm.r0;
         for (size_t i = 0; i < pixels; i++) {
-            if (ppm.stats[i].radius > 0.0) {
-                stats->final_min_radius = fmin(stats->final_min_radius, ppm.stats[i].radius);
+            if (ppm.stats[i].gather.radius > 0.0) {
+                stats->final_min_radius =
+                    fmin(stats->final_min_radius, ppm.stats[i].gather.radius);
             }
         }
     }

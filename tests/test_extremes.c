@@ -2,9 +2,8 @@
  * in every wavelength mode, must give finite pixels and finite counters. Where the answer is
  * known (a light scale, which images follow linearly) it is checked too.
  *
- * Renders are tiny (8 x 6 pixels, a few samples or passes), so the sweep costs seconds but for
- * its 10^6 passes of one pixel and one photon, in every mode and with either direct-light
- * setting of ppm (about two and a half minutes of one core under the sanitizers). */
+ * Renders are tiny (8 x 6 pixels, a few samples or passes; 10^5 passes of one pixel and one
+ * photon for the long-run case), so the sweep costs seconds. */
 #include <criterion/criterion.h>
 #include <math.h>
 #include <stdio.h>
@@ -258,16 +257,17 @@ static void many_passes(PpmDirect direct, int passes)
     render_context_destroy(ctx);
 }
 
-/* 10^6 passes in every mode, for each direct-light setting of ppm: two tests of about the same
- * cost (~75 s of one core each under the sanitizers), so Criterion runs them side by side. */
-Test(extremes, a_million_passes_in_every_mode, .timeout = 900)
+/* 10^5 passes in every mode, for each direct-light setting of ppm: the whole pass (eye paths,
+ * photons, gather, update, resolve) run long enough for the radius to shrink and the counts
+ * to grow. The recurrences themselves are run for 10^9 passes in test_ppm_radius. */
+Test(extremes, a_hundred_thousand_passes_in_every_mode, .timeout = 300)
 {
-    many_passes(PPM_DIRECT_PHOTONS, 1000000);
+    many_passes(PPM_DIRECT_PHOTONS, 100000);
 }
 
-Test(extremes, a_million_light_sampling_passes_in_every_mode, .timeout = 900)
+Test(extremes, a_hundred_thousand_light_sampling_passes_in_every_mode, .timeout = 300)
 {
-    many_passes(PPM_DIRECT_SAMPLE, 1000000);
+    many_passes(PPM_DIRECT_SAMPLE, 100000);
 }
 
 /* The images of the reference case (light scale 1), to compare the scaled ones against. */

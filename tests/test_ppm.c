@@ -326,10 +326,10 @@ Test(ppm, a_scene_no_photon_reaches_renders_black, .timeout = 60)
     render_context_destroy(ctx);
 }
 
-Test(ppm, a_million_passes_stay_finite, .timeout = 600)
+Test(ppm, many_passes_stay_finite, .timeout = 300)
 {
-    /* One pixel, one photon a pass: the radius shrinks a million times without reaching zero
-     * or a denormal, and nothing becomes NaN or Inf. */
+    /* One pixel, one photon a pass: the radius shrinks 10^4 times, through the whole pass, and
+     * nothing becomes NaN or Inf (test_ppm_radius runs the recurrences for 10^9 passes). */
     RenderContext *ctx = ru_context(1);
     Scene *scene = ru_load_text(
         "ppm_tiny.yaml",
@@ -342,7 +342,7 @@ Test(ppm, a_million_passes_stay_finite, .timeout = 600)
         "render: {radius: 0.5}\n");
     const RadiusSchedule schedules[2] = {RADIUS_PROGRESSIVE, RADIUS_GLOBAL};
     for (int s = 0; s < 2; s++) {
-        RenderOptions opt = ppm_options(scene, "tristimulus:1", s ? 200000 : 1000000, 1, 2);
+        RenderOptions opt = ppm_options(scene, "tristimulus:1", 10000, 1, 2);
         opt.radius_schedule = schedules[s];
         /* Photons count from their first vertex: on a lone floor under the light nothing
          * reaches a second one, and the radius would never shrink. */
