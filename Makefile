@@ -203,7 +203,7 @@ SAMPLER_RERUN := $(patsubst %,random:build/tests/%,test_render test_ppm test_mod
                    test_scenes)
 
 .PHONY: test-binaries
-test-binaries: $(TST)/tristim $(TEST_BINS) $(REPLAY_BINS)
+test-binaries: $(TST)/tristim bin/tristim $(TEST_BINS) $(REPLAY_BINS)
 
 # ---- fuzzing ----------------------------------------------------------------------------------
 # One target per parser: tests/fuzz/fuzz_<name>.c (see tests/fuzz/harness.h). Adding a target is

@@ -5,6 +5,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "diag.h"
 #include "testutil.h"
@@ -180,4 +181,50 @@ double ru_mean_variance(RenderContext *ctx, const Scene *scene, const char *mode
     free(sum);
     free(sum2);
     return total / (double)n;
+}
+
+/* FNV-1a, 64 bits: the cache key of a reference. */
+static uint64_t fnv1a(uint64_t h, const void *data, size_t n)
+{
+    const unsigned char *p = data;
+    for (size_t i = 0; i < n; i++) {
+        h = (h ^ p[i]) * 1099511628211ull;
+    }
+    return h;
+}
+
+void ru_reference(const char *name, const char *scene_path, const char *args, Image *image)
+{
+    const char *cli = "bin/tristim";
+    struct stat st;
+    cr_assert(stat(cli, &st) == 0, "%s: no release CLI to render references with (run make)",
+              cli);
+    FILE *f = fopen(scene_path, "rb");
+    cr_assert_not_null(f, "%s: cannot read", scene_path);
+    uint64_t key = 14695981039346656037ull;
+    char chunk[4096];
+    size_t got;
+    while ((got = fread(chunk, 1, sizeof(chunk), f)) > 0) {
+        key = fnv1a(key, chunk, got);
+    }
+    fclose(f);
+    key = fnv1a(key, args, strlen(args) + 1);
+    long long identity[2] = {(long long)st.st_size, (long long)st.st_mtime};
+    key = fnv1a(key, identity, sizeof(identity));
+    mkdir("build", 0755);
+    mkdir("build/tests", 0755);
+    mkdir("build/tests/refs", 0755);
+    char exr[512];
+    snprintf(exr, sizeof(exr), "build/tests/refs/%s-%016llx.exr", name, (unsigned long long)key);
+    if (!tu_file_exists(exr)) {
+        char command[4096];
+        snprintf(command, sizeof(command), "%s render %s %s --threads 2 --quiet -o %s", cli,
+                 scene_path, args, exr);
+        char out[2048];
+        int status = tu_run(command, out, sizeof(out));
+        cr_assert_eq(status, 0, "%s: exit %d: %s", command, status, out);
+    }
+    Diag diag;
+    diag_init(&diag);
+    cr_assert(exr_read(exr, image, &diag), "%s", diag.error);
 }

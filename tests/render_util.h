@@ -26,6 +26,17 @@ void ru_options(const Scene *scene, RenderOptions *opt);
 void ru_render(RenderContext *ctx, const Scene *scene, const char *mode, int sequence, int spp,
                uint64_t seed, int width, int height, Image *image);
 
+/* A reference image: the scene file `scene_path` rendered by the release CLI (bin/tristim,
+ * built by `make`) with the command-line options `args`, into `image`. A reference is what a
+ * test measures against, not what it tests, so the faster release build renders it (~2.5 times
+ * the sanitized build's speed), and only once: it is kept in build/tests/refs/ under a hash of
+ * the scene file's text, the options and the binary's size and modification time, so every
+ * later test and run (the second sampler's included) reads it back until bin/tristim is
+ * rebuilt. Tests that want the same missing reference at once both render it; the CLI writes
+ * its output atomically, so either file is whole. `args` should fix the seed and the
+ * resolution; the thread count is chosen here (images do not depend on it). */
+void ru_reference(const char *name, const char *scene_path, const char *args, Image *image);
+
 static inline const float *ru_pixel(const Image *image, int x, int y)
 {
     return image->xyz + 3 * ((size_t)y * (size_t)image->width + (size_t)x);

@@ -103,18 +103,30 @@ static void check_cornell_convergence(RenderContext *ctx, const Scene *scene,
     image_free(&image);
 }
 
-Test(ppm, converges_to_the_path_traced_cornell, .timeout = 600)
+/* Against a 2048-spp spectral:16 pt reference (rendered once, by the release build: see
+ * ru_reference). */
+static void check_cornell(PpmDirect direct)
 {
     RenderContext *ctx = ru_context(2);
     Scene *scene = ru_load_file("scenes/cornell.yaml");
     Image reference;
-    ru_render(ctx, scene, "spectral:16", WL_SEQ_QMC, 2048, 7, 32, 24, &reference);
-    for (int d = 0; d < PPM_DIRECT_COUNT; d++) {
-        check_cornell_convergence(ctx, scene, &reference, (PpmDirect)d);
-    }
+    ru_reference("cornell-spectral16", "scenes/cornell.yaml",
+                 "--wavelengths spectral:16 --wavelength-sequence qmc --spp 2048 --seed 7 "
+                 "--resolution 32x24", &reference);
+    check_cornell_convergence(ctx, scene, &reference, direct);
     image_free(&reference);
     scene_destroy(scene);
     render_context_destroy(ctx);
+}
+
+Test(ppm, converges_to_the_path_traced_cornell_gathering_direct_light, .timeout = 600)
+{
+    check_cornell(PPM_DIRECT_PHOTONS);
+}
+
+Test(ppm, converges_to_the_path_traced_cornell_sampling_direct_light, .timeout = 600)
+{
+    check_cornell(PPM_DIRECT_SAMPLE);
 }
 
 static const char *caustic_yaml(const char *ior)
@@ -183,77 +195,89 @@ static void check_adaptive_radius(RenderContext *ctx, const Scene *scene, const 
     image_free(&adapted);
 }
 
-Test(ppm, caustics_agree_with_the_path_tracer, .timeout = 900)
+/* The caustic under a glass ball of index `ior` (a number or a catalogue glass), through ppm in
+ * three modes, against a 16384-spp pt reference (the caustic through SF11 is slow to converge
+ * in pt; rendered once, by the release build, see ru_reference). */
+static void check_caustic(const char *ior)
 {
     RenderContext *ctx = ru_context(2);
-    const char *iors[2] = {"1.5", "SF11"};
     const char *modes[3] = {"tristimulus:1", "hero:4", "spectral:16"};
-    for (int g = 0; g < 2; g++) {
-        Scene *scene = ru_load_text("caustic.yaml", caustic_yaml(iors[g]));
-        Image reference;
-        Diag diag;
-        diag_init(&diag);
-        /* The reference is not what is tested: always the default (Sobol') sampler, whatever
-         * TRISTIM_TEST_SAMPLER says, since the caustic through dispersive glass is the path
-         * tracer's hardest case. */
-        RenderOptions pt;
-        cr_assert(render_options_init(&pt, scene, &diag));
-        char why[256];
-        cr_assert(wl_mode_parse("spectral:16", &pt.wavelengths, why, sizeof(why)));
-        pt.spp = 16384;   /* the caustic through SF11 is slow to converge in pt */
-        RenderStats pt_stats;
-        render_with(ctx, scene, &pt, &reference, &pt_stats);
-        /* The caustic: the brightest 6x4 block below the sphere's top (which holds the
-         * light's reflection). */
-        int bx = 0, by = 0;
-        double best = -1.0;
-        for (int y = 6; y + 4 <= 24; y++) {
-            for (int x = 0; x + 6 <= 32; x++) {
-                double v = region_y(&reference, x, y, x + 6, y + 4);
-                if (v > best) {
-                    best = v;
-                    bx = x;
-                    by = y;
-                }
+    char name[64];
+    snprintf(name, sizeof(name), "caustic-%s.yaml", ior);
+    Scene *scene = ru_load_text(name, caustic_yaml(ior));
+    char path[512];
+    tu_tmp_path(path, sizeof(path), name);
+    /* The reference is not what is tested: always the default (Sobol') sampler, whatever
+     * TRISTIM_TEST_SAMPLER says, since the caustic through dispersive glass is the path
+     * tracer's hardest case. */
+    Image reference;
+    ru_reference(name, path, "--wavelengths spectral:16 --spp 16384 --seed 1", &reference);
+    /* The caustic: the brightest 6x4 block below the sphere's top (which holds the light's
+     * reflection). */
+    int bx = 0, by = 0;
+    double best = -1.0;
+    for (int y = 6; y + 4 <= 24; y++) {
+        for (int x = 0; x + 6 <= 32; x++) {
+            double v = region_y(&reference, x, y, x + 6, y + 4);
+            if (v > best) {
+                best = v;
+                bx = x;
+                by = y;
             }
         }
-        double floor_y = region_y(&reference, 0, 20, 4, 24);
-        cr_assert_gt(best, 2.0 * floor_y, "%s: no caustic in the reference", iors[g]);
-        /* The path tracer at a cost like ppm's: how far off it still is. */
-        Image quick;
-        RenderStats quick_stats;
-        pt.spp = 64;
-        render_with(ctx, scene, &pt, &quick, &quick_stats);
-        double quick_y = region_y(&quick, bx, by, bx + 6, by + 4);
-        image_free(&quick);
-        for (int m = 0; m < 3; m++) {
-            /* One initial radius everywhere: the gather then only moves light between nearby
-             * pixels, so the block's mean is the caustic's flux, blur or not. An adaptive
-             * radius makes the focus sharp while its neighbours' wider gathers still take in
-             * some of its light, which adds to a block's mean (+7 to +20 % here) while every
-             * pixel's error drops; check_adaptive_radius tests that. */
-            RenderOptions opt = ppm_options(scene, modes[m], 64, 20000, 31);
-            opt.radius_adapt = 0.0f;
-            Image image;
-            RenderStats stats;
-            render_with(ctx, scene, &opt, &image, &stats);
-            double got = region_y(&image, bx, by, bx + 6, by + 4);
-            printf("caustic %s %s: ppm %.4f in %.2f s (%+.1f %% from the 16384-spp pt reference "
-                   "%.4f, %.2f s); pt at 64 spp, %.2f s: %+.1f %%\n", iors[g], modes[m], got,
-                   stats.seconds, 100.0 * (got / best - 1.0), best, pt_stats.seconds,
-                   quick_stats.seconds, 100.0 * (quick_y / best - 1.0));
-            fflush(stdout);
-            cr_assert_float_eq(got, best, 0.08 * best, "%s %s: caustic %.4f vs pt %.4f",
-                               iors[g], modes[m], got, best);
-            if (m == 0) {
-                check_adaptive_radius(ctx, scene, &reference, &image, iors[g]);
-            }
-            image_free(&image);
-        }
-        image_free(&reference);
-        scene_destroy(scene);
     }
+    double floor_y = region_y(&reference, 0, 20, 4, 24);
+    cr_assert_gt(best, 2.0 * floor_y, "%s: no caustic in the reference", ior);
+    /* The path tracer at a cost like ppm's: how far off it still is. */
+    Diag diag;
+    diag_init(&diag);
+    RenderOptions pt;
+    cr_assert(render_options_init(&pt, scene, &diag));
+    char why[256];
+    cr_assert(wl_mode_parse("spectral:16", &pt.wavelengths, why, sizeof(why)));
+    pt.spp = 64;
+    Image quick;
+    RenderStats quick_stats;
+    render_with(ctx, scene, &pt, &quick, &quick_stats);
+    double quick_y = region_y(&quick, bx, by, bx + 6, by + 4);
+    image_free(&quick);
+    for (int m = 0; m < 3; m++) {
+        /* One initial radius everywhere: the gather then only moves light between nearby
+         * pixels, so the block's mean is the caustic's flux, blur or not. An adaptive radius
+         * makes the focus sharp while its neighbours' wider gathers still take in some of its
+         * light, which adds to a block's mean (+7 to +20 % here) while every pixel's error
+         * drops; check_adaptive_radius tests that. */
+        RenderOptions opt = ppm_options(scene, modes[m], 64, 20000, 31);
+        opt.radius_adapt = 0.0f;
+        Image image;
+        RenderStats stats;
+        render_with(ctx, scene, &opt, &image, &stats);
+        double got = region_y(&image, bx, by, bx + 6, by + 4);
+        printf("caustic %s %s: ppm %.4f in %.2f s (%+.1f %% from the 16384-spp pt reference "
+               "%.4f); pt at 64 spp, %.2f s: %+.1f %%\n", ior, modes[m], got, stats.seconds,
+               100.0 * (got / best - 1.0), best, quick_stats.seconds,
+               100.0 * (quick_y / best - 1.0));
+        fflush(stdout);
+        cr_assert_float_eq(got, best, 0.08 * best, "%s %s: caustic %.4f vs pt %.4f", ior,
+                           modes[m], got, best);
+        if (m == 0) {
+            check_adaptive_radius(ctx, scene, &reference, &image, ior);
+        }
+        image_free(&image);
+    }
+    image_free(&reference);
+    scene_destroy(scene);
     render_context_destroy(ctx);
+}
+
+Test(ppm, caustic_through_constant_glass_agrees_with_the_path_tracer, .timeout = 600)
+{
+    check_caustic("1.5");
+}
+
+Test(ppm, caustic_through_dispersive_sf11_agrees_with_the_path_tracer, .timeout = 600)
+{
+    check_caustic("SF11");
 }
 
 /* Both indexes (render.ppm_index) give the same image for 1 and 3 threads bit for bit, and the
