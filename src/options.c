@@ -1040,33 +1040,49 @@ void options_format_exact(const RenderOptions *options, OptionId id, char *out, 
 
 #define HELP_COLUMN 27   /* where the help text starts, after "  --flag METAVAR" */
 
+/* One row of --help: the flag and its value, then the help text, continuation lines aligned. */
+static void format_help_row(const OptionField *field, char *out, size_t cap, size_t *used)
+{
+    char head[64];
+    snprintf(head, sizeof(head), "  %s %s", field->flag, field->metavar);
+    str_appendf(out, cap, used, "%-*s", HELP_COLUMN - 1, head);
+    if ((int)strlen(head) >= HELP_COLUMN - 1) {
+        str_appendf(out, cap, used, "\n%*s", HELP_COLUMN - 1, "");
+    }
+    for (const char *line = field->help; *line;) {
+        const char *end = strchr(line, '\n');
+        int len = end ? (int)(end - line) : (int)strlen(line);
+        str_appendf(out, cap, used, " %.*s\n", len, line);
+        line += len;
+        if (*line == '\n') {
+            line++;
+            str_appendf(out, cap, used, "%*s", HELP_COLUMN - 1, "");
+        }
+    }
+}
+
 size_t options_format_help(char *out, size_t cap)
 {
     size_t used = 0;
     if (cap > 0) {
         out[0] = '\0';
     }
-    const char *section = NULL;
+    /* The table is in OptionId order, which the checkpoint identity and the merge key hash, so
+     * a section's rows need not be adjacent (a later option joins an earlier section): each
+     * section is printed once, where its first row is, with all of its rows. */
     for (int i = 0; i < OPTION_COUNT; i++) {
-        const OptionField *field = &FIELDS[i];
-        if (!section || strcmp(section, field->section) != 0) {
-            section = field->section;
-            str_appendf(out, cap, &used, "%s%s\n", i ? "\n" : "", section);
+        const char *section = FIELDS[i].section;
+        bool printed = false;
+        for (int k = 0; k < i && !printed; k++) {
+            printed = strcmp(FIELDS[k].section, section) == 0;
         }
-        char head[64];
-        snprintf(head, sizeof(head), "  %s %s", field->flag, field->metavar);
-        str_appendf(out, cap, &used, "%-*s", HELP_COLUMN - 1, head);
-        if ((int)strlen(head) >= HELP_COLUMN - 1) {
-            str_appendf(out, cap, &used, "\n%*s", HELP_COLUMN - 1, "");
+        if (printed) {
+            continue;
         }
-        for (const char *line = field->help; *line;) {
-            const char *end = strchr(line, '\n');
-            int len = end ? (int)(end - line) : (int)strlen(line);
-            str_appendf(out, cap, &used, " %.*s\n", len, line);
-            line += len;
-            if (*line == '\n') {
-                line++;
-                str_appendf(out, cap, &used, "%*s", HELP_COLUMN - 1, "");
+        str_appendf(out, cap, &used, "%s%s\n", i ? "\n" : "", section);
+        for (int k = i; k < OPTION_COUNT; k++) {
+            if (strcmp(FIELDS[k].section, section) == 0) {
+                format_help_row(&FIELDS[k], out, cap, &used);
             }
         }
     }

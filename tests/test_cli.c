@@ -57,6 +57,43 @@ Test(cli, help_and_version)
     cr_assert(strstr(output, "usage:") != NULL);
 }
 
+/* The headings of a help text: each block's first line, unindented, after a blank line (or at
+ * the start). A repeated one means a section was split in two. */
+static void expect_unique_headings(const char *command, const char *text)
+{
+    const char *seen[128];
+    size_t seen_len[128];
+    int count = 0;
+    bool block_start = true;
+    for (const char *line = text; *line;) {
+        const char *end = strchr(line, '\n');
+        size_t len = end ? (size_t)(end - line) : strlen(line);
+        if (block_start && len > 0 && line[0] != ' ') {
+            for (int k = 0; k < count; k++) {
+                cr_expect(!(seen_len[k] == len && strncmp(seen[k], line, len) == 0),
+                          "'%s': heading '%.*s' appears twice", command, (int)len, line);
+            }
+            cr_assert_lt(count, 128);
+            seen[count] = line;
+            seen_len[count] = len;
+            count++;
+        }
+        block_start = len == 0;
+        line += len + (end != NULL);
+    }
+    cr_expect_geq(count, 2, "'%s': no headings in:\n%s", command, text);
+}
+
+Test(cli, help_headings_are_unique)
+{
+    static const char *const commands[] = {"--help", "render --help", "compare --help",
+                                           "merge --help"};
+    for (size_t i = 0; i < ARRAY_LEN(commands); i++) {
+        cr_assert_eq(run_cli(commands[i]), 0, "'%s': %s", commands[i], output);
+        expect_unique_headings(commands[i], output);
+    }
+}
+
 Test(cli, good_render_writes_exr_and_png, .timeout = 60)
 {
     char scene[512], exr[512], png[512];

@@ -194,6 +194,10 @@ Test(options, help_lists_every_flag_with_its_text)
         cr_assert(at != NULL, "%s missing from:\n%s", head, help);
         char next = at[strlen(head)];
         cr_assert(next == ' ' || next == '\n', "%s: then '%c'", head, next);
+        /* Its section heading once, however the table orders the section's rows. */
+        const char *first = strstr(help, field->section);
+        cr_assert(first != NULL && strstr(first + 1, field->section) == NULL,
+                  "section '%s' not exactly once in:\n%s", field->section, help);
     }
     cr_assert(strstr(help, "tristimulus-mis:K") != NULL);
     char small[32];
