@@ -7,6 +7,7 @@
 #   make debug      -O0 -g with ASSERT on, in build/debug/
 #   make headers    check that every header compiles on its own
 #   make layers     check src/ includes against the layer order in docs/ARCHITECTURE.md
+#   make usage      regenerate docs/usage.md from bin/tristim's --help (make test checks it)
 #   make install    PREFIX=/usr/local DESTDIR= : binary, libraries, public headers, data, .pc file
 #   make install-check  install under build/install-check and build a program against it
 #   make deps       install missing Debian packages (apt-get; sudo when not root)
@@ -57,7 +58,7 @@ TEST_BINS := $(patsubst %,build/tests/%,$(TEST_NAMES))
 FUZZ_NAMES := $(patsubst tests/fuzz/fuzz_%.c,%,$(wildcard tests/fuzz/fuzz_*.c))
 REPLAY_BINS := $(patsubst %,build/tests/replay_%,$(FUZZ_NAMES))
 
-.PHONY: all render test bench debug headers layers install install-check deps deps-slurm \
+.PHONY: all render test bench debug headers layers usage install install-check deps deps-slurm \
         reference slurm-check experiments clean fuzz fuzz-deps fuzz-build fuzz-merge
 .DEFAULT_GOAL := all
 
@@ -273,6 +274,13 @@ build/headers/%.ok: src/%.h | build/headers
 layers:
 	@echo "  LAYERS  src/ against docs/ARCHITECTURE.md"
 	$(Q)sh tests/check_layers.sh src
+
+# ---- docs/usage.md ----------------------------------------------------------------------------
+# Every command's --help, as Markdown (docs/usage.sh). test_cli's usage_md_matches_help runs the
+# same script on the test build and fails, with the diff, when the committed page differs.
+usage: bin/tristim
+	$(Q)sh docs/usage.sh bin/tristim > docs/usage.md.tmp && mv docs/usage.md.tmp docs/usage.md
+	@echo "  USAGE   docs/usage.md"
 
 # ---- install ----------------------------------------------------------------------------------
 # The public headers are src/tristim.h and everything it includes, transitively (quoted includes,

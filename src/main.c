@@ -51,15 +51,54 @@ static const char USAGE[] =
     "usage: tristim render SCENE.yaml [options]\n"
     "       tristim compare IMAGE.exr REFERENCE.exr [options]\n"
     "       tristim merge OUT.exr IN.exr [IN.exr ...]\n"
-    "       tristim --help | --version\n";
+    "       tristim help [COMMAND] | --help | --version\n";
 
-static const char HELP_INTRO[] =
+/* Each command's --help, in parts: ISO C99 compilers need only support 4095-character
+ * literals. A NULL part stands for the render options' sections, which the options table
+ * writes (options_format_help). docs/usage.md is generated from these texts (make usage). */
+
+static const char *const HELP_OVERVIEW[] = {
     "tristim " TRISTIM_VERSION " - a spectral renderer that samples wavelengths from the CIE\n"
     "colour-matching functions (tristimulus value rendering) and writes CIE XYZ OpenEXR.\n"
+    "\n",
+    USAGE,
     "\n"
+    "Commands (tristim COMMAND --help, or tristim help COMMAND, lists a command's options)\n"
+    "  render    render a scene file to an EXR of CIE XYZ (and an sRGB PNG preview) for a\n"
+    "            sample count or a time, with checkpoints, sample ranges and error curves\n"
+    "  compare   the RMSE (paper eq. 12) and mean XYZ of an image against a reference, over\n"
+    "            the whole image and regions, and a map of the per-pixel error\n"
+    "  merge     the sample-weighted mean of renders of one scene: other seeds, or ranges\n"
+    "            of one sequence that together make a longer render\n"
+    "  help      this text, or a command's\n"
+    "\n"
+    "Options\n"
+    "  -h, --help               this text\n"
+    "  --version                version and library versions\n"
+    "\n"
+    "Environment\n"
+    "  TRISTIM_DATA_DIR         directory of the spectral tables (default: found beside the\n"
+    "                           program, installed or in the source tree)\n"
+    "\n"
+    "Exit status: 0 success, 2 bad input (a scene, image or option; nothing is written), 1\n"
+    "failure while running (I/O, memory); 130 or 143 for a render stopped by SIGINT or\n"
+    "SIGTERM (its image is written). Each command's help says which inputs it checks.\n"
+    "\n"
+    "Examples\n"
+    "  tristim render scenes/cornell.yaml -o out/cornell.exr --png out/cornell.png\n"
+    "  tristim render scenes/cornell.yaml --wavelengths spectral:400 --time 60\n"
+    "  tristim compare out/cornell.exr ref.exr --regions-from scenes/cornell.yaml \\\n"
+    "      --error-map out/error.png\n"
+    "  tristim merge ref.exr part0.exr part1.exr part2.exr part3.exr\n",
+};
+
+static const char *const HELP_RENDER[] = {
     "usage: tristim render SCENE.yaml [options]\n"
-    "       tristim compare IMAGE.exr REFERENCE.exr [options]\n"
-    "       tristim merge OUT.exr IN.exr [IN.exr ...]\n"
+    "\n"
+    "Render the scene file SCENE.yaml and write the image as CIE XYZ OpenEXR. The options\n"
+    "below under 'render: sampling' and 'render: photon mapping' override the scene's\n"
+    "render: block, value by value; --dry-run prints each one's value and where it came\n"
+    "from. The EXR's tristim.* attributes record how it was rendered, for compare and merge.\n"
     "\n"
     "render: output\n"
     "  -o, --output OUT.exr     EXR to write (default: the scene's name with .exr, in the\n"
@@ -85,10 +124,8 @@ static const char HELP_INTRO[] =
     "                           this very program; the result equals an uninterrupted run\n"
     "                           bit for bit. A bad, truncated or foreign FILE: exit 2.\n"
     "                           Usually with --checkpoint FILE, to go on saving\n"
-    "\n";
-
-/* Split in parts: ISO C99 compilers need only support 4095-character literals. */
-static const char *const HELP_TAIL[] = {
+    "\n",
+    NULL,
     "\n"
     "render: error while rendering\n"
     "  --reference REF.exr      an image to measure the error against (same size)\n"
@@ -97,58 +134,114 @@ static const char *const HELP_TAIL[] = {
     "                           scaled to the output size); measuring time is excluded\n"
     "  --curve-every SEC        seconds of rendering between rows (default 1)\n"
     "\n"
-    "compare: RMSE (eq. 12) and mean XYZ of IMAGE against REFERENCE, whole image and regions\n"
-    "  --region NAME=x0,y0,x1,y1   a pixel rectangle (x1, y1 exclusive); may repeat\n"
-    "  --regions-from SCENE.yaml   the scene's regions: (scaled when the size differs)\n"
-    "  --error-map OUT.png         pseudo-colour map of the per-pixel error with a colour bar\n"
-    "  --error-max V               fix the map's scale (default: the largest pixel error)\n"
-    "  --json                      machine-readable output\n"
-    "\n"
-    "merge: the sample-weighted mean of renders of one scene with the same options (their\n"
-    "  tristim.spp or tristim.passes are the weights): different seeds, or ranges of one\n"
-    "  sequence (--first-sample A --spp N renders samples [A, A + N); --first-pass for ppm\n"
-    "  with --radius-schedule global). Ranges that tile [0, N) give the N-sample render to\n"
-    "  1 ulp. Overlapping ranges and renders of another scene or options: exit 2.\n"
-    "\n",
-    "Other\n"
+    "render: other\n"
     "  --quiet                  no progress line (the one-line summary is still printed)\n"
     "  --explain-wavelengths    after the render, print --wavelengths auto's table: each\n"
     "                           candidate's variance and counted cost per sample and its\n"
     "                           efficiency relative to the chosen one\n"
     "  -h, --help               this text\n"
-    "  --version                version and library versions\n"
     "\n"
-    "Environment\n"
-    "  TRISTIM_DATA_DIR         directory of the spectral tables (default: found beside the\n"
-    "                           program, installed or in the source tree)\n"
-    "\n"
-    "Exit status: 0 success, 2 bad scene, image or option (nothing is written), 1 failure\n"
-    "while running. Ctrl-C or SIGTERM stops after the current pass (at once with\n"
-    "--checkpoint), still writes the image (and the checkpoint) and exits with 130 or 143\n"
-    "(128 + the signal), so a script can tell a stopped render from a finished one.\n"
+    "Exit status: 0 success, 2 bad scene or option (nothing is written), 1 failure while\n"
+    "running. Ctrl-C or SIGTERM stops after the current pass (at once with --checkpoint),\n"
+    "still writes the image (and the checkpoint) and exits with 130 or 143 (128 + the\n"
+    "signal), so a script can tell a stopped render from a finished one.\n"
     "\n"
     "Examples\n"
     "  tristim render scenes/cornell.yaml -o out/cornell.exr --png out/cornell.png\n"
     "  tristim render scenes/cornell.yaml --wavelengths spectral:400 --time 60\n"
+    "  tristim render scenes/cornell.yaml --integrator ppm --passes 200 --photons 500000\n"
     "  tristim render scenes/cornell.yaml --time 30 --reference ref.exr --curve t1.csv\n"
-    "  tristim compare out/cornell.exr ref.exr --regions-from scenes/cornell.yaml \\\n"
-    "      --error-map out/error.png\n"
     "  tristim render scenes/cornell.yaml --spp 4096 --checkpoint c.state --resume c.state\n"
-    "  tristim render scenes/cornell.yaml --first-sample 1024 --spp 1024 -o part1.exr\n"
-    "  tristim merge ref.exr part0.exr part1.exr part2.exr part3.exr\n",
+    "  tristim render scenes/cornell.yaml --first-sample 1024 --spp 1024 -o part1.exr\n",
 };
 
-static void print_help(void)
+static const char *const HELP_COMPARE[] = {
+    "usage: tristim compare IMAGE.exr REFERENCE.exr [options]\n"
+    "\n"
+    "The error of IMAGE against REFERENCE (the same size), over the whole image (region\n"
+    "'all') and each region: the RMSE of paper eq. 12, sqrt(S / 3n) where S sums\n"
+    "(image - reference)^2 over the region's n pixels and X, Y, Z; the mean X, Y, Z of\n"
+    "both and the relative error of IMAGE's means; then the largest difference in units in\n"
+    "the last place. A table on stdout, or JSON.\n"
+    "\n"
+    "compare: options\n"
+    "  --region NAME=x0,y0,x1,y1   a pixel rectangle (x1, y1 exclusive); may repeat\n"
+    "  --regions-from SCENE.yaml   the scene's regions: (scaled when the size differs)\n"
+    "  --error-map OUT.png         pseudo-colour map of the per-pixel error with a colour bar\n"
+    "  --error-max V               fix the map's scale (default: the largest pixel error)\n"
+    "  --json                      machine-readable output (with --wavelengths auto's\n"
+    "                              candidates when IMAGE was rendered with it)\n"
+    "  -h, --help                  this text\n"
+    "\n"
+    "Exit status: 0 success, 2 an unreadable image, different sizes, a bad region or\n"
+    "option, 1 failure while writing the error map.\n"
+    "\n"
+    "Examples\n"
+    "  tristim compare out/cornell.exr ref.exr --regions-from scenes/cornell.yaml\n"
+    "  tristim compare out/cornell.exr ref.exr --error-map out/error.png --json\n",
+};
+
+static const char *const HELP_MERGE[] = {
+    "usage: tristim merge OUT.exr IN.exr [IN.exr ...]\n"
+    "\n"
+    "Write to OUT.exr the sample-weighted mean of renders of one scene with the same options\n"
+    "(each IN's tristim.spp, or tristim.passes for ppm, is its weight): renders with other\n"
+    "seeds, or ranges of one sequence (render --first-sample A --spp N renders samples\n"
+    "[A, A + N); --first-pass for ppm with --radius-schedule global). Ranges that tile\n"
+    "[0, N) give the N-sample render to 1 ulp. OUT.exr records the total, and the range\n"
+    "when the inputs make one range of one seed, so a merge of merges is checked too.\n"
+    "\n"
+    "merge: options\n"
+    "  -h, --help               this text\n"
+    "\n"
+    "Exit status: 0 success, 2 bad input: an unreadable image or one without a sample count,\n"
+    "different sizes, overlapping ranges of one seed (a sample would count twice), renders of\n"
+    "another scene or options (the message names the attribute that differs); nothing is\n"
+    "written then. 1 failure while writing.\n"
+    "\n"
+    "Example\n"
+    "  tristim render scenes/cornell.yaml --spp 512 -o a.exr\n"
+    "  tristim render scenes/cornell.yaml --first-sample 512 --spp 512 -o b.exr\n"
+    "  tristim merge ref.exr a.exr b.exr        (the --spp 1024 render, to 1 ulp)\n",
+};
+
+typedef struct CommandHelp {
+    const char *command;        /* NULL: tristim's own */
+    const char *const *parts;
+    size_t count;
+} CommandHelp;
+
+static const CommandHelp HELPS[] = {
+    {NULL, HELP_OVERVIEW, ARRAY_LEN(HELP_OVERVIEW)},
+    {"render", HELP_RENDER, ARRAY_LEN(HELP_RENDER)},
+    {"compare", HELP_COMPARE, ARRAY_LEN(HELP_COMPARE)},
+    {"merge", HELP_MERGE, ARRAY_LEN(HELP_MERGE)},
+};
+
+/* Print the help of `command` (NULL: the overview) on stdout. False for an unknown command. */
+static bool print_help(const char *command)
 {
-    fputs(HELP_INTRO, stdout);
-    char options_help[16384];
-    size_t need = options_format_help(options_help, sizeof(options_help));
-    ASSERT(need < sizeof(options_help));
-    (void)need;
-    fputs(options_help, stdout);
-    for (size_t i = 0; i < ARRAY_LEN(HELP_TAIL); i++) {
-        fputs(HELP_TAIL[i], stdout);
+    const CommandHelp *help = NULL;
+    for (size_t k = 0; k < ARRAY_LEN(HELPS); k++) {
+        bool own = command ? HELPS[k].command && strcmp(HELPS[k].command, command) == 0
+                           : !HELPS[k].command;
+        help = own ? &HELPS[k] : help;
     }
+    if (!help) {
+        return false;
+    }
+    for (size_t i = 0; i < help->count; i++) {
+        if (help->parts[i]) {
+            fputs(help->parts[i], stdout);
+            continue;
+        }
+        char options_help[16384];
+        size_t need = options_format_help(options_help, sizeof(options_help));
+        ASSERT(need < sizeof(options_help));
+        (void)need;
+        fputs(options_help, stdout);
+    }
+    return true;
 }
 
 static int fail_option(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
@@ -292,7 +385,7 @@ static int parse_render_args(int argc, char **argv, CliOptions *o)
         const char *arg = argv[i];
         const char *value = i + 1 < argc ? argv[i + 1] : NULL;
         if (strcmp(arg, "-h") == 0 || strcmp(arg, "--help") == 0) {
-            print_help();
+            print_help("render");
             return -1;
         }
         if (strcmp(arg, "--explain-wavelengths") == 0) {
@@ -636,7 +729,7 @@ static int parse_compare_args(int argc, char **argv, CompareArgs *a)
         const char *arg = argv[i];
         const char *value = i + 1 < argc ? argv[i + 1] : NULL;
         if (strcmp(arg, "-h") == 0 || strcmp(arg, "--help") == 0) {
-            print_help();
+            print_help("compare");
             return -1;
         }
         if (strcmp(arg, "--json") == 0) {
@@ -753,9 +846,11 @@ static int run_compare(const CompareArgs *a)
 
 static int run_merge(int argc, char **argv)
 {
-    if (argc >= 2 && (strcmp(argv[1], "-h") == 0 || strcmp(argv[1], "--help") == 0)) {
-        print_help();
-        return 0;
+    for (int i = 1; i < argc; i++) {
+        if (strcmp(argv[i], "-h") == 0 || strcmp(argv[i], "--help") == 0) {
+            print_help("merge");
+            return 0;
+        }
     }
     if (argc < 3) {
         return fail_option("merge needs OUT.exr and at least one IN.exr");
@@ -779,10 +874,18 @@ int main(int argc, char **argv)
         fputs(USAGE, stderr);
         return EXIT_INPUT;
     }
-    if (strcmp(argv[1], "-h") == 0 || strcmp(argv[1], "--help") == 0 ||
-        strcmp(argv[1], "help") == 0) {
-        print_help();
+    if (strcmp(argv[1], "-h") == 0 || strcmp(argv[1], "--help") == 0) {
+        print_help(NULL);
         return 0;
+    }
+    if (strcmp(argv[1], "help") == 0) {
+        if (argc > 3) {
+            return fail_option("help: one command at most, got '%s'", argv[3]);
+        }
+        return print_help(argc == 3 ? argv[2] : NULL)
+                   ? 0
+                   : fail_option("help: unknown command '%s' (commands: render, compare, merge)",
+                                 argv[2]);
     }
     if (strcmp(argv[1], "--version") == 0) {
         printf("tristim %s (Embree 3, OpenEXR 3 C API, FLANN, libyaml, libpng, Assimp)\n",

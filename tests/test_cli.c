@@ -45,12 +45,31 @@ static void write_good_scene(char *path, size_t len, const char *name)
 
 Test(cli, help_and_version)
 {
+    /* The overview names every command; each command's help has its own options. */
     cr_assert_eq(run_cli("--help"), 0);
+    cr_assert(strstr(output, "Commands") != NULL, "%s", output);
+    static const char *const commands[] = {"render", "compare", "merge"};
+    for (size_t i = 0; i < ARRAY_LEN(commands); i++) {
+        char line[64];
+        snprintf(line, sizeof(line), "\n  %s ", commands[i]);
+        cr_assert(strstr(output, line) != NULL, "no '%s' line in:\n%s", commands[i], output);
+    }
+    cr_assert_eq(run_cli("render --help"), 0);
     cr_assert(strstr(output, "tristimulus:K") != NULL);
     cr_assert(strstr(output, "spectral:N") != NULL);
     cr_assert(strstr(output, "--wavelengths") != NULL);
-    cr_assert_eq(run_cli("render --help"), 0);
     cr_assert(strstr(output, "Exit status") != NULL);
+    static char render_help[sizeof(output)];
+    snprintf(render_help, sizeof(render_help), "%s", output);
+    cr_assert_eq(run_cli("help render"), 0);
+    cr_assert_str_eq(output, render_help);
+    cr_assert_eq(run_cli("compare --help"), 0);
+    cr_assert(strstr(output, "--regions-from") != NULL, "%s", output);
+    cr_assert(strstr(output, "--spp") == NULL, "render options in compare's help:\n%s", output);
+    cr_assert_eq(run_cli("merge out.exr --help"), 0);
+    cr_assert(strstr(output, "tristim.passes") != NULL, "%s", output);
+    cr_assert_eq(run_cli("help bogus"), 2);
+    cr_assert(strstr(output, "unknown command 'bogus'") != NULL, "%s", output);
     cr_assert_eq(run_cli("--version"), 0);
     cr_assert(strncmp(output, "tristim ", 8) == 0, "%s", output);
     cr_assert_eq(run_cli(""), 2);
@@ -92,6 +111,22 @@ Test(cli, help_headings_are_unique)
         cr_assert_eq(run_cli(commands[i]), 0, "'%s': %s", commands[i], output);
         expect_unique_headings(commands[i], output);
     }
+}
+
+/* docs/usage.md is generated from the help texts (make usage): regenerate it with this build
+ * and require the committed page to be the same, so a help text changed without the page (or
+ * the page edited by hand) fails here with the difference. */
+Test(cli, usage_md_matches_help, .timeout = 60)
+{
+    char fresh[512], command[2048];
+    tmp(fresh, sizeof(fresh), "usage.md");
+    snprintf(command, sizeof(command), "sh docs/usage.sh %s > %s", tu_cli(), fresh);
+    cr_assert_eq(tu_run(command, output, sizeof(output)), 0, "%s: %s", command, output);
+    snprintf(command, sizeof(command), "diff -u docs/usage.md %s", fresh);
+    int status = tu_run(command, output, sizeof(output));
+    cr_assert_eq(status, 0, "docs/usage.md differs from the program's --help (run `make usage` "
+                 "and commit docs/usage.md; edit the help in src/main.c or src/options.c, not "
+                 "the page):\n%s", output);
 }
 
 Test(cli, good_render_writes_exr_and_png, .timeout = 60)
