@@ -863,8 +863,9 @@ static int run_merge(int argc, char **argv)
     if (!render_meta_merge_files(out_path, (const char *const *)argv + 2, count, &total, &diag)) {
         return report(&diag);
     }
-    fprintf(stderr, "tristim: merged %d images (%.17g spp in all) -> %s\n", count, total,
-            out_path);
+    /* The merged file's attributes say what its weights count: samples, or ppm's passes. */
+    fprintf(stderr, "tristim: merged %d images (%.17g %s in all) -> %s\n", count, total,
+            render_meta_counts_passes(out_path) ? "passes" : "spp", out_path);
     return 0;
 }
 

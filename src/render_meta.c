@@ -103,12 +103,22 @@ void render_meta_read_wavelengths(const char *path, CmpWavelengths *out)
     }
 }
 
-void render_meta_init_merged(RenderMeta *meta, double weight, int count)
+void render_meta_init_merged(RenderMeta *meta, double weight, bool passes, int count)
 {
     memset(meta, 0, sizeof(*meta));
     add(meta, "tristim.version", "%s", TRISTIM_VERSION);
-    add(meta, "tristim.spp", "%.17g", weight);
+    add(meta, passes ? "tristim.passes" : "tristim.spp", "%.17g", weight);
     add(meta, "tristim.merged", "%d", count);
+}
+
+bool render_meta_counts_passes(const char *path)
+{
+    char text[64];
+    if (exr_read_string_attribute(path, "tristim.integrator", text, sizeof(text))) {
+        return strcmp(text, "ppm") == 0;
+    }
+    return !exr_read_string_attribute(path, "tristim.spp", text, sizeof(text)) &&
+           exr_read_string_attribute(path, "tristim.passes", text, sizeof(text));
 }
 
 bool render_meta_read_weight(const char *path, double *weight, Diag *diag)
@@ -262,8 +272,12 @@ bool render_meta_merge_files(const char *out_path, const char *const *paths, int
         }
     }
     ok = ok && check_inputs(paths, inputs, count, diag);
+    bool passes = true;
+    for (int k = 0; ok && k < count; k++) {
+        passes = passes && render_meta_counts_passes(paths[k]);
+    }
     RenderMeta meta;
-    render_meta_init_merged(&meta, total, count);
+    render_meta_init_merged(&meta, total, ok && passes, count);
     if (ok) {
         add_shared(&meta, paths, inputs, count);
     }

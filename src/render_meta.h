@@ -12,7 +12,8 @@
  *     tristim.wavelengths_auto ("mode efficiency; ..." per candidate, relative to the best),
  *     and tristim.key (render_state_key: renders with equal keys differ only in
  *     seed and range);
- *     a merge writes tristim.version, tristim.spp (the total weight) and tristim.merged, and
+ *     a merge writes tristim.version, tristim.spp (the total weight; tristim.passes when every
+ *     input counts passes) and tristim.merged, and
  *     when its inputs share a key the key, the descriptive attributes of the first input and,
  *     when they are one contiguous range of one seed, tristim.seed and tristim.first.
  * Thread-safe (no state).
@@ -40,8 +41,14 @@ typedef struct RenderMeta {
 void render_meta_init(RenderMeta *meta, const char *scene_path, const RenderOptions *options,
                       const RenderStats *stats);
 
-/* The attributes of a merge of `count` images with `weight` samples in all. */
-void render_meta_init_merged(RenderMeta *meta, double weight, int count);
+/* The attributes of a merge of `count` images with `weight` samples in all (`passes`: photon
+ * passes, written as tristim.passes). */
+void render_meta_init_merged(RenderMeta *meta, double weight, bool passes, int count);
+
+/* Whether the EXR at `path` weighs a merge in photon passes rather than samples per pixel: its
+ * tristim.integrator is ppm (a ppm render, or a merge of ppm renders), or without one, it has
+ * tristim.passes and no tristim.spp. False for unreadable files. */
+bool render_meta_counts_passes(const char *path);
 
 /* The weight of an EXR in a merge: its tristim.spp or tristim.passes. Input error (naming the
  * file) when neither is present and positive. */
@@ -53,7 +60,8 @@ void render_meta_read_wavelengths(const char *path, CmpWavelengths *out);
 
 /* `tristim merge`: read the EXRs at paths[0..count), weight each by render_meta_read_weight,
  * write their weighted mean to `out_path` (atomically, with render_meta_init_merged's
- * attributes and those the inputs share) and return the total weight. Input errors for
+ * attributes and those the inputs share; the weight in passes when every input counts passes)
+ * and return the total weight. Input errors for
  * unreadable or unweighted files, size mismatches, files of another render (their tristim.key
  * differs, or one has none: the message names the attribute that differs) and ranges of one
  * seed that overlap (a sample would count twice); nothing is written then. Files without

@@ -73,6 +73,7 @@ Test(render_meta, pt_ranges_merge_into_the_single_render, .timeout = 120)
     /* Any order. */
     cr_assert_eq(run_cli("merge %s %s %s %s", path_of(merged, "range_merged.exr"), c, a, b), 0,
                  "%s", output);
+    cr_assert(strstr(output, "merged 3 images (13 spp in all)") != NULL, "%s", output);
     uint64_t ulps = max_ulps(merged, full);
     cr_assert_leq(ulps, 1, "merged ranges differ from the single render by %llu ulp",
                   (unsigned long long)ulps);
@@ -137,6 +138,17 @@ Test(render_meta, ppm_global_pass_ranges_merge_into_the_single_render, .timeout 
                          path_of(b, "pass_b.exr")), 0);
     cr_assert_eq(run_cli("merge %s %s %s", path_of(merged, "pass_merged.exr"), a, b), 0, "%s",
                  output);
+    /* Passes, not samples: in the message and in the merged file's weight. */
+    cr_assert(strstr(output, "merged 2 images (9 passes in all)") != NULL, "%s", output);
+    char value[64];
+    attribute(merged, "tristim.passes", value, sizeof(value));
+    cr_assert_str_eq(value, "9");
+    cr_assert(!exr_read_string_attribute(merged, "tristim.spp", value, sizeof(value)));
+    /* A merge of merged ppm files still counts passes. */
+    char again[512];
+    cr_assert_eq(run_cli("merge %s %s", path_of(again, "pass_again.exr"), merged), 0, "%s",
+                 output);
+    cr_assert(strstr(output, "(9 passes in all)") != NULL, "%s", output);
     uint64_t ulps = max_ulps(merged, full);
     cr_assert_leq(ulps, 1, "merged passes differ from the single render by %llu ulp",
                   (unsigned long long)ulps);
