@@ -173,6 +173,23 @@ static const char *const HELP_COMPARE[] = {
     "                              candidates when IMAGE was rendered with it)\n"
     "  -h, --help                  this text\n"
     "\n"
+    "compare: warnings (on stderr; the output and the exit status stay the same)\n"
+    "  When both images carry tristim's tristim.* attributes, compare warns when\n"
+    "  - they converge to different images: another scene file name, wavelength range\n"
+    "    (tristim.range_nm) or path depth (tristim.max_depth); the RMSE then measures that\n"
+    "    difference besides the noise\n"
+    "  - REFERENCE was rendered in rgb or xyz and IMAGE in another mode: those modes\n"
+    "    convert spectra to three channels before rendering and converge elsewhere\n"
+    "  - REFERENCE has fewer samples (passes) than IMAGE: the RMSE is then mostly the\n"
+    "    reference's own noise (are the two the right way round?)\n"
+    "  - IMAGE's samples are also in REFERENCE (the same options and seed, overlapping\n"
+    "    ranges), enough to make the RMSE 1% or more too low: sharing k of IMAGE's n\n"
+    "    samples and REFERENCE's N scales the expected squared error by 1 - 2k / (n + N);\n"
+    "    render the reference with another --seed or a disjoint --first-sample range\n"
+    "  Otherwise different wavelength modes, integrators, seeds and sample counts (a short\n"
+    "  render against a long reference) are what comparing against a reference is for: no\n"
+    "  warning. Images without the attributes (from other programs) are not checked.\n"
+    "\n"
     "Exit status: 0 success, 2 an unreadable image, different sizes, a bad region or\n"
     "option, 1 failure while writing the error map.\n"
     "\n"
@@ -829,13 +846,19 @@ static int run_compare(const CompareArgs *a)
         !compare_rects(a, &image, rects, &count, &diag) ||
         (a->error_map && !emap_write(a->error_map, &image, &reference, a->error_max, &diag))) {
         status = report(&diag);
-    } else if (a->json) {
-        CmpWavelengths wavelengths;
-        render_meta_read_wavelengths(a->image, &wavelengths);
-        cmp_write_json(stdout, a->image, a->reference, &image, &reference, rects, count,
-                       &wavelengths);
     } else {
-        cmp_write_table(stdout, a->image, a->reference, &image, &reference, rects, count);
+        render_meta_check_comparison(a->image, a->reference, &diag);
+        if (a->json) {
+            CmpWavelengths wavelengths;
+            render_meta_read_wavelengths(a->image, &wavelengths);
+            cmp_write_json(stdout, a->image, a->reference, &image, &reference, rects, count,
+                           &wavelengths);
+        } else {
+            cmp_write_table(stdout, a->image, a->reference, &image, &reference, rects, count);
+        }
+        /* After the table: a reader of the terminal sees them last. */
+        fflush(stdout);
+        print_warnings(&diag);
     }
     image_free(&image);
     image_free(&reference);

@@ -1,5 +1,6 @@
 #include "render_meta.h"
 
+#include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -292,4 +293,160 @@ bool render_meta_merge_files(const char *out_path, const char *const *paths, int
     image_free(&merged);
     *total_weight = total;
     return ok;
+}
+
+/* ---- compare's checks ------------------------------------------------------------------------ */
+
+/* What compare's checks read of one image. */
+typedef struct CompareSide {
+    const char *path;
+    bool counted;                /* has a valid weight */
+    bool passes;                 /* the weight counts passes (render_meta_counts_passes) */
+    double count;
+    char mode[RENDER_META_VALUE_LEN];   /* the mode rendered: wavelengths_chosen for auto */
+    MergeInput range;            /* key, seed and [first, end) */
+} CompareSide;
+
+/* Attributes that change the image a render converges to, beyond what compare checks itself
+ * (the size): two renders that differ in one estimate different images. The scene is compared
+ * by file name, as the same file is often named by different paths. */
+static const char *const CONVERGES_TO[] = {
+    "tristim.scene", "tristim.range_nm", "tristim.max_depth",
+};
+
+static void read_side(const char *path, CompareSide *side)
+{
+    memset(side, 0, sizeof(*side));
+    side->path = path;
+    Diag ignored;
+    diag_init(&ignored);
+    side->counted = render_meta_read_weight(path, &side->count, &ignored);
+    side->passes = render_meta_counts_passes(path);
+    if (!exr_read_string_attribute(path, "tristim.wavelengths_chosen", side->mode,
+                                   sizeof(side->mode)) &&
+        !exr_read_string_attribute(path, "tristim.wavelengths", side->mode, sizeof(side->mode))) {
+        side->mode[0] = '\0';
+    }
+    read_input(path, side->counted ? side->count : 0.0, &side->range);
+}
+
+static const char *base_name(const char *path)
+{
+    const char *slash = strrchr(path, '/');
+    return slash ? slash + 1 : path;
+}
+
+/* Renders whose keys differ in a setting that changes the converged image. */
+static void check_converges_to(const CompareSide *image, const CompareSide *reference,
+                               Diag *diag)
+{
+    if (image->range.keyed && reference->range.keyed &&
+        strcmp(image->range.key, reference->range.key) == 0) {
+        return;   /* one scene file's contents and one set of options */
+    }
+    char list[DIAG_MSG_LEN / 2] = "";
+    size_t used = 0;
+    for (size_t i = 0; i < ARRAY_LEN(CONVERGES_TO); i++) {
+        char va[RENDER_META_VALUE_LEN];
+        char vb[RENDER_META_VALUE_LEN];
+        if (!exr_read_string_attribute(image->path, CONVERGES_TO[i], va, sizeof(va)) ||
+            !exr_read_string_attribute(reference->path, CONVERGES_TO[i], vb, sizeof(vb))) {
+            continue;
+        }
+        bool scene = i == 0;
+        const char *a = scene ? base_name(va) : va;
+        const char *b = scene ? base_name(vb) : vb;
+        if (strcmp(a, b) != 0) {
+            str_appendf(list, sizeof(list), &used, "%s%s %s against %s", used ? ", " : "",
+                        CONVERGES_TO[i], a, b);
+        }
+    }
+    if (used > 0) {
+        SrcLoc at = srcloc_file(image->path);
+        diag_warn(diag, &at, "rendered with other settings than the reference '%s', which "
+                  "change the image a render converges to, so the RMSE measures that "
+                  "difference besides the noise: %s", reference->path, list);
+    }
+}
+
+/* A reference in rgb or xyz converges to another image than a render in another mode. */
+static void check_reference_mode(const CompareSide *image, const CompareSide *reference,
+                                 Diag *diag)
+{
+    bool three = strcmp(reference->mode, "rgb") == 0 || strcmp(reference->mode, "xyz") == 0;
+    if (three && image->mode[0] && strcmp(image->mode, reference->mode) != 0) {
+        SrcLoc at = srcloc_file(reference->path);
+        diag_warn(diag, &at, "the reference is rendered in %s, which converts spectra to "
+                  "three channels before rendering and converges to another image than %s "
+                  "does ('%s'): the RMSE includes %s's bias", reference->mode, image->mode,
+                  image->path, reference->mode);
+    }
+}
+
+/* A reference with fewer samples than the image: mostly its own noise is measured. */
+static void check_reference_count(const CompareSide *image, const CompareSide *reference,
+                                  Diag *diag)
+{
+    if (image->counted && reference->counted && image->passes == reference->passes &&
+        reference->count < image->count) {
+        const char *unit = image->passes ? "passes" : "spp";
+        SrcLoc at = srcloc_file(reference->path);
+        diag_warn(diag, &at, "the reference has fewer %s (%.17g) than the image '%s' "
+                  "(%.17g), so the RMSE is mostly the reference's own noise: are the two "
+                  "the right way round (compare IMAGE REFERENCE)?", unit, reference->count,
+                  image->path, image->count);
+    }
+}
+
+/* Samples of one sequence in both: with k of the image's n samples among the reference's N,
+ * the covariance of the two means is k / (n N) of one sample's variance, so the expected
+ * squared difference is 1 - 2k / (n + N) times that of independent renders. Named when the
+ * RMSE is 1% or more low. */
+static void check_shared_samples(const CompareSide *image, const CompareSide *reference,
+                                 Diag *diag)
+{
+    const MergeInput *a = &image->range;
+    const MergeInput *b = &reference->range;
+    if (!image->counted || !reference->counted || !a->keyed || !b->keyed ||
+        strcmp(a->key, b->key) != 0 || !a->seed[0] || strcmp(a->seed, b->seed) != 0) {
+        return;
+    }
+    double lo = a->first > b->first ? a->first : b->first;
+    double hi = a->end < b->end ? a->end : b->end;
+    double shared = hi - lo;
+    if (!(shared > 0.0)) {
+        return;
+    }
+    double scale = 1.0 - 2.0 * shared / (image->count + reference->count);
+    double low = 1.0 - sqrt(scale > 0.0 ? scale : 0.0);
+    if (low < 0.01) {
+        return;
+    }
+    const char *unit = image->passes ? "passes" : "samples";
+    SrcLoc at = srcloc_file(image->path);
+    diag_warn(diag, &at, "shares %.17g %s with the reference '%s' (the same options and seed "
+              "%s; its %s [%.17g, %.17g), the reference's [%.17g, %.17g)), so the RMSE is about "
+              "%.0f%% lower than against an independent reference; render the reference with "
+              "another --seed or a disjoint %s range", shared, unit, reference->path, a->seed,
+              unit, a->first, a->end, b->first, b->end, 100.0 * low,
+              image->passes ? "--first-pass" : "--first-sample");
+}
+
+void render_meta_check_comparison(const char *image_path, const char *reference_path,
+                                  Diag *diag)
+{
+    char version[RENDER_META_VALUE_LEN];
+    if (!exr_read_string_attribute(image_path, "tristim.version", version, sizeof(version)) ||
+        !exr_read_string_attribute(reference_path, "tristim.version", version,
+                                   sizeof(version))) {
+        return;
+    }
+    CompareSide image;
+    CompareSide reference;
+    read_side(image_path, &image);
+    read_side(reference_path, &reference);
+    check_converges_to(&image, &reference, diag);
+    check_reference_mode(&image, &reference, diag);
+    check_reference_count(&image, &reference, diag);
+    check_shared_samples(&image, &reference, diag);
 }

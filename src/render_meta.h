@@ -16,7 +16,8 @@
  *     input counts passes) and tristim.merged, and
  *     when its inputs share a key the key, the descriptive attributes of the first input and,
  *     when they are one contiguous range of one seed, tristim.seed and tristim.first.
- * Thread-safe (no state).
+ * The same attributes tell `tristim compare` whether an image and its reference are
+ * comparable (render_meta_check_comparison). Thread-safe (no state).
  */
 #ifndef SRC_RENDER_META_H
 #define SRC_RENDER_META_H
@@ -68,5 +69,16 @@ void render_meta_read_wavelengths(const char *path, CmpWavelengths *out);
  * tristim.key at all (older renders) are merged by weight alone. */
 bool render_meta_merge_files(const char *out_path, const char *const *paths, int count,
                              double *total_weight, struct Diag *diag);
+
+/* `tristim compare`'s checks of an image against its reference, from their attributes: warnings
+ * in `diag` (located at the file each is about) when they converge to different images (their
+ * keys differ and so does the scene's file name, tristim.range_nm or tristim.max_depth), the
+ * reference is an rgb or xyz render and the image is in another mode, the reference has fewer
+ * samples (passes) than the image, or the two share samples of one sequence (equal keys and
+ * seeds, overlapping ranges) enough to lower the expected RMSE by 1% or more. Other
+ * differences (mode, integrator, count, seed) are what a reference comparison is for. Nothing
+ * when either file lacks tristim.version (not written by tristim) or cannot be read. */
+void render_meta_check_comparison(const char *image_path, const char *reference_path,
+                                  struct Diag *diag);
 
 #endif

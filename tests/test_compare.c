@@ -163,8 +163,85 @@ Test(compare, command_prints_rmse_regions_and_json)
     snprintf(args, sizeof(args), "compare %s %s", pa, pr);
     cr_assert_eq(run_cli(args), 0, "%s", output);
     cr_assert(strstr(output, "all") != NULL && strstr(output, "0.05") != NULL, "%s", output);
+    /* Images without tristim's attributes (another program's) are compared unchecked. */
+    cr_assert(strstr(output, "warning") == NULL, "%s", output);
     image_free(&a);
     image_free(&ref);
+}
+
+/* compare's checks of the two renders' attributes: the normal comparisons (a short render
+ * against a long reference in another mode and seed, two halves of one sequence) are silent,
+ * each mistake is named, and the table and exit status stay the same. */
+Test(compare, command_warns_about_incomparable_renders, .timeout = 120)
+{
+    static const struct {
+        const char *name;
+        const char *options;
+    } renders[] = {
+        {"w_img.exr", "--spp 4"},
+        {"w_ref.exr", "--spp 64 --seed 2 --wavelengths hero:3"},
+        {"w_depth.exr", "--spp 64 --seed 2 --max-depth 3 --range 400:700"},
+        {"w_rgb.exr", "--spp 64 --seed 2 --wavelengths rgb"},
+        {"w_same8.exr", "--spp 8"},
+        {"w_next8.exr", "--spp 8 --first-sample 4"},
+        {"w_ppm4.exr", "--integrator ppm --radius-schedule global --photons 500 --passes 4"},
+        {"w_ppm2.exr", "--integrator ppm --radius-schedule global --photons 500 --passes 2 "
+                       "--seed 2"},
+        {"w_ppm_same.exr", "--integrator ppm --radius-schedule global --photons 500 --passes 6"},
+    };
+    char paths[ARRAY_LEN(renders)][512];
+    char args[2048];
+    for (size_t i = 0; i < ARRAY_LEN(renders); i++) {
+        tu_tmp_path(paths[i], sizeof(paths[i]), renders[i].name);
+        snprintf(args, sizeof(args), "render scenes/cornell.yaml --resolution 16x12 --quiet %s "
+                 "-o %s", renders[i].options, paths[i]);
+        cr_assert_eq(run_cli(args), 0, "%s: %s", args, output);
+    }
+    char furnace[512];
+    tu_tmp_path(furnace, sizeof(furnace), "w_furnace.exr");
+    snprintf(args, sizeof(args), "render scenes/furnace.yaml --resolution 16x12 --quiet --spp 64 "
+             "--seed 2 -o %s", furnace);
+    cr_assert_eq(run_cli(args), 0, "%s", output);
+    enum { IMG, REF, DEPTH, RGB, SAME8, NEXT8, PPM4, PPM2, PPM_SAME };
+    const struct {
+        const char *image;
+        const char *reference;
+        const char *warning;    /* NULL: none */
+    } cases[] = {
+        /* Another mode, seed and count; a pt render against a ppm reference; the samples
+         * after the image's in its own sequence: what comparing against a reference is for. */
+        {paths[IMG], paths[REF], NULL},
+        {paths[IMG], paths[PPM_SAME], NULL},
+        {paths[IMG], paths[NEXT8], NULL},
+        {paths[DEPTH], paths[REF], "tristim.range_nm 400:700 against 380:780, "
+                                   "tristim.max_depth 3 against 16"},
+        {furnace, paths[REF], "tristim.scene furnace.yaml against cornell.yaml"},
+        {paths[IMG], paths[RGB], "the reference is rendered in rgb"},
+        {paths[RGB], paths[IMG], "the reference has fewer spp (4) than the image"},
+        {paths[PPM4], paths[PPM2], "the reference has fewer passes (2) than the image"},
+        /* 4 samples of 4 and 8 shared: 1 - 8 / 12 of the squared error, an RMSE 42% low. */
+        {paths[IMG], paths[SAME8], "shares 4 samples with the reference"},
+        {paths[IMG], paths[SAME8], "the RMSE is about 42% lower"},
+        /* 4 passes of 4 and 6: 1 - 8 / 10, 55% low. */
+        {paths[PPM4], paths[PPM_SAME], "shares 4 passes with the reference"},
+        {paths[PPM4], paths[PPM_SAME], "the RMSE is about 55% lower"},
+    };
+    for (size_t i = 0; i < ARRAY_LEN(cases); i++) {
+        snprintf(args, sizeof(args), "compare %s %s", cases[i].image, cases[i].reference);
+        cr_assert_eq(run_cli(args), 0, "%s: %s", args, output);
+        cr_expect(strstr(output, "rmse") != NULL, "%s: no table in: %s", args, output);
+        if (!cases[i].warning) {
+            cr_expect(strstr(output, "warning") == NULL, "%s: %s", args, output);
+            continue;
+        }
+        cr_expect(strstr(output, cases[i].warning) != NULL, "%s: expected '%s' in: %s", args,
+                  cases[i].warning, output);
+        cr_expect(strstr(output, ": warning: ") != NULL, "%s: %s", args, output);
+    }
+    /* --json's stdout stays JSON; the warning goes to stderr. */
+    snprintf(args, sizeof(args), "compare %s %s --json 2>/dev/null", paths[DEPTH], paths[REF]);
+    cr_assert_eq(run_cli(args), 0, "%s", output);
+    cr_assert(output[0] == '{' && strstr(output, "warning") == NULL, "%s", output);
 }
 
 Test(compare, command_errors_exit_2)
