@@ -12,7 +12,8 @@
 #   make install-check  install under build/install-check and build a program against it
 #   make deps       install missing Debian packages (apt-get; sudo when not root)
 #   make deps-slurm the same for Slurm (slurm-wlm, munge): only for scripts/slurm/
-#   make reference  SCENE=... [SLURM=1]: a reference in checkpointed ranges (make_reference.py)
+#   make reference  SCENE=... [MODE=...] [SLURM=1]: a reference in checkpointed ranges
+#                   (make_reference.py); in the scene's wavelength mode unless MODE= is given
 #   make slurm-check  as root: a one-node Slurm, 4-task arrays, merges against local runs
 #   make experiments  [SCALE=full|quick] [-j2]: the paper's figures 5, 8, 9 and 11 and the
 #                   time-to-error table into out/experiments/ (scripts/experiments/Makefile)
@@ -126,7 +127,8 @@ bench: deps
 
 # A reference image in checkpointed ranges of one sequence, merged: locally, or as a Slurm array
 # (SLURM=1; one range per task, requeue-safe) with a dependent merge job. The variables are
-# make_reference.py's options; ARGS passes more (e.g. ARGS="--resolution 160x120").
+# make_reference.py's options; MODE is its --mode (default: the scene's wavelength mode, as
+# tristim render), ARGS passes more (e.g. ARGS="--resolution 160x120").
 SCENE ?= scenes/cornell.yaml
 REF ?= out/$(basename $(notdir $(SCENE)))_ref.exr
 INTEGRATOR ?= pt
@@ -135,7 +137,7 @@ reference: all
 	$(Q)mkdir -p $(dir $(REF))
 	python3 scripts/make_reference.py $(SCENE) $(REF) --integrator $(INTEGRATOR) \
 	    --tasks $(TASKS) $(if $(SPP),--spp $(SPP)) $(if $(PASSES),--passes $(PASSES)) \
-	    $(if $(SLURM),--slurm) $(ARGS)
+	    $(if $(MODE),--mode $(MODE)) $(if $(SLURM),--slurm) $(ARGS)
 
 slurm-check:
 	sh scripts/slurm/local_test.sh
