@@ -398,7 +398,8 @@ static void check_reference_count(const CompareSide *image, const CompareSide *r
     }
 }
 
-/* Samples of one sequence in both: with k of the image's n samples among the reference's N,
+/* Samples of one sequence in both, in ranges that differ: with k of the image's n samples
+ * among the reference's N,
  * the covariance of the two means is k / (n N) of one sample's variance, so the expected
  * squared difference is 1 - 2k / (n + N) times that of independent renders. Named when the
  * RMSE is 1% or more low. */
@@ -410,6 +411,9 @@ static void check_shared_samples(const CompareSide *image, const CompareSide *re
     if (!image->counted || !reference->counted || !a->keyed || !b->keyed ||
         strcmp(a->key, b->key) != 0 || !a->seed[0] || strcmp(a->seed, b->seed) != 0) {
         return;
+    }
+    if (a->first == b->first && a->end == b->end) {
+        return;   /* one render twice (another build, a rerun): a check of reproducibility */
     }
     double lo = a->first > b->first ? a->first : b->first;
     double hi = a->end < b->end ? a->end : b->end;

@@ -75,7 +75,7 @@ bool render_meta_merge_files(const char *out_path, const char *const *paths, int
  * keys differ and so does the scene's file name, tristim.range_nm or tristim.max_depth), the
  * reference is an rgb or xyz render and the image is in another mode, the reference has fewer
  * samples (passes) than the image, or the two share samples of one sequence (equal keys and
- * seeds, overlapping ranges) enough to lower the expected RMSE by 1% or more. Other
+ * seeds, overlapping but different ranges) enough to lower the expected RMSE by 1% or more. Other
  * differences (mode, integrator, count, seed) are what a reference comparison is for. Nothing
  * when either file lacks tristim.version (not written by tristim) or cannot be read. */
 void render_meta_check_comparison(const char *image_path, const char *reference_path,

@@ -213,6 +213,9 @@ Test(compare, command_warns_about_incomparable_renders, .timeout = 120)
         {paths[IMG], paths[REF], NULL},
         {paths[IMG], paths[PPM_SAME], NULL},
         {paths[IMG], paths[NEXT8], NULL},
+        /* One range twice (a rerun, another build): a reproducibility check, not an error. */
+        {paths[IMG], paths[IMG], NULL},
+        {paths[PPM4], paths[PPM4], NULL},
         {paths[DEPTH], paths[REF], "tristim.range_nm 400:700 against 380:780, "
                                    "tristim.max_depth 3 against 16"},
         {furnace, paths[REF], "tristim.scene furnace.yaml against cornell.yaml"},
