@@ -2,13 +2,18 @@
 # Start a one-node Slurm cluster on this machine (Debian's slurm-wlm and munge), run a 4-task
 # array of a pt reference and one of a ppm reference (global radius) with their dependent
 # merges through submit.sh, requeue one running task half-way, and check each merged image
-# against a local single run: at most 1 ulp per channel. Then stop the daemons it started.
+# against a local single run: at most 1 ulp per channel.
 #
 #   sudo scripts/slurm/local_test.sh [WORKDIR]      (or: make slurm-check)
 #
 # Needs root (daemons, /etc/slurm) and apt (make deps-slurm). Not part of `make test`. An
 # existing /etc/slurm/slurm.conf is kept aside and put back afterwards. WORKDIR defaults to
 # out/slurm-test. The set-up is the one of ../shared/REFERENCE.md, section H.
+#
+# Clean-up: on every exit (success, failure, Ctrl-C, SIGTERM) it cancels the jobs it submitted,
+# stops the daemons it started (by the pid each wrote, SIGKILL after 10 s) and removes the
+# one directory, under /var/tmp, that holds everything they write (pid files, job state,
+# spool), so no stale pid file or job state outlives a run.
 set -eu
 cd "$(dirname "$0")/../.."
 root=$(pwd)
@@ -24,37 +29,91 @@ nice -n 19 make --no-print-directory -j2 all >/dev/null
 host=$(hostname -s)
 cpus=$(nproc)
 conf=/etc/slurm/slurm.conf
-started=""
-cleanup() {
-    for daemon in $started; do
-        case $daemon in
-        munged) pidfile=/run/munge/munged.pid ;;
-        *) pidfile=/run/$daemon.pid ;;
-        esac
-        if [ -f "$pidfile" ]; then
-            kill "$(cat "$pidfile")" 2>/dev/null || true
+state=""         # the daemons' directory (pid files, job state, spool)
+daemons=""       # "PID:PIDFILE" of each daemon this run started, the latest first
+jobs=""          # the jobs this run submitted
+made_run_munge=""
+
+# Record the daemon that writes PIDFILE, once it has (up to 10 s).
+started() {
+    for _ in $(seq 1 100); do
+        if [ -s "$1" ]; then
+            daemons="$(cat "$1"):$1 $daemons"
+            return 0
         fi
+        sleep 0.1
     done
+    echo "local_test.sh: the daemon of $1 did not start" >&2
+    return 1
+}
+
+stop_daemon() {   # PID PIDFILE
+    kill "$1" 2>/dev/null
+    for _ in $(seq 1 100); do
+        kill -0 "$1" 2>/dev/null || break
+        sleep 0.1
+    done
+    kill -KILL "$1" 2>/dev/null
+    rm -f "$2"   # a daemon that dropped its privileges cannot remove it itself
+}
+
+cleanup() {
+    status=$?
+    set +e
+    trap '' INT TERM
+    if [ -n "$jobs" ]; then
+        # shellcheck disable=SC2086  # a list of job ids
+        scancel $jobs 2>/dev/null
+        ids=$(echo $jobs | tr ' ' ,)
+        for _ in $(seq 1 300); do   # until their steps have stopped
+            squeue -h -j "$ids" 2>/dev/null | grep -q . || break
+            sleep 0.1
+        done
+    fi
+    for daemon in $daemons; do
+        stop_daemon "${daemon%%:*}" "${daemon#*:}"
+    done
+    if [ -n "$state" ]; then
+        rm -rf "$state"
+    fi
+    if [ -n "$made_run_munge" ]; then
+        rmdir /run/munge 2>/dev/null
+    fi
     if [ -f "$conf.before-tristim" ]; then
         mv "$conf.before-tristim" "$conf"
     elif [ -f "$conf" ] && grep -q '^# written by tristim' "$conf"; then
         rm -f "$conf"
     fi
+    exit "$status"
 }
-trap cleanup EXIT INT TERM
+# INT and TERM exit through the EXIT trap, so the clean-up runs once, with the status.
+trap cleanup EXIT
+trap 'exit 130' INT
+trap 'exit 143' TERM
 
 echo "== single-node Slurm on $host ($cpus CPUs)"
-mkdir -p /run/munge /var/spool/slurmctld /var/spool/slurmd /etc/slurm
-chown munge:munge /run/munge
-chown slurm:slurm /var/spool/slurmctld
+state=$(mktemp -d /var/tmp/tristim-slurm.XXXXXX)
+chmod 755 "$state"
+mkdir "$state/slurmctld" "$state/slurmd"
+chown slurm:slurm "$state/slurmctld"
+mkdir -p /etc/slurm
+if [ ! -d /run/munge ]; then
+    mkdir /run/munge
+    chown munge:munge /run/munge
+    made_run_munge=1
+fi
 if [ ! -s /etc/munge/munge.key ]; then
     mungekey --create --keyfile /etc/munge/munge.key
     chown munge:munge /etc/munge/munge.key
     chmod 400 /etc/munge/munge.key
 fi
 if ! munge -n 2>/dev/null | unmunge >/dev/null 2>&1; then
+    pidfile=/run/munge/munged.pid
+    if [ -f "$pidfile" ] && ! kill -0 "$(cat "$pidfile")" 2>/dev/null; then
+        rm -f "$pidfile"   # stale: started() must read the new munged's pid
+    fi
     su -s /bin/sh munge -c munged
-    started="$started munged"
+    started "$pidfile"
 fi
 munge -n | unmunge | grep -q Success
 if [ -f "$conf" ] && ! grep -q '^# written by tristim' "$conf"; then
@@ -68,20 +127,20 @@ ProctrackType=proctrack/linuxproc
 TaskPlugin=task/none
 SelectType=select/cons_tres
 SelectTypeParameters=CR_Core
-SlurmctldPidFile=/run/slurmctld.pid
-SlurmdPidFile=/run/slurmd.pid
-StateSaveLocation=/var/spool/slurmctld
-SlurmdSpoolDir=/var/spool/slurmd
+SlurmctldPidFile=$state/slurmctld.pid
+SlurmdPidFile=$state/slurmd.pid
+StateSaveLocation=$state/slurmctld
+SlurmdSpoolDir=$state/slurmd
 SlurmUser=slurm
 ReturnToService=2
 NodeName=$host CPUs=$cpus State=UNKNOWN
 PartitionName=debug Nodes=ALL Default=YES MaxTime=INFINITE State=UP
 CONF
 slurmctld
-started="$started slurmctld"
+started "$state/slurmctld.pid"
 # The machine may be shared: jobs inherit slurmd's niceness.
 nice -n 19 slurmd
-started="$started slurmd"
+started "$state/slurmd.pid"
 for _ in $(seq 1 60); do
     if sinfo -h -o '%T' 2>/dev/null | grep -q idle; then
         break
@@ -110,6 +169,7 @@ check() {
         "$out" "$total" 4 "$integrator" "$@")
     array=${ids% *}
     merge=${ids#* }
+    jobs="$jobs $array $merge"
     echo "array job $array, merge job $merge (afterok:$array)"
     # Requeue task 1 once it has saved a checkpoint: it must resume from it.
     for _ in $(seq 1 600); do
