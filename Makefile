@@ -7,11 +7,13 @@
 #   make debug      -O0 -g with ASSERT on, in build/debug/
 #   make headers    check that every header compiles on its own
 #   make layers     check src/ includes against the layer order in docs/ARCHITECTURE.md
+#   make usage      regenerate docs/usage.md from bin/tristim's --help (make test checks it)
 #   make install    PREFIX=/usr/local DESTDIR= : binary, libraries, public headers, data, .pc file
 #   make install-check  install under build/install-check and build a program against it
 #   make deps       install missing Debian packages (apt-get; sudo when not root)
 #   make deps-slurm the same for Slurm (slurm-wlm, munge): only for scripts/slurm/
-#   make reference  SCENE=... [SLURM=1]: a reference in checkpointed ranges (make_reference.py)
+#   make reference  SCENE=... [MODE=...] [SLURM=1]: a reference in checkpointed ranges
+#                   (make_reference.py); in the scene's wavelength mode unless MODE= is given
 #   make slurm-check  as root: a one-node Slurm, 4-task arrays, merges against local runs
 #   make experiments  [SCALE=full|quick] [-j2]: the paper's figures 5, 8, 9 and 11 and the
 #                   time-to-error table into out/experiments/ (scripts/experiments/Makefile)
@@ -57,7 +59,7 @@ TEST_BINS := $(patsubst %,build/tests/%,$(TEST_NAMES))
 FUZZ_NAMES := $(patsubst tests/fuzz/fuzz_%.c,%,$(wildcard tests/fuzz/fuzz_*.c))
 REPLAY_BINS := $(patsubst %,build/tests/replay_%,$(FUZZ_NAMES))
 
-.PHONY: all render test bench debug headers layers install install-check deps deps-slurm \
+.PHONY: all render test bench debug headers layers usage install install-check deps deps-slurm \
         reference slurm-check experiments clean fuzz fuzz-deps fuzz-build fuzz-merge
 .DEFAULT_GOAL := all
 
@@ -125,7 +127,8 @@ bench: deps
 
 # A reference image in checkpointed ranges of one sequence, merged: locally, or as a Slurm array
 # (SLURM=1; one range per task, requeue-safe) with a dependent merge job. The variables are
-# make_reference.py's options; ARGS passes more (e.g. ARGS="--resolution 160x120").
+# make_reference.py's options; MODE is its --mode (default: the scene's wavelength mode, as
+# tristim render), ARGS passes more (e.g. ARGS="--resolution 160x120").
 SCENE ?= scenes/cornell.yaml
 REF ?= out/$(basename $(notdir $(SCENE)))_ref.exr
 INTEGRATOR ?= pt
@@ -134,7 +137,7 @@ reference: all
 	$(Q)mkdir -p $(dir $(REF))
 	python3 scripts/make_reference.py $(SCENE) $(REF) --integrator $(INTEGRATOR) \
 	    --tasks $(TASKS) $(if $(SPP),--spp $(SPP)) $(if $(PASSES),--passes $(PASSES)) \
-	    $(if $(SLURM),--slurm) $(ARGS)
+	    $(if $(MODE),--mode $(MODE)) $(if $(SLURM),--slurm) $(ARGS)
 
 slurm-check:
 	sh scripts/slurm/local_test.sh
@@ -273,6 +276,13 @@ build/headers/%.ok: src/%.h | build/headers
 layers:
 	@echo "  LAYERS  src/ against docs/ARCHITECTURE.md"
 	$(Q)sh tests/check_layers.sh src
+
+# ---- docs/usage.md ----------------------------------------------------------------------------
+# Every command's --help, as Markdown (docs/usage.sh). test_cli's usage_md_matches_help runs the
+# same script on the test build and fails, with the diff, when the committed page differs.
+usage: bin/tristim
+	$(Q)sh docs/usage.sh bin/tristim > docs/usage.md.tmp && mv docs/usage.md.tmp docs/usage.md
+	@echo "  USAGE   docs/usage.md"
 
 # ---- install ----------------------------------------------------------------------------------
 # The public headers are src/tristim.h and everything it includes, transitively (quoted includes,
