@@ -436,6 +436,40 @@ static void check_shared_samples(const CompareSide *image, const CompareSide *re
               image->passes ? "--first-pass" : "--first-sample");
 }
 
+/* The options the two renders' attributes show differently, beyond those that change the
+ * converged image (check_converges_to names those): expected of a reference, but named so that
+ * a user sees what was compared with what. An attribute only one file has counts as
+ * different ("none" for the other). */
+static const char *const OPTIONS_SHOWN[] = {
+    "tristim.integrator", "tristim.wavelengths", "tristim.wavelengths_chosen",
+    "tristim.sequence", "tristim.spp", "tristim.passes", "tristim.photons", "tristim.radius",
+    "tristim.seed", "tristim.first",
+};
+
+static void check_other_options(const CompareSide *image, const CompareSide *reference,
+                                Diag *diag)
+{
+    char list[DIAG_MSG_LEN / 2] = "";
+    size_t used = 0;
+    for (size_t i = 0; i < ARRAY_LEN(OPTIONS_SHOWN); i++) {
+        char va[RENDER_META_VALUE_LEN];
+        char vb[RENDER_META_VALUE_LEN];
+        bool has_a = exr_read_string_attribute(image->path, OPTIONS_SHOWN[i], va, sizeof(va));
+        bool has_b =
+            exr_read_string_attribute(reference->path, OPTIONS_SHOWN[i], vb, sizeof(vb));
+        if ((!has_a && !has_b) || (has_a && has_b && strcmp(va, vb) == 0)) {
+            continue;
+        }
+        str_appendf(list, sizeof(list), &used, "%s%s %s against %s", used ? ", " : "",
+                    OPTIONS_SHOWN[i], has_a ? va : "none", has_b ? vb : "none");
+    }
+    if (used > 0) {
+        SrcLoc at = srcloc_file(image->path);
+        diag_warn(diag, &at, "rendered with other options than the reference '%s': %s",
+                  reference->path, list);
+    }
+}
+
 void render_meta_check_comparison(const char *image_path, const char *reference_path,
                                   Diag *diag)
 {
@@ -453,4 +487,5 @@ void render_meta_check_comparison(const char *image_path, const char *reference_
     check_reference_mode(&image, &reference, diag);
     check_reference_count(&image, &reference, diag);
     check_shared_samples(&image, &reference, diag);
+    check_other_options(&image, &reference, diag);
 }

@@ -75,9 +75,11 @@ bool render_meta_merge_files(const char *out_path, const char *const *paths, int
  * keys differ and so does the scene's file name, tristim.range_nm or tristim.max_depth), the
  * reference is an rgb or xyz render and the image is in another mode, the reference has fewer
  * samples (passes) than the image, or the two share samples of one sequence (equal keys and
- * seeds, overlapping but different ranges) enough to lower the expected RMSE by 1% or more. Other
- * differences (mode, integrator, count, seed) are what a reference comparison is for. Nothing
- * when either file lacks tristim.version (not written by tristim) or cannot be read. */
+ * seeds, overlapping but different ranges) enough to lower the expected RMSE by 1% or more; and
+ * last, one warning naming every other option the two show differently (integrator, mode,
+ * sequence, spp or passes, photons, radius schedule, seed, first sample), which is what a
+ * reference comparison usually is, named so that the user sees it. Nothing when either file
+ * lacks tristim.version (not written by tristim) or cannot be read. */
 void render_meta_check_comparison(const char *image_path, const char *reference_path,
                                   struct Diag *diag);
 

@@ -209,10 +209,15 @@ Test(compare, command_warns_about_incomparable_renders, .timeout = 120)
         const char *warning;    /* NULL: none */
     } cases[] = {
         /* Another mode, seed and count; a pt render against a ppm reference; the samples
-         * after the image's in its own sequence: what comparing against a reference is for. */
-        {paths[IMG], paths[REF], NULL},
-        {paths[IMG], paths[PPM_SAME], NULL},
-        {paths[IMG], paths[NEXT8], NULL},
+         * after the image's in its own sequence: what comparing against a reference is for,
+         * so only the differing options are named. */
+        {paths[IMG], paths[REF], "rendered with other options than the reference"},
+        {paths[IMG], paths[REF], "tristim.wavelengths tristimulus:1 against hero:3, "
+                                 "tristim.spp 4 against 64, tristim.seed 1 against 2"},
+        {paths[IMG], paths[PPM_SAME], "tristim.integrator pt against ppm"},
+        {paths[IMG], paths[PPM_SAME], "tristim.spp 4 against none, tristim.passes none "
+                                      "against 6"},
+        {paths[IMG], paths[NEXT8], "tristim.spp 4 against 8, tristim.first 0 against 4"},
         /* One range twice (a rerun, another build): a reproducibility check, not an error. */
         {paths[IMG], paths[IMG], NULL},
         {paths[PPM4], paths[PPM4], NULL},
