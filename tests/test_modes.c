@@ -5,6 +5,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "render_util.h"
 #include "testutil.h"
@@ -76,69 +77,82 @@ Test(modes, rgb_and_xyz_are_exact_in_the_furnace, .timeout = 120)
 
 /* Block means of (mode - spectral:400) over runs that share each seed: with the qmc sequence
  * both follow the same light paths, so the difference isolates what the wavelength handling
- * changes, and its mean over seeds is the mode's bias. Returns the largest |mean| / se. */
-static double paired_bias_z(RenderContext *ctx, const Scene *scene, const char *mode, int w,
-                            int h, int runs, uint64_t seed)
+ * changes, and its mean over seeds is the mode's bias. For each of the `count` modes, the
+ * largest |mean| / se into z[]; each seed's spectral:400 image is rendered once for all. */
+static void paired_bias_z(RenderContext *ctx, const Scene *scene, const char *const *modes,
+                          int count, int w, int h, int runs, uint64_t seed, double *z)
 {
+    enum { MAX_MODES = 4 };
+    cr_assert_leq(count, MAX_MODES);
     int bx = w / RU_BLOCK;
     int by = h / RU_BLOCK;
-    double sum[RU_MAX_BLOCKS][3] = {{0}};
-    double sum2[RU_MAX_BLOCKS][3] = {{0}};
+    static double sum[MAX_MODES][RU_MAX_BLOCKS][3], sum2[MAX_MODES][RU_MAX_BLOCKS][3];
+    memset(sum, 0, sizeof(sum));
+    memset(sum2, 0, sizeof(sum2));
     for (int r = 0; r < runs; r++) {
-        Image ref, img;
+        Image ref;
         ru_render(ctx, scene, "spectral:400", WL_SEQ_QMC, 8, seed + (uint64_t)r, w, h, &ref);
-        ru_render(ctx, scene, mode, WL_SEQ_QMC, 8, seed + (uint64_t)r, w, h, &img);
-        for (int b = 0; b < bx * by; b++) {
-            double d[3] = {0, 0, 0};
-            for (int y = (b / bx) * RU_BLOCK; y < (b / bx + 1) * RU_BLOCK; y++) {
-                for (int x = (b % bx) * RU_BLOCK; x < (b % bx + 1) * RU_BLOCK; x++) {
-                    for (int c = 0; c < 3; c++) {
-                        d[c] += (double)(ru_pixel(&img, x, y)[c] - ru_pixel(&ref, x, y)[c]) /
-                                (RU_BLOCK * RU_BLOCK);
+        for (int m = 0; m < count; m++) {
+            Image img;
+            ru_render(ctx, scene, modes[m], WL_SEQ_QMC, 8, seed + (uint64_t)r, w, h, &img);
+            for (int b = 0; b < bx * by; b++) {
+                double d[3] = {0, 0, 0};
+                for (int y = (b / bx) * RU_BLOCK; y < (b / bx + 1) * RU_BLOCK; y++) {
+                    for (int x = (b % bx) * RU_BLOCK; x < (b % bx + 1) * RU_BLOCK; x++) {
+                        for (int c = 0; c < 3; c++) {
+                            d[c] += (double)(ru_pixel(&img, x, y)[c] - ru_pixel(&ref, x, y)[c]) /
+                                    (RU_BLOCK * RU_BLOCK);
+                        }
                     }
                 }
+                for (int c = 0; c < 3; c++) {
+                    sum[m][b][c] += d[c];
+                    sum2[m][b][c] += d[c] * d[c];
+                }
             }
-            for (int c = 0; c < 3; c++) {
-                sum[b][c] += d[c];
-                sum2[b][c] += d[c] * d[c];
-            }
+            image_free(&img);
         }
         image_free(&ref);
-        image_free(&img);
     }
-    double worst = 0.0;
-    for (int b = 0; b < bx * by; b++) {
-        for (int c = 0; c < 3; c++) {
-            double mean = sum[b][c] / runs;
-            double se = sqrt(fmax(sum2[b][c] / runs - mean * mean, 0.0) / (runs - 1));
-            worst = fmax(worst, fabs(mean) / fmax(se, 1e-12));
+    for (int m = 0; m < count; m++) {
+        z[m] = 0.0;
+        for (int b = 0; b < bx * by; b++) {
+            for (int c = 0; c < 3; c++) {
+                double mean = sum[m][b][c] / runs;
+                double se = sqrt(fmax(sum2[m][b][c] / runs - mean * mean, 0.0) / (runs - 1));
+                z[m] = fmax(z[m], fabs(mean) / fmax(se, 1e-12));
+            }
         }
     }
-    return worst;
 }
 
-Test(modes, rgb_and_xyz_are_biased_on_cornell_and_under_f12, .timeout = 600)
+/* The paper's finding: converting spectra to three numbers before rendering is wrong (measured:
+ * z 14-17 on cornell, 100-410 under F12), while the paper's estimator agrees with spectral:400
+ * (z < 4). */
+static void check_rgb_and_xyz_biased(const char *scene_path, int height)
 {
     RenderContext *ctx = ru_context(2);
-    const char *scenes[2] = {"scenes/cornell.yaml", "tests/scenes/f12_panels.yaml"};
-    const int heights[2] = {24, 16};
-    for (int s = 0; s < 2; s++) {
-        Scene *scene = ru_load_file(scenes[s]);
-        /* The paper's finding: converting spectra to three numbers before rendering is wrong
-         * (measured: z 13-16 on cornell, 140-290 under F12), while the paper's estimator
-         * agrees with spectral:400 (z < 4). */
-        double z_rgb = paired_bias_z(ctx, scene, "rgb", 32, heights[s], 16, 40);
-        double z_xyz = paired_bias_z(ctx, scene, "xyz", 32, heights[s], 16, 40);
-        double z_t1 = paired_bias_z(ctx, scene, "tristimulus:1", 32, heights[s], 16, 40);
-        printf("%s: bias z rgb %.1f, xyz %.1f, tristimulus:1 %.1f\n", scenes[s], z_rgb, z_xyz,
-               z_t1);
-        fflush(stdout);
-        cr_assert_gt(z_rgb, 8.0, "%s: rgb not measurably biased (z %.1f)", scenes[s], z_rgb);
-        cr_assert_gt(z_xyz, 8.0, "%s: xyz not measurably biased (z %.1f)", scenes[s], z_xyz);
-        cr_assert_lt(z_t1, 5.0, "%s: tristimulus:1 biased (z %.1f)", scenes[s], z_t1);
-        scene_destroy(scene);
-    }
+    Scene *scene = ru_load_file(scene_path);
+    const char *const modes[3] = {"rgb", "xyz", "tristimulus:1"};
+    double z[3];
+    paired_bias_z(ctx, scene, modes, 3, 32, height, 16, 40, z);
+    printf("%s: bias z rgb %.1f, xyz %.1f, tristimulus:1 %.1f\n", scene_path, z[0], z[1], z[2]);
+    fflush(stdout);
+    cr_assert_gt(z[0], 8.0, "%s: rgb not measurably biased (z %.1f)", scene_path, z[0]);
+    cr_assert_gt(z[1], 8.0, "%s: xyz not measurably biased (z %.1f)", scene_path, z[1]);
+    cr_assert_lt(z[2], 5.0, "%s: tristimulus:1 biased (z %.1f)", scene_path, z[2]);
+    scene_destroy(scene);
     render_context_destroy(ctx);
+}
+
+Test(modes, rgb_and_xyz_are_biased_on_cornell, .timeout = 600)
+{
+    check_rgb_and_xyz_biased("scenes/cornell.yaml", 24);
+}
+
+Test(modes, rgb_and_xyz_are_biased_under_f12, .timeout = 600)
+{
+    check_rgb_and_xyz_biased("tests/scenes/f12_panels.yaml", 16);
 }
 
 /* ---- which estimator is better where -------------------------------------------------------- */
@@ -177,25 +191,28 @@ Test(modes, qmc_beats_random_for_tristimulus, .timeout = 300)
 }
 
 /* RMSE against spectral:400 rendered with the same seed (qmc, so both follow the same paths):
- * the error that wavelength sampling adds, averaged over seeds. */
-static double paired_rmse(RenderContext *ctx, const Scene *scene, const char *mode, int w,
-                          int h, int runs, uint64_t seed)
+ * the error that wavelength sampling adds, averaged over seeds, for each of two modes into
+ * rmse[] (each seed's spectral:400 image rendered once for both). */
+static void paired_rmse(RenderContext *ctx, const Scene *scene, const char *const modes[2],
+                        int w, int h, int runs, uint64_t seed, double rmse[2])
 {
-    double total = 0.0;
+    rmse[0] = rmse[1] = 0.0;
     for (int r = 0; r < runs; r++) {
-        Image ref, img;
+        Image ref;
         ru_render(ctx, scene, "spectral:400", WL_SEQ_QMC, 8, seed + (uint64_t)r, w, h, &ref);
-        ru_render(ctx, scene, mode, WL_SEQ_QMC, 8, seed + (uint64_t)r, w, h, &img);
-        double sq = 0.0;
-        for (int i = 0; i < 3 * w * h; i++) {
-            double d = (double)img.xyz[i] - (double)ref.xyz[i];
-            sq += d * d;
+        for (int m = 0; m < 2; m++) {
+            Image img;
+            ru_render(ctx, scene, modes[m], WL_SEQ_QMC, 8, seed + (uint64_t)r, w, h, &img);
+            double sq = 0.0;
+            for (int i = 0; i < 3 * w * h; i++) {
+                double d = (double)img.xyz[i] - (double)ref.xyz[i];
+                sq += d * d;
+            }
+            rmse[m] += sqrt(sq / (3.0 * w * h)) / runs;
+            image_free(&img);
         }
-        total += sqrt(sq / (3.0 * w * h)) / runs;
         image_free(&ref);
-        image_free(&img);
     }
-    return total;
 }
 
 Test(modes, hero15_beats_tristimulus5_on_cornell, .timeout = 600)
@@ -203,8 +220,11 @@ Test(modes, hero15_beats_tristimulus5_on_cornell, .timeout = 600)
     /* Measured at 8 spp: tristimulus:5 0.0170, hero:15 0.0101 (max_depth 16). */
     RenderContext *ctx = ru_context(2);
     Scene *scene = ru_load_file("scenes/cornell.yaml");
-    double t5 = paired_rmse(ctx, scene, "tristimulus:5", 32, 24, 8, 90);
-    double hero = paired_rmse(ctx, scene, "hero:15", 32, 24, 8, 90);
+    const char *const modes[2] = {"tristimulus:5", "hero:15"};
+    double rmse[2];
+    paired_rmse(ctx, scene, modes, 32, 24, 8, 90, rmse);
+    double t5 = rmse[0];
+    double hero = rmse[1];
     printf("cornell: wavelength RMSE tristimulus:5 %.5f, hero:15 %.5f (ratio %.2f)\n", t5, hero,
            hero / t5);
     fflush(stdout);
