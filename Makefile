@@ -198,6 +198,7 @@ test: deps
 	        $$(ls -d tests/fuzz/regress/$$f 2>/dev/null) || failed="$$failed replay_$$f"; \
 	done; \
 	echo "== resource limits"; sh tests/limits.sh bin/tristim || failed="$$failed limits.sh"; \
+	echo "== documentation links"; sh tests/check_docs.sh || failed="$$failed check_docs.sh"; \
 	if [ -n "$$failed" ]; then echo "FAILED:$$failed"; exit 1; fi; echo "all tests passed"
 
 # The render tests run a second time with the random sampler (the first run uses the default,

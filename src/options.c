@@ -366,8 +366,9 @@ static const OptionField FIELDS[OPTION_COUNT] = {
         .what = "lane cost",
         .default_text = "0",
         .section = SAMPLING,
-        .help = "wavelengths auto: cost of shading one lane in ns, against 160 ns\n"
-                "per ray (default 0: the constant measured by make bench)",
+        .help = "wavelengths auto: cost of shading one lane in ns, against 123 ns +\n"
+                "8.1 ns per BVH level per ray (default 0: the constant, 1.9 ns, that\n"
+                "make bench fits)",
     },
 };
 
