@@ -25,7 +25,7 @@ cat <<'EOF'
      --help: edit the help text in src/main.c (commands) or the options table in src/options.c
      (render options), then run `make usage`. make test fails when this page and --help differ. -->
 
-tristim renders a YAML scene file ([the scene format](../README.md#scenes); its `render:`
+tristim renders a YAML scene file ([the scene format](../scenes/FORMAT.md); its `render:`
 block sets the render options below, and the command line overrides them) into an OpenEXR
 image of CIE XYZ, and measures and combines such images. A typical study renders a long
 reference once (`make reference`: checkpointed ranges of one sequence, joined by
