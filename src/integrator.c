@@ -109,7 +109,7 @@ PathEvent integ_follow(const RenderJob *job, const Wavelengths *wl, PathState *s
         Vec3 wo = v3_neg(st->dir);
         mat_bsdf_init(bsdf, material, &job->curves, wl, hit->ng, hit->ns, wo);
         if (material->kind == MAT_THIN_FILM) {
-            counters->film_lanes += (uint64_t)wl->count;
+            counters->thin_film_lanes += (uint64_t)wl->count;
         } else if (material->kind == MAT_CONDUCTOR) {
             counters->conductor_lanes += (uint64_t)wl->count;
         }
@@ -338,7 +338,7 @@ void integ_counters_add(PathCounters *into, const PathCounters *from)
     into->lanes += from->lanes;
     into->lookup_records += from->lookup_records;
     into->lanes_drawn += from->lanes_drawn;
-    into->film_lanes += from->film_lanes;
+    into->thin_film_lanes += from->thin_film_lanes;
     into->conductor_lanes += from->conductor_lanes;
 }
 
@@ -361,7 +361,7 @@ void integ_counters_into_stats(const PathCounters *counters, int workers, Render
     stats->lane_evals += sum.lanes;
     stats->lookup_records += sum.lookup_records;
     stats->lanes_drawn += sum.lanes_drawn;
-    stats->film_lanes += sum.film_lanes;
+    stats->thin_film_lanes += sum.thin_film_lanes;
     stats->conductor_lanes += sum.conductor_lanes;
 }
 
@@ -371,7 +371,7 @@ void integ_save_counters(const PathCounters *counters, int workers, const char *
     /* The checkpoint section's layout: nine totals in this order. */
     PathCounters sum = counters_sum(counters, workers);
     uint64_t total[9] = {sum.rays, sum.paths, sum.nonfinite, sum.splits, sum.lanes,
-                         sum.lookup_records, sum.lanes_drawn, sum.film_lanes,
+                         sum.lookup_records, sum.lanes_drawn, sum.thin_film_lanes,
                          sum.conductor_lanes};
     render_state_put(state, tag, total, sizeof(total));
 }
@@ -393,7 +393,7 @@ bool integ_load_counters(PathCounters *counters, int workers, const char *tag,
     counters[0].lanes = total[4];
     counters[0].lookup_records = total[5];
     counters[0].lanes_drawn = total[6];
-    counters[0].film_lanes = total[7];
+    counters[0].thin_film_lanes = total[7];
     counters[0].conductor_lanes = total[8];
     return true;
 }

@@ -100,7 +100,7 @@ typedef struct PathCounters {
                                    (counted work for wavelength auto's cost model, wl_auto.h) */
     uint64_t lookup_records;    /* ppm: photon records a gather's lookups returned */
     uint64_t lanes_drawn;       /* pt: lanes drawn by CDF inversion (wl_mode_inverted_lanes) */
-    uint64_t film_lanes;        /* lanes of thin-film BSDFs set up (each one's interference
+    uint64_t thin_film_lanes;   /* lanes of thin-film BSDFs set up (each one's interference
                                    Fresnel, optics_thin_film: far dearer than a lane's shading) */
     uint64_t conductor_lanes;   /* lanes of smooth-conductor BSDFs set up (each one's curve
                                    lookups and complex Fresnel: dozens of lanes' shading) */

@@ -386,7 +386,7 @@ WlWork render_counted_work(const RenderStats *stats)
 {
     return wl_auto_work(stats->rays, stats->primitives, stats->lane_evals,
                         stats->photons_stored, stats->lookup_records, stats->lanes_drawn,
-                        stats->film_lanes, stats->conductor_lanes);
+                        stats->thin_film_lanes, stats->conductor_lanes);
 }
 
 static double clock_now(clockid_t clock)

@@ -23,7 +23,7 @@ typedef struct RenderStats {
     uint64_t lane_evals;        /* lanes shaded (per hit, shadow ray and gathered photon) */
     uint64_t lookup_records;    /* ppm: photon records returned by the gathers' lookups */
     uint64_t lanes_drawn;       /* pt: lanes drawn by CDF inversion */
-    uint64_t film_lanes;        /* lanes of thin-film BSDFs set up (their interference Fresnel) */
+    uint64_t thin_film_lanes;   /* lanes of thin-film BSDFs set up (their interference Fresnel) */
     uint64_t conductor_lanes;   /* lanes of smooth-conductor BSDFs set up (their complex Fresnel) */
     /* ppm */
     uint64_t photons;           /* emitted */

@@ -6,9 +6,9 @@
 
 WlCosts wl_auto_costs(double lane_ns)
 {
-    WlCosts costs = {WL_AUTO_COST_RAY_NS,    WL_AUTO_COST_RAY_LEVEL_NS, WL_AUTO_COST_LANE_NS,
-                     WL_AUTO_COST_PHOTON_NS, WL_AUTO_COST_LOOKUP_NS,    WL_AUTO_COST_DRAW_NS,
-                     WL_AUTO_COST_FILM_NS,   WL_AUTO_COST_CONDUCTOR_NS};
+    WlCosts costs = {WL_AUTO_COST_RAY_NS,       WL_AUTO_COST_RAY_LEVEL_NS, WL_AUTO_COST_LANE_NS,
+                     WL_AUTO_COST_PHOTON_NS,    WL_AUTO_COST_LOOKUP_NS,    WL_AUTO_COST_DRAW_NS,
+                     WL_AUTO_COST_THIN_FILM_NS, WL_AUTO_COST_CONDUCTOR_NS};
     if (lane_ns > 0.0) {
         costs.lane = lane_ns;
     }
@@ -16,10 +16,10 @@ WlCosts wl_auto_costs(double lane_ns)
 }
 
 WlWork wl_auto_work(uint64_t rays, int64_t primitives, uint64_t lanes, uint64_t photons_stored,
-                    uint64_t lookup_records, uint64_t lanes_drawn, uint64_t film_lanes,
+                    uint64_t lookup_records, uint64_t lanes_drawn, uint64_t thin_film_lanes,
                     uint64_t conductor_lanes)
 {
-    WlWork w = {rays, lanes, photons_stored, lookup_records, lanes_drawn, film_lanes,
+    WlWork w = {rays, lanes, photons_stored, lookup_records, lanes_drawn, thin_film_lanes,
                 conductor_lanes, log2(1.0 + (double)(primitives > 0 ? primitives : 0))};
     return w;
 }
@@ -30,7 +30,8 @@ double wl_auto_cost(const WlCosts *costs, const WlWork *work)
     return ray * (double)work->rays + costs->lane * (double)work->lanes +
            costs->photon * (double)work->photons_stored +
            costs->lookup * (double)work->lookup_records +
-           costs->draw * (double)work->lanes_drawn + costs->film * (double)work->film_lanes +
+           costs->draw * (double)work->lanes_drawn +
+           costs->thin_film * (double)work->thin_film_lanes +
            costs->conductor * (double)work->conductor_lanes;
 }
 

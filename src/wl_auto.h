@@ -38,10 +38,10 @@
  * A ray's cost grows with the scene's BVH, so it is priced per level, log2(1 + primitives):
  * 159 ns in cornell's 20 primitives, 256 ns among the thin-film scene's 86 000 triangles. With
  * one price for every ray the model would overprice the many-lane modes in the thin-film scene
- * and choose a 3-lane mode there where spectral:16 is more efficient. The ray, level and film
- * weights are a least-squares fit (relative residuals) to section 6's pt runs with the lane and
- * draw weights held fixed: fitted freely, the lane weight follows the shared machine's speed
- * from run to run, and it is what separates few from many lanes in the cheap scenes. The ppm
+ * and choose a 3-lane mode there where spectral:16 is more efficient. The ray, level and
+ * thin-film weights are a least-squares fit (relative residuals) to section 6's pt runs with the
+ * lane and draw weights held fixed: fitted freely, the lane weight follows the shared machine's
+ * speed from run to run, and it is what separates few from many lanes in the cheap scenes. The ppm
  * weights (photon, lookup) are held fixed too: in section 6's ppm runs photon records are
  * collinear with lookups, so a fit of both is unstable.
  *
@@ -57,7 +57,7 @@
 #define WL_AUTO_COST_PHOTON_NS 75.0     /* one photon record stored and indexed */
 #define WL_AUTO_COST_LOOKUP_NS 145.0    /* one photon record returned by a gather's lookup */
 #define WL_AUTO_COST_DRAW_NS 60.0       /* one lane drawn by CDF inversion (a search) */
-#define WL_AUTO_COST_FILM_NS 257.0      /* one thin-film lane: its interference Fresnel */
+#define WL_AUTO_COST_THIN_FILM_NS 257.0 /* one thin-film lane: its interference Fresnel */
 #define WL_AUTO_COST_CONDUCTOR_NS 130.0 /* one smooth-conductor lane: its complex Fresnel */
 
 /* The most candidates a report holds. */
@@ -70,7 +70,7 @@ typedef struct WlWork {
     uint64_t photons_stored;
     uint64_t lookup_records;
     uint64_t lanes_drawn;
-    uint64_t film_lanes;
+    uint64_t thin_film_lanes;
     uint64_t conductor_lanes;
     double bvh_levels;   /* log2(1 + primitives in the scene's BVH): a ray costs
                             ray + ray_level * bvh_levels */
@@ -78,12 +78,12 @@ typedef struct WlWork {
 
 /* The work of a render: its counts and the primitives of its scene's BVH (bvh_levels). */
 WlWork wl_auto_work(uint64_t rays, int64_t primitives, uint64_t lanes, uint64_t photons_stored,
-                    uint64_t lookup_records, uint64_t lanes_drawn, uint64_t film_lanes,
+                    uint64_t lookup_records, uint64_t lanes_drawn, uint64_t thin_film_lanes,
                     uint64_t conductor_lanes);
 
 /* Per-unit weights, ns. */
 typedef struct WlCosts {
-    double ray, ray_level, lane, photon, lookup, draw, film, conductor;
+    double ray, ray_level, lane, photon, lookup, draw, thin_film, conductor;
 } WlCosts;
 
 /* The constants above; a lane weight > 0 replaces WL_AUTO_COST_LANE_NS. */

@@ -27,9 +27,9 @@
  *      thread, pt renders of cornell, the dispersion scene, the F12 panels and the thin-film
  *      scene (every auto candidate) and ppm renders of cornell, in modes of 3 to 16 lanes; a
  *      least-squares fit of CPU ns = w_ray rays + w_lane lanes + w_draw lanes drawn by CDF
- *      inversion + w_film thin-film lanes + w_photon records stored + w_lookup records returned
- *      by lookups, next to the constants in wl_auto.h and each run's predicted / measured
- *      time.
+ *      inversion + w_thin_film thin-film lanes + w_photon records stored + w_lookup records
+ *      returned by lookups, next to the constants in wl_auto.h and each run's predicted /
+ *      measured time.
  *   7. Photon mapping at scale: 64x48 to 1280x960 and 10^4 to 10^6 photons a pass, photons per
  *      second, lookup share, bytes per hit point and photon, peak memory, 2- over 1-thread
  *      speed. */
@@ -798,7 +798,7 @@ static int bench_auto_costs(const char *data_dir, Diag *diag)
     printf("== 6. auto costs: CPU ns against counted work (1 thread, least of %d)\n",
            COST_REPEATS);
     printf("%-22s %-4s %-17s %10s %10s %9s %9s %9s %9s %8s\n", "scene", "int", "mode", "rays",
-           "lanes", "film", "conductor", "photons", "lookups", "cpu s");
+           "lanes", "thin film", "conductor", "photons", "lookups", "cpu s");
     /* Each run's least CPU time over COST_REPEATS rounds of all runs: on a shared machine a run
      * is only ever slowed by its neighbours, and one slow spell then spoils one round of a
      * run, not the fit (single runs of equal work vary by tens of percent there). */
@@ -823,7 +823,7 @@ static int bench_auto_costs(const char *data_dir, Diag *diag)
         work[i][2] = (double)w->photons_stored;
         work[i][3] = (double)w->lookup_records;
         work[i][4] = (double)w->lanes_drawn;
-        work[i][5] = (double)w->film_lanes;
+        work[i][5] = (double)w->thin_film_lanes;
         work[i][6] = (double)w->rays * w->bvh_levels;
         work[i][7] = (double)w->conductor_lanes;
         printf("%-22s %-4s %-17s %10.0f %10.0f %9.0f %9.0f %9.0f %9.0f %8.3f\n", runs[i].scene,
@@ -831,7 +831,7 @@ static int bench_auto_costs(const char *data_dir, Diag *diag)
                work[i][5], work[i][7], work[i][2], work[i][3], ns[i] * 1e-9);
     }
     render_context_destroy(ctx);
-    /* x: ray, ray level, lane, draw, film, then photon, lookup, then conductor. */
+    /* x: ray, ray level, lane, draw, thin film, then photon, lookup, then conductor. */
     double x[8];
     double zero[RUNS] = {0.0};
     double known[RUNS];
@@ -861,13 +861,13 @@ static int bench_auto_costs(const char *data_dir, Diag *diag)
     }
     double scale = order_stat_kth(ratio, PT_RUNS, PT_RUNS / 2);
     printf("fit (ns per unit):  ray %.1f + %.2f a BVH level  lane %.2f  drawn lane %.1f  "
-           "film lane %.1f  photon record %.1f  lookup record %.2f  conductor lane %.1f "
+           "thin-film lane %.1f  photon record %.1f  lookup record %.2f  conductor lane %.1f "
            "(%.1f on wl_auto.h's scale: x %.2f, the constants' median prediction over the "
            "fit's)\n", x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[7] * scale, scale);
     printf("wl_auto.h:          ray %.1f + %.2f a BVH level  lane %.2f  drawn lane %.1f  "
-           "film lane %.1f  photon record %.1f  lookup record %.2f  conductor lane %.1f\n",
-           constants.ray, constants.ray_level, constants.lane, constants.draw, constants.film,
-           constants.photon, constants.lookup, constants.conductor);
+           "thin-film lane %.1f  photon record %.1f  lookup record %.2f  conductor lane %.1f\n",
+           constants.ray, constants.ray_level, constants.lane, constants.draw,
+           constants.thin_film, constants.photon, constants.lookup, constants.conductor);
     printf("%-22s %-17s %12s %12s\n", "run", "mode", "fit/cpu", "const/cpu");
     for (int i = 0; i < RUNS; i++) {
         double fit = known[i] + x[5] * work[i][2] + x[6] * work[i][3] + x[7] * work[i][7];

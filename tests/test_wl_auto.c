@@ -47,7 +47,7 @@ Test(wl_auto, cost_is_the_weighted_work)
     double expect = 10 * (WL_AUTO_COST_RAY_NS + 10 * WL_AUTO_COST_RAY_LEVEL_NS) +
                     100 * WL_AUTO_COST_LANE_NS + 3 * WL_AUTO_COST_PHOTON_NS +
                     7 * WL_AUTO_COST_LOOKUP_NS + 30 * WL_AUTO_COST_DRAW_NS +
-                    45 * WL_AUTO_COST_FILM_NS + 11 * WL_AUTO_COST_CONDUCTOR_NS;
+                    45 * WL_AUTO_COST_THIN_FILM_NS + 11 * WL_AUTO_COST_CONDUCTOR_NS;
     cr_assert_float_eq(wl_auto_cost(&costs, &work), expect, 1e-9);
     /* No primitives (an empty scene): every ray at the base price. */
     work = wl_auto_work(10, 0, 0, 0, 0, 0, 0, 0);
@@ -138,8 +138,8 @@ static RenderOptions options_for(const Scene *scene, const char *mode, int spp, 
 
 /* The work the cost model prices by material: every lane of a smooth conductor's BSDF is
  * counted once where it is set up (conductor_lanes), so the count is a multiple of the mode's
- * lanes, positive on the silicon spheres and 0 where no conductor is; no thin film, no film
- * lanes. */
+ * lanes, positive on the silicon spheres and 0 where no conductor is; no thin film, no
+ * thin-film lanes. */
 Test(wl_auto, conductor_lanes_are_counted, .timeout = 60)
 {
     RenderContext *ctx = ru_context(2);
@@ -158,7 +158,7 @@ Test(wl_auto, conductor_lanes_are_counted, .timeout = 60)
             printf("%s %s: %llu conductor lanes, %llu lanes shaded\n", paths[p], modes[m],
                    (unsigned long long)st.conductor_lanes, (unsigned long long)st.lane_evals);
             fflush(stdout);
-            cr_assert_eq(st.film_lanes, 0);
+            cr_assert_eq(st.thin_film_lanes, 0);
             cr_assert_eq(st.conductor_lanes % lanes[m], 0);
             if (p == 0) {
                 /* The spheres fill about a third of the frame: more than one conductor
