@@ -331,15 +331,9 @@ bool integ_run_passes(const RenderJob *job, const PassLoop *loop, RenderStats *s
 
 void integ_counters_add(PathCounters *into, const PathCounters *from)
 {
-    into->rays += from->rays;
-    into->paths += from->paths;
-    into->nonfinite += from->nonfinite;
-    into->splits += from->splits;
-    into->lanes += from->lanes;
-    into->lookup_records += from->lookup_records;
-    into->lanes_drawn += from->lanes_drawn;
-    into->thin_film_lanes += from->thin_film_lanes;
-    into->conductor_lanes += from->conductor_lanes;
+#define ADD_COUNTER(name, price_ns, level_price_ns) into->name += from->name;
+    PATH_COUNTERS(ADD_COUNTER)
+#undef ADD_COUNTER
 }
 
 static PathCounters counters_sum(const PathCounters *counters, int workers)
@@ -354,46 +348,26 @@ static PathCounters counters_sum(const PathCounters *counters, int workers)
 void integ_counters_into_stats(const PathCounters *counters, int workers, RenderStats *stats)
 {
     PathCounters sum = counters_sum(counters, workers);
-    stats->rays += sum.rays;
-    stats->paths += sum.paths;
-    stats->nonfinite += sum.nonfinite;
-    stats->splits += sum.splits;
-    stats->lane_evals += sum.lanes;
-    stats->lookup_records += sum.lookup_records;
-    stats->lanes_drawn += sum.lanes_drawn;
-    stats->thin_film_lanes += sum.thin_film_lanes;
-    stats->conductor_lanes += sum.conductor_lanes;
+    integ_counters_add(&stats->counters, &sum);
 }
 
 void integ_save_counters(const PathCounters *counters, int workers, const char *tag,
                          RenderState *state)
 {
-    /* The checkpoint section's layout: nine totals in this order. */
     PathCounters sum = counters_sum(counters, workers);
-    uint64_t total[9] = {sum.rays, sum.paths, sum.nonfinite, sum.splits, sum.lanes,
-                         sum.lookup_records, sum.lanes_drawn, sum.thin_film_lanes,
-                         sum.conductor_lanes};
-    render_state_put(state, tag, total, sizeof(total));
+    render_state_put(state, tag, &sum, sizeof(sum));
 }
 
 bool integ_load_counters(PathCounters *counters, int workers, const char *tag,
                          const RenderState *state, Diag *diag)
 {
-    uint64_t total[9];
-    if (!render_state_get(state, tag, total, sizeof(total), diag)) {
+    PathCounters sum;
+    if (!render_state_get(state, tag, &sum, sizeof(sum), diag)) {
         return false;
     }
     for (int w = 0; w < workers; w++) {
         counters[w] = (PathCounters){0};
     }
-    counters[0].rays = total[0];
-    counters[0].paths = total[1];
-    counters[0].nonfinite = total[2];
-    counters[0].splits = total[3];
-    counters[0].lanes = total[4];
-    counters[0].lookup_records = total[5];
-    counters[0].lanes_drawn = total[6];
-    counters[0].thin_film_lanes = total[7];
-    counters[0].conductor_lanes = total[8];
+    counters[0] = sum;
     return true;
 }

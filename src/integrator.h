@@ -14,6 +14,7 @@
 #include "light.h"
 #include "material.h"
 #include "options.h"
+#include "path_counters.h"
 #include "render_stats.h"
 #include "rng.h"
 #include "sampler.h"
@@ -89,22 +90,6 @@ typedef bool (*IntegratorFn)(const RenderJob *job, struct Film *film, RenderStat
                              struct Diag *diag);
 
 /* ---- the path machinery shared by the integrators ------------------------------------------ */
-
-/* Per-worker counters: eight words, one cache line. */
-typedef struct PathCounters {
-    uint64_t rays;              /* closest-hit and shadow rays */
-    uint64_t paths;             /* camera samples (pt) or eye paths (ppm) */
-    uint64_t nonfinite;         /* samples dropped as NaN or Inf */
-    uint64_t splits;            /* bundles split at dispersive interfaces */
-    uint64_t lanes;             /* lanes shaded: per hit and per shadow ray, the bundle's lanes
-                                   (counted work for wavelength auto's cost model, wl_auto.h) */
-    uint64_t lookup_records;    /* ppm: photon records a gather's lookups returned */
-    uint64_t lanes_drawn;       /* pt: lanes drawn by CDF inversion (wl_mode_inverted_lanes) */
-    uint64_t thin_film_lanes;   /* lanes of thin-film BSDFs set up (each one's interference
-                                   Fresnel, optics_thin_film: far dearer than a lane's shading) */
-    uint64_t conductor_lanes;   /* lanes of smooth-conductor BSDFs set up (each one's curve
-                                   lookups and complex Fresnel: dozens of lanes' shading) */
-} PathCounters;
 
 /* Where a path stands between two vertices. */
 typedef struct PathState {
@@ -211,14 +196,14 @@ typedef struct PassLoop {
 bool integ_run_passes(const RenderJob *job, const PassLoop *loop, RenderStats *stats,
                       struct Diag *diag);
 
-/* `from`'s counts added to `into`'s, field by field. */
+/* `from`'s counts added to `into`'s, counter by counter. */
 void integ_counters_add(PathCounters *into, const PathCounters *from);
 
 /* The per-worker counters, summed, added to the statistics' counts. */
 void integ_counters_into_stats(const PathCounters *counters, int workers, RenderStats *stats);
 
 /* Add (save) or restore (load) the per-worker path counters, summed, as the checkpoint section
- * `tag`: restored into worker 0, so totals continue. */
+ * `tag` (the PathCounters record): restored into worker 0, so totals continue. */
 void integ_save_counters(const PathCounters *counters, int workers, const char *tag,
                          struct RenderState *state);
 bool integ_load_counters(PathCounters *counters, int workers, const char *tag,

@@ -650,9 +650,9 @@ static void render_command_summary(const RenderCommand *cmd)
     progress_format_summary(&cmd->options, &cmd->stats, summary, sizeof(summary));
     fprintf(stderr, "tristim: %s: %s -> %s%s%s\n", cmd->cli->scene_path, summary, cmd->output,
             png ? ", " : "", png ? png : "");
-    if (cmd->stats.nonfinite > 0) {
+    if (cmd->stats.counters.nonfinite > 0) {
         fprintf(stderr, "tristim: warning: %llu samples with NaN or Inf values were dropped\n",
-                (unsigned long long)cmd->stats.nonfinite);
+                (unsigned long long)cmd->stats.counters.nonfinite);
     }
 }
 

@@ -249,7 +249,6 @@ typedef struct Ppm {
     double pass_radius;          /* global schedule: this pass's radius */
     int pass;
     uint64_t photons_emitted;
-    uint64_t photons_stored;
     double lookup_seconds;
     int64_t hit_index_passes;    /* passes that indexed the hit points */
     size_t peak_bytes;
@@ -1425,7 +1424,7 @@ static bool photon_pass(Ppm *ppm)
             ppm->failed = true;
             return false;
         }
-        ppm->photons_stored += (uint64_t)ppm->photon_count;
+        ppm->counters[0].photons_stored += (uint64_t)ppm->photon_count;
         double t0 = now_seconds();
         /* Cells as large as this pass's largest gather: the global radius, or the largest pixel
          * radius (radii only shrink; a new pixel's is at most r0). */
@@ -1518,7 +1517,7 @@ static void ppm_pass(void *ctx, int pass)
             return;
         }
         for (int c = 0; c < ppm->chunk_count; c++) {
-            ppm->photons_stored += (uint64_t)ppm->chunks[c].count;
+            ppm->counters[0].photons_stored += (uint64_t)ppm->chunks[c].count;
         }
         bytes += (size_t)ppm->target_count * (ppm->target_stride + 5 * sizeof(float) +
                                               sizeof(TargetSum)) +
@@ -1580,7 +1579,6 @@ static double default_radius(const RenderJob *job)
 typedef struct PpmScalars {
     int64_t pass;                /* the last pass done (first_pass - 1: none) */
     uint64_t photons_emitted;
-    uint64_t photons_stored;
     double pass_radius;
     double lookup_seconds;
     uint64_t peak_bytes;
@@ -1596,7 +1594,7 @@ typedef struct PpmScalars {
 static void ppm_state_save(void *ctx, RenderState *state)
 {
     const Ppm *ppm = ctx;
-    PpmScalars sc = {ppm->pass, ppm->photons_emitted, ppm->photons_stored, ppm->pass_radius,
+    PpmScalars sc = {ppm->pass, ppm->photons_emitted, ppm->pass_radius,
                      ppm->lookup_seconds, (uint64_t)ppm->peak_bytes, ppm->radius_photons,
                      ppm->hit_index_passes};
     size_t pixels = (size_t)ppm->width * (size_t)ppm->height;
@@ -1618,7 +1616,6 @@ static bool ppm_state_load(void *ctx, const RenderState *state, Diag *diag)
     }
     ppm->pass = (int)sc.pass;
     ppm->photons_emitted = sc.photons_emitted;
-    ppm->photons_stored = sc.photons_stored;
     ppm->pass_radius = sc.pass_radius;
     ppm->lookup_seconds = sc.lookup_seconds;
     ppm->peak_bytes = (size_t)sc.peak_bytes;
@@ -1734,7 +1731,6 @@ bool ppm_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag
     ok = ok && !ppm.failed;
     integ_counters_into_stats(ppm.counters, workers, stats);
     stats->photons = ppm.photons_emitted;
-    stats->photons_stored = ppm.photons_stored;
     stats->lookup_seconds = ppm.lookup_seconds;
     stats->hit_index_passes = (int)ppm.hit_index_passes;
     stats->initial_radius = ppm.r0;

@@ -69,9 +69,10 @@ void progress_format_summary(const RenderOptions *opt, const RenderStats *st, ch
     } else {
         options_format_value(opt, OPT_WAVELENGTHS, mode, sizeof(mode));
     }
-    progress_format_rate(per_second((double)st->paths, st->seconds), sample_rate,
+    progress_format_rate(per_second((double)st->counters.paths, st->seconds), sample_rate,
                          sizeof(sample_rate));
-    progress_format_rate(per_second((double)st->rays, st->seconds), ray_rate, sizeof(ray_rate));
+    progress_format_rate(per_second((double)st->counters.rays, st->seconds), ray_rate,
+                         sizeof(ray_rate));
     progress_format_rate(per_second((double)st->photons, st->seconds), photon_rate,
                          sizeof(photon_rate));
     const char *stopped = st->stopped ? " (interrupted)" : "";
@@ -88,7 +89,8 @@ void progress_format_summary(const RenderOptions *opt, const RenderStats *st, ch
                      opt->width, opt->height, radius_schedule_names[opt->radius_schedule],
                      st->initial_radius, mode, st->passes, (long long)opt->photons, stopped,
                      st->seconds, photon_rate,
-                     st->photons > 0 ? (double)st->photons_stored / (double)st->photons : 0.0,
+                     st->photons > 0
+                         ? (double)st->counters.photons_stored / (double)st->photons : 0.0,
                      st->hit_index_passes, st->passes,
                      100.0 * per_second(st->lookup_seconds, st->seconds),
                      st->bytes_per_hit_point, records, (double)st->peak_bytes / 1048576.0);

@@ -384,9 +384,7 @@ static RenderOptions pilot_options(const RenderOptions *options, const Wavelengt
 
 WlWork render_counted_work(const RenderStats *stats)
 {
-    return wl_auto_work(stats->rays, stats->primitives, stats->lane_evals,
-                        stats->photons_stored, stats->lookup_records, stats->lanes_drawn,
-                        stats->thin_film_lanes, stats->conductor_lanes);
+    return wl_auto_work(&stats->counters, stats->primitives);
 }
 
 static double clock_now(clockid_t clock)

@@ -10,24 +10,16 @@
 #include <stddef.h>
 
 #include "common.h"
+#include "path_counters.h"
 #include "wl_auto.h"
 
 typedef struct RenderStats {
     double seconds;             /* wall time of the rendering passes */
     double cpu_seconds;         /* process CPU time over the same span */
     int passes;                 /* samples per pixel (pt) or passes (ppm) completed */
-    uint64_t paths;             /* camera samples traced */
-    uint64_t rays;              /* closest-hit plus shadow rays */
-    uint64_t nonfinite;         /* samples dropped because a value was NaN or Inf */
-    uint64_t splits;            /* lane bundles split at dispersive interfaces */
-    uint64_t lane_evals;        /* lanes shaded (per hit, shadow ray and gathered photon) */
-    uint64_t lookup_records;    /* ppm: photon records returned by the gathers' lookups */
-    uint64_t lanes_drawn;       /* pt: lanes drawn by CDF inversion */
-    uint64_t thin_film_lanes;   /* lanes of thin-film BSDFs set up (their interference Fresnel) */
-    uint64_t conductor_lanes;   /* lanes of smooth-conductor BSDFs set up (their complex Fresnel) */
+    PathCounters counters;      /* rays, paths, lanes shaded, ... (path_counters.h) */
     /* ppm */
     uint64_t photons;           /* emitted */
-    uint64_t photons_stored;    /* records kept at diffuse surfaces */
     double lookup_seconds;      /* building and searching the index (hit points or photons) */
     int hit_index_passes;       /* passes that indexed the hit points (the rest: the photons) */
     double initial_radius;      /* the r0 used */

@@ -6,33 +6,32 @@
 
 WlCosts wl_auto_costs(double lane_ns)
 {
-    WlCosts costs = {WL_AUTO_COST_RAY_NS,       WL_AUTO_COST_RAY_LEVEL_NS, WL_AUTO_COST_LANE_NS,
-                     WL_AUTO_COST_PHOTON_NS,    WL_AUTO_COST_LOOKUP_NS,    WL_AUTO_COST_DRAW_NS,
-                     WL_AUTO_COST_THIN_FILM_NS, WL_AUTO_COST_CONDUCTOR_NS};
+#define PER_UNIT(name, price_ns, level_price_ns) price_ns,
+#define PER_LEVEL(name, price_ns, level_price_ns) level_price_ns,
+    WlCosts costs = {{PATH_COUNTERS(PER_UNIT)}, {PATH_COUNTERS(PER_LEVEL)}};
+#undef PER_UNIT
+#undef PER_LEVEL
     if (lane_ns > 0.0) {
-        costs.lane = lane_ns;
+        costs.per_unit.lanes = lane_ns;
     }
     return costs;
 }
 
-WlWork wl_auto_work(uint64_t rays, int64_t primitives, uint64_t lanes, uint64_t photons_stored,
-                    uint64_t lookup_records, uint64_t lanes_drawn, uint64_t thin_film_lanes,
-                    uint64_t conductor_lanes)
+WlWork wl_auto_work(const PathCounters *counts, int64_t primitives)
 {
-    WlWork w = {rays, lanes, photons_stored, lookup_records, lanes_drawn, thin_film_lanes,
-                conductor_lanes, log2(1.0 + (double)(primitives > 0 ? primitives : 0))};
+    WlWork w = {*counts, log2(1.0 + (double)(primitives > 0 ? primitives : 0))};
     return w;
 }
 
 double wl_auto_cost(const WlCosts *costs, const WlWork *work)
 {
-    double ray = costs->ray + costs->ray_level * work->bvh_levels;
-    return ray * (double)work->rays + costs->lane * (double)work->lanes +
-           costs->photon * (double)work->photons_stored +
-           costs->lookup * (double)work->lookup_records +
-           costs->draw * (double)work->lanes_drawn +
-           costs->thin_film * (double)work->thin_film_lanes +
-           costs->conductor * (double)work->conductor_lanes;
+    double cost = 0.0;
+#define ADD_COST(name, price_ns, level_price_ns)                                              \
+    cost += (costs->per_unit.name + costs->per_level.name * work->bvh_levels) *               \
+            (double)work->counts.name;
+    PATH_COUNTERS(ADD_COST)
+#undef ADD_COST
+    return cost;
 }
 
 int wl_auto_candidates(WavelengthMode *modes)

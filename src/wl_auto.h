@@ -5,10 +5,10 @@
  * the pilot (render.c) renders two independent small images and measures
  *   variance  v_c, per sample, of a pixel's XYZ estimate (eq. 12's mean over pixels and X, Y, Z):
  *             v_c = s * mean((A - B)^2) / 2 for two estimates A, B of s samples each;
- *   cost      c_c, per sample, from counted work (rays, priced by the depth of the scene's
- *             BVH; lanes shaded, lanes drawn by CDF inversion, lanes of thin-film and of
- *             smooth-conductor BSDFs, photon records stored, records returned by lookups)
- *             times per-unit weights in ns (WlCosts);
+ *   cost      c_c, per sample, from counted work (the path counters, path_counters.h: rays,
+ *             priced by the depth of the scene's BVH; lanes shaded, lanes drawn by CDF
+ *             inversion, lanes of thin-film and of smooth-conductor BSDFs, photon records
+ *             stored, records returned by lookups) times per-unit weights in ns (WlCosts);
  * and the render uses the candidate of least v_c * c_c: the error after time T is
  * sqrt(v_c c_c / T), so efficiency 1 / (v_c c_c) is what a fixed time buys. Nothing here reads
  * a clock: for given work counts and images the choice is the same on any machine and for any
@@ -24,6 +24,7 @@
 #include <stddef.h>
 
 #include "common.h"
+#include "path_counters.h"
 #include "spectrum.h"
 
 /* Per-unit costs in ns, fitted by `make bench` section 6 ("auto costs": release build, one
@@ -65,31 +66,31 @@
 
 /* Counted work of a render (RenderStats' counters). */
 typedef struct WlWork {
-    uint64_t rays;
-    uint64_t lanes;
-    uint64_t photons_stored;
-    uint64_t lookup_records;
-    uint64_t lanes_drawn;
-    uint64_t thin_film_lanes;
-    uint64_t conductor_lanes;
-    double bvh_levels;   /* log2(1 + primitives in the scene's BVH): a ray costs
-                            ray + ray_level * bvh_levels */
+    PathCounters counts;
+    double bvh_levels;   /* log2(1 + primitives in the scene's BVH) */
 } WlWork;
 
 /* The work of a render: its counts and the primitives of its scene's BVH (bvh_levels). */
-WlWork wl_auto_work(uint64_t rays, int64_t primitives, uint64_t lanes, uint64_t photons_stored,
-                    uint64_t lookup_records, uint64_t lanes_drawn, uint64_t thin_film_lanes,
-                    uint64_t conductor_lanes);
+WlWork wl_auto_work(const PathCounters *counts, int64_t primitives);
 
-/* Per-unit weights, ns. */
+/* A price in ns for each path counter (0: not priced). */
+typedef struct WlPrices {
+#define WL_AUTO_PRICE_FIELD(name, price_ns, level_price_ns) double name;
+    PATH_COUNTERS(WL_AUTO_PRICE_FIELD)
+#undef WL_AUTO_PRICE_FIELD
+} WlPrices;
+
+/* Per-unit weights, ns: the list's prices (path_counters.h). */
 typedef struct WlCosts {
-    double ray, ray_level, lane, photon, lookup, draw, thin_film, conductor;
+    WlPrices per_unit;
+    WlPrices per_level;          /* per unit and per level of the BVH */
 } WlCosts;
 
-/* The constants above; a lane weight > 0 replaces WL_AUTO_COST_LANE_NS. */
+/* The list's prices (the constants above); a lane weight > 0 replaces WL_AUTO_COST_LANE_NS. */
 WlCosts wl_auto_costs(double lane_ns);
 
-/* The cost of `work` in ns under `costs`. */
+/* The cost of `work` in ns under `costs`: over the path counters, in list order, the sum of
+ * (per_unit + per_level * bvh_levels) * count. */
 double wl_auto_cost(const WlCosts *costs, const WlWork *work);
 
 /* The candidates, in report order, into modes[0..WL_AUTO_MAX_CANDIDATES); returns how many:

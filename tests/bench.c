@@ -26,9 +26,10 @@
  *   6. Auto costs: the per-unit weights of `--wavelengths auto`'s cost model (wl_auto.h). On one
  *      thread, pt renders of cornell, the dispersion scene, the F12 panels and the thin-film
  *      scene (every auto candidate) and ppm renders of cornell, in modes of 3 to 16 lanes; a
- *      least-squares fit of CPU ns = w_ray rays + w_lane lanes + w_draw lanes drawn by CDF
- *      inversion + w_thin_film thin-film lanes + w_photon records stored + w_lookup records
- *      returned by lookups, next to the constants in wl_auto.h and each run's predicted /
+ *      least-squares fit of CPU ns = the sum over the path counters the model prices
+ *      (path_counters.h: rays, also per BVH level, lanes shaded, lanes drawn by CDF inversion,
+ *      thin-film lanes, records stored, records returned by lookups, conductor lanes) of a
+ *      weight times the count, next to the constants in wl_auto.h and each run's predicted /
  *      measured time.
  *   7. Photon mapping at scale: 64x48 to 1280x960 and 10^4 to 10^6 photons a pass, photons per
  *      second, lookup share, bytes per hit point and photon, peak memory, 2- over 1-thread
@@ -133,10 +134,12 @@ static int bench_throughput(RenderContext *ctx, const Scene *scene, const char *
             status = fail(diag);
             break;
         }
-        double rays_per_cpu = (double)st.rays / st.cpu_seconds;
+        double paths = (double)st.counters.paths;
+        double rays = (double)st.counters.rays;
+        double rays_per_cpu = rays / st.cpu_seconds;
         printf("%-16s %6d %6d %12.0f %14.0f %12.0f %12.0f %7.1f%%\n", runs[i].mode, st.passes,
-               st.lanes, (double)st.paths / st.seconds, (double)st.paths / st.cpu_seconds,
-               (double)st.rays / st.seconds, rays_per_cpu, 100.0 * rays_per_cpu / raw_rate);
+               st.lanes, paths / st.seconds, paths / st.cpu_seconds, rays / st.seconds,
+               rays_per_cpu, 100.0 * rays_per_cpu / raw_rate);
     }
     printf("ratio = renderer rays per CPU-second / raw rtcIntersect1 rays per CPU-second\n\n");
     geom_destroy(geom);
@@ -158,7 +161,7 @@ static int bench_mode_costs(RenderContext *ctx, const Scene *scene, Diag *diag)
         if (!timed_render(ctx, scene, modes[i], spp, &st, diag)) {
             return fail(diag);
         }
-        double cost = st.cpu_seconds / (double)st.paths;
+        double cost = st.cpu_seconds / (double)st.counters.paths;
         if (i == 0) {
             rgb_cost = cost;
         }
@@ -329,7 +332,7 @@ static int bench_ppm_render(RenderContext *ctx, const char *path, const char *da
     printf("%-28s %8.0f %7.0f%% %10zu %10zu %9.1f %11.2f\n", path,
            (double)st.photons / st.seconds, 100.0 * st.lookup_seconds / st.seconds,
            st.bytes_per_hit_point, st.bytes_per_photon, (double)st.peak_bytes / 1048576.0,
-           (double)st.photons_stored / (double)st.photons);
+           (double)st.counters.photons_stored / (double)st.photons);
     return 0;
 }
 
@@ -584,7 +587,8 @@ static bool sampler_error(RenderContext *ctx, const Scene *scene, IntegratorKind
     CmpStats st;
     cmp_stats(&a, &b, &all, &st);
     *error = st.rmse / sqrt(2.0);
-    *cpu_per_sample = (sa.cpu_seconds + sb.cpu_seconds) / (double)(sa.paths + sb.paths);
+    *cpu_per_sample =
+        (sa.cpu_seconds + sb.cpu_seconds) / (double)(sa.counters.paths + sb.counters.paths);
     *mean_y = 0.5 * (st.mean[1] + st.mean_ref[1]);
     image_free(&a);
     image_free(&b);
@@ -731,13 +735,94 @@ static bool cost_render(RenderContext *ctx, const char *data_dir, const CostRun 
     return ok;
 }
 
-/* Least squares for `n` weights over runs [first, last): CPU ns minus the known part `known`
- * against work columns col[0..n), relative residuals (each run weighs alike). */
-static bool fit_weights(double work[][8], const double *ns, const double *known, int first,
-                        int last, const int *col, int n, double *x)
+/* Section 6's columns of counted work: each path counter (path_counters.h, in list order), then
+ * each again times the BVH's levels (what a per-level price multiplies); a weight per column. */
+enum {
+#define COST_COLUMN(name, price_ns, level_price_ns) COLUMN_##name,
+    PATH_COUNTERS(COST_COLUMN)
+#undef COST_COLUMN
+    COUNTERS,
+    COLUMNS = 2 * COUNTERS
+};
+
+/* The per-level twin of counter column c. */
+static int level_column(int c)
+{
+    return COUNTERS + c;
+}
+
+/* A render's work as a row of columns. */
+static void work_row(const WlWork *w, double row[COLUMNS])
+{
+    int c = 0;
+#define WORK_COLUMN(name, price_ns, level_price_ns) row[c++] = (double)w->counts.name;
+    PATH_COUNTERS(WORK_COLUMN)
+#undef WORK_COLUMN
+    for (c = 0; c < COUNTERS; c++) {
+        row[level_column(c)] = row[c] * w->bvh_levels;
+    }
+}
+
+/* The cost model's weights as a row of columns. */
+static void price_row(const WlCosts *costs, double row[COLUMNS])
+{
+    int c = 0;
+#define PRICE_COLUMN(name, price_ns, level_price_ns)                                          \
+    row[c] = costs->per_unit.name;                                                            \
+    row[level_column(c++)] = costs->per_level.name;
+    PATH_COUNTERS(PRICE_COLUMN)
+#undef PRICE_COLUMN
+}
+
+/* The work `row` priced by the weights `x`, ns. */
+static double predict(const double *x, const double *row)
+{
+    double ns = 0.0;
+    for (int c = 0; c < COLUMNS; c++) {
+        ns += x[c] * row[c];
+    }
+    return ns;
+}
+
+/* The name of counter column c. */
+static const char *counter_name(int c)
+{
+#define COUNTER_NAME(name, price_ns, level_price_ns) #name,
+    static const char *const NAMES[COUNTERS] = {PATH_COUNTERS(COUNTER_NAME)};
+#undef COUNTER_NAME
+    return NAMES[c];
+}
+
+/* Whether the cost model prices counter c (`prices`: its weights, price_row). */
+static bool is_priced(const double *prices, int c)
+{
+    return prices[c] != 0.0 || prices[level_column(c)] != 0.0;
+}
+
+/* One line: `label`, then the weights x of the counters the model prices, counter by counter. */
+static void print_prices(const char *label, const double *x, const double *prices)
+{
+    printf("%-12s", label);
+    for (int c = 0; c < COUNTERS; c++) {
+        if (is_priced(prices, c)) {
+            printf(" %s %.2f", counter_name(c), x[c]);
+        }
+        if (prices[level_column(c)] != 0.0) {
+            printf(" + %.2f a BVH level", x[level_column(c)]);
+        }
+    }
+    printf("\n");
+}
+
+/* Least squares for the weights of columns col[0..n) over runs [first, last), into x[col[..]]:
+ * CPU ns minus the known part `known` against those columns, relative residuals (each run
+ * weighs alike). */
+static bool fit_weights(double work[][COLUMNS], const double *ns, const double *known,
+                        int first, int last, const int *col, int n, double *x)
 {
     double a[6][6] = {{0.0}};
     double b[6] = {0.0};
+    double y[6];
     ASSERT(n <= 6);
     for (int i = first; i < last; i++) {
         double w = 1.0 / (ns[i] * ns[i]);
@@ -748,7 +833,13 @@ static bool fit_weights(double work[][8], const double *ns, const double *known,
             b[r] += w * work[i][col[r]] * (ns[i] - known[i]);
         }
     }
-    return solve_linear(a, b, n, x);
+    if (!solve_linear(a, b, n, y)) {
+        return false;
+    }
+    for (int r = 0; r < n; r++) {
+        x[col[r]] = y[r];
+    }
+    return true;
 }
 
 static int bench_auto_costs(const char *data_dir, Diag *diag)
@@ -793,12 +884,20 @@ static int bench_auto_costs(const char *data_dir, Diag *diag)
         return fail(diag);
     }
     WlWork works[RUNS];   /* the same in every round: the counts are deterministic */
-    double work[RUNS][8];
+    double work[RUNS][COLUMNS];
     double ns[RUNS];
+    WlCosts constants = wl_auto_costs(0.0);
+    double prices[COLUMNS];
+    price_row(&constants, prices);
     printf("== 6. auto costs: CPU ns against counted work (1 thread, least of %d)\n",
            COST_REPEATS);
-    printf("%-22s %-4s %-17s %10s %10s %9s %9s %9s %9s %8s\n", "scene", "int", "mode", "rays",
-           "lanes", "thin film", "conductor", "photons", "lookups", "cpu s");
+    printf("%-34s %-4s %-17s", "scene", "int", "mode");
+    for (int c = 0; c < COUNTERS; c++) {
+        if (is_priced(prices, c)) {
+            printf(" %15s", counter_name(c));
+        }
+    }
+    printf(" %8s\n", "cpu s");
     /* Each run's least CPU time over COST_REPEATS rounds of all runs: on a shared machine a run
      * is only ever slowed by its neighbours, and one slow spell then spoils one round of a
      * run, not the fit (single runs of equal work vary by tens of percent there). */
@@ -817,41 +916,39 @@ static int bench_auto_costs(const char *data_dir, Diag *diag)
         }
     }
     for (int i = 0; i < RUNS; i++) {
-        const WlWork *w = &works[i];
-        work[i][0] = (double)w->rays;
-        work[i][1] = (double)w->lanes;
-        work[i][2] = (double)w->photons_stored;
-        work[i][3] = (double)w->lookup_records;
-        work[i][4] = (double)w->lanes_drawn;
-        work[i][5] = (double)w->thin_film_lanes;
-        work[i][6] = (double)w->rays * w->bvh_levels;
-        work[i][7] = (double)w->conductor_lanes;
-        printf("%-22s %-4s %-17s %10.0f %10.0f %9.0f %9.0f %9.0f %9.0f %8.3f\n", runs[i].scene,
-               integrator_names[runs[i].integrator], runs[i].mode, work[i][0], work[i][1],
-               work[i][5], work[i][7], work[i][2], work[i][3], ns[i] * 1e-9);
+        work_row(&works[i], work[i]);
+        printf("%-34s %-4s %-17s", runs[i].scene, integrator_names[runs[i].integrator],
+               runs[i].mode);
+        for (int c = 0; c < COUNTERS; c++) {
+            if (is_priced(prices, c)) {
+                printf(" %15.0f", work[i][c]);
+            }
+        }
+        printf(" %8.3f\n", ns[i] * 1e-9);
     }
     render_context_destroy(ctx);
-    /* x: ray, ray level, lane, draw, thin film, then photon, lookup, then conductor. */
-    double x[8];
+    /* The weights fitted, by column: the pt runs' rays (and their levels), lanes, drawn and
+     * thin-film lanes; on top of those, the ppm runs' photon records and lookup records, and the
+     * conductor runs' conductor lanes. */
+    double x[COLUMNS] = {0.0};
     double zero[RUNS] = {0.0};
     double known[RUNS];
-    const int pt_cols[5] = {0, 6, 1, 4, 5};
-    const int ppm_cols[2] = {2, 3};
+    const int pt_cols[5] = {COLUMN_rays, level_column(COLUMN_rays), COLUMN_lanes,
+                            COLUMN_lanes_drawn, COLUMN_thin_film_lanes};
+    const int ppm_cols[2] = {COLUMN_photons_stored, COLUMN_lookup_records};
+    const int metal_cols[1] = {COLUMN_conductor_lanes};
     if (!fit_weights(work, ns, zero, 0, PT_RUNS, pt_cols, 5, x)) {
         printf("the fit is singular\n\n");
         return 0;
     }
     for (int i = 0; i < RUNS; i++) {
-        known[i] = x[0] * work[i][0] + x[1] * work[i][6] + x[2] * work[i][1] +
-                   x[3] * work[i][4] + x[4] * work[i][5];
+        known[i] = predict(x, work[i]);
     }
-    const int metal_cols[1] = {7};
-    if (!fit_weights(work, ns, known, PT_RUNS, METAL_FIRST, ppm_cols, 2, x + 5) ||
-        !fit_weights(work, ns, known, METAL_FIRST, RUNS, metal_cols, 1, x + 7)) {
+    if (!fit_weights(work, ns, known, PT_RUNS, METAL_FIRST, ppm_cols, 2, x) ||
+        !fit_weights(work, ns, known, METAL_FIRST, RUNS, metal_cols, 1, x)) {
         printf("the fit is singular\n\n");
         return 0;
     }
-    WlCosts constants = wl_auto_costs(0.0);
     /* The free fit absorbs the machine's speed in this run; wl_auto.h's constants are on the
      * reference run's scale. The conductor weight on that scale: times the median ratio of the
      * constants' prediction to the fit's over the pt runs. */
@@ -860,19 +957,15 @@ static int bench_auto_costs(const char *data_dir, Diag *diag)
         ratio[i] = wl_auto_cost(&constants, &works[i]) / known[i];
     }
     double scale = order_stat_kth(ratio, PT_RUNS, PT_RUNS / 2);
-    printf("fit (ns per unit):  ray %.1f + %.2f a BVH level  lane %.2f  drawn lane %.1f  "
-           "thin-film lane %.1f  photon record %.1f  lookup record %.2f  conductor lane %.1f "
-           "(%.1f on wl_auto.h's scale: x %.2f, the constants' median prediction over the "
-           "fit's)\n", x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[7] * scale, scale);
-    printf("wl_auto.h:          ray %.1f + %.2f a BVH level  lane %.2f  drawn lane %.1f  "
-           "thin-film lane %.1f  photon record %.1f  lookup record %.2f  conductor lane %.1f\n",
-           constants.ray, constants.ray_level, constants.lane, constants.draw,
-           constants.thin_film, constants.photon, constants.lookup, constants.conductor);
-    printf("%-22s %-17s %12s %12s\n", "run", "mode", "fit/cpu", "const/cpu");
+    printf("ns per unit:\n");
+    print_prices("fit", x, prices);
+    print_prices("wl_auto.h", prices, prices);
+    printf("fit conductor_lanes on wl_auto.h's scale: %.1f (x %.2f, the constants' median "
+           "prediction over the fit's)\n", x[COLUMN_conductor_lanes] * scale, scale);
+    printf("%-34s %-17s %12s %12s\n", "run", "mode", "fit/cpu", "const/cpu");
     for (int i = 0; i < RUNS; i++) {
-        double fit = known[i] + x[5] * work[i][2] + x[6] * work[i][3] + x[7] * work[i][7];
-        printf("%-22s %-17s %12.2f %12.2f\n", runs[i].scene, runs[i].mode, fit / ns[i],
-               wl_auto_cost(&constants, &works[i]) / ns[i]);
+        printf("%-34s %-17s %12.2f %12.2f\n", runs[i].scene, runs[i].mode,
+               predict(x, work[i]) / ns[i], wl_auto_cost(&constants, &works[i]) / ns[i]);
     }
     printf("\n");
     return 0;

@@ -80,8 +80,8 @@ void ru_render(RenderContext *ctx, const Scene *scene, const char *mode, int seq
     }
     RenderStats stats;
     cr_assert(render_image(ctx, scene, &opt, image, &stats, &diag), "%s", diag.error);
-    cr_assert_eq(stats.nonfinite, 0, "%llu non-finite samples",
-                 (unsigned long long)stats.nonfinite);
+    cr_assert_eq(stats.counters.nonfinite, 0, "%llu non-finite samples",
+                 (unsigned long long)stats.counters.nonfinite);
     cr_assert_eq(stats.passes, opt.spp);
 }
 

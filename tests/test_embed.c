@@ -62,8 +62,8 @@ Test(embed, documented_flow_with_progress_and_stop, .timeout = 60)
     cr_assert(render_image(ctx, scene, &opt, &image, &stats, &diag), "%s", diag.error);
     cr_assert_eq(watch.calls, 9);
     cr_assert_eq(stats.passes, 9);
-    cr_assert_eq(stats.paths, 9u * 20u * 15u);
-    cr_assert_gt(stats.rays, stats.paths);
+    cr_assert_eq(stats.counters.paths, 9u * 20u * 15u);
+    cr_assert_gt(stats.counters.rays, stats.counters.paths);
     cr_assert(!stats.stopped);
     cr_assert_eq(image.width, 20);
     /* The corner sees the background: Y = 1. */

@@ -92,8 +92,8 @@ static void scene_text(const Case *c, char *out, size_t out_len)
 
 static void assert_finite_stats(const RenderStats *stats, const char *what)
 {
-    cr_assert_eq(stats->nonfinite, 0, "%s: %llu non-finite samples", what,
-                 (unsigned long long)stats->nonfinite);
+    cr_assert_eq(stats->counters.nonfinite, 0, "%s: %llu non-finite samples", what,
+                 (unsigned long long)stats->counters.nonfinite);
     cr_assert(isfinite(stats->seconds) && isfinite(stats->cpu_seconds), "%s: time", what);
     cr_assert(isfinite(stats->initial_radius) && isfinite(stats->final_min_radius),
               "%s: radius %g -> %g", what, stats->initial_radius, stats->final_min_radius);

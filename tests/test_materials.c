@@ -265,7 +265,7 @@ static uint64_t count_splits(RenderContext *ctx, const Scene *scene, const char 
     RenderStats stats;
     cr_assert(render_image(ctx, scene, &opt, &image, &stats, &diag), "%s", diag.error);
     image_free(&image);
-    return stats.splits;
+    return stats.counters.splits;
 }
 
 Test(materials, constant_index_never_splits_a_bundle, .timeout = 120)

@@ -57,7 +57,7 @@ static void render_with(RenderContext *ctx, const Scene *scene, const RenderOpti
     Diag diag;
     diag_init(&diag);
     cr_assert(render_image(ctx, scene, opt, image, stats, &diag), "%s", diag.error);
-    cr_assert_eq(stats->nonfinite, 0);
+    cr_assert_eq(stats->counters.nonfinite, 0);
 }
 
 /* Both ways to count direct light converge to the path tracer: gathered from photons, or
@@ -341,7 +341,7 @@ Test(ppm, a_scene_no_photon_reaches_renders_black, .timeout = 60)
     Image image;
     RenderStats stats;
     render_with(ctx, scene, &opt, &image, &stats);
-    cr_assert_eq(stats.photons_stored, 0);
+    cr_assert_eq(stats.counters.photons_stored, 0);
     for (int i = 0; i < 3 * 16 * 12; i++) {
         cr_assert_eq(image.xyz[i], 0.0f);
     }

@@ -247,7 +247,7 @@ Test(render, smooth_mesh_closed_sphere_conserves_energy, .timeout = 240)
             Image image;
             RenderStats stats;
             cr_assert(render_image(ctx, scene, &opt, &image, &stats, &diag), "%s", diag.error);
-            cr_assert_eq(stats.nonfinite, 0);
+            cr_assert_eq(stats.counters.nonfinite, 0);
             double se;
             double mean = mean_y(&image, &se);
             printf("closed mesh sphere, %s, %s: Y = %.6f (expected %.6f, pixel se %.2g)\n",

@@ -1,7 +1,8 @@
-/* The checkpoint file: its sections and checks (truncation, damage, another scene, other options
- * or another build refused), and, end to end through the command line, renders killed with
- * SIGKILL at random moments and resumed, each ending bit-identical to the uninterrupted image
- * (pt and ppm); SIGTERM writing the image and the checkpoint within a second. */
+/* The checkpoint file: its sections and checks (truncation, damage, an older format, another
+ * scene, other options or another build refused), the path counters' section, and, end to end
+ * through the command line, renders killed with SIGKILL at random moments and resumed, each
+ * ending bit-identical to the uninterrupted image (pt and ppm); SIGTERM writing the image and
+ * the checkpoint within a second. */
 #include <criterion/criterion.h>
 #include <signal.h>
 #include <stdio.h>
@@ -14,7 +15,9 @@
 
 #include "diag.h"
 #include "image.h"
+#include "integrator.h"
 #include "options.h"
+#include "path_counters.h"
 #include "render_state.h"
 #include "testutil.h"
 
@@ -132,6 +135,80 @@ Test(render_state, truncated_or_damaged_files_are_refused)
         cr_assert_eq(diag.kind, DIAG_INPUT, "%s", diag.error);
     }
     render_state_free(&st);
+}
+
+/* A file of format 1 (before the path counters were one record, path_counters.h) is refused
+ * at its header, naming its format, whatever its sections hold. */
+Test(render_state, an_older_format_is_refused_at_its_header)
+{
+    RenderOptions o = test_options();
+    RenderState st;
+    render_state_init(&st);
+    render_state_put_identity(&st, &o);
+    char path[512];
+    tmp(path, sizeof(path), "state_format.st");
+    Diag diag;
+    diag_init(&diag);
+    cr_assert(render_state_write(&st, path, &diag));
+    render_state_free(&st);
+    FILE *f = fopen(path, "r+b");
+    cr_assert(f);
+    /* The header: 16 bytes of magic, the byte-order mark, the format version (u32 each). */
+    uint32_t version = 1;
+    cr_assert(fseek(f, 16 + sizeof(uint32_t), SEEK_SET) == 0);
+    cr_assert(fwrite(&version, sizeof(version), 1, f) == 1);
+    fclose(f);
+    RenderState back;
+    cr_assert(!render_state_load(&back, path, &o, &diag));
+    cr_assert_eq(diag.kind, DIAG_INPUT);
+    cr_assert(strstr(diag.error, "checkpoint of another format or byte order (format 1)") != NULL,
+              "%s", diag.error);
+}
+
+/* Counts that differ in every counter and worker: counter k (list order) of worker w holds
+ * (k + 1) * 100^w. */
+static PathCounters distinct_counts(uint64_t scale)
+{
+    PathCounters c;
+    uint64_t k = 0;
+#define DISTINCT(name, price_ns, level_price_ns) c.name = ++k * scale;
+    PATH_COUNTERS(DISTINCT)
+#undef DISTINCT
+    return c;
+}
+
+/* Every counter of the list is summed over the workers into the statistics, and its total
+ * survives a checkpoint file, restored into worker 0 of any number of workers. */
+Test(render_state, path_counters_are_summed_and_survive_a_checkpoint)
+{
+    PathCounters workers[3] = {distinct_counts(1), distinct_counts(100), distinct_counts(10000)};
+    PathCounters total = distinct_counts(10101);
+    RenderStats stats;
+    memset(&stats, 0, sizeof(stats));
+    stats.counters = distinct_counts(1);
+    integ_counters_into_stats(workers, 3, &stats);
+    PathCounters added = distinct_counts(10102);
+    cr_assert(memcmp(&stats.counters, &added, sizeof(added)) == 0);
+
+    RenderOptions o = test_options();
+    RenderState st;
+    render_state_init(&st);
+    render_state_put_identity(&st, &o);
+    integ_save_counters(workers, 3, "pt.counters", &st);
+    char path[512];
+    tmp(path, sizeof(path), "state_counters.st");
+    Diag diag;
+    diag_init(&diag);
+    cr_assert(render_state_write(&st, path, &diag), "%s", diag.error);
+    render_state_free(&st);
+    RenderState back;
+    cr_assert(render_state_load(&back, path, &o, &diag), "%s", diag.error);
+    PathCounters loaded[2] = {distinct_counts(7), distinct_counts(7)};
+    cr_assert(integ_load_counters(loaded, 2, "pt.counters", &back, &diag), "%s", diag.error);
+    PathCounters none = {0};
+    cr_assert(memcmp(&loaded[0], &total, sizeof(total)) == 0);
+    cr_assert(memcmp(&loaded[1], &none, sizeof(none)) == 0);
+    render_state_free(&back);
 }
 
 /* Another build, scene or option is named; the limits may change. */

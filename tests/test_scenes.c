@@ -33,7 +33,7 @@ static void render_all_modes(const char *path, IntegratorKind integrator)
         RenderStats stats;
         cr_assert(render_image(ctx, scene, &opt, &image, &stats, &diag), "%s %s: %s", path,
                   MODES[m], diag.error);
-        cr_assert_eq(stats.nonfinite, 0, "%s %s", path, MODES[m]);
+        cr_assert_eq(stats.counters.nonfinite, 0, "%s %s", path, MODES[m]);
         double sum = 0.0;
         for (int i = 0; i < 3 * 32 * 24; i++) {
             cr_assert(isfinite(image.xyz[i]), "%s %s", path, MODES[m]);

@@ -40,9 +40,13 @@ Test(wl_auto, auto_parses_and_is_never_sampled)
 Test(wl_auto, cost_is_the_weighted_work)
 {
     WlCosts costs = wl_auto_costs(0.0);
-    cr_assert_float_eq(costs.lane, WL_AUTO_COST_LANE_NS, 1e-12);
-    /* 1023 primitives: a BVH of log2(1 + 1023) = 10 levels. */
-    WlWork work = wl_auto_work(10, 1023, 100, 3, 7, 30, 45, 11);
+    cr_assert_float_eq(costs.per_unit.lanes, WL_AUTO_COST_LANE_NS, 1e-12);
+    /* 1023 primitives: a BVH of log2(1 + 1023) = 10 levels. Paths, non-finite samples and
+     * splits are counted but not priced. */
+    PathCounters counts = {.rays = 10, .paths = 1000, .nonfinite = 2, .splits = 5, .lanes = 100,
+                           .photons_stored = 3, .lookup_records = 7, .lanes_drawn = 30,
+                           .thin_film_lanes = 45, .conductor_lanes = 11};
+    WlWork work = wl_auto_work(&counts, 1023);
     cr_assert_float_eq(work.bvh_levels, 10.0, 1e-12);
     double expect = 10 * (WL_AUTO_COST_RAY_NS + 10 * WL_AUTO_COST_RAY_LEVEL_NS) +
                     100 * WL_AUTO_COST_LANE_NS + 3 * WL_AUTO_COST_PHOTON_NS +
@@ -50,10 +54,10 @@ Test(wl_auto, cost_is_the_weighted_work)
                     45 * WL_AUTO_COST_THIN_FILM_NS + 11 * WL_AUTO_COST_CONDUCTOR_NS;
     cr_assert_float_eq(wl_auto_cost(&costs, &work), expect, 1e-9);
     /* No primitives (an empty scene): every ray at the base price. */
-    work = wl_auto_work(10, 0, 0, 0, 0, 0, 0, 0);
+    work = wl_auto_work(&(PathCounters){.rays = 10}, 0);
     cr_assert_float_eq(wl_auto_cost(&costs, &work), 10 * WL_AUTO_COST_RAY_NS, 1e-9);
     costs = wl_auto_costs(2.5);
-    cr_assert_float_eq(costs.lane, 2.5, 1e-12);
+    cr_assert_float_eq(costs.per_unit.lanes, 2.5, 1e-12);
 }
 
 Test(wl_auto, pair_variance_is_per_sample)
@@ -156,16 +160,17 @@ Test(wl_auto, conductor_lanes_are_counted, .timeout = 60)
             RenderStats st;
             cr_assert(render_image(ctx, scene, &opt, &image, &st, &diag), "%s", diag.error);
             printf("%s %s: %llu conductor lanes, %llu lanes shaded\n", paths[p], modes[m],
-                   (unsigned long long)st.conductor_lanes, (unsigned long long)st.lane_evals);
+                   (unsigned long long)st.counters.conductor_lanes,
+                   (unsigned long long)st.counters.lanes);
             fflush(stdout);
-            cr_assert_eq(st.thin_film_lanes, 0);
-            cr_assert_eq(st.conductor_lanes % lanes[m], 0);
+            cr_assert_eq(st.counters.thin_film_lanes, 0);
+            cr_assert_eq(st.counters.conductor_lanes % lanes[m], 0);
             if (p == 0) {
                 /* The spheres fill about a third of the frame: more than one conductor
                  * vertex per four pixels. */
-                cr_assert_gt(st.conductor_lanes, 16 * 12 * lanes[m] / 4, "%s", modes[m]);
+                cr_assert_gt(st.counters.conductor_lanes, 16 * 12 * lanes[m] / 4, "%s", modes[m]);
             } else {
-                cr_assert_eq(st.conductor_lanes, 0);
+                cr_assert_eq(st.counters.conductor_lanes, 0);
             }
             image_free(&image);
         }
@@ -300,7 +305,7 @@ Test(wl_auto, a_lattice_render_is_the_full_render_at_its_pixels, .timeout = 120)
         int y0 = s / 2 < 17 ? s / 2 : 16;
         cr_assert_eq(part.width, (29 - x0 + s - 1) / s, "step %d: width %d", s, part.width);
         cr_assert_eq(part.height, (17 - y0 + s - 1) / s, "step %d: height %d", s, part.height);
-        cr_assert_eq(st.paths, (uint64_t)part.width * (uint64_t)part.height * 6u);
+        cr_assert_eq(st.counters.paths, (uint64_t)part.width * (uint64_t)part.height * 6u);
         for (int j = 0; j < part.height; j++) {
             for (int i = 0; i < part.width; i++) {
                 const float *a = ru_pixel(&part, i, j);
