@@ -137,20 +137,27 @@ Test(render_state, truncated_or_damaged_files_are_refused)
     render_state_free(&st);
 }
 
+/* Write a state holding only the identity of a render with `o` to the temporary file `name`,
+ * its path into path[0..len). */
+static void write_identity(const RenderOptions *o, const char *name, char *path, size_t len)
+{
+    RenderState st;
+    render_state_init(&st);
+    render_state_put_identity(&st, o);
+    tmp(path, len, name);
+    Diag diag;
+    diag_init(&diag);
+    cr_assert(render_state_write(&st, path, &diag), "%s", diag.error);
+    render_state_free(&st);
+}
+
 /* A file of format 1 (before the path counters were one record, path_counters.h) is refused
  * at its header, naming its format, whatever its sections hold. */
 Test(render_state, an_older_format_is_refused_at_its_header)
 {
     RenderOptions o = test_options();
-    RenderState st;
-    render_state_init(&st);
-    render_state_put_identity(&st, &o);
     char path[512];
-    tmp(path, sizeof(path), "state_format.st");
-    Diag diag;
-    diag_init(&diag);
-    cr_assert(render_state_write(&st, path, &diag));
-    render_state_free(&st);
+    write_identity(&o, "state_format.st", path, sizeof(path));
     FILE *f = fopen(path, "r+b");
     cr_assert(f);
     /* The header: 16 bytes of magic, the byte-order mark, the format version (u32 each). */
@@ -159,6 +166,8 @@ Test(render_state, an_older_format_is_refused_at_its_header)
     cr_assert(fwrite(&version, sizeof(version), 1, f) == 1);
     fclose(f);
     RenderState back;
+    Diag diag;
+    diag_init(&diag);
     cr_assert(!render_state_load(&back, path, &o, &diag));
     cr_assert_eq(diag.kind, DIAG_INPUT);
     cr_assert(strstr(diag.error, "checkpoint of another format or byte order (format 1)") != NULL,
@@ -215,15 +224,10 @@ Test(render_state, path_counters_are_summed_and_survive_a_checkpoint)
 Test(render_state, identity_names_what_differs)
 {
     RenderOptions o = test_options();
-    RenderState st;
-    render_state_init(&st);
-    render_state_put_identity(&st, &o);
     char path[512];
-    tmp(path, sizeof(path), "state_identity.st");
+    write_identity(&o, "state_identity.st", path, sizeof(path));
     Diag diag;
     diag_init(&diag);
-    cr_assert(render_state_write(&st, path, &diag));
-    render_state_free(&st);
     RenderState back;
     RenderOptions other = o;
     other.spp = 1000;
