@@ -3,10 +3,11 @@
  *
  * Contract: PATH_COUNTERS(X) is the list, and everything that handles every counter expands it:
  * the record PathCounters (below); the sum over the workers (integ_counters_add); the checkpoint
- * sections of pt and ppm, which hold the record as it is (u64 totals in list order, so a change
- * of the list changes the checkpoint format: render_state.c's FORMAT_VERSION); RenderStats'
- * `counters`, a render's totals; the cost model of `--wavelengths auto` (wl_auto.c); bench's
- * section 6. A new counter is one line here plus the code that counts it.
+ * sections of pt and ppm, which hold the record as it is (u64 totals in list order: a resume
+ * refuses a file from a list of another length by the section's size, and the command line any
+ * other build's by its identity); RenderStats' `counters`, a render's totals; the cost model of
+ * `--wavelengths auto` (wl_auto.c); bench's section 6. A new counter is one line here plus the
+ * code that counts it.
  *
  * X(name, price_ns, level_price_ns): the field, then what the cost model charges per unit
  * counted, in ns of CPU time: price_ns, plus level_price_ns per level of the scene's BVH

@@ -15,8 +15,9 @@
  * holding rng_hash_bytes of every byte before it. */
 static const char MAGIC[16] = "tristim state\n\0";
 #define BYTE_ORDER_MARK 0x01020304u
-/* Changes with the layout of any section, the integrators' included, so that an older file is
- * refused at its header. 2: the path counters as path_counters.h's record. */
+/* The layout of the header and of the integrators' sections; a file of another format is refused
+ * at its header. 2: the path counters as one record (path_counters.h), photon records stored
+ * among them. */
 #define FORMAT_VERSION 2u
 #define HEADER_BYTES (sizeof(MAGIC) + 2 * sizeof(uint32_t))
 #define SECTION_HEAD (RENDER_STATE_TAG_LEN + sizeof(uint64_t))
