@@ -88,13 +88,13 @@ char *arena_strdup(Arena *arena, const char *text, Diag *diag)
     return copy;
 }
 
-bool array_reserve(void **items, int *capacity, int needed, size_t elem_size, Diag *diag)
+bool array_grow(void **items, int *capacity, int64_t needed, size_t elem_size)
 {
     if (needed <= *capacity) {
         return true;
     }
-    if (needed < 0 || needed > INT32_MAX / 2) {
-        return diag_runtime(diag, NULL, "too many elements (%d)", needed);
+    if (needed > INT32_MAX / 2) {
+        return false;
     }
     int new_capacity = *capacity > 0 ? *capacity : 8;
     while (new_capacity < needed) {
@@ -102,15 +102,27 @@ bool array_reserve(void **items, int *capacity, int needed, size_t elem_size, Di
     }
     size_t bytes;
     if (!arena_mul_ok((size_t)new_capacity, elem_size, &bytes)) {
-        return diag_runtime(diag, NULL, "array of %d elements overflows", new_capacity);
+        return false;
     }
     void *grown = realloc(*items, bytes);
     if (!grown) {
-        return diag_runtime(diag, NULL, "out of memory (%zu bytes)", bytes);
+        return false;
     }
     memset((unsigned char *)grown + (size_t)*capacity * elem_size, 0,
            (size_t)(new_capacity - *capacity) * elem_size);
     *items = grown;
     *capacity = new_capacity;
     return true;
+}
+
+bool array_reserve(void **items, int *capacity, int needed, size_t elem_size, Diag *diag)
+{
+    if (needed <= *capacity || array_grow(items, capacity, needed, elem_size)) {
+        return true;
+    }
+    if (needed > INT32_MAX / 2) {
+        return diag_runtime(diag, NULL, "too many elements (%d)", needed);
+    }
+    return diag_runtime(diag, NULL, "out of memory (%d elements of %zu bytes)", needed,
+                        elem_size);
 }

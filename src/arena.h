@@ -41,4 +41,8 @@ bool arena_mul_ok(size_t count, size_t size, size_t *product);
  * with free(). Returns false (Diag runtime error) on overflow or OOM, leaving *items valid. */
 bool array_reserve(void **items, int *capacity, int needed, size_t elem_size, struct Diag *diag);
 
+/* array_reserve without a Diag, for per-query scratch buffers whose caller reports the failure
+ * itself: false on overflow (more than 2^30 elements) or OOM, leaving *items valid. */
+bool array_grow(void **items, int *capacity, int64_t needed, size_t elem_size);
+
 #endif
