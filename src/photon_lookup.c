@@ -5,15 +5,12 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include <flann/flann.h>
-
+#include "arena.h"
 #include "diag.h"
+#include "kdtree.h"
 #include "order_stat.h"
 #include "parallel.h"
 
-/* FLANN is asked for points within radius * (1 + PLOOK_SLACK); the exact test follows. */
-#define PLOOK_SLACK 1e-4f
-#define PLOOK_FIRST_CAPACITY 256
 /* A grid query visiting more cells than this scans every point instead. */
 #define PLOOK_MAX_CELLS 343
 /* The grid's float pre-test (search_grid): squared distances within this relative margin of
@@ -21,19 +18,6 @@
 #define PLOOK_FLOAT_MARGIN 1e-6f
 #define PLOOK_FLOAT_MIN_R2 0x1p-100f
 #define PLOOK_FLOAT_MAX_R2 0x1p100f
-/* What FLANN's single kd-tree allocates per point, with a margin of about two: its pointer per
- * point (8 bytes), the reordered copy of the point (12), the index permutation (4) and the nodes
- * (about 8 at leaves of 20). See build_trees. */
-#define PLOOK_FLANN_BYTES_PER_POINT 32
-
-/* One consecutive slice [first, first + count) of the points, with its own tree. */
-typedef struct PlookPart {
-    flann_index_t flann;   /* NULL when the slice is empty (or its build failed) */
-    int first;
-    int count;
-    bool failed;           /* set by the building worker only */
-} PlookPart;
-
 /* The radius index: a hash grid of cubic cells of side `cell`. A point's cell (ix, iy, iz) is
  * floor((p - origin) / cell) per axis; cells hash into `bucket_count` (a power of two) buckets.
  * The points are stored again in bucket order (counting sort, stable): bucket b's points are
@@ -54,74 +38,62 @@ typedef struct PlookGrid {
     int bucket_of_capacity;
 } PlookGrid;
 
+const char *const plook_kind_names[PLOOK_KIND_COUNT] = {
+    [PLOOK_GRID] = "grid",
+    [PLOOK_FLANN] = "flann",
+};
+
+/* The slot order (grid.points, grid.payload) is built for both kinds; `tree` indexes it for
+ * the flann kind. */
 struct PhotonLookup {
-    struct FLANNParameters params;
     PlookGrid grid;
-    bool have_grid;         /* radius queries use the grid (else the trees) */
-    bool have_trees;        /* FLANN trees were built (kNN queries need them) */
-    float *points;          /* 3 floats per point, in global index order */
+    PlookKind kind;         /* of the builds (plook_set_kind) */
+    KdTree *tree;           /* the flann kind's trees over grid.points (empty otherwise) */
+    float *points;          /* plook_fill's buffer: 3 floats per point, in global index order */
     unsigned char *payload; /* payload_bytes per point, in global index order */
     size_t payload_bytes;
     int capacity;           /* points the buffer holds */
     size_t payload_capacity;   /* bytes the payload buffer holds */
     int count;              /* points in the current set (0 until built) */
     int filled;             /* points written since plook_fill, awaiting plook_build */
-    PlookPart *parts;
-    int part_count;
-    int part_capacity;
 };
 
-/* FLANN's C API copies max_nn entries per call whatever it finds, so its buffer is sized for
- * one part's answer (as small as the data allows), apart from the merged result. */
+/* The grid's answer is built in `result`; the trees' lives in `kd`. */
 struct PlookScratch {
-    int *raw;              /* FLANN's answer for one part (part-local indices) */
-    float *dists;          /* its squared distances */
-    int raw_capacity;      /* entries in raw and dists */
-    int *result;           /* the merged result: global indices, ascending */
+    int *result;           /* the grid's answer: slots, ascending */
     int result_capacity;
-    double *distances;     /* plook_kth_distance: every part's k nearest, exact distances */
+    double *distances;     /* kth_distance_grid: squared distances within the cap */
     int distance_capacity;
+    KdScratch *kd;
 };
-
-static struct FLANNParameters lookup_params(void)
-{
-    struct FLANNParameters p = DEFAULT_FLANN_PARAMETERS;
-    p.algorithm = FLANN_INDEX_KDTREE_SINGLE;   /* exact, for low dimensions */
-    /* Leaves of 20: for 3-D points, builds and queries are faster and the index smaller than
-     * with 10 (docs/measurements.md, FLANN leaf size). */
-    p.leaf_max_size = 20;
-    p.cores = 1;                               /* 0 would start OpenMP on every query */
-    p.sorted = 0;
-    p.eps = 0.0f;
-    p.max_neighbors = -1;
-    p.log_level = FLANN_LOG_NONE;
-    p.random_seed = 0;
-    return p;
-}
 
 PhotonLookup *plook_create(Diag *diag)
 {
     PhotonLookup *lookup = calloc(1, sizeof(*lookup));
-    if (!lookup) {
-        diag_runtime(diag, NULL, "out of memory (photon lookup)");
+    KdTree *tree = lookup ? kdtree_create(diag) : NULL;
+    if (!tree) {
+        free(lookup);
+        if (!lookup) {
+            diag_runtime(diag, NULL, "out of memory (photon lookup)");
+        }
         return NULL;
     }
-    lookup->params = lookup_params();
+    lookup->tree = tree;
     return lookup;
 }
 
-static void destroy_trees(PhotonLookup *lookup)
+/* The current set is gone: every query finds nothing until the next build. */
+static void drop_index(PhotonLookup *lookup)
 {
-    lookup->have_grid = false;
-    lookup->have_trees = false;
-    for (int p = 0; p < lookup->part_count; p++) {
-        if (lookup->parts[p].flann) {
-            struct FLANNParameters params = lookup->params;
-            flann_free_index_float(lookup->parts[p].flann, &params);
-        }
-    }
-    lookup->part_count = 0;
+    kdtree_clear(lookup->tree);
     lookup->count = 0;
+}
+
+void plook_set_kind(PhotonLookup *lookup, PlookKind kind)
+{
+    ASSERT(kind >= 0 && kind < PLOOK_KIND_COUNT);
+    drop_index(lookup);
+    lookup->kind = kind;
 }
 
 void plook_destroy(PhotonLookup *lookup)
@@ -129,8 +101,7 @@ void plook_destroy(PhotonLookup *lookup)
     if (!lookup) {
         return;
     }
-    destroy_trees(lookup);
-    free(lookup->parts);
+    kdtree_destroy(lookup->tree);
     free(lookup->points);
     free(lookup->payload);
     free(lookup->grid.start);
@@ -144,7 +115,7 @@ float *plook_fill(PhotonLookup *lookup, int count, size_t payload_bytes, void **
                   Diag *diag)
 {
     ASSERT(count >= 0);
-    destroy_trees(lookup);
+    drop_index(lookup);
     lookup->filled = 0;
     if (count > lookup->capacity || !lookup->points) {
         free(lookup->points);
@@ -182,70 +153,6 @@ float *plook_fill(PhotonLookup *lookup, int count, size_t payload_bytes, void **
     }
     lookup->filled = count;
     return lookup->points;
-}
-
-static void build_parts(void *ctx, int begin, int end, int worker)
-{
-    (void)worker;
-    PhotonLookup *lookup = ctx;
-    for (int p = begin; p < end; p++) {
-        PlookPart *part = &lookup->parts[p];
-        if (part->count == 0) {
-            continue;
-        }
-        struct FLANNParameters params = lookup->params;
-        float speedup = 0.0f;
-        part->flann = flann_build_index_float(lookup->points + 3 * (size_t)part->first,
-                                              part->count, 3, &speedup, &params);
-        part->failed = part->flann == NULL;
-    }
-}
-
-static bool build_trees(PhotonLookup *lookup, ParPool *pool, Diag *diag)
-{
-    destroy_trees(lookup);
-    int count = lookup->filled;
-    int parts = pool ? par_thread_count(pool) : 1;
-    if (parts > lookup->part_capacity) {
-        PlookPart *grown = realloc(lookup->parts, sizeof(PlookPart) * (size_t)parts);
-        if (!grown) {
-            return diag_runtime(diag, NULL, "out of memory (photon lookup parts)");
-        }
-        lookup->parts = grown;
-        lookup->part_capacity = parts;
-    }
-    /* Consecutive slices of (nearly) equal size: part p holds [count p / parts, count (p+1) /
-     * parts). Results are merged in part order, which is global index order. */
-    for (int p = 0; p < parts; p++) {
-        int first = (int)((int64_t)count * p / parts);
-        int next = (int)((int64_t)count * (p + 1) / parts);
-        lookup->parts[p] = (PlookPart){NULL, first, next - first, false};
-    }
-    lookup->part_count = parts;
-    /* FLANN's C API catches only std::runtime_error: a std::bad_alloc while building would
-     * escape into C and abort the process. So the trees' memory is asked for first, as one
-     * block that is released at once; when that fails, the build is an error instead. */
-    void *probe = malloc((size_t)count * PLOOK_FLANN_BYTES_PER_POINT + 1);
-    if (!probe) {
-        return diag_runtime(diag, NULL, "out of memory (photon lookup over %d records)", count);
-    }
-    free(probe);
-    if (pool) {
-        par_for(pool, parts, 1, build_parts, lookup);
-    } else {
-        build_parts(lookup, 0, parts, 0);
-    }
-    for (int p = 0; p < parts; p++) {
-        if (lookup->parts[p].failed) {
-            int part_count = lookup->parts[p].count;
-            destroy_trees(lookup);
-            return diag_runtime(diag, NULL, "FLANN could not build a kd-tree over %d points",
-                                part_count);
-        }
-    }
-    lookup->count = count;
-    lookup->have_trees = true;
-    return true;
 }
 
 /* The bucket of cell (ix, iy, iz): a multiplicative hash of the three coordinates. */
@@ -496,7 +403,6 @@ static bool build_grid(PhotonLookup *lookup, ParPool *pool, const PlookSpan *spa
     }
     grid->start[0] = 0;
     free(job.first);
-    lookup->have_grid = true;
     lookup->count = count;
     return true;
 }
@@ -524,10 +430,41 @@ static bool build_grid_filled(PhotonLookup *lookup, ParPool *pool, float cell, D
     return ok;
 }
 
+/* The flann kind's trees over the slot order the sort just built: one group, one part per
+ * thread of `pool`. */
+static bool build_trees(PhotonLookup *lookup, ParPool *pool, Diag *diag)
+{
+    const int first[2] = {0, lookup->count};
+    if (!kdtree_build(lookup->tree, pool, lookup->grid.points, first, 1, diag)) {
+        lookup->count = 0;
+        return false;
+    }
+    return true;
+}
+
+/* The kind's index over the sorted slots, when the sort succeeded. */
+static bool finish_build(PhotonLookup *lookup, ParPool *pool, bool sorted, Diag *diag)
+{
+    if (!sorted) {
+        lookup->count = 0;
+        return false;
+    }
+    switch (lookup->kind) {
+    case PLOOK_GRID:
+        return true;
+    case PLOOK_FLANN:
+        return build_trees(lookup, pool, diag);
+    case PLOOK_KIND_COUNT:
+        break;
+    }
+    ASSERT(false);
+    return false;
+}
+
 bool plook_build_spans(PhotonLookup *lookup, ParPool *pool, const PlookSpan *spans,
                        int span_count, size_t payload_bytes, float max_radius, Diag *diag)
 {
-    destroy_trees(lookup);
+    drop_index(lookup);
     release_fill(lookup);
     int64_t total = 0;
     for (int sp = 0; sp < span_count; sp++) {
@@ -540,18 +477,17 @@ bool plook_build_spans(PhotonLookup *lookup, ParPool *pool, const PlookSpan *spa
     lookup->payload_bytes = payload_bytes;
     lookup->filled = (int)total;
     float cell = max_radius > 0.0f ? max_radius : INFINITY;
-    return build_grid(lookup, pool, spans, span_count, (int)total, cell, diag);
+    bool sorted = build_grid(lookup, pool, spans, span_count, (int)total, cell, diag);
+    return finish_build(lookup, pool, sorted, diag);
 }
 
-bool plook_build(PhotonLookup *lookup, ParPool *pool, float max_radius, bool trees, Diag *diag)
+bool plook_build(PhotonLookup *lookup, ParPool *pool, float max_radius, Diag *diag)
 {
-    destroy_trees(lookup);
-    if (trees || !(max_radius > 0.0f)) {
-        return build_trees(lookup, pool, diag);
-    }
-    return build_grid_filled(lookup, pool, max_radius, diag);
+    drop_index(lookup);
+    float cell = max_radius > 0.0f ? max_radius : INFINITY;
+    bool sorted = build_grid_filled(lookup, pool, cell, diag);
+    return finish_build(lookup, pool, sorted, diag);
 }
-
 
 int plook_count(const PhotonLookup *lookup)
 {
@@ -561,9 +497,15 @@ int plook_count(const PhotonLookup *lookup)
 PlookScratch *plook_scratch_create(Diag *diag)
 {
     PlookScratch *scratch = calloc(1, sizeof(*scratch));
-    if (!scratch) {
-        diag_runtime(diag, NULL, "out of memory (photon lookup scratch)");
+    KdScratch *kd = scratch ? kdtree_scratch_create(diag) : NULL;
+    if (!kd) {
+        free(scratch);
+        if (!scratch) {
+            diag_runtime(diag, NULL, "out of memory (photon lookup scratch)");
+        }
+        return NULL;
     }
+    scratch->kd = kd;
     return scratch;
 }
 
@@ -572,142 +514,27 @@ void plook_scratch_destroy(PlookScratch *scratch)
     if (!scratch) {
         return;
     }
-    free(scratch->raw);
-    free(scratch->dists);
+    kdtree_scratch_destroy(scratch->kd);
     free(scratch->result);
     free(scratch->distances);
     free(scratch);
 }
 
-static bool grow_raw(PlookScratch *s, int capacity)
-{
-    int *raw = realloc(s->raw, sizeof(int) * (size_t)capacity);
-    if (!raw) {
-        return false;
-    }
-    s->raw = raw;
-    float *dists = realloc(s->dists, sizeof(float) * (size_t)capacity);
-    if (!dists) {
-        return false;
-    }
-    s->dists = dists;
-    s->raw_capacity = capacity;
-    return true;
-}
-
 static bool reserve_result(PlookScratch *s, int64_t needed)
 {
-    if (needed <= s->result_capacity) {
-        return true;
-    }
-    int64_t capacity = 2 * (int64_t)s->result_capacity;
-    if (capacity < needed) {
-        capacity = needed;
-    }
-    if (capacity > INT32_MAX) {
-        return false;
-    }
-    int *result = realloc(s->result, sizeof(int) * (size_t)capacity);
-    if (!result) {
-        return false;
-    }
-    s->result = result;
-    s->result_capacity = (int)capacity;
-    return true;
+    return array_grow((void **)&s->result, &s->result_capacity, needed, sizeof(int));
 }
 
-static bool reserve_distances(PlookScratch *s, int64_t needed)
-{
-    if (needed <= s->distance_capacity) {
-        return true;
-    }
-    double *distances = realloc(s->distances, sizeof(double) * (size_t)needed);
-    if (!distances) {
-        return false;
-    }
-    s->distances = distances;
-    s->distance_capacity = (int)needed;
-    return true;
-}
-
-static int compare_ints(const void *a, const void *b)
-{
-    int x = *(const int *)a;
-    int y = *(const int *)b;
-    return (x > y) - (x < y);
-}
-
-/* The position at a slot: the grid's bucket-ordered copy, or the points in global order (the
- * trees, whose slots are global indices). */
-static const float *slot_point(const PhotonLookup *lookup, int slot)
-{
-    return (lookup->have_grid ? lookup->grid.points : lookup->points) + 3 * (size_t)slot;
-}
-
-/* |point at slot - query|^2 in double from the stored floats: the one exact distance every
- * answer (grid, trees, k nearest) is decided by. */
+/* |point at slot - query|^2 (kdtree_distance2, as the trees' exact test) from the slot-ordered
+ * copy both kinds answer from. */
 static double distance2(const PhotonLookup *lookup, int slot, const float query[3])
 {
-    const float *pt = slot_point(lookup, slot);
-    double dx = (double)pt[0] - (double)query[0];
-    double dy = (double)pt[1] - (double)query[1];
-    double dz = (double)pt[2] - (double)query[2];
-    return dx * dx + dy * dy + dz * dz;
+    return kdtree_distance2(lookup->grid.points + 3 * (size_t)slot, query);
 }
 
 static bool point_within(const PhotonLookup *lookup, int i, const float query[3], double r2)
 {
     return distance2(lookup, i, query) < r2;
-}
-
-/* Appends part `part`'s points strictly within `radius` of `query`, ascending and as global
- * indices, to scratch->result[total...]; returns how many, or -1 when out of memory. */
-static int search_part(const PhotonLookup *lookup, const PlookPart *part, const float query[3],
-                       float radius, PlookScratch *scratch, int total)
-{
-    if (scratch->raw_capacity == 0 && !grow_raw(scratch, PLOOK_FIRST_CAPACITY)) {
-        return -1;
-    }
-    /* FLANN compares float squared distances with radius^2: widen it by the slack, and keep the
-     * square a normal float, so a tiny radius whose square would underflow still finds the
-     * points at the query (the exact test below decides). */
-    float wide = radius * (1.0f + PLOOK_SLACK);
-    float wide2 = wide * wide;
-    if (!(wide2 >= FLT_MIN)) {
-        wide2 = FLT_MIN;
-    }
-    float q[3] = {query[0], query[1], query[2]};
-    struct FLANNParameters params = lookup->params;
-    int found;
-    for (;;) {
-        found = flann_radius_search_float(part->flann, q, scratch->raw, scratch->dists,
-                                          scratch->raw_capacity, wide2, &params);
-        if (found < scratch->raw_capacity) {
-            break;
-        }
-        /* A full buffer may have dropped points: search again with twice the room. */
-        if (scratch->raw_capacity > INT32_MAX / 2 ||
-            !grow_raw(scratch, 2 * scratch->raw_capacity)) {
-            return -1;
-        }
-    }
-    if (!reserve_result(scratch, (int64_t)total + found)) {
-        return -1;
-    }
-    /* The exact test, in double: |point - query| < radius. */
-    int *out = scratch->result + total;
-    double r2 = (double)radius * (double)radius;
-    int kept = 0;
-    for (int i = 0; i < found; i++) {
-        int global = part->first + scratch->raw[i];
-        if (point_within(lookup, global, query, r2)) {
-            out[kept++] = global;
-        }
-    }
-    if (kept > 1) {
-        qsort(out, (size_t)kept, sizeof(int), compare_ints);
-    }
-    return kept;
 }
 
 /* The grid's answer: every bucket of the cells the query's ball touches, visited once each in
@@ -804,27 +631,20 @@ int plook_within(const PhotonLookup *lookup, const float query[3], float radius,
     if (lookup->count == 0 || !(radius > 0.0f)) {
         return 0;
     }
-    if (lookup->have_grid) {
+    switch (lookup->kind) {
+    case PLOOK_GRID: {
         int found = search_grid(lookup, query, radius, scratch);
         *slots = scratch->result;
         return found;
     }
-    /* Parts are consecutive slices searched in order, each part's result ascending: the whole
-     * result is ascending in global index. */
-    int total = 0;
-    for (int p = 0; p < lookup->part_count; p++) {
-        const PlookPart *part = &lookup->parts[p];
-        if (part->count == 0) {
-            continue;
-        }
-        int kept = search_part(lookup, part, query, radius, scratch, total);
-        if (kept < 0) {
-            return -1;
-        }
-        total += kept;
+    case PLOOK_FLANN:
+        /* One group over every slot: its answer is ascending in slot. */
+        return kdtree_within(lookup->tree, 0, query, radius, scratch->kd, slots);
+    case PLOOK_KIND_COUNT:
+        break;
     }
-    *slots = scratch->result;
-    return total;
+    ASSERT(false);
+    return 0;
 }
 
 /* The grid's k-th nearest: the points within `cap` (the grid's radius query) hold the k nearest
@@ -834,7 +654,8 @@ static bool kth_distance_grid(const PhotonLookup *lookup, const float query[3], 
                               float cap, PlookScratch *scratch, double *distance)
 {
     int found = search_grid(lookup, query, cap, scratch);
-    if (found < 0 || !reserve_distances(scratch, found)) {
+    if (found < 0 || !array_grow((void **)&scratch->distances, &scratch->distance_capacity, found,
+                                 sizeof(double))) {
         return false;
     }
     if (found < k) {
@@ -848,39 +669,6 @@ static bool kth_distance_grid(const PhotonLookup *lookup, const float query[3], 
     return true;
 }
 
-/* The trees' k-th nearest: each part's k nearest (FLANN's exact kNN); the k-th nearest of the
- * whole set is among them. Their distances are recomputed in double and the k-th smallest of
- * the union taken, so the answer does not depend on how the set is split. */
-static bool kth_distance_trees(const PhotonLookup *lookup, const float query[3], int k,
-                               PlookScratch *scratch, double *distance)
-{
-    int64_t needed = (int64_t)k * lookup->part_count;
-    if (needed > INT32_MAX || (k > scratch->raw_capacity && !grow_raw(scratch, k)) ||
-        !reserve_distances(scratch, needed)) {
-        return false;
-    }
-    float q[3] = {query[0], query[1], query[2]};
-    int total = 0;
-    for (int p = 0; p < lookup->part_count; p++) {
-        const PlookPart *part = &lookup->parts[p];
-        int nn = part->count < k ? part->count : k;
-        if (nn == 0) {
-            continue;
-        }
-        struct FLANNParameters params = lookup->params;
-        if (flann_find_nearest_neighbors_index_float(part->flann, q, 1, scratch->raw,
-                                                     scratch->dists, nn, &params) != 0) {
-            return false;
-        }
-        for (int i = 0; i < nn; i++) {
-            int global = part->first + scratch->raw[i];
-            scratch->distances[total++] = distance2(lookup, global, query);
-        }
-    }
-    *distance = sqrt(order_stat_kth(scratch->distances, (size_t)total, (size_t)k));
-    return true;
-}
-
 bool plook_kth_distance(const PhotonLookup *lookup, const float query[3], int k, float cap,
                         PlookScratch *scratch, double *distance)
 {
@@ -889,31 +677,31 @@ bool plook_kth_distance(const PhotonLookup *lookup, const float query[3], int k,
     if (lookup->count < k || !(cap > 0.0f)) {
         return true;
     }
-    bool ok = lookup->have_grid ? kth_distance_grid(lookup, query, k, cap, scratch, distance)
-                                : kth_distance_trees(lookup, query, k, scratch, distance);
+    bool ok = lookup->kind == PLOOK_GRID
+                  ? kth_distance_grid(lookup, query, k, cap, scratch, distance)
+                  : kdtree_kth_distance(lookup->tree, 0, query, k, cap, scratch->kd, distance);
     if (ok && !(*distance < (double)cap)) {
         *distance = INFINITY;
     }
     return ok;
 }
 
-size_t plook_bytes_per_point(bool trees, size_t payload_bytes)
+size_t plook_bytes_per_point(PlookKind kind, size_t payload_bytes)
 {
-    /* The lookup's copy and its payload, then either the grid's bucket-ordered copy of both, a
-     * point's bucket while it is sorted and (at most one) bucket start, or FLANN's (reordered)
-     * copy, its index permutation and tree nodes (~1 per 10 points). */
+    /* The caller's (or plook_fill's) copy and its payload, the slot-ordered copy of both, a
+     * point's bucket while it is sorted and (at most one) bucket start; with the flann kind,
+     * the trees too. */
     size_t own = 3 * sizeof(float) + payload_bytes;
-    return own + (trees ? 3 * sizeof(float) + sizeof(int) + 8 : own + 2 * sizeof(int));
+    size_t grid = own + own + 2 * sizeof(int);
+    return kind == PLOOK_FLANN ? grid + KDTREE_BYTES_PER_POINT : grid;
 }
 
 size_t plook_bytes(const PhotonLookup *lookup)
 {
-    return (size_t)lookup->count * plook_bytes_per_point(lookup->have_trees,
-                                                         lookup->payload_bytes);
+    return (size_t)lookup->count * plook_bytes_per_point(lookup->kind, lookup->payload_bytes);
 }
 
 const void *plook_payload(const PhotonLookup *lookup, int slot)
 {
-    const unsigned char *base = lookup->have_grid ? lookup->grid.payload : lookup->payload;
-    return base + lookup->payload_bytes * (size_t)slot;
+    return lookup->grid.payload + lookup->payload_bytes * (size_t)slot;
 }

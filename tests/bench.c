@@ -478,7 +478,8 @@ static void time_pairs(const float *a, int na, const float *b, int nb, float rad
     bool built = false;
     if (points) {
         memcpy(points, a, sizeof(float) * 3 * (size_t)na);
-        built = plook_build(lookup, NULL, radius, trees, diag);
+        plook_set_kind(lookup, trees ? PLOOK_FLANN : PLOOK_GRID);
+        built = plook_build(lookup, NULL, radius, diag);
     }
     double t1 = wall_seconds();
     PlookScratch *scratch = plook_scratch_create(diag);

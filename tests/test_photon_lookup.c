@@ -1,6 +1,8 @@
-/* The photon lookup is exact and ordered: for any part count (one kd-tree per pool thread) it
- * returns the same global indices as brute force, ascending; empty sets, radius 0 and points
- * exactly on the radius behave as documented; many threads may query at once. */
+/* The photon lookup is exact and ordered: both kinds, the hash grid and FLANN's kd-trees (one
+ * per pool thread), return the points brute force finds, and the same slots in the same order
+ * (ascending) as each other, for any pool, on random and adversarial sets (points exactly on
+ * the radius, duplicates, one spot, empty); radius 0 and tiny radii behave as documented; the
+ * k-th nearest distance is brute force's for both; many threads may query at once. */
 #include <criterion/criterion.h>
 #include <math.h>
 #include <stdlib.h>
@@ -40,10 +42,11 @@ static float *photon_like_points(int n, Rng *rng)
     return points;
 }
 
-/* Copies `n` points into the lookup, each with its index as its payload, and indexes them: a
- * hash grid of cell `max_radius`, or kd-trees on `pool` (NULL: one part) when `trees`. */
+/* Copies `n` points into the lookup, each with its index as its payload, and indexes them by
+ * `kind` over the slot order of cells of `max_radius`, on `pool` (NULL: here; the trees then
+ * have one part). */
 static void build_index(PhotonLookup *lookup, const float *points, int n, ParPool *pool,
-                        float max_radius, bool trees)
+                        float max_radius, PlookKind kind)
 {
     Diag diag;
     diag_init(&diag);
@@ -56,15 +59,24 @@ static void build_index(PhotonLookup *lookup, const float *points, int n, ParPoo
     for (int i = 0; i < n; i++) {
         memcpy((char *)payload + sizeof(int) * (size_t)i, &i, sizeof(int));
     }
-    cr_assert(plook_build(lookup, pool, max_radius, trees, &diag), "%s", diag.error);
+    plook_set_kind(lookup, kind);
+    cr_assert(plook_build(lookup, pool, max_radius, &diag), "%s", diag.error);
     cr_assert_eq(plook_count(lookup), n);
-    cr_assert_eq(plook_bytes(lookup), (size_t)n * plook_bytes_per_point(trees, sizeof(int)));
+    cr_assert_eq(plook_bytes(lookup), (size_t)n * plook_bytes_per_point(kind, sizeof(int)));
 }
 
-/* The kd-trees. */
+/* The kd-trees (slot order of one cell). */
 static void build(PhotonLookup *lookup, const float *points, int n, ParPool *pool)
 {
-    build_index(lookup, points, n, pool, 0.0f, true);
+    build_index(lookup, points, n, pool, 0.0f, PLOOK_FLANN);
+}
+
+/* The global indices (build_index's payloads) of slots[0 .. n) into ids, in the same order. */
+static void slot_ids(const PhotonLookup *lookup, const int *slots, int n, int *ids)
+{
+    for (int k = 0; k < n; k++) {
+        memcpy(&ids[k], plook_payload(lookup, slots[k]), sizeof(int));
+    }
 }
 
 /* Brute force: the indices i with |points[i] - query| < radius (in double), ascending, into
@@ -105,11 +117,12 @@ static void expect_brute_force(const PhotonLookup *lookup, const float *points, 
     int found = plook_within(lookup, query, radius, scratch, &found_slot);
     cr_assert_eq(found, want, "%s: %d found, %d inside (r = %.9g)", what, found, want,
                  (double)radius);
+    for (int k = 1; k < found; k++) {
+        cr_assert_lt(found_slot[k - 1], found_slot[k], "%s: slots not ascending", what);
+    }
     int *global = malloc(sizeof(int) * ((size_t)found + 1));
     cr_assert_not_null(global);
-    for (int k = 0; k < found; k++) {
-        memcpy(&global[k], plook_payload(lookup, found_slot[k]), sizeof(int));
-    }
+    slot_ids(lookup, found_slot, found, global);
     qsort(global, (size_t)found, sizeof(int), compare_ints);
     for (int k = 0; k < found; k++) {
         cr_assert_eq(global[k], expected[k], "%s: result %d is %d, expected %d", what, k,
@@ -190,7 +203,7 @@ Test(photon_lookup, matches_brute_force_for_any_part_count_and_cell_size)
     cr_assert_not_null(three, "%s", diag.error);
     const float cells[4] = {0.052f, 0.3f, 0.004f, 10.0f};
     for (int c = 0; c < 4; c++) {
-        build_index(lookup, points, n, c % 2 ? three : NULL, cells[c], false);
+        build_index(lookup, points, n, c % 2 ? three : NULL, cells[c], PLOOK_GRID);
         char label[32];
         snprintf(label, sizeof(label), "grid cell %g", (double)cells[c]);
         check_queries(lookup, points, n, scratch, expected, label);
@@ -204,8 +217,10 @@ Test(photon_lookup, matches_brute_force_for_any_part_count_and_cell_size)
     for (int i = 0; i < 150; i++) {
         same[i] = 0.25f;
     }
-    build_index(lookup, same, 50, NULL, 0.1f, false);
-    expect_brute_force(lookup, same, 50, same, 1e-6f, scratch, expected, "one spot");
+    for (int kind = 0; kind < PLOOK_KIND_COUNT; kind++) {
+        build_index(lookup, same, 50, NULL, 0.1f, (PlookKind)kind);
+        expect_brute_force(lookup, same, 50, same, 1e-6f, scratch, expected, "one spot");
+    }
     plook_scratch_destroy(scratch);
     plook_destroy(lookup);
     free(expected);
@@ -230,12 +245,14 @@ Test(photon_lookup, empty_sets_and_fewer_points_than_parts)
     build(lookup, NULL, 0, pool);
     cr_assert_eq(plook_within(lookup, origin, 1e30f, scratch, &found_index), 0);
     cr_assert_eq(plook_bytes(lookup), 0);
-    /* Two points over four parts (two parts empty): both found, in order. */
+    /* Two points over four parts (two parts empty): both found, in slot order. */
     const float two[6] = {0.1f, 0.0f, 0.0f, -0.1f, 0.0f, 0.0f};
     build(lookup, two, 2, pool);
     cr_assert_eq(plook_within(lookup, origin, 1.0f, scratch, &found_index), 2);
-    cr_assert_eq(found_index[0], 0);
-    cr_assert_eq(found_index[1], 1);
+    int ids[2];
+    slot_ids(lookup, found_index, 2, ids);
+    cr_assert_lt(found_index[0], found_index[1]);
+    cr_assert(ids[0] + ids[1] == 1 && ids[0] != ids[1]);
     /* Far from both points, with a scratch that never held a result: nothing. */
     PlookScratch *fresh = plook_scratch_create(&diag);
     cr_assert_not_null(fresh);
@@ -276,15 +293,22 @@ Test(photon_lookup, radius_zero_and_points_on_the_radius)
     PlookScratch *scratch = plook_scratch_create(&diag);
     cr_assert(pool && lookup && scratch, "%s", diag.error);
     int expected[8];
-    for (int parts = 1; parts <= 3; parts += 2) {
-        build(lookup, points, n, parts == 1 ? NULL : pool);
+    int ids[8];
+    /* The trees with one part and three, and the grid (cells of 1 and of 0.1: the points span
+     * several cells). */
+    for (int run = 0; run < 4; run++) {
+        ParPool *use = run == 1 ? pool : NULL;
+        build_index(lookup, points, n, use, run == 3 ? 0.1f : run == 2 ? 1.0f : 0.0f,
+                    run < 2 ? PLOOK_FLANN : PLOOK_GRID);
         const int *found_index = NULL;
         /* Strictly within: the points at exactly 0.625 are out, the one just inside is in. */
         int found = plook_within(lookup, q, 0.625f, scratch, &found_index);
         cr_assert_eq(found, 4);
+        slot_ids(lookup, found_index, found, ids);
+        qsort(ids, 4, sizeof(int), compare_ints);
         const int inside[4] = {0, 4, 5, 6};
         for (int k = 0; k < 4; k++) {
-            cr_assert_eq(found_index[k], inside[k]);
+            cr_assert_eq(ids[k], inside[k]);
         }
         expect_brute_force(lookup, points, n, q, 0.625f, scratch, expected, "on the radius");
         /* Just past 0.625 the three boundary points come in; at 0.5 only the points at the
@@ -301,8 +325,8 @@ Test(photon_lookup, radius_zero_and_points_on_the_radius)
         cr_assert_eq(plook_within(lookup, q, -1.0f, scratch, &found_index), 0);
         cr_assert_eq(plook_within(lookup, q, nanf(""), scratch, &found_index), 0);
         cr_assert_eq(plook_within(lookup, q, 1e-30f, scratch, &found_index), 2);
-        cr_assert_eq(found_index[0], 0);
-        cr_assert_eq(found_index[1], 5);
+        slot_ids(lookup, found_index, 2, ids);
+        cr_assert(ids[0] + ids[1] == 5 && ids[0] * ids[1] == 0);
     }
     plook_scratch_destroy(scratch);
     plook_destroy(lookup);
@@ -310,10 +334,11 @@ Test(photon_lookup, radius_zero_and_points_on_the_radius)
 }
 
 /* The grid decides most candidates by a float distance and sends those near the radius to the
- * exact double test: points placed at relative distances from 1 - 1e-4 to 1 + 1e-4 of the
- * radius (inside and outside the float test's margin, both sides), at scales from 1e-12 to
- * 1e12 (where the pre-test is off and on), must be answered as brute force answers. */
-Test(photon_lookup, grid_answers_points_near_the_radius_as_the_exact_test)
+ * exact double test; the trees ask FLANN with a widened radius and test exactly: points placed
+ * at relative distances from 1 - 1e-4 to 1 + 1e-4 of the radius (inside and outside the float
+ * test's margin, both sides), at scales from 1e-12 to 1e12 (where the grid's pre-test is off
+ * and on), must be answered as brute force answers, by both kinds. */
+Test(photon_lookup, both_kinds_answer_points_near_the_radius_as_the_exact_test)
 {
     enum { PER_SCALE = 2000 };
     const double scales[] = {1e-12, 1e-3, 1.0, 7.5e4, 1e12};
@@ -341,8 +366,11 @@ Test(photon_lookup, grid_answers_points_near_the_radius_as_the_exact_test)
             points[3 * i + 1] = (float)((double)q[1] + d * t * sin(phi));
             points[3 * i + 2] = (float)((double)q[2] + d * u);
         }
-        for (int c = 0; c < 2; c++) {
-            build_index(lookup, points, PER_SCALE, NULL, radius * (c ? 3.0f : 0.7f), false);
+        for (int c = 0; c < 3; c++) {
+            /* The grid with cells below and above the radius, and the trees (whose FLANN
+             * radius is widened, then tested exactly). */
+            build_index(lookup, points, PER_SCALE, NULL, radius * (c ? 3.0f : 0.7f),
+                        c == 2 ? PLOOK_FLANN : PLOOK_GRID);
             expect_brute_force(lookup, points, PER_SCALE, q, radius, scratch, expected,
                                "near the radius");
         }
@@ -361,7 +389,7 @@ typedef struct QueryJob {
     const float *radii;
     PlookScratch **scratch;   /* one per worker */
     int *counts;              /* per query */
-    int64_t *sums;            /* per query: sum of (k + 1) * index over the result */
+    int64_t *sums;            /* per query: sum of (k + 1) * slot over the result */
 } QueryJob;
 
 static void run_queries(void *ctx, int begin, int end, int worker)
@@ -399,27 +427,39 @@ Test(photon_lookup, concurrent_queries_with_per_thread_scratch)
     diag_init(&diag);
     ParPool *pool = par_create(threads, &diag);
     PhotonLookup *lookup = plook_create(&diag);
-    cr_assert(pool && lookup, "%s", diag.error);
-    build(lookup, points, n, pool);
+    PhotonLookup *serial = plook_create(&diag);
+    PlookScratch *one = plook_scratch_create(&diag);
+    cr_assert(pool && lookup && serial && one, "%s", diag.error);
     PlookScratch *scratch[4];
     for (int w = 0; w < threads; w++) {
         scratch[w] = plook_scratch_create(&diag);
         cr_assert_not_null(scratch[w]);
     }
-    QueryJob job = {lookup, queries, radii, scratch, counts, sums};
-    par_for(pool, nq, 7, run_queries, &job);
-    for (int i = 0; i < nq; i++) {
-        int want = brute_force(points, n, queries + 3 * i, radii[i], expected);
-        int64_t sum = 0;
-        for (int k = 0; k < want; k++) {
-            sum += (int64_t)(k + 1) * expected[k];
+    /* The reference: the grid's answers, queried on this thread (cells of 0.05). */
+    build_index(serial, points, n, NULL, 0.05f, PLOOK_GRID);
+    for (int kind = 0; kind < PLOOK_KIND_COUNT; kind++) {
+        build_index(lookup, points, n, pool, 0.05f, (PlookKind)kind);
+        QueryJob job = {lookup, queries, radii, scratch, counts, sums};
+        par_for(pool, nq, 7, run_queries, &job);
+        for (int i = 0; i < nq; i++) {
+            int want = brute_force(points, n, queries + 3 * i, radii[i], expected);
+            const int *slots;
+            int found = plook_within(serial, queries + 3 * i, radii[i], one, &slots);
+            int64_t sum = 0;
+            for (int k = 0; k < found; k++) {
+                sum += (int64_t)(k + 1) * slots[k];
+            }
+            cr_assert_eq(found, want, "query %d", i);
+            cr_assert_eq(counts[i], want, "%s, query %d", plook_kind_names[kind], i);
+            cr_assert_eq(sums[i], sum, "%s, query %d: different slots or order",
+                         plook_kind_names[kind], i);
         }
-        cr_assert_eq(counts[i], want, "query %d", i);
-        cr_assert_eq(sums[i], sum, "query %d: different indices or order", i);
     }
     for (int w = 0; w < threads; w++) {
         plook_scratch_destroy(scratch[w]);
     }
+    plook_scratch_destroy(one);
+    plook_destroy(serial);
     plook_destroy(lookup);
     par_destroy(pool);
     free(expected);
@@ -458,7 +498,7 @@ Test(photon_lookup, kth_distance_matches_brute_force_for_trees_and_grid)
     for (int t = 0; t < 4; t++) {
         ParPool *pool = threads[t] > 0 ? par_create(threads[t], &diag) : NULL;
         if (threads[t] < 0) {
-            build_index(lookup, points, n, NULL, 0.05f, false);
+            build_index(lookup, points, n, NULL, 0.05f, PLOOK_GRID);
         } else {
             build(lookup, points, n, pool);
         }
@@ -507,12 +547,12 @@ Test(photon_lookup, an_empty_grid_and_a_rebuilt_one)
     PhotonLookup *lookup = plook_create(&diag);
     PlookScratch *scratch = plook_scratch_create(&diag);
     cr_assert(lookup && scratch, "%s", diag.error);
-    build_index(lookup, NULL, 0, NULL, 0.1f, false);
+    build_index(lookup, NULL, 0, NULL, 0.1f, PLOOK_GRID);
     float q[3] = {0.0f, 0.0f, 0.0f};
     const int *found;
     cr_assert_eq(plook_within(lookup, q, 1.0f, scratch, &found), 0);
     float two[6] = {0.0f, 0.0f, 0.0f, 0.05f, 0.0f, 0.0f};
-    build_index(lookup, two, 2, NULL, 0.1f, false);
+    build_index(lookup, two, 2, NULL, 0.1f, PLOOK_GRID);
     cr_assert_eq(plook_within(lookup, q, 0.06f, scratch, &found), 2);
     int first;
     int second;
@@ -523,10 +563,10 @@ Test(photon_lookup, an_empty_grid_and_a_rebuilt_one)
     plook_destroy(lookup);
 }
 
-/* A grid built from spans (uneven, one empty) answers every query exactly as the grid built
+/* An index built from spans (uneven, one empty) answers every query exactly as the grid built
  * from the same points filled in the same order: the same slots in the same order, with the
- * same payloads; on no pool and on three threads. */
-Test(photon_lookup, spans_build_the_grid_the_fill_builds)
+ * same payloads; the grid and the trees, on no pool and on three threads. */
+Test(photon_lookup, spans_build_the_index_the_fill_builds)
 {
     const int n = 20000;
     Rng rng = rng_seed(9, 0, 0, 0);
@@ -549,9 +589,10 @@ Test(photon_lookup, spans_build_the_grid_the_fill_builds)
     for (int s = 0; s < 4; s++) {
         spans[s] = (PlookSpan){points + 3 * (size_t)cuts[s], ids + cuts[s], cuts[s + 1] - cuts[s]};
     }
-    for (int t = 0; t < 2; t++) {
-        ParPool *use = t ? pool : NULL;
-        build_index(filled, points, n, use, 0.05f, false);
+    build_index(filled, points, n, NULL, 0.05f, PLOOK_GRID);
+    for (int t = 0; t < 4; t++) {
+        ParPool *use = t % 2 ? pool : NULL;
+        plook_set_kind(spanned, t < 2 ? PLOOK_GRID : PLOOK_FLANN);
         cr_assert(plook_build_spans(spanned, use, spans, 4, sizeof(int), 0.05f, &diag), "%s",
                   diag.error);
         cr_assert_eq(plook_count(spanned), n);
@@ -579,4 +620,185 @@ Test(photon_lookup, spans_build_the_grid_the_fill_builds)
     par_destroy(pool);
     free(ids);
     free(points);
+}
+
+/* ---- the two kinds against each other ------------------------------------------------------- */
+
+/* Every query answered by `b` exactly as by `a`: the same slots in the same order, the same
+ * payloads; and (every fourth query) the same k-th nearest distances, to the bit. */
+static void expect_same_answers(const PhotonLookup *a, const PhotonLookup *b,
+                                const float *queries, const float *radii, int nq,
+                                PlookScratch *sa, PlookScratch *sb, const char *what)
+{
+    const int ks[3] = {1, 5, 64};
+    for (int q = 0; q < nq; q++) {
+        const float *query = queries + 3 * (size_t)q;
+        const int *slots_a;
+        const int *slots_b;
+        int na = plook_within(a, query, radii[q], sa, &slots_a);
+        int nb = plook_within(b, query, radii[q], sb, &slots_b);
+        cr_assert(na >= 0 && nb >= 0);
+        cr_assert_eq(na, nb, "%s, query %d (r %.9g): %d vs %d", what, q, (double)radii[q], na,
+                     nb);
+        for (int k = 0; k < na; k++) {
+            cr_assert_eq(slots_a[k], slots_b[k], "%s, query %d: result %d is slot %d vs %d",
+                         what, q, k, slots_a[k], slots_b[k]);
+            cr_assert_eq(memcmp(plook_payload(a, slots_a[k]), plook_payload(b, slots_b[k]),
+                                sizeof(int)), 0);
+        }
+        for (int j = 0; j < 3 && q % 4 == 0; j++) {
+            float caps[2] = {radii[q], 10.0f};
+            for (int c = 0; c < 2; c++) {
+                double da = -1.0;
+                double db = -2.0;
+                cr_assert(plook_kth_distance(a, query, ks[j], caps[c], sa, &da));
+                cr_assert(plook_kth_distance(b, query, ks[j], caps[c], sb, &db));
+                cr_assert(da == db || (isinf(da) && isinf(db)),
+                          "%s, query %d, k %d, cap %g: %.17g vs %.17g", what, q, ks[j],
+                          (double)caps[c], da, db);
+            }
+        }
+    }
+}
+
+/* Point sets that stress the order and the boundary:
+ *   0: 8000 photon-like points (clustered on planes, some duplicates), random queries
+ *      (test_query);
+ *   1: a lattice of step 1/8 (exact in float and double), queried at lattice points and
+ *      half steps with radii that are lattice distances, so many points lie exactly on the
+ *      radius (out) and their float neighbours just inside and outside;
+ *   2: ten positions repeated 300 times each;
+ *   3: one spot;
+ *   4: three points (fewer than the pool's parts);
+ *   5: none.
+ * Returns the number of points; fills `nq` queries and radii. */
+static int adversarial_set(int set, float *points, float *queries, float *radii, int nq)
+{
+    Rng rng = rng_seed(21, (uint64_t)set, 0, 0);
+    int n = 0;
+    switch (set) {
+    case 0: {
+        n = 8000;
+        float *p = photon_like_points(n, &rng);
+        memcpy(points, p, sizeof(float) * 3 * (size_t)n);
+        free(p);
+        for (int q = 0; q < nq; q++) {
+            test_query(points, n, q, &rng, queries + 3 * q, &radii[q]);
+        }
+        return n;
+    }
+    case 1:
+        for (int z = 0; z < 16; z++) {
+            for (int y = 0; y < 16; y++) {
+                for (int x = 0; x < 16; x++) {
+                    float *p = points + 3 * n++;
+                    p[0] = 0.125f * (float)x;
+                    p[1] = 0.125f * (float)y;
+                    p[2] = 0.125f * (float)z;
+                }
+            }
+        }
+        for (int q = 0; q < nq; q++) {
+            const float steps[6] = {0.125f, 0.25f, 0.375f, 0.5f, 0.625f, 1.125f};
+            const float *at = points + 3 * (rng_next_u32(&rng) % (uint32_t)n);
+            for (int k = 0; k < 3; k++) {
+                queries[3 * q + k] = at[k] + (q % 3 == 1 ? 0.0625f : 0.0f);
+            }
+            radii[q] = steps[q % 6];
+            if (q % 5 == 4) {
+                radii[q] = nextafterf(radii[q], q % 2 ? 1.0f : 0.0f);
+            }
+        }
+        return n;
+    case 2:
+    case 3: {
+        int distinct = set == 2 ? 10 : 1;
+        float spots[10][3];
+        for (int d = 0; d < distinct; d++) {
+            for (int k = 0; k < 3; k++) {
+                spots[d][k] = rng_uniform(&rng);
+            }
+        }
+        n = set == 2 ? 3000 : 500;
+        for (int i = 0; i < n; i++) {
+            memcpy(points + 3 * i, spots[i % distinct], sizeof(spots[0]));
+        }
+        for (int q = 0; q < nq; q++) {
+            memcpy(queries + 3 * q, spots[q % distinct], sizeof(spots[0]));
+            queries[3 * q] += q % 4 == 0 ? 0.01f : 0.0f;
+            radii[q] = q % 4 == 0 ? 0.01f : 0.001f + 0.5f * rng_uniform(&rng);
+        }
+        return n;
+    }
+    case 4:
+        n = 3;
+        for (int i = 0; i < 9; i++) {
+            points[i] = 0.1f * (float)(i % 4);
+        }
+        for (int q = 0; q < nq; q++) {
+            memcpy(queries + 3 * q, points + 3 * (q % 3), 3 * sizeof(float));
+            radii[q] = 0.05f + 0.1f * (float)(q % 4);
+        }
+        return n;
+    default:
+        for (int q = 0; q < nq; q++) {
+            queries[3 * q] = queries[3 * q + 1] = queries[3 * q + 2] = 0.0f;
+            radii[q] = 1.0f;
+        }
+        return 0;
+    }
+}
+
+/* The trees, built on no pool, 2 and 7 threads, answer exactly as the grid built here and on 3
+ * threads (the grid against brute force too), with cells of the typical radius, far smaller
+ * ones and one cell, on every adversarial set. */
+Test(photon_lookup, grid_and_flann_return_the_same_slots_in_the_same_order)
+{
+    enum { NQ = 120 };
+    float *points = malloc(sizeof(float) * 3 * 8000);
+    float *queries = malloc(sizeof(float) * 3 * NQ);
+    float *radii = malloc(sizeof(float) * NQ);
+    int *expected = malloc(sizeof(int) * 8000);
+    cr_assert(points && queries && radii && expected);
+    Diag diag;
+    diag_init(&diag);
+    ParPool *pools[4] = {NULL, par_create(2, &diag), par_create(3, &diag),
+                         par_create(7, &diag)};
+    PhotonLookup *grid = plook_create(&diag);
+    PhotonLookup *trees = plook_create(&diag);
+    PlookScratch *sa = plook_scratch_create(&diag);
+    PlookScratch *sb = plook_scratch_create(&diag);
+    cr_assert(pools[1] && pools[2] && pools[3] && grid && trees && sa && sb, "%s", diag.error);
+    for (int set = 0; set < 6; set++) {
+        int n = adversarial_set(set, points, queries, radii, NQ);
+        const float cells[3] = {0.25f, 0.02f, 0.0f};
+        for (int c = 0; c < 3; c++) {
+            build_index(grid, points, n, c == 1 ? pools[2] : NULL, cells[c], PLOOK_GRID);
+            for (int q = 0; set > 0 && q < NQ; q += 7) {
+                expect_brute_force(grid, points, n, queries + 3 * q, radii[q], sa, expected,
+                                   "grid");
+            }
+            for (int t = 0; t < 4; t++) {
+                if (t == 2) {
+                    continue;   /* 3 threads: the grid's */
+                }
+                build_index(trees, points, n, pools[t], cells[c], PLOOK_FLANN);
+                char what[64];
+                snprintf(what, sizeof(what), "set %d, cell %g, %d threads", set,
+                         (double)cells[c], pools[t] ? par_thread_count(pools[t]) : 1);
+                expect_same_answers(grid, trees, queries, radii, NQ, sa, sb, what);
+            }
+        }
+    }
+    plook_scratch_destroy(sa);
+    plook_scratch_destroy(sb);
+    plook_destroy(grid);
+    plook_destroy(trees);
+    for (int t = 1; t < 4; t++) {
+        par_destroy(pools[t]);
+    }
+    free(points);
+    free(queries);
+    free(radii);
+    free(expected);
 }
