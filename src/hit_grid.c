@@ -6,6 +6,8 @@
 #include <string.h>
 
 #include "diag.h"
+#include "hit_grid_flann.h"
+#include "parallel.h"
 
 /* The median radius is taken over at most this many balls, evenly strided (deterministic). */
 #define HGRID_MEDIAN_SAMPLES 4096
@@ -15,7 +17,11 @@
  * radii and is flat beyond (docs/measurements.md, hit grid cell size). */
 #define HGRID_CELL_RADII 4.0f
 
+/* Both kinds: the cell, origin and wide list. The grid kind: the buckets and their listings.
+ * The flann kind: `trees`. */
 struct HitGrid {
+    PlookKind kind;          /* of the builds (hgrid_set_kind) */
+    ParPool *pool;           /* borrowed: the flann kind's builds run on it */
     float origin[3];
     float cell;              /* 0: empty */
     uint32_t bucket_count;   /* a power of two */
@@ -29,6 +35,7 @@ struct HitGrid {
     int *wide_ball;
     int wide_count;
     int wide_capacity;
+    HgridTrees trees;
 };
 
 HitGrid *hgrid_create(Diag *diag)
@@ -51,6 +58,7 @@ void hgrid_destroy(HitGrid *grid)
     free(grid->item_tag);
     free(grid->wide);
     free(grid->wide_ball);
+    hgrid_trees_free(&grid->trees);
     free(grid);
 }
 
@@ -88,7 +96,7 @@ static bool ball_included(const float *centres, const float *radii, int i)
 }
 
 /* The cell range of ball i's bounding box, and how many cells it holds (capped above
- * HGRID_MAX_CELLS, where the ball goes to the wide list). */
+ * HGRID_MAX_CELLS, where the ball goes to the wide list, for either kind). */
 static int64_t ball_cells(const HitGrid *grid, const float *centres, const float *radii, int i,
                           int64_t lo[3], int64_t hi[3])
 {
@@ -197,6 +205,13 @@ static HgridItem item_of(const float *centres, const float *radii, int i)
     return item;
 }
 
+/* Ball i at the end of the wide list (reserved). */
+static void add_wide(HitGrid *grid, const float *centres, const float *radii, int i)
+{
+    grid->wide[grid->wide_count] = item_of(centres, radii, i);
+    grid->wide_ball[grid->wide_count++] = i;
+}
+
 static bool reserve_arrays(HitGrid *grid, size_t buckets, size_t items, int wide)
 {
     if (buckets + 1 > grid->start_capacity) {
@@ -283,8 +298,7 @@ static size_t list_balls(HitGrid *grid, const float *centres, const float *radii
             continue;
         }
         if (ball_cells(grid, centres, radii, i, lo, hi) > HGRID_MAX_CELLS) {
-            grid->wide[grid->wide_count] = item_of(centres, radii, i);
-            grid->wide_ball[grid->wide_count++] = i;
+            add_wide(grid, centres, radii, i);
             continue;
         }
         n += (size_t)ball_hashes(lo, hi, *keys + n);
@@ -293,14 +307,10 @@ static size_t list_balls(HitGrid *grid, const float *centres, const float *radii
     return n;
 }
 
-bool hgrid_build(HitGrid *grid, const float *centres, const float *radii, int count, Diag *diag)
+/* The grid kind: the listings of the balls that are not wide, in their buckets. */
+static bool build_buckets(HitGrid *grid, const float *centres, const float *radii, int count,
+                          Diag *diag)
 {
-    grid->cell = 0.0f;
-    grid->wide_count = 0;
-    grid->bucket_count = 0;
-    if (!choose_cell(grid, centres, radii, count)) {
-        return true;   /* no ball: every query finds nothing */
-    }
     uint64_t *keys = NULL;
     int *first = NULL;
     size_t listings = list_balls(grid, centres, radii, count, &keys, &first);
@@ -312,8 +322,6 @@ bool hgrid_build(HitGrid *grid, const float *centres, const float *radii, int co
     if (cells == SIZE_MAX || !reserve_arrays(grid, buckets, listings, grid->wide_count)) {
         free(keys);
         free(first);
-        grid->cell = 0.0f;
-        grid->wide_count = 0;
         return diag_runtime(diag, NULL, "out of memory (hit point grid over %d points)", count);
     }
     grid->bucket_count = buckets;
@@ -343,35 +351,129 @@ bool hgrid_build(HitGrid *grid, const float *centres, const float *radii, int co
     return true;
 }
 
+/* The flann kind: the wide list, and the trees over the other included balls. */
+static bool build_trees(HitGrid *grid, ParPool *pool, const float *centres, const float *radii,
+                        int count, Diag *diag)
+{
+    int64_t lo[3];
+    int64_t hi[3];
+    int wide = 0;
+    for (int i = 0; i < count; i++) {
+        wide += ball_included(centres, radii, i) &&
+                ball_cells(grid, centres, radii, i, lo, hi) > HGRID_MAX_CELLS;
+    }
+    int *listed = malloc(sizeof(int) * ((size_t)(count - wide) + 1));
+    if (!listed || !reserve_arrays(grid, 0, 0, wide)) {
+        free(listed);
+        return diag_runtime(diag, NULL, "out of memory (hit point trees over %d points)", count);
+    }
+    int n = 0;
+    for (int i = 0; i < count; i++) {
+        if (!ball_included(centres, radii, i)) {
+            continue;
+        }
+        if (ball_cells(grid, centres, radii, i, lo, hi) > HGRID_MAX_CELLS) {
+            add_wide(grid, centres, radii, i);
+        } else {
+            listed[n++] = i;
+        }
+    }
+    bool ok = hgrid_trees_build(&grid->trees, pool, centres, radii, count, listed, n, diag);
+    free(listed);
+    return ok;
+}
+
+/* No build: every query finds nothing (the buffers are kept). */
+static void discard(HitGrid *grid)
+{
+    grid->cell = 0.0f;
+    grid->wide_count = 0;
+    grid->bucket_count = 0;
+    hgrid_trees_clear(&grid->trees);
+}
+
+void hgrid_set_kind(HitGrid *grid, PlookKind kind, ParPool *pool)
+{
+    ASSERT(kind >= 0 && kind < PLOOK_KIND_COUNT);
+    grid->kind = kind;
+    grid->pool = pool;
+    discard(grid);
+}
+
+bool hgrid_build(HitGrid *grid, const float *centres, const float *radii, int count, Diag *diag)
+{
+    discard(grid);
+    if (!choose_cell(grid, centres, radii, count)) {
+        return true;   /* no ball: every query finds nothing */
+    }
+    bool ok = false;
+    switch (grid->kind) {
+    case PLOOK_GRID:
+        ok = build_buckets(grid, centres, radii, count, diag);
+        break;
+    case PLOOK_FLANN:
+        ok = build_trees(grid, grid->pool, centres, radii, count, diag);
+        break;
+    case PLOOK_KIND_COUNT:
+        ASSERT(false);
+        break;
+    }
+    if (!ok) {
+        discard(grid);
+    }
+    return ok;
+}
+
 void hgrid_shrink(HitGrid *grid, const float *radii)
 {
     if (grid->cell <= 0.0f) {
+        return;
+    }
+    for (int j = 0; j < grid->wide_count; j++) {
+        grid->wide[j].radius = radii[grid->wide_ball[j]];
+    }
+    if (grid->kind == PLOOK_FLANN) {
+        hgrid_trees_shrink(&grid->trees, radii);
         return;
     }
     size_t items = (size_t)grid->start[grid->bucket_count];
     for (size_t j = 0; j < items; j++) {
         grid->items[j].radius = radii[grid->item_ball[j]];
     }
-    for (int j = 0; j < grid->wide_count; j++) {
-        grid->wide[j].radius = radii[grid->wide_ball[j]];
-    }
 }
 
-HgridCandidates hgrid_candidates(const HitGrid *grid, const float q[3])
+bool hgrid_query(const HitGrid *grid, const float q[3], HgridScratch *scratch,
+                 HgridCandidates *out)
 {
-    HgridCandidates c = {NULL, NULL, NULL, 0, 0, grid->wide, grid->wide_ball, grid->wide_count};
+    *out = (HgridCandidates){NULL, NULL, NULL, 0, 0, grid->wide, grid->wide_ball,
+                             grid->wide_count};
     if (grid->cell <= 0.0f) {
-        c.wide_count = 0;
-        return c;
+        out->wide_count = 0;
+        return true;
+    }
+    if (grid->kind == PLOOK_FLANN) {
+        if (!hgrid_trees_candidates(&grid->trees, q, scratch, out)) {
+            *out = (HgridCandidates){NULL, NULL, NULL, 0, 0, NULL, NULL, 0};
+            return false;
+        }
+        return true;
     }
     uint64_t h = cell_hash(coord_of(grid, (double)q[0], 0), coord_of(grid, (double)q[1], 1),
                            coord_of(grid, (double)q[2], 2));
     uint32_t b = bucket_of(grid, h);
-    c.tag = h;
-    c.cell = grid->items + grid->start[b];
-    c.cell_ball = grid->item_ball + grid->start[b];
-    c.cell_tag = grid->item_tag + grid->start[b];
-    c.cell_count = grid->start[b + 1] - grid->start[b];
+    out->tag = h;
+    out->cell = grid->items + grid->start[b];
+    out->cell_ball = grid->item_ball + grid->start[b];
+    out->cell_tag = grid->item_tag + grid->start[b];
+    out->cell_count = grid->start[b + 1] - grid->start[b];
+    return true;
+}
+
+HgridCandidates hgrid_candidates(const HitGrid *grid, const float q[3])
+{
+    ASSERT(grid->kind == PLOOK_GRID);
+    HgridCandidates c;
+    hgrid_query(grid, q, NULL, &c);
     return c;
 }
 
@@ -385,6 +487,11 @@ size_t hgrid_bytes(const HitGrid *grid)
     if (grid->cell <= 0.0f) {
         return 0;
     }
+    if (grid->kind == PLOOK_FLANN) {
+        return (sizeof(HgridItem) + sizeof(int)) * (size_t)grid->wide_count +
+               hgrid_trees_bytes(&grid->trees);
+    }
+    /* The listings, the wide list counted as listings. */
     return sizeof(int) * ((size_t)grid->bucket_count + 1) +
            (sizeof(HgridItem) + sizeof(int) + sizeof(uint64_t)) *
                ((size_t)grid->start[grid->bucket_count] + (size_t)grid->wide_count);
