@@ -10,12 +10,13 @@
  *   3. The wavelength part of the error alone, per mode, on measured spectra (the worked
  *      simulation behind the README's mode guidance): RMSE of one sample per pixel relative to
  *      tristimulus:1, and the gain of the qmc sequence at 256 samples.
- *   4. Photon mapping: photons per second, the share of pass time spent in the FLANN lookup,
- *      bytes per hit point and per photon and the peak working set, on cornell and on the
- *      caustic scene; and four ways to pair photons with hit points — an index over the photons
- *      queried once per hit point (what ppm does) or over the hit points queried once per
- *      photon, each as FLANN's kd-tree or as photon_lookup's hash grid — timed on the same
- *      data.
+ *   4. Photon mapping: photons per second, the share of pass time spent in the lookup, bytes
+ *      per hit point and per photon and the peak working set, on cornell and on the caustic
+ *      scene; and the two indexes that pair photons with hit points — photon_lookup over the
+ *      photons queried once per hit point (ppm's photon index) and hit_grid over the hit points
+ *      queried once per photon (ppm's hit-point index) — each of both kinds, the hash grid and
+ *      FLANN's kd-trees (built on one thread and on every CPU, queried on one), at three radii
+ *      and with mixed radii: build and query seconds and the index's bytes, on the same data.
  *   `build/bench SCENE N` runs section N alone.
  *   5. The sampler: per wavelength mode, Sobol' against random numbers on cornell and on the
  *      dispersion scene (pt, 128x96): the error of one render as the RMSE between two renders
@@ -45,11 +46,14 @@
 #include "datadir.h"
 #include "diag.h"
 #include "geometry.h"
+#include "hit_grid.h"
 #include "image.h"
 #include "render.h"
 #include "scene.h"
 #include "light.h"
+#include "kdtree.h"
 #include "order_stat.h"
+#include "parallel.h"
 #include "photon_lookup.h"
 #include "rng.h"
 #include "sampling.h"
@@ -467,32 +471,89 @@ static void pair_data(const Scene *scene, const Geometry *geom, const LightSet *
     }
 }
 
-/* Build over `a` (FLANN trees when `trees`, else the hash grid with cells of `radius`), query
- * every point of `b`: seconds to build, to query, and pairs found. */
-static void time_pairs(const float *a, int na, const float *b, int nb, float radius, bool trees,
-                       double *build, double *query, long *pairs, Diag *diag)
+/* One index's timings over one pass's data. */
+typedef struct PairTiming {
+    double build;   /* seconds, wall */
+    double query;
+    size_t bytes;   /* plook_bytes / hgrid_bytes */
+    long pairs;     /* (photon, hit point) pairs found */
+} PairTiming;
+
+/* photon_lookup of `kind` over the photons (cells of the largest radius, built on `pool`),
+ * queried at every hit point with its radius on this thread. */
+static PairTiming time_photon_index(const float *photons, int np, const float *hits,
+                                    const float *radii, int nh, float largest, PlookKind kind,
+                                    ParPool *pool, Diag *diag)
 {
+    PairTiming t = {0.0, 0.0, 0, -1};
     double t0 = wall_seconds();
     PhotonLookup *lookup = plook_create(diag);
-    float *points = lookup ? plook_fill(lookup, na, 0, NULL, diag) : NULL;
+    float *points = lookup ? plook_fill(lookup, np, 0, NULL, diag) : NULL;
     bool built = false;
     if (points) {
-        memcpy(points, a, sizeof(float) * 3 * (size_t)na);
-        plook_set_kind(lookup, trees ? PLOOK_FLANN : PLOOK_GRID);
-        built = plook_build(lookup, NULL, radius, diag);
+        memcpy(points, photons, sizeof(float) * 3 * (size_t)np);
+        plook_set_kind(lookup, kind);
+        built = plook_build(lookup, pool, largest, diag);
     }
     double t1 = wall_seconds();
-    PlookScratch *scratch = plook_scratch_create(diag);
+    PlookScratch *scratch = built ? plook_scratch_create(diag) : NULL;
     long found = 0;
-    for (int i = 0; built && scratch && i < nb; i++) {
-        const int *indices;
-        found += plook_within(lookup, b + 3 * (size_t)i, radius, scratch, &indices);
+    for (int i = 0; scratch && i < nh; i++) {
+        const int *slots;
+        found += plook_within(lookup, hits + 3 * (size_t)i, radii[i], scratch, &slots);
     }
-    *query = wall_seconds() - t1;
-    *build = t1 - t0;
-    *pairs = found;
+    t.query = wall_seconds() - t1;
+    t.build = t1 - t0;
+    if (scratch) {
+        t.bytes = plook_bytes(lookup);
+        t.pairs = found;
+    }
     plook_scratch_destroy(scratch);
     plook_destroy(lookup);
+    return t;
+}
+
+/* hit_grid of `kind` over the hit points' balls (built on `pool`), queried at every photon on
+ * this thread, each candidate through ppm's deposit tests (the exact distance, the tag). */
+static PairTiming time_hit_index(const float *hits, const float *radii, int nh,
+                                 const float *photons, int np, PlookKind kind, ParPool *pool,
+                                 Diag *diag)
+{
+    PairTiming t = {0.0, 0.0, 0, -1};
+    double t0 = wall_seconds();
+    HitGrid *grid = hgrid_create(diag);
+    bool built = false;
+    if (grid) {
+        hgrid_set_kind(grid, kind, pool);
+        built = hgrid_build(grid, hits, radii, nh, diag);
+    }
+    double t1 = wall_seconds();
+    HgridScratch *scratch = built ? hgrid_scratch_create(diag) : NULL;
+    long found = 0;
+    bool ok = scratch != NULL;
+    for (int i = 0; ok && i < np; i++) {
+        const float *q = photons + 3 * (size_t)i;
+        HgridCandidates c;
+        ok = hgrid_query(grid, q, scratch, &c);
+        for (int k = 0; ok && k < c.cell_count + c.wide_count; k++) {
+            bool wide = k >= c.cell_count;
+            const HgridItem *item = wide ? &c.wide[k - c.cell_count] : &c.cell[k];
+            double r = (double)item->radius;
+            if (kdtree_distance2(item->centre, q) < r * r &&
+                (wide || !c.cell_tag || c.cell_tag[k] == c.tag)) {
+                found++;
+            }
+        }
+    }
+    t.query = wall_seconds() - t1;
+    t.build = t1 - t0;
+    if (ok) {
+        t.bytes = hgrid_bytes(grid);
+        t.pairs = found;
+    }
+    hgrid_scratch_destroy(scratch);
+    hgrid_destroy(grid);
+    return t;
 }
 
 static int bench_ppm(RenderContext *ctx, const Scene *cornell, const char *data_dir, Diag *diag)
@@ -507,7 +568,7 @@ static int bench_ppm(RenderContext *ctx, const Scene *cornell, const char *data_
     if (status != 0) {
         return status;
     }
-    /* The two pairings, single-threaded, on one pass of cornell data. */
+    /* The two indexes of both kinds on one pass of cornell data. */
     GeomDevice *device = geom_device_create(1, diag);
     Geometry *geom = device ? geom_create(device, cornell, diag) : NULL;
     Curve *curves = calloc((size_t)cornell->spectrum_count + 1, sizeof(Curve));
@@ -531,37 +592,64 @@ static int bench_ppm(RenderContext *ctx, const Scene *cornell, const char *data_
     int nh = 0;
     int np = 0;
     pair_data(cornell, geom, &lights, &hits, &nh, &photons, &np);
-    printf("pairing photons with hit points, one pass of cornell: %d hit points, %d photons, "
-           "1 thread\n", nh, np);
-    printf("%8s %30s %30s %30s %30s\n", "radius", "FLANN tree over photons", "grid over photons",
-           "FLANN tree over hit points", "grid over hit points");
-    printf("%8s %30s %30s %30s %30s\n", "", "build / query = total", "build / query = total",
-           "build / query = total", "build / query = total");
-    const float radii[3] = {0.04f, 0.015f, 0.005f};
-    for (int r = 0; r < 3; r++) {
-        double build[4];
-        double query[4];
-        long pairs[4];
-        for (int k = 0; k < 4; k++) {
-            bool over_photons = k < 2;
-            time_pairs(over_photons ? photons : hits, over_photons ? np : nh,
-                       over_photons ? hits : photons, over_photons ? nh : np, radii[r],
-                       k % 2 == 0, &build[k], &query[k], &pairs[k], diag);
+    printf("pairing photons with hit points, one pass of cornell: %d hit points, %d photons; "
+           "builds on the threads shown, queries on one\n", nh, np);
+    printf("%8s %7s %-34s %9s %9s %9s %9s %10s\n", "radius", "threads", "index", "build s",
+           "query s", "total s", "MB", "pairs");
+    float *radii = malloc(sizeof(float) * ((size_t)nh + 1));
+    int cpus = par_cpu_count();
+    ParPool *pool = cpus > 1 ? par_create(cpus, diag) : NULL;
+    status = radii && (cpus == 1 || pool) ? 0 : fail(diag);
+    /* Three fixed radii, then mixed ones (each hit point's in [r / 8, r), as progressive radii
+     * spread): the hit-point index's radius classes at work. */
+    const float scales[4] = {0.04f, 0.015f, 0.005f, 0.04f};
+    Rng rng = rng_seed(8, 0, 0, 0);
+    for (int r = 0; r < 4 && status == 0; r++) {
+        for (int i = 0; i < nh; i++) {
+            radii[i] = r < 3 ? scales[r] : scales[r] * exp2f(-3.0f * rng_uniform(&rng));
         }
-        printf("%8.3f", (double)radii[r]);
-        for (int k = 0; k < 4; k++) {
-            printf("  %7.3f s / %7.3f s = %6.3f s", build[k], query[k], build[k] + query[k]);
+        char radius[16];
+        snprintf(radius, sizeof(radius), "%s%.3f", r < 3 ? "" : "<", (double)scales[r]);
+        for (int t = 0; t < (pool ? 2 : 1); t++) {
+            ParPool *use = t ? pool : NULL;
+            long pairs = -2;
+            bool same = true;
+            for (int k = 0; k < 2 * PLOOK_KIND_COUNT; k++) {
+                PlookKind kind = (PlookKind)(k % PLOOK_KIND_COUNT);
+                bool over_photons = k < PLOOK_KIND_COUNT;
+                PairTiming pt = over_photons
+                                    ? time_photon_index(photons, np, hits, radii, nh, scales[r],
+                                                        kind, use, diag)
+                                    : time_hit_index(hits, radii, nh, photons, np, kind, use,
+                                                     diag);
+                if (pt.pairs < 0) {
+                    status = fail(diag);
+                    break;
+                }
+                same = same && (pairs == -2 || pt.pairs == pairs);
+                pairs = pt.pairs;
+                char index[48];
+                snprintf(index, sizeof(index), "%s, %s", over_photons ?
+                         "photon_lookup over photons" : "hit_grid over hit points",
+                         plook_kind_names[kind]);
+                printf("%8s %7d %-34s %9.3f %9.3f %9.3f %9.1f %10ld%s\n", radius,
+                       use ? par_thread_count(use) : 1, index, pt.build, pt.query,
+                       pt.build + pt.query, (double)pt.bytes / 1048576.0, pt.pairs,
+                       k + 1 < 2 * PLOOK_KIND_COUNT ? "" : same ? "  (the same all ways)"
+                                                               : "  MISMATCH");
+                fflush(stdout);
+            }
         }
-        bool same = pairs[1] == pairs[0] && pairs[2] == pairs[0] && pairs[3] == pairs[0];
-        printf("  (%ld pairs%s)\n", pairs[0], same ? ", the same all ways" : ", MISMATCH");
     }
+    par_destroy(pool);
+    free(radii);
     free(hits);
     free(photons);
     light_set_free(&lights);
     free(curves);
     geom_destroy(geom);
     geom_device_destroy(device);
-    return 0;
+    return status;
 }
 
 /* The error of one render of (mode, sampler, spp): RMSE between two seeds / sqrt(2); also the
