@@ -16,7 +16,10 @@
  * float squared distances are within a relative 4e-7 of the exact ones (a rounded difference,
  * squared and summed) while both stay normal floats, far inside the slack. */
 #define KDTREE_SLACK 1e-4f
-#define KDTREE_FIRST_CAPACITY 256
+/* The least max_nn a radius query asks for (see KdScratch). */
+#define KDTREE_MIN_ASK 16
+/* Answers of up to this many are sorted by insertion, longer ones by radix. */
+#define KDTREE_INSERTION_SORT 32
 
 /* One consecutive slice [first, first + count) of a group's points, with its own tree. */
 typedef struct KdPart {
@@ -45,9 +48,9 @@ struct KdTree {
     int group_capacity;
 };
 
-/* FLANN's C API writes max_nn entries per call whatever it finds, so a radius query asks for
- * `ask` entries, about twice the last answer (at least KDTREE_FIRST_CAPACITY), not for all
- * that `raw` holds: one large answer does not slow the queries after it. */
+/* FLANN's C API allocates, fills and copies max_nn entries per call whatever it finds, so a
+ * radius query asks for `ask` entries, about twice the last answer (at least KDTREE_MIN_ASK),
+ * not for all that `raw` holds: one large answer does not slow the queries after it. */
 struct KdScratch {
     int *raw;              /* FLANN's answer for one part (part-local indices) */
     float *dists;          /* its squared distances */
@@ -55,6 +58,8 @@ struct KdScratch {
     int ask;               /* max_nn of the next radius query, <= raw_capacity */
     int *result;           /* the merged answer: indices into the points, ascending */
     int result_capacity;
+    int *sorting;          /* the radix sort's other buffer */
+    int sorting_capacity;
     double *values;        /* kdtree_kth_distance: squared distances */
     int value_capacity;
 };
@@ -221,6 +226,7 @@ void kdtree_scratch_destroy(KdScratch *scratch)
     free(scratch->raw);
     free(scratch->dists);
     free(scratch->result);
+    free(scratch->sorting);
     free(scratch->values);
     free(scratch);
 }
@@ -241,11 +247,41 @@ static bool grow_raw(KdScratch *s, int capacity)
     return true;
 }
 
-static int compare_ints(const void *a, const void *b)
+/* Sorts v[0 .. n), indices in [0, count), ascending: by insertion when short, else by an LSD
+ * radix sort, a byte a pass (as many passes as count - 1 has bytes), through tmp[0 .. n). */
+static void sort_indices(int *v, int n, int count, int *tmp)
 {
-    int x = *(const int *)a;
-    int y = *(const int *)b;
-    return (x > y) - (x < y);
+    if (n <= KDTREE_INSERTION_SORT) {
+        for (int i = 1; i < n; i++) {
+            int x = v[i];
+            int j = i;
+            for (; j > 0 && v[j - 1] > x; j--) {
+                v[j] = v[j - 1];
+            }
+            v[j] = x;
+        }
+        return;
+    }
+    int *src = v;
+    int *dst = tmp;
+    for (int shift = 0; shift < 32 && ((unsigned)(count - 1) >> shift) > 0; shift += 8) {
+        int at[257] = {0};
+        for (int i = 0; i < n; i++) {
+            at[(((unsigned)src[i] >> shift) & 255u) + 1]++;
+        }
+        for (int d = 0; d < 256; d++) {
+            at[d + 1] += at[d];
+        }
+        for (int i = 0; i < n; i++) {
+            dst[at[((unsigned)src[i] >> shift) & 255u]++] = src[i];
+        }
+        int *t = src;
+        src = dst;
+        dst = t;
+    }
+    if (src != v) {
+        memcpy(v, src, sizeof(int) * (size_t)n);
+    }
 }
 
 /* Appends the part's points strictly within `radius` of `query`, ascending, to
@@ -254,11 +290,10 @@ static int search_part(const KdTree *tree, const KdPart *part, const float query
                        float radius, KdScratch *scratch, int total)
 {
     if (scratch->ask == 0) {
-        if (scratch->raw_capacity < KDTREE_FIRST_CAPACITY &&
-            !grow_raw(scratch, KDTREE_FIRST_CAPACITY)) {
+        if (scratch->raw_capacity < KDTREE_MIN_ASK && !grow_raw(scratch, KDTREE_MIN_ASK)) {
             return -1;
         }
-        scratch->ask = KDTREE_FIRST_CAPACITY;
+        scratch->ask = KDTREE_MIN_ASK;
     }
     /* FLANN compares float squared distances with radius^2: widen it by the slack, and keep the
      * square a normal float, so a tiny radius whose square would underflow still finds the
@@ -285,7 +320,7 @@ static int search_part(const KdTree *tree, const KdPart *part, const float query
         scratch->ask *= 2;
     }
     /* The next query asks for about twice this answer. */
-    while (scratch->ask > KDTREE_FIRST_CAPACITY && scratch->ask / 4 > found) {
+    while (scratch->ask > KDTREE_MIN_ASK && scratch->ask / 4 > found) {
         scratch->ask /= 2;
     }
     if (!array_grow((void **)&scratch->result, &scratch->result_capacity, (int64_t)total + found,
@@ -301,9 +336,11 @@ static int search_part(const KdTree *tree, const KdPart *part, const float query
             out[kept++] = index;
         }
     }
-    if (kept > 1) {
-        qsort(out, (size_t)kept, sizeof(int), compare_ints);
+    if (kept > KDTREE_INSERTION_SORT &&
+        !array_grow((void **)&scratch->sorting, &scratch->sorting_capacity, kept, sizeof(int))) {
+        return -1;
     }
+    sort_indices(out, kept, tree->count, scratch->sorting);
     return kept;
 }
 
