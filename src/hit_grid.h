@@ -17,26 +17,27 @@
  *     is listed once for them). The bucket of a position's cell therefore lists every ball that
  *     contains the position, once with the position's cell tag, among others, ascending in ball
  *     index. Built on the calling thread.
- *   - PLOOK_FLANN (hit_grid_flann.c): the balls by radius class (the power of two at or below
- *     their radius), one group of FLANN's exact kd-trees over the centres per class
- *     (kdtree.h), built in parallel on the pool. A query asks each class for the centres strictly within the class's largest
- *     radius (at build): every ball that holds the position is among them, since
- *     |q - c| < r <= that radius in the same double arithmetic (kdtree_distance2), and a class
- *     spans a factor of two in radius, so the candidates are few more than the holders. The
- *     candidates are merged into ascending ball index, each ball once, with no tags.
+ *   - PLOOK_FLANN (hit_grid_flann.c): the balls' centres in FLANN's exact kd-trees
+ *     (kdtree.h), built in parallel on the pool, one group of trees per radius class (the
+ *     power of two at or below a radius; a small class joins the group of larger radii above
+ *     it). A query asks each group for the centres strictly within the group's largest radius
+ *     (at the build): every ball that holds the position is among them, since
+ *     |q - c| < r <= that radius in the same double arithmetic (kdtree_distance2), and a
+ *     class spans a factor of two in radius, so the candidates are not many more than the
+ *     holders. The candidates are merged into ascending ball index, each ball once, untagged.
  * The caller applies the exact test to the candidates (|q - centre| < radius in double, as
  * kdtree_distance2 computes it), and then keeps a cell listing when its tag matches (or there
  * are no tags). The holders so found are, for both kinds and any pool: the non-wide ones in
  * ascending ball index, then the wide ones in ascending ball index: the same balls in the same
  * order, so anything accumulated over them in order is the same for either kind.
  *
- * Determinism: the cell, the classes, the buckets and every list are functions of the balls
+ * Determinism: the cell, the groups, the buckets and every list are functions of the balls
  * alone; the pool's thread count changes nothing in any answer.
  *
  * Ownership: a HitGrid owns its lists and trees (hgrid_create / hgrid_destroy); hgrid_build
  * replaces them. It borrows the pool given to hgrid_set_kind until the next hgrid_set_kind or
- * its destruction. An HgridScratch owns one thread's query buffers. Candidates returned by a query
- * are borrowed from the grid until its next build, or hgrid_shrink (the grid kind's), or from
+ * its destruction. An HgridScratch owns one thread's query buffers. Candidates returned by a
+ * query are borrowed from the grid until its next build, or hgrid_shrink (the grid kind's), or from
  * the scratch until its next query (the flann kind's). Any number of threads may query
  * concurrently between builds, each with its own scratch; hgrid_build runs par_for on its pool,
  * so it must not be called from inside a par_for. */
@@ -99,7 +100,7 @@ bool hgrid_build(HitGrid *grid, const float *centres, const float *radii, int co
                  struct Diag *diag);
 
 /* After radii[] shrank (no radius grew, no ball was added or removed): the listings take the
- * new radii; they still cover every ball (the flann kind's classes keep their build radii). */
+ * new radii; they still cover every ball (the flann kind's groups keep their build radii). */
 void hgrid_shrink(HitGrid *grid, const float *radii);
 
 /* Per-thread query buffers (the flann kind's candidates), grown on demand. NULL (Diag runtime

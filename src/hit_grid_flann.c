@@ -12,6 +12,11 @@
 /* frexpf's exponents of the positive finite floats: -148 (the smallest subnormal) to 128. */
 #define HGRID_CLASS_LOW (-148)
 #define HGRID_CLASSES (128 - HGRID_CLASS_LOW + 1)
+/* A class with at most 1 / HGRID_MERGE_SHARE of the balls of the group of the classes above it
+ * (larger radii) joins that group: its own trees would cost a FLANN call per query for few
+ * candidates, while in the group its centres add about that share to the group's candidates
+ * (a candidate is a centre within the group's radius, whatever its own). */
+#define HGRID_MERGE_SHARE 8
 /* Candidates sorted by insertion up to this many (a photon's usual few), by qsort beyond. */
 #define HGRID_INSERTION_SORT 32
 
@@ -64,7 +69,7 @@ void hgrid_trees_clear(HgridTrees *trees)
         kdtree_clear(trees->tree);
     }
     trees->listed = 0;
-    trees->class_count = 0;
+    trees->group_count = 0;
     trees->item_count = 0;
 }
 
@@ -73,17 +78,17 @@ void hgrid_trees_free(HgridTrees *trees)
     kdtree_destroy(trees->tree);
     free(trees->centres);
     free(trees->ball);
-    free(trees->class_radius);
+    free(trees->group_radius);
     free(trees->item);
     memset(trees, 0, sizeof(*trees));
 }
 
-static bool reserve_trees(HgridTrees *trees, int n, int classes, int count)
+static bool reserve_trees(HgridTrees *trees, int n, int groups, int count)
 {
     return array_grow((void **)&trees->centres, &trees->centre_capacity, n,
                       3 * sizeof(float)) &&
            array_grow((void **)&trees->ball, &trees->ball_capacity, n, sizeof(int)) &&
-           array_grow((void **)&trees->class_radius, &trees->class_capacity, classes,
+           array_grow((void **)&trees->group_radius, &trees->group_capacity, groups,
                       sizeof(float)) &&
            array_grow((void **)&trees->item, &trees->item_capacity, count, sizeof(HgridItem));
 }
@@ -98,47 +103,57 @@ bool hgrid_trees_build(HgridTrees *trees, ParPool *pool, const float *centres,
             return false;
         }
     }
-    /* A counting sort by class, stable in ball index: class c's balls go to the positions
-     * from at[c] on; the non-empty classes are the groups, in ascending class, group g's
-     * positions starting at first[g]. */
-    int at[HGRID_CLASSES + 1] = {0};
+    /* The classes' sizes, then the groups: from the largest radii down, a class starts a group
+     * unless it is small beside the group above (HGRID_MERGE_SHARE). */
+    int size[HGRID_CLASSES] = {0};
     for (int j = 0; j < n; j++) {
-        at[radius_class(radii[listed[j]]) + 1]++;
+        size[radius_class(radii[listed[j]])]++;
     }
     int group_of[HGRID_CLASSES];
-    int first[HGRID_CLASSES + 1];
-    int classes = 0;
-    for (int c = 0; c < HGRID_CLASSES; c++) {
-        if (at[c + 1] > 0) {
-            group_of[c] = classes;
-            first[classes++] = at[c];
+    int in_group[HGRID_CLASSES + 1];   /* balls per group */
+    int groups = 0;
+    for (int c = HGRID_CLASSES - 1; c >= 0; c--) {
+        if (size[c] == 0) {
+            continue;
         }
-        at[c + 1] += at[c];
+        if (groups == 0 || (int64_t)size[c] * HGRID_MERGE_SHARE > in_group[groups - 1]) {
+            in_group[groups++] = 0;
+        }
+        group_of[c] = groups - 1;
+        in_group[groups - 1] += size[c];
     }
-    first[classes] = n;
-    if (!reserve_trees(trees, n, classes, count)) {
+    /* A counting sort by group, stable in ball index: group g's balls are the positions
+     * [first[g], first[g + 1]), at[g] the next free one. */
+    int first[HGRID_CLASSES + 1];
+    int at[HGRID_CLASSES];
+    first[0] = 0;
+    for (int g = 0; g < groups; g++) {
+        at[g] = first[g];
+        first[g + 1] = first[g] + in_group[g];
+    }
+    if (!reserve_trees(trees, n, groups, count)) {
         hgrid_trees_clear(trees);
         return diag_runtime(diag, NULL, "out of memory (hit point trees over %d points)", n);
     }
-    for (int g = 0; g < classes; g++) {
-        trees->class_radius[g] = 0.0f;
+    for (int g = 0; g < groups; g++) {
+        trees->group_radius[g] = 0.0f;
     }
     for (int j = 0; j < n; j++) {
         int i = listed[j];
         const float *c = centres + 3 * (size_t)i;
-        int k = radius_class(radii[i]);
-        int slot = at[k]++;
+        int g = group_of[radius_class(radii[i])];
+        int slot = at[g]++;
         memcpy(trees->centres + 3 * (size_t)slot, c, 3 * sizeof(float));
         trees->ball[slot] = i;
-        trees->class_radius[group_of[k]] = fmaxf(trees->class_radius[group_of[k]], radii[i]);
+        trees->group_radius[g] = fmaxf(trees->group_radius[g], radii[i]);
         trees->item[i] = (HgridItem){{c[0], c[1], c[2]}, radii[i]};
     }
-    if (!kdtree_build(trees->tree, pool, trees->centres, first, classes, diag)) {
+    if (!kdtree_build(trees->tree, pool, trees->centres, first, groups, diag)) {
         hgrid_trees_clear(trees);
         return false;
     }
     trees->listed = n;
-    trees->class_count = classes;
+    trees->group_count = groups;
     trees->item_count = count;
     return true;
 }
@@ -182,10 +197,10 @@ bool hgrid_trees_candidates(const HgridTrees *trees, const float q[3], HgridScra
     out->cell_tag = NULL;
     out->cell_count = 0;
     int total = 0;
-    int runs = 0;   /* classes that answered: one run is ascending already */
-    for (int g = 0; g < trees->class_count; g++) {
+    int runs = 0;   /* groups that answered: one run is ascending already */
+    for (int g = 0; g < trees->group_count; g++) {
         const int *slots;
-        int found = kdtree_within(trees->tree, g, q, trees->class_radius[g], scratch->kd,
+        int found = kdtree_within(trees->tree, g, q, trees->group_radius[g], scratch->kd,
                                   &slots);
         if (found < 0 || !array_grow((void **)&scratch->ball, &scratch->ball_capacity,
                                      (int64_t)total + found, sizeof(int))) {
@@ -215,11 +230,11 @@ bool hgrid_trees_candidates(const HgridTrees *trees, const float q[3], HgridScra
 
 size_t hgrid_trees_bytes(const HgridTrees *trees)
 {
-    if (trees->class_count == 0) {
+    if (trees->group_count == 0) {
         return 0;
     }
     return kdtree_bytes(trees->tree) +
            (3 * sizeof(float) + sizeof(int)) * (size_t)trees->listed +
-           sizeof(float) * (size_t)trees->class_count +
+           sizeof(float) * (size_t)trees->group_count +
            sizeof(HgridItem) * (size_t)trees->item_count;
 }

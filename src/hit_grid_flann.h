@@ -1,12 +1,14 @@
 /* hit_grid_flann: the hit grid's flann kind (hit_grid.h), private to the hit_grid module.
  *
  * HgridTrees indexes the balls hit_grid.c lists (included, not wide) by radius class: class e
- * holds the radii in [2^(e-1), 2^e) (frexpf's exponent), and each class is one group of a
- * KdTree over the balls' centres, stored class by class and, within a class, in ascending ball
- * index. A query asks every class for the centres strictly within the largest radius the class
- * had at the build, maps them to balls and sorts them: ascending ball index, each ball once.
- * Every ball that holds the query is among them: |q - c| < r <= the class's radius, in
- * kdtree_distance2's arithmetic, which is the caller's exact test.
+ * holds the radii in [2^(e-1), 2^e) (frexpf's exponent). From the largest radii down, a class
+ * starts a group, or joins the group above when it holds at most 1 / HGRID_MERGE_SHARE of that
+ * group's balls; each group is one group of a KdTree over the balls' centres, stored group by
+ * group and, within a group, in ascending ball index. A query asks every group for the centres
+ * strictly within the largest radius the group had at the build, maps them to balls and sorts
+ * them: ascending ball index, each ball once. Every ball that holds the query is among them:
+ * |q - c| < r <= the group's radius, in kdtree_distance2's arithmetic, which is the caller's
+ * exact test.
  *
  * Ownership: an HgridTrees is embedded in the HitGrid (zeroed to start; hgrid_trees_free frees
  * what it holds) and owns its copies and trees; the build reads the caller's arrays during the
@@ -25,14 +27,14 @@ struct ParPool;
 
 typedef struct HgridTrees {
     struct KdTree *tree;   /* created at the first build */
-    float *centres;        /* 3 per listed ball, class by class */
+    float *centres;        /* 3 per listed ball, group by group */
     int *ball;             /* the ball index of each */
     int listed;            /* balls in the trees */
     int centre_capacity;   /* in balls */
     int ball_capacity;
-    float *class_radius;   /* per class (group): its largest radius at the build */
-    int class_count;
-    int class_capacity;
+    float *group_radius;   /* per group: its largest radius at the build */
+    int group_count;
+    int group_capacity;
     HgridItem *item;       /* per ball index: centre and current radius (listed balls only) */
     int item_count;
     int item_capacity;

@@ -215,8 +215,8 @@ static int holders(const HitGrid *grid, const float q[3], HgridScratch *scratch,
 
 /* Balls that stress the order and the boundary, with queries:
  *   0: hit-point-like (hit_point_like), queried at centres, near them and anywhere;
- *   1: radii from 0.002 to 0.128 (seven radius classes) and a few wide ones, queried on the
- *      spheres: q = centre + radius along an axis (exactly on the sphere when that sum is exact
+ *   1: radii from 0.002 to 0.128 (seven radius classes, most in one) and a few wide ones,
+ *      queried on the spheres: q = centre + radius along an axis (exactly on the sphere when that sum is exact
  *      in float, else just inside or outside), and at the neighbouring floats;
  *   2: centres on a lattice of step 1/8 with radii that are lattice distances (0.125 to
  *      0.625), queried at lattice points: many balls hold none of them only by being exact;
@@ -248,8 +248,10 @@ static int adversarial_balls(int set, float *centres, float *radii, float *queri
             for (int k = 0; k < 3; k++) {
                 centres[3 * i + k] = rng_uniform(&rng);
             }
-            radii[i] = 0.002f * exp2f((float)(int)(7.0f * rng_uniform(&rng))) *
-                       (1.0f + rng_uniform(&rng));
+            /* Three in four in one class, the rest over seven: the small classes below it
+             * join its group, those above form groups of their own. */
+            float k = i % 4 ? 3.0f : (float)(int)(7.0f * rng_uniform(&rng));
+            radii[i] = 0.002f * exp2f(k) * (1.0f + rng_uniform(&rng));
             if (i % 257 == 0) {
                 radii[i] = 0.9f;   /* wide */
             }
