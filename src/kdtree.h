@@ -6,9 +6,9 @@
  * searched on its own (the photon lookup has one group; the hit grid one per radius class).
  * Each group is cut into consecutive parts, one exact kd-tree (FLANN_INDEX_KDTREE_SINGLE, eps 0)
  * per part, built in parallel on a pool because FLANN builds a tree on one thread: with a pool
- * of T threads a group of n of the count points gets max(1, round(T n / count)) parts (no pool:
- * one part per group), so a build takes about 1 / T of one tree's time and a query of a group
- * visits its parts in turn.
+ * of T threads a group of n of the count points gets max(1, round(T n / count)) parts, at most
+ * n (no pool: one part per group), so a build takes about 1 / T of one tree's time and a query
+ * of a group visits its parts in turn.
  *
  * Exactness and order: kdtree_within answers the indices i of the group with |p_i - q| < radius,
  * the distance computed by kdtree_distance2 (in double from the stored floats), each once and
