@@ -1,9 +1,10 @@
 /* integrator: what every integrator receives (RenderJob) and the table that selects one.
  *
  * Contract: a RenderJob is assembled by render.c, fully initialised and read-only while an
- * integrator runs; everything it points to outlives the call. An integrator accumulates into
- * the Film it is given (already sized to the output), fills RenderStats and returns false only
- * with a Diag error. Each integrator is one file with one entry point.
+ * integrator runs; everything it points to outlives the call. An integrator writes its estimate
+ * into the Image it is given (already initialised, job->width x job->height), fills RenderStats
+ * and returns false only with a Diag error. Each integrator has one entry point: pt is pt.c,
+ * ppm is ppm.c with the files of ppm_internal.h.
  */
 #ifndef SRC_INTEGRATOR_H
 #define SRC_INTEGRATOR_H
@@ -21,7 +22,7 @@
 
 struct Color;
 struct Diag;
-struct Film;
+struct Image;
 struct ParPool;
 struct Scene;
 struct WlAutoReport;
@@ -85,7 +86,7 @@ static inline uint64_t integ_sequence_seed(const RenderJob *job, uint64_t which,
     return rng_mix64(h ^ ((uint64_t)stream << 56));
 }
 
-typedef bool (*IntegratorFn)(const RenderJob *job, struct Film *film, RenderStats *stats,
+typedef bool (*IntegratorFn)(const RenderJob *job, struct Image *image, RenderStats *stats,
                              struct Diag *diag);
 
 /* ---- the path machinery shared by the integrators ------------------------------------------ */
@@ -158,10 +159,11 @@ void integ_sample_light(const RenderJob *job, const Wavelengths *wl, const Hit *
 IntegratorFn integrator_find(IntegratorKind kind);
 
 /* Path tracing with next-event estimation and MIS (Veach 1997, power heuristic). */
-bool pt_render(const RenderJob *job, struct Film *film, RenderStats *stats, struct Diag *diag);
+bool pt_render(const RenderJob *job, struct Image *image, RenderStats *stats, struct Diag *diag);
 
 /* Progressive photon mapping (Hachisuka, Ogaki and Jensen 2008), ppm.c. */
-bool ppm_render(const RenderJob *job, struct Film *film, RenderStats *stats, struct Diag *diag);
+bool ppm_render(const RenderJob *job, struct Image *image, RenderStats *stats,
+                struct Diag *diag);
 
 /* One rendering pass (every pixel gets one more sample, or one photon pass); `pass` is the
  * pass's index in the render's one sequence (first_sample or first_pass, then on) and seeds

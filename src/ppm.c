@@ -38,7 +38,6 @@
 #include <string.h>
 
 #include "diag.h"
-#include "film.h"
 #include "image.h"
 #include "parallel.h"
 #include "render_state.h"
@@ -448,7 +447,7 @@ static void ppm_free(Ppm *ppm)
     free(ppm->lane_hits);
 }
 
-bool ppm_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag)
+bool ppm_render(const RenderJob *job, Image *image, RenderStats *stats, Diag *diag)
 {
     if (job->lattice.step > 1) {
         /* The eye pass, the hit points' index and the initial radius's footprint are the
@@ -517,17 +516,7 @@ bool ppm_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag
     stats->bytes_per_photon = ppm_gather_bytes_per_photon(ppm.lanes);
     stats->peak_bytes = ppm.peak_bytes;
     if (ok) {
-        /* The estimate becomes the film's one "sample", so the caller resolves it as usual. */
-        Image estimate;
-        ok = image_init(&estimate, ppm.width, ppm.height, diag);
-        if (ok) {
-            ppm_resolve(&ppm, &estimate);
-            for (size_t i = 0; i < 3 * pixels; i++) {
-                film->sum[i] = (double)estimate.xyz[i];
-            }
-            film->samples_per_pixel = 1;
-            image_free(&estimate);
-        }
+        ppm_resolve(&ppm, image);
     }
     ppm_free(&ppm);
     return ok;

@@ -189,23 +189,32 @@ static bool pt_load(void *ctx, const RenderState *state, Diag *diag)
                                state, diag);
 }
 
-bool pt_render(const RenderJob *job, Film *film, RenderStats *stats, Diag *diag)
+bool pt_render(const RenderJob *job, Image *image, RenderStats *stats, Diag *diag)
 {
     int workers = par_thread_count(job->pool);
     PathCounters *counters = calloc((size_t)workers, sizeof(PathCounters));
     if (!counters) {
         return diag_runtime(diag, NULL, "out of memory");
     }
+    Film film;
+    if (!film_init(&film, job->width, job->height, diag)) {
+        free(counters);
+        return false;
+    }
     int wavelength_dims = job->sampler.sequence == WL_SEQ_SAMPLER
                               ? wl_mode_random_count(&job->sampler.mode)
                               : 0;
-    PtPass pass = {job, film, counters, 0, SAMPLE_DIM_CAMERA_END + wavelength_dims,
+    PtPass pass = {job, &film, counters, 0, SAMPLE_DIM_CAMERA_END + wavelength_dims,
                    wl_mode_inverted_lanes(&job->sampler.mode), {0}};
-    uint64_t per_pass = (uint64_t)film->width * (uint64_t)film->height;
+    uint64_t per_pass = (uint64_t)film.width * (uint64_t)film.height;
     PassLoop loop = {pt_pass, pt_resolve, pt_save, pt_load, &pass, job->options->first_sample,
                      job->options->spp, per_pass, 0};
     bool ok = integ_run_passes(job, &loop, stats, diag);
     integ_counters_into_stats(counters, workers, stats);
+    if (ok) {
+        film_resolve_into(&film, image);
+    }
+    film_free(&film);
     free(counters);
     return ok;
 }

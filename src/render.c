@@ -8,7 +8,6 @@
 
 #include "color.h"
 #include "diag.h"
-#include "film.h"
 #include "geometry.h"
 #include "image.h"
 #include "integrator.h"
@@ -267,23 +266,18 @@ static bool render_on(RenderContext *ctx, const Scene *scene, const RenderOption
     job.curves = setup->curves.set;
     job.geom = setup->geom;
     job.lights = setup->lights;
-    Film film;
-    memset(&film, 0, sizeof(film));
-    /* The output image is allocated with the film, so a render that could not hand its result
-     * over fails before it starts, not after it has run. */
-    bool ok = film_init(&film, width, height, diag) && image_init(image, width, height, diag);
+    /* The output image is allocated first, so a render that could not hand its result over
+     * fails before it starts, not after it has run. */
+    bool ok = image_init(image, width, height, diag);
     if (ok) {
         stats->threads = par_thread_count(ctx->pool);
         stats->lanes = job.sampler.lane_count;
         stats->primitives = geom_primitive_count(setup->geom);
-        ok = integrator_find(options->integrator)(&job, &film, stats, diag);
+        ok = integrator_find(options->integrator)(&job, image, stats, diag);
     }
-    if (ok) {
-        film_resolve_into(&film, image);
-    } else {
+    if (!ok) {
         image_free(image);
     }
-    film_free(&film);
     return ok;
 }
 
