@@ -1,6 +1,6 @@
 /* hit_grid: a pass's hit points, indexed by the space their gather balls cover, so that a photon
  * finds the hit points whose ball holds it while it is traced (photon mapping then stores no
- * photon records: see ppm.c's deposit).
+ * photon records: see ppm_deposit.c).
  *
  * The points are balls (centre, radius). Space is cut into cubic cells of side `cell`, chosen by
  * the build as the median radius; cells hash into a power-of-two number of buckets, about

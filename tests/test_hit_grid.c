@@ -10,7 +10,7 @@
 #include "../src/hit_grid.h"
 #include "../src/rng.h"
 
-/* The exact test the caller applies (ppm.c's deposit): |q - centre| < radius in double. */
+/* The exact test the caller applies (ppm_deposit.c's deposit): |q - centre| < radius in double. */
 static bool holds(const HgridItem *item, const float q[3])
 {
     double d2 = 0.0;
