@@ -41,13 +41,13 @@ big="$dir/big.yaml"
 printf '%s\n' 'camera:' '  location: [0, 1, -3.5]' '  look_at: [0, 1, 0]' \
     '  resolution: [32768, 4096]' >"$big"
 
-# The film (3 doubles a pixel, 3.2 GB) does not fit in 1 GB.
-expect_oom pt_film 1000000 "$bin" render "$tiny" --resolution 32768x4096 --spp 1
-expect_oom scene_film 1000000 "$bin" render "$big" --spp 1
-# The film fits in 4.5 GB, the output image (3 floats a pixel, 1.6 GB) beside it does not: the
+# The output image (3 floats a pixel, 1.6 GB), allocated first, does not fit in 1 GB.
+expect_oom pt_image 1000000 "$bin" render "$tiny" --resolution 32768x4096 --spp 1
+expect_oom scene_image 1000000 "$bin" render "$big" --spp 1
+# The image fits in 4.5 GB, pt's film (3 doubles a pixel, 3.2 GB) beside it does not: the
 # render fails before it starts.
-expect_oom pt_image 4500000 "$bin" render "$tiny" --resolution 32768x4096 --spp 1
-# Film and image fit in 6 GB, photon mapping's hit points (108 bytes a pixel) do not.
+expect_oom pt_film 4500000 "$bin" render "$tiny" --resolution 32768x4096 --spp 1
+# The image fits in 6 GB, photon mapping's hit points (108 bytes a pixel) do not.
 expect_oom ppm_hit_points 6000000 "$bin" render "$tiny" --resolution 32768x4096 \
     --integrator ppm --passes 1 --photons 100
 # Photon records do not grow with the photons per pass (both indexes work in batches), but a
