@@ -1,6 +1,6 @@
 /* hit_grid: a pass's hit points, indexed by the space their gather balls cover, so that a photon
  * finds the hit points whose ball holds it while it is traced (photon mapping then stores no
- * photon records: see ppm.c's deposit). Two index kinds (PlookKind, photon_lookup.h; chosen
+ * photon records: see ppm_deposit.c). Two index kinds (PlookKind, photon_lookup.h; chosen
  * by hgrid_set_kind) find the same holders in the same order.
  *
  * The points are balls (centre, radius). A ball that is not > 0 in radius (or not finite), or
