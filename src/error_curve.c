@@ -116,7 +116,7 @@ void error_curve_destroy(ErrorCurve *curve)
     free(curve);
 }
 
-void error_curve_on_checkpoint(const RenderCheckpoint *checkpoint, void *user)
+void error_curve_on_estimate(const RenderEstimate *estimate, void *user)
 {
     ErrorCurve *curve = user;
     if (diag_has_error(&curve->diag)) {
@@ -124,10 +124,10 @@ void error_curve_on_checkpoint(const RenderCheckpoint *checkpoint, void *user)
     }
     CmpRect all = cmp_full_rect(curve->reference.width, curve->reference.height);
     CmpStats st;
-    cmp_stats(checkpoint->image, &curve->reference, &all, &st);
-    bool ok = append(curve, "%.6f,%d,%.9g", checkpoint->seconds, checkpoint->passes, st.rmse);
+    cmp_stats(estimate->image, &curve->reference, &all, &st);
+    bool ok = append(curve, "%.6f,%d,%.9g", estimate->seconds, estimate->passes, st.rmse);
     for (int r = 0; ok && r < curve->region_count; r++) {
-        cmp_stats(checkpoint->image, &curve->reference, &curve->regions[r], &st);
+        cmp_stats(estimate->image, &curve->reference, &curve->regions[r], &st);
         ok = append(curve, ",%.9g", st.rmse);
     }
     if (ok && append(curve, "\n")) {

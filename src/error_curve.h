@@ -3,17 +3,17 @@
  * `regions:`, scaled to the output size) written as a CSV file.
  *
  * Contract: an ErrorCurve owns its reference image and the text so far (error_curve_create /
- * error_curve_destroy). Install error_curve_on_checkpoint as RenderOptions.checkpoint with the
- * curve as its user pointer; after every checkpoint the whole file is rewritten atomically, so
- * it is always complete and grows as the render runs. A write failure does not stop the render:
+ * error_curve_destroy). Install error_curve_on_estimate as RenderHooks.estimate with the curve
+ * as its user pointer; after every estimate the whole file is rewritten atomically, so it is
+ * always complete and grows as the render runs. A write failure does not stop the render:
  * it is kept and reported by error_curve_failure afterwards. Not thread-safe (the render calls
- * checkpoints on its calling thread).
+ * the estimate callback on its calling thread).
  */
 #ifndef SRC_ERROR_CURVE_H
 #define SRC_ERROR_CURVE_H
 
 #include "common.h"
-#include "options.h"
+#include "render_hooks.h"
 
 struct Diag;
 struct RenderState;
@@ -28,10 +28,10 @@ ErrorCurve *error_curve_create(const char *path, const char *reference_path,
                                struct Diag *diag);
 void error_curve_destroy(ErrorCurve *curve);
 
-/* A RenderCheckpointFn: append the row for this estimate and rewrite the file. */
-void error_curve_on_checkpoint(const RenderCheckpoint *checkpoint, void *curve);
+/* A RenderEstimateFn: append the row for this estimate and rewrite the file. */
+void error_curve_on_estimate(const RenderEstimate *estimate, void *curve);
 
-/* A RenderStateSaveFn and RenderStateLoadFn (RenderOptions.checkpoint_save and _load): the
+/* A RenderStateSaveFn and RenderStateLoadFn (RenderHooks.estimate_save and _load): the
  * rows so far in a checkpoint file, so a resumed render's curve holds every row of the
  * render, those before the stop included. */
 void error_curve_save_state(struct RenderState *state, void *curve);

@@ -189,17 +189,17 @@ typedef struct LoopState {
 static void save_state(const RenderJob *job, const PassLoop *loop, const LoopState *ls,
                        RenderState *state)
 {
-    const RenderOptions *opt = job->options;
+    const RenderHooks *hooks = job->hooks;
     render_state_clear(state);
-    render_state_put_identity(state, opt);
+    render_state_put_identity(state, job->options, job->scene->source_hash, hooks->build_hash);
     render_state_put(state, LOOP_TAG, ls, sizeof(*ls));
     if (job->wavelengths_auto) {
         /* auto's choice: a resume renders on with it (render.c reads it back). */
         render_state_put(state, "wl_auto", job->wavelengths_auto, sizeof(WlAutoReport));
     }
     loop->save(loop->ctx, state);
-    if (opt->checkpoint_save) {
-        opt->checkpoint_save(state, opt->checkpoint_user);
+    if (hooks->estimate_save) {
+        hooks->estimate_save(state, hooks->estimate_user);
     }
 }
 
@@ -208,13 +208,13 @@ static void save_state(const RenderJob *job, const PassLoop *loop, const LoopSta
 static bool load_state(const RenderJob *job, const PassLoop *loop, const RenderState *state,
                        bool rollback, LoopState *ls, Diag *diag)
 {
-    const RenderOptions *opt = job->options;
+    const RenderHooks *hooks = job->hooks;
     if (!render_state_get(state, LOOP_TAG, ls, sizeof(*ls), diag) ||
         !loop->load(loop->ctx, state, diag)) {
         return false;
     }
-    if (!rollback && opt->checkpoint_load &&
-        !opt->checkpoint_load(state, opt->checkpoint_user, diag)) {
+    if (!rollback && hooks->estimate_load &&
+        !hooks->estimate_load(state, hooks->estimate_user, diag)) {
         return false;
     }
     return true;
@@ -223,25 +223,26 @@ static bool load_state(const RenderJob *job, const PassLoop *loop, const RenderS
 bool integ_run_passes(const RenderJob *job, const PassLoop *loop, RenderStats *stats, Diag *diag)
 {
     const RenderOptions *opt = job->options;
+    const RenderHooks *hooks = job->hooks;
     Image estimate = {0, 0, NULL};
-    if (opt->checkpoint &&
+    if (hooks->estimate &&
         !image_init(&estimate, job->width, job->height, diag)) {
         return false;
     }
     LoopState ls = {0, 0.0, 0.0, -INFINITY, 0.0};
-    if (opt->resume && !load_state(job, loop, opt->resume, false, &ls, diag)) {
+    if (hooks->resume && !load_state(job, loop, hooks->resume, false, &ls, diag)) {
         image_free(&estimate);
         return false;
     }
     /* With a checkpoint file and a stop flag, `snapshot` always holds the state after the last
      * whole pass, and a stop cancels the pass in flight: SIGTERM is answered in a chunk's time,
      * not a pass's. */
-    bool cancellable = opt->state_path && opt->stop;
+    bool cancellable = hooks->checkpoint_path && hooks->stop;
     RenderState snapshot;
     render_state_init(&snapshot);
     if (cancellable) {
         save_state(job, loop, &ls, &snapshot);
-        par_set_cancel(job->pool, opt->stop);
+        par_set_cancel(job->pool, hooks->stop);
     }
     double start = now_seconds(CLOCK_MONOTONIC) - ls.elapsed;
     double cpu_start = now_seconds(CLOCK_PROCESS_CPUTIME_ID) - ls.cpu;
@@ -258,7 +259,7 @@ bool integ_run_passes(const RenderJob *job, const PassLoop *loop, RenderStats *s
         } else if (done > 0 && opt->time_s > 0.0 &&
                    ls.elapsed + 0.5 * ls.elapsed / done >= opt->time_s) {
             more = false;
-        } else if (opt->stop && *opt->stop) {
+        } else if (hooks->stop && *hooks->stop) {
             stats->stopped = true;
             more = false;
         }
@@ -266,7 +267,7 @@ bool integ_run_passes(const RenderJob *job, const PassLoop *loop, RenderStats *s
             break;
         }
         loop->pass(loop->ctx, loop->first + done);
-        if (cancellable && *opt->stop) {
+        if (cancellable && *hooks->stop) {
             /* The pass may be incomplete: back to the last whole one. */
             stats->stopped = true;
             ok = load_state(job, loop, &snapshot, true, &ls, diag);
@@ -274,7 +275,7 @@ bool integ_run_passes(const RenderJob *job, const PassLoop *loop, RenderStats *s
         }
         ls.done = ++done;
         ls.elapsed = now_seconds(CLOCK_MONOTONIC) - start - excluded;
-        if (opt->progress) {
+        if (hooks->progress) {
             RenderProgress p;
             p.passes_done = done;
             p.passes_total = limit;
@@ -284,22 +285,22 @@ bool integ_run_passes(const RenderJob *job, const PassLoop *loop, RenderStats *s
                                   ? (double)loop->samples_per_pass * done / ls.elapsed : 0.0;
             p.photons_per_s = ls.elapsed > 0.0
                                   ? (double)loop->photons_per_pass * done / ls.elapsed : 0.0;
-            opt->progress(&p, opt->progress_user);
+            hooks->progress(&p, hooks->progress_user);
         }
         bool last = (limit > 0 && done >= limit) ||
                     (opt->time_s > 0.0 && ls.elapsed + 0.5 * ls.elapsed / done >= opt->time_s) ||
-                    (opt->stop && *opt->stop);
+                    (hooks->stop && *hooks->stop);
         double t0 = now_seconds(CLOCK_MONOTONIC);
         double c0 = now_seconds(CLOCK_PROCESS_CPUTIME_ID);
-        if (opt->checkpoint &&
-            (last || done == 1 || ls.elapsed - ls.last_estimate >= opt->checkpoint_every_s)) {
+        if (hooks->estimate &&
+            (last || done == 1 || ls.elapsed - ls.last_estimate >= hooks->estimate_every_s)) {
             loop->resolve(loop->ctx, &estimate);
-            RenderCheckpoint cp = {done, ls.elapsed, &estimate, last};
-            opt->checkpoint(&cp, opt->checkpoint_user);
+            RenderEstimate current = {done, ls.elapsed, &estimate, last};
+            hooks->estimate(&current, hooks->estimate_user);
             ls.last_estimate = ls.elapsed;
         }
-        bool save = opt->state_path &&
-                    (last || done == 1 || ls.elapsed - ls.last_save >= opt->state_every_s);
+        bool save = hooks->checkpoint_path &&
+                    (last || done == 1 || ls.elapsed - ls.last_save >= hooks->checkpoint_every_s);
         if (save) {
             ls.last_save = ls.elapsed;
         }
@@ -307,16 +308,16 @@ bool integ_run_passes(const RenderJob *job, const PassLoop *loop, RenderStats *s
             ls.cpu = now_seconds(CLOCK_PROCESS_CPUTIME_ID) - cpu_start - excluded_cpu;
             save_state(job, loop, &ls, &snapshot);
         }
-        if (save && !render_state_write(&snapshot, opt->state_path, diag)) {
+        if (save && !render_state_write(&snapshot, hooks->checkpoint_path, diag)) {
             ok = false;
             break;
         }
         excluded += now_seconds(CLOCK_MONOTONIC) - t0;
         excluded_cpu += now_seconds(CLOCK_PROCESS_CPUTIME_ID) - c0;
     }
-    if (ok && opt->state_path && stats->stopped) {
+    if (ok && hooks->checkpoint_path && stats->stopped) {
         /* The state of the last whole pass (restored above when a pass was cancelled). */
-        ok = render_state_write(&snapshot, opt->state_path, diag);
+        ok = render_state_write(&snapshot, hooks->checkpoint_path, diag);
     }
     if (cancellable) {
         par_set_cancel(job->pool, NULL);

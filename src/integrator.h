@@ -1,6 +1,6 @@
 /* integrator: what every integrator receives (RenderJob) and the table that selects one.
  *
- * Contract: a RenderJob is assembled by render.c, fully initialised and read-only while an
+ * Contract: a RenderJob is assembled by render_setup.c, fully initialised and read-only while an
  * integrator runs; everything it points to outlives the call. An integrator accumulates into
  * the Film it is given (already sized to the output), fills RenderStats and returns false only
  * with a Diag error. Each integrator is one file with one entry point.
@@ -14,6 +14,7 @@
 #include "light.h"
 #include "material.h"
 #include "options.h"
+#include "render_hooks.h"
 #include "render_stats.h"
 #include "rng.h"
 #include "sampler.h"
@@ -27,8 +28,8 @@ struct Scene;
 struct WlAutoReport;
 
 /* Which of the camera frame's pixels a render computes: film pixel (i, j) is frame pixel
- * (x0 + step i, y0 + step j). Every pixel: step 1, x0 = y0 = 0. pt only (RenderOptions'
- * pixel_step). */
+ * (x0 + step i, y0 + step j). Every pixel: step 1, x0 = y0 = 0. pt only: the lattice of the
+ * --wavelengths auto pilot's real pixels (render_setup_run's pixel_step). */
 typedef struct PixelLattice {
     int step, x0, y0;
 } PixelLattice;
@@ -64,6 +65,7 @@ typedef struct RenderJob {
     CurveSet curves;             /* the scene's spectra prepared for this render, per role */
     const struct WlAutoReport *wavelengths_auto;  /* auto's pilot and choice, kept in the
                                                      checkpoint (NULL: a fixed mode) */
+    const RenderHooks *hooks;    /* never NULL (no hooks: every member NULL or 0) */
 } RenderJob;
 
 /* Which sequence a path's sampler belongs to (sampler.h): seeds differ per stream. */
@@ -197,13 +199,13 @@ typedef struct PassLoop {
  * until `limit` passes are done (0 = no limit), the time limit would be exceeded (a new pass
  * starts only while elapsed + half the mean pass time is below the limit; at least one pass
  * always runs), or the stop flag is set; reports progress after every pass and calls the
- * options' estimate callback (with the estimate from `resolve`) on its schedule, excluding its
+ * hooks' estimate callback (with the estimate from `resolve`) on its schedule, excluding its
  * time from the render time.
  *
- * The checkpoint file: with options->resume the loop first restores the state (its own
- * counters and clock, the integrator's sections, the estimate callback's), so the render goes
- * on as if never stopped. With options->state_path it saves the state after the first pass,
- * every state_every_s seconds of rendering and at the end; with a stop flag too it keeps the
+ * The checkpoint file: with hooks->resume the loop first restores the state (its own counters
+ * and clock, the integrator's sections, the estimate callback's), so the render goes on as if
+ * never stopped. With hooks->checkpoint_path it saves the state after the first pass, every
+ * checkpoint_every_s seconds of rendering and at the end; with a stop flag too it keeps the
  * state of the last whole pass in memory and cancels the pool when the flag is set, so a stop
  * returns within one chunk of work, with the state (and the image) of that last whole pass.
  * Fills stats->passes, seconds, cpu_seconds and stopped. False with a Diag error when a

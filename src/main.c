@@ -523,6 +523,7 @@ typedef struct RenderCommand {
     Scene *scene;
     RenderContext *ctx;
     RenderOptions options;
+    RenderHooks hooks;
     ErrorCurve *curve;
     ProgressState progress;
     Image image;
@@ -592,28 +593,29 @@ static bool render_command_prepare(RenderCommand *cmd, Diag *diag)
         if (!cmd->curve) {
             return false;
         }
-        cmd->options.checkpoint = error_curve_on_checkpoint;
-        cmd->options.checkpoint_save = error_curve_save_state;
-        cmd->options.checkpoint_load = error_curve_load_state;
-        cmd->options.checkpoint_user = cmd->curve;
-        cmd->options.checkpoint_every_s = cli->curve_every_s;
+        cmd->hooks.estimate = error_curve_on_estimate;
+        cmd->hooks.estimate_save = error_curve_save_state;
+        cmd->hooks.estimate_load = error_curve_load_state;
+        cmd->hooks.estimate_user = cmd->curve;
+        cmd->hooks.estimate_every_s = cli->curve_every_s;
     }
     if (cli->checkpoint || cli->resume) {
-        cmd->options.build_hash = program_hash();
+        cmd->hooks.build_hash = program_hash();
     }
     if (cli->checkpoint) {
         if (!atomic_check_writable(cli->checkpoint, diag)) {
             return false;
         }
-        cmd->options.state_path = cli->checkpoint;
-        cmd->options.state_every_s = cli->checkpoint_every_s;
+        cmd->hooks.checkpoint_path = cli->checkpoint;
+        cmd->hooks.checkpoint_every_s = cli->checkpoint_every_s;
     }
     if (cli->resume) {
-        if (!render_state_load(&cmd->resume, cli->resume, &cmd->options, diag)) {
+        if (!render_state_load(&cmd->resume, cli->resume, &cmd->options,
+                               cmd->scene->source_hash, cmd->hooks.build_hash, diag)) {
             return false;
         }
         cmd->has_resume = true;
-        cmd->options.resume = &cmd->resume;
+        cmd->hooks.resume = &cmd->resume;
     }
     return true;
 }
@@ -622,13 +624,13 @@ static bool render_command_run(RenderCommand *cmd, Diag *diag)
 {
     ProgressState progress = {!cmd->cli->quiet && isatty(STDERR_FILENO), -1.0, 0};
     cmd->progress = progress;
-    cmd->options.progress = on_progress;
-    cmd->options.progress_user = &cmd->progress;
-    cmd->options.stop = &interrupted;
+    cmd->hooks.progress = on_progress;
+    cmd->hooks.progress_user = &cmd->progress;
+    cmd->hooks.stop = &interrupted;
     signal(SIGINT, on_stop_signal);
     signal(SIGTERM, on_stop_signal);
-    bool rendered = render_image(cmd->ctx, cmd->scene, &cmd->options, &cmd->image, &cmd->stats,
-                                 diag);
+    bool rendered = render_image(cmd->ctx, cmd->scene, &cmd->options, &cmd->hooks, &cmd->image,
+                                 &cmd->stats, diag);
     signal(SIGINT, SIG_DFL);
     signal(SIGTERM, SIG_DFL);
     if (cmd->progress.live && cmd->progress.last_length > 0) {
@@ -705,7 +707,7 @@ static int run_render(const CliOptions *cli)
     } else if (cli->dry_run) {
         print_resolved(&cmd);
     } else {
-        render_meta_init(&meta, cli->scene_path, &cmd.options, &cmd.stats);
+        render_meta_init(&meta, cmd.scene, &cmd.options, &cmd.stats);
         if (!exr_write(cmd.output, &cmd.image, &meta.meta, &diag) ||
             (cli->png &&
              !png_write_preview(cli->png, &cmd.image, cli->exposure, cli->tonemap, &diag))) {

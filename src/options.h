@@ -3,9 +3,11 @@
  * help line) that the scene loader, the command line, the defaults, validation and the option
  * part of `--help` all iterate over.
  *
- * Contract: RenderOptions is plain data owned by the caller. An OptionSet is a partial set of
- * values (what one source gave: the scene's render: block, or the command line) with the origin
- * of each; options_resolve turns the defaults plus a set into complete RenderOptions. Every
+ * Contract: RenderOptions is plain data owned by the caller, and holds only the table's values
+ * (what --dry-run prints and a checkpoint's identity hashes); a render's wiring (callbacks, the
+ * stop flag, the checkpoint file) travels beside it in RenderHooks (render_hooks.h). An
+ * OptionSet is a partial set of values (what one source gave: the scene's render: block, or the
+ * command line) with the origin of each; options_resolve turns the defaults plus a set into complete RenderOptions. Every
  * value is parsed from text by one function per type, so a scene file and the command line
  * accept exactly the same values with the same limits; errors name their source (the scene
  * node's file:line:col, or the flag). The table is constant and the module keeps no state:
@@ -16,14 +18,12 @@
 #ifndef SRC_OPTIONS_H
 #define SRC_OPTIONS_H
 
-#include <signal.h>
 #include <stddef.h>
 
 #include "common.h"
 #include "spectrum.h"
 
 struct Diag;
-struct Image;
 
 typedef enum IntegratorKind {
     INTEGRATOR_PT,     /* path tracing with NEE + MIS */
@@ -110,42 +110,7 @@ typedef struct OptionOrigin {
     SrcLoc loc;                 /* OPTION_FROM_SCENE: the value's node */
 } OptionOrigin;
 
-/* Snapshot passed to the progress callback after every pass. */
-typedef struct RenderProgress {
-    int passes_done;            /* samples per pixel (pt) or passes (ppm) so far */
-    int passes_total;           /* 0 when only a time limit bounds the render */
-    double elapsed_s;
-    double time_limit_s;        /* 0 when none */
-    double samples_per_s;       /* camera samples (eye paths) per second so far */
-    double photons_per_s;       /* photons emitted per second (ppm; 0 for pt) */
-} RenderProgress;
-
-typedef void (*RenderProgressFn)(const RenderProgress *progress, void *user);
-
-/* The current estimate, handed to the estimate callback (RenderOptions.checkpoint) between
- * passes to measure the error against a reference while rendering. Not the checkpoint *file*
- * (--checkpoint, RenderOptions.state_path), which holds the render's state for a resume. */
-typedef struct RenderCheckpoint {
-    int passes;                 /* samples per pixel (pt) or passes (ppm) so far */
-    double seconds;             /* rendering time so far; time spent in checkpoints excluded */
-    const struct Image *image;  /* mean XYZ per pixel so far (valid during the call only) */
-    bool last;                  /* the render ends after this call */
-} RenderCheckpoint;
-
-typedef void (*RenderCheckpointFn)(const RenderCheckpoint *checkpoint, void *user);
-
-struct RenderState;
-
-/* What the estimate callback's owner keeps in a checkpoint file (the error curve's rows so
- * far), so a resumed render goes on writing the same output: save appends sections to `state`
- * (render_state.h), load reads them back (false with a Diag input error when they are missing
- * or do not fit). */
-typedef void (*RenderStateSaveFn)(struct RenderState *state, void *user);
-typedef bool (*RenderStateLoadFn)(const struct RenderState *state, void *user,
-                                  struct Diag *diag);
-
 typedef struct RenderOptions {
-    /* ---- values of the table's fields ---- */
     IntegratorKind integrator;
     WavelengthMode wavelengths;
     WavelengthSequence sequence;  /* where each bundle's uniforms come from */
@@ -174,38 +139,6 @@ typedef struct RenderOptions {
     double auto_lane_cost;      /* wavelengths auto: ns per lane shaded; 0 = the measured
                                    constant WL_AUTO_COST_LANE_NS (wl_auto.h) */
     OptionOrigin origin[OPTION_COUNT];  /* where each value came from (error messages only) */
-
-    /* ---- set by the program, not by a scene or a flag ---- */
-    int pixel_step;             /* pt, > 1: only the pixels (s/2 + s i, s/2 + s j) of the width x
-                                   height frame, s = pixel_step, into an image of as many (the
-                                   pilot of wavelengths auto: real pixels at a render's sample
-                                   count, at a fraction of its cost); 0 or 1: every pixel */
-    RenderProgressFn progress;  /* may be NULL */
-    void *progress_user;
-    RenderCheckpointFn checkpoint;  /* the estimate callback (error curves), may be NULL: called
-                                       after the first pass, then once at least
-                                       checkpoint_every_s seconds of rendering have passed since
-                                       the last call, and after the last pass */
-    void *checkpoint_user;
-    double checkpoint_every_s;
-    RenderStateSaveFn checkpoint_save;  /* may be NULL: the estimate callback's own state in */
-    RenderStateLoadFn checkpoint_load;  /* a checkpoint file (both get checkpoint_user) */
-    const volatile sig_atomic_t *stop;  /* non-zero: stop. Without a state (state_path or
-                                           resume) the current pass finishes; with one it is
-                                           abandoned at once and the state of the last whole
-                                           pass kept (a pass may take minutes) */
-
-    /* ---- the checkpoint file: the render's whole state, to resume it (render_state.h) ---- */
-    const char *state_path;     /* NULL, or where to save the state (atomically): after the
-                                   first pass, every state_every_s seconds of rendering, and at
-                                   the end (the last pass, a time limit or a stop) */
-    double state_every_s;
-    const struct RenderState *resume;  /* NULL, or a state loaded by render_state_load: the
-                                          render continues from it (borrowed) */
-    uint64_t scene_hash;        /* the scene file's source_hash (render_options_resolve) */
-    uint64_t build_hash;        /* identifies the program (main: a hash of its executable; 0 =
-                                   unknown): a checkpoint resumes only in the build that wrote
-                                   it, since another build may round differently */
 } RenderOptions;
 
 /* What one source gave: values (in `values`) for the fields marked in `given`. */
@@ -289,7 +222,7 @@ void options_expected(const OptionField *field, int part, char *out, size_t cap)
 /* Copy into `dst` every field `src` gives (src wins). */
 void options_overlay(OptionSet *dst, const OptionSet *src);
 
-/* The table's defaults, every origin OPTION_FROM_DEFAULT. Callbacks and stop are NULL. */
+/* The table's defaults, every origin OPTION_FROM_DEFAULT. */
 void options_defaults(RenderOptions *options);
 
 /* Defaults, then the fields `set` gives. A time limit given without a sample (pass) count

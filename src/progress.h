@@ -12,6 +12,7 @@
 #include <stddef.h>
 
 #include "options.h"
+#include "render_hooks.h"
 #include "render_stats.h"
 
 /* "  42.0%  12/64 spp  1.00 M samples/s  elapsed 0:12  ETA 0:17" (photons/s and passes for

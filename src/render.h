@@ -5,22 +5,25 @@
  *     Scene *scene = scene_load(path, render_context_data_dir(ctx), &diag);
  *     RenderOptions opt;  render_options_init(&opt, scene, &diag);   (scene's render: block)
  *     opt.spp = 16;  ... (override anything)
+ *     RenderHooks hooks = {0};  hooks.progress = on_progress;   (or pass NULL: no hooks)
  *     Image img;  RenderStats st;
- *     render_image(ctx, scene, &opt, &img, &st, &diag);
+ *     render_image(ctx, scene, &opt, &hooks, &img, &st, &diag);
  *     exr_write("out.exr", &img, &meta, &diag);
  *
  * Contract: a RenderContext owns one Embree device, the colour tables and the worker threads;
  * create one per process and reuse it for any number of renders (not concurrently). Options
  * are plain data; render_options_init fills every field from the scene's render: block over
- * the documented defaults. render_image validates the options against the scene (input errors
- * for bad combinations) before any work, then renders; the image is owned by the caller.
- * The progress callback runs on the calling thread between passes.
+ * the documented defaults. The wiring of a render (callbacks, stop flag, checkpoint file)
+ * travels beside them in RenderHooks (render_hooks.h). render_image validates the options
+ * against the scene (input errors for bad combinations) before any work, then renders; the
+ * image is owned by the caller. The callbacks run on the calling thread between passes.
  */
 #ifndef SRC_RENDER_H
 #define SRC_RENDER_H
 
 #include "common.h"
 #include "options.h"
+#include "render_hooks.h"
 #include "render_stats.h"
 
 struct Diag;
@@ -59,28 +62,19 @@ bool render_validate(const RenderContext *ctx, const struct Scene *scene,
 
 struct WlAutoReport;
 
-/* The counted work of a render (its stats' counters and its scene's primitives), as the cost
- * model of `--wavelengths auto` prices it (wl_auto_cost): the one mapping from RenderStats to
- * WlWork, for the pilot and for whoever checks or fits the model. */
-WlWork render_counted_work(const RenderStats *stats);
-
 /* `--wavelengths auto`'s pilot alone (render_image runs it when options->wavelengths is auto;
- * here the options' own mode is ignored): renders every candidate of wl_auto.h small, twice,
- * with seeds derived from options->seed, then the best few of them again (successive halving;
- * pt: a lattice of real pixels at the render's sample count), and fills `report` with each one's variance, counted cost and efficiency and the
- * choice. Its counted cost is at most about 6 % of the render's (render.c, PILOT_SHARE; with
- * only a time limit, of a 64-sample render), never timed by the clock: the choice is the same
- * for any thread count. The pilot's images are not part of the render: it draws its own
- * samples. */
+ * here the options' own mode is ignored): fills `report` with each candidate's variance,
+ * counted cost and efficiency and the choice (wl_pilot.h). */
 bool render_choose_wavelengths(RenderContext *ctx, const struct Scene *scene,
                                const RenderOptions *options, struct WlAutoReport *report,
                                struct Diag *diag);
 
-/* Render. On success `image` holds the mean XYZ per pixel. With wavelengths auto it runs the
- * pilot first (or, resuming, takes the choice the checkpoint recorded), renders with the
- * chosen mode and puts the pilot's report into stats->wavelengths_auto; a time limit then
- * covers the pilot too. */
+/* Render with `hooks` (NULL: none). On success `image` holds the mean XYZ per pixel. With
+ * wavelengths auto it runs the pilot first (or, resuming, takes the choice the checkpoint
+ * recorded), renders with the chosen mode and puts the pilot's report into
+ * stats->wavelengths_auto; a time limit then covers the pilot too. */
 bool render_image(RenderContext *ctx, const struct Scene *scene, const RenderOptions *options,
-                  struct Image *image, RenderStats *stats, struct Diag *diag);
+                  const RenderHooks *hooks, struct Image *image, RenderStats *stats,
+                  struct Diag *diag);
 
 #endif

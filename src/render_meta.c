@@ -11,6 +11,7 @@
 #include "diag.h"
 #include "numparse.h"
 #include "render_state.h"
+#include "scene.h"
 
 static void add(RenderMeta *meta, const char *key, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
@@ -36,12 +37,12 @@ static void add_option(RenderMeta *meta, const char *key, const RenderOptions *o
     add(meta, key, "%s", value);
 }
 
-void render_meta_init(RenderMeta *meta, const char *scene_path, const RenderOptions *options,
+void render_meta_init(RenderMeta *meta, const Scene *scene, const RenderOptions *options,
                       const RenderStats *stats)
 {
     memset(meta, 0, sizeof(*meta));
     add(meta, "tristim.version", "%s", TRISTIM_VERSION);
-    add(meta, "tristim.scene", "%s", scene_path ? scene_path : "");
+    add(meta, "tristim.scene", "%s", scene->path ? scene->path : "");
     add_option(meta, "tristim.integrator", options, OPT_INTEGRATOR);
     add_option(meta, "tristim.wavelengths", options, OPT_WAVELENGTHS);
     add_option(meta, "tristim.sequence", options, OPT_WAVELENGTH_SEQUENCE);
@@ -76,7 +77,7 @@ void render_meta_init(RenderMeta *meta, const char *scene_path, const RenderOpti
         add(meta, "tristim.wavelengths_auto", "%s", table);
     }
     char key[17];
-    render_state_key(options, key);
+    render_state_key(options, scene->source_hash, key);
     add(meta, "tristim.key", "%s", key);
 }
 

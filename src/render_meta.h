@@ -29,6 +29,7 @@
 #include "render_stats.h"
 
 struct Diag;
+struct Scene;
 
 #define RENDER_META_VALUE_LEN 512
 
@@ -37,9 +38,9 @@ typedef struct RenderMeta {
     char values[IMAGE_META_MAX][RENDER_META_VALUE_LEN];
 } RenderMeta;
 
-/* The attributes of a finished render of `scene_path` with `options`; `stats` gives the samples
- * (passes) done and the time. */
-void render_meta_init(RenderMeta *meta, const char *scene_path, const RenderOptions *options,
+/* The attributes of a finished render of `scene` (its path as given, and its contents' hash in
+ * the key) with `options`; `stats` gives the samples (passes) done and the time. */
+void render_meta_init(RenderMeta *meta, const struct Scene *scene, const RenderOptions *options,
                       const RenderStats *stats);
 
 /* The attributes of a merge of `count` images with `weight` samples in all (`passes`: photon

@@ -156,15 +156,16 @@ bool render_state_get(const RenderState *state, const char *tag, void *data, siz
 
 /* The identity text of a render. `full`: the build, the seed and the first sample (pass) too
  * (a checkpoint's); otherwise what every range of one sequence shares (the key's). */
-static void identity_text(const RenderOptions *options, bool full, char *out, size_t cap)
+static void identity_text(const RenderOptions *options, uint64_t scene_hash, uint64_t build_hash,
+                          bool full, char *out, size_t cap)
 {
     size_t used = 0;
     out[0] = '\0';
     str_appendf(out, cap, &used, "version %s\n", TRISTIM_VERSION);
     if (full) {
-        str_appendf(out, cap, &used, "build %016llx\n", (unsigned long long)options->build_hash);
+        str_appendf(out, cap, &used, "build %016llx\n", (unsigned long long)build_hash);
     }
-    str_appendf(out, cap, &used, "scene %016llx\n", (unsigned long long)options->scene_hash);
+    str_appendf(out, cap, &used, "scene %016llx\n", (unsigned long long)scene_hash);
     for (int id = 0; id < OPTION_COUNT; id++) {
         bool limit = id == OPT_SPP || id == OPT_PASSES || id == OPT_TIME;
         bool range = id == OPT_SEED || id == OPT_FIRST_SAMPLE || id == OPT_FIRST_PASS;
@@ -178,17 +179,18 @@ static void identity_text(const RenderOptions *options, bool full, char *out, si
     ASSERT(used < cap);
 }
 
-void render_state_put_identity(RenderState *state, const RenderOptions *options)
+void render_state_put_identity(RenderState *state, const RenderOptions *options,
+                               uint64_t scene_hash, uint64_t build_hash)
 {
     char text[IDENTITY_MAX];
-    identity_text(options, true, text, sizeof(text));
+    identity_text(options, scene_hash, build_hash, true, text, sizeof(text));
     render_state_put(state, IDENTITY_TAG, text, strlen(text));
 }
 
-void render_state_key(const RenderOptions *options, char out[17])
+void render_state_key(const RenderOptions *options, uint64_t scene_hash, char out[17])
 {
     char text[IDENTITY_MAX];
-    identity_text(options, false, text, sizeof(text));
+    identity_text(options, scene_hash, 0, false, text, sizeof(text));
     snprintf(out, 17, "%016llx",
              (unsigned long long)rng_hash_bytes(RNG_HASH_START, text, strlen(text)));
 }
@@ -234,7 +236,8 @@ static bool first_difference(const char *have, size_t have_len, const char *want
 }
 
 static bool check_identity(const RenderState *state, const char *path,
-                           const RenderOptions *options, Diag *diag)
+                           const RenderOptions *options, uint64_t scene_hash, uint64_t build_hash,
+                           Diag *diag)
 {
     SrcLoc at = srcloc_file(path);
     size_t have_len = 0;
@@ -243,7 +246,7 @@ static bool check_identity(const RenderState *state, const char *path,
         return diag_input(diag, &at, "not a tristim checkpoint (no identity section)");
     }
     char want[IDENTITY_MAX];
-    identity_text(options, true, want, sizeof(want));
+    identity_text(options, scene_hash, build_hash, true, want, sizeof(want));
     char key[256];
     char was[256];
     char now[256];
@@ -320,7 +323,7 @@ static bool read_file(RenderState *state, const char *path, Diag *diag)
 }
 
 bool render_state_load(RenderState *state, const char *path, const RenderOptions *options,
-                       Diag *diag)
+                       uint64_t scene_hash, uint64_t build_hash, Diag *diag)
 {
     memset(state, 0, sizeof(*state));
     SrcLoc at = srcloc_file(path);
@@ -367,7 +370,7 @@ bool render_state_load(RenderState *state, const char *path, const RenderOptions
         }
         state->length = before;
     }
-    ok = ok && check_identity(state, path, options, diag);
+    ok = ok && check_identity(state, path, options, scene_hash, build_hash, diag);
     if (!ok) {
         render_state_free(state);
     }

@@ -3,10 +3,10 @@
  *
  * Contract: a RenderState is a growable byte buffer owned by its holder (render_state_init /
  * render_state_free) holding tagged sections, each written whole by render_state_put and read
- * back whole by render_state_get. The first section is the identity: the build, the scene
- * file's hash and every option that shapes the image (options_format_exact; the limits spp,
- * passes and time are not part of it, so a resumed render may run longer or shorter), one
- * `key value` line each. A file is the buffer plus a checksum, written atomically
+ * back whole by render_state_get. The first section is the identity: the build
+ * (RenderHooks.build_hash), the scene file's hash (Scene.source_hash) and every option that
+ * shapes the image (options_format_exact; the limits spp, passes and time are not part of it,
+ * so a resumed render may run longer or shorter), one `key value` line each. A file is the buffer plus a checksum, written atomically
  * (render_state_write); render_state_load accepts a file only when its checksum holds and its
  * identity equals the render's, so a truncated or damaged file, another scene, other options
  * or another build is an input error naming what differs, before anything is rendered. The
@@ -14,9 +14,6 @@
  * film's sums, photon mapping's per-pixel statistics. Byte order and type sizes are the
  * machine's (a file names its byte order and is refused elsewhere). Not thread-safe; no state
  * of its own.
- *
- * Not to be confused with RenderOptions.checkpoint, the estimate callback that measures the
- * error while rendering (error_curve.h).
  */
 #ifndef SRC_RENDER_STATE_H
 #define SRC_RENDER_STATE_H
@@ -45,8 +42,10 @@ void render_state_clear(RenderState *state);
  * An allocation failure is kept in `failed`. */
 void render_state_put(RenderState *state, const char *tag, const void *data, size_t bytes);
 
-/* Append the identity section of a render with `options` (the first section of every state). */
-void render_state_put_identity(RenderState *state, const RenderOptions *options);
+/* Append the identity section of a render with `options` of the scene file with `scene_hash`
+ * by the build `build_hash` (the first section of every state). */
+void render_state_put_identity(RenderState *state, const RenderOptions *options,
+                               uint64_t scene_hash, uint64_t build_hash);
 
 /* The bytes of section `tag` (borrowed, valid until the state changes) and their count, or
  * NULL when there is none. */
@@ -62,14 +61,15 @@ bool render_state_get(const RenderState *state, const char *tag, void *data, siz
 bool render_state_write(const RenderState *state, const char *path, struct Diag *diag);
 
 /* Read the file at `path` into `state` (initialised here; freed again on failure) and check it
- * for a render with `options`: input errors for a missing, truncated, damaged or foreign file
+ * for a render with `options`, `scene_hash` and `build_hash` (as render_state_put_identity):
+ * input errors for a missing, truncated, damaged or foreign file
  * and for an identity that differs (naming the first difference). */
 bool render_state_load(RenderState *state, const char *path, const RenderOptions *options,
-                       struct Diag *diag);
+                       uint64_t scene_hash, uint64_t build_hash, struct Diag *diag);
 
 /* The sequence a render's samples (passes) belong to, as 16 hex digits: a hash of the identity
  * without the build, the seed and the first sample (pass). Renders with equal keys differ only
  * in their seed and range, so their ranges can be merged (render_meta.h). */
-void render_state_key(const RenderOptions *options, char out[17]);
+void render_state_key(const RenderOptions *options, uint64_t scene_hash, char out[17]);
 
 #endif

@@ -2,7 +2,7 @@
  * choice among the candidates by a pilot's measurements.
  *
  * The method (the paper's open problem: how many wavelengths, drawn how): for each candidate
- * the pilot (render.c) renders two independent small images and measures
+ * the pilot (wl_pilot.c) renders two independent small images and measures
  *   variance  v_c, per sample, of a pixel's XYZ estimate (eq. 12's mean over pixels and X, Y, Z):
  *             v_c = s * mean((A - B)^2) / 2 for two estimates A, B of s samples each;
  *   cost      c_c, per sample, from counted work (rays, priced by the depth of the scene's

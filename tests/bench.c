@@ -56,6 +56,7 @@
 #include "spectra_builtin.h"
 #include "table.h"
 #include "wl_auto.h"
+#include "wl_pilot.h"
 #include <time.h>
 
 static int fail(const Diag *diag)
@@ -88,7 +89,7 @@ static bool bench_render(RenderContext *ctx, const Scene *scene, IntegratorKind 
     opt.width = width;
     opt.height = height;
     Image local;
-    bool ok = render_image(ctx, scene, &opt, image ? image : &local, st, diag);
+    bool ok = render_image(ctx, scene, &opt, NULL, image ? image : &local, st, diag);
     if (ok && !image) {
         image_free(&local);
     }
@@ -320,7 +321,7 @@ static int bench_ppm_render(RenderContext *ctx, const char *path, const char *da
     opt.height = 240;
     Image image;
     RenderStats st;
-    bool ok = render_image(ctx, scene, &opt, &image, &st, diag);
+    bool ok = render_image(ctx, scene, &opt, NULL, &image, &st, diag);
     image_free(&image);
     scene_destroy(scene);
     if (!ok) {
@@ -373,7 +374,7 @@ static int bench_ppm_scale(const char *data_dir, Diag *diag)
             RenderContext *ctx[2] = {one, two};
             for (int t = 0; t < 2 && status == 0; t++) {
                 Image image;
-                if (!render_image(ctx[t], scene, &opt, &image, &st[t], diag)) {
+                if (!render_image(ctx[t], scene, &opt, NULL, &image, &st[t], diag)) {
                     status = fail(diag);
                     break;
                 }
@@ -722,7 +723,7 @@ static bool cost_render(RenderContext *ctx, const char *data_dir, const CostRun 
         opt.width = run->width;
         opt.height = run->height;
         Image image;
-        ok = render_image(ctx, scene, &opt, &image, st, diag);
+        ok = render_image(ctx, scene, &opt, NULL, &image, st, diag);
         if (ok) {
             image_free(&image);
         }
@@ -813,7 +814,7 @@ static int bench_auto_costs(const char *data_dir, Diag *diag)
                 return fail(diag);
             }
             ns[i] = fmin(ns[i], st.cpu_seconds * 1e9);
-            works[i] = render_counted_work(&st);
+            works[i] = wl_pilot_counted_work(&st);
         }
     }
     for (int i = 0; i < RUNS; i++) {

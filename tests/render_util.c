@@ -79,7 +79,7 @@ void ru_render(RenderContext *ctx, const Scene *scene, const char *mode, int seq
         opt.height = height;
     }
     RenderStats stats;
-    cr_assert(render_image(ctx, scene, &opt, image, &stats, &diag), "%s", diag.error);
+    cr_assert(render_image(ctx, scene, &opt, NULL, image, &stats, &diag), "%s", diag.error);
     cr_assert_eq(stats.nonfinite, 0, "%llu non-finite samples",
                  (unsigned long long)stats.nonfinite);
     cr_assert_eq(stats.passes, opt.spp);

@@ -55,11 +55,12 @@ Test(embed, documented_flow_with_progress_and_stop, .timeout = 60)
     opt.height = 15;
     opt.spp = 9;
     Watch watch = {0, 0, 0, 0};
-    opt.progress = on_progress;
-    opt.progress_user = &watch;
+    RenderHooks hooks = {0};
+    hooks.progress = on_progress;
+    hooks.progress_user = &watch;
     Image image;
     RenderStats stats;
-    cr_assert(render_image(ctx, scene, &opt, &image, &stats, &diag), "%s", diag.error);
+    cr_assert(render_image(ctx, scene, &opt, &hooks, &image, &stats, &diag), "%s", diag.error);
     cr_assert_eq(watch.calls, 9);
     cr_assert_eq(stats.passes, 9);
     cr_assert_eq(stats.paths, 9u * 20u * 15u);
@@ -72,19 +73,18 @@ Test(embed, documented_flow_with_progress_and_stop, .timeout = 60)
 
     /* A stop request ends the render after the current pass. */
     Watch stopper = {0, 0, 3, 0};
-    opt.progress_user = &stopper;
-    opt.stop = &stopper.stop;
+    hooks.progress_user = &stopper;
+    hooks.stop = &stopper.stop;
     opt.spp = 1000;
-    cr_assert(render_image(ctx, scene, &opt, &image, &stats, &diag), "%s", diag.error);
+    cr_assert(render_image(ctx, scene, &opt, &hooks, &image, &stats, &diag), "%s", diag.error);
     cr_assert(stats.stopped);
     cr_assert_eq(stats.passes, 3);
     image_free(&image);
 
     /* Bad options are input errors before any work. */
-    opt.stop = NULL;
     opt.spp = 0;
     opt.time_s = 0.0;
-    cr_assert(!render_image(ctx, scene, &opt, &image, &stats, &diag));
+    cr_assert(!render_image(ctx, scene, &opt, NULL, &image, &stats, &diag));
     cr_assert_eq(diag.kind, DIAG_INPUT);
     scene_destroy(scene);
     render_context_destroy(ctx);
@@ -105,13 +105,13 @@ Test(embed, embedded_render_merges_with_a_cli_render, .timeout = 60)
     opt.seed = 5;
     Image image;
     RenderStats stats;
-    cr_assert(render_image(ctx, scene, &opt, &image, &stats, &diag), "%s", diag.error);
+    cr_assert(render_image(ctx, scene, &opt, NULL, &image, &stats, &diag), "%s", diag.error);
     char embedded[512], cli[512], merged[512], command[4096], output[8192];
     tu_tmp_path(embedded, sizeof(embedded), "embed_part.exr");
     tu_tmp_path(cli, sizeof(cli), "embed_cli_part.exr");
     tu_tmp_path(merged, sizeof(merged), "embed_merged.exr");
     RenderMeta meta;
-    render_meta_init(&meta, "scenes/cornell.yaml", &opt, &stats);
+    render_meta_init(&meta, scene, &opt, &stats);
     cr_assert(exr_write(embedded, &image, &meta.meta, &diag), "%s", diag.error);
 
     snprintf(command, sizeof(command), "%s render scenes/cornell.yaml --resolution 24x18 --spp 1 "

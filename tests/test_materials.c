@@ -263,7 +263,7 @@ static uint64_t count_splits(RenderContext *ctx, const Scene *scene, const char 
     opt.spp = 4;
     Image image;
     RenderStats stats;
-    cr_assert(render_image(ctx, scene, &opt, &image, &stats, &diag), "%s", diag.error);
+    cr_assert(render_image(ctx, scene, &opt, NULL, &image, &stats, &diag), "%s", diag.error);
     image_free(&image);
     return stats.splits;
 }

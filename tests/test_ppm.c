@@ -20,7 +20,7 @@ typedef struct CurveLog {
     double rmse[256];
 } CurveLog;
 
-static void log_rmse(const RenderCheckpoint *cp, void *user)
+static void log_rmse(const RenderEstimate *cp, void *user)
 {
     CurveLog *log = user;
     CmpRect all = cmp_full_rect(log->reference->width, log->reference->height);
@@ -51,13 +51,19 @@ static RenderOptions ppm_options(const Scene *scene, const char *mode, int passe
     return opt;
 }
 
-static void render_with(RenderContext *ctx, const Scene *scene, const RenderOptions *opt,
-                        Image *image, RenderStats *stats)
+static void render_hooked(RenderContext *ctx, const Scene *scene, const RenderOptions *opt,
+                          const RenderHooks *hooks, Image *image, RenderStats *stats)
 {
     Diag diag;
     diag_init(&diag);
-    cr_assert(render_image(ctx, scene, opt, image, stats, &diag), "%s", diag.error);
+    cr_assert(render_image(ctx, scene, opt, hooks, image, stats, &diag), "%s", diag.error);
     cr_assert_eq(stats->nonfinite, 0);
+}
+
+static void render_with(RenderContext *ctx, const Scene *scene, const RenderOptions *opt,
+                        Image *image, RenderStats *stats)
+{
+    render_hooked(ctx, scene, opt, NULL, image, stats);
 }
 
 /* Both ways to count direct light converge to the path tracer: gathered from photons, or
@@ -70,12 +76,13 @@ static void check_cornell_convergence(RenderContext *ctx, const Scene *scene,
     opt.width = 32;
     opt.height = 24;
     CurveLog curve = {reference, 0, {0}, {0}};
-    opt.checkpoint = log_rmse;
-    opt.checkpoint_user = &curve;
-    opt.checkpoint_every_s = 0.0;
+    RenderHooks hooks = {0};
+    hooks.estimate = log_rmse;
+    hooks.estimate_user = &curve;
+    hooks.estimate_every_s = 0.0;
     Image image;
     RenderStats stats;
-    render_with(ctx, scene, &opt, &image, &stats);
+    render_hooked(ctx, scene, &opt, &hooks, &image, &stats);
     cr_assert_eq(curve.rows, 96);
     /* Least-squares slope of log RMSE against log passes. */
     double sx = 0, sy = 0, sxx = 0, sxy = 0;

@@ -45,10 +45,12 @@ static RenderOptions test_options(void)
     options_defaults(&o);
     o.width = 8;
     o.height = 4;
-    o.scene_hash = 0x1234;
-    o.build_hash = 0x5678;
     return o;
 }
+
+/* The scene file and the build of test_options' render. */
+#define SCENE_HASH 0x1234u
+#define BUILD_HASH 0x5678u
 
 /* ---- the file ------------------------------------------------------------------------------ */
 
@@ -57,7 +59,7 @@ Test(render_state, sections_round_trip_through_a_file)
     RenderOptions o = test_options();
     RenderState st;
     render_state_init(&st);
-    render_state_put_identity(&st, &o);
+    render_state_put_identity(&st, &o, SCENE_HASH, BUILD_HASH);
     double sums[5] = {1.0, 2.5, -3.0, 1e300, 0.0};
     render_state_put(&st, "sums", sums, sizeof(sums));
     render_state_put(&st, "empty", NULL, 0);
@@ -67,7 +69,8 @@ Test(render_state, sections_round_trip_through_a_file)
     diag_init(&diag);
     cr_assert(render_state_write(&st, path, &diag), "%s", diag.error);
     RenderState back;
-    cr_assert(render_state_load(&back, path, &o, &diag), "%s", diag.error);
+    cr_assert(render_state_load(&back, path, &o, SCENE_HASH, BUILD_HASH, &diag), "%s",
+              diag.error);
     double got[5];
     cr_assert(render_state_get(&back, "sums", got, sizeof(got), &diag), "%s", diag.error);
     cr_assert(memcmp(got, sums, sizeof(sums)) == 0);
@@ -91,7 +94,7 @@ Test(render_state, truncated_or_damaged_files_are_refused)
     RenderOptions o = test_options();
     RenderState st;
     render_state_init(&st);
-    render_state_put_identity(&st, &o);
+    render_state_put_identity(&st, &o, SCENE_HASH, BUILD_HASH);
     float film[96];
     for (int i = 0; i < 96; i++) {
         film[i] = (float)i;
@@ -116,7 +119,8 @@ Test(render_state, truncated_or_damaged_files_are_refused)
         fclose(f);
         RenderState back;
         diag_init(&diag);
-        cr_assert(!render_state_load(&back, cut, &o, &diag), "%zu of %zu bytes accepted", len, n);
+        cr_assert(!render_state_load(&back, cut, &o, SCENE_HASH, BUILD_HASH, &diag),
+                  "%zu of %zu bytes accepted", len, n);
         cr_assert_eq(diag.kind, DIAG_INPUT, "%s", diag.error);
     }
     for (size_t at = 0; at < n; at += 13) {
@@ -128,7 +132,8 @@ Test(render_state, truncated_or_damaged_files_are_refused)
         fclose(f);
         RenderState back;
         diag_init(&diag);
-        cr_assert(!render_state_load(&back, cut, &o, &diag), "byte %zu flipped, accepted", at);
+        cr_assert(!render_state_load(&back, cut, &o, SCENE_HASH, BUILD_HASH, &diag),
+                  "byte %zu flipped, accepted", at);
         cr_assert_eq(diag.kind, DIAG_INPUT, "%s", diag.error);
     }
     render_state_free(&st);
@@ -140,7 +145,7 @@ Test(render_state, identity_names_what_differs)
     RenderOptions o = test_options();
     RenderState st;
     render_state_init(&st);
-    render_state_put_identity(&st, &o);
+    render_state_put_identity(&st, &o, SCENE_HASH, BUILD_HASH);
     char path[512];
     tmp(path, sizeof(path), "state_identity.st");
     Diag diag;
@@ -151,33 +156,31 @@ Test(render_state, identity_names_what_differs)
     RenderOptions other = o;
     other.spp = 1000;
     other.time_s = 5.0;
-    cr_assert(render_state_load(&back, path, &other, &diag), "%s", diag.error);
+    cr_assert(render_state_load(&back, path, &other, SCENE_HASH, BUILD_HASH, &diag), "%s",
+              diag.error);
     render_state_free(&back);
 
-    other = o;
-    other.build_hash = 1;
-    cr_assert(!render_state_load(&back, path, &other, &diag));
+    cr_assert(!render_state_load(&back, path, &o, SCENE_HASH, 1, &diag));
     cr_assert(strstr(diag.error, "another build") != NULL, "%s", diag.error);
     diag_init(&diag);
-    other = o;
-    other.scene_hash = 1;
-    cr_assert(!render_state_load(&back, path, &other, &diag));
+    cr_assert(!render_state_load(&back, path, &o, 1, BUILD_HASH, &diag));
     cr_assert(strstr(diag.error, "another scene") != NULL, "%s", diag.error);
     diag_init(&diag);
     other = o;
     other.seed = 2;
-    cr_assert(!render_state_load(&back, path, &other, &diag));
+    cr_assert(!render_state_load(&back, path, &other, SCENE_HASH, BUILD_HASH, &diag));
     cr_assert(strstr(diag.error, "render.seed 1, this render has 2") != NULL, "%s", diag.error);
     diag_init(&diag);
     other = o;
     other.first_sample = 8;
-    cr_assert(!render_state_load(&back, path, &other, &diag));
+    cr_assert(!render_state_load(&back, path, &other, SCENE_HASH, BUILD_HASH, &diag));
     cr_assert(strstr(diag.error, "render.first_sample 0, this render has 8") != NULL, "%s",
               diag.error);
     cr_assert_eq(diag.kind, DIAG_INPUT);
 }
 
-/* The key ignores seed, range, limits and build, and nothing else. */
+/* The key ignores seed, range and limits, and nothing else: another scene file or option
+ * changes it. */
 Test(render_state, key_of_a_sequence)
 {
     RenderOptions a = test_options();
@@ -185,19 +188,20 @@ Test(render_state, key_of_a_sequence)
     b.seed = 7;
     b.first_sample = 64;
     b.spp = 3;
-    b.build_hash = 99;
     char ka[17];
     char kb[17];
-    render_state_key(&a, ka);
-    render_state_key(&b, kb);
+    render_state_key(&a, SCENE_HASH, ka);
+    render_state_key(&b, SCENE_HASH, kb);
     cr_assert_str_eq(ka, kb);
+    render_state_key(&b, SCENE_HASH + 1, kb);
+    cr_assert_str_neq(ka, kb);
     b.max_depth = 3;
-    render_state_key(&b, kb);
+    render_state_key(&b, SCENE_HASH, kb);
     cr_assert_str_neq(ka, kb);
     /* Photon-mapping options do not touch a path tracer's key. */
     b = a;
     b.photons = 17;
-    render_state_key(&b, kb);
+    render_state_key(&b, SCENE_HASH, kb);
     cr_assert_str_eq(ka, kb);
 }
 

@@ -31,7 +31,7 @@ static void render_all_modes(const char *path, IntegratorKind integrator)
         opt.time_s = 0.0;
         Image image;
         RenderStats stats;
-        cr_assert(render_image(ctx, scene, &opt, &image, &stats, &diag), "%s %s: %s", path,
+        cr_assert(render_image(ctx, scene, &opt, NULL, &image, &stats, &diag), "%s %s: %s", path,
                   MODES[m], diag.error);
         cr_assert_eq(stats.nonfinite, 0, "%s %s", path, MODES[m]);
         double sum = 0.0;

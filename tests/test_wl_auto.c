@@ -8,11 +8,16 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "color.h"
 #include "diag.h"
+#include "geometry.h"
 #include "image.h"
+#include "parallel.h"
+#include "render_setup.h"
 #include "render_util.h"
 #include "testutil.h"
 #include "wl_auto.h"
+#include "wl_pilot.h"
 
 /* ---- the model ------------------------------------------------------------------------------ */
 
@@ -154,7 +159,7 @@ Test(wl_auto, conductor_lanes_are_counted, .timeout = 60)
             diag_init(&diag);
             Image image;
             RenderStats st;
-            cr_assert(render_image(ctx, scene, &opt, &image, &st, &diag), "%s", diag.error);
+            cr_assert(render_image(ctx, scene, &opt, NULL, &image, &st, &diag), "%s", diag.error);
             printf("%s %s: %llu conductor lanes, %llu lanes shaded\n", paths[p], modes[m],
                    (unsigned long long)st.conductor_lanes, (unsigned long long)st.lane_evals);
             fflush(stdout);
@@ -198,12 +203,12 @@ static void measure_fixed(RenderContext *ctx, const Scene *scene, int spp, int r
             diag_init(&diag);
             Image image;
             RenderStats st;
-            cr_assert(render_image(ctx, scene, &opt, &image, &st, &diag), "%s", diag.error);
+            cr_assert(render_image(ctx, scene, &opt, NULL, &image, &st, &diag), "%s", diag.error);
             for (size_t i = 0; i < values; i++) {
                 sum[i] += (double)image.xyz[i];
                 sum2[i] += (double)image.xyz[i] * (double)image.xyz[i];
             }
-            WlWork work = render_counted_work(&st);
+            WlWork work = wl_pilot_counted_work(&st);
             cost += wl_auto_cost(&costs, &work);
             image_free(&image);
         }
@@ -232,7 +237,7 @@ static void check_choice(const char *path, int width, int height, int budget, in
     Diag diag;
     diag_init(&diag);
     cr_assert(render_choose_wavelengths(ctx, scene, &opt, &report, &diag), "%s", diag.error);
-    /* The pilot's counted cost: at most 10 % of the render's (PILOT_SHARE in render.c). */
+    /* The pilot's counted cost: at most 10 % of the render's (PILOT_SHARE in wl_pilot.c). */
     cr_assert_leq(report.pilot_share, 0.10, "%s: pilot share %.3f", path, report.pilot_share);
     double efficiency[WL_AUTO_MAX_CANDIDATES];
     measure_fixed(ctx, scene, spp, runs, width, height, &report, efficiency);
@@ -277,25 +282,48 @@ Test(wl_auto, grey_box_under_d65, .timeout = 300)
 
 /* ---- the pilot's lattice of pixels ---------------------------------------------------------- */
 
+/* A render of `opt` (a fixed mode) on the lattice of `step` (render_setup_run's, as the pilot
+ * renders), on a colour table, device and pool of its own. */
+static bool render_on_lattice(const Scene *scene, const RenderOptions *opt, int step,
+                              Image *image, RenderStats *st, Diag *diag)
+{
+    Color *color = color_create(tu_data_dir(), diag);
+    GeomDevice *device = color ? geom_device_create(2, diag) : NULL;
+    ParPool *pool = device ? par_create(2, diag) : NULL;
+    cr_assert_not_null(pool, "%s", diag->error);
+    RenderSetup setup;
+    cr_assert(render_setup_init(&setup, color, device, pool, scene, opt, &opt->wavelengths,
+                                diag), "%s", diag->error);
+    WavelengthSampler sampler;
+    render_setup_sampler(&setup, &opt->wavelengths, opt, &sampler);
+    RenderRun run = {&sampler, step, NULL, NULL};
+    bool ok = render_setup_run(&setup, scene, opt, &run, image, st, diag);
+    render_setup_free(&setup);
+    par_destroy(pool);
+    geom_device_destroy(device);
+    color_destroy(color);
+    return ok;
+}
+
 /* pt's pilot renders real pixels at a render's sample count: a lattice render's pixel (i, j) is
  * the full render's pixel (s/2 + s i, s/2 + s j), bit for bit (the same frame, seeds, rays). */
 Test(wl_auto, a_lattice_render_is_the_full_render_at_its_pixels, .timeout = 120)
 {
-    RenderContext *ctx = ru_context(2);
     Scene *scene = ru_load_file("scenes/thinfilm.yaml");
     RenderOptions opt = options_for(scene, "spectral:16", 6, 3, 29, 17);
     opt.integrator = INTEGRATOR_PT;
     Diag diag;
     diag_init(&diag);
+    RenderContext *ctx = ru_context(2);
     Image full;
     RenderStats st;
-    cr_assert(render_image(ctx, scene, &opt, &full, &st, &diag), "%s", diag.error);
+    cr_assert(render_image(ctx, scene, &opt, NULL, &full, &st, &diag), "%s", diag.error);
+    render_context_destroy(ctx);
     const int steps[] = {2, 5, 16, 29, 40};
     for (size_t k = 0; k < sizeof(steps) / sizeof(steps[0]); k++) {
         int s = steps[k];
-        opt.pixel_step = s;
         Image part;
-        cr_assert(render_image(ctx, scene, &opt, &part, &st, &diag), "%s", diag.error);
+        cr_assert(render_on_lattice(scene, &opt, s, &part, &st, &diag), "%s", diag.error);
         int x0 = s / 2 < 29 ? s / 2 : 28;
         int y0 = s / 2 < 17 ? s / 2 : 16;
         cr_assert_eq(part.width, (29 - x0 + s - 1) / s, "step %d: width %d", s, part.width);
@@ -316,14 +344,12 @@ Test(wl_auto, a_lattice_render_is_the_full_render_at_its_pixels, .timeout = 120)
     image_free(&full);
     /* ppm's eye pass renders the whole frame: a lattice is refused, not half done. */
     opt.integrator = INTEGRATOR_PPM;
-    opt.pixel_step = 4;
     opt.passes = 1;
     opt.photons = 1000;
     Image none;
-    cr_assert(!render_image(ctx, scene, &opt, &none, &st, &diag));
+    cr_assert(!render_on_lattice(scene, &opt, 4, &none, &st, &diag));
     cr_assert(strstr(diag.error, "lattice") != NULL, "%s", diag.error);
     scene_destroy(scene);
-    render_context_destroy(ctx);
 }
 
 /* On a scene where many lanes pay at the render's sample count and not at 2 samples a pixel
@@ -367,7 +393,7 @@ static void render_auto(int threads, IntegratorKind integrator, Image *image, Wl
     Diag diag;
     diag_init(&diag);
     RenderStats st;
-    cr_assert(render_image(ctx, scene, &opt, image, &st, &diag), "%s", diag.error);
+    cr_assert(render_image(ctx, scene, &opt, NULL, image, &st, &diag), "%s", diag.error);
     cr_assert_gt(st.wavelengths_auto.count, 0);
     *out = st.wavelengths_auto;
     scene_destroy(scene);

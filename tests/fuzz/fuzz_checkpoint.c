@@ -1,6 +1,6 @@
 /* fuzz_checkpoint: the checkpoint reader of --resume (render_state_load), then every section a
- * resume reads looked up. The render's options are the defaults; a seed from another build is
- * refused at its identity, so the mutations that get past the header and the checksum test the
+ * resume reads looked up. The render's options are the defaults, its scene and build hashes 0;
+ * a seed from another build is refused at its identity, so the mutations that get past the header and the checksum test the
  * section walk and the identity comparison. */
 #include "diag.h"
 #include "harness.h"
@@ -19,7 +19,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     RenderState state;
     Diag diag;
     diag_init(&diag);
-    if (render_state_load(&state, path, &options, &diag)) {
+    if (render_state_load(&state, path, &options, 0, 0, &diag)) {
         static const char *const TAGS[] = {"loop",        "wl_auto",      "pt.film",
                                            "pt.samples",  "pt.counters",  "ppm.pixels",
                                            "ppm.scalars", "ppm.counters", "curve.rows"};
