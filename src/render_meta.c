@@ -29,6 +29,25 @@ static void add(RenderMeta *meta, const char *key, const char *fmt, ...)
     image_meta_add(&meta->meta, key, meta->values[slot]);
 }
 
+/* Attributes renamed since files were written: {the name, the name older files have}. */
+static const char *const RENAMED[][2] = {
+    {"tristim.radius_schedule", "tristim.radius"},
+};
+
+/* Attribute `key` of the EXR at `path`, under its older name (RENAMED) in older files. */
+static bool read_attribute(const char *path, const char *key, char *out, size_t cap)
+{
+    if (exr_read_string_attribute(path, key, out, cap)) {
+        return true;
+    }
+    for (size_t i = 0; i < ARRAY_LEN(RENAMED); i++) {
+        if (strcmp(key, RENAMED[i][0]) == 0) {
+            return exr_read_string_attribute(path, RENAMED[i][1], out, cap);
+        }
+    }
+    return false;
+}
+
 static void add_option(RenderMeta *meta, const char *key, const RenderOptions *options,
                        OptionId id)
 {
@@ -51,7 +70,7 @@ void render_meta_init(RenderMeta *meta, const Scene *scene, const RenderOptions 
         /* Passes weigh a merge like samples do (exactly so with the global radius schedule). */
         add(meta, "tristim.passes", "%d", stats->passes);
         add_option(meta, "tristim.photons", options, OPT_PHOTONS);
-        add_option(meta, "tristim.radius", options, OPT_RADIUS_SCHEDULE);
+        add_option(meta, "tristim.radius_schedule", options, OPT_RADIUS_SCHEDULE);
     } else {
         add(meta, "tristim.spp", "%d", stats->passes);
     }
@@ -149,7 +168,7 @@ typedef struct MergeInput {
 /* Attributes that tell a reader why two keys differ, in the order they are named. */
 static const char *const DESCRIPTIVE[] = {
     "tristim.scene", "tristim.integrator", "tristim.wavelengths", "tristim.sequence",
-    "tristim.range_nm", "tristim.max_depth", "tristim.photons", "tristim.radius",
+    "tristim.range_nm", "tristim.max_depth", "tristim.photons", "tristim.radius_schedule",
 };
 
 static void read_input(const char *path, double weight, MergeInput *in)
@@ -181,8 +200,8 @@ static bool foreign(const char *a, const char *b, const MergeInput *ia, const Me
     for (size_t i = 0; i < ARRAY_LEN(DESCRIPTIVE); i++) {
         char va[RENDER_META_VALUE_LEN];
         char vb[RENDER_META_VALUE_LEN];
-        bool ha = exr_read_string_attribute(a, DESCRIPTIVE[i], va, sizeof(va));
-        bool hb = exr_read_string_attribute(b, DESCRIPTIVE[i], vb, sizeof(vb));
+        bool ha = read_attribute(a, DESCRIPTIVE[i], va, sizeof(va));
+        bool hb = read_attribute(b, DESCRIPTIVE[i], vb, sizeof(vb));
         if (ha != hb || (ha && strcmp(va, vb) != 0)) {
             return diag_input(diag, &at, "not a part of the render '%s' belongs to: %s is '%s' "
                               "there and '%s' here", a, DESCRIPTIVE[i], ha ? va : "",
@@ -230,7 +249,7 @@ static void add_shared(RenderMeta *meta, const char *const *paths, const MergeIn
     add(meta, "tristim.key", "%s", in[0].key);
     for (size_t i = 0; i < ARRAY_LEN(DESCRIPTIVE); i++) {
         char value[RENDER_META_VALUE_LEN];
-        if (exr_read_string_attribute(paths[0], DESCRIPTIVE[i], value, sizeof(value))) {
+        if (read_attribute(paths[0], DESCRIPTIVE[i], value, sizeof(value))) {
             add(meta, DESCRIPTIVE[i], "%s", value);
         }
     }
@@ -443,8 +462,8 @@ static void check_shared_samples(const CompareSide *image, const CompareSide *re
  * different ("none" for the other). */
 static const char *const OPTIONS_SHOWN[] = {
     "tristim.integrator", "tristim.wavelengths", "tristim.wavelengths_chosen",
-    "tristim.sequence", "tristim.spp", "tristim.passes", "tristim.photons", "tristim.radius",
-    "tristim.seed", "tristim.first",
+    "tristim.sequence", "tristim.spp", "tristim.passes", "tristim.photons",
+    "tristim.radius_schedule", "tristim.seed", "tristim.first",
 };
 
 static void check_other_options(const CompareSide *image, const CompareSide *reference,
@@ -455,9 +474,8 @@ static void check_other_options(const CompareSide *image, const CompareSide *ref
     for (size_t i = 0; i < ARRAY_LEN(OPTIONS_SHOWN); i++) {
         char va[RENDER_META_VALUE_LEN];
         char vb[RENDER_META_VALUE_LEN];
-        bool has_a = exr_read_string_attribute(image->path, OPTIONS_SHOWN[i], va, sizeof(va));
-        bool has_b =
-            exr_read_string_attribute(reference->path, OPTIONS_SHOWN[i], vb, sizeof(vb));
+        bool has_a = read_attribute(image->path, OPTIONS_SHOWN[i], va, sizeof(va));
+        bool has_b = read_attribute(reference->path, OPTIONS_SHOWN[i], vb, sizeof(vb));
         if ((!has_a && !has_b) || (has_a && has_b && strcmp(va, vb) == 0)) {
             continue;
         }

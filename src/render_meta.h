@@ -6,7 +6,8 @@
  * copy it only by building a new one); pass `&meta.meta` to exr_write. Schema:
  *     tristim.version, tristim.scene, tristim.integrator, tristim.wavelengths,
  *     tristim.sequence, tristim.range_nm, tristim.seed, tristim.max_depth, tristim.seconds,
- *     and tristim.spp (pt) or tristim.passes, tristim.photons, tristim.radius (ppm);
+ *     and tristim.spp (pt) or tristim.passes, tristim.photons, tristim.radius_schedule (ppm;
+ *     files of older versions name it tristim.radius, which merge and compare read too);
  *     tristim.first (the first sample or pass: the image holds [first, first + spp) of the
  *     sequence); with wavelengths auto tristim.wavelengths_chosen (the mode rendered) and
  *     tristim.wavelengths_auto ("mode efficiency; ..." per candidate, relative to the best),

@@ -172,7 +172,7 @@ Test(cli, ppm_render_writes_passes_and_photons, .timeout = 120)
     char value[64];
     cr_assert(exr_read_string_attribute(exr, "tristim.passes", value, sizeof(value)));
     cr_assert_str_eq(value, "3");
-    cr_assert(exr_read_string_attribute(exr, "tristim.radius", value, sizeof(value)));
+    cr_assert(exr_read_string_attribute(exr, "tristim.radius_schedule", value, sizeof(value)));
     cr_assert_str_eq(value, "global");
     Image image;
     Diag diag;

@@ -157,6 +157,55 @@ Test(render_meta, ppm_global_pass_ranges_merge_into_the_single_render, .timeout 
     cr_assert(strstr(output, "overlapping ranges") != NULL, "%s", output);
 }
 
+/* `path` rewritten as an older tristim wrote it: every attribute the same, but the radius
+ * schedule's named tristim.radius. */
+static void write_with_old_names(const char *path, const char *old_path)
+{
+    static const char *const KEYS[] = {
+        "tristim.version", "tristim.scene",   "tristim.integrator", "tristim.wavelengths",
+        "tristim.sequence", "tristim.range_nm", "tristim.passes",   "tristim.photons",
+        "tristim.seed",    "tristim.max_depth", "tristim.seconds",  "tristim.first",
+        "tristim.key",
+    };
+    char values[ARRAY_LEN(KEYS) + 1][128];
+    ImageMeta meta = {0};
+    for (size_t i = 0; i < ARRAY_LEN(KEYS); i++) {
+        attribute(path, KEYS[i], values[i], sizeof(values[i]));
+        image_meta_add(&meta, KEYS[i], values[i]);
+    }
+    attribute(path, "tristim.radius_schedule", values[ARRAY_LEN(KEYS)], sizeof(values[0]));
+    image_meta_add(&meta, "tristim.radius", values[ARRAY_LEN(KEYS)]);
+    Image image;
+    Diag diag;
+    diag_init(&diag);
+    cr_assert(exr_read(path, &image, &diag) && exr_write(old_path, &image, &meta, &diag), "%s",
+              diag.error);
+    image_free(&image);
+}
+
+/* Files of older versions name the radius schedule tristim.radius: they still merge with new
+ * ones (the merged file naming it tristim.radius_schedule) and compare without a difference
+ * being reported. */
+Test(render_meta, the_old_radius_attribute_still_merges_and_compares, .timeout = 120)
+{
+    char a[512], b[512], old[512], merged[512], value[64];
+    const char *base = SCENE " --resolution 24x18 --quiet --integrator ppm --photons 2000 "
+                             "--radius-schedule global";
+    cr_assert_eq(run_cli("render %s --passes 2 -o %s", base, path_of(a, "old_a.exr")), 0, "%s",
+                 output);
+    cr_assert_eq(run_cli("render %s --first-pass 2 --passes 2 -o %s", base,
+                         path_of(b, "old_b.exr")), 0, "%s", output);
+    write_with_old_names(b, path_of(old, "old_b_renamed.exr"));
+    cr_assert(!exr_read_string_attribute(old, "tristim.radius_schedule", value, sizeof(value)));
+    cr_assert_eq(run_cli("merge %s %s %s", path_of(merged, "old_merged.exr"), old, a), 0, "%s",
+                 output);
+    attribute(merged, "tristim.radius_schedule", value, sizeof(value));
+    cr_assert_str_eq(value, "global");
+    cr_assert_eq(run_cli("compare %s %s", a, old), 0, "%s", output);
+    cr_assert(strstr(output, "radius") == NULL, "a renamed attribute reported as a difference: %s",
+              output);
+}
+
 /* The progressive radius of a pass depends on every pass before it: no ranges. */
 Test(render_meta, progressive_radius_refuses_to_be_split)
 {
