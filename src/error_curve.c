@@ -116,6 +116,15 @@ void error_curve_destroy(ErrorCurve *curve)
     free(curve);
 }
 
+void error_curve_hooks(ErrorCurve *curve, double every_s, RenderHooks *hooks)
+{
+    hooks->estimate = error_curve_on_estimate;
+    hooks->estimate_save = error_curve_save_state;
+    hooks->estimate_load = error_curve_load_state;
+    hooks->estimate_user = curve;
+    hooks->estimate_every_s = every_s;
+}
+
 void error_curve_on_estimate(const RenderEstimate *estimate, void *user)
 {
     ErrorCurve *curve = user;

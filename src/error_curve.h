@@ -28,6 +28,10 @@ ErrorCurve *error_curve_create(const char *path, const char *reference_path,
                                struct Diag *diag);
 void error_curve_destroy(ErrorCurve *curve);
 
+/* Install `curve` in `hooks`: its estimate callback, called every `every_s` seconds of
+ * rendering, and its state in a checkpoint file. */
+void error_curve_hooks(ErrorCurve *curve, double every_s, RenderHooks *hooks);
+
 /* A RenderEstimateFn: append the row for this estimate and rewrite the file. */
 void error_curve_on_estimate(const RenderEstimate *estimate, void *curve);
 

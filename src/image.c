@@ -5,11 +5,6 @@
 
 #include "diag.h"
 
-const char *const tonemap_names[TONEMAP_COUNT] = {
-    [TONEMAP_CLAMP] = "clamp",
-    [TONEMAP_REINHARD] = "reinhard",
-};
-
 bool image_init(Image *image, int width, int height, Diag *diag)
 {
     image->width = 0;

@@ -16,6 +16,7 @@
 #define SRC_IMAGE_H
 
 #include "common.h"
+#include "options.h"
 
 struct Diag;
 
@@ -54,15 +55,6 @@ bool exr_read(const char *path, Image *image, struct Diag *diag);
 /* Read one string attribute of an EXR file into `out` (false, with `out` empty, when absent,
  * not a string, or longer than out_len - 1). */
 bool exr_read_string_attribute(const char *path, const char *key, char *out, size_t out_len);
-
-typedef enum ToneMap {
-    TONEMAP_CLAMP,     /* linear sRGB x 2^exposure, clipped to [0, 1] */
-    TONEMAP_REINHARD,  /* Reinhard et al. 2002 photographic operator on luminance, key
-                          0.18 x 2^exposure, brightest pixel to white */
-    TONEMAP_COUNT
-} ToneMap;
-
-extern const char *const tonemap_names[TONEMAP_COUNT];
 
 /* Write an 8-bit sRGB PNG preview: XYZ -> linear sRGB (eq. 5) -> x 2^exposure -> tone map ->
  * sRGB transfer curve. Non-finite pixels are written black. Runtime error on I/O failure. */

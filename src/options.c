@@ -31,9 +31,53 @@ const char *const ppm_index_names[PPM_INDEX_COUNT] = {
     [PPM_INDEX_PHOTONS] = "photons",
 };
 
+const char *const tonemap_names[TONEMAP_COUNT] = {
+    [TONEMAP_CLAMP] = "clamp",
+    [TONEMAP_REINHARD] = "reinhard",
+};
+
+const char *const option_command_names[OPTION_COMMAND_COUNT] = {
+    [OPTION_COMMAND_RENDER] = "render",
+    [OPTION_COMMAND_COMPARE] = "compare",
+    [OPTION_COMMAND_MERGE] = "merge",
+};
+
+const char *const option_section_names[OPTION_SECTION_COUNT] = {
+    [OPTION_SECTION_OUTPUT] = "render: output",
+    [OPTION_SECTION_CHECKPOINTS] = "render: checkpoints (resume a killed render bit for bit)",
+    [OPTION_SECTION_SAMPLING] = "render: sampling (each overrides the scene's render: block)",
+    [OPTION_SECTION_PHOTONS] = "render: photon mapping (--integrator ppm)",
+    [OPTION_SECTION_ERROR] = "render: error while rendering",
+    [OPTION_SECTION_OTHER] = "render: other",
+    [OPTION_SECTION_COMPARE] = "compare: options",
+    [OPTION_SECTION_MERGE] = "merge: options",
+};
+
+OptionCommand options_section_command(OptionSection section)
+{
+    switch (section) {
+    case OPTION_SECTION_OUTPUT:
+    case OPTION_SECTION_CHECKPOINTS:
+    case OPTION_SECTION_SAMPLING:
+    case OPTION_SECTION_PHOTONS:
+    case OPTION_SECTION_ERROR:
+    case OPTION_SECTION_OTHER:
+        return OPTION_COMMAND_RENDER;
+    case OPTION_SECTION_COMPARE:
+        return OPTION_COMMAND_COMPARE;
+    case OPTION_SECTION_MERGE:
+        return OPTION_COMMAND_MERGE;
+    case OPTION_SECTION_COUNT:
+        break;
+    }
+    ASSERT(!"bad option section");
+    return OPTION_COMMAND_RENDER;
+}
+
 #define OFFSET(field) offsetof(RenderOptions, field)
-#define SAMPLING "render: sampling (each overrides the scene's render: block)"
-#define PHOTONS "render: photon mapping (--integrator ppm)"
+#define COMMAND(field) offsetof(CommandOptions, field)
+#define SAMPLING OPTION_SECTION_SAMPLING
+#define PHOTONS OPTION_SECTION_PHOTONS
 
 /* Limits of the integer fields: counts beyond these are mistakes, not renders. */
 #define OPTIONS_MAX_COUNT 1073741824.0     /* 2^30 samples or passes */
@@ -42,7 +86,7 @@ const char *const ppm_index_names[PPM_INDEX_COUNT] = {
 
 /* One row per option, in OptionId order. Members left out are zero: no limits, no names, no
  * default (the value stays 0, "none"), not a double. */
-static const OptionField FIELDS[OPTION_COUNT] = {
+static const OptionField FIELDS[OPTION_ROW_COUNT] = {
     {
         .id = OPT_INTEGRATOR,
         .scene_path = "render.integrator",
@@ -370,11 +414,248 @@ static const OptionField FIELDS[OPTION_COUNT] = {
                 "8.1 ns per BVH level per ray (default 0: the constant, 1.9 ns, that\n"
                 "make bench fits)",
     },
+    /* ---- the render command's own (CommandOptions) ---- */
+    {
+        .id = OPT_OUTPUT,
+        .flag = "--output",
+        .alias = "-o",
+        .metavar = "OUT.exr",
+        .type = OPTION_TEXT,
+        .offset = COMMAND(output),
+        .section = OPTION_SECTION_OUTPUT,
+        .help = "EXR to write (default: the scene's name with .exr, in the\n"
+                "current directory). Float channels X, Y, Z hold the result;\n"
+                "half R, G, B hold linear sRGB for ordinary viewers.",
+    },
+    {
+        .id = OPT_PNG,
+        .flag = "--png",
+        .metavar = "OUT.png",
+        .type = OPTION_TEXT,
+        .offset = COMMAND(png),
+        .section = OPTION_SECTION_OUTPUT,
+        .help = "also write an 8-bit sRGB preview",
+    },
+    {
+        .id = OPT_EXPOSURE,
+        .flag = "--exposure",
+        .metavar = "EV",
+        .type = OPTION_NUMBER,
+        .offset = COMMAND(exposure),
+        .min = -64.0,
+        .max = 64.0,
+        .what = "exposure",
+        .default_text = "0",
+        .section = OPTION_SECTION_OUTPUT,
+        .help = "preview exposure in stops (default 0)",
+    },
+    {
+        .id = OPT_TONEMAP,
+        .flag = "--tonemap",
+        .metavar = "clamp|reinhard",
+        .type = OPTION_CHOICE,
+        .offset = COMMAND(tonemap),
+        .what = "tone mapping",
+        .names = tonemap_names,
+        .name_count = TONEMAP_COUNT,
+        .default_text = "clamp",
+        .section = OPTION_SECTION_OUTPUT,
+        .help = "preview tone mapping (default clamp; reinhard is the\n"
+                "photographic operator of Reinhard et al. 2002)",
+    },
+    {
+        .id = OPT_THREADS,
+        .flag = "--threads",
+        .metavar = "N",
+        .type = OPTION_INT,
+        .offset = COMMAND(threads),
+        .min = 1,
+        .max = 4096,
+        .what = "thread count",
+        .section = OPTION_SECTION_OUTPUT,
+        .help = "worker threads (default: all cores); never changes the image",
+    },
+    {
+        .id = OPT_DRY_RUN,
+        .flag = "--dry-run",
+        .type = OPTION_SWITCH,
+        .offset = COMMAND(dry_run),
+        .section = OPTION_SECTION_OUTPUT,
+        .help = "load the scene, check every option and output, print the\n"
+                "resolved options and where each came from; render nothing",
+    },
+    {
+        .id = OPT_CHECKPOINT,
+        .flag = "--checkpoint",
+        .metavar = "FILE",
+        .type = OPTION_TEXT,
+        .offset = COMMAND(checkpoint),
+        .section = OPTION_SECTION_CHECKPOINTS,
+        .help = "save the render's whole state to FILE (atomically) after\n"
+                "the first pass, every --checkpoint-every seconds and at the\n"
+                "end; SIGINT or SIGTERM abandons the pass in flight and\n"
+                "writes the image and FILE as of the last whole pass",
+    },
+    {
+        .id = OPT_CHECKPOINT_EVERY,
+        .flag = "--checkpoint-every",
+        .metavar = "SEC",
+        .type = OPTION_NUMBER,
+        .offset = COMMAND(checkpoint_every_s),
+        .is_double = true,
+        .max = FLT_MAX,
+        .what = "checkpoint interval",
+        .default_text = "60",
+        .section = OPTION_SECTION_CHECKPOINTS,
+        .help = "seconds of rendering between saves (default 60; 0: every\n"
+                "pass)",
+    },
+    {
+        .id = OPT_RESUME,
+        .flag = "--resume",
+        .metavar = "FILE",
+        .type = OPTION_TEXT,
+        .offset = COMMAND(resume),
+        .section = OPTION_SECTION_CHECKPOINTS,
+        .help = "continue the render saved in FILE: the same scene, options\n"
+                "and seed (only --spp, --passes and --time may differ) and\n"
+                "this very program; the result equals an uninterrupted run\n"
+                "bit for bit. A bad, truncated or foreign FILE: exit 2.\n"
+                "Usually with --checkpoint FILE, to go on saving",
+    },
+    {
+        .id = OPT_REFERENCE,
+        .flag = "--reference",
+        .metavar = "REF.exr",
+        .type = OPTION_TEXT,
+        .offset = COMMAND(reference),
+        .section = OPTION_SECTION_ERROR,
+        .help = "an image to measure the error against (same size)",
+    },
+    {
+        .id = OPT_CURVE,
+        .flag = "--curve",
+        .metavar = "OUT.csv",
+        .type = OPTION_TEXT,
+        .offset = COMMAND(curve),
+        .section = OPTION_SECTION_ERROR,
+        .help = "write rows seconds,samples,rmse,rmse_<region>... as the render\n"
+                "runs (RMSE of paper eq. 12; regions from the scene's regions:,\n"
+                "scaled to the output size); measuring time is excluded",
+    },
+    {
+        .id = OPT_CURVE_EVERY,
+        .flag = "--curve-every",
+        .metavar = "SEC",
+        .type = OPTION_NUMBER,
+        .offset = COMMAND(curve_every_s),
+        .is_double = true,
+        .max = FLT_MAX,
+        .what = "curve interval",
+        .default_text = "1",
+        .section = OPTION_SECTION_ERROR,
+        .help = "seconds of rendering between rows (default 1)",
+    },
+    {
+        .id = OPT_QUIET,
+        .flag = "--quiet",
+        .type = OPTION_SWITCH,
+        .offset = COMMAND(quiet),
+        .section = OPTION_SECTION_OTHER,
+        .help = "no progress line (the one-line summary is still printed)",
+    },
+    {
+        .id = OPT_EXPLAIN_WAVELENGTHS,
+        .flag = "--explain-wavelengths",
+        .type = OPTION_SWITCH,
+        .offset = COMMAND(explain_wavelengths),
+        .section = OPTION_SECTION_OTHER,
+        .help = "after the render, print --wavelengths auto's table: each\n"
+                "candidate's variance and counted cost per sample and its\n"
+                "efficiency relative to the chosen one",
+    },
+    {
+        .id = OPT_HELP,
+        .flag = "--help",
+        .alias = "-h",
+        .type = OPTION_SWITCH,
+        .offset = COMMAND(help),
+        .section = OPTION_SECTION_OTHER,
+        .help = "this text",
+    },
+    {
+        .id = OPT_REGION,
+        .flag = "--region",
+        .metavar = "NAME=x0,y0,x1,y1",
+        .type = OPTION_TEXT_LIST,
+        .offset = COMMAND(regions),
+        .what = "region",
+        .section = OPTION_SECTION_COMPARE,
+        .help = "a pixel rectangle (x1, y1 exclusive); may repeat",
+    },
+    {
+        .id = OPT_REGIONS_FROM,
+        .flag = "--regions-from",
+        .metavar = "SCENE.yaml",
+        .type = OPTION_TEXT,
+        .offset = COMMAND(regions_from),
+        .section = OPTION_SECTION_COMPARE,
+        .help = "the scene's regions: (scaled when the size differs)",
+    },
+    {
+        .id = OPT_ERROR_MAP,
+        .flag = "--error-map",
+        .metavar = "OUT.png",
+        .type = OPTION_TEXT,
+        .offset = COMMAND(error_map),
+        .section = OPTION_SECTION_COMPARE,
+        .help = "pseudo-colour map of the per-pixel error with a colour bar",
+    },
+    {
+        .id = OPT_ERROR_MAX,
+        .flag = "--error-max",
+        .metavar = "V",
+        .type = OPTION_NUMBER,
+        .offset = COMMAND(error_max),
+        .is_double = true,
+        .max = FLT_MAX,
+        .min_open = true,
+        .what = "error scale",
+        .section = OPTION_SECTION_COMPARE,
+        .help = "fix the map's scale (default: the largest pixel error)",
+    },
+    {
+        .id = OPT_JSON,
+        .flag = "--json",
+        .type = OPTION_SWITCH,
+        .offset = COMMAND(json),
+        .section = OPTION_SECTION_COMPARE,
+        .help = "machine-readable output (with --wavelengths auto's\n"
+                "candidates when IMAGE was rendered with it)",
+    },
+    {
+        .id = OPT_COMPARE_HELP,
+        .flag = "--help",
+        .alias = "-h",
+        .type = OPTION_SWITCH,
+        .offset = COMMAND(help),
+        .section = OPTION_SECTION_COMPARE,
+        .help = "this text",
+    },
+    {
+        .id = OPT_MERGE_HELP,
+        .flag = "--help",
+        .alias = "-h",
+        .type = OPTION_SWITCH,
+        .offset = COMMAND(help),
+        .section = OPTION_SECTION_MERGE,
+        .help = "this text",
+    },
 };
 
 const OptionField *options_field(OptionId id)
 {
-    ASSERT(id >= 0 && id < OPTION_COUNT && FIELDS[id].id == id);
+    ASSERT(id >= 0 && id < OPTION_ROW_COUNT && FIELDS[id].id == id);
     return &FIELDS[id];
 }
 
@@ -382,7 +663,8 @@ const char *options_key(const OptionField *field)
 {
     static const char prefix[] = "render.";
     size_t n = sizeof(prefix) - 1;
-    return strncmp(field->scene_path, prefix, n) == 0 ? field->scene_path + n : NULL;
+    const char *path = field->scene_path;
+    return path && strncmp(path, prefix, n) == 0 ? path + n : NULL;
 }
 
 const OptionField *options_find_key(const char *key)
@@ -396,10 +678,17 @@ const OptionField *options_find_key(const char *key)
     return NULL;
 }
 
-const OptionField *options_find_flag(const char *flag)
+static bool is_command_row(const OptionField *field, OptionCommand command)
 {
-    for (int i = 0; i < OPTION_COUNT; i++) {
-        if (strcmp(FIELDS[i].flag, flag) == 0) {
+    return options_section_command(field->section) == command;
+}
+
+const OptionField *options_find_flag(OptionCommand command, const char *flag)
+{
+    for (int i = 0; i < OPTION_ROW_COUNT; i++) {
+        const char *alias = FIELDS[i].alias;
+        bool named = strcmp(FIELDS[i].flag, flag) == 0 || (alias && strcmp(alias, flag) == 0);
+        if (named && is_command_row(&FIELDS[i], command)) {
             return &FIELDS[i];
         }
     }
@@ -417,12 +706,19 @@ int options_keys(const char **out)
     return count;
 }
 
-int options_flags(const char **out)
+int options_flags(OptionCommand command, const char **out)
 {
-    for (int i = 0; i < OPTION_COUNT; i++) {
-        out[i] = FIELDS[i].flag;
+    int count = 0;
+    for (int i = 0; i < OPTION_ROW_COUNT; i++) {
+        if (!is_command_row(&FIELDS[i], command)) {
+            continue;
+        }
+        out[count++] = FIELDS[i].flag;
+        if (FIELDS[i].alias) {
+            out[count++] = FIELDS[i].alias;
+        }
     }
-    return OPTION_COUNT;
+    return count;
 }
 
 /* ---- parsing --------------------------------------------------------------------------------- */
@@ -487,6 +783,13 @@ void options_expected(const OptionField *field, int part, char *out, size_t cap)
         } else {
             snprintf(out, cap, "an integer >= 1");
         }
+        return;
+    case OPTION_TEXT:
+    case OPTION_TEXT_LIST:
+        snprintf(out, cap, "a text");
+        return;
+    case OPTION_SWITCH:
+        snprintf(out, cap, "no value");
         return;
     case OPTION_TYPE_COUNT:
         break;
@@ -677,15 +980,15 @@ static bool parse_choice(const OptionField *field, const char *text, int *out, O
     return fail_format(error, -1, false, "unknown %s '%s'%s", field->what, text, hint);
 }
 
-bool options_parse(OptionSet *set, const OptionField *field, const char *const *parts,
-                   int count, const OptionOrigin *origin, OptionError *error)
+/* Parse `field`'s value from parts[0..count) into `dst`, where the field's value is stored (a
+ * switch's parts are none). */
+static bool parse_value(void *dst, const OptionField *field, const char *const *parts, int count,
+                        OptionError *error)
 {
     bool is_pair = field->type == OPTION_RANGE || field->type == OPTION_RESOLUTION;
-    ASSERT(count == 1 || (count == 2 && is_pair));
+    ASSERT(field->type == OPTION_SWITCH ? count == 0 : count == 1 || (count == 2 && is_pair));
     (void)is_pair;   /* only the assertion reads it */
-    RenderOptions *values = &set->values;
-    void *dst = field_ptr(values, field);
-    const char *text = parts[0];
+    const char *text = count > 0 ? parts[0] : NULL;
     bool ok = false;
     switch (field->type) {
     case OPTION_INT:
@@ -743,30 +1046,63 @@ bool options_parse(OptionSet *set, const OptionField *field, const char *const *
     case OPTION_RANGE: {
         float lo_hi[2] = {0.0f, 0.0f};
         ok = parse_range(field, parts, count, lo_hi, error);
-        if (ok) {
-            values->range_lo = lo_hi[0];
-            values->range_hi = lo_hi[1];
+        if (ok) {   /* lo and hi are adjacent floats (range_lo, range_hi) */
+            memcpy(dst, lo_hi, sizeof(lo_hi));
         }
         break;
     }
     case OPTION_RESOLUTION: {
         int side[2] = {0, 0};
         ok = parse_resolution(field, parts, count, side, error);
-        if (ok) {
-            values->width = side[0];
-            values->height = side[1];
+        if (ok) {   /* width and height are adjacent ints */
+            memcpy(dst, side, sizeof(side));
         }
         break;
     }
+    case OPTION_TEXT:
+        *(const char **)dst = text;
+        ok = true;
+        break;
+    case OPTION_TEXT_LIST: {
+        OptionTextList *list = dst;
+        ok = list->count < OPTION_LIST_MAX;
+        if (ok) {
+            list->items[list->count++] = text;
+        } else {
+            fail_format(error, -1, false, "at most %d %ss", OPTION_LIST_MAX, field->what);
+        }
+        break;
+    }
+    case OPTION_SWITCH:
+        *(bool *)dst = true;
+        ok = true;
+        break;
     case OPTION_TYPE_COUNT:
         ASSERT(!"bad option type");
         break;
     }
-    if (ok) {
-        set->given[field->id] = true;
-        values->origin[field->id] = *origin;
-    }
     return ok;
+}
+
+bool options_parse(OptionSet *set, const OptionField *field, const char *const *parts,
+                   int count, const OptionOrigin *origin, OptionError *error)
+{
+    ASSERT(field->id < OPTION_COUNT);
+    if (!parse_value(field_ptr(&set->values, field), field, parts, count, error)) {
+        return false;
+    }
+    set->given[field->id] = true;
+    set->values.origin[field->id] = *origin;
+    return true;
+}
+
+bool options_parse_command(CommandOptions *command, const OptionField *field, const char *text,
+                           OptionError *error)
+{
+    ASSERT(field->id >= OPTION_COUNT && (text == NULL) == (field->type == OPTION_SWITCH));
+    const char *parts[1] = {text};
+    return parse_value((unsigned char *)command + field->offset, field, parts, text ? 1 : 0,
+                       error);
 }
 
 /* ---- combining sources ----------------------------------------------------------------------- */
@@ -790,8 +1126,11 @@ static size_t field_size(const OptionField *field)
         return 2 * sizeof(float);
     case OPTION_RESOLUTION:
         return 2 * sizeof(int);
+    case OPTION_TEXT:
+    case OPTION_TEXT_LIST:
+    case OPTION_SWITCH:
     case OPTION_TYPE_COUNT:
-        break;
+        break;   /* not a setting's type */
     }
     ASSERT(!"bad option type");
     return 0;
@@ -830,6 +1169,19 @@ void options_defaults(RenderOptions *options)
         ASSERT(ok && "a default in the options table does not parse");
         (void)ok;
         copy_field(options, &set.values, field);
+    }
+}
+
+void options_command_defaults(CommandOptions *command)
+{
+    memset(command, 0, sizeof(*command));
+    for (int i = OPTION_COUNT; i < OPTION_ROW_COUNT; i++) {
+        if (FIELDS[i].default_text) {
+            OptionError error;
+            bool ok = options_parse_command(command, &FIELDS[i], FIELDS[i].default_text, &error);
+            ASSERT(ok && "a default in the options table does not parse");
+            (void)ok;
+        }
     }
 }
 
@@ -926,8 +1278,11 @@ static bool check_field(const RenderOptions *options, const OptionField *field, 
     case OPTION_SEED:
     case OPTION_WAVELENGTHS:
         return true;   /* every value is valid, or checked by the wavelength sampler */
+    case OPTION_TEXT:
+    case OPTION_TEXT_LIST:
+    case OPTION_SWITCH:
     case OPTION_TYPE_COUNT:
-        break;
+        break;   /* not a setting's type */
     }
     ASSERT(!"bad option type");
     return false;
@@ -977,7 +1332,7 @@ bool options_applies(IntegratorKind integrator, OptionId id)
         return integrator == INTEGRATOR_PT;
     }
     /* The photon-mapping rows share their --help section. */
-    if (strcmp(options_field(id)->section, PHOTONS) == 0) {
+    if (options_field(id)->section == OPTION_SECTION_PHOTONS) {
         return integrator == INTEGRATOR_PPM;
     }
     return true;
@@ -988,6 +1343,7 @@ bool options_applies(IntegratorKind integrator, OptionId id)
 static void format_value(const RenderOptions *options, OptionId id, bool exact, char *out,
                          size_t cap)
 {
+    ASSERT(id < OPTION_COUNT);
     const OptionField *field = options_field(id);
     const void *p = field_cptr(options, field);
     switch (field->type) {
@@ -1022,8 +1378,11 @@ static void format_value(const RenderOptions *options, OptionId id, bool exact, 
     case OPTION_RESOLUTION:
         snprintf(out, cap, "%dx%d", options->width, options->height);
         return;
+    case OPTION_TEXT:
+    case OPTION_TEXT_LIST:
+    case OPTION_SWITCH:
     case OPTION_TYPE_COUNT:
-        break;
+        break;   /* not a setting's type */
     }
     ASSERT(!"bad option type");
 }
@@ -1038,17 +1397,48 @@ void options_format_exact(const RenderOptions *options, OptionId id, char *out, 
     format_value(options, id, true, out, cap);
 }
 
+void options_format_resolved(const RenderOptions *options, char *out, size_t cap)
+{
+    size_t used = 0;
+    if (cap > 0) {
+        out[0] = '\0';
+    }
+    for (int id = 0; id < OPTION_COUNT; id++) {
+        const OptionField *field = &FIELDS[id];
+        const OptionOrigin *origin = &options->origin[id];
+        char value[64];
+        options_format_value(options, (OptionId)id, value, sizeof(value));
+        str_appendf(out, cap, &used, "  %-28s %-16s ", field->scene_path, value);
+        if (origin->source == OPTION_FROM_SCENE) {
+            str_appendf(out, cap, &used, "%s:%d:%d\n", origin->loc.file, origin->loc.line,
+                        origin->loc.col);
+        } else {
+            str_appendf(out, cap, &used, "%s\n",
+                        origin->source == OPTION_FROM_FLAG ? field->flag : "default");
+        }
+    }
+}
 
-#define HELP_COLUMN 27   /* where the help text starts, after "  --flag METAVAR" */
 
-/* One row of --help: the flag and its value, then the help text, continuation lines aligned. */
-static void format_help_row(const OptionField *field, char *out, size_t cap, size_t *used)
+/* The column (0-based) where the help text starts, after "  --flag METAVAR": compare's
+ * flags have longer values. */
+static int help_column(OptionCommand command)
+{
+    return command == OPTION_COMMAND_COMPARE ? 30 : 27;
+}
+
+/* One row of --help: the flag (after its alias) and its value, then the help text from
+ * `column`, continuation lines aligned. */
+static void format_help_row(const OptionField *field, int column, char *out, size_t cap,
+                            size_t *used)
 {
     char head[64];
-    snprintf(head, sizeof(head), "  %s %s", field->flag, field->metavar);
-    str_appendf(out, cap, used, "%-*s", HELP_COLUMN - 1, head);
-    if ((int)strlen(head) >= HELP_COLUMN - 1) {
-        str_appendf(out, cap, used, "\n%*s", HELP_COLUMN - 1, "");
+    snprintf(head, sizeof(head), "  %s%s%s%s%s", field->alias ? field->alias : "",
+             field->alias ? ", " : "", field->flag, field->metavar ? " " : "",
+             field->metavar ? field->metavar : "");
+    str_appendf(out, cap, used, "%-*s", column - 1, head);
+    if ((int)strlen(head) > column - 1) {
+        str_appendf(out, cap, used, "\n%*s", column - 1, "");
     }
     for (const char *line = field->help; *line;) {
         const char *end = strchr(line, '\n');
@@ -1057,12 +1447,12 @@ static void format_help_row(const OptionField *field, char *out, size_t cap, siz
         line += len;
         if (*line == '\n') {
             line++;
-            str_appendf(out, cap, used, "%*s", HELP_COLUMN - 1, "");
+            str_appendf(out, cap, used, "%*s", column - 1, "");
         }
     }
 }
 
-size_t options_format_help(char *out, size_t cap)
+size_t options_format_help(OptionCommand command, char *out, size_t cap)
 {
     size_t used = 0;
     if (cap > 0) {
@@ -1070,20 +1460,18 @@ size_t options_format_help(char *out, size_t cap)
     }
     /* The table is in OptionId order, which the checkpoint identity and the merge key hash, so
      * a section's rows need not be adjacent (a later option joins an earlier section): each
-     * section is printed once, where its first row is, with all of its rows. */
-    for (int i = 0; i < OPTION_COUNT; i++) {
-        const char *section = FIELDS[i].section;
-        bool printed = false;
-        for (int k = 0; k < i && !printed; k++) {
-            printed = strcmp(FIELDS[k].section, section) == 0;
-        }
-        if (printed) {
+     * section is printed once, in OptionSection order, with all of its rows. */
+    bool first = true;
+    for (int section = 0; section < OPTION_SECTION_COUNT; section++) {
+        if (options_section_command((OptionSection)section) != command) {
             continue;
         }
-        str_appendf(out, cap, &used, "%s%s\n", i ? "\n" : "", section);
-        for (int k = i; k < OPTION_COUNT; k++) {
-            if (strcmp(FIELDS[k].section, section) == 0) {
-                format_help_row(&FIELDS[k], out, cap, &used);
+        str_appendf(out, cap, &used, "%s%s\n", first ? "" : "\n",
+                    option_section_names[section]);
+        first = false;
+        for (int i = 0; i < OPTION_ROW_COUNT; i++) {
+            if ((int)FIELDS[i].section == section) {
+                format_help_row(&FIELDS[i], help_column(command), out, cap, &used);
             }
         }
     }

@@ -54,6 +54,25 @@ void progress_format(const RenderProgress *p, char *out, size_t cap)
              elapsed, eta_text);
 }
 
+void progress_redraw(ProgressLine *line, const RenderProgress *progress, double now, char *out,
+                     size_t cap)
+{
+    bool last = progress->passes_total > 0 && progress->passes_done >= progress->passes_total;
+    if (cap > 0) {
+        out[0] = '\0';
+    }
+    if (!last && now - line->last_draw < 0.1) {
+        return;
+    }
+    line->last_draw = now;
+    char text[192];
+    progress_format(progress, text, sizeof(text));
+    int len = (int)strlen(text);
+    int blanks = line->last_length > len ? line->last_length - len : 0;
+    snprintf(out, cap, "\r%s%*s", text, blanks, "");
+    line->last_length = len;
+}
+
 static double per_second(double count, double seconds)
 {
     return seconds > 0.0 ? count / seconds : 0.0;

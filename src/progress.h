@@ -19,6 +19,19 @@
  * ppm). */
 void progress_format(const RenderProgress *progress, char *out, size_t cap);
 
+/* A live progress line on a terminal: when it was last drawn (seconds of a monotonic clock) and
+ * how long it was. Starts as {-1, 0}. */
+typedef struct ProgressLine {
+    double last_draw;
+    int last_length;
+} ProgressLine;
+
+/* What to write to a terminal to redraw `line` for `progress` at `now` (the same clock): a
+ * carriage return, the line, blanks over the rest of a longer previous one; "" when it was drawn
+ * less than 0.1 s ago and this is not the last pass. */
+void progress_redraw(ProgressLine *line, const RenderProgress *progress, double now, char *out,
+                     size_t cap);
+
 /* What a finished render did, in one line: "320x240, pt, tristimulus:1, 64 spp in 2.00 s
  * (1.00 M samples/s, 5.37 M rays/s, 3 lanes, 2 threads)"; for ppm the radius schedule, passes,
  * photons, photon rate, lookup share and memory. With wavelengths auto the mode reads

@@ -195,6 +195,23 @@ void render_state_key(const RenderOptions *options, uint64_t scene_hash, char ou
              (unsigned long long)rng_hash_bytes(RNG_HASH_START, text, strlen(text)));
 }
 
+uint64_t render_state_program_hash(void)
+{
+    FILE *f = fopen("/proc/self/exe", "rb");
+    if (!f) {
+        return 0;
+    }
+    uint64_t h = RNG_HASH_START;
+    unsigned char buffer[65536];
+    size_t got;
+    while ((got = fread(buffer, 1, sizeof(buffer), f)) > 0) {
+        h = rng_hash_bytes(h, buffer, got);
+    }
+    bool ok = !ferror(f);
+    fclose(f);
+    return ok ? h : 0;
+}
+
 /* The first line where `have` (length have_len, from the file) and `want` differ, as "key" and
  * the two values. False when they are equal. */
 static bool first_difference(const char *have, size_t have_len, const char *want, char *key,

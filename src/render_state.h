@@ -2,18 +2,17 @@
  * and the identity that says which render a state (or an EXR range) belongs to.
  *
  * Contract: a RenderState is a growable byte buffer owned by its holder (render_state_init /
- * render_state_free) holding tagged sections, each written whole by render_state_put and read
- * back whole by render_state_get. The first section is the identity: the build
- * (RenderHooks.build_hash), the scene file's hash (Scene.source_hash) and every option that
- * shapes the image (options_format_exact; the limits spp, passes and time are not part of it,
- * so a resumed render may run longer or shorter), one `key value` line each. A file is the buffer plus a checksum, written atomically
- * (render_state_write); render_state_load accepts a file only when its checksum holds and its
- * identity equals the render's, so a truncated or damaged file, another scene, other options
- * or another build is an input error naming what differs, before anything is rendered. The
- * sections' layout is the integrators' (integrator.h, pt.c, ppm.c): the loop's counters, the
- * film's sums, photon mapping's per-pixel statistics. Byte order and type sizes are the
- * machine's (a file names its byte order and is refused elsewhere). Not thread-safe; no state
- * of its own.
+ * render_state_free) holding tagged sections, each written whole by render_state_put and read back
+ * whole by render_state_get. The first section is the identity: the build (RenderHooks.build_hash),
+ * the scene file's hash (Scene.source_hash) and every option that shapes the image
+ * (options_format_exact; the limits spp, passes and time are not part of it, so a resumed render
+ * may run longer or shorter), one `key value` line each. A file is the buffer plus a checksum,
+ * written atomically (render_state_write); render_state_load accepts a file only when its checksum
+ * holds and its identity equals the render's, so a truncated or damaged file, another scene, other
+ * options or another build is an input error naming what differs, before anything is rendered. The
+ * sections' layout is the integrators' (integrator.h, pt.c, ppm.c): the loop's counters, the film's
+ * sums, photon mapping's per-pixel statistics. Byte order and type sizes are the machine's (a file
+ * names its byte order and is refused elsewhere). Not thread-safe; no state of its own.
  */
 #ifndef SRC_RENDER_STATE_H
 #define SRC_RENDER_STATE_H
@@ -66,6 +65,11 @@ bool render_state_write(const RenderState *state, const char *path, struct Diag 
  * and for an identity that differs (naming the first difference). */
 bool render_state_load(RenderState *state, const char *path, const RenderOptions *options,
                        uint64_t scene_hash, uint64_t build_hash, struct Diag *diag);
+
+/* A hash of the running program's executable (/proc/self/exe; 0 when it cannot be read): the
+ * build a checkpoint records (RenderHooks.build_hash), as it resumes only in the build that
+ * wrote it. */
+uint64_t render_state_program_hash(void);
 
 /* The sequence a render's samples (passes) belong to, as 16 hex digits: a hash of the identity
  * without the build, the seed and the first sample (pass). Renders with equal keys differ only

@@ -21,10 +21,10 @@
  *     }
  *     image_free(&image);  scene_destroy(scene);  render_context_destroy(ctx);
  *
- * A long render survives being killed: set hooks.checkpoint_path (and hooks.checkpoint_every_s,
- * and a stop flag to end it early) to save its state; to continue it, render_state_load the
- * file against the same options and set hooks.resume (render_state.h). opt.first_sample (first_pass) renders a
- * range of the sequence, which `tristim merge` joins with the others.
+ * A long render survives being killed: set hooks.checkpoint_path (and hooks.checkpoint_every_s, and
+ * a stop flag to end it early) to save its state; to continue it, render_state_load the file
+ * against the same options and set hooks.resume (render_state.h). opt.first_sample (first_pass)
+ * renders a range of the sequence, which `tristim merge` joins with the others.
  *
  * Every function reports failure by returning false/NULL with a Diag; the library never prints
  * or exits. See each module's header for its full contract.

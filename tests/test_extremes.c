@@ -127,7 +127,8 @@ static void render_case(RenderContext *ctx, const Scene *scene, const Case *c,
     Diag diag;
     diag_init(&diag);
     RenderStats stats;
-    cr_assert(render_image(ctx, scene, &opt, NULL, image, &stats, &diag), "%s: %s", what, diag.error);
+    cr_assert(render_image(ctx, scene, &opt, NULL, image, &stats, &diag), "%s: %s", what,
+              diag.error);
     cr_assert_eq(stats.passes, c->samples, "%s", what);
     assert_finite_stats(&stats, what);
     size_t n = 3 * (size_t)image->width * (size_t)image->height;

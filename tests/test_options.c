@@ -25,21 +25,67 @@ static bool parse_one(OptionSet *set, OptionId id, const char *text, OptionError
 Test(options, table_rows_are_in_id_order_and_every_source_finds_them)
 {
     const char *keys[OPTION_COUNT];
-    const char *flags[OPTION_COUNT];
     int key_count = options_keys(keys);
-    cr_assert_eq(options_flags(flags), OPTION_COUNT);
     cr_assert_eq(key_count, OPTION_COUNT - 1, "every option but the resolution has a key");
-    for (int id = 0; id < OPTION_COUNT; id++) {
+    int flag_count = 0;
+    for (int c = 0; c < OPTION_COMMAND_COUNT; c++) {
+        const char *flags[OPTION_FLAG_NAMES];
+        flag_count += options_flags((OptionCommand)c, flags);
+    }
+    cr_assert_eq(flag_count, OPTION_ROW_COUNT + 4, "a flag each, and -o and three -h");
+    for (int id = 0; id < OPTION_ROW_COUNT; id++) {
         const OptionField *field = options_field((OptionId)id);
+        OptionCommand command = options_section_command(field->section);
         cr_assert_eq(field->id, id);
-        cr_assert_eq(options_find_flag(field->flag), field);
+        cr_assert_eq(options_find_flag(command, field->flag), field);
+        if (field->alias) {
+            cr_assert_eq(options_find_flag(command, field->alias), field);
+        }
         if (options_key(field)) {
             cr_assert_eq(options_find_key(options_key(field)), field);
         }
-        cr_assert(field->help && field->help[0] && field->section && field->metavar);
+        bool setting = id < OPTION_COUNT;
+        cr_assert_eq(field->scene_path != NULL, setting, "%s", field->flag);
+        cr_assert(command == OPTION_COMMAND_RENDER || !setting, "%s", field->flag);
+        cr_assert_eq(field->metavar == NULL, field->type == OPTION_SWITCH, "%s", field->flag);
+        cr_assert(field->help && field->help[0]);
     }
     cr_assert_null(options_find_key("resolution"), "a scene gives it as camera.resolution");
-    cr_assert_null(options_find_flag("--threads"), "not a render option");
+    cr_assert_null(options_find_key("threads"), "a flag only");
+    cr_assert_null(options_find_flag(OPTION_COMMAND_COMPARE, "--spp"), "render's, not compare's");
+    cr_assert_eq(options_find_flag(OPTION_COMMAND_COMPARE, "-h")->id, OPT_COMPARE_HELP);
+}
+
+Test(options, command_defaults_and_values)
+{
+    CommandOptions c;
+    options_command_defaults(&c);
+    cr_assert_null(c.output);
+    cr_assert(c.exposure == 0.0f);
+    cr_assert_eq(c.tonemap, TONEMAP_CLAMP);
+    cr_assert_eq(c.threads, 0, "0: one per core");
+    cr_assert(c.checkpoint_every_s == 60.0 && c.curve_every_s == 1.0);
+    cr_assert(!c.dry_run && !c.help && c.regions.count == 0);
+    OptionError error;
+    cr_assert(options_parse_command(&c, options_field(OPT_OUTPUT), "a.exr", &error));
+    cr_assert_str_eq(c.output, "a.exr");
+    cr_assert(options_parse_command(&c, options_field(OPT_DRY_RUN), NULL, &error));
+    cr_assert(c.dry_run);
+    cr_assert(!options_parse_command(&c, options_field(OPT_THREADS), "0", &error));
+    cr_assert_str_eq(error.text, "an integer >= 1");
+    cr_assert(!options_parse_command(&c, options_field(OPT_THREADS), "5000", &error));
+    cr_assert_str_eq(error.text, "an integer in [1, 4096]");
+    cr_assert(!options_parse_command(&c, options_field(OPT_EXPOSURE), "65", &error));
+    cr_assert_str_eq(error.text, "a number in [-64, 64]");
+    cr_assert(!options_parse_command(&c, options_field(OPT_TONEMAP), "filmic", &error));
+    cr_assert_str_eq(error.text, "unknown tone mapping 'filmic' (expected one of: clamp, "
+                     "reinhard)");
+    for (int i = 0; i < OPTION_LIST_MAX; i++) {
+        cr_assert(options_parse_command(&c, options_field(OPT_REGION), "r=0,0,1,1", &error));
+    }
+    cr_assert_eq(c.regions.count, OPTION_LIST_MAX);
+    cr_assert(!options_parse_command(&c, options_field(OPT_REGION), "r=0,0,1,1", &error));
+    cr_assert_str_eq(error.text, "at most 64 regions");
 }
 
 Test(options, defaults_are_the_documented_ones)
@@ -182,26 +228,35 @@ Test(options, parse_errors_say_what_was_expected)
 
 Test(options, help_lists_every_flag_with_its_text)
 {
-    char help[16384];
-    size_t need = options_format_help(help, sizeof(help));
-    cr_assert_lt(need, sizeof(help));
-    cr_assert_eq(strlen(help), need);
-    for (int id = 0; id < OPTION_COUNT; id++) {
+    char help[OPTION_COMMAND_COUNT][16384];
+    for (int c = 0; c < OPTION_COMMAND_COUNT; c++) {
+        size_t need = options_format_help((OptionCommand)c, help[c], sizeof(help[c]));
+        cr_assert_lt(need, sizeof(help[c]));
+        cr_assert_eq(strlen(help[c]), need);
+    }
+    for (int id = 0; id < OPTION_ROW_COUNT; id++) {
         const OptionField *field = options_field((OptionId)id);
+        const char *text = help[options_section_command(field->section)];
         char head[96];
-        snprintf(head, sizeof(head), "  %s %s", field->flag, field->metavar);
-        const char *at = strstr(help, head);
-        cr_assert(at != NULL, "%s missing from:\n%s", head, help);
+        snprintf(head, sizeof(head), "  %s%s%s%s%s", field->alias ? field->alias : "",
+                 field->alias ? ", " : "", field->flag, field->metavar ? " " : "",
+                 field->metavar ? field->metavar : "");
+        const char *at = strstr(text, head);
+        cr_assert(at != NULL, "%s missing from:\n%s", head, text);
         char next = at[strlen(head)];
         cr_assert(next == ' ' || next == '\n', "%s: then '%c'", head, next);
         /* Its section heading once, however the table orders the section's rows. */
-        const char *first = strstr(help, field->section);
-        cr_assert(first != NULL && strstr(first + 1, field->section) == NULL,
-                  "section '%s' not exactly once in:\n%s", field->section, help);
+        const char *section = option_section_names[field->section];
+        const char *first = strstr(text, section);
+        cr_assert(first != NULL && strstr(first + 1, section) == NULL,
+                  "section '%s' not exactly once in:\n%s", section, text);
     }
-    cr_assert(strstr(help, "tristimulus-mis:K") != NULL);
+    cr_assert(strstr(help[OPTION_COMMAND_RENDER], "tristimulus-mis:K") != NULL);
+    cr_assert(strstr(help[OPTION_COMMAND_COMPARE], "--spp") == NULL);
     char small[32];
-    cr_assert_eq(options_format_help(small, sizeof(small)), need, "the length is the full one");
+    size_t need = strlen(help[OPTION_COMMAND_RENDER]);
+    cr_assert_eq(options_format_help(OPTION_COMMAND_RENDER, small, sizeof(small)), need,
+                 "the length is the full one");
     cr_assert_eq(strlen(small), sizeof(small) - 1);
 }
 
@@ -330,7 +385,7 @@ Test(options, scene_file_and_command_line_accept_the_same_values, .timeout = 240
         }
         char flag[64];
         snprintf(flag, sizeof(flag), "%.*s", (int)strcspn(last, " "), last);
-        const OptionField *field = options_find_flag(flag);
+        const OptionField *field = options_find_flag(OPTION_COMMAND_RENDER, flag);
         cr_assert_not_null(field, "%s", flag);
         char expected[600];
         int from_scene = dry_run(scene, "", output, sizeof(output));

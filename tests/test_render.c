@@ -246,7 +246,8 @@ Test(render, smooth_mesh_closed_sphere_conserves_energy, .timeout = 240)
             opt.seed = 11;
             Image image;
             RenderStats stats;
-            cr_assert(render_image(ctx, scene, &opt, NULL, &image, &stats, &diag), "%s", diag.error);
+            cr_assert(render_image(ctx, scene, &opt, NULL, &image, &stats, &diag), "%s",
+                      diag.error);
             cr_assert_eq(stats.nonfinite, 0);
             double se;
             double mean = mean_y(&image, &se);

@@ -1,7 +1,8 @@
 /* fuzz_checkpoint: the checkpoint reader of --resume (render_state_load), then every section a
- * resume reads looked up. The render's options are the defaults, its scene and build hashes 0;
- * a seed from another build is refused at its identity, so the mutations that get past the header and the checksum test the
- * section walk and the identity comparison. */
+ * resume reads looked up. The render's options are the defaults, its scene and build hashes 0; a
+ * seed from another build is refused at its identity, so the mutations that get past the header and
+ * the checksum test the section walk and the identity comparison.
+ */
 #include "diag.h"
 #include "harness.h"
 #include "options.h"
