@@ -173,8 +173,8 @@ int cmp_scene_regions(const Scene *scene, int width, int height, CmpRect *out, i
         rect.y0 = region->y0;
         rect.x1 = region->x1;
         rect.y1 = region->y1;
-        out[count++] = cmp_scale_rect(&rect, scene->camera.width, scene->camera.height, width,
-                                      height);
+        out[count++] = cmp_scale_rect(&rect, scene->render.values.width,
+                                      scene->render.values.height, width, height);
     }
     return count;
 }

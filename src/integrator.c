@@ -191,7 +191,7 @@ static void save_state(const RenderJob *job, const PassLoop *loop, const LoopSta
 {
     const RenderHooks *hooks = job->hooks;
     render_state_clear(state);
-    render_state_put_identity(state, job->options, job->scene->source_hash, hooks->build_hash);
+    render_state_put_identity(state, job->requested, job->scene->source_hash, hooks->build_hash);
     render_state_put(state, LOOP_TAG, ls, sizeof(*ls));
     if (job->wavelengths_auto) {
         /* auto's choice: a resume renders on with it (render.c reads it back). */
@@ -226,7 +226,7 @@ bool integ_run_passes(const RenderJob *job, const PassLoop *loop, RenderStats *s
     const RenderHooks *hooks = job->hooks;
     Image estimate = {0, 0, NULL};
     if (hooks->estimate &&
-        !image_init(&estimate, job->width, job->height, diag)) {
+        !image_init(&estimate, job->lattice.columns, job->lattice.rows, diag)) {
         return false;
     }
     LoopState ls = {0, 0.0, 0.0, -INFINITY, 0.0};

@@ -32,35 +32,35 @@ struct WlAutoReport;
  * --wavelengths auto pilot's real pixels (render_setup_run's pixel_step). */
 typedef struct PixelLattice {
     int step, x0, y0;
+    int columns, rows;           /* the film's and the image's size */
 } PixelLattice;
 
 /* The lattice of `step` (> 1; 1 or less: every pixel) over a width x height frame, starting at
- * the middle of the first step (clamped into the frame), and its columns and rows. */
-static inline PixelLattice pixel_lattice(int width, int height, int step, int *columns,
-                                         int *rows)
+ * the middle of the first step (clamped into the frame). */
+static inline PixelLattice pixel_lattice(int width, int height, int step)
 {
     if (step <= 1) {
-        *columns = width;
-        *rows = height;
-        return (PixelLattice){1, 0, 0};
+        return (PixelLattice){1, 0, 0, width, height};
     }
     PixelLattice l = {step, step / 2 < width ? step / 2 : width - 1,
-                      step / 2 < height ? step / 2 : height - 1};
-    *columns = (width - l.x0 + step - 1) / step;
-    *rows = (height - l.y0 + step - 1) / step;
+                      step / 2 < height ? step / 2 : height - 1, 0, 0};
+    l.columns = (width - l.x0 + step - 1) / step;
+    l.rows = (height - l.y0 + step - 1) / step;
     return l;
 }
 
 typedef struct RenderJob {
     const struct Scene *scene;
-    const RenderOptions *options;
+    const RenderOptions *options;   /* what is rendered: with wavelengths auto, the mode chosen
+                                       and the time left after the pilot */
+    const RenderOptions *requested;  /* the options asked for (wavelengths auto): what a
+                                        checkpoint's identity records and a resume checks */
     const struct Color *color;
     const struct Geometry *geom;
     struct ParPool *pool;
     WavelengthSampler sampler;
     Camera camera;               /* the whole frame, options->width x height */
-    PixelLattice lattice;
-    int width, height;           /* the film's and the image's: the frame's, or the lattice's */
+    PixelLattice lattice;        /* the frame's pixels rendered: the film's size */
     LightSet lights;
     CurveSet curves;             /* the scene's spectra prepared for this render, per role */
     const struct WlAutoReport *wavelengths_auto;  /* auto's pilot and choice, kept in the

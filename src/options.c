@@ -786,13 +786,9 @@ void options_expected(const OptionField *field, int part, char *out, size_t cap)
         return;
     case OPTION_TEXT:
     case OPTION_TEXT_LIST:
-        snprintf(out, cap, "a text");
-        return;
     case OPTION_SWITCH:
-        snprintf(out, cap, "no value");
-        return;
     case OPTION_TYPE_COUNT:
-        break;
+        break;   /* any text is one of theirs: nothing is expected */
     }
     ASSERT(!"bad option type");
 }

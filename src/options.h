@@ -325,7 +325,7 @@ bool options_parse(OptionSet *set, const OptionField *field, const char *const *
 
 /* What a value of `field` (or one end of it, part 0 or 1) must be, as in "expected <this>":
  * "an integer >= 0", "a number in (0, 1)". For sources that reject a text before parsing it
- * (a quoted number in YAML). */
+ * (a quoted number in YAML). `field` is not a text or a switch, which take any text or none. */
 void options_expected(const OptionField *field, int part, char *out, size_t cap);
 
 /* Parse the value of one of the command's own fields (id >= OPTION_COUNT) into `command`: `text`
@@ -344,7 +344,7 @@ void options_command_defaults(CommandOptions *command);
 
 /* Defaults, then the fields `set` gives. A time limit given without a sample (pass) count
  * means no sample (pass) limit rather than the default count. Width and height keep the
- * defaults' 0 unless the set gives a resolution (the caller takes the camera's). */
+ * defaults' 0 unless the set gives a resolution (a scene's always does: camera.resolution). */
 void options_resolve(const OptionSet *set, RenderOptions *options);
 
 /* Check every field against its limits, and that the render has a sample (pass) or time

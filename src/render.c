@@ -83,12 +83,6 @@ void render_options_resolve(RenderOptions *options, const Scene *scene,
         options_overlay(&set, overrides);
     }
     options_resolve(&set, options);
-    if (!set.given[OPT_RESOLUTION]) {
-        options->width = scene->camera.width;
-        options->height = scene->camera.height;
-        options->origin[OPT_RESOLUTION].source = OPTION_FROM_SCENE;
-        options->origin[OPT_RESOLUTION].loc = scene->camera.resolution_loc;
-    }
 }
 
 bool render_options_init(RenderOptions *options, const Scene *scene, Diag *diag)
@@ -131,7 +125,7 @@ static bool render_fixed(RenderContext *ctx, const Scene *scene, const RenderOpt
     }
     WavelengthSampler sampler;
     render_setup_sampler(&setup, mode, options, &sampler);
-    RenderRun run = {&sampler, 1, NULL, hooks};
+    RenderRun run = {&sampler, NULL, 1, NULL, hooks};
     bool ok = render_setup_run(&setup, scene, options, &run, image, stats, diag);
     render_setup_free(&setup);
     return ok;
@@ -180,14 +174,16 @@ bool render_image(RenderContext *ctx, const Scene *scene, const RenderOptions *o
     } else if (ok) {
         ok = wl_pilot_choose(&setup, scene, options, &report, diag);
     }
-    RenderOptions final = *options;
-    if (final.time_s > 0.0) {
-        final.time_s = fmax(final.time_s - report.pilot_seconds, 1e-3);
-    }
     if (ok) {
+        /* The render's options say the mode chosen; the checkpoint's identity, auto. */
+        RenderOptions final = *options;
+        final.wavelengths = *wl_auto_chosen(&report);
+        if (final.time_s > 0.0) {
+            final.time_s = fmax(final.time_s - report.pilot_seconds, 1e-3);
+        }
         WavelengthSampler sampler;
-        render_setup_sampler(&setup, wl_auto_chosen(&report), options, &sampler);
-        RenderRun run = {&sampler, 1, &report, hooks};
+        render_setup_sampler(&setup, &final.wavelengths, &final, &sampler);
+        RenderRun run = {&sampler, options, 1, &report, hooks};
         ok = render_setup_run(&setup, scene, &final, &run, image, stats, diag);
         stats->wavelengths_auto = report;
     }

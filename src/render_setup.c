@@ -121,18 +121,16 @@ bool render_setup_run(const RenderSetup *setup, const Scene *scene, const Render
     memset(&job, 0, sizeof(job));
     job.scene = scene;
     job.options = options;
+    job.requested = run->requested ? run->requested : options;
     job.color = setup->color;
     job.pool = setup->pool;
     job.wavelengths_auto = run->wavelengths_auto;
     job.hooks = run->hooks ? run->hooks : &no_hooks;
     job.sampler = *run->sampler;
     job.camera = cam_create(&scene->camera, options->width, options->height);
-    int width;
-    int height;
-    job.lattice =
-        pixel_lattice(options->width, options->height, run->pixel_step, &width, &height);
-    job.width = width;
-    job.height = height;
+    job.lattice = pixel_lattice(options->width, options->height, run->pixel_step);
+    int width = job.lattice.columns;
+    int height = job.lattice.rows;
     job.curves = setup->curves.set;
     job.geom = setup->geom;
     job.lights = setup->lights;

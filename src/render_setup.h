@@ -63,7 +63,10 @@ void render_setup_sampler(const RenderSetup *setup, const WavelengthMode *mode,
 
 /* What one render on a setup draws with and reports to, beyond its options. */
 typedef struct RenderRun {
-    const WavelengthSampler *sampler;  /* the mode sampled (render_setup_sampler) */
+    const WavelengthSampler *sampler;  /* the mode sampled (render_setup_sampler): the options' */
+    const RenderOptions *requested;  /* the options asked for, which a checkpoint's identity
+                                        records (wavelengths auto where the options say the
+                                        mode chosen); NULL: the options themselves */
     int pixel_step;             /* pt, > 1: only the pixels (s/2 + s i, s/2 + s j) of the frame,
                                    s = pixel_step, into an image of as many (the pilot's real
                                    pixels at a render's sample count, at a fraction of its cost);
@@ -73,9 +76,9 @@ typedef struct RenderRun {
     const RenderHooks *hooks;   /* NULL: none */
 } RenderRun;
 
-/* One render on `setup` (made for a mode of the sampler's kind of curves). options->wavelengths
- * may say auto: the checkpoint's identity keeps what the user asked for. On success `image`
- * (the caller's to free) holds the mean XYZ per pixel; `stats` is filled either way. */
+/* One render on `setup` (made for a mode of the sampler's kind of curves) with `options` (their
+ * wavelengths the mode sampled). On success `image` (the caller's to free) holds the mean XYZ
+ * per pixel; `stats` is filled either way. */
 bool render_setup_run(const RenderSetup *setup, const struct Scene *scene,
                       const RenderOptions *options, const RenderRun *run, struct Image *image,
                       RenderStats *stats, struct Diag *diag);

@@ -101,9 +101,7 @@ typedef struct Light {
 typedef struct SceneCamera {
     Vec3 location, look_at, sky;
     float angle_deg;             /* horizontal field of view, (0, 180) */
-    int width, height;           /* pixels */
-    SrcLoc loc;
-    SrcLoc resolution_loc;       /* camera.resolution's node; the camera's when not given */
+    SrcLoc loc;                  /* camera.resolution is a render setting: Scene.render */
 } SceneCamera;
 
 typedef struct Background {
@@ -137,7 +135,9 @@ typedef struct Scene {
     Mesh *meshes;                int mesh_count;      int mesh_capacity;
     Region *regions;             int region_count;    int region_capacity;
 
-    OptionSet render;            /* what the render: block gives, each value with its origin */
+    OptionSet render;            /* the render settings the scene gives, each with its origin:
+                                    its render: block, and camera.resolution (always given:
+                                    640 x 480 at the camera's node when the file has none) */
 } Scene;
 
 /* An empty scene (no camera yet); NULL on OOM. */

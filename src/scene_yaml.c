@@ -1015,17 +1015,18 @@ static bool parse_option(Loader *ld, const yaml_node_t *value, const char *path,
 
 /* ---- camera ---------------------------------------------------------------------------------- */
 
-/* camera.resolution: [width, height], with the limits --resolution has (the options table's). */
-static bool parse_resolution(Loader *ld, const yaml_node_t *node, SceneCamera *cam)
+/* camera.resolution: [width, height], with the limits --resolution has (the options table's),
+ * into the scene's render settings; 640 x 480, located at the camera, when it is not given. */
+static bool parse_resolution(Loader *ld, const yaml_node_t *camera, const yaml_node_t *node)
 {
-    OptionSet set;
-    memset(&set, 0, sizeof(set));
-    if (!parse_option(ld, node, "camera.resolution", options_field(OPT_RESOLUTION), &set)) {
-        return false;
+    OptionSet *set = &ld->scene->render;
+    if (node) {
+        return parse_option(ld, node, "camera.resolution", options_field(OPT_RESOLUTION), set);
     }
-    cam->width = set.values.width;
-    cam->height = set.values.height;
-    cam->resolution_loc = loc_of(ld, node);
+    set->given[OPT_RESOLUTION] = true;
+    set->values.width = 640;
+    set->values.height = 480;
+    set->values.origin[OPT_RESOLUTION] = (OptionOrigin){OPTION_FROM_SCENE, loc_of(ld, camera)};
     return true;
 }
 
@@ -1045,11 +1046,8 @@ static bool parse_camera(Loader *ld, const yaml_node_t *node)
     }
     SceneCamera *cam = &ld->scene->camera;
     cam->loc = loc_of(ld, node);
-    cam->resolution_loc = cam->loc;
     cam->sky = v3(0.0f, 1.0f, 0.0f);
     cam->angle_deg = 40.0f;
-    cam->width = 640;
-    cam->height = 480;
     const yaml_node_t *location = require_key(ld, node, path, "location");
     const yaml_node_t *look_at = location ? require_key(ld, node, path, "look_at") : NULL;
     if (!look_at) {
@@ -1062,7 +1060,7 @@ static bool parse_camera(Loader *ld, const yaml_node_t *node)
         !get_vec3(ld, look_at, "camera.look_at", RULE_ANY, &cam->look_at) ||
         (sky && !get_vec3(ld, sky, "camera.sky", RULE_ANY, &cam->sky)) ||
         (angle && !get_float(ld, angle, "camera.angle", RULE_FOV, &cam->angle_deg)) ||
-        (resolution && !parse_resolution(ld, resolution, cam))) {
+        !parse_resolution(ld, node, resolution)) {
         return false;
     }
     char a[96];
@@ -1473,7 +1471,8 @@ static bool parse_regions(Loader *ld, const yaml_node_t *node)
     if (!check_map(ld, node, "regions", NULL, 0)) {
         return false;
     }
-    const SceneCamera *cam = &ld->scene->camera;
+    int width = ld->scene->render.values.width;
+    int height = ld->scene->render.values.height;
     for (int i = 0; i < map_len(node); i++) {
         const yaml_node_t *key = map_key(ld, node, i);
         const yaml_node_t *value = map_value(ld, node, i);
@@ -1495,10 +1494,10 @@ static bool parse_regions(Loader *ld, const yaml_node_t *node)
             return fail(ld, value, path, "region [%d, %d, %d, %d] is empty (need x0 < x1 and "
                         "y0 < y1)", c[0], c[1], c[2], c[3]);
         }
-        if (c[2] > cam->width || c[3] > cam->height) {
+        if (c[2] > width || c[3] > height) {
             return fail(ld, value, path, "region [%d, %d, %d, %d] extends outside the %d x %d "
-                        "image (need x1 <= %d and y1 <= %d)", c[0], c[1], c[2], c[3],
-                        cam->width, cam->height, cam->width, cam->height);
+                        "image (need x1 <= %d and y1 <= %d)", c[0], c[1], c[2], c[3], width,
+                        height, width, height);
         }
         Region region;
         memset(&region, 0, sizeof(region));

@@ -109,10 +109,8 @@ static PilotShape pilot_downscaled(const RenderOptions *options, double fraction
 /* How many pixels an image of `shape` has (render_setup_run's lattice). */
 static double shape_pixels(const PilotShape *shape)
 {
-    int columns;
-    int rows;
-    pixel_lattice(shape->width, shape->height, shape->step, &columns, &rows);
-    return (double)columns * rows;
+    PixelLattice lattice = pixel_lattice(shape->width, shape->height, shape->step);
+    return (double)lattice.columns * lattice.rows;
 }
 
 /* The densest lattice of the frame's pixels with at most `pixels` of them (every pixel when
@@ -150,7 +148,7 @@ static bool pilot_round(const RenderSetup *setup, const Scene *scene,
         double cost = 0.0;
         for (int h = 0; h < 2 && ok; h++) {
             RenderOptions o = pilot_options(options, &cand->mode, h, shape);
-            RenderRun run = {&samplers[which[k]], shape->step, NULL, NULL};
+            RenderRun run = {&samplers[which[k]], NULL, shape->step, NULL, NULL};
             RenderStats st;
             ok = render_setup_run(setup, scene, &o, &run, &half[h], &st, diag);
             WlWork work = wl_pilot_counted_work(&st);

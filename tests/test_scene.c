@@ -71,8 +71,10 @@ Test(scene, minimal_defaults)
     assert_vec(cam->look_at, 0, 1, 0);
     assert_vec(cam->sky, 0, 1, 0);
     assert_near(cam->angle_deg, 40.0f);
-    cr_assert_eq(cam->width, 640);
-    cr_assert_eq(cam->height, 480);
+    cr_assert(scene->render.given[OPT_RESOLUTION], "the camera's resolution, 640 x 480");
+    cr_assert_eq(scene->render.values.width, 640);
+    cr_assert_eq(scene->render.values.height, 480);
+    cr_assert_eq(scene->render.values.origin[OPT_RESOLUTION].loc.line, cam->loc.line);
     cr_assert_eq(cam->loc.line, 3);   /* the file starts with a comment line */
     cr_assert_eq(cam->loc.col, 3);
     cr_assert_eq(scene->background.emission.spectrum, -1);
@@ -80,7 +82,8 @@ Test(scene, minimal_defaults)
                      scene->light_count + scene->mesh_count + scene->region_count,
                  0);
     for (int id = 0; id < OPTION_COUNT; id++) {
-        cr_assert(!scene->render.given[id], "%s given", options_field(id)->flag);
+        cr_assert(id == OPT_RESOLUTION || !scene->render.given[id], "%s given",
+                  options_field(id)->flag);
     }
     cr_assert_eq(diag.warning_count, 0);
     Vec3 lo;
@@ -96,8 +99,8 @@ Test(scene, shapes_lights_regions_render)
     const SceneCamera *cam = &scene->camera;
     assert_vec(cam->sky, 1, 1, 0);
     assert_near(cam->angle_deg, 55.0f);
-    cr_assert_eq(cam->width, 320);
-    cr_assert_eq(cam->height, 240);
+    cr_assert_eq(scene->render.values.width, 320);
+    cr_assert_eq(scene->render.values.height, 240);
 
     cr_assert_eq(scene->object_count, 6);
     const Object *o = scene->objects;

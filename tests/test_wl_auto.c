@@ -296,7 +296,7 @@ static bool render_on_lattice(const Scene *scene, const RenderOptions *opt, int 
                                 diag), "%s", diag->error);
     WavelengthSampler sampler;
     render_setup_sampler(&setup, &opt->wavelengths, opt, &sampler);
-    RenderRun run = {&sampler, step, NULL, NULL};
+    RenderRun run = {&sampler, NULL, step, NULL, NULL};
     bool ok = render_setup_run(&setup, scene, opt, &run, image, st, diag);
     render_setup_free(&setup);
     par_destroy(pool);
