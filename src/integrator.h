@@ -1,10 +1,10 @@
 /* integrator: what every integrator receives (RenderJob) and the table that selects one.
  *
- * Contract: a RenderJob is assembled by render.c, fully initialised and read-only while an
+ * Contract: a RenderJob is assembled by render_setup.c, fully initialised and read-only while an
  * integrator runs; everything it points to outlives the call. An integrator writes its estimate
- * into the Image it is given (already initialised, job->width x job->height), fills RenderStats
- * and returns false only with a Diag error. Each integrator has one entry point: pt is pt.c,
- * ppm is ppm.c with the files of ppm_internal.h.
+ * into the Image it is given (already initialised to the output's size), fills RenderStats and
+ * returns false only with a Diag error. Each integrator has one entry point: pt is pt.c, ppm is
+ * ppm.c with the files of ppm_internal.h.
  */
 #ifndef SRC_INTEGRATOR_H
 #define SRC_INTEGRATOR_H
@@ -16,6 +16,7 @@
 #include "material.h"
 #include "options.h"
 #include "path_counters.h"
+#include "render_hooks.h"
 #include "render_stats.h"
 #include "rng.h"
 #include "sampler.h"
@@ -29,43 +30,44 @@ struct Scene;
 struct WlAutoReport;
 
 /* Which of the camera frame's pixels a render computes: film pixel (i, j) is frame pixel
- * (x0 + step i, y0 + step j). Every pixel: step 1, x0 = y0 = 0. pt only (RenderOptions'
- * pixel_step). */
+ * (x0 + step i, y0 + step j). Every pixel: step 1, x0 = y0 = 0. pt only: the lattice of the
+ * --wavelengths auto pilot's real pixels (render_setup_run's pixel_step). */
 typedef struct PixelLattice {
     int step, x0, y0;
+    int columns, rows;           /* the film's and the image's size */
 } PixelLattice;
 
 /* The lattice of `step` (> 1; 1 or less: every pixel) over a width x height frame, starting at
- * the middle of the first step (clamped into the frame), and its columns and rows. */
-static inline PixelLattice pixel_lattice(int width, int height, int step, int *columns,
-                                         int *rows)
+ * the middle of the first step (clamped into the frame). */
+static inline PixelLattice pixel_lattice(int width, int height, int step)
 {
     if (step <= 1) {
-        *columns = width;
-        *rows = height;
-        return (PixelLattice){1, 0, 0};
+        return (PixelLattice){1, 0, 0, width, height};
     }
     PixelLattice l = {step, step / 2 < width ? step / 2 : width - 1,
-                      step / 2 < height ? step / 2 : height - 1};
-    *columns = (width - l.x0 + step - 1) / step;
-    *rows = (height - l.y0 + step - 1) / step;
+                      step / 2 < height ? step / 2 : height - 1, 0, 0};
+    l.columns = (width - l.x0 + step - 1) / step;
+    l.rows = (height - l.y0 + step - 1) / step;
     return l;
 }
 
 typedef struct RenderJob {
     const struct Scene *scene;
-    const RenderOptions *options;
+    const RenderOptions *options;   /* what is rendered: with wavelengths auto, the mode chosen
+                                       and the time left after the pilot */
+    const RenderOptions *requested;  /* the options asked for (wavelengths auto): what a
+                                        checkpoint's identity records and a resume checks */
     const struct Color *color;
     const struct Geometry *geom;
     struct ParPool *pool;
     WavelengthSampler sampler;
     Camera camera;               /* the whole frame, options->width x height */
-    PixelLattice lattice;
-    int width, height;           /* the film's and the image's: the frame's, or the lattice's */
+    PixelLattice lattice;        /* the frame's pixels rendered: the film's size */
     LightSet lights;
     CurveSet curves;             /* the scene's spectra prepared for this render, per role */
     const struct WlAutoReport *wavelengths_auto;  /* auto's pilot and choice, kept in the
                                                      checkpoint (NULL: a fixed mode) */
+    const RenderHooks *hooks;    /* never NULL (no hooks: every member NULL or 0) */
 } RenderJob;
 
 /* Which sequence a path's sampler belongs to (sampler.h): seeds differ per stream. */
@@ -184,13 +186,13 @@ typedef struct PassLoop {
  * until `limit` passes are done (0 = no limit), the time limit would be exceeded (a new pass
  * starts only while elapsed + half the mean pass time is below the limit; at least one pass
  * always runs), or the stop flag is set; reports progress after every pass and calls the
- * options' estimate callback (with the estimate from `resolve`) on its schedule, excluding its
+ * hooks' estimate callback (with the estimate from `resolve`) on its schedule, excluding its
  * time from the render time.
  *
- * The checkpoint file: with options->resume the loop first restores the state (its own
- * counters and clock, the integrator's sections, the estimate callback's), so the render goes
- * on as if never stopped. With options->state_path it saves the state after the first pass,
- * every state_every_s seconds of rendering and at the end; with a stop flag too it keeps the
+ * The checkpoint file: with hooks->resume the loop first restores the state (its own counters
+ * and clock, the integrator's sections, the estimate callback's), so the render goes on as if
+ * never stopped. With hooks->checkpoint_path it saves the state after the first pass, every
+ * checkpoint_every_s seconds of rendering and at the end; with a stop flag too it keeps the
  * state of the last whole pass in memory and cancels the pool when the flag is set, so a stop
  * returns within one chunk of work, with the state (and the image) of that last whole pass.
  * Fills stats->passes, seconds, cpu_seconds and stopped. False with a Diag error when a

@@ -449,7 +449,7 @@ bool ppm_render(const RenderJob *job, Image *image, RenderStats *stats, Diag *di
 {
     if (job->lattice.step > 1) {
         /* The eye pass, the hit points' index and the initial radius's footprint are the
-         * whole frame's; only pt's pilot renders a lattice (render.c). */
+         * whole frame's; only pt's pilot renders a lattice (wl_pilot.c). */
         return diag_runtime(diag, NULL, "ppm renders every pixel (a pixel lattice is pt's)");
     }
     int workers = par_thread_count(job->pool);

@@ -197,7 +197,7 @@ bool pt_render(const RenderJob *job, Image *image, RenderStats *stats, Diag *dia
         return diag_runtime(diag, NULL, "out of memory");
     }
     Film film;
-    if (!film_init(&film, job->width, job->height, diag)) {
+    if (!film_init(&film, job->lattice.columns, job->lattice.rows, diag)) {
         free(counters);
         return false;
     }

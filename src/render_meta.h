@@ -6,7 +6,8 @@
  * copy it only by building a new one); pass `&meta.meta` to exr_write. Schema:
  *     tristim.version, tristim.scene, tristim.integrator, tristim.wavelengths,
  *     tristim.sequence, tristim.range_nm, tristim.seed, tristim.max_depth, tristim.seconds,
- *     and tristim.spp (pt) or tristim.passes, tristim.photons, tristim.radius (ppm);
+ *     and tristim.spp (pt) or tristim.passes, tristim.photons, tristim.radius_schedule (ppm;
+ *     files of older versions name it tristim.radius, which merge and compare read too);
  *     tristim.first (the first sample or pass: the image holds [first, first + spp) of the
  *     sequence); with wavelengths auto tristim.wavelengths_chosen (the mode rendered) and
  *     tristim.wavelengths_auto ("mode efficiency; ..." per candidate, relative to the best),
@@ -29,6 +30,7 @@
 #include "render_stats.h"
 
 struct Diag;
+struct Scene;
 
 #define RENDER_META_VALUE_LEN 512
 
@@ -37,9 +39,9 @@ typedef struct RenderMeta {
     char values[IMAGE_META_MAX][RENDER_META_VALUE_LEN];
 } RenderMeta;
 
-/* The attributes of a finished render of `scene_path` with `options`; `stats` gives the samples
- * (passes) done and the time. */
-void render_meta_init(RenderMeta *meta, const char *scene_path, const RenderOptions *options,
+/* The attributes of a finished render of `scene` (its path as given, and its contents' hash in
+ * the key) with `options`; `stats` gives the samples (passes) done and the time. */
+void render_meta_init(RenderMeta *meta, const struct Scene *scene, const RenderOptions *options,
                       const RenderStats *stats);
 
 /* The attributes of a merge of `count` images with `weight` samples in all (`passes`: photon

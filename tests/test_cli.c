@@ -172,7 +172,7 @@ Test(cli, ppm_render_writes_passes_and_photons, .timeout = 120)
     char value[64];
     cr_assert(exr_read_string_attribute(exr, "tristim.passes", value, sizeof(value)));
     cr_assert_str_eq(value, "3");
-    cr_assert(exr_read_string_attribute(exr, "tristim.radius", value, sizeof(value)));
+    cr_assert(exr_read_string_attribute(exr, "tristim.radius_schedule", value, sizeof(value)));
     cr_assert_str_eq(value, "global");
     Image image;
     Diag diag;
@@ -217,7 +217,8 @@ static const BadCase BAD_OPTIONS[] = {
     {"SCENE -o OUT --spp -1", 2, "--spp: expected"},
     {"SCENE -o OUT --time 0", 2, "--time: expected a number > 0, got '0'"},
     {"SCENE -o OUT --time nan", 2, "--time: expected"},
-    {"SCENE -o OUT --threads 0", 2, "--threads: expected an integer in [1, 4096], got '0'"},
+    {"SCENE -o OUT --threads 0", 2, "--threads: expected an integer >= 1, got '0'"},
+    {"SCENE -o OUT --threads 5000", 2, "--threads: expected an integer in [1, 4096], got '5000'"},
     {"SCENE -o OUT --resolution 0x10", 2, "--resolution: expected WxH"},
     {"SCENE -o OUT --resolution 100000x100000", 2,
      "--resolution: image width 100000 exceeds the limit of 32768 pixels"},
@@ -227,7 +228,8 @@ static const BadCase BAD_OPTIONS[] = {
     {"SCENE -o OUT --wavelengths bogus:3", 2, "unknown wavelength mode 'bogus:3'"},
     {"SCENE -o OUT --wavelengths tristimulus:0", 2, "expected a count in [1, 170]"},
     {"SCENE -o OUT --sp 3", 2, "unknown option '--sp' (did you mean '--spp'?)"},
-    {"SCENE -o OUT --tonemap filmic", 2, "--tonemap: expected clamp or reinhard"},
+    {"SCENE -o OUT --tonemap filmic", 2,
+     "--tonemap: unknown tone mapping 'filmic' (expected one of: clamp, reinhard)"},
     {"SCENE -o OUT --exposure x", 2, "--exposure: expected"},
     {"SCENE -o OUT --seed -4", 2, "--seed: expected an integer >= 0"},
     {"SCENE -o OUT --spp 0", 2, "needs a positive sample count or time limit"},

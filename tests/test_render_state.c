@@ -48,10 +48,12 @@ static RenderOptions test_options(void)
     options_defaults(&o);
     o.width = 8;
     o.height = 4;
-    o.scene_hash = 0x1234;
-    o.build_hash = 0x5678;
     return o;
 }
+
+/* The scene file and the build of test_options' render. */
+#define SCENE_HASH 0x1234u
+#define BUILD_HASH 0x5678u
 
 /* ---- the file ------------------------------------------------------------------------------ */
 
@@ -60,7 +62,7 @@ Test(render_state, sections_round_trip_through_a_file)
     RenderOptions o = test_options();
     RenderState st;
     render_state_init(&st);
-    render_state_put_identity(&st, &o);
+    render_state_put_identity(&st, &o, SCENE_HASH, BUILD_HASH);
     double sums[5] = {1.0, 2.5, -3.0, 1e300, 0.0};
     render_state_put(&st, "sums", sums, sizeof(sums));
     render_state_put(&st, "empty", NULL, 0);
@@ -70,7 +72,8 @@ Test(render_state, sections_round_trip_through_a_file)
     diag_init(&diag);
     cr_assert(render_state_write(&st, path, &diag), "%s", diag.error);
     RenderState back;
-    cr_assert(render_state_load(&back, path, &o, &diag), "%s", diag.error);
+    cr_assert(render_state_load(&back, path, &o, SCENE_HASH, BUILD_HASH, &diag), "%s",
+              diag.error);
     double got[5];
     cr_assert(render_state_get(&back, "sums", got, sizeof(got), &diag), "%s", diag.error);
     cr_assert(memcmp(got, sums, sizeof(sums)) == 0);
@@ -94,7 +97,7 @@ Test(render_state, truncated_or_damaged_files_are_refused)
     RenderOptions o = test_options();
     RenderState st;
     render_state_init(&st);
-    render_state_put_identity(&st, &o);
+    render_state_put_identity(&st, &o, SCENE_HASH, BUILD_HASH);
     float film[96];
     for (int i = 0; i < 96; i++) {
         film[i] = (float)i;
@@ -119,7 +122,8 @@ Test(render_state, truncated_or_damaged_files_are_refused)
         fclose(f);
         RenderState back;
         diag_init(&diag);
-        cr_assert(!render_state_load(&back, cut, &o, &diag), "%zu of %zu bytes accepted", len, n);
+        cr_assert(!render_state_load(&back, cut, &o, SCENE_HASH, BUILD_HASH, &diag),
+                  "%zu of %zu bytes accepted", len, n);
         cr_assert_eq(diag.kind, DIAG_INPUT, "%s", diag.error);
     }
     for (size_t at = 0; at < n; at += 13) {
@@ -131,7 +135,8 @@ Test(render_state, truncated_or_damaged_files_are_refused)
         fclose(f);
         RenderState back;
         diag_init(&diag);
-        cr_assert(!render_state_load(&back, cut, &o, &diag), "byte %zu flipped, accepted", at);
+        cr_assert(!render_state_load(&back, cut, &o, SCENE_HASH, BUILD_HASH, &diag),
+                  "byte %zu flipped, accepted", at);
         cr_assert_eq(diag.kind, DIAG_INPUT, "%s", diag.error);
     }
     render_state_free(&st);
@@ -143,7 +148,7 @@ static void write_identity(const RenderOptions *o, const char *name, char *path,
 {
     RenderState st;
     render_state_init(&st);
-    render_state_put_identity(&st, o);
+    render_state_put_identity(&st, o, SCENE_HASH, BUILD_HASH);
     tmp(path, len, name);
     Diag diag;
     diag_init(&diag);
@@ -168,7 +173,7 @@ Test(render_state, an_older_format_is_refused_at_its_header)
     RenderState back;
     Diag diag;
     diag_init(&diag);
-    cr_assert(!render_state_load(&back, path, &o, &diag));
+    cr_assert(!render_state_load(&back, path, &o, SCENE_HASH, BUILD_HASH, &diag));
     cr_assert_eq(diag.kind, DIAG_INPUT);
     cr_assert(strstr(diag.error, "checkpoint of another format or byte order (format 1)") != NULL,
               "%s", diag.error);
@@ -202,7 +207,7 @@ Test(render_state, path_counters_are_summed_and_survive_a_checkpoint)
     RenderOptions o = test_options();
     RenderState st;
     render_state_init(&st);
-    render_state_put_identity(&st, &o);
+    render_state_put_identity(&st, &o, SCENE_HASH, BUILD_HASH);
     integ_save_counters(workers, 3, "pt.counters", &st);
     char path[512];
     tmp(path, sizeof(path), "state_counters.st");
@@ -211,7 +216,7 @@ Test(render_state, path_counters_are_summed_and_survive_a_checkpoint)
     cr_assert(render_state_write(&st, path, &diag), "%s", diag.error);
     render_state_free(&st);
     RenderState back;
-    cr_assert(render_state_load(&back, path, &o, &diag), "%s", diag.error);
+    cr_assert(render_state_load(&back, path, &o, SCENE_HASH, BUILD_HASH, &diag), "%s", diag.error);
     PathCounters loaded[2] = {distinct_counts(7), distinct_counts(7)};
     cr_assert(integ_load_counters(loaded, 2, "pt.counters", &back, &diag), "%s", diag.error);
     PathCounters none = {0};
@@ -232,33 +237,31 @@ Test(render_state, identity_names_what_differs)
     RenderOptions other = o;
     other.spp = 1000;
     other.time_s = 5.0;
-    cr_assert(render_state_load(&back, path, &other, &diag), "%s", diag.error);
+    cr_assert(render_state_load(&back, path, &other, SCENE_HASH, BUILD_HASH, &diag), "%s",
+              diag.error);
     render_state_free(&back);
 
-    other = o;
-    other.build_hash = 1;
-    cr_assert(!render_state_load(&back, path, &other, &diag));
+    cr_assert(!render_state_load(&back, path, &o, SCENE_HASH, 1, &diag));
     cr_assert(strstr(diag.error, "another build") != NULL, "%s", diag.error);
     diag_init(&diag);
-    other = o;
-    other.scene_hash = 1;
-    cr_assert(!render_state_load(&back, path, &other, &diag));
+    cr_assert(!render_state_load(&back, path, &o, 1, BUILD_HASH, &diag));
     cr_assert(strstr(diag.error, "another scene") != NULL, "%s", diag.error);
     diag_init(&diag);
     other = o;
     other.seed = 2;
-    cr_assert(!render_state_load(&back, path, &other, &diag));
+    cr_assert(!render_state_load(&back, path, &other, SCENE_HASH, BUILD_HASH, &diag));
     cr_assert(strstr(diag.error, "render.seed 1, this render has 2") != NULL, "%s", diag.error);
     diag_init(&diag);
     other = o;
     other.first_sample = 8;
-    cr_assert(!render_state_load(&back, path, &other, &diag));
+    cr_assert(!render_state_load(&back, path, &other, SCENE_HASH, BUILD_HASH, &diag));
     cr_assert(strstr(diag.error, "render.first_sample 0, this render has 8") != NULL, "%s",
               diag.error);
     cr_assert_eq(diag.kind, DIAG_INPUT);
 }
 
-/* The key ignores seed, range, limits and build, and nothing else. */
+/* The key ignores seed, range and limits, and nothing else: another scene file or option
+ * changes it. */
 Test(render_state, key_of_a_sequence)
 {
     RenderOptions a = test_options();
@@ -266,19 +269,20 @@ Test(render_state, key_of_a_sequence)
     b.seed = 7;
     b.first_sample = 64;
     b.spp = 3;
-    b.build_hash = 99;
     char ka[17];
     char kb[17];
-    render_state_key(&a, ka);
-    render_state_key(&b, kb);
+    render_state_key(&a, SCENE_HASH, ka);
+    render_state_key(&b, SCENE_HASH, kb);
     cr_assert_str_eq(ka, kb);
+    render_state_key(&b, SCENE_HASH + 1, kb);
+    cr_assert_str_neq(ka, kb);
     b.max_depth = 3;
-    render_state_key(&b, kb);
+    render_state_key(&b, SCENE_HASH, kb);
     cr_assert_str_neq(ka, kb);
     /* Photon-mapping options do not touch a path tracer's key. */
     b = a;
     b.photons = 17;
-    render_state_key(&b, kb);
+    render_state_key(&b, SCENE_HASH, kb);
     cr_assert_str_eq(ka, kb);
 }
 
