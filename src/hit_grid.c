@@ -469,14 +469,6 @@ bool hgrid_query(const HitGrid *grid, const float q[3], HgridScratch *scratch,
     return true;
 }
 
-HgridCandidates hgrid_candidates(const HitGrid *grid, const float q[3])
-{
-    ASSERT(grid->kind == PLOOK_GRID);
-    HgridCandidates c;
-    hgrid_query(grid, q, NULL, &c);
-    return c;
-}
-
 float hgrid_cell(const HitGrid *grid)
 {
     return grid->cell;

@@ -115,11 +115,6 @@ void hgrid_scratch_destroy(HgridScratch *scratch);
 bool hgrid_query(const HitGrid *grid, const float q[3], HgridScratch *scratch,
                  HgridCandidates *out);
 
-/* hgrid_query for a grid of kind PLOOK_GRID, which needs no scratch and cannot fail.
- * TODO(issue 24, item 5): ppm.c's deposit calls this until the lookup selection is wired into
- * it (the wiring moves it to hgrid_query and removes this). */
-HgridCandidates hgrid_candidates(const HitGrid *grid, const float q[3]);
-
 /* The cell side of the current build (0 when empty), for statistics and tests. */
 float hgrid_cell(const HitGrid *grid);
 /* Bytes the grid holds for its current build. */

@@ -58,6 +58,8 @@ typedef struct TargetSum {
 
 /* The deposits one chunk of photons made, as one worker traced them. */
 typedef struct DepositChunk {
+    HgridScratch *scratch;   /* the tracing worker's, for the hit grid's queries
+                                (deposit_chunks) */
     int count;           /* records, for the statistics */
     PairList *lists;     /* this chunk's PPM_RANGES pair lists */
     unsigned ticks;      /* deposits so far, for the timing stride */
@@ -67,8 +69,10 @@ typedef struct DepositChunk {
 
 typedef struct PpmDeposit {
     Ppm *ppm;
+    int workers;
     DepositChunk *chunks;        /* the pass's, ppm->chunk_count */
     HitGrid *grid;
+    HgridScratch **scratch;      /* one per worker, for the grid's queries */
     int target_count, target_capacity;
     unsigned char *targets;      /* target_stride bytes each (target_of) */
     size_t target_stride;
@@ -173,7 +177,11 @@ bool ppm_deposit_photon(const PpmDeposit *d, DepositChunk *chunk, const Hit *hit
     bool timed = chunk->ticks++ % PPM_TIMING_STRIDE == 0;
     double t0 = timed ? ppm_now_seconds() : 0.0;
     float q[3] = {hit->p.x, hit->p.y, hit->p.z};
-    HgridCandidates c = hgrid_candidates(d->grid, q);
+    HgridCandidates c;
+    if (!hgrid_query(d->grid, q, chunk->scratch, &c)) {
+        chunk->failed = true;   /* the scratch could not grow */
+        return false;
+    }
     deposit_into(d, chunk, c.cell, c.cell_ball, c.cell_tag, c.tag, c.cell_count, q, dir, lane,
                  power, counters);
     deposit_into(d, chunk, c.wide, c.wide_ball, NULL, 0, c.wide_count, q, dir, lane, power,
@@ -194,6 +202,7 @@ static void deposit_chunks(void *ctx, int begin, int end, int worker)
     PathCounters counters = {0};
     for (int c = d->batch_first + begin; c < d->batch_first + end; c++) {
         DepositChunk local = d->chunks[c];
+        local.scratch = d->scratch[worker];
         local.count = 0;
         local.lists = d->pair_lists + (size_t)(c - d->batch_first) * PPM_RANGES;
         PhotonSink sink = {NULL, &local, local.failed};
@@ -594,10 +603,12 @@ bool ppm_deposit_pass(PpmDeposit *d, size_t lane_hit_count, size_t *bytes)
 
 PpmDeposit *ppm_deposit_create(Ppm *ppm, Diag *diag)
 {
+    int workers = par_thread_count(ppm->job->pool);
     size_t pixels = (size_t)ppm->width * (size_t)ppm->height;
     PpmDeposit *d = calloc(1, sizeof(PpmDeposit));
     if (d) {
         d->ppm = ppm;
+        d->workers = workers;
         /* Whole cache lines per target, so a deposit's read of one is one line for three
          * lanes. */
         d->target_stride =
@@ -606,15 +617,22 @@ PpmDeposit *ppm_deposit_create(Ppm *ppm, Diag *diag)
         d->pixel_targets = calloc(pixels + 1, sizeof(int));
         d->pair_lists = calloc((size_t)PPM_BATCH_CHUNKS * PPM_RANGES, sizeof(PairList));
         d->late_pairs = calloc(PPM_RANGES, sizeof(PairList));
+        d->scratch = calloc((size_t)workers, sizeof(HgridScratch *));
     }
-    if (!d || !d->chunks || !d->pixel_targets || !d->pair_lists || !d->late_pairs) {
+    if (!d || !d->chunks || !d->pixel_targets || !d->pair_lists || !d->late_pairs ||
+        !d->scratch) {
         ppm_deposit_destroy(d);
         diag_runtime(diag, NULL, "out of memory for photon mapping at %dx%d", ppm->width,
                      ppm->height);
         return NULL;
     }
     d->grid = hgrid_create(diag);
-    if (!d->grid) {
+    bool have_scratch = d->grid != NULL;
+    for (int w = 0; w < workers && have_scratch; w++) {
+        d->scratch[w] = hgrid_scratch_create(diag);
+        have_scratch = d->scratch[w] != NULL;
+    }
+    if (!have_scratch) {
         ppm_deposit_destroy(d);
         return NULL;
     }
@@ -627,6 +645,10 @@ void ppm_deposit_destroy(PpmDeposit *d)
         return;
     }
     free(d->chunks);
+    for (int w = 0; w < d->workers && d->scratch; w++) {
+        hgrid_scratch_destroy(d->scratch[w]);
+    }
+    free(d->scratch);
     hgrid_destroy(d->grid);
     free(d->targets);
     free(d->centres);

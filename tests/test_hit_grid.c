@@ -166,8 +166,7 @@ Test(hit_grid, empty_and_all_excluded_find_nothing)
     const float q[3] = {0.0f, 0.0f, 0.0f};
     const float centres[6] = {0.0f, 0.0f, 0.0f, 1.0f, 0.0f, 0.0f};
     const float radii[2] = {0.0f, -2.0f};
-    HgridCandidates c = hgrid_candidates(grid, q);
-    cr_assert_eq(c.cell_count + c.wide_count, 0);
+    HgridCandidates c;
     for (int kind = 0; kind < PLOOK_KIND_COUNT; kind++) {
         hgrid_set_kind(grid, (PlookKind)kind, NULL);
         cr_assert(hgrid_query(grid, q, scratch, &c));
