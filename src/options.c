@@ -31,6 +31,11 @@ const char *const ppm_index_names[PPM_INDEX_COUNT] = {
     [PPM_INDEX_PHOTONS] = "photons",
 };
 
+const char *const ppm_lookup_names[PPM_LOOKUP_COUNT] = {
+    [PPM_LOOKUP_GRID] = "grid",
+    [PPM_LOOKUP_FLANN] = "flann",
+};
+
 #define OFFSET(field) offsetof(RenderOptions, field)
 #define SAMPLING "render: sampling (each overrides the scene's render: block)"
 #define PHOTONS "render: photon mapping (--integrator ppm)"
@@ -353,6 +358,22 @@ static const OptionField FIELDS[OPTION_COUNT] = {
                 "are traced: no records, the least memory), or auto (default):\n"
                 "hit-points from 64 photons a pixel on. The images agree up\n"
                 "to rounding",
+    },
+    {
+        .id = OPT_PPM_LOOKUP,
+        .scene_path = "render.ppm_lookup",
+        .flag = "--ppm-lookup",
+        .metavar = "grid|flann",
+        .type = OPTION_CHOICE,
+        .offset = OFFSET(ppm_lookup),
+        .what = "photon-mapping lookup",
+        .names = ppm_lookup_names,
+        .name_count = PPM_LOOKUP_COUNT,
+        .default_text = "grid",
+        .section = PHOTONS,
+        .help = "how either index is searched: grid (default), hash grids;\n"
+                "flann, FLANN's exact kd-trees, built in parallel. The same\n"
+                "answers in the same order: the images are bit-identical",
     },
     {
         .id = OPT_AUTO_LANE_COST,

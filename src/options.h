@@ -67,6 +67,17 @@ typedef enum PpmIndex {
 
 extern const char *const ppm_index_names[PPM_INDEX_COUNT];
 
+/* How photon mapping searches either index (ppm_gather.c's photon lookup, ppm_deposit.c's hit
+ * grid): the hash grids, or FLANN's exact kd-trees (photon_lookup.h's PlookKind). Both give the
+ * same answers in the same order: the images are bit-identical. */
+typedef enum PpmLookup {
+    PPM_LOOKUP_GRID,
+    PPM_LOOKUP_FLANN,
+    PPM_LOOKUP_COUNT
+} PpmLookup;
+
+extern const char *const ppm_lookup_names[PPM_LOOKUP_COUNT];
+
 /* Image size limits, shared by camera.resolution and --resolution. */
 #define OPTIONS_MAX_SIDE 32768
 #define OPTIONS_MAX_PIXELS ((int64_t)1 << 27)
@@ -93,6 +104,7 @@ typedef enum OptionId {
     OPT_RADIUS_SCHEDULE,
     OPT_PPM_DIRECT,
     OPT_PPM_INDEX,
+    OPT_PPM_LOOKUP,
     OPT_AUTO_LANE_COST,
     OPTION_COUNT
 } OptionId;
@@ -171,6 +183,7 @@ typedef struct RenderOptions {
     RadiusSchedule radius_schedule;
     PpmDirect ppm_direct;
     PpmIndex ppm_index;
+    PpmLookup ppm_lookup;
     double auto_lane_cost;      /* wavelengths auto: ns per lane shaded; 0 = the measured
                                    constant WL_AUTO_COST_LANE_NS (wl_auto.h) */
     OptionOrigin origin[OPTION_COUNT];  /* where each value came from (error messages only) */

@@ -18,7 +18,9 @@
  *      pass's memory is bounded: the photon index (ppm_gather.c) hands each batch's records to
  *      the photon lookup, and each hit point gathers from it; the hit-point index
  *      (ppm_deposit.c) lists the hit points in a hit grid first, and each record is deposited
- *      into the hit points that hold it as it is traced. Then per pixel (ppm_update_pixel):
+ *      into the hit points that hold it as it is traced. Either index is searched by hash
+ *      grids or by FLANN's kd-trees (render.ppm_lookup; ppm_lookup_kind), with the same answers
+ *      in the same order, so the same image. Then per pixel (ppm_update_pixel):
  *          progressive:  N <- N + alpha M,  R <- R sqrt((N + alpha M) / (N + M)),
  *                        tau <- (tau + Phi) (N + alpha M) / (N + M)
  *          global:       one radius r_i = r_1 i^((alpha - 1)/2) for pass i; each pass adds its
@@ -287,6 +289,18 @@ static bool index_hit_points(const Ppm *ppm)
     return (double)ppm->job->options->photons >= PPM_HIT_INDEX_PHOTONS * pixels;
 }
 
+PlookKind ppm_lookup_kind(const RenderOptions *options)
+{
+    switch (options->ppm_lookup) {
+    case PPM_LOOKUP_FLANN:
+        return PLOOK_FLANN;
+    case PPM_LOOKUP_GRID:
+    case PPM_LOOKUP_COUNT:
+        break;
+    }
+    return PLOOK_GRID;
+}
+
 static void ppm_pass(void *ctx, int pass)
 {
     Ppm *ppm = ctx;
@@ -510,7 +524,8 @@ bool ppm_render(const RenderJob *job, Image *image, RenderStats *stats, Diag *di
     }
     stats->bytes_per_hit_point =
         sizeof(HitPoint) + sizeof(PixelStat) + sizeof(float) * (size_t)ppm.lanes;
-    stats->bytes_per_photon = ppm_gather_bytes_per_photon(ppm.lanes);
+    stats->bytes_per_photon =
+        ppm_gather_bytes_per_photon(ppm.lanes, ppm_lookup_kind(job->options));
     stats->peak_bytes = ppm.peak_bytes;
     if (ok) {
         ppm_resolve(&ppm, image);

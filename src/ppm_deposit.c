@@ -71,7 +71,7 @@ typedef struct PpmDeposit {
     Ppm *ppm;
     int workers;
     DepositChunk *chunks;        /* the pass's, ppm->chunk_count */
-    HitGrid *grid;
+    HitGrid *grid;               /* of render.ppm_lookup's kind */
     HgridScratch **scratch;      /* one per worker, for the grid's queries */
     int target_count, target_capacity;
     unsigned char *targets;      /* target_stride bytes each (target_of) */
@@ -636,6 +636,7 @@ PpmDeposit *ppm_deposit_create(Ppm *ppm, Diag *diag)
         ppm_deposit_destroy(d);
         return NULL;
     }
+    hgrid_set_kind(d->grid, ppm_lookup_kind(ppm->job->options), ppm->job->pool);
     return d;
 }
 

@@ -72,9 +72,9 @@ static size_t record_bytes(int lanes)
     return sizeof(PhotonRecord) + sizeof(float) * (size_t)lanes;
 }
 
-size_t ppm_gather_bytes_per_photon(int lanes)
+size_t ppm_gather_bytes_per_photon(int lanes, PlookKind kind)
 {
-    return plook_bytes_per_point(false, record_bytes(lanes));
+    return plook_bytes_per_point(kind, record_bytes(lanes));
 }
 
 /* Octahedral encoding of a unit vector into two signed 16-bit numbers (Cigolle et al. 2014). */
@@ -436,12 +436,14 @@ static void finish_rows(void *ctx, int begin, int end, int worker)
 /* ---- the pass -------------------------------------------------------------------------------- */
 
 /* The chunks per batch: as many as PPM_RECORDS_PER_PHOTON records a photon would fit in
- * PPM_PHOTON_INDEX_BYTES with the lookup's copies, and at least the first batch that sets
- * initial radii. A function of the options alone. */
+ * PPM_PHOTON_INDEX_BYTES with the grid's copies, and at least the first batch that sets
+ * initial radii. A function of the options alone, and the same for either lookup kind (a
+ * batch's sums round the same way, so the images are bit-identical): the flann kind's trees
+ * come on top of that bound (plook_bytes counts them in the peak). */
 static int photon_batch_chunks(const Ppm *ppm)
 {
     double chunk = PPM_PHOTON_CHUNK * PPM_RECORDS_PER_PHOTON *
-                   (double)plook_bytes_per_point(false, record_bytes(ppm->lanes));
+                   (double)plook_bytes_per_point(PLOOK_GRID, record_bytes(ppm->lanes));
     double chunks = floor(PPM_PHOTON_INDEX_BYTES / chunk);
     return chunks > PPM_BATCH_CHUNKS ? (int)fmin(chunks, INT32_MAX) : PPM_BATCH_CHUNKS;
 }
@@ -539,6 +541,11 @@ PpmGather *ppm_gather_create(Ppm *ppm, Diag *diag)
     g->lookup = plook_create(diag);
     g->first_lookup = g->lookup ? plook_create(diag) : NULL;
     bool have_scratch = g->first_lookup != NULL;
+    if (have_scratch) {
+        PlookKind kind = ppm_lookup_kind(ppm->job->options);
+        plook_set_kind(g->lookup, kind);
+        plook_set_kind(g->first_lookup, kind);
+    }
     for (int w = 0; w < workers && have_scratch; w++) {
         g->scratch[w] = plook_scratch_create(diag);
         have_scratch = g->scratch[w] != NULL;

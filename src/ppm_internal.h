@@ -13,9 +13,11 @@
  *     each record is deposited, as it is traced, into the hit points whose ball holds it.
  * One kind serves a whole render (ppm.c's index_hit_points is a function of the options), so
  * ppm.c creates only that one; it is created after the Ppm's shared arrays and destroyed before
- * them, and keeps a pointer back to the Ppm. Both kinds add a pass's flux and photon count to
- * a pixel's statistics through ppm_update_pixel and set a new pixel's radius through
- * ppm_radius_from_kth, so their radii and counts follow one rule.
+ * them, and keeps a pointer back to the Ppm. Either kind searches its index by the lookup kind
+ * of render.ppm_lookup (ppm_lookup_kind: hash grids or FLANN's kd-trees), which gives the same
+ * answers in the same order, so the image is bit-identical for either. Both kinds add a pass's
+ * flux and photon count to a pixel's statistics through ppm_update_pixel and set a new pixel's
+ * radius through ppm_radius_from_kth, so their radii and counts follow one rule.
  *
  * Threading: a pass runs its parallel loops one after the other (parallel.h); inside one, a
  * worker writes only its rows' pixels (and their hit points), its own chunks of photons (a
@@ -34,6 +36,7 @@
 #include <time.h>
 
 #include "integrator.h"
+#include "photon_lookup.h"
 #include "ppm_radius.h"
 
 struct Diag;
@@ -138,6 +141,9 @@ static inline double ppm_now_seconds(void)
 
 /* ---- ppm.c: the radius and the per-pixel statistics ------------------------------------------ */
 
+/* The kind both indexes are searched by, render.ppm_lookup (a function of the options alone). */
+PlookKind ppm_lookup_kind(const RenderOptions *options);
+
 /* The initial radius for a K-th nearest photon at `distance` (double, INFINITY: none): at most
  * r0, at least r0 / 1000, and a float (gathers test |p - q| < (float)radius) no larger than the
  * distance, so the K-th photon itself is never counted. */
@@ -177,8 +183,9 @@ bool ppm_gather_pass(struct PpmGather *gather, size_t *bytes);
 bool ppm_gather_store(struct GatherChunk *chunk, int lanes, const Hit *hit, Vec3 dir, int lane,
                       const Spec *power);
 
-/* The photon index's bytes per record at `lanes` lanes (the record and the lookup's copy). */
-size_t ppm_gather_bytes_per_photon(int lanes);
+/* The photon index's bytes per record at `lanes` lanes with a lookup of `kind` (the record, the
+ * lookup's copy and, for PLOOK_FLANN, its trees). */
+size_t ppm_gather_bytes_per_photon(int lanes, PlookKind kind);
 
 /* ---- ppm_deposit.c: hit points indexed, photons deposit -------------------------------------- */
 

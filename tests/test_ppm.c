@@ -10,6 +10,7 @@
 
 #include "compare.h"
 #include "diag.h"
+#include "kdtree.h"
 #include "render_util.h"
 #include "testutil.h"
 
@@ -320,6 +321,46 @@ Test(ppm, bit_identical_for_any_thread_count_and_indexes_agree, .timeout = 300)
         for (int index = 0; index < 2; index++) {
             image_free(&images[index][0]);
             image_free(&images[index][1]);
+        }
+    }
+    scene_destroy(scene);
+}
+
+/* render.ppm_lookup: FLANN's kd-trees give the hash grids' image bit for bit, with either index
+ * and either schedule, built on 1 and on 3 threads (the trees' parts follow the threads), on the
+ * scene of the test above (split photons, the adaptive radius, late pixels). */
+Test(ppm, flann_lookup_gives_the_grids_image_bit_for_bit, .timeout = 300)
+{
+    Scene *scene = ru_load_text("caustic_det.yaml", caustic_yaml("SF11"));
+    for (int schedule = 0; schedule < RADIUS_SCHEDULE_COUNT; schedule++) {
+        for (int index = 0; index < 2; index++) {
+            Image images[3];
+            RenderStats stats[3];
+            for (int run = 0; run < 3; run++) {
+                RenderContext *ctx = ru_context(run == 2 ? 3 : 1);
+                RenderOptions opt = ppm_options(scene, "tristimulus:1", 6, 40000, 3);
+                opt.ppm_index = index == 0 ? PPM_INDEX_PHOTONS : PPM_INDEX_HIT_POINTS;
+                opt.ppm_lookup = run == 0 ? PPM_LOOKUP_GRID : PPM_LOOKUP_FLANN;
+                opt.radius_schedule = (RadiusSchedule)schedule;
+                render_with(ctx, scene, &opt, &images[run], &stats[run]);
+                render_context_destroy(ctx);
+            }
+            for (int run = 1; run < 3; run++) {
+                /* A record costs the trees' bytes too, and the index the trees did answer
+                 * held them (not the grid's buckets or listings) at its peak. */
+                cr_assert_eq(stats[run].bytes_per_photon,
+                             stats[0].bytes_per_photon + KDTREE_BYTES_PER_POINT);
+                cr_assert_neq(stats[run].peak_bytes, stats[0].peak_bytes);
+                cr_assert_eq(stats[run].hit_index_passes, stats[0].hit_index_passes);
+                cr_assert_eq(memcmp(images[0].xyz, images[run].xyz, sizeof(float) * 3 * 32 * 24),
+                             0, "%s index, %s schedule, flann on %d threads",
+                             ppm_index_names[index == 0 ? PPM_INDEX_PHOTONS
+                                                        : PPM_INDEX_HIT_POINTS],
+                             radius_schedule_names[schedule], run == 2 ? 3 : 1);
+            }
+            for (int run = 0; run < 3; run++) {
+                image_free(&images[run]);
+            }
         }
     }
     scene_destroy(scene);
