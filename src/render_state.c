@@ -158,7 +158,10 @@ bool render_state_get(const RenderState *state, const char *tag, void *data, siz
 
 
 /* The identity text of a render. `full`: the build, the seed and the first sample (pass) too
- * (a checkpoint's); otherwise what every range of one sequence shares (the key's). */
+ * (a checkpoint's); otherwise what every range of one sequence shares (the key's). Neither
+ * holds the limits, nor render.ppm_lookup: its kinds give the same image bit for bit (as any
+ * thread count does, which is no option at all), so a render resumes, and its ranges merge,
+ * whichever lookup each part used. */
 static void identity_text(const RenderOptions *options, bool full, char *out, size_t cap)
 {
     size_t used = 0;
@@ -171,7 +174,9 @@ static void identity_text(const RenderOptions *options, bool full, char *out, si
     for (int id = 0; id < OPTION_COUNT; id++) {
         bool limit = id == OPT_SPP || id == OPT_PASSES || id == OPT_TIME;
         bool range = id == OPT_SEED || id == OPT_FIRST_SAMPLE || id == OPT_FIRST_PASS;
-        if (limit || (range && !full) || !options_applies(options->integrator, (OptionId)id)) {
+        bool same_image = id == OPT_PPM_LOOKUP;
+        if (limit || same_image || (range && !full) ||
+            !options_applies(options->integrator, (OptionId)id)) {
             continue;
         }
         char value[256];

@@ -5,15 +5,15 @@
  * render_state_free) holding tagged sections, each written whole by render_state_put and read
  * back whole by render_state_get. The first section is the identity: the build, the scene
  * file's hash and every option that shapes the image (options_format_exact; the limits spp,
- * passes and time are not part of it, so a resumed render may run longer or shorter), one
- * `key value` line each. A file is the buffer plus a checksum, written atomically
- * (render_state_write); render_state_load accepts a file only when its checksum holds and its
- * identity equals the render's, so a truncated or damaged file, another scene, other options
- * or another build is an input error naming what differs, before anything is rendered. The
- * sections' layout is the integrators' (integrator.h, pt.c, ppm.c): the loop's counters, the
- * film's sums, photon mapping's per-pixel statistics. Byte order and type sizes are the
- * machine's (a file names its byte order and is refused elsewhere). Not thread-safe; no state
- * of its own.
+ * passes and time are not part of it, so a resumed render may run longer or shorter, nor is
+ * ppm_lookup, whose kinds give the same image bit for bit), one `key value` line each. A file
+ * is the buffer plus a checksum, written atomically (render_state_write); render_state_load
+ * accepts a file only when its checksum holds and its identity equals the render's, so a
+ * truncated or damaged file, another scene, other options or another build is an input error
+ * naming what differs, before anything is rendered. The sections' layout is the integrators'
+ * (integrator.h, pt.c, ppm.c): the loop's counters, the film's sums, photon mapping's per-pixel
+ * statistics. Byte order and type sizes are the machine's (a file names its byte order and is
+ * refused elsewhere). Not thread-safe; no state of its own.
  *
  * Not to be confused with RenderOptions.checkpoint, the estimate callback that measures the
  * error while rendering (error_curve.h).
@@ -69,7 +69,8 @@ bool render_state_load(RenderState *state, const char *path, const RenderOptions
 
 /* The sequence a render's samples (passes) belong to, as 16 hex digits: a hash of the identity
  * without the build, the seed and the first sample (pass). Renders with equal keys differ only
- * in their seed and range, so their ranges can be merged (render_meta.h). */
+ * in their seed and range (and in what never changes an image: ppm_lookup, the threads), so
+ * their ranges can be merged (render_meta.h). */
 void render_state_key(const RenderOptions *options, char out[17]);
 
 #endif

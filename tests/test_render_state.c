@@ -256,9 +256,17 @@ Test(render_state, identity_names_what_differs)
     cr_assert(strstr(diag.error, "render.first_sample 0, this render has 8") != NULL, "%s",
               diag.error);
     cr_assert_eq(diag.kind, DIAG_INPUT);
+    /* The lookup never changes a photon-mapping image: a render resumes with the other. */
+    o.integrator = INTEGRATOR_PPM;
+    write_identity(&o, "state_identity.st", path, sizeof(path));
+    other = o;
+    other.ppm_lookup = PPM_LOOKUP_FLANN;
+    diag_init(&diag);
+    cr_assert(render_state_load(&back, path, &other, &diag), "%s", diag.error);
+    render_state_free(&back);
 }
 
-/* The key ignores seed, range, limits and build, and nothing else. */
+/* The key ignores seed, range, limits, build and the photon lookup, and nothing else. */
 Test(render_state, key_of_a_sequence)
 {
     RenderOptions a = test_options();
@@ -280,6 +288,17 @@ Test(render_state, key_of_a_sequence)
     b.photons = 17;
     render_state_key(&b, kb);
     cr_assert_str_eq(ka, kb);
+    /* A photon-mapping render's ranges merge whichever lookup each used (the same image), not
+     * across indexes (images equal only up to rounding). */
+    a.integrator = INTEGRATOR_PPM;
+    render_state_key(&a, ka);
+    b = a;
+    b.ppm_lookup = PPM_LOOKUP_FLANN;
+    render_state_key(&b, kb);
+    cr_assert_str_eq(ka, kb);
+    b.ppm_index = PPM_INDEX_HIT_POINTS;
+    render_state_key(&b, kb);
+    cr_assert_str_neq(ka, kb);
 }
 
 /* ---- end to end: killed and resumed renders ---------------------------------------------- */
