@@ -325,18 +325,23 @@ static int bench_ppm_render(RenderContext *ctx, const char *path, const char *da
     opt.time_s = 0.0;
     opt.width = 320;
     opt.height = 240;
-    Image image;
-    RenderStats st;
-    bool ok = render_image(ctx, scene, &opt, &image, &st, diag);
-    image_free(&image);
-    scene_destroy(scene);
-    if (!ok) {
-        return fail(diag);
+    for (int lookup = 0; lookup < PPM_LOOKUP_COUNT; lookup++) {
+        opt.ppm_lookup = (PpmLookup)lookup;
+        Image image;
+        RenderStats st;
+        bool ok = render_image(ctx, scene, &opt, &image, &st, diag);
+        image_free(&image);
+        if (!ok) {
+            scene_destroy(scene);
+            return fail(diag);
+        }
+        printf("%-28s %6s %8.0f %7.0f%% %10zu %10zu %9.1f %11.2f\n", path,
+               ppm_lookup_names[lookup], (double)st.photons / st.seconds,
+               100.0 * st.lookup_seconds / st.seconds, st.bytes_per_hit_point,
+               st.bytes_per_photon, (double)st.peak_bytes / 1048576.0,
+               (double)st.counters.photons_stored / (double)st.photons);
     }
-    printf("%-28s %8.0f %7.0f%% %10zu %10zu %9.1f %11.2f\n", path,
-           (double)st.photons / st.seconds, 100.0 * st.lookup_seconds / st.seconds,
-           st.bytes_per_hit_point, st.bytes_per_photon, (double)st.peak_bytes / 1048576.0,
-           (double)st.counters.photons_stored / (double)st.photons);
+    scene_destroy(scene);
     return 0;
 }
 
@@ -562,8 +567,8 @@ static PairTiming time_hit_index(const float *hits, const float *radii, int nh,
 static int bench_ppm(RenderContext *ctx, const Scene *cornell, const char *data_dir, Diag *diag)
 {
     printf("\n== 4. photon mapping (320x240, 8 passes of 200000 photons, tristimulus:1)\n");
-    printf("%-28s %8s %8s %10s %10s %9s %11s\n", "scene", "photons/s", "lookup", "B/hit pt",
-           "B/photon", "peak MB", "stored/emit");
+    printf("%-28s %6s %8s %8s %10s %10s %9s %11s\n", "scene", "kind", "photons/s", "lookup",
+           "B/hit pt", "B/photon", "peak MB", "stored/emit");
     int status = bench_ppm_render(ctx, "scenes/cornell.yaml", data_dir, diag);
     if (status == 0) {
         status = bench_ppm_render(ctx, "scenes/dispersion.yaml", data_dir, diag);
