@@ -9,8 +9,10 @@
 # case renders pt and ppm at a small size in several wavelength modes; `tristim compare --json`
 # of the two EXRs must report an RMSE of exactly 0 for the whole image. NEW_ARGS, when set, goes
 # before the new binary's options for each case (to select the old behaviour of a changed
-# default; a case that sets the same option overrides it: the last one wins). Prints one line
-# per case and "N passed, N failed" at the end; exits 1 when any case differs.
+# default; a case that sets the same option overrides it: the last one wins). A few cases give
+# the new binary alone an option the old one may lack, after the case's own (run_case_new: the
+# FLANN lookup, whose image must be the old binary's hash-grid one). Prints one line per case
+# and "N passed, N failed" at the end; exits 1 when any case differs.
 set -u
 old=$1
 new=$2
@@ -20,11 +22,18 @@ export TRISTIM_DATA_DIR="${TRISTIM_DATA_DIR:-$(pwd)/cmf}"
 
 passed=0
 failed=0
+# run_case NAME ARGS...: both binaries render ARGS.
 run_case() {
-    name=$1
-    shift
+    run_case_new '' "$@"
+}
+# run_case_new 'NEW' NAME ARGS...: the same, the new binary also given NEW (split at spaces).
+run_case_new() {
+    extra=$1
+    name=$2
+    shift 2
     if ! "$old" render "$@" --quiet -o "$work/$name.old.exr" 2>"$work/$name.old.log" ||
-       ! "$new" render ${NEW_ARGS:-} "$@" --quiet -o "$work/$name.new.exr" 2>"$work/$name.new.log"; then
+       ! "$new" render ${NEW_ARGS:-} "$@" $extra --quiet -o "$work/$name.new.exr" \
+           2>"$work/$name.new.log"; then
         echo "FAIL $name: a render failed (see $work/$name.*.log)"
         failed=$((failed + 1))
         return
@@ -51,6 +60,13 @@ for scene in scenes/*.yaml; do
     done
     run_case "${base}_ppm_global" "$scene" --integrator ppm --radius-schedule global \
         --resolution 40x30 --passes 3 --photons 20000 --seed 3 --threads 2
+    run_case "${base}_ppm_hit_points" "$scene" --integrator ppm --ppm-index hit-points \
+        --resolution 40x30 --passes 3 --photons 20000 --seed 5 --threads 2
+    run_case_new '--ppm-lookup flann' "${base}_ppm_flann" "$scene" --integrator ppm \
+        --ppm-index photons --resolution 40x30 --passes 3 --photons 20000 --seed 5 --threads 2
+    run_case_new '--ppm-lookup flann' "${base}_ppm_hit_points_flann" "$scene" --integrator ppm \
+        --ppm-index hit-points --radius-schedule global --resolution 40x30 --passes 3 \
+        --photons 20000 --seed 3 --threads 2
     run_case "${base}_pt_random" "$scene" --wavelength-sequence random --resolution 40x30 \
         --spp 3 --seed 11 --threads 1 --max-depth 5 --range 400:700
 done
