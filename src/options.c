@@ -74,6 +74,11 @@ OptionCommand options_section_command(OptionSection section)
     return OPTION_COMMAND_RENDER;
 }
 
+const char *const ppm_lookup_names[PPM_LOOKUP_COUNT] = {
+    [PPM_LOOKUP_GRID] = "grid",
+    [PPM_LOOKUP_FLANN] = "flann",
+};
+
 #define OFFSET(field) offsetof(RenderOptions, field)
 #define COMMAND(field) offsetof(CommandOptions, field)
 #define SAMPLING OPTION_SECTION_SAMPLING
@@ -397,6 +402,22 @@ static const OptionField FIELDS[OPTION_ROW_COUNT] = {
                 "are traced: no records, the least memory), or auto (default):\n"
                 "hit-points from 64 photons a pixel on. The images agree up\n"
                 "to rounding",
+    },
+    {
+        .id = OPT_PPM_LOOKUP,
+        .scene_path = "render.ppm_lookup",
+        .flag = "--ppm-lookup",
+        .metavar = "grid|flann",
+        .type = OPTION_CHOICE,
+        .offset = OFFSET(ppm_lookup),
+        .what = "photon-mapping lookup",
+        .names = ppm_lookup_names,
+        .name_count = PPM_LOOKUP_COUNT,
+        .default_text = "grid",
+        .section = PHOTONS,
+        .help = "how either index is searched: grid (default), hash grids;\n"
+                "flann, FLANN's exact kd-trees, built in parallel. The same\n"
+                "answers in the same order: the images are bit-identical",
     },
     {
         .id = OPT_AUTO_LANE_COST,
