@@ -415,9 +415,10 @@ static const OptionField FIELDS[OPTION_ROW_COUNT] = {
         .name_count = PPM_LOOKUP_COUNT,
         .default_text = "grid",
         .section = PHOTONS,
-        .help = "how either index is searched: grid (default), hash grids;\n"
-                "flann, FLANN's exact kd-trees, built in parallel. The same\n"
-                "answers in the same order: the images are bit-identical",
+        .help = "how either index is searched: grid (default, the faster: hash\n"
+                "grids) or flann (FLANN's exact kd-trees, built in parallel).\n"
+                "The same answers in the same order: the images are\n"
+                "bit-identical",
     },
     {
         .id = OPT_AUTO_LANE_COST,
