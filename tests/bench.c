@@ -488,13 +488,24 @@ typedef struct PairTiming {
     long pairs;     /* (photon, hit point) pairs found */
 } PairTiming;
 
+/* A timing of a build from t0 to t1 and queries from t1 to now; bytes and pairs only when the
+ * queries all ran (`ok`), else pairs stays -1. */
+static PairTiming pair_timing(double t0, double t1, bool ok, size_t bytes, long pairs)
+{
+    PairTiming t = {t1 - t0, wall_seconds() - t1, 0, -1};
+    if (ok) {
+        t.bytes = bytes;
+        t.pairs = pairs;
+    }
+    return t;
+}
+
 /* photon_lookup of `kind` over the photons (cells of the largest radius, built on `pool`),
  * queried at every hit point with its radius on this thread. */
 static PairTiming time_photon_index(const float *photons, int np, const float *hits,
                                     const float *radii, int nh, float largest, PlookKind kind,
                                     ParPool *pool, Diag *diag)
 {
-    PairTiming t = {0.0, 0.0, 0, -1};
     double t0 = wall_seconds();
     PhotonLookup *lookup = plook_create(diag);
     float *points = lookup ? plook_fill(lookup, np, 0, NULL, diag) : NULL;
@@ -511,12 +522,7 @@ static PairTiming time_photon_index(const float *photons, int np, const float *h
         const int *slots;
         found += plook_within(lookup, hits + 3 * (size_t)i, radii[i], scratch, &slots);
     }
-    t.query = wall_seconds() - t1;
-    t.build = t1 - t0;
-    if (scratch) {
-        t.bytes = plook_bytes(lookup);
-        t.pairs = found;
-    }
+    PairTiming t = pair_timing(t0, t1, scratch != NULL, lookup ? plook_bytes(lookup) : 0, found);
     plook_scratch_destroy(scratch);
     plook_destroy(lookup);
     return t;
@@ -528,7 +534,6 @@ static PairTiming time_hit_index(const float *hits, const float *radii, int nh,
                                  const float *photons, int np, PlookKind kind, ParPool *pool,
                                  Diag *diag)
 {
-    PairTiming t = {0.0, 0.0, 0, -1};
     double t0 = wall_seconds();
     HitGrid *grid = hgrid_create(diag);
     bool built = false;
@@ -554,12 +559,7 @@ static PairTiming time_hit_index(const float *hits, const float *radii, int nh,
             }
         }
     }
-    t.query = wall_seconds() - t1;
-    t.build = t1 - t0;
-    if (ok) {
-        t.bytes = hgrid_bytes(grid);
-        t.pairs = found;
-    }
+    PairTiming t = pair_timing(t0, t1, ok, ok ? hgrid_bytes(grid) : 0, found);
     hgrid_scratch_destroy(scratch);
     hgrid_destroy(grid);
     return t;
