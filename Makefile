@@ -182,7 +182,7 @@ build/tests/test_%: build/tests/test_%.o $(TEST_SUPPORT) $(TST_OBJS)
 # Test binaries run from the repository root; they write only under build/.
 test: deps
 	$(Q)$(MAKE) --no-print-directory layers
-	$(Q)$(MAKE) --no-print-directory headers test-binaries install-check
+	$(Q)$(MAKE) --no-print-directory -j$(BUILD_JOBS) headers test-binaries install-check
 	$(Q)failed=""; for t in $(TEST_BINS) $(SAMPLER_RERUN); do \
 	    case $$t in random:*) t=$${t#random:}; sampler=random;; *) sampler=;; esac; \
 	    echo "== $$t$${sampler:+ (TRISTIM_TEST_SAMPLER=$$sampler)}"; \
@@ -200,6 +200,10 @@ test: deps
 	echo "== resource limits"; sh tests/limits.sh bin/tristim || failed="$$failed limits.sh"; \
 	echo "== documentation links"; sh tests/check_docs.sh || failed="$$failed check_docs.sh"; \
 	if [ -n "$$failed" ]; then echo "FAILED:$$failed"; exit 1; fi; echo "all tests passed"
+
+# make test builds with one job per CPU (the tests themselves run one binary at a time, two
+# Criterion jobs each).
+BUILD_JOBS := $(shell nproc 2>/dev/null || echo 2)
 
 # The render tests run a second time with the random sampler (the first run uses the default,
 # sobol): every unbiasedness, furnace and determinism test holds for both.
