@@ -127,6 +127,9 @@ def main():
     ap.add_argument("--seeds", type=int, default=4, help="seeds per point (1, 2, ...)")
     ap.add_argument("--repeat", type=int, default=1,
                     help="renders per point; the least CPU time counts (timing noise)")
+    ap.add_argument("--modes", default=",".join(CANDIDATES + ["auto"]),
+                    help="comma-separated modes to render (a table needs every candidate and "
+                    "auto; --from-log joins the stderr of runs of parts)")
     ap.add_argument("--tristim", default="bin/tristim")
     ap.add_argument("extra", nargs=argparse.REMAINDER,
                     help="after --: further render options for every render")
@@ -154,7 +157,7 @@ def main():
         curves = {}
         choices = []
         shares = []
-        for mode in CANDIDATES + ["auto"]:
+        for mode in args.modes.split(","):
             points = []
             for n in COUNTS:
                 out = os.path.join(tmp, "%s_%s_%d.exr" % (name, mode.replace(":", "_"), n))
@@ -177,7 +180,8 @@ def main():
                   file=sys.stderr)
         print("  %s auto chose (seed 1) %s; pilot CPU shares %s" % (
             name, " ".join(choices), " ".join("%.3f" % s for s in shares)), file=sys.stderr)
-        print(table_row(name, setting, curves, "/".join(choices), shares))
+        if all(m in curves for m in CANDIDATES + ["auto"]):
+            print(table_row(name, setting, curves, "/".join(choices), shares))
         sys.stdout.flush()
 
 

@@ -279,6 +279,27 @@ bool scene_check_range(const Scene *scene, float lo, float hi, Diag *diag)
                      "background.emission", "emission", diag);
 }
 
+bool scene_splits_lanes(const Scene *scene, float lo, float hi)
+{
+    for (int i = 0; i < scene->object_count; i++) {
+        int material = scene->objects[i].material;
+        if (material < 0) {
+            continue;
+        }
+        const Material *m = &scene->materials[material];
+        if (m->kind != MAT_DIELECTRIC || m->ior.spectrum < 0) {
+            continue;
+        }
+        float min_ior;
+        float max_ior;
+        curve_range(&scene->spectra[m->ior.spectrum].curve, lo, hi, &min_ior, &max_ior);
+        if (min_ior != max_ior) {
+            return true;
+        }
+    }
+    return false;
+}
+
 /* ---- bounds ---------------------------------------------------------------------------------- */
 
 static void grow(Vec3 *lo, Vec3 *hi, bool *any, Vec3 p)

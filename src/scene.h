@@ -163,6 +163,10 @@ int scene_find_material(const Scene *scene, const char *name);
  * Errors point at the referring YAML node. */
 bool scene_check_range(const Scene *scene, float lo, float hi, struct Diag *diag);
 
+/* Whether some object's material splits a lane bundle on [lo, hi] nm: a dielectric whose index
+ * of refraction is not constant there (its lanes refract apart: spectrum.h's split). */
+bool scene_splits_lanes(const Scene *scene, float lo, float hi);
+
 /* Axis-aligned bounds of all objects and lights (world space). False when the scene is empty. */
 bool scene_bounds(const Scene *scene, Vec3 *lo, Vec3 *hi);
 

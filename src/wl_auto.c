@@ -48,6 +48,53 @@ int wl_auto_candidates(WavelengthMode *modes)
     return n;
 }
 
+WlAutoRule wl_auto_rule(bool ppm, bool splits_lanes)
+{
+    return ppm && splits_lanes ? WL_AUTO_RULE_PPM_SPLITS : WL_AUTO_RULE_NONE;
+}
+
+int wl_auto_candidates_under(WlAutoRule rule, WavelengthMode *modes)
+{
+    WavelengthMode all[WL_AUTO_MAX_CANDIDATES];
+    int count = wl_auto_candidates(all);
+    int kept = 0;
+    for (int i = 0; i < count; i++) {
+        bool admitted = false;
+        switch (rule) {
+        case WL_AUTO_RULE_NONE:
+            admitted = true;
+            break;
+        case WL_AUTO_RULE_PPM_SPLITS:
+            admitted = wl_mode_lane_count(&all[i]) >= WL_AUTO_MANY_LANES;
+            break;
+        case WL_AUTO_RULE_COUNT:
+            ASSERT(!"bad auto rule");
+            break;
+        }
+        if (admitted) {
+            modes[kept++] = all[i];
+        }
+    }
+    ASSERT(kept >= 1);
+    return kept;
+}
+
+const char *wl_auto_rule_text(WlAutoRule rule)
+{
+    switch (rule) {
+    case WL_AUTO_RULE_NONE:
+        return "";
+    case WL_AUTO_RULE_PPM_SPLITS:
+        return "scene rule: ppm in a scene whose materials split lanes (a dispersive "
+               "dielectric): only the many-lane candidates, whose photon records at a split "
+               "give smaller initial radii and less bias, which a variance pilot cannot see";
+    case WL_AUTO_RULE_COUNT:
+        break;
+    }
+    ASSERT(!"bad auto rule");
+    return "";
+}
+
 double wl_auto_pair_variance(const float *a, const float *b, size_t values, int samples)
 {
     double sum = 0.0;
@@ -130,11 +177,18 @@ void wl_auto_format_line(const WlAutoReport *report, char *out, size_t cap)
 void wl_auto_format_table(const WlAutoReport *report, char *out, size_t cap)
 {
     size_t used = 0;
-    int n = snprintf(out, cap,
+    int n = 0;
+    if (report->rule != WL_AUTO_RULE_NONE) {
+        n = snprintf(out, cap, "wavelengths auto: %s\n", wl_auto_rule_text(report->rule));
+        used = n > 0 ? (size_t)n : 0;
+    }
+    if (used < cap) {
+        n = snprintf(out + used, cap - used,
                      "wavelengths auto: pilot of 2 x %d %s per candidate at %dx%d",
                      report->pilot_samples[0], "samples (passes)", report->pilot_width[0],
                      report->pilot_height[0]);
-    used = n > 0 ? (size_t)n : 0;
+        used += n > 0 ? (size_t)n : 0;
+    }
     if (report->rounds > 1 && used < cap) {
         n = snprintf(out + used, cap - used, ", then for those marked 2: 2 x %d at %dx%d%s",
                      report->pilot_samples[1], report->pilot_width[1], report->pilot_height[1],

@@ -98,6 +98,34 @@ double wl_auto_cost(const WlCosts *costs, const WlWork *work);
  * spectral:16. */
 int wl_auto_candidates(WavelengthMode *modes);
 
+/* A scene rule: what auto knows of a render before any pilot, and which candidates it then
+ * ranks. */
+typedef enum WlAutoRule {
+    WL_AUTO_RULE_NONE,          /* every candidate */
+    WL_AUTO_RULE_PPM_SPLITS,    /* ppm in a scene whose materials split lanes (a dispersive
+                                   dielectric): the many-lane candidates only. A split stores
+                                   one photon record per lane, and a pixel's initial radius is
+                                   the distance to its K-th nearest record, so many-lane modes
+                                   start with smaller radii where split light falls and keep
+                                   less bias for the whole render: a bias the same in every
+                                   render of a mode, which a variance pilot cannot see. */
+    WL_AUTO_RULE_COUNT
+} WlAutoRule;
+
+/* The fewest lanes of a many-lane candidate (tristimulus:5, tristimulus-mis:5: 15). */
+#define WL_AUTO_MANY_LANES 15
+
+/* The rule for a render: `ppm` whether it is one, `splits_lanes` whether its scene's materials
+ * split lanes over its range (scene_splits_lanes). */
+WlAutoRule wl_auto_rule(bool ppm, bool splits_lanes);
+
+/* The candidates `rule` admits, in report order (a subsequence of wl_auto_candidates'), into
+ * modes[0..WL_AUTO_MAX_CANDIDATES); returns how many (>= 1). */
+int wl_auto_candidates_under(WlAutoRule rule, WavelengthMode *modes);
+
+/* The rule in words for --explain-wavelengths: "" for WL_AUTO_RULE_NONE. */
+const char *wl_auto_rule_text(WlAutoRule rule);
+
 /* Variance per sample of a pixel estimate from two independent estimates `a` and `b` of
  * `samples` samples each: samples * mean over the `values` entries of (a - b)^2 / 2. */
 double wl_auto_pair_variance(const float *a, const float *b, size_t values, int samples);
@@ -114,6 +142,7 @@ typedef struct WlAutoCandidate {
 /* What auto measured and chose. count == 0: the render did not use auto. */
 typedef struct WlAutoReport {
     int count;
+    WlAutoRule rule;            /* the scene rule that chose the candidates */
     int chosen;                 /* index into candidates */
     int rounds;                 /* pilot rounds run: 1, or 2 (successive halving) */
     int pilot_width[2], pilot_height[2];  /* each round's images */
@@ -140,8 +169,9 @@ const WavelengthMode *wl_auto_chosen(const WlAutoReport *report);
 /* One line: "hero:15 (auto; efficiency tristimulus:1 0.41, ...)". */
 void wl_auto_format_line(const WlAutoReport *report, char *out, size_t cap);
 
-/* The table of --explain-wavelengths: one row per candidate (mode, variance, cost, relative
- * efficiency, the chosen one marked), with the pilot's size. */
+/* The table of --explain-wavelengths: the scene rule where there is one, then one row per
+ * candidate (mode, variance, cost, relative efficiency, the chosen one marked), with the
+ * pilot's size. */
 void wl_auto_format_table(const WlAutoReport *report, char *out, size_t cap);
 
 #endif

@@ -10,6 +10,7 @@
 #include "integrator.h"
 #include "render_setup.h"
 #include "rng.h"
+#include "scene.h"
 
 /* Samples (pt) or passes (ppm) of each of a candidate's two round-1 images. ppm needs more: its
  * wavelengths are drawn once per pass for the whole image. */
@@ -212,7 +213,8 @@ static int pilot_survivors(const WlAutoReport *report, int *which)
 }
 
 /* The pilot on `setup` (see PILOT_SHARE for its size; it follows from the options and the
- * counted work alone, never from a clock).
+ * counted work alone, never from a clock), among the candidates the scene rule admits
+ * (wl_auto_rule).
  *
  * The pilot's images are discarded: the final render uses its own seed, so its samples are
  * independent of the pilot's, and conditioned on the choice it is the chosen mode's unbiased
@@ -223,9 +225,11 @@ bool wl_pilot_choose(const RenderSetup *setup, const Scene *scene, const RenderO
     double cpu_start = clock_now(CLOCK_PROCESS_CPUTIME_ID);
     double wall_start = clock_now(CLOCK_MONOTONIC);
     memset(report, 0, sizeof(*report));
-    WavelengthMode modes[WL_AUTO_MAX_CANDIDATES];
-    int count = wl_auto_candidates(modes);
     bool ppm = options->integrator == INTEGRATOR_PPM;
+    report->rule =
+        wl_auto_rule(ppm, scene_splits_lanes(scene, options->range_lo, options->range_hi));
+    WavelengthMode modes[WL_AUTO_MAX_CANDIDATES];
+    int count = wl_auto_candidates_under(report->rule, modes);
     int samples = ppm ? PILOT_SAMPLES_PPM : PILOT_SAMPLES_PT;
     int budget = ppm ? options->passes : options->spp;
     if (budget <= 0) {

@@ -1,7 +1,9 @@
 /* wl_pilot: the pilot of `--wavelengths auto` — it renders every candidate mode of wl_auto.h
  * small, twice, measures each one's variance and counted cost per sample, then renders the
  * best few again (successive halving; pt: a lattice of real pixels at the render's sample
- * count), and makes wl_auto's choice from what it measured.
+ * count), and makes wl_auto's choice from what it measured. The candidates are those the
+ * scene rule admits (wl_auto_rule: in ppm, a scene whose materials split lanes gets only the
+ * many-lane ones).
  *
  * Contract: the pilot renders on a RenderSetup (render_setup.h) made for a spectral mode, as
  * every candidate is one, with valid options for the render it chooses for (their own mode is

@@ -15,6 +15,7 @@
 #include "parallel.h"
 #include "render_setup.h"
 #include "render_util.h"
+#include "scene.h"
 #include "testutil.h"
 #include "wl_auto.h"
 #include "wl_pilot.h"
@@ -145,6 +146,26 @@ static RenderOptions options_for(const Scene *scene, const char *mode, int spp, 
     return opt;
 }
 
+/* A render's length: `n` samples a pixel in pt, or (photons > 0) n passes of ppm with that
+ * many photons a pass. */
+typedef struct Length {
+    int n;
+    int64_t photons;
+} Length;
+
+/* options_for with `length`: the scene's integrator, or ppm where the length has photons. */
+static RenderOptions options_of_length(const Scene *scene, const char *mode, Length length,
+                                       uint64_t seed, int width, int height)
+{
+    RenderOptions opt = options_for(scene, mode, length.n, seed, width, height);
+    if (length.photons > 0) {
+        opt.integrator = INTEGRATOR_PPM;
+        opt.passes = length.n;
+        opt.photons = length.photons;
+    }
+    return opt;
+}
+
 /* The work the cost model prices by material: every lane of a smooth conductor's BSDF is
  * counted once where it is set up (conductor_lanes), so the count is a multiple of the mode's
  * lanes, positive on the silicon spheres and 0 where no conductor is; no thin film, no
@@ -188,9 +209,10 @@ Test(wl_auto, conductor_lanes_are_counted, .timeout = 60)
  * samples with independent seeds; variance per sample = spp * the mean over pixels and X, Y, Z
  * of the variance across runs; cost per sample from counted work (the same model the pilot
  * uses, so the check is of the variance estimate and the choice, not of the clock). */
-static void measure_fixed(RenderContext *ctx, const Scene *scene, int spp, int runs, int width,
-                          int height, const WlAutoReport *report, double *efficiency)
+static void measure_fixed(RenderContext *ctx, const Scene *scene, Length length, int runs,
+                          int width, int height, const WlAutoReport *report, double *efficiency)
 {
+    int spp = length.n;
     size_t values = (size_t)3 * (size_t)width * (size_t)height;
     double *sum = calloc(values, sizeof(double));
     double *sum2 = calloc(values, sizeof(double));
@@ -203,7 +225,8 @@ static void measure_fixed(RenderContext *ctx, const Scene *scene, int spp, int r
         memset(sum2, 0, values * sizeof(double));
         double cost = 0.0;
         for (int r = 0; r < runs; r++) {
-            RenderOptions opt = options_for(scene, mode, spp, 5000 + (uint64_t)r, width, height);
+            RenderOptions opt =
+                options_of_length(scene, mode, length, 5000 + (uint64_t)r, width, height);
             Diag diag;
             diag_init(&diag);
             Image image;
@@ -231,13 +254,14 @@ static void measure_fixed(RenderContext *ctx, const Scene *scene, int spp, int r
     free(sum2);
 }
 
-/* auto's choice for a render of `budget` samples is within 15 % of the best candidate's
- * efficiency as measured over `runs` renders of `spp` samples. */
-static void check_choice(const char *path, int width, int height, int budget, int spp, int runs)
+/* auto's choice for a render of `budget` is within 15 % of the best candidate's efficiency as
+ * measured over `runs` renders of `measured`; `report` gets auto's report. */
+static void check_choice_of(const char *path, int width, int height, Length budget,
+                            Length measured, int runs, WlAutoReport *out)
 {
     RenderContext *ctx = ru_context(2);
     Scene *scene = ru_load_file(path);
-    RenderOptions opt = options_for(scene, "auto", budget, 1, width, height);
+    RenderOptions opt = options_of_length(scene, "auto", budget, 1, width, height);
     WlAutoReport report;
     Diag diag;
     diag_init(&diag);
@@ -245,7 +269,7 @@ static void check_choice(const char *path, int width, int height, int budget, in
     /* The pilot's counted cost: at most 10 % of the render's (PILOT_SHARE in wl_pilot.c). */
     cr_assert_leq(report.pilot_share, 0.10, "%s: pilot share %.3f", path, report.pilot_share);
     double efficiency[WL_AUTO_MAX_CANDIDATES];
-    measure_fixed(ctx, scene, spp, runs, width, height, &report, efficiency);
+    measure_fixed(ctx, scene, measured, runs, width, height, &report, efficiency);
     int best = 0;
     for (int c = 1; c < report.count; c++) {
         best = efficiency[c] > efficiency[best] ? c : best;
@@ -266,8 +290,17 @@ static void check_choice(const char *path, int width, int height, int budget, in
                                            : efficiency[report.chosen] / efficiency[best];
     cr_assert_geq(ratio, 0.85, "%s: auto's choice reaches %.2f of the best efficiency\n%s",
                   path, ratio, table);
+    *out = report;
     scene_destroy(scene);
     render_context_destroy(ctx);
+}
+
+/* check_choice_of in pt: a render of `budget` samples, measured over renders of `spp`. */
+static void check_choice(const char *path, int width, int height, int budget, int spp, int runs)
+{
+    WlAutoReport report;
+    check_choice_of(path, width, height, (Length){budget, 0}, (Length){spp, 0}, runs, &report);
+    cr_assert_eq(report.rule, WL_AUTO_RULE_NONE);
 }
 
 Test(wl_auto, furnace_constant_spectra, .timeout = 300)
@@ -283,6 +316,78 @@ Test(wl_auto, saturated_patches_under_f12, .timeout = 300)
 Test(wl_auto, grey_box_under_d65, .timeout = 300)
 {
     check_choice("tests/scenes/grey_box_d65.yaml", 24, 18, 128, 128, 8);
+}
+
+/* ppm on the dispersion scene, whose glass splits lanes: the scene rule leaves auto the
+ * many-lane candidates only, and among them its choice is within 15 % of the best measured
+ * efficiency. The rule stands for what no variance measure sees, this test's included: the
+ * bias of the few-lane modes' larger initial radii (wl_auto.h, WL_AUTO_RULE_PPM_SPLITS;
+ * docs/measurements.md, --wavelengths auto, has their error against a reference). Its cause
+ * is checked here: a split stores a photon record per lane. */
+Test(wl_auto, dispersive_prism, .timeout = 300)
+{
+    WlAutoReport report;
+    check_choice_of("scenes/dispersion.yaml", 32, 24, (Length){32, 4000}, (Length){8, 4000}, 4,
+                    &report);
+    cr_assert_eq(report.rule, WL_AUTO_RULE_PPM_SPLITS);
+    cr_assert_eq(report.count, 4);
+    for (int c = 0; c < report.count; c++) {
+        cr_assert_geq(wl_mode_lane_count(&report.candidates[c].mode), WL_AUTO_MANY_LANES);
+    }
+    RenderContext *ctx = ru_context(2);
+    Scene *scene = ru_load_file("scenes/dispersion.yaml");
+    const char *modes[2] = {"tristimulus:1", "spectral:16"};
+    uint64_t records[2];
+    for (int m = 0; m < 2; m++) {
+        RenderOptions opt = options_of_length(scene, modes[m], (Length){1, 20000}, 1, 8, 6);
+        Diag diag;
+        diag_init(&diag);
+        Image image;
+        RenderStats st;
+        cr_assert(render_image(ctx, scene, &opt, NULL, &image, &st, &diag), "%s", diag.error);
+        cr_assert_gt(st.counters.splits, 0, "%s", modes[m]);
+        records[m] = st.counters.photons_stored;
+        image_free(&image);
+    }
+    /* The same photons (one seed), 16 lanes against 3 where they split. */
+    cr_assert_gt(records[1], 3 * records[0], "%llu records against %llu",
+                 (unsigned long long)records[1], (unsigned long long)records[0]);
+    scene_destroy(scene);
+    render_context_destroy(ctx);
+}
+
+/* The scene rule holds for ppm where an object's material splits lanes, and only then. */
+Test(wl_auto, the_scene_rule_keeps_many_lanes_for_ppm_with_splits, .timeout = 30)
+{
+    cr_assert_eq(wl_auto_rule(true, true), WL_AUTO_RULE_PPM_SPLITS);
+    cr_assert_eq(wl_auto_rule(false, true), WL_AUTO_RULE_NONE);
+    cr_assert_eq(wl_auto_rule(true, false), WL_AUTO_RULE_NONE);
+    WavelengthMode all[WL_AUTO_MAX_CANDIDATES];
+    WavelengthMode some[WL_AUTO_MAX_CANDIDATES];
+    int count = wl_auto_candidates(all);
+    cr_assert_eq(wl_auto_candidates_under(WL_AUTO_RULE_NONE, some), count);
+    int many = 0;
+    for (int i = 0; i < count; i++) {
+        many += wl_mode_lane_count(&all[i]) >= WL_AUTO_MANY_LANES;
+    }
+    cr_assert_eq(wl_auto_candidates_under(WL_AUTO_RULE_PPM_SPLITS, some), many);
+    cr_assert_eq(many, 4);
+    Scene *glass = ru_load_file("scenes/dispersion.yaml");
+    cr_assert(scene_splits_lanes(glass, 380.0f, 780.0f));
+    scene_destroy(glass);
+    Scene *grey = ru_load_file("tests/scenes/grey_box_d65.yaml");
+    cr_assert(!scene_splits_lanes(grey, 380.0f, 780.0f));
+    scene_destroy(grey);
+    /* Glass of one index splits nothing (material.c: a bundle splits where lanes' indices
+     * differ). */
+    Scene *flat = ru_load_text(
+        "rule_flat.yaml",
+        "camera: {location: [0, 0, -4], look_at: [0, 0, 0], angle: 30, resolution: [8, 8]}\n"
+        "background: {emission: E, scale: 1}\n"
+        "materials: {glass: {type: dielectric, ior: 1.5}}\n"
+        "objects: [{type: sphere, center: [0, 0, 0], radius: 1, material: glass}]\n");
+    cr_assert(!scene_splits_lanes(flat, 380.0f, 780.0f));
+    scene_destroy(flat);
 }
 
 /* ---- the pilot's lattice of pixels ---------------------------------------------------------- */
