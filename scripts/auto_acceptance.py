@@ -88,10 +88,12 @@ HEADER = ("| scene | integrator, resolution | best fixed mode | its time (s) | a
 
 
 def table_row(name, setting, curves, chosen, shares):
+    """The row over the fixed modes rendered (every candidate unless --modes left some out)."""
+    fixed = [m for m in CANDIDATES if m in curves]
     middle = COUNTS.index(64)
-    target = min(curves[m][middle][1] for m in CANDIDATES)
+    target = min(curves[m][middle][1] for m in fixed)
     times = {m: time_to(curves[m], target) for m in curves}
-    best = min(CANDIDATES, key=lambda m: times[m])
+    best = min(fixed, key=lambda m: times[m])
     share = "%.1f-%.1f %%" % (100 * min(shares), 100 * max(shares)) if shares else "?"
     return "| %s | %s | %s | %.3f | %s | %.3f | %.2f | %.4g | %s |" % (
         name, setting, best, times[best], chosen, times["auto"], times["auto"] / times[best],
@@ -110,7 +112,7 @@ def from_log(path):
         scenes.setdefault(name, {})[mode] = points
     print(HEADER)
     for name, curves in scenes.items():
-        if "auto" in curves and all(m in curves for m in CANDIDATES):
+        if "auto" in curves and any(m in curves for m in CANDIDATES):
             print(table_row(name, "?", curves, "?", []))
 
 
@@ -128,8 +130,8 @@ def main():
     ap.add_argument("--repeat", type=int, default=1,
                     help="renders per point; the least CPU time counts (timing noise)")
     ap.add_argument("--modes", default=",".join(CANDIDATES + ["auto"]),
-                    help="comma-separated modes to render (a table needs every candidate and "
-                    "auto; --from-log joins the stderr of runs of parts)")
+                    help="comma-separated modes to render; a row needs auto, and its best "
+                    "fixed mode and target are over the candidates rendered")
     ap.add_argument("--tristim", default="bin/tristim")
     ap.add_argument("extra", nargs=argparse.REMAINDER,
                     help="after --: further render options for every render")
@@ -180,7 +182,7 @@ def main():
                   file=sys.stderr)
         print("  %s auto chose (seed 1) %s; pilot CPU shares %s" % (
             name, " ".join(choices), " ".join("%.3f" % s for s in shares)), file=sys.stderr)
-        if all(m in curves for m in CANDIDATES + ["auto"]):
+        if "auto" in curves and any(m in curves for m in CANDIDATES):
             print(table_row(name, setting, curves, "/".join(choices), shares))
         sys.stdout.flush()
 

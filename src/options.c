@@ -131,10 +131,13 @@ static const OptionField FIELDS[OPTION_ROW_COUNT] = {
                 "  rgb, xyz           three channels, spectra converted before\n"
                 "                     rendering: fast, but biased (the paper's\n"
                 "                     'RGB' and 'XYZ')\n"
-                "  auto               a pilot (about 6% of the counted cost) measures\n"
-                "                     variance x counted cost of tristimulus:1/5,\n"
-                "                     tristimulus-mis:1/5, hero:3/15, spectral:16\n"
-                "                     and renders with the best (--explain-wavelengths)",
+                "  auto               a pilot (about 6% of the counted cost, up to\n"
+                "                     15% for short pt renders below 160x120)\n"
+                "                     measures variance x counted cost of\n"
+                "                     tristimulus:1/5, tristimulus-mis:1/5, hero:3/15,\n"
+                "                     spectral:16 and renders with the best; ppm in a\n"
+                "                     scene with dispersive glass ranks the 15- and\n"
+                "                     16-lane ones only (--explain-wavelengths)",
     },
     {
         .id = OPT_WAVELENGTH_SEQUENCE,
@@ -592,9 +595,10 @@ static const OptionField FIELDS[OPTION_ROW_COUNT] = {
         .type = OPTION_SWITCH,
         .offset = COMMAND(explain_wavelengths),
         .section = OPTION_SECTION_OTHER,
-        .help = "after the render, print --wavelengths auto's table: each\n"
-                "candidate's variance and counted cost per sample and its\n"
-                "efficiency relative to the chosen one",
+        .help = "after the render, print --wavelengths auto's table: the scene\n"
+                "rule that chose the candidates, if any, then each candidate's\n"
+                "variance and counted cost per sample and its efficiency\n"
+                "relative to the chosen one",
     },
     {
         .id = OPT_HELP,

@@ -47,6 +47,21 @@
 #define PILOT_KEEP 3   /* and one more where the kinds need it (pilot_survivors) */
 #define PILOT_MIN_GROWTH 2.0
 #define PILOT_LATTICE_MIN_PIXELS 48
+/* Small images (pt, fewer pixels than 160 x 120): 6 % of the render holds a lattice of 48
+ * pixels at only a fraction of the render's samples, where few-lane modes still look better
+ * than they will be. Where the render is also short (its counted cost, the cheapest round-1
+ * candidate's for the whole render, under PILOT_SHORT_NS: the time at stake is small, and
+ * the render's set-up, which no count sees, weighs more), the pilot takes a larger share, up
+ * to PILOT_SMALL_SHARE: round 1 holds PILOT_SMALL_ROUND1_SHARE of the render's samples (its
+ * 2-sample ranking on a handful of pixels is what picks each kind's survivor), round 2 keeps
+ * the best of round 1 and the best of the other kind only, and renders them at the render's
+ * own sample count on PILOT_SMALL_LATTICE_PIXELS pixels where that fits the larger share. */
+#define PILOT_SMALL_FRAME (160 * 120)
+#define PILOT_SHORT_NS 3e9
+#define PILOT_SMALL_ROUND1_SHARE 0.03
+#define PILOT_SMALL_SHARE 0.15
+#define PILOT_SMALL_KEEP 1
+#define PILOT_SMALL_LATTICE_PIXELS 24
 /* The budget a pilot assumes when only a time limit bounds the render. */
 #define PILOT_DEFAULT_BUDGET 64
 /* Few-lane modes (at most this many lanes a sample) and many-lane ones: their variances per
@@ -176,11 +191,11 @@ static bool ranks_before(const WlAutoReport *report, int i, int j)
     return ei > ej || (ei == ej && i < j);
 }
 
-/* Round 1's survivors into which[], best first; returns how many (>= 1): the PILOT_KEEP most
+/* Round 1's survivors into which[], best first; returns how many (>= 1): the `keep` most
  * efficient within PILOT_KEEP_FACTOR of the best, and the most efficient mode of the other
  * kind (few-lane or many-lane) if none of them is: round 1's 2-sample variances do not
  * compare the two kinds (above). */
-static int pilot_survivors(const WlAutoReport *report, int *which)
+static int pilot_survivors(const WlAutoReport *report, int keep, int *which)
 {
     int order[WL_AUTO_MAX_CANDIDATES];
     int n = 0;
@@ -195,7 +210,7 @@ static int pilot_survivors(const WlAutoReport *report, int *which)
     }
     int kept = 0;
     bool kind_kept[2] = {false, false};   /* [1]: a few-lane mode */
-    for (int k = 0; k < n && kept < PILOT_KEEP; k++) {
+    for (int k = 0; k < n && kept < keep; k++) {
         if (k == 0 || report->candidates[order[k]].efficiency * PILOT_KEEP_FACTOR >= 1.0) {
             int lanes = wl_mode_lane_count(&report->candidates[order[k]].mode);
             kind_kept[lanes <= PILOT_FEW_LANES] = true;
@@ -248,8 +263,10 @@ bool wl_pilot_choose(const RenderSetup *setup, const Scene *scene, const RenderO
         render_setup_sampler(setup, &modes[c], options, &samplers[c]);
         which[c] = c;
     }
+    bool small = !ppm && frame < PILOT_SMALL_FRAME;
+    double round1_share = small ? PILOT_SMALL_ROUND1_SHARE : PILOT_ROUND1_SHARE;
     PilotShape first =
-        pilot_downscaled(options, PILOT_ROUND1_SHARE * budget / (2.0 * count * samples), samples);
+        pilot_downscaled(options, round1_share * budget / (2.0 * count * samples), samples);
     double spent = 0.0;
     bool ok = pilot_round(setup, scene, options, samplers, which, count, 1, &first, report,
                           &spent, diag);
@@ -258,21 +275,33 @@ bool wl_pilot_choose(const RenderSetup *setup, const Scene *scene, const RenderO
         return false;
     }
     wl_auto_choose(report);
-    int kept = pilot_survivors(report, which);
+    double cheapest_all = report->candidates[0].cost_ns;
+    for (int c = 1; c < count; c++) {
+        cheapest_all = fmin(cheapest_all, report->candidates[c].cost_ns);
+    }
+    bool small_short = small && cheapest_all * render_samples < PILOT_SHORT_NS;
+    int kept = pilot_survivors(report, small_short ? PILOT_SMALL_KEEP : PILOT_KEEP, which);
     double cheapest = report->candidates[which[0]].cost_ns;
     double per_sample = 0.0;   /* ns of one sample of every survivor's two images */
     for (int k = 0; k < kept; k++) {
         cheapest = fmin(cheapest, report->candidates[which[k]].cost_ns);
         per_sample += 2.0 * report->candidates[which[k]].cost_ns;
     }
-    double left = PILOT_SHARE * cheapest * render_samples - spent;
+    double share = PILOT_SHARE;
+    double lattice_pixels = PILOT_LATTICE_MIN_PIXELS;
+    if (small_short) {
+        lattice_pixels = PILOT_SMALL_LATTICE_PIXELS;
+        double needed = (spent + per_sample * budget * lattice_pixels) / (cheapest * render_samples);
+        share = fmin(PILOT_SMALL_SHARE, fmax(PILOT_SHARE, needed));
+    }
+    double left = share * cheapest * render_samples - spent;
     double affordable = per_sample > 0.0 ? left / per_sample : 0.0;   /* pixels x samples */
     PilotShape second;
     if (ppm) {
         second = pilot_downscaled(options, affordable / (samples * frame), samples);
     } else {
         /* At the render's sample count where that leaves enough pixels. */
-        int at = (int)fmin((double)budget, floor(affordable / PILOT_LATTICE_MIN_PIXELS));
+        int at = (int)fmin((double)budget, floor(affordable / lattice_pixels));
         at = at > samples ? at : samples;
         second = pilot_lattice(options, affordable / at, at);
     }
