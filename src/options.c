@@ -132,7 +132,7 @@ static const OptionField FIELDS[OPTION_ROW_COUNT] = {
                 "                     rendering: fast, but biased (the paper's\n"
                 "                     'RGB' and 'XYZ')\n"
                 "  auto               a pilot (about 6% of the counted cost, up to\n"
-                "                     15% for short pt renders below 160x120)\n"
+                "                     10% for short pt renders below 160x120)\n"
                 "                     measures variance x counted cost of\n"
                 "                     tristimulus:1/5, tristimulus-mis:1/5, hero:3/15,\n"
                 "                     spectral:16 and renders with the best; ppm in a\n"

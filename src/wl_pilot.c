@@ -59,7 +59,7 @@
 #define PILOT_SMALL_FRAME (160 * 120)
 #define PILOT_SHORT_NS 3e9
 #define PILOT_SMALL_ROUND1_SHARE 0.03
-#define PILOT_SMALL_SHARE 0.15
+#define PILOT_SMALL_SHARE 0.10
 #define PILOT_SMALL_KEEP 1
 #define PILOT_SMALL_LATTICE_PIXELS 24
 /* The budget a pilot assumes when only a time limit bounds the render. */

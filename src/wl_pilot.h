@@ -8,8 +8,9 @@
  * Contract: the pilot renders on a RenderSetup (render_setup.h) made for a spectral mode, as
  * every candidate is one, with valid options for the render it chooses for (their own mode is
  * ignored); it reads no clock to size itself, so its choice is the same for any thread count.
- * Its counted cost is at most about 6 % of the render's (wl_pilot.c, PILOT_SHARE; with only a
- * time limit, of a 64-sample render). Its images are its own, drawn with seeds derived from the
+ * Its counted cost is at most about 6 % of the render's (wl_pilot.c, PILOT_SHARE; 10 % for a
+ * short pt render below 160 x 120, PILOT_SMALL_SHARE; with only a time limit, of a 64-sample
+ * render). Its images are its own, drawn with seeds derived from the
  * options' seed and discarded: the render draws its own samples. Not thread-safe (it renders
  * on the setup's pool); no state of its own.
  */

@@ -266,11 +266,9 @@ static void check_choice_of(const char *path, int width, int height, Length budg
     Diag diag;
     diag_init(&diag);
     cr_assert(render_choose_wavelengths(ctx, scene, &opt, &report, &diag), "%s", diag.error);
-    /* The pilot's counted cost: at most 10 % of the render's (PILOT_SHARE in wl_pilot.c), 15 %
-     * on a pt image below 160 x 120 (PILOT_SMALL_SHARE; these renders are short). */
-    bool small = opt.integrator == INTEGRATOR_PT && width * height < 160 * 120;
-    cr_assert_leq(report.pilot_share, small ? 0.15 : 0.10, "%s: pilot share %.3f", path,
-                  report.pilot_share);
+    /* The pilot's counted cost: at most 10 % of the render's (PILOT_SHARE and, on small images,
+     * PILOT_SMALL_SHARE in wl_pilot.c). */
+    cr_assert_leq(report.pilot_share, 0.10, "%s: pilot share %.3f", path, report.pilot_share);
     double efficiency[WL_AUTO_MAX_CANDIDATES];
     measure_fixed(ctx, scene, measured, runs, width, height, &report, efficiency);
     int best = 0;
