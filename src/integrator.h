@@ -89,6 +89,17 @@ static inline uint64_t integ_sequence_seed(const RenderJob *job, uint64_t which,
     return rng_mix64(h ^ ((uint64_t)stream << 56));
 }
 
+/* The first vertex dimension of a camera or eye path's sampler: after the pixel position and,
+ * when the wavelength numbers come from the sampler (WL_SEQ_SAMPLER), after those, so that no
+ * vertex draws from the dimensions that place the pixel sample or pick its wavelengths. */
+static inline int integ_first_vertex_dim(const RenderJob *job)
+{
+    int wavelength_dims = job->sampler.sequence == WL_SEQ_SAMPLER
+                              ? wl_mode_random_count(&job->sampler.mode)
+                              : 0;
+    return SAMPLE_DIM_CAMERA_END + wavelength_dims;
+}
+
 typedef bool (*IntegratorFn)(const RenderJob *job, struct Image *image, RenderStats *stats,
                              struct Diag *diag);
 

@@ -180,7 +180,7 @@ static void eye_path(Ppm *ppm, int pixel, int x, int y, PathCounters *counters, 
                                integ_sequence_seed(job, (uint64_t)pixel, INTEG_STREAM_EYE), pass,
                                rng_seed(job->options->seed, (uint64_t)pixel, pass,
                                         PPM_STREAM_EYE),
-                               SAMPLE_DIM_CAMERA_END, ppm->eye_points);
+                               integ_first_vertex_dim(job), ppm->eye_points);
     float jx;
     float jy;
     sampler_get2(&smp, SAMPLE_DIM_PIXEL, &jx, &jy);
@@ -310,14 +310,20 @@ static void ppm_pass(void *ctx, int pass)
     const RenderJob *job = ppm->job;
     ppm->pass = pass;
     float u[SPEC_MAX_LANES];
-    /* One bundle per pass, shared by its eye paths and photons: point `pass` of one sequence. */
+    /* One bundle per pass, shared by its eye paths and photons: point `pass` of one sequence,
+     * in the dimensions that follow the eye paths' pixel position (as in pt). Eye path and
+     * wavelengths take point `pass` of their sequences, so with the same dimensions the
+     * pixel position and the wavelengths would be one permutation of each other: each
+     * stratified, the pair not, and the emission at a light's edge would converge only as
+     * fast as independent samples. */
     Sampler smp = sampler_init(job->options->sampler,
                                integ_sequence_seed(job, 0, INTEG_STREAM_WAVELENGTHS),
                                (uint64_t)pass,
                                rng_seed(job->options->seed, (uint64_t)pass, 0,
                                         PPM_STREAM_WAVELENGTHS),
                                0, NULL);
-    wl_uniforms(&job->sampler, job->options->seed, 0, (uint64_t)pass, &smp, 0, u);
+    wl_uniforms(&job->sampler, job->options->seed, 0, (uint64_t)pass, &smp,
+                SAMPLE_DIM_CAMERA_END, u);
     wl_sample(&job->sampler, u, &ppm->wl);
     sampler_points((uint32_t)pass, ppm->eye_points);
     if (job->options->radius_schedule == RADIUS_GLOBAL) {

@@ -201,10 +201,7 @@ bool pt_render(const RenderJob *job, Image *image, RenderStats *stats, Diag *dia
         free(counters);
         return false;
     }
-    int wavelength_dims = job->sampler.sequence == WL_SEQ_SAMPLER
-                              ? wl_mode_random_count(&job->sampler.mode)
-                              : 0;
-    PtPass pass = {job, &film, counters, 0, SAMPLE_DIM_CAMERA_END + wavelength_dims,
+    PtPass pass = {job, &film, counters, 0, integ_first_vertex_dim(job),
                    wl_mode_inverted_lanes(&job->sampler.mode), {0}};
     uint64_t per_pass = (uint64_t)film.width * (uint64_t)film.height;
     PassLoop loop = {pt_pass, pt_resolve, pt_save, pt_load, &pass, job->options->first_sample,

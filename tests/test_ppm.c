@@ -137,6 +137,81 @@ Test(ppm, converges_to_the_path_traced_cornell_sampling_direct_light, .timeout =
     check_cornell(PPM_DIRECT_SAMPLE);
 }
 
+/* Squared error (summed over X, Y, Z) of `image` against `reference` over the pixels whose
+ * reference Y is above `y_above`; `pixels` counts them. */
+static double bright_squared_error(const Image *image, const Image *reference, float y_above,
+                                   int *pixels)
+{
+    double sum = 0.0;
+    *pixels = 0;
+    for (int y = 0; y < reference->height; y++) {
+        for (int x = 0; x < reference->width; x++) {
+            const float *r = ru_pixel(reference, x, y);
+            if (r[1] <= y_above) {
+                continue;
+            }
+            const float *a = ru_pixel(image, x, y);
+            for (int c = 0; c < 3; c++) {
+                double d = (double)a[c] - (double)r[c];
+                sum += d * d;
+            }
+            (*pixels)++;
+        }
+    }
+    return sum;
+}
+
+/* A light seen directly is emission at the eye path's first vertex, counted as pt counts it:
+ * after N passes its pixels' error is pt's after N samples. A tilted quad light against an
+ * empty background, so that its pixels hold only that emission (no gathered light): its edges
+ * cut pixels at every coverage, which converges at pt's rate only if a pass's pixel position
+ * and its wavelengths are sampled jointly well. Summed over 8 seeds the ratio of RMSEs is
+ * 1.04 (tristimulus:1) and 1.10 (hero:3) with the Sobol' sampler, 0.98 with independent
+ * samples, and 2.5 when the two took the same dimension of their sequences. */
+Test(ppm, lights_in_view_converge_as_in_the_path_tracer, .timeout = 300)
+{
+    static const char yaml[] =
+        "camera: {location: [0, 0, -3], look_at: [0, 0, 0], angle: 40, resolution: [32, 24]}\n"
+        "materials: {floor: {type: diffuse, reflectance: 0.5}}\n"
+        "objects: [{type: quad, corner: [-3, -1, -3], u: [0, 0, 3], v: [6, 0, 0],"
+        " material: floor}]\n"
+        "lights: [{type: quad, corner: [-0.32, -0.52, 0], u: [-0.25, 0.75, 0],"
+        " v: [0.9, 0.3, 0], emission: D65, scale: 3}]\n";
+    RenderContext *ctx = ru_context(2);
+    Scene *scene = ru_load_text("ppm_light_in_view.yaml", yaml);
+    char path[512];
+    tu_tmp_path(path, sizeof(path), "ppm_light_in_view.yaml");
+    Image reference;
+    ru_reference("ppm_light_in_view", path, "--spp 16384 --seed 99", &reference);
+    const char *modes[2] = {"tristimulus:1", "hero:3"};
+    for (int m = 0; m < 2; m++) {
+        double pt_error = 0.0;
+        double ppm_error = 0.0;
+        int pixels = 0;
+        for (uint64_t seed = 1; seed <= 8; seed++) {
+            Image image;
+            ru_render(ctx, scene, modes[m], -1, 256, seed, 0, 0, &image);
+            pt_error += bright_squared_error(&image, &reference, 1.0f, &pixels);
+            image_free(&image);
+            RenderOptions opt = ppm_options(scene, modes[m], 256, 200, seed);
+            RenderStats stats;
+            render_with(ctx, scene, &opt, &image, &stats);
+            ppm_error += bright_squared_error(&image, &reference, 1.0f, &pixels);
+            image_free(&image);
+        }
+        double ratio = sqrt(ppm_error / pt_error);
+        printf("light in view, %s: %d pixels, rmse after 256 passes / after 256 spp: %.3f\n",
+               modes[m], pixels, ratio);
+        fflush(stdout);
+        cr_assert_gt(pixels, 100);
+        cr_assert_leq(ratio, 1.2, "%s: ppm's error over the light is %.2f times pt's",
+                      modes[m], ratio);
+    }
+    image_free(&reference);
+    scene_destroy(scene);
+    render_context_destroy(ctx);
+}
+
 static const char *caustic_yaml(const char *ior)
 {
     static char text[1024];
