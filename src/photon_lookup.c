@@ -166,12 +166,21 @@ static uint32_t grid_bucket(const PlookGrid *grid, int64_t ix, int64_t iy, int64
     return (uint32_t)h & (grid->bucket_count - 1u);
 }
 
-/* The cell coordinate of x along one axis (clamped far outside the points, where any cell is
- * as good as another: such a query finds nothing nearby anyway). */
+/* The cell coordinate of x along one axis, floor((x - origin) / cell) (clamped to +-4e15 far
+ * outside the points, where any cell is as good as another: such a query finds nothing nearby
+ * anyway; NaN goes to the upper bound). Run per point by the build and six times per query, so
+ * the floor and the clamps are comparisons, not library calls. */
 static int64_t grid_coord(const PlookGrid *grid, float x, int axis)
 {
-    double c = floor(((double)x - (double)grid->origin[axis]) / (double)grid->cell);
-    return (int64_t)fmax(fmin(c, 4e15), -4e15);
+    double c = ((double)x - (double)grid->origin[axis]) / (double)grid->cell;
+    if (!(c < 4e15)) {
+        return (int64_t)4e15;
+    }
+    if (!(c > -4e15)) {
+        return -(int64_t)4e15;
+    }
+    int64_t t = (int64_t)c;   /* exact: |c| < 2^53 */
+    return (double)t > c ? t - 1 : t;
 }
 
 static uint32_t point_bucket(const PlookGrid *grid, const float *p)
@@ -231,10 +240,13 @@ static void span_bounds(void *ctx, int begin, int end, int worker)
         float lo[3] = {FLT_MAX, FLT_MAX, FLT_MAX};
         float hi[3] = {-FLT_MAX, -FLT_MAX, -FLT_MAX};
         const float *points = job->spans[sp].points;
+        /* Comparisons, not fminf / fmaxf calls: the same bounds (a NaN is skipped either way;
+         * the sign of a zero bound changes no cell), at a fraction of the cost. */
         for (int j = 0; j < job->spans[sp].count; j++) {
             for (int k = 0; k < 3; k++) {
-                lo[k] = fminf(lo[k], points[3 * (size_t)j + (size_t)k]);
-                hi[k] = fmaxf(hi[k], points[3 * (size_t)j + (size_t)k]);
+                float v = points[3 * (size_t)j + (size_t)k];
+                lo[k] = v < lo[k] ? v : lo[k];
+                hi[k] = v > hi[k] ? v : hi[k];
             }
         }
         memcpy(job->lo[sp], lo, sizeof(lo));

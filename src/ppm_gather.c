@@ -365,54 +365,94 @@ static bool gather_point(const PpmGather *g, const HitPoint *hp, const float *re
     return true;
 }
 
-static void gather_rows(void *ctx, int begin, int end, int worker)
+/* The gather visits the hit points tile by tile: neighbouring pixels' hit points mostly search
+ * the same cells, so a tile's queries read the same few buckets while they are in cache (image
+ * rows would cycle through a whole row's cells, more than the cache holds). A pixel's sums
+ * do not depend on the order of the pixels. */
+#define PPM_GATHER_TILE 16
+
+static int tile_columns(const Ppm *ppm)
+{
+    return (ppm->width + PPM_GATHER_TILE - 1) / PPM_GATHER_TILE;
+}
+
+/* The first of a row's further hit points whose pixel is at or after `pixel` (they are in
+ * pixel order). */
+static int lane_hits_from(const LaneHits *row, int pixel)
+{
+    int lo = 0;
+    int hi = row->count;
+    while (lo < hi) {
+        int mid = lo + (hi - lo) / 2;
+        if (row->pixel[mid] < pixel) {
+            lo = mid + 1;
+        } else {
+            hi = mid;
+        }
+    }
+    return lo;
+}
+
+/* One pixel's gather of the batch into its pass sums: its hit point, then its split path's
+ * further hit points (from row->hp[*next] on, in lane order). */
+static void gather_pixel(PpmGather *g, int pixel, const LaneHits *row, int *next,
+                         PlookScratch *scratch, PathCounters *counters)
+{
+    Ppm *ppm = g->ppm;
+    const HitPoint *hp = &ppm->hits[pixel];
+    PixelStat *stat = &ppm->stats[pixel];
+    if (!hp->valid) {
+        return;
+    }
+    bool global = ppm->job->options->radius_schedule == RADIUS_GLOBAL;
+    if (!global && stat->gather.radius == 0.0 && !initial_radius(g, hp, stat, scratch)) {
+        ppm->failed = true;   /* out of memory; reported after the pass */
+        return;
+    }
+    double radius = global ? ppm->pass_radius : stat->gather.radius;
+    PassSum *sum = &g->pass_sums[pixel];
+    int m = 0;
+    const float *resp = ppm->hp_response + (size_t)pixel * (size_t)ppm->lanes;
+    bool ok = gather_point(g, hp, resp, radius, scratch, counters, sum->phi, &m);
+    /* A split path's other lanes, in lane order: the pixel's M is the mean over its hit
+     * points (each sees the same photon density), its flux their sum. */
+    int points = 1;
+    float one[SPEC_MAX_LANES];
+    for (; ok && *next < row->count && row->pixel[*next] == pixel; (*next)++) {
+        const HitPoint *extra = &row->hp[*next];
+        one[extra->lane] = row->response[*next];
+        ok = gather_point(g, extra, one, radius, scratch, counters, sum->phi, &m);
+        points++;
+    }
+    if (!ok) {
+        ppm->failed = true;   /* out of memory; reported after the pass */
+        return;
+    }
+    sum->m += m;
+    sum->points = points;
+}
+
+static void gather_tiles(void *ctx, int begin, int end, int worker)
 {
     PpmGather *g = ctx;
     Ppm *ppm = g->ppm;
-    const RenderJob *job = ppm->job;
     PlookScratch *scratch = g->scratch[worker];
-    PathCounters local_counters = {0};
-    bool global = job->options->radius_schedule == RADIUS_GLOBAL;
-    for (int y = begin; y < end; y++) {
-        const LaneHits *row = &ppm->lane_hits[y];
-        int next = 0;   /* the row's next further hit point */
-        for (int x = 0; x < ppm->width; x++) {
-            int pixel = y * ppm->width + x;
-            const HitPoint *hp = &ppm->hits[pixel];
-            PixelStat *stat = &ppm->stats[pixel];
-            if (!hp->valid) {
-                continue;
+    PathCounters counters = {0};
+    int columns = tile_columns(ppm);
+    for (int t = begin; t < end; t++) {
+        int x0 = (t % columns) * PPM_GATHER_TILE;
+        int y0 = (t / columns) * PPM_GATHER_TILE;
+        int x1 = x0 + PPM_GATHER_TILE < ppm->width ? x0 + PPM_GATHER_TILE : ppm->width;
+        int y1 = y0 + PPM_GATHER_TILE < ppm->height ? y0 + PPM_GATHER_TILE : ppm->height;
+        for (int y = y0; y < y1; y++) {
+            const LaneHits *row = &ppm->lane_hits[y];
+            int next = lane_hits_from(row, y * ppm->width + x0);
+            for (int x = x0; x < x1; x++) {
+                gather_pixel(g, y * ppm->width + x, row, &next, scratch, &counters);
             }
-            if (!global && stat->gather.radius == 0.0 &&
-                !initial_radius(g, hp, stat, scratch)) {
-                ppm->failed = true;   /* out of memory; reported after the pass */
-                continue;
-            }
-            double radius = global ? ppm->pass_radius : stat->gather.radius;
-            PassSum *sum = &g->pass_sums[pixel];
-            int m = 0;
-            const float *resp = ppm->hp_response + (size_t)pixel * (size_t)ppm->lanes;
-            PathCounters *counters = &local_counters;
-            bool ok = gather_point(g, hp, resp, radius, scratch, counters, sum->phi, &m);
-            /* A split path's other lanes, in lane order: the pixel's M is the mean over its
-             * hit points (each sees the same photon density), its flux their sum. */
-            int points = 1;
-            float one[SPEC_MAX_LANES];
-            for (; ok && next < row->count && row->pixel[next] == pixel; next++) {
-                const HitPoint *extra = &row->hp[next];
-                one[extra->lane] = row->response[next];
-                ok = gather_point(g, extra, one, radius, scratch, counters, sum->phi, &m);
-                points++;
-            }
-            if (!ok) {
-                ppm->failed = true;   /* out of memory; reported after the pass */
-                continue;
-            }
-            sum->m += m;
-            sum->points = points;
         }
     }
-    integ_counters_add(&ppm->counters[worker], &local_counters);
+    integ_counters_add(&ppm->counters[worker], &counters);
 }
 
 /* After a pass's last batch: each pixel's sums into its statistics. */
@@ -498,7 +538,8 @@ bool ppm_gather_pass(PpmGather *g, size_t *bytes_out)
             ppm->failed = true;
             return false;
         }
-        par_for(job->pool, ppm->height, PPM_ROWS_PER_CHUNK, gather_rows, g);
+        int tiles = tile_columns(ppm) * ((ppm->height + PPM_GATHER_TILE - 1) / PPM_GATHER_TILE);
+        par_for(job->pool, tiles, 1, gather_tiles, g);
         lookup += ppm_now_seconds() - t0;
         if (ppm->failed) {
             diag_runtime(ppm->diag, NULL, "out of memory in the photon gather");
