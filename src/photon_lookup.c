@@ -220,6 +220,15 @@ static bool reserve_grid(PlookGrid *grid, uint32_t buckets, int count, size_t pa
  * cuts the filled buffers into spans of PLOOK_SEGMENT points, whatever the thread count), then
  * the counts and the scatter per range of buckets (one range per thread). */
 #define PLOOK_SEGMENT 16384
+/* The scatter's parts: runs of this many consecutive buckets (a power of two). A part's slots
+ * are consecutive, so the points can go to their part's slots first (one write stream per
+ * part: few enough to stay in cache) and then, part by part, to their own slots (random writes
+ * within the part's slots, which are in cache), where one direct scatter would write each
+ * point to a random place in the whole copy. */
+#define PLOOK_PART_BUCKETS 2048u
+/* A part is moved the second time through a per-thread buffer of at most this many bytes;
+ * a larger part has its points scattered directly. */
+#define PLOOK_PART_BYTES (1u << 20)
 
 typedef struct GridJob {
     PhotonLookup *lookup;
@@ -229,7 +238,15 @@ typedef struct GridJob {
     float (*lo)[3];        /* per span */
     float (*hi)[3];
     int *bucket_of;        /* per point */
-    int ranges;            /* range_counts, range_scatter: bucket ranges in all */
+    int count;             /* points in all */
+    int ranges;            /* range_counts, range_scatter: part ranges in all */
+    uint32_t parts;        /* the scatter's parts: bucket_count / part_buckets */
+    uint32_t part_buckets; /* buckets per part (a power of two) */
+    int part_points;       /* most points a part moved through a buffer holds */
+    int *part_first;       /* per part and one more: its first slot (fixed during the scatter) */
+    int *cursor;           /* per part: its next free slot while the points go to the parts,
+                              -1 where they go straight to their own slots */
+    unsigned char *buffers; /* per worker: part_points points and payloads */
 } GridJob;
 
 static void span_bounds(void *ctx, int begin, int end, int worker)
@@ -267,15 +284,39 @@ static void span_buckets(void *ctx, int begin, int end, int worker)
     }
 }
 
-/* Range r of `ranges` of the grid's buckets: [B r / ranges, B (r + 1) / ranges). */
-static void bucket_range(const PlookGrid *grid, int r, int ranges, uint32_t *lo, uint32_t *hi)
+/* Range r of `ranges` of the scatter's parts, as buckets: [lo, hi). */
+static void bucket_range(const GridJob *job, int r, uint32_t *lo, uint32_t *hi)
 {
-    *lo = (uint32_t)((uint64_t)grid->bucket_count * (uint64_t)r / (uint64_t)ranges);
-    *hi = (uint32_t)((uint64_t)grid->bucket_count * (uint64_t)(r + 1) / (uint64_t)ranges);
+    uint64_t parts = job->parts;
+    *lo = (uint32_t)(parts * (uint64_t)r / (uint64_t)job->ranges) * job->part_buckets;
+    *hi = (uint32_t)(parts * (uint64_t)(r + 1) / (uint64_t)job->ranges) * job->part_buckets;
+}
+
+/* Moves one point and its payload (payload_bytes `pb`). */
+static void copy_point(float *to_point, unsigned char *to_payload, const float *point,
+                       const unsigned char *payload, size_t pb)
+{
+    memcpy(to_point, point, 3 * sizeof(float));
+    if (pb % 4 != 0) {
+        memcpy(to_payload, payload, pb);
+        return;
+    }
+    /* Word by word: inlined moves where a memcpy of a run-time size is a call. */
+    for (size_t w = 0; w < pb; w += 4) {
+        memcpy(to_payload + w, payload + w, 4);
+    }
+}
+
+/* The slots of part `part`: [first, end). */
+static void part_slots(const GridJob *job, uint32_t part, int *first, int *end)
+{
+    *first = job->part_first[part];
+    *end = job->part_first[part + 1];
 }
 
 /* Range r's share of the counting sort: with `scatter` false, the points per bucket into
- * start[b + 1]; with it, the points in index order to their slots (start[b] as the cursor). */
+ * start[b + 1]; with it, the points in index order to their part's slots (the part's cursor),
+ * or, in a part too large for a buffer, to their own slots (start[b] as the cursor). */
 static void sort_range(GridJob *job, int r, bool scatter)
 {
     PhotonLookup *lookup = job->lookup;
@@ -283,9 +324,14 @@ static void sort_range(GridJob *job, int r, bool scatter)
     size_t pb = lookup->payload_bytes;
     uint32_t lo;
     uint32_t hi;
-    bucket_range(grid, r, job->ranges, &lo, &hi);
+    bucket_range(job, r, &lo, &hi);
+    uint32_t shift = 0;
+    while ((1u << shift) < job->part_buckets) {
+        shift++;
+    }
     for (int sp = 0; sp < job->span_count; sp++) {
         const PlookSpan *span = &job->spans[sp];
+        const unsigned char *payload = span->payload;
         const int *bucket_of = job->bucket_of + job->first[sp];
         for (int j = 0; j < span->count; j++) {
             uint32_t b = (uint32_t)bucket_of[j];
@@ -296,13 +342,10 @@ static void sort_range(GridJob *job, int r, bool scatter)
                 grid->start[b + 1]++;
                 continue;
             }
-            int slot = grid->start[b]++;
-            memcpy(grid->points + 3 * (size_t)slot, span->points + 3 * (size_t)j,
-                   3 * sizeof(float));
-            if (pb > 0) {
-                memcpy(grid->payload + pb * (size_t)slot,
-                       (const unsigned char *)span->payload + pb * (size_t)j, pb);
-            }
+            int *cursor = &job->cursor[b >> shift];
+            int slot = *cursor >= 0 ? (*cursor)++ : grid->start[b]++;
+            copy_point(grid->points + 3 * (size_t)slot, grid->payload + pb * (size_t)slot,
+                       span->points + 3 * (size_t)j, payload + pb * (size_t)j, pb);
         }
     }
 }
@@ -320,6 +363,37 @@ static void range_scatter(void *ctx, int begin, int end, int worker)
     (void)worker;
     for (int r = begin; r < end; r++) {
         sort_range(ctx, r, true);
+    }
+}
+
+/* The second move of buffered parts [begin, end): each part's points, in index order in its
+ * slots, through the worker's buffer to their own slots (start[b] as the cursor). The bucket
+ * of a point is found again from its position, as span_buckets found it. */
+static void parts_scatter(void *ctx, int begin, int end, int worker)
+{
+    GridJob *job = ctx;
+    PhotonLookup *lookup = job->lookup;
+    PlookGrid *grid = &lookup->grid;
+    size_t pb = lookup->payload_bytes;
+    float *points = (float *)(void *)(job->buffers + (size_t)worker * (size_t)job->part_points *
+                                                         (3 * sizeof(float) + pb));
+    unsigned char *payload = (unsigned char *)(points + 3 * (size_t)job->part_points);
+    for (uint32_t part = (uint32_t)begin; part < (uint32_t)end; part++) {
+        if (job->cursor[part] < 0) {
+            continue;
+        }
+        int first;
+        int last;
+        part_slots(job, part, &first, &last);
+        int n = last - first;
+        memcpy(points, grid->points + 3 * (size_t)first, 3 * sizeof(float) * (size_t)n);
+        memcpy(payload, grid->payload + pb * (size_t)first, pb * (size_t)n);
+        for (int j = 0; j < n; j++) {
+            uint32_t b = point_bucket(grid, points + 3 * (size_t)j);
+            int slot = grid->start[b]++;
+            copy_point(grid->points + 3 * (size_t)slot, grid->payload + pb * (size_t)slot,
+                       points + 3 * (size_t)j, payload + pb * (size_t)j, pb);
+        }
     }
 }
 
@@ -343,6 +417,50 @@ static void release_fill(PhotonLookup *lookup)
     lookup->payload_capacity = 0;
 }
 
+/* The scatter, after the counts and their prefix sums (start[b]: bucket b's first slot): every
+ * point to its slot, start[b] left at bucket b's end. The points of parts that fit a buffer go
+ * to their part's slots, then on to their own (parts_scatter); the others straight to their
+ * own. Either way a point's slot is its bucket's first plus its rank there in index order. */
+static bool scatter_parts(GridJob *job, ParPool *pool)
+{
+    size_t point_bytes = 3 * sizeof(float) + job->lookup->payload_bytes;
+    size_t fit = PLOOK_PART_BYTES / point_bytes;
+    job->part_points = fit < (size_t)INT32_MAX ? (int)fit : INT32_MAX;
+    int workers = pool ? par_thread_count(pool) : 1;
+    const PlookGrid *grid = &job->lookup->grid;
+    job->part_first = malloc(sizeof(int) * ((size_t)job->parts + 1));
+    job->cursor = malloc(sizeof(int) * job->parts);
+    job->buffers = job->part_points > 0
+                       ? malloc(point_bytes * (size_t)job->part_points * (size_t)workers)
+                       : NULL;
+    bool ok = job->part_first && job->cursor && (job->buffers || job->part_points == 0);
+    if (ok) {
+        for (uint32_t part = 0; part < job->parts; part++) {
+            job->part_first[part] = grid->start[part * job->part_buckets];
+        }
+        job->part_first[job->parts] = job->count;
+        for (uint32_t part = 0; part < job->parts; part++) {
+            int first;
+            int end;
+            part_slots(job, part, &first, &end);
+            job->cursor[part] = end - first <= job->part_points ? first : -1;
+        }
+        run_segments(pool, job->ranges, range_scatter, job);
+        if (pool) {
+            par_for(pool, (int)job->parts, 16, parts_scatter, job);
+        } else {
+            parts_scatter(job, 0, (int)job->parts, 0);
+        }
+    }
+    free(job->part_first);
+    free(job->cursor);
+    free(job->buffers);
+    job->part_first = NULL;
+    job->cursor = NULL;
+    job->buffers = NULL;
+    return ok;
+}
+
 /* Counting sort of the points of `spans` (their concatenation, `count` points, with payloads
  * of lookup->payload_bytes) into bucket order, stable in global index; every step but the
  * prefix sums runs on `pool` (NULL: here): the bounds and buckets span by span, the counts and
@@ -353,7 +471,8 @@ static bool build_grid(PhotonLookup *lookup, ParPool *pool, const PlookSpan *spa
     PlookGrid *grid = &lookup->grid;
     GridJob job = {lookup, spans, span_count, malloc(sizeof(int) * ((size_t)span_count + 1)),
                    malloc(sizeof(float[3]) * ((size_t)span_count + 1)),
-                   malloc(sizeof(float[3]) * ((size_t)span_count + 1)), NULL, 1};
+                   malloc(sizeof(float[3]) * ((size_t)span_count + 1)), NULL, count, 1,
+                   0, 0, 0, NULL, NULL, NULL};
     if (!job.first || !job.lo || !job.hi) {
         free(job.first);
         free(job.lo);
@@ -405,11 +524,16 @@ static bool build_grid(PhotonLookup *lookup, ParPool *pool, const PlookSpan *spa
     memset(grid->start, 0, sizeof(int) * ((size_t)buckets + 1));
     int ranges = pool ? par_thread_count(pool) : 1;
     job.ranges = ranges;
+    job.part_buckets = buckets < PLOOK_PART_BUCKETS ? buckets : PLOOK_PART_BUCKETS;
+    job.parts = buckets / job.part_buckets;
     run_segments(pool, ranges, range_counts, &job);
     for (uint32_t b = 0; b < buckets; b++) {
         grid->start[b + 1] += grid->start[b];
     }
-    run_segments(pool, ranges, range_scatter, &job);
+    if (!scatter_parts(&job, pool)) {
+        free(job.first);
+        return diag_runtime(diag, NULL, "out of memory (photon grid over %d points)", count);
+    }
     for (uint32_t b = buckets; b > 0; b--) {
         grid->start[b] = grid->start[b - 1];
     }
