@@ -656,9 +656,11 @@ void plook_scratch_destroy(PlookScratch *scratch)
     free(scratch);
 }
 
-static bool reserve_result(PlookScratch *s, int64_t needed)
+/* Inline where the buffer is large enough (every bucket of every query asks). */
+static inline bool reserve_result(PlookScratch *s, int64_t needed)
 {
-    return array_grow((void **)&s->result, &s->result_capacity, needed, sizeof(int));
+    return needed <= s->result_capacity ||
+           array_grow((void **)&s->result, &s->result_capacity, needed, sizeof(int));
 }
 
 /* |point at slot - query|^2 (kdtree_distance2, as the trees' exact test) from the slot-ordered
@@ -737,24 +739,27 @@ static int search_grid(const PhotonLookup *lookup, const float query[3], float r
         if (!reserve_result(scratch, (int64_t)total + (end - first))) {
             return -1;
         }
+        int *result = scratch->result;
         for (int slot = first; slot < end; slot++) {
             const float *pt = grid->points + 3 * (size_t)slot;
+            bool in;
             if (prefilter) {
                 float dx = pt[0] - query[0];
                 float dy = pt[1] - query[1];
                 float dz = pt[2] - query[2];
                 float d2 = dx * dx + dy * dy + dz * dz;
-                if (d2 > outside) {
-                    continue;
+                in = d2 < inside;
+                /* One branch, on the rare candidate within the margin; the answer itself is
+                 * not branched on (the slot is written always, kept when inside). */
+                bool margin = !(d2 < inside) & !(d2 > outside);
+                if (margin) {
+                    in = point_within(lookup, slot, query, r2);
                 }
-                if (d2 < inside) {
-                    scratch->result[total++] = slot;
-                    continue;
-                }
+            } else {
+                in = point_within(lookup, slot, query, r2);
             }
-            if (point_within(lookup, slot, query, r2)) {
-                scratch->result[total++] = slot;
-            }
+            result[total] = slot;
+            total += in;
         }
     }
     return total;

@@ -237,8 +237,11 @@ static bool batch_spans(PpmGather *g, int first_chunk, int chunks)
         for (int c = 0; c < n; c++) {
             first[c] = (PlookSpan){g->chunks[c].positions, NULL, g->chunks[c].count};
         }
-        if (!plook_build_spans(g->first_lookup, ppm->job->pool, first, n, 0, (float)ppm->r0,
-                               ppm->diag)) {
+        /* Its answers are only counted and ranked (count_rows, initial_radius), so its slot
+         * order, and with it the cell size, changes no result: cells as the gather's, of
+         * PPM_CELL_RADII largest radii (r0), for a query visits few of them. */
+        float cell = (float)(PPM_CELL_RADII * ppm->r0);
+        if (!plook_build_spans(g->first_lookup, ppm->job->pool, first, n, 0, cell, ppm->diag)) {
             return false;
         }
     }
@@ -488,6 +491,24 @@ static int photon_batch_chunks(const Ppm *ppm)
     return chunks > PPM_BATCH_CHUNKS ? (int)fmin(chunks, INT32_MAX) : PPM_BATCH_CHUNKS;
 }
 
+/* The largest gather radius of the pass so far: the global radius, or the largest pixel
+ * radius (radii only shrink; a new pixel's is at most r0). */
+static double largest_radius(const Ppm *ppm)
+{
+    if (ppm->job->options->radius_schedule == RADIUS_GLOBAL) {
+        return ppm->pass_radius;
+    }
+    double largest = 0.0;
+    for (int i = 0; i < ppm->width * ppm->height; i++) {
+        if (ppm->hits[i].valid) {
+            double r = ppm->stats[i].gather.radius;
+            r = r > 0.0 ? r : ppm->r0;
+            largest = r > largest ? r : largest;
+        }
+    }
+    return largest;
+}
+
 bool ppm_gather_pass(PpmGather *g, size_t *bytes_out)
 {
     Ppm *ppm = g->ppm;
@@ -496,6 +517,7 @@ bool ppm_gather_pass(PpmGather *g, size_t *bytes_out)
     memset(g->pass_sums, 0, sizeof(PassSum) * pixels);
     int batch = photon_batch_chunks(ppm);
     double lookup = 0.0;
+    double largest = 0.0;
     size_t bytes = 0;
     for (int first = 0; first < ppm->chunk_count; first += batch) {
         g->batch_first = first;
@@ -510,15 +532,10 @@ bool ppm_gather_pass(PpmGather *g, size_t *bytes_out)
         }
         ppm->counters[0].photons_stored += (uint64_t)g->photon_count;
         double t0 = ppm_now_seconds();
-        /* Cells as large as this pass's largest gather: the global radius, or the largest pixel
-         * radius (radii only shrink; a new pixel's is at most r0). */
-        bool global = job->options->radius_schedule == RADIUS_GLOBAL;
-        double largest = global ? ppm->pass_radius : 0.0;
-        for (size_t i = 0; !global && i < pixels; i++) {
-            if (ppm->hits[i].valid) {
-                double r = ppm->stats[i].gather.radius;
-                largest = fmax(largest, r > 0.0 ? r : ppm->r0);
-            }
+        /* Cells as large as this pass's largest gather. Radii change within a pass only in its
+         * first batch (new pixels get theirs), so it is found before the first two batches. */
+        if (first <= batch) {
+            largest = largest_radius(ppm);
         }
         float max_radius = (float)(PPM_CELL_RADII * largest);
         bool built = plook_build_spans(g->lookup, job->pool, g->spans, count,
