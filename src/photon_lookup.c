@@ -156,7 +156,7 @@ float *plook_fill(PhotonLookup *lookup, int count, size_t payload_bytes, void **
 }
 
 /* The bucket of cell (ix, iy, iz): a multiplicative hash of the three coordinates. */
-static uint32_t grid_bucket(const PlookGrid *grid, int64_t ix, int64_t iy, int64_t iz)
+static inline uint32_t grid_bucket(const PlookGrid *grid, int64_t ix, int64_t iy, int64_t iz)
 {
     uint64_t h = (uint64_t)(ix >> 2) * 0x9E3779B97F4A7C15u;
     h ^= (uint64_t)(iy >> 2) * 0xC2B2AE3D27D4EB4Fu;
@@ -170,7 +170,7 @@ static uint32_t grid_bucket(const PlookGrid *grid, int64_t ix, int64_t iy, int64
  * outside the points, where any cell is as good as another: such a query finds nothing nearby
  * anyway; NaN goes to the upper bound). Run per point by the build and six times per query, so
  * the floor and the clamps are comparisons, not library calls. */
-static int64_t grid_coord(const PlookGrid *grid, float x, int axis)
+static inline int64_t grid_coord(const PlookGrid *grid, float x, int axis)
 {
     double c = ((double)x - (double)grid->origin[axis]) / (double)grid->cell;
     if (!(c < 4e15)) {
@@ -183,7 +183,7 @@ static int64_t grid_coord(const PlookGrid *grid, float x, int axis)
     return (double)t > c ? t - 1 : t;
 }
 
-static uint32_t point_bucket(const PlookGrid *grid, const float *p)
+static inline uint32_t point_bucket(const PlookGrid *grid, const float *p)
 {
     return grid_bucket(grid, grid_coord(grid, p[0], 0), grid_coord(grid, p[1], 1),
                        grid_coord(grid, p[2], 2));
@@ -446,18 +446,11 @@ static bool scatter_parts(GridJob *job, ParPool *pool)
             job->cursor[part] = end - first <= job->part_points ? first : -1;
         }
         run_segments(pool, job->ranges, range_scatter, job);
-        if (pool) {
-            par_for(pool, (int)job->parts, 16, parts_scatter, job);
-        } else {
-            parts_scatter(job, 0, (int)job->parts, 0);
-        }
+        run_segments(pool, (int)job->parts, parts_scatter, job);
     }
     free(job->part_first);
     free(job->cursor);
     free(job->buffers);
-    job->part_first = NULL;
-    job->cursor = NULL;
-    job->buffers = NULL;
     return ok;
 }
 

@@ -88,7 +88,9 @@ float *plook_fill(PhotonLookup *lookup, int count, size_t payload_bytes, void **
  * ones stay exact, only slower), by the lookup's kind:
  *   - the slot order for both: one counting sort into the buckets of cells of side max_radius
  *     (not > 0: one cell for all), stable in global index; linear, every step but the prefix
- *     sums on the threads of `pool` (NULL: this one, with the same result);
+ *     sums on the threads of `pool` (NULL: this one, with the same result); its scatter moves
+ *     the points through runs of consecutive buckets, with a buffer of at most 1 MB per thread
+ *     held during the build only;
  *   - PLOOK_GRID: the buckets answer (a query visits those of the cells its ball touches, at
  *     most 8 for a radius up to max_radius);
  *   - PLOOK_FLANN: kd-trees over consecutive slots, one per thread of `pool` (NULL: one, built
