@@ -237,15 +237,40 @@ double optics_fresnel_conductor(double cos_i, double eta_i, double eta, double k
 
 /* ---- thin film ------------------------------------------------------------------------------ */
 
-/* sin(x) / x, 1 at 0. */
-static double complex sinc(double complex x)
+/* sin(x) / x, 1 at 0, given sin_x = csin(x). */
+static double complex sinc(double complex x, double complex sin_x)
 {
     if (cabs(x) < 1e-3) {
         /* Taylor series; the first omitted term, x^6 / 5040, is below 2e-22. */
         double complex x2 = x * x;
         return 1.0 - x2 / 6.0 * (1.0 - x2 / 20.0);
     }
-    return csin(x) / x;
+    return sin_x / x;
+}
+
+/* What both polarisations take from the film's phase thickness delta: its cos, sin and
+ * sin(x) / x while |Im delta| <= 1, else (`thick`: an evanescent film) E = exp(2i delta).
+ * Computed once per wavelength: the complex functions are most of a film's cost. */
+typedef struct FilmPhase {
+    bool thick;
+    double complex cos_d, sin_d, sinc_d;
+    double complex e;
+} FilmPhase;
+
+static FilmPhase film_phase(double complex delta)
+{
+    FilmPhase ph;
+    ph.thick = !(cimag(delta) <= 1.0);
+    if (!ph.thick) {
+        ph.cos_d = ccos(delta);
+        ph.sin_d = csin(delta);
+        ph.sinc_d = sinc(delta, ph.sin_d);
+        ph.e = 0.0;
+    } else {
+        ph.cos_d = ph.sin_d = ph.sinc_d = 0.0;
+        ph.e = cexp(times_i(2.0 * delta));
+    }
+    return ph;
 }
 
 /* Reflectance of ambient (y0) / film (y1, phase thickness delta = k0d q1) / substrate (y2) for
@@ -264,16 +289,14 @@ static double complex sinc(double complex x)
  * multiplied by y1 (1 + E) / cos(delta): b = y1 (1 + E) + y2 (1 - E), c = y1 (y2 (1 + E) +
  * y1 (1 - E)), where |E| < e^-2 and E underflows harmlessly to 0 for micrometre films. */
 static double film_reflectance(double y0, double complex y1, double complex y2,
-                               double complex delta, double k0d, double g)
+                               const FilmPhase *ph, double k0d, double g)
 {
     double complex b, c;
-    if (cimag(delta) <= 1.0) {
-        double complex cs = ccos(delta);
-        double complex sn = csin(delta);
-        b = cs - times_i(y2 * (g * k0d * sinc(delta)));
-        c = y2 * cs - times_i(y1 * sn);
+    if (!ph->thick) {
+        b = ph->cos_d - times_i(y2 * (g * k0d * ph->sinc_d));
+        c = y2 * ph->cos_d - times_i(y1 * ph->sin_d);
     } else {
-        double complex e = cexp(times_i(2.0 * delta));
+        double complex e = ph->e;
         b = y1 * (1.0 + e) + y2 * (1.0 - e);
         c = y1 * (y2 * (1.0 + e) + y1 * (1.0 - e));
     }
@@ -306,10 +329,10 @@ void optics_thin_film_sp_unclamped(double cos_i, double n0, double n1, double th
     double k0d = 2.0 * OPTICS_PI * (thickness_nm / lambda_nm);
     double complex q1 = normal_component(n1, 0.0, n0, cos_i);
     double complex q2 = normal_component(n2, k2, n0, cos_i);
-    double complex delta = k0d * q1;
+    FilmPhase phase = film_phase(k0d * q1);
     double eps1 = n1 * n1;
-    *rs = film_reflectance(n0 * cos_i, q1, q2, delta, k0d, 1.0);
-    *rp = film_reflectance(cos_i / n0, q1 / eps1, q2 / permittivity(n2, k2), delta, k0d, eps1);
+    *rs = film_reflectance(n0 * cos_i, q1, q2, &phase, k0d, 1.0);
+    *rp = film_reflectance(cos_i / n0, q1 / eps1, q2 / permittivity(n2, k2), &phase, k0d, eps1);
 }
 
 void optics_thin_film_sp(double cos_i, double n0, double n1, double thickness_nm, double n2,

@@ -105,11 +105,14 @@ static void trace_path(const RenderJob *job, const Wavelengths *wl, PathState st
     flush(wl, &L, xyz);
 }
 
+/* Adds a worker's counters, kept on its stack while it works (neighbouring workers' records
+ * share a cache line: written there per ray, they would make two threads slower than one). */
 static void pt_rows(void *ctx, int begin, int end, int worker)
 {
     const PtPass *pass = ctx;
     const RenderJob *job = pass->job;
-    PathCounters *counters = &pass->counters[worker];
+    PathCounters local = {0};
+    PathCounters *counters = &local;
     const PixelLattice *lattice = &job->lattice;
     int width = pass->film->width;
     float u_wl[SPEC_MAX_LANES];
@@ -147,6 +150,7 @@ static void pt_rows(void *ctx, int begin, int end, int worker)
             counters->paths++;
         }
     }
+    integ_counters_add(&pass->counters[worker], &local);
 }
 
 static void pt_resolve(void *ctx, Image *image)

@@ -40,15 +40,14 @@ Vec3 smp_uniform_cone(float u1, float u2, float one_minus_cos_max)
  * segments, so a segment where the density vanishes is never chosen. */
 static int cdf_segment(const double *cdf, int segments, double target)
 {
+    /* Branch-free bisection: the answer stays in [lo, lo + n); each step keeps the upper part
+     * when its first entry is <= target. A conditional move instead of a branch, since the
+     * branch on a random target is mispredicted every other step. */
     int lo = 0;
-    int hi = segments;
-    while (hi - lo > 1) {
-        int mid = (lo + hi) / 2;
-        if (cdf[mid] <= target) {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
+    for (int n = segments; n > 1;) {
+        int half = n / 2;
+        lo = cdf[lo + half] <= target ? lo + half : lo;
+        n -= half;
     }
     while (lo > 0 && cdf[lo + 1] <= cdf[lo]) {
         lo--;
