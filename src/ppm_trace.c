@@ -91,6 +91,9 @@ void ppm_trace_chunk(const Ppm *ppm, int chunk, PhotonSink *sink, PathCounters *
     uint64_t sequence = integ_sequence_seed(job, (uint64_t)ppm->pass, INTEG_STREAM_PHOTON);
     int64_t first = (int64_t)chunk * PPM_PHOTON_CHUNK;
     int64_t last = first + PPM_PHOTON_CHUNK < total ? first + PPM_PHOTON_CHUNK : total;
+    /* The chunk's photons are consecutive points of one sequence: each takes its unscrambled
+     * points from the last photon's (sampler.h). */
+    SamplerPointCache points = {{0}, {0}};
     /* After a failed allocation the pass fails: the chunk's other photons would each retry it,
      * so they are not traced. */
     for (int64_t j = first; j < last && !sink->failed; j++) {
@@ -99,6 +102,7 @@ void ppm_trace_chunk(const Ppm *ppm, int chunk, PhotonSink *sink, PathCounters *
                                    rng_seed(job->options->seed, (uint64_t)ppm->pass,
                                             (uint64_t)j, PPM_STREAM_PHOTON),
                                    SAMPLE_DIM_PHOTON_END, NULL);
+        sampler_use_cache(&smp, &points);
         float us = sampler_get(&smp, SAMPLE_DIM_PHOTON_LIGHT);
         float u1;
         float u2;

@@ -14,7 +14,7 @@ void sampler_points(uint32_t index, uint32_t points[SOBOL_DIMS])
 
 void sampler_get2(Sampler *s, int dim, float *u, float *v)
 {
-    if (s->kind == SAMPLER_RANDOM || dim + 1 >= SOBOL_DIMS || s->points) {
+    if (s->kind == SAMPLER_RANDOM || dim + 1 >= SOBOL_DIMS || s->points || s->cache) {
         *u = sampler_get(s, dim);
         *v = sampler_get(s, dim + 1);
         return;

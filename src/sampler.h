@@ -58,6 +58,16 @@ enum {
     SAMPLE_DIM_PHOTON_END = 5
 };
 
+/* The unscrambled points a worker last took in each table dimension, for samplers that walk
+ * consecutive indices of one sequence's dimensions (a chunk's photons): a natural-order Sobol'
+ * point is linear in the index bits, P(i) = P(k) ^ P(i ^ k), so from P(k) of the last index k
+ * the next one costs the few bits where i and k differ instead of all of i's. Owned by one
+ * worker; any state gives the same numbers (zeroed: P(0) = 0 everywhere), only faster. */
+typedef struct SamplerPointCache {
+    uint32_t index[SOBOL_DIMS];
+    uint32_t point[SOBOL_DIMS];   /* sobol_u32_reversed(index[d], d) */
+} SamplerPointCache;
+
 typedef struct Sampler {
     SamplerKind kind;
     uint32_t index;            /* the point of the sequence */
@@ -65,6 +75,7 @@ typedef struct Sampler {
     uint32_t sequence_seed32;  /* its two halves folded, for the per-dimension hashes */
     int first_vertex_dim;      /* dimension of vertex 0's first slot */
     const uint32_t *points;    /* NULL, or sobol_u32_reversed(index, d) for every d < SOBOL_DIMS */
+    SamplerPointCache *cache;  /* NULL, or (without `points`) where table points come from */
     Rng rng;                   /* SAMPLER_RANDOM's stream; sampler_random's in both kinds */
 } Sampler;
 
@@ -87,8 +98,17 @@ static inline Sampler sampler_init(SamplerKind kind, uint64_t sequence_seed, uin
     s.sequence_seed32 = (uint32_t)(sequence_seed >> 32) ^ (uint32_t)sequence_seed;
     s.first_vertex_dim = first_vertex_dim;
     s.points = points;
+    s.cache = NULL;
     s.rng = rng;
     return s;
+}
+
+/* Take table points through `cache` (borrowed; it must outlive the sampler) when the sampler
+ * has no `points`: the same numbers, faster when consecutive samplers sharing the cache have
+ * nearby indices. */
+static inline void sampler_use_cache(Sampler *s, SamplerPointCache *cache)
+{
+    s->cache = cache;
 }
 
 /* A 32-bit avalanche (the "lowbias32" constants of Wellons' hash prospector). */
@@ -118,7 +138,17 @@ static inline float sampler_get(Sampler *s, int dim)
     }
     uint32_t h = sampler_dimension_seed(s, dim);
     if (dim < SOBOL_DIMS) {
-        uint32_t x = s->points ? s->points[dim] : sobol_u32_reversed(s->index, dim);
+        uint32_t x;
+        if (s->points) {
+            x = s->points[dim];
+        } else if (s->cache) {
+            SamplerPointCache *c = s->cache;
+            x = c->point[dim] ^ sobol_u32_reversed(c->index[dim] ^ s->index, dim);
+            c->index[dim] = s->index;
+            c->point[dim] = x;
+        } else {
+            x = sobol_u32_reversed(s->index, dim);
+        }
         return sobol_to_float(sobol_owen_scramble_reversed(x, h));
     }
     /* Past the table: a hash of the sequence, the index and the dimension. */

@@ -34,7 +34,10 @@
  *      measured time.
  *   7. Photon mapping at scale: 64x48 to 1280x960 and 10^4 to 10^6 photons a pass, photons per
  *      second, lookup share, bytes per hit point and photon, peak memory, 2- over 1-thread
- *      speed. */
+ *      speed.
+ *   8. Photon tracing against bare Embree on the dispersion scene: photons and rays per CPU-second
+ *      of a ppm render with almost no eye paths, next to the raw rtcIntersect1 rate on its
+ *      geometry. */
 
 #include <math.h>
 #include <stdio.h>
@@ -109,23 +112,36 @@ static bool timed_render(RenderContext *ctx, const Scene *scene, const char *mod
                         diag);
 }
 
-static int bench_throughput(RenderContext *ctx, const Scene *scene, const char *scene_path,
-                            Diag *diag)
+/* Bare Embree on `scene`'s geometry (its own 1-thread device): rtcIntersect1 rays per
+ * CPU-second of random rays in the scene bounds, printed; 0 with a Diag error. */
+static double raw_ray_rate(const Scene *scene, Diag *diag)
 {
     GeomDevice *device = geom_device_create(1, diag);
     Geometry *geom = device ? geom_create(device, scene, diag) : NULL;
     if (!geom) {
         geom_device_destroy(device);
-        return fail(diag);
+        return 0.0;
     }
     long hits = 0;
     const long raw_rays = 4000000;
     double raw_rate = geom_bench_raw_rays(geom, raw_rays, 1, &hits);
-    printf("== 1. renderer against bare Embree: %s, %d threads\n", scene_path,
-           render_context_threads(ctx));
     printf("raw rtcIntersect1, random rays in the scene bounds, 1 thread: %.2f Mrays per "
            "CPU-second (%ld rays, %.0f%% hit)\n", raw_rate * 1e-6, raw_rays,
            100.0 * (double)hits / (double)raw_rays);
+    geom_destroy(geom);
+    geom_device_destroy(device);
+    return raw_rate;
+}
+
+static int bench_throughput(RenderContext *ctx, const Scene *scene, const char *scene_path,
+                            Diag *diag)
+{
+    printf("== 1. renderer against bare Embree: %s, %d threads\n", scene_path,
+           render_context_threads(ctx));
+    double raw_rate = raw_ray_rate(scene, diag);
+    if (!(raw_rate > 0.0)) {
+        return fail(diag);
+    }
     printf("%-16s %6s %6s %12s %14s %12s %12s %8s\n", "mode", "spp", "lanes", "samples/s",
            "samples/cpu-s", "rays/s", "rays/cpu-s", "ratio");
     struct {
@@ -147,9 +163,52 @@ static int bench_throughput(RenderContext *ctx, const Scene *scene, const char *
                rays_per_cpu, 100.0 * rays_per_cpu / raw_rate);
     }
     printf("ratio = renderer rays per CPU-second / raw rtcIntersect1 rays per CPU-second\n\n");
-    geom_destroy(geom);
-    geom_device_destroy(device);
     return status;
+}
+
+/* Section 8: photon tracing against bare Embree on the dispersion scene. A ppm render of 8x6
+ * pixels, so that nearly all of its time is the photons' paths (emission, bounces, splits at the
+ * prism, deposits into the few hit points): photons and rays per CPU-second, rays per photon,
+ * and the rays' rate as a share of bare rtcIntersect1 on the same geometry. */
+static int bench_photon_throughput(RenderContext *ctx, const char *data_dir, Diag *diag)
+{
+    const char *path = "scenes/dispersion.yaml";
+    Scene *scene = scene_load(path, data_dir, diag);
+    if (!scene) {
+        return fail(diag);
+    }
+    printf("== 8. photon tracing against bare Embree: %s, %d threads\n", path,
+           render_context_threads(ctx));
+    double raw_rate = raw_ray_rate(scene, diag);
+    RenderOptions opt;
+    bool ok = raw_rate > 0.0 && render_options_init(&opt, scene, diag);
+    RenderStats st;
+    if (ok) {
+        opt.integrator = INTEGRATOR_PPM;
+        opt.passes = 6;
+        opt.photons = 200000;
+        opt.time_s = 0.0;
+        opt.width = 8;
+        opt.height = 6;
+        Image image;
+        ok = render_image(ctx, scene, &opt, NULL, &image, &st, diag);
+        image_free(&image);
+    }
+    scene_destroy(scene);
+    if (!ok) {
+        return fail(diag);
+    }
+    double rays = (double)st.counters.rays;
+    printf("%-16s %8s %14s %14s %12s %8s\n", "mode", "photons", "photons/cpu-s", "rays/cpu-s",
+           "rays/photon", "ratio");
+    char mode[64];
+    wl_mode_format(&opt.wavelengths, mode, sizeof(mode));
+    printf("%-16s %8.0f %14.0f %14.0f %12.2f %7.1f%%\n", mode, (double)st.photons,
+           (double)st.photons / st.cpu_seconds, rays / st.cpu_seconds,
+           rays / (double)st.photons, 100.0 * rays / st.cpu_seconds / raw_rate);
+    printf("ratio = rays per CPU-second / raw rtcIntersect1 rays per CPU-second (8x6 pixels: "
+           "the eye paths are a negligible part)\n\n");
+    return 0;
 }
 
 static int bench_mode_costs(RenderContext *ctx, const Scene *scene, Diag *diag)
@@ -1103,6 +1162,9 @@ int main(int argc, char **argv)
     }
     if (status == 0 && (only == 0 || only == 7)) {
         status = bench_ppm_scale(data_dir, &diag);
+    }
+    if (status == 0 && (only == 0 || only == 8)) {
+        status = bench_photon_throughput(ctx, data_dir, &diag);
     }
     render_context_destroy(ctx);
     scene_destroy(scene);
