@@ -34,25 +34,37 @@ Vec3 smp_uniform_cone(float u1, float u2, float one_minus_cos_max)
     return v3(sin_theta * cosf(phi), sin_theta * sinf(phi), cos_theta);
 }
 
+/* The largest i in [lo, lo + n) with cdf[i] <= target, given that it lies there (cdf[lo] <=
+ * target, or lo = 0; cdf[lo + n] > target, or lo + n the last segment's end). Branch-free
+ * bisection: each step keeps the upper part when its first entry is <= target, by a
+ * conditional move, since a branch on a random target is mispredicted every other step. */
+static int bisect(const double *cdf, int lo, int n, double target)
+{
+    while (n > 1) {
+        int half = n / 2;
+        lo = cdf[lo + half] <= target ? lo + half : lo;
+        n -= half;
+    }
+    return lo;
+}
+
+/* Segment `lo` of a bisection, moved back over trailing zero-mass segments (which only the
+ * very top, target >= cdf[segments], can land on). */
+static int skip_empty(const double *cdf, int lo)
+{
+    while (lo > 0 && cdf[lo + 1] <= cdf[lo]) {
+        lo--;
+    }
+    return lo;
+}
+
 /* The segment i in [0, segments) of a non-decreasing table cdf[0..segments] that holds
  * `target`: the largest i with cdf[i] <= target, so cdf[i + 1] > target and the segment has
  * mass; at target >= cdf[segments] (the very top) it steps back over trailing zero-mass
  * segments, so a segment where the density vanishes is never chosen. */
 static int cdf_segment(const double *cdf, int segments, double target)
 {
-    /* Branch-free bisection: the answer stays in [lo, lo + n); each step keeps the upper part
-     * when its first entry is <= target. A conditional move instead of a branch, since the
-     * branch on a random target is mispredicted every other step. */
-    int lo = 0;
-    for (int n = segments; n > 1;) {
-        int half = n / 2;
-        lo = cdf[lo + half] <= target ? lo + half : lo;
-        n -= half;
-    }
-    while (lo > 0 && cdf[lo + 1] <= cdf[lo]) {
-        lo--;
-    }
-    return lo;
+    return skip_empty(cdf, bisect(cdf, 0, segments, target));
 }
 
 /* ---- continuous piecewise-linear distribution ------------------------------------------------ */
@@ -63,7 +75,8 @@ bool lindist_init(LinearDist *dist, const float *x, const float *f, int count, D
     if (count < 2) {
         return diag_runtime(diag, NULL, "a distribution needs at least two knots");
     }
-    double *cdf = malloc(sizeof(double) * (size_t)count);
+    /* The cdf and the guide in one block, so that lindist_free releases both. */
+    double *cdf = malloc(sizeof(double) * (size_t)count + sizeof(int) * (LINDIST_GUIDE + 1));
     if (!cdf) {
         return diag_runtime(diag, NULL, "out of memory");
     }
@@ -81,12 +94,18 @@ bool lindist_init(LinearDist *dist, const float *x, const float *f, int count, D
         lindist_free(dist);
         return diag_runtime(diag, NULL, "distribution has zero total");
     }
+    int *guide = (int *)(cdf + count);
+    for (int k = 0; k <= LINDIST_GUIDE; k++) {
+        guide[k] = bisect(cdf, 0, count - 1, dist->total * k / LINDIST_GUIDE);
+    }
+    dist->guide = guide;
+    dist->guide_scale = LINDIST_GUIDE / dist->total;
     return true;
 }
 
 LinearDist lindist_view(const float *x, const float *f, const double *cdf, int count)
 {
-    LinearDist dist = {count, x, f, cdf, cdf[count - 1]};
+    LinearDist dist = {count, x, f, cdf, cdf[count - 1], NULL, 0.0};
     return dist;
 }
 
@@ -128,16 +147,34 @@ double lindist_cdf_at(const LinearDist *dist, double t)
     return dist->cdf[i] + s * (f0 + 0.5 * slope * s);
 }
 
+/* cdf_segment of target in [0, total], bisecting only between the guide's entries around it
+ * when there is a guide (the same segment: it is the one largest i with cdf[i] <= target). */
+static int guided_segment(const LinearDist *dist, double target)
+{
+    const double *cdf = dist->cdf;
+    int segments = dist->count - 1;
+    if (dist->guide) {
+        int k = (int)(target * dist->guide_scale);
+        k = k < 0 ? 0 : k >= LINDIST_GUIDE ? LINDIST_GUIDE - 1 : k;
+        int first = dist->guide[k];
+        int last = dist->guide[k + 1];
+        /* The hint is checked, so rounding in k can only cost the full bisection. */
+        if (cdf[first] <= target && (last == segments - 1 || cdf[last + 1] > target)) {
+            return skip_empty(cdf, bisect(cdf, first, last - first + 1, target));
+        }
+    }
+    return cdf_segment(cdf, segments, target);
+}
+
 double lindist_invert(const LinearDist *dist, double target)
 {
-    int n = dist->count;
     if (!(target > 0.0)) {
         target = 0.0;
     }
     if (target > dist->total) {
         target = dist->total;
     }
-    int i = cdf_segment(dist->cdf, n - 1, target);
+    int i = guided_segment(dist, target);
     double h = (double)dist->x[i + 1] - (double)dist->x[i];
     double f0 = (double)dist->f[i];
     double f1 = (double)dist->f[i + 1];
@@ -148,6 +185,16 @@ double lindist_invert(const LinearDist *dist, double target)
     }
     /* Solve h (f0 t + (f1 - f0) t^2 / 2) = m for t in [0, 1] in the cancellation-free form
      * t = 2 m / (h (f0 + sqrt(f0^2 + 2 (f1 - f0) m / h))). */
+    if (h == 1.0) {
+        /* Knots 1 nm apart (the CMF tables): dividing and multiplying by h are exact, skipped. */
+        double disc = f0 * f0 + 2.0 * (f1 - f0) * m;
+        if (disc < 0.0) {
+            disc = 0.0;
+        }
+        double denom = f0 + sqrt(disc);
+        double t = denom > 0.0 ? 2.0 * m / denom : 0.0;
+        return (double)dist->x[i] + (t > 1.0 ? 1.0 : t);
+    }
     double disc = f0 * f0 + 2.0 * (f1 - f0) * m / h;
     if (disc < 0.0) {
         disc = 0.0;

@@ -53,7 +53,14 @@ typedef struct LinearDist {
     const double *cdf;          /* cdf[i] = int_{x0}^{x_i} f, cdf[0] = 0; owned when built by
                                    lindist_init, borrowed in a view (lindist_view) */
     double total;               /* cdf[count - 1] */
+    const int *guide;           /* NULL in a view; lindist_init's, owned with the cdf: guide[k] =
+                                   the segment of target k total / LINDIST_GUIDE, so an inversion
+                                   bisects only between two neighbouring entries */
+    double guide_scale;         /* LINDIST_GUIDE / total */
 } LinearDist;
+
+/* Entries of a LinearDist's guide, less one. */
+#define LINDIST_GUIDE 128
 
 /* Build the cumulative table. False (Diag error) on OOM, negative values or zero total. */
 bool lindist_init(LinearDist *dist, const float *x, const float *f, int count,

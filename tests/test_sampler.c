@@ -207,6 +207,28 @@ Test(sampler, precomputed_points_and_pairs_give_the_same_numbers)
     }
 }
 
+Test(sampler, a_point_cache_gives_the_same_numbers_in_any_index_order)
+{
+    /* Consecutive indices (a photon chunk), then jumps back and forth. */
+    static const uint32_t indices[] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 4095, 4096, 4097, 77, 76,
+                                       1u << 20, 5, 0xFFFFFFFFu, 3};
+    static SamplerPointCache cache;
+    memset(&cache, 0, sizeof(cache));
+    for (size_t i = 0; i < sizeof(indices) / sizeof(indices[0]); i++) {
+        Sampler plain = sampler_init(SAMPLER_SOBOL, 7, indices[i], rng_seed(0, 0, 0, 0), 5, NULL);
+        Sampler cached = plain;
+        sampler_use_cache(&cached, &cache);
+        for (int d = 0; d < SOBOL_DIMS + 4; d += 1 + (int)(i % 3)) {
+            cr_assert_eq(sampler_get(&plain, d), sampler_get(&cached, d), "index %u dim %d",
+                         indices[i], d);
+        }
+        float u;
+        float v;
+        sampler_get2(&cached, 3, &u, &v);
+        cr_assert(u == sampler_get(&plain, 3) && v == sampler_get(&plain, 4));
+    }
+}
+
 Test(sampler, vertex_slots_are_fixed_dimensions)
 {
     Sampler s = sampler_init(SAMPLER_SOBOL, 42, 17, rng_seed(0, 0, 0, 0), 5, NULL);

@@ -129,6 +129,52 @@ Test(sampling, cmf_cdf_inversion_extremes_and_histograms)
     color_destroy(color);
 }
 
+/* lindist_invert with the guide (lindist_init's) and without it (a view of the same tables):
+ * the same number, bit for bit, at random targets, at the guide's own entries and their
+ * neighbours, and at the ends. */
+static void check_guide_changes_nothing(const LinearDist *d)
+{
+    LinearDist view = lindist_view(d->x, d->f, d->cdf, d->count);
+    cr_assert_not_null(d->guide);
+    cr_assert_null(view.guide);
+    Rng rng = rng_seed(11, 0, 0, 0);
+    for (int i = 0; i < 20000; i++) {
+        double t = (double)rng_uniform(&rng) * d->total;
+        cr_assert(lindist_invert(d, t) == lindist_invert(&view, t), "target %.17g", t);
+    }
+    for (int k = 0; k <= LINDIST_GUIDE; k++) {
+        double t = d->total * k / LINDIST_GUIDE;
+        double around[] = {t, nextafter(t, -1.0), nextafter(t, 2.0 * d->total + 1.0),
+                           d->cdf[d->guide[k]], d->cdf[d->guide[k] + (k < LINDIST_GUIDE)]};
+        for (size_t j = 0; j < sizeof(around) / sizeof(around[0]); j++) {
+            cr_assert(lindist_invert(d, around[j]) == lindist_invert(&view, around[j]),
+                      "target %.17g", around[j]);
+        }
+    }
+    static const double ends[] = {-1.0, 0.0, 1e300};
+    for (size_t j = 0; j < sizeof(ends) / sizeof(ends[0]); j++) {
+        cr_assert(lindist_invert(d, ends[j]) == lindist_invert(&view, ends[j]));
+    }
+}
+
+Test(sampling, the_inversion_guide_finds_the_same_segment)
+{
+    Diag diag;
+    diag_init(&diag);
+    Color *color = color_create(tu_data_dir(), &diag);
+    cr_assert_not_null(color, "%s", diag.error);
+    for (int c = 0; c < 3; c++) {
+        check_guide_changes_nothing(&color->cmf_dist[c]);
+    }
+    color_destroy(color);
+    static const float x[] = {0, 1, 2, 3, 4};
+    static const float f[] = {0, 0, 2, 0, 0};
+    LinearDist d;
+    cr_assert(lindist_init(&d, x, f, 5, &diag));
+    check_guide_changes_nothing(&d);
+    lindist_free(&d);
+}
+
 Test(sampling, linear_dist_with_zero_runs)
 {
     /* Mass only on [1, 3]: zero-density runs at both ends must never be returned inside. */
