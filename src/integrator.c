@@ -135,7 +135,8 @@ void integ_sample_light(const RenderJob *job, const Wavelengths *wl, const Hit *
                         bool mis, PathCounters *counters, Spec *L)
 {
     const LightSet *lights = &job->lights;
-    float u_light = sampler_vertex(smp, depth, SLOT_LIGHT_CHOICE);
+    float u_light = sampler_vertex_if(smp, depth, SLOT_LIGHT_CHOICE,
+                                      light_set_choice_matters(lights));
     float u1;
     float u2;
     sampler_vertex2(smp, depth, SLOT_LIGHT_U, &u1, &u2);

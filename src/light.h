@@ -56,6 +56,13 @@ static inline bool light_set_has_lights(const LightSet *set)
     return set->select.count > 0;
 }
 
+/* True when the selection number (u_select below) can change which light is chosen: more
+ * than one entry. With one, any number picks it with probability 1. */
+static inline bool light_set_choice_matters(const LightSet *set)
+{
+    return set->select.count > 1;
+}
+
 typedef struct LightSample {
     int emitter;             /* index, or -1 for the background */
     Vec3 wi;                 /* unit direction from the shading point toward the light */

@@ -103,7 +103,8 @@ void ppm_trace_chunk(const Ppm *ppm, int chunk, PhotonSink *sink, PathCounters *
                                             (uint64_t)j, PPM_STREAM_PHOTON),
                                    SAMPLE_DIM_PHOTON_END, NULL);
         sampler_use_cache(&smp, &points);
-        float us = sampler_get(&smp, SAMPLE_DIM_PHOTON_LIGHT);
+        float us =
+            sampler_get_if(&smp, SAMPLE_DIM_PHOTON_LIGHT, light_set_choice_matters(lights));
         float u1;
         float u2;
         sampler_get2(&smp, SAMPLE_DIM_PHOTON_POINT, &u1, &u2);

@@ -155,6 +155,14 @@ static inline float sampler_get(Sampler *s, int dim)
     return sobol_to_float(sampler_hash32(h ^ sampler_hash32(s->index ^ 0x85EBCA6Bu)));
 }
 
+/* sampler_get where `needed`; elsewhere 0, not computed by the Sobol' sampler (a number that
+ * cannot change the result, such as the choice among one light), still drawn by the random
+ * one (whose numbers follow the order of requests, which must not change). */
+static inline float sampler_get_if(Sampler *s, int dim, bool needed)
+{
+    return needed || s->kind == SAMPLER_RANDOM ? sampler_get(s, dim) : 0.0f;
+}
+
 /* Dimensions `dim` and `dim + 1` at once (the same numbers as two sampler_get calls, in that
  * order, for less work). */
 void sampler_get2(Sampler *s, int dim, float *u, float *v);
@@ -163,6 +171,12 @@ void sampler_get2(Sampler *s, int dim, float *u, float *v);
 static inline float sampler_vertex(Sampler *s, int depth, SampleSlot slot)
 {
     return sampler_get(s, s->first_vertex_dim + depth * SLOT_COUNT + (int)slot);
+}
+
+/* sampler_vertex where `needed`; elsewhere 0 (see sampler_get_if). */
+static inline float sampler_vertex_if(Sampler *s, int depth, SampleSlot slot, bool needed)
+{
+    return sampler_get_if(s, s->first_vertex_dim + depth * SLOT_COUNT + (int)slot, needed);
 }
 
 /* The 2D slot pair starting at `slot` (SLOT_LIGHT_U or SLOT_BSDF_U) at vertex `depth`. */
