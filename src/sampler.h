@@ -130,6 +130,20 @@ static inline uint32_t sampler_dimension_seed(const Sampler *s, int dim)
     return sampler_hash32(s->sequence_seed32 ^ ((uint32_t)dim * 0x9E3779B9u));
 }
 
+/* Each byte value with its 8 bits in reverse order. */
+extern const uint8_t sampler_reverse_byte[256];
+
+/* sobol_to_float(sobol_reverse_bits(r)): the top 24 bits of the reversed value are r's low 24
+ * bits reversed, put together from three bytes of a table in fewer steps than the full
+ * 32-bit reversal. */
+static inline float sampler_reversed_to_float(uint32_t r)
+{
+    uint32_t top24 = (uint32_t)sampler_reverse_byte[r & 0xFFu] << 16 |
+                     (uint32_t)sampler_reverse_byte[(r >> 8) & 0xFFu] << 8 |
+                     (uint32_t)sampler_reverse_byte[(r >> 16) & 0xFFu];
+    return (float)top24 * 0x1p-24f;
+}
+
 /* The sample's value in dimension `dim`, in [0, 1). Inline: a path asks a few dozen times. */
 static inline float sampler_get(Sampler *s, int dim)
 {
@@ -149,7 +163,7 @@ static inline float sampler_get(Sampler *s, int dim)
         } else {
             x = sobol_u32_reversed(s->index, dim);
         }
-        return sobol_to_float(sobol_owen_scramble_reversed(x, h));
+        return sampler_reversed_to_float(sobol_owen_permute_reversed(x, h));
     }
     /* Past the table: a hash of the sequence, the index and the dimension. */
     return sobol_to_float(sampler_hash32(h ^ sampler_hash32(s->index ^ 0x85EBCA6Bu)));

@@ -61,15 +61,21 @@ static inline uint32_t sobol_reverse_bits(uint32_t x)
  * of the bits above it, so stratification in every elementary interval survives. Burley's
  * construction: reverse the bits, apply a Laine-Karras style permutation (which only lets
  * lower bits influence higher ones), reverse back; the constants are Burley's improved ones.
- * sobol_owen_scramble_reversed takes the input already reversed (sobol_u32_reversed). */
-static inline uint32_t sobol_owen_scramble_reversed(uint32_t reversed, uint32_t seed)
+ * sobol_owen_scramble_reversed takes the input already reversed (sobol_u32_reversed);
+ * sobol_owen_permute_reversed stops before the last reversal (the scrambled value, reversed). */
+static inline uint32_t sobol_owen_permute_reversed(uint32_t reversed, uint32_t seed)
 {
     uint32_t x = reversed + seed;
     x ^= x * 0x6c50b47cu;
     x ^= x * 0xb82f1e52u;
     x ^= x * 0xc7afe638u;
     x ^= x * 0x8d22f6e6u;
-    return sobol_reverse_bits(x);
+    return x;
+}
+
+static inline uint32_t sobol_owen_scramble_reversed(uint32_t reversed, uint32_t seed)
+{
+    return sobol_reverse_bits(sobol_owen_permute_reversed(reversed, seed));
 }
 
 static inline uint32_t sobol_owen_scramble(uint32_t x, uint32_t seed)

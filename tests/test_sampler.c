@@ -207,6 +207,19 @@ Test(sampler, precomputed_points_and_pairs_give_the_same_numbers)
     }
 }
 
+Test(sampler, the_byte_table_float_is_the_reversed_values_float)
+{
+    for (uint64_t r = 0; r <= 0xFFFFFFFFull; r += 65521) {
+        uint32_t x = (uint32_t)r;
+        cr_assert_eq(sampler_reversed_to_float(x), sobol_to_float(sobol_reverse_bits(x)),
+                     "%08x", x);
+    }
+    for (uint32_t x = 0; x < (1u << 24); x += 97) {
+        cr_assert_eq(sampler_reversed_to_float(x), sobol_to_float(sobol_reverse_bits(x)),
+                     "%08x", x);
+    }
+}
+
 Test(sampler, a_point_cache_gives_the_same_numbers_in_any_index_order)
 {
     /* Consecutive indices (a photon chunk), then jumps back and forth. */
