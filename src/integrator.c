@@ -34,12 +34,6 @@ IntegratorFn integrator_find(IntegratorKind kind)
 /* Interactions before Russian roulette may end a path. */
 #define INTEG_RR_START_DEPTH 3
 
-PathState integ_path_start(Vec3 origin, Vec3 dir)
-{
-    PathState st = {origin, dir, 0, true, 0.0f, origin, 1.0f};
-    return st;
-}
-
 bool integ_continue(PathState *st, Spec *beta, const Hit *hit, const BsdfSample *bs,
                     const Spec *weight, Sampler *smp)
 {

@@ -107,8 +107,13 @@ typedef struct PathState {
                                    medium (which leaving it undoes) */
 } PathState;
 
-/* A path starting at `origin` along unit `dir` (a camera ray or an emitted photon). */
-PathState integ_path_start(Vec3 origin, Vec3 dir);
+/* A path starting at `origin` along unit `dir` (a camera ray or an emitted photon). Inline:
+ * every camera sample and photon starts one. */
+static inline PathState integ_path_start(Vec3 origin, Vec3 dir)
+{
+    PathState st = {origin, dir, 0, true, 0.0f, origin, 1.0f};
+    return st;
+}
 
 typedef enum PathEvent {
     PATH_END,        /* escaped, absorbed by a light, max_depth, Russian roulette */
