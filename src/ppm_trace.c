@@ -94,13 +94,17 @@ void ppm_trace_chunk(const Ppm *ppm, int chunk, PhotonSink *sink, PathCounters *
     /* The chunk's photons are consecutive points of one sequence: each takes its unscrambled
      * points from the last photon's (sampler.h). */
     SamplerPointCache points = {{0}, {0}};
+    /* Only the random sampler draws from a photon's own stream (its wavelengths are the
+     * pass's), so the Sobol' sampler's photons leave it unseeded. */
+    bool seeded = job->options->sampler == SAMPLER_RANDOM;
     /* After a failed allocation the pass fails: the chunk's other photons would each retry it,
      * so they are not traced. */
     for (int64_t j = first; j < last && !sink->failed; j++) {
         /* Photon j of the pass is point j of the pass's own scrambled sequence. */
-        Sampler smp = sampler_init(job->options->sampler, sequence, (uint64_t)j,
-                                   rng_seed(job->options->seed, (uint64_t)ppm->pass,
-                                            (uint64_t)j, PPM_STREAM_PHOTON),
+        Rng stream = seeded ? rng_seed(job->options->seed, (uint64_t)ppm->pass, (uint64_t)j,
+                                       PPM_STREAM_PHOTON)
+                            : RNG_UNSEEDED;
+        Sampler smp = sampler_init(job->options->sampler, sequence, (uint64_t)j, stream,
                                    SAMPLE_DIM_PHOTON_END, NULL);
         sampler_use_cache(&smp, &points);
         float us =

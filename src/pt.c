@@ -27,6 +27,9 @@ typedef struct PtPass {
     int pass;
     int first_vertex_dim;       /* after the pixel and (if the sampler's) wavelength dimensions */
     int inverted_lanes;         /* wl_mode_inverted_lanes of the mode, per camera sample */
+    bool seeded;                /* something draws from a sample's own stream (sampler.h): the
+                                   random sampler, or the random wavelength sequence; else it
+                                   is left unseeded */
     uint32_t points[SOBOL_DIMS];  /* the pass's unscrambled Sobol' points (sampler_points) */
 } PtPass;
 
@@ -126,10 +129,11 @@ static void pt_rows(void *ctx, int begin, int end, int worker)
             int frame_x = lattice->x0 + lattice->step * x;
             uint64_t pixel = (uint64_t)frame_y * (uint64_t)job->camera.width + (uint64_t)frame_x;
             uint64_t sample = (uint64_t)pass->pass;
+            Rng stream = pass->seeded ? rng_seed(job->options->seed, pixel, sample, 0)
+                                      : RNG_UNSEEDED;
             Sampler smp = sampler_init(job->options->sampler,
                                        integ_sequence_seed(job, pixel, INTEG_STREAM_CAMERA),
-                                       sample, rng_seed(job->options->seed, pixel, sample, 0),
-                                       pass->first_vertex_dim, pass->points);
+                                       sample, stream, pass->first_vertex_dim, pass->points);
             wl_uniforms(&job->sampler, job->options->seed, pixel, (uint64_t)pass->pass, &smp,
                         SAMPLE_DIM_CAMERA_END, u_wl);
             wl_sample(&job->sampler, u_wl, &wl);
@@ -208,8 +212,10 @@ bool pt_render(const RenderJob *job, Image *image, RenderStats *stats, Diag *dia
     int wavelength_dims = job->sampler.sequence == WL_SEQ_SAMPLER
                               ? wl_mode_random_count(&job->sampler.mode)
                               : 0;
+    bool seeded = job->options->sampler == SAMPLER_RANDOM ||
+                  job->sampler.sequence == WL_SEQ_RANDOM;
     PtPass pass = {job, &film, counters, 0, SAMPLE_DIM_CAMERA_END + wavelength_dims,
-                   wl_mode_inverted_lanes(&job->sampler.mode), {0}};
+                   wl_mode_inverted_lanes(&job->sampler.mode), seeded, {0}};
     uint64_t per_pass = (uint64_t)film.width * (uint64_t)film.height;
     PassLoop loop = {pt_pass, pt_resolve, pt_save, pt_load, &pass, job->options->first_sample,
                      job->options->spp, per_pass, 0};

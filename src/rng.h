@@ -69,6 +69,10 @@ static inline Rng rng_seed(uint64_t seed, uint64_t a, uint64_t b, uint64_t c)
     return rng_init(h, rng_mix64(h ^ 0xDA3E39CB94B95BDBull));
 }
 
+/* A valid stream that nothing is meant to draw from, for a path whose numbers all come from
+ * elsewhere (it spares seeding one it will not use). */
+#define RNG_UNSEEDED ((Rng){0u, 1u})
+
 /* Uniform float in [0, 1): 24 random bits, so the largest value is 1 - 2^-24. */
 static inline float rng_uniform(Rng *rng)
 {
