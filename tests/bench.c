@@ -112,6 +112,17 @@ static bool timed_render(RenderContext *ctx, const Scene *scene, const char *mod
                         diag);
 }
 
+/* `opt` set to a ppm render of `passes` passes of `photons` at width x height, untimed. */
+static void ppm_run(RenderOptions *opt, int passes, int64_t photons, int width, int height)
+{
+    opt->integrator = INTEGRATOR_PPM;
+    opt->passes = passes;
+    opt->photons = photons;
+    opt->time_s = 0.0;
+    opt->width = width;
+    opt->height = height;
+}
+
 /* Bare Embree on `scene`'s geometry (its own 1-thread device): rtcIntersect1 rays per
  * CPU-second of random rays in the scene bounds, printed; 0 with a Diag error. */
 static double raw_ray_rate(const Scene *scene, Diag *diag)
@@ -184,12 +195,7 @@ static int bench_photon_throughput(RenderContext *ctx, const char *data_dir, Dia
     bool ok = raw_rate > 0.0 && render_options_init(&opt, scene, diag);
     RenderStats st;
     if (ok) {
-        opt.integrator = INTEGRATOR_PPM;
-        opt.passes = 6;
-        opt.photons = 200000;
-        opt.time_s = 0.0;
-        opt.width = 8;
-        opt.height = 6;
+        ppm_run(&opt, 6, 200000, 8, 6);
         Image image;
         ok = render_image(ctx, scene, &opt, NULL, &image, &st, diag);
         image_free(&image);
@@ -379,12 +385,7 @@ static int bench_ppm_render(RenderContext *ctx, const char *path, const char *da
         scene_destroy(scene);
         return fail(diag);
     }
-    opt.integrator = INTEGRATOR_PPM;
-    opt.passes = 8;
-    opt.photons = 200000;
-    opt.time_s = 0.0;
-    opt.width = 320;
-    opt.height = 240;
+    ppm_run(&opt, 8, 200000, 320, 240);
     for (int lookup = 0; lookup < PPM_LOOKUP_COUNT; lookup++) {
         opt.ppm_lookup = (PpmLookup)lookup;
         Image image;
