@@ -85,7 +85,8 @@ typedef struct Sampler {
 void sampler_points(uint32_t index, uint32_t points[SOBOL_DIMS]);
 
 /* Start sample `index` of the sequence `sequence_seed`; `rng` is the sample's own stream (the
- * random kind's numbers, and sampler_random's). Vertex blocks start at `first_vertex_dim`.
+ * random kind's numbers, and sampler_random's; RNG_UNSEEDED where a Sobol' path never asks
+ * sampler_random). Vertex blocks start at `first_vertex_dim`.
  * `points` is NULL or sampler_points(index) (borrowed; it must outlive the sampler): the same
  * numbers either way, only faster. */
 static inline Sampler sampler_init(SamplerKind kind, uint64_t sequence_seed, uint64_t index,
