@@ -292,13 +292,21 @@ static float grid_lerp(const float *grid, const Wavelengths *wl, int i)
     return grid[j] + (grid[j + 1] - grid[j]) * wl->grid_t[i];
 }
 
+/* x clamped to [lo, hi] (lo <= hi, both positive): fmin(fmax(x, lo), hi), NaN giving lo as
+ * there, without the two library calls. */
+static double clamp_wavelength(double x, double lo, double hi)
+{
+    double above = x >= lo ? x : lo;
+    return above <= hi ? above : hi;
+}
+
 /* Invert the CDF of component c restricted to [lo, hi] at uniform u. */
 static float invert_cmf(const WavelengthSampler *s, int c, float u)
 {
     double uu = (double)clampf(u, 0.0f, ONE_MINUS_EPS);
     double target = s->cdf_lo[c] + uu * (s->cdf_hi[c] - s->cdf_lo[c]);
     double lambda = lindist_invert(&s->color->cmf_dist[c], target);
-    return (float)fmin(fmax(lambda, (double)s->lo), (double)s->hi);
+    return (float)clamp_wavelength(lambda, (double)s->lo, (double)s->hi);
 }
 
 void wl_sample(const WavelengthSampler *sampler, const float *u, Wavelengths *out)
@@ -376,7 +384,8 @@ void wl_sample(const WavelengthSampler *sampler, const float *u, Wavelengths *ou
             double ui = u0 + (double)i / n;
             ui -= floor(ui);
             double lambda = lindist_invert(&mix, sampler->mix_cdf_lo + ui * mass);
-            out->lambda[i] = (float)fmin(fmax(lambda, (double)sampler->lo), (double)sampler->hi);
+            out->lambda[i] =
+                (float)clamp_wavelength(lambda, (double)sampler->lo, (double)sampler->hi);
             place_on_grid(out, i);
             float p = grid_lerp(sampler->mix_f, out, i);
             double scale = p > 0.0f ? mass / (n * sampler->k * (double)p) : 0.0;
