@@ -34,12 +34,6 @@ IntegratorFn integrator_find(IntegratorKind kind)
 /* Interactions before Russian roulette may end a path. */
 #define INTEG_RR_START_DEPTH 3
 
-PathState integ_path_start(Vec3 origin, Vec3 dir)
-{
-    PathState st = {origin, dir, 0, true, 0.0f, origin, 1.0f};
-    return st;
-}
-
 bool integ_continue(PathState *st, Spec *beta, const Hit *hit, const BsdfSample *bs,
                     const Spec *weight, Sampler *smp)
 {
@@ -135,7 +129,8 @@ void integ_sample_light(const RenderJob *job, const Wavelengths *wl, const Hit *
                         bool mis, PathCounters *counters, Spec *L)
 {
     const LightSet *lights = &job->lights;
-    float u_light = sampler_vertex(smp, depth, SLOT_LIGHT_CHOICE);
+    float u_light = sampler_vertex_if(smp, depth, SLOT_LIGHT_CHOICE,
+                                      light_set_choice_matters(lights));
     float u1;
     float u2;
     sampler_vertex2(smp, depth, SLOT_LIGHT_U, &u1, &u2);

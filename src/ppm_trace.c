@@ -91,15 +91,24 @@ void ppm_trace_chunk(const Ppm *ppm, int chunk, PhotonSink *sink, PathCounters *
     uint64_t sequence = integ_sequence_seed(job, (uint64_t)ppm->pass, INTEG_STREAM_PHOTON);
     int64_t first = (int64_t)chunk * PPM_PHOTON_CHUNK;
     int64_t last = first + PPM_PHOTON_CHUNK < total ? first + PPM_PHOTON_CHUNK : total;
+    /* The chunk's photons are consecutive points of one sequence: each takes its unscrambled
+     * points from the last photon's (sampler.h). */
+    SamplerPointCache points = {{0}, {0}};
+    /* Only the random sampler draws from a photon's own stream (its wavelengths are the
+     * pass's), so the Sobol' sampler's photons leave it unseeded. */
+    bool seeded = job->options->sampler == SAMPLER_RANDOM;
     /* After a failed allocation the pass fails: the chunk's other photons would each retry it,
      * so they are not traced. */
     for (int64_t j = first; j < last && !sink->failed; j++) {
         /* Photon j of the pass is point j of the pass's own scrambled sequence. */
-        Sampler smp = sampler_init(job->options->sampler, sequence, (uint64_t)j,
-                                   rng_seed(job->options->seed, (uint64_t)ppm->pass,
-                                            (uint64_t)j, PPM_STREAM_PHOTON),
+        Rng stream = seeded ? rng_seed(job->options->seed, (uint64_t)ppm->pass, (uint64_t)j,
+                                       PPM_STREAM_PHOTON)
+                            : RNG_UNSEEDED;
+        Sampler smp = sampler_init(job->options->sampler, sequence, (uint64_t)j, stream,
                                    SAMPLE_DIM_PHOTON_END, NULL);
-        float us = sampler_get(&smp, SAMPLE_DIM_PHOTON_LIGHT);
+        sampler_use_cache(&smp, &points);
+        float us =
+            sampler_get_if(&smp, SAMPLE_DIM_PHOTON_LIGHT, light_set_choice_matters(lights));
         float u1;
         float u2;
         sampler_get2(&smp, SAMPLE_DIM_PHOTON_POINT, &u1, &u2);

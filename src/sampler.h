@@ -58,6 +58,16 @@ enum {
     SAMPLE_DIM_PHOTON_END = 5
 };
 
+/* The unscrambled points a worker last took in each table dimension, for samplers that walk
+ * consecutive indices of one sequence's dimensions (a chunk's photons): a natural-order Sobol'
+ * point is linear in the index bits, P(i) = P(k) ^ P(i ^ k), so from P(k) of the last index k
+ * the next one costs the few bits where i and k differ instead of all of i's. Owned by one
+ * worker; any state gives the same numbers (zeroed: P(0) = 0 everywhere), only faster. */
+typedef struct SamplerPointCache {
+    uint32_t index[SOBOL_DIMS];
+    uint32_t point[SOBOL_DIMS];   /* sobol_u32_reversed(index[d], d) */
+} SamplerPointCache;
+
 typedef struct Sampler {
     SamplerKind kind;
     uint32_t index;            /* the point of the sequence */
@@ -65,6 +75,7 @@ typedef struct Sampler {
     uint32_t sequence_seed32;  /* its two halves folded, for the per-dimension hashes */
     int first_vertex_dim;      /* dimension of vertex 0's first slot */
     const uint32_t *points;    /* NULL, or sobol_u32_reversed(index, d) for every d < SOBOL_DIMS */
+    SamplerPointCache *cache;  /* NULL, or (without `points`) where table points come from */
     Rng rng;                   /* SAMPLER_RANDOM's stream; sampler_random's in both kinds */
 } Sampler;
 
@@ -74,7 +85,8 @@ typedef struct Sampler {
 void sampler_points(uint32_t index, uint32_t points[SOBOL_DIMS]);
 
 /* Start sample `index` of the sequence `sequence_seed`; `rng` is the sample's own stream (the
- * random kind's numbers, and sampler_random's). Vertex blocks start at `first_vertex_dim`.
+ * random kind's numbers, and sampler_random's; RNG_UNSEEDED where a Sobol' path never asks
+ * sampler_random). Vertex blocks start at `first_vertex_dim`.
  * `points` is NULL or sampler_points(index) (borrowed; it must outlive the sampler): the same
  * numbers either way, only faster. */
 static inline Sampler sampler_init(SamplerKind kind, uint64_t sequence_seed, uint64_t index,
@@ -87,8 +99,17 @@ static inline Sampler sampler_init(SamplerKind kind, uint64_t sequence_seed, uin
     s.sequence_seed32 = (uint32_t)(sequence_seed >> 32) ^ (uint32_t)sequence_seed;
     s.first_vertex_dim = first_vertex_dim;
     s.points = points;
+    s.cache = NULL;
     s.rng = rng;
     return s;
+}
+
+/* Take table points through `cache` (borrowed; it must outlive the sampler) when the sampler
+ * has no `points`: the same numbers, faster when consecutive samplers sharing the cache have
+ * nearby indices. */
+static inline void sampler_use_cache(Sampler *s, SamplerPointCache *cache)
+{
+    s->cache = cache;
 }
 
 /* A 32-bit avalanche (the "lowbias32" constants of Wellons' hash prospector). */
@@ -110,6 +131,20 @@ static inline uint32_t sampler_dimension_seed(const Sampler *s, int dim)
     return sampler_hash32(s->sequence_seed32 ^ ((uint32_t)dim * 0x9E3779B9u));
 }
 
+/* Each byte value with its 8 bits in reverse order. */
+extern const uint8_t sampler_reverse_byte[256];
+
+/* sobol_to_float(sobol_reverse_bits(r)): the top 24 bits of the reversed value are r's low 24
+ * bits reversed, put together from three bytes of a table in fewer steps than the full
+ * 32-bit reversal. */
+static inline float sampler_reversed_to_float(uint32_t r)
+{
+    uint32_t top24 = (uint32_t)sampler_reverse_byte[r & 0xFFu] << 16 |
+                     (uint32_t)sampler_reverse_byte[(r >> 8) & 0xFFu] << 8 |
+                     (uint32_t)sampler_reverse_byte[(r >> 16) & 0xFFu];
+    return (float)top24 * 0x1p-24f;
+}
+
 /* The sample's value in dimension `dim`, in [0, 1). Inline: a path asks a few dozen times. */
 static inline float sampler_get(Sampler *s, int dim)
 {
@@ -118,11 +153,29 @@ static inline float sampler_get(Sampler *s, int dim)
     }
     uint32_t h = sampler_dimension_seed(s, dim);
     if (dim < SOBOL_DIMS) {
-        uint32_t x = s->points ? s->points[dim] : sobol_u32_reversed(s->index, dim);
-        return sobol_to_float(sobol_owen_scramble_reversed(x, h));
+        uint32_t x;
+        if (s->points) {
+            x = s->points[dim];
+        } else if (s->cache) {
+            SamplerPointCache *c = s->cache;
+            x = c->point[dim] ^ sobol_u32_reversed(c->index[dim] ^ s->index, dim);
+            c->index[dim] = s->index;
+            c->point[dim] = x;
+        } else {
+            x = sobol_u32_reversed(s->index, dim);
+        }
+        return sampler_reversed_to_float(sobol_owen_permute_reversed(x, h));
     }
     /* Past the table: a hash of the sequence, the index and the dimension. */
     return sobol_to_float(sampler_hash32(h ^ sampler_hash32(s->index ^ 0x85EBCA6Bu)));
+}
+
+/* sampler_get where `needed`; elsewhere 0, not computed by the Sobol' sampler (a number that
+ * cannot change the result, such as the choice among one light), still drawn by the random
+ * one (whose numbers follow the order of requests, which must not change). */
+static inline float sampler_get_if(Sampler *s, int dim, bool needed)
+{
+    return needed || s->kind == SAMPLER_RANDOM ? sampler_get(s, dim) : 0.0f;
 }
 
 /* Dimensions `dim` and `dim + 1` at once (the same numbers as two sampler_get calls, in that
@@ -133,6 +186,12 @@ void sampler_get2(Sampler *s, int dim, float *u, float *v);
 static inline float sampler_vertex(Sampler *s, int depth, SampleSlot slot)
 {
     return sampler_get(s, s->first_vertex_dim + depth * SLOT_COUNT + (int)slot);
+}
+
+/* sampler_vertex where `needed`; elsewhere 0 (see sampler_get_if). */
+static inline float sampler_vertex_if(Sampler *s, int depth, SampleSlot slot, bool needed)
+{
+    return sampler_get_if(s, s->first_vertex_dim + depth * SLOT_COUNT + (int)slot, needed);
 }
 
 /* The 2D slot pair starting at `slot` (SLOT_LIGHT_U or SLOT_BSDF_U) at vertex `depth`. */
