@@ -75,6 +75,12 @@ bool diag_has_error(const Diag *diag)
     return diag->kind != DIAG_NONE;
 }
 
+const char *diag_error_text(const Diag *diag)
+{
+    const char *text = strstr(diag->error, "error: ");
+    return text ? text + strlen("error: ") : diag->error;
+}
+
 int diag_edit_distance(const char *a, const char *b, int cap)
 {
     size_t la = strlen(a);

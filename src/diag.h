@@ -51,6 +51,10 @@ void diag_warn(Diag *diag, const SrcLoc *loc, const char *fmt, ...)
 /* True when an error has been recorded. */
 bool diag_has_error(const Diag *diag);
 
+/* The recorded error's text after its location and "error: " (borrowed from `diag`): what a
+ * caller that carries on quotes in a warning of its own. "" when there is no error. */
+const char *diag_error_text(const Diag *diag);
+
 /* Levenshtein distance between two strings, capped at `cap` (returns cap when larger). Used for
  * "did you mean" hints. */
 int diag_edit_distance(const char *a, const char *b, int cap);

@@ -112,6 +112,14 @@ static int64_t ball_cells(const HitGrid *grid, const float *centres, const float
     return cells;
 }
 
+/* Whether the build is cancelled (the pool's flag, parallel.h), looked at every
+ * HGRID_CANCEL_STRIDE steps of its serial loops, which then stop: hgrid_build leaves no grid. */
+#define HGRID_CANCEL_STRIDE 65536
+static bool build_cancelled(const HitGrid *grid, size_t step)
+{
+    return step % HGRID_CANCEL_STRIDE == 0 && grid->pool && par_cancelled(grid->pool);
+}
+
 static int compare_floats(const void *a, const void *b)
 {
     float x = *(const float *)a;
@@ -126,7 +134,7 @@ static bool choose_cell(HitGrid *grid, const float *centres, const float *radii,
     float sample[HGRID_MEDIAN_SAMPLES];
     int included = 0;
     float lo[3] = {FLT_MAX, FLT_MAX, FLT_MAX};
-    for (int i = 0; i < count; i++) {
+    for (int i = 0; i < count && !build_cancelled(grid, (size_t)i); i++) {
         if (ball_included(centres, radii, i)) {
             included++;
             for (int k = 0; k < 3; k++) {
@@ -240,7 +248,7 @@ static bool reserve_arrays(HitGrid *grid, size_t buckets, size_t items, int wide
 
 /* How many distinct hashes `keys` holds, by a temporary open-addressing set: so the grid can
  * have about two buckets per occupied cell. SIZE_MAX when out of memory. */
-static size_t count_distinct(const uint64_t *keys, size_t n)
+static size_t count_distinct(const HitGrid *grid, const uint64_t *keys, size_t n)
 {
     size_t slots = 2;
     while (slots < 2 * n) {
@@ -251,7 +259,7 @@ static size_t count_distinct(const uint64_t *keys, size_t n)
         return SIZE_MAX;
     }
     size_t distinct = 0;
-    for (size_t i = 0; i < n; i++) {
+    for (size_t i = 0; i < n && !build_cancelled(grid, i); i++) {
         uint64_t key = keys[i] ? keys[i] : 1u;
         size_t at = (size_t)(key ^ (key >> 31)) & (slots - 1);
         while (set[at] != 0 && set[at] != key) {
@@ -276,7 +284,7 @@ static size_t list_balls(HitGrid *grid, const float *centres, const float *radii
     int wide = 0;
     int64_t lo[3];
     int64_t hi[3];
-    for (int i = 0; i < count; i++) {
+    for (int i = 0; i < count && !build_cancelled(grid, (size_t)i); i++) {
         if (ball_included(centres, radii, i)) {
             int64_t cells = ball_cells(grid, centres, radii, i, lo, hi);
             if (cells > HGRID_MAX_CELLS) {
@@ -294,6 +302,9 @@ static size_t list_balls(HitGrid *grid, const float *centres, const float *radii
     size_t n = 0;
     for (int i = 0; i < count; i++) {
         (*first)[i] = (int)n;
+        if (build_cancelled(grid, (size_t)i)) {
+            break;   /* first[] is left incomplete: the build is dropped */
+        }
         if (!ball_included(centres, radii, i)) {
             continue;
         }
@@ -314,7 +325,12 @@ static bool build_buckets(HitGrid *grid, const float *centres, const float *radi
     uint64_t *keys = NULL;
     int *first = NULL;
     size_t listings = list_balls(grid, centres, radii, count, &keys, &first);
-    size_t cells = listings == SIZE_MAX ? SIZE_MAX : count_distinct(keys, listings);
+    size_t cells = listings == SIZE_MAX ? SIZE_MAX : count_distinct(grid, keys, listings);
+    if (cells != SIZE_MAX && build_cancelled(grid, 0)) {
+        free(keys);
+        free(first);
+        return true;   /* hgrid_build drops it */
+    }
     uint32_t buckets = 1;
     while (cells != SIZE_MAX && buckets < 2 * cells && buckets < 0x40000000u) {
         buckets <<= 1;
@@ -327,13 +343,13 @@ static bool build_buckets(HitGrid *grid, const float *centres, const float *radi
     grid->bucket_count = buckets;
     /* Count per bucket, then scatter in ball order (each bucket's list ascending). */
     memset(grid->start, 0, sizeof(int) * ((size_t)buckets + 1));
-    for (size_t j = 0; j < listings; j++) {
+    for (size_t j = 0; j < listings && !build_cancelled(grid, j); j++) {
         grid->start[bucket_of(grid, keys[j]) + 1]++;
     }
     for (uint32_t b = 0; b < buckets; b++) {
         grid->start[b + 1] += grid->start[b];
     }
-    for (int i = 0; i < count; i++) {
+    for (int i = 0; i < count && !build_cancelled(grid, (size_t)i); i++) {
         for (int j = first[i]; j < first[i + 1]; j++) {
             int at = grid->start[bucket_of(grid, keys[j])]++;
             grid->items[at] = item_of(centres, radii, i);
@@ -418,7 +434,7 @@ bool hgrid_build(HitGrid *grid, const float *centres, const float *radii, int co
         ASSERT(false);
         break;
     }
-    if (!ok) {
+    if (!ok || build_cancelled(grid, 0)) {
         discard(grid);
     }
     return ok;

@@ -95,7 +95,8 @@ void hgrid_set_kind(HitGrid *grid, PlookKind kind, struct ParPool *pool);
 /* Indexes `count` balls by the grid's kind: ball i has centre centres[3i .. 3i+3) and radius
  * radii[i]; a radius that is not > 0 (or not finite), or a centre that is not finite, leaves
  * ball i out. The arrays are read during the call only. False (Diag runtime error) when out of
- * memory or FLANN fails; the grid is then empty. */
+ * memory or FLANN fails; the grid is then empty. Once the pool's cancel flag is set
+ * (par_cancelled) the build stops within a fraction of a second and leaves the grid empty. */
 bool hgrid_build(HitGrid *grid, const float *centres, const float *radii, int count,
                  struct Diag *diag);
 

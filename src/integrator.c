@@ -1,6 +1,7 @@
 #include "integrator.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <time.h>
 
 #include "diag.h"
@@ -220,6 +221,37 @@ static bool load_state(const RenderJob *job, const PassLoop *loop, const RenderS
     return true;
 }
 
+/* A checkpoint save that failed: a warning with its cause, counted; the render goes on. */
+static void warn_failed_save(const RenderJob *job, int passes, const Diag *why, RenderStats *stats,
+                             Diag *diag)
+{
+    const RenderHooks *hooks = job->hooks;
+    stats->checkpoint_failures++;
+    char text[DIAG_MSG_LEN];
+    snprintf(text, sizeof(text), "checkpoint not saved after %d %s: %s; rendering goes on, the "
+             "checkpoint file keeps the last good save, and the next save is tried as scheduled",
+             passes, job->options->integrator == INTEGRATOR_PPM ? "passes" : "spp",
+             diag_error_text(why));
+    if (hooks->warning) {
+        hooks->warning(text, hooks->warning_user);
+    } else {
+        diag_warn(diag, NULL, "%s", text);
+    }
+}
+
+/* Write `state` to the checkpoint file; false (and a warning) when that failed. */
+static bool save_checkpoint(const RenderJob *job, const RenderState *state, int passes,
+                            RenderStats *stats, Diag *diag)
+{
+    Diag why;
+    diag_init(&why);
+    if (render_state_write(state, job->hooks->checkpoint_path, &why)) {
+        return true;
+    }
+    warn_failed_save(job, passes, &why, stats, diag);
+    return false;
+}
+
 bool integ_run_passes(const RenderJob *job, const PassLoop *loop, RenderStats *stats, Diag *diag)
 {
     const RenderOptions *opt = job->options;
@@ -234,14 +266,16 @@ bool integ_run_passes(const RenderJob *job, const PassLoop *loop, RenderStats *s
         image_free(&estimate);
         return false;
     }
-    /* With a checkpoint file and a stop flag, `snapshot` always holds the state after the last
-     * whole pass, and a stop cancels the pass in flight: SIGTERM is answered in a chunk's time,
-     * not a pass's. */
-    bool cancellable = hooks->checkpoint_path && hooks->stop;
+    /* With a stop flag the pool is cancelled when it is set, so a stop is answered within a
+     * chunk of work whatever the pass size, and the loop goes back to `whole`, the state after
+     * the last whole pass: the resume's (NULL: none) until this run's first pass ends, then
+     * `snapshot`, taken after every pass that may be followed by another (one copy of the
+     * integrator's state, as large as a checkpoint file). */
+    bool cancellable = hooks->stop != NULL;
+    const RenderState *whole = hooks->resume;
     RenderState snapshot;
     render_state_init(&snapshot);
     if (cancellable) {
-        save_state(job, loop, &ls, &snapshot);
         par_set_cancel(job->pool, hooks->stop);
     }
     double start = now_seconds(CLOCK_MONOTONIC) - ls.elapsed;
@@ -250,7 +284,9 @@ bool integ_run_passes(const RenderJob *job, const PassLoop *loop, RenderStats *s
     double excluded_cpu = 0.0;
     int limit = loop->limit;
     bool ok = true;
+    bool unsaved = false;        /* passes done since the checkpoint file's last good save */
     stats->stopped = false;
+    stats->checkpoint_failures = 0;
     for (;;) {
         int done = (int)ls.done;
         bool more = true;
@@ -268,12 +304,16 @@ bool integ_run_passes(const RenderJob *job, const PassLoop *loop, RenderStats *s
         }
         loop->pass(loop->ctx, loop->first + done);
         if (cancellable && *hooks->stop) {
-            /* The pass may be incomplete: back to the last whole one. */
+            /* The pass may be incomplete: back to the last whole one (with none, ls.done stays
+             * 0 and the integrator's half-updated state is no estimate). */
             stats->stopped = true;
-            ok = load_state(job, loop, &snapshot, true, &ls, diag);
+            if (whole) {
+                ok = load_state(job, loop, whole, true, &ls, diag);
+            }
             break;
         }
         ls.done = ++done;
+        unsaved = true;
         ls.elapsed = now_seconds(CLOCK_MONOTONIC) - start - excluded;
         if (hooks->progress) {
             RenderProgress p;
@@ -299,25 +339,26 @@ bool integ_run_passes(const RenderJob *job, const PassLoop *loop, RenderStats *s
             hooks->estimate(&current, hooks->estimate_user);
             ls.last_estimate = ls.elapsed;
         }
+        /* A failed save is retried at the next one due: the schedule goes on. */
         bool save = hooks->checkpoint_path &&
                     (last || done == 1 || ls.elapsed - ls.last_save >= hooks->checkpoint_every_s);
         if (save) {
             ls.last_save = ls.elapsed;
         }
-        if (save || cancellable) {
+        if (save || (cancellable && !last)) {
             ls.cpu = now_seconds(CLOCK_PROCESS_CPUTIME_ID) - cpu_start - excluded_cpu;
             save_state(job, loop, &ls, &snapshot);
+            whole = &snapshot;
         }
-        if (save && !render_state_write(&snapshot, hooks->checkpoint_path, diag)) {
-            ok = false;
-            break;
+        if (save && save_checkpoint(job, &snapshot, done, stats, diag)) {
+            unsaved = false;
         }
         excluded += now_seconds(CLOCK_MONOTONIC) - t0;
         excluded_cpu += now_seconds(CLOCK_PROCESS_CPUTIME_ID) - c0;
     }
-    if (ok && hooks->checkpoint_path && stats->stopped) {
+    if (ok && hooks->checkpoint_path && stats->stopped && unsaved && whole) {
         /* The state of the last whole pass (restored above when a pass was cancelled). */
-        ok = render_state_write(&snapshot, hooks->checkpoint_path, diag);
+        save_checkpoint(job, whole, (int)ls.done, stats, diag);
     }
     if (cancellable) {
         par_set_cancel(job->pool, NULL);

@@ -2,9 +2,10 @@
  *
  * Contract: a RenderJob is assembled by render_setup.c, fully initialised and read-only while an
  * integrator runs; everything it points to outlives the call. An integrator writes its estimate
- * into the Image it is given (already initialised to the output's size), fills RenderStats and
- * returns false only with a Diag error. Each integrator has one entry point: pt is pt.c, ppm is
- * ppm.c with the files of ppm_internal.h.
+ * into the Image it is given (already initialised to the output's size, all zero), fills
+ * RenderStats and returns false only with a Diag error; stopped before a whole pass
+ * (stats->passes 0) it leaves the image zero. Each integrator has one entry point: pt is pt.c,
+ * ppm is ppm.c with the files of ppm_internal.h.
  */
 #ifndef SRC_INTEGRATOR_H
 #define SRC_INTEGRATOR_H
@@ -192,11 +193,14 @@ typedef struct PassLoop {
  * The checkpoint file: with hooks->resume the loop first restores the state (its own counters
  * and clock, the integrator's sections, the estimate callback's), so the render goes on as if
  * never stopped. With hooks->checkpoint_path it saves the state after the first pass, every
- * checkpoint_every_s seconds of rendering and at the end; with a stop flag too it keeps the
- * state of the last whole pass in memory and cancels the pool when the flag is set, so a stop
- * returns within one chunk of work, with the state (and the image) of that last whole pass.
- * Fills stats->passes, seconds, cpu_seconds and stopped. False with a Diag error when a
- * checkpoint cannot be read (input) or written (runtime), or memory runs out. */
+ * checkpoint_every_s seconds of rendering and at the end; a save that fails is a warning
+ * (hooks->warning, else the Diag's), counted in stats->checkpoint_failures, and the render goes
+ * on. With a stop flag it keeps the state of the last whole pass in memory and cancels the pool
+ * when the flag is set, so a stop returns within one chunk of work, with the state (and the
+ * image) of that last whole pass, saved to the checkpoint file if it is not there yet; stopped
+ * before a whole pass (and not resumed), stats->passes is 0. Fills stats->passes, seconds,
+ * cpu_seconds, stopped and checkpoint_failures. False with a Diag error when a checkpoint
+ * cannot be read (input), or memory runs out. */
 bool integ_run_passes(const RenderJob *job, const PassLoop *loop, RenderStats *stats,
                       struct Diag *diag);
 

@@ -1,8 +1,9 @@
 /* cli: the `tristim` command — argument parsing, wiring of the library, progress output and
- * exit codes (0 success, 2 bad input: scene or option, 1 failure while running). The only file
- * that may call exit() and the only one with a mutable global: the SIGINT/SIGTERM flag. Every
- * flag of every command is a row of the options table (options.h), which also writes the
- * flags' part of --help. */
+ * exit codes (0 success, 2 bad input: scene or option, 1 failure while running, 3 a render
+ * whose image was written but a checkpoint save failed, 128 + the signal for a stopped one). The
+ * only file that may call exit() and the only one with a mutable global: the SIGINT/SIGTERM
+ * flag. Every flag of every command is a row of the options table (options.h), which also
+ * writes the flags' part of --help. */
 
 #include <signal.h>
 #include <stdarg.h>
@@ -27,20 +28,23 @@
 
 #define EXIT_INPUT 2
 #define EXIT_RUNTIME 1
+#define EXIT_CHECKPOINT 3        /* the image is written, a checkpoint save failed */
 
-/* Set by the SIGINT and SIGTERM handler to the signal's number, read by the render (between
- * passes, and between chunks of work when it keeps a checkpoint): an interrupted render still
- * writes its image and checkpoint, then exits with 128 + the number, as a shell reports a
+/* Set by the SIGINT and SIGTERM handler to the signal's number, read by the render between
+ * chunks of work: an interrupted render abandons the pass in flight, still writes the image and
+ * checkpoint of its last whole pass, then exits with 128 + the number, as a shell reports a
  * process killed by it, so scripts and schedulers can tell it from a finished one. It is a
  * global because a signal handler can reach nothing else, and storing it is all the handler
- * does: a volatile sig_atomic_t store is the one thing C lets a handler do safely (no I/O, no
- * allocation, no locks). A second signal kills the process (the handler resets itself). */
+ * does besides resetting both signals (signal() is async-signal-safe): a volatile sig_atomic_t
+ * store is the one thing C lets a handler do safely (no I/O, no allocation, no locks). A second
+ * signal, either of the two, kills the process at once. */
 static volatile sig_atomic_t interrupted = 0;
 
 static void on_stop_signal(int sig)
 {
     interrupted = sig;
-    signal(sig, SIG_DFL);
+    signal(SIGINT, SIG_DFL);
+    signal(SIGTERM, SIG_DFL);
 }
 
 static const char USAGE[] =
@@ -77,8 +81,10 @@ static const char *const HELP_OVERVIEW[] = {
     "                           program, installed or in the source tree)\n"
     "\n"
     "Exit status: 0 success, 2 bad input (a scene, image or option; nothing is written), 1\n"
-    "failure while running (I/O, memory); 130 or 143 for a render stopped by SIGINT or\n"
-    "SIGTERM (its image is written). Each command's help says which inputs it checks.\n"
+    "failure while running (I/O, memory), 3 a render whose image was written but whose\n"
+    "checkpoint could not always be saved; 130 or 143 for a render stopped by SIGINT or\n"
+    "SIGTERM (the image of its last whole pass is written). Each command's help says which\n"
+    "inputs it checks.\n"
     "\n"
     "Examples\n"
     "  tristim render scenes/cornell.yaml -o out/cornell.exr --png out/cornell.png\n"
@@ -98,10 +104,21 @@ static const char *const HELP_RENDER[] = {
     "\n",
     NULL,
     "\n"
+    "Stopping: Ctrl-C or SIGTERM abandons the pass in flight within about a second, whatever\n"
+    "its size, writes the image (and the checkpoint) of the last whole pass and exits with\n"
+    "130 or 143 (128 + the signal), so a script can tell a stopped render from a finished\n"
+    "one; stopped before its first whole pass, it writes no image and says so. To go back\n"
+    "to that pass, a render keeps a copy of its state after each pass: 24 bytes a pixel\n"
+    "for pt, 64 for ppm (768 MB at 4000x3000), as large as its checkpoint file. A second\n"
+    "signal ends the process at once, writing nothing more.\n"
+    "\n"
+    "Checkpoints: a save that fails (a full disk, the directory gone, no permission) is a\n"
+    "warning naming the cause; the file keeps its last good save, rendering goes on, the\n"
+    "next save is tried on schedule, and the summary line counts the failed saves.\n"
+    "\n"
     "Exit status: 0 success, 2 bad scene or option (nothing is written), 1 failure while\n"
-    "running. Ctrl-C or SIGTERM stops after the current pass (at once with --checkpoint),\n"
-    "still writes the image (and the checkpoint) and exits with 130 or 143 (128 + the\n"
-    "signal), so a script can tell a stopped render from a finished one.\n"
+    "running, 3 the image was written but a checkpoint save failed (a stopped render\n"
+    "still exits 130 or 143).\n"
     "\n"
     "Examples\n"
     "  tristim render scenes/cornell.yaml -o out/cornell.exr --png out/cornell.png\n"
@@ -330,6 +347,19 @@ static void on_progress(const RenderProgress *p, void *user)
     fflush(stderr);
 }
 
+/* A warning of the running render (a failed checkpoint save), on its own line below any
+ * progress line, which the next pass redraws. */
+static void on_warning(const char *text, void *user)
+{
+    ProgressLine *line = user;
+    if (line->last_length > 0) {
+        fputc('\n', stderr);
+        line->last_length = 0;
+    }
+    fprintf(stderr, "tristim: warning: %s\n", text);
+    fflush(stderr);
+}
+
 /* ---- the render command --------------------------------------------------------------------- */
 
 static void print_warnings(const Diag *diag)
@@ -446,6 +476,8 @@ static bool render_command_run(RenderCommand *cmd, Diag *diag)
         cmd->hooks.progress_user = &cmd->progress;
     }
     cmd->hooks.stop = &interrupted;
+    cmd->hooks.warning = on_warning;
+    cmd->hooks.warning_user = &cmd->progress;
     signal(SIGINT, on_stop_signal);
     signal(SIGTERM, on_stop_signal);
     bool rendered = render_image(cmd->ctx, cmd->scene, &cmd->options, &cmd->hooks, &cmd->image,
@@ -517,6 +549,11 @@ static int run_render(const CliArgs *cli)
         status = report(&diag);
     } else if (c->dry_run) {
         print_resolved(&cmd);
+    } else if (cmd.stats.stopped && cmd.stats.passes == 0) {
+        fprintf(stderr, "tristim: %s: stopped by signal %d before the first whole %s: no image "
+                "written\n", cmd.scene_path, (int)interrupted,
+                cmd.options.integrator == INTEGRATOR_PPM ? "pass" : "sample per pixel");
+        status = 128 + (int)interrupted;
     } else {
         render_meta_init(&meta, cmd.scene, &cmd.options, &cmd.stats);
         if (!exr_write(cmd.output, &cmd.image, &meta.meta, &diag) ||
@@ -529,6 +566,8 @@ static int run_render(const CliArgs *cli)
             }
             if (cmd.stats.stopped && interrupted) {
                 status = 128 + (int)interrupted;
+            } else if (cmd.stats.checkpoint_failures > 0) {
+                status = EXIT_CHECKPOINT;
             }
         }
     }

@@ -325,6 +325,9 @@ static void ppm_pass(void *ctx, int pass)
     }
 
     par_for(job->pool, ppm->height, PPM_ROWS_PER_CHUNK, eye_rows, ppm);
+    if (par_cancelled(job->pool)) {
+        return;   /* rows were skipped: the pass loop restores the last whole pass */
+    }
     size_t lane_hit_count = 0;
     for (int y = 0; y < ppm->height; y++) {
         if (ppm->lane_hits[y].failed) {
@@ -513,7 +516,7 @@ bool ppm_render(const RenderJob *job, Image *image, RenderStats *stats, Diag *di
     stats->hit_index_passes = (int)ppm.hit_index_passes;
     stats->initial_radius = ppm.r0;
     stats->final_min_radius = ppm.pass_radius;
-    if (job->options->radius_schedule == RADIUS_PROGRESSIVE) {
+    if (job->options->radius_schedule == RADIUS_PROGRESSIVE && stats->passes > 0) {
         stats->final_min_radius = ppm.r0;
         for (size_t i = 0; i < pixels; i++) {
             if (ppm.stats[i].gather.radius > 0.0) {
@@ -527,7 +530,7 @@ bool ppm_render(const RenderJob *job, Image *image, RenderStats *stats, Diag *di
     stats->bytes_per_photon =
         ppm_gather_bytes_per_photon(ppm.lanes, ppm_lookup_kind(job->options));
     stats->peak_bytes = ppm.peak_bytes;
-    if (ok) {
+    if (ok && stats->passes > 0) {
         ppm_resolve(&ppm, image);
     }
     ppm_free(&ppm);

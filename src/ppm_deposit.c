@@ -292,6 +292,9 @@ static bool build_targets(PpmDeposit *d, size_t lane_hit_count)
     int t = 0;
     int range = 0;
     for (int y = 0; y < ppm->height; y++) {
+        if (par_cancelled(ppm->job->pool)) {
+            return true;   /* ppm_deposit_pass drops the pass */
+        }
         const LaneHits *row = &ppm->lane_hits[y];
         int next = 0;
         for (int x = 0; x < ppm->width; x++) {
@@ -481,14 +484,16 @@ static bool finish_batch(PpmDeposit *d, bool any_late)
             ppm->crowd[i] = -1;
         }
         par_for(ppm->job->pool, PPM_RANGES, 1, count_late, d);
-        ppm_choose_k(ppm, pixels);
+        if (!par_cancelled(ppm->job->pool)) {   /* cancelled: counts are missing */
+            ppm_choose_k(ppm, pixels);
+        }
         free(ppm->crowd);
         ppm->crowd = NULL;
     }
     if (!ppm->failed && any_late) {
         par_for(ppm->job->pool, PPM_RANGES, 1, settle_late, d);
         /* The settled balls shrank from r0: the later batches look them up at their radius. */
-        if (!ppm->failed) {
+        if (!ppm->failed && !par_cancelled(ppm->job->pool)) {
             hgrid_shrink(d->grid, d->radii);
         }
     }
@@ -538,6 +543,9 @@ bool ppm_deposit_pass(PpmDeposit *d, size_t lane_hit_count, size_t *bytes)
     if (!build_targets(d, lane_hit_count)) {
         ppm->failed = true;
         return false;
+    }
+    if (par_cancelled(job->pool)) {
+        return false;   /* the index may be incomplete: the pass loop restores the last pass */
     }
     bool any_late = false;
     for (int t = 0; t < d->target_count && !any_late; t++) {

@@ -311,7 +311,7 @@ static bool choose_radius_photons(PpmGather *g)
     }
     par_for(ppm->job->pool, ppm->height, PPM_ROWS_PER_CHUNK, count_rows, g);
     bool ok = !ppm->failed;
-    if (ok) {
+    if (ok && !par_cancelled(ppm->job->pool)) {   /* cancelled: counts are missing */
         ppm_choose_k(ppm, pixels);
     }
     free(ppm->crowd);
@@ -415,6 +415,16 @@ static void gather_rows(void *ctx, int begin, int end, int worker)
     integ_counters_add(&ppm->counters[worker], &local_counters);
 }
 
+/* Before a pass's first batch: its rows' sums zeroed (on the pool, as it first touches them). */
+static void clear_rows(void *ctx, int begin, int end, int worker)
+{
+    (void)worker;
+    const PpmGather *g = ctx;
+    size_t width = (size_t)g->ppm->width;
+    size_t rows = (size_t)(end - begin);
+    memset(g->pass_sums + (size_t)begin * width, 0, sizeof(PassSum) * width * rows);
+}
+
 /* After a pass's last batch: each pixel's sums into its statistics. */
 static void finish_rows(void *ctx, int begin, int end, int worker)
 {
@@ -453,7 +463,7 @@ bool ppm_gather_pass(PpmGather *g, size_t *bytes_out)
     Ppm *ppm = g->ppm;
     const RenderJob *job = ppm->job;
     size_t pixels = (size_t)ppm->width * (size_t)ppm->height;
-    memset(g->pass_sums, 0, sizeof(PassSum) * pixels);
+    par_for(job->pool, ppm->height, PPM_ROWS_PER_CHUNK, clear_rows, g);
     int batch = photon_batch_chunks(ppm);
     double lookup = 0.0;
     size_t bytes = 0;
@@ -492,6 +502,9 @@ bool ppm_gather_pass(PpmGather *g, size_t *bytes_out)
         if (!built) {
             ppm->failed = true;
             return false;
+        }
+        if (par_cancelled(job->pool)) {
+            return false;   /* the index may be incomplete */
         }
         if (first == 0 && ppm->radius_adapt > 0.0 && ppm->radius_photons == 0 &&
             !choose_radius_photons(g)) {

@@ -119,6 +119,11 @@ void progress_format_summary(const RenderOptions *opt, const RenderStats *st, ch
                      st->passes, stopped, st->seconds, sample_rate, ray_rate);
     }
     if (n >= 0 && (size_t)n < cap) {
-        snprintf(out + n, cap - (size_t)n, "%d lanes, %d threads)", st->lanes, st->threads);
+        n += snprintf(out + n, cap - (size_t)n, "%d lanes, %d threads)", st->lanes,
+                      st->threads);
+    }
+    if (st->checkpoint_failures > 0 && n >= 0 && (size_t)n < cap) {
+        snprintf(out + n, cap - (size_t)n, ", %d checkpoint save%s failed",
+                 st->checkpoint_failures, st->checkpoint_failures == 1 ? "" : "s");
     }
 }

@@ -34,7 +34,8 @@ void progress_redraw(ProgressLine *line, const RenderProgress *progress, double 
 
 /* What a finished render did, in one line: "320x240, pt, tristimulus:1, 64 spp in 2.00 s
  * (1.00 M samples/s, 5.37 M rays/s, 3 lanes, 2 threads)"; for ppm the radius schedule, passes,
- * photons, photon rate, lookup share and memory. With wavelengths auto the mode reads
+ * photons, photon rate, lookup share and memory; then ", 2 checkpoint saves failed" when
+ * any did. With wavelengths auto the mode reads
  * "hero:15 (auto; efficiency tristimulus:1 0.41, ...)" (wl_auto_format_line). */
 void progress_format_summary(const RenderOptions *options, const RenderStats *stats, char *out,
                              size_t cap);

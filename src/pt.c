@@ -211,7 +211,7 @@ bool pt_render(const RenderJob *job, Image *image, RenderStats *stats, Diag *dia
                      job->options->spp, per_pass, 0};
     bool ok = integ_run_passes(job, &loop, stats, diag);
     integ_counters_into_stats(counters, workers, stats);
-    if (ok) {
+    if (ok && stats->passes > 0) {
         film_resolve_into(&film, image);
     }
     film_free(&film);

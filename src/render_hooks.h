@@ -49,6 +49,9 @@ typedef void (*RenderStateSaveFn)(struct RenderState *state, void *user);
 typedef bool (*RenderStateLoadFn)(const struct RenderState *state, void *user,
                                   struct Diag *diag);
 
+/* A warning of a render that goes on, as it happens (the text without "warning: "). */
+typedef void (*RenderWarningFn)(const char *text, void *user);
+
 typedef struct RenderHooks {
     RenderProgressFn progress;  /* may be NULL */
     void *progress_user;
@@ -59,15 +62,26 @@ typedef struct RenderHooks {
     double estimate_every_s;
     RenderStateSaveFn estimate_save;  /* may be NULL: the estimate callback's own state in */
     RenderStateLoadFn estimate_load;  /* a checkpoint file (both get estimate_user) */
-    const volatile sig_atomic_t *stop;  /* non-zero: stop. Without a checkpoint file (or a
-                                           resume) the current pass finishes; with one it is
-                                           abandoned at once and the state of the last whole
-                                           pass kept (a pass may take minutes) */
+    const volatile sig_atomic_t *stop;  /* non-zero: stop. The pass in flight is abandoned
+                                           (within a chunk of work, whatever the pass size)
+                                           and the render ends with the state of the last
+                                           whole pass, which the loop keeps a copy of after
+                                           every pass (as large as a checkpoint file: 24 B a
+                                           pixel for pt, 64 for ppm); with no whole pass,
+                                           stats.passes is 0 and the image is no estimate */
+    RenderWarningFn warning;    /* may be NULL: called with a warning's text (no "warning: ")
+                                   when it happens, e.g. a checkpoint save that failed; NULL:
+                                   the warning goes into the render's Diag */
+    void *warning_user;
 
     /* ---- the checkpoint file: the render's whole state, to resume it (render_state.h) ---- */
     const char *checkpoint_path;  /* NULL, or where to save the state (atomically): after the
                                      first pass, every checkpoint_every_s seconds of rendering,
-                                     and at the end (the last pass, a time limit or a stop) */
+                                     and at the end (the last pass, a time limit or a stop). A
+                                     save that fails is a warning (`warning`), counted in
+                                     stats.checkpoint_failures: the file keeps its last good
+                                     save, the render goes on and the next save is tried on
+                                     schedule */
     double checkpoint_every_s;
     const struct RenderState *resume;  /* NULL, or a state loaded by render_state_load: the
                                           render continues from it (borrowed) */

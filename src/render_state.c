@@ -308,17 +308,23 @@ bool render_state_write(const RenderState *state, const char *path, Diag *diag)
     if (!atomic_begin(&file, path, diag)) {
         return false;
     }
+    /* The cause of the first call that fails: a full disk often shows only when the buffer
+     * is flushed, at fclose. */
+    errno = 0;
     FILE *f = fopen(file.temp_path, "wb");
     bool ok = f && fwrite(state->data, 1, state->length, f) == state->length &&
               fwrite(head, 1, sizeof(head), f) == sizeof(head) &&
               fwrite(&length, sizeof(length), 1, f) == 1 &&
               fwrite(&checksum, sizeof(checksum), 1, f) == 1;
-    int saved = errno;
-    ok = (f && fclose(f) == 0) && ok;
+    int cause = errno;
+    if (f && fclose(f) != 0 && ok) {
+        ok = false;
+        cause = errno;
+    }
     if (!ok) {
         atomic_abort(&file);
         return diag_runtime(diag, NULL, "cannot write the checkpoint '%s': %s", path,
-                            strerror(saved ? saved : errno));
+                            cause ? strerror(cause) : "write failed");
     }
     return atomic_commit(&file, diag);
 }

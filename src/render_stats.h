@@ -31,7 +31,9 @@ typedef struct RenderStats {
     int threads;
     int lanes;                  /* lanes per bundle */
     int64_t primitives;         /* triangles and spheres in the scene's BVH */
-    bool stopped;               /* ended by the stop flag */
+    bool stopped;               /* ended by the stop flag (passes 0: before a whole pass) */
+    int checkpoint_failures;    /* checkpoint saves that failed (each a warning; the render
+                                   went on) */
     WlAutoReport wavelengths_auto;  /* --wavelengths auto: the pilot and the choice (count 0
                                        otherwise); the counts above are the final render's */
 } RenderStats;

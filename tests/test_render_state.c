@@ -2,12 +2,19 @@
  * scene, other options or another build refused), the path counters' section, and, end to end
  * through the command line, renders killed with SIGKILL at random moments and resumed, each
  * ending bit-identical to the uninterrupted image (pt and ppm); SIGTERM writing the image and
- * the checkpoint within a second. */
+ * the checkpoint within a second; and the faults a long render meets: checkpoint saves that
+ * fail (a full file system, the directory removed) while the render goes on, a stop in the
+ * middle of a long photon pass, each followed by a resume. */
+#define _GNU_SOURCE   /* unshare and mount: a private file system that fills up */
 #include <criterion/criterion.h>
+#include <errno.h>
+#include <sched.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/mount.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <time.h>
@@ -310,19 +317,32 @@ Test(render_state, key_of_a_sequence)
 
 #define SCENE "scenes/cornell.yaml"
 
-/* Start `tristim ARGS` (the test build) in the background, output discarded; its pid. */
-static pid_t start_cli(const char *args)
+/* Start `tristim ARGS` (the test build) in the background, its output (stdout and stderr) into
+ * the file `log`, files it writes limited to `file_limit` bytes (0: no limit; a write past it
+ * fails with EFBIG, as SIGXFSZ is ignored); its pid. */
+static pid_t start_cli_logged(const char *args, const char *log, rlim_t file_limit)
 {
     char command[4096];
-    snprintf(command, sizeof(command), "exec env TRISTIM_DATA_DIR=cmf %s %s >/dev/null 2>&1",
-             tu_cli(), args);
+    snprintf(command, sizeof(command), "exec env TRISTIM_DATA_DIR=cmf %s %s >%s 2>&1",
+             tu_cli(), args, log);
     pid_t pid = fork();
     if (pid == 0) {
+        if (file_limit > 0) {
+            struct rlimit limit = {file_limit, file_limit};
+            signal(SIGXFSZ, SIG_IGN);
+            setrlimit(RLIMIT_FSIZE, &limit);
+        }
         execl("/bin/sh", "sh", "-c", command, (char *)NULL);
         _exit(127);
     }
     cr_assert(pid > 0);
     return pid;
+}
+
+/* Start `tristim ARGS` in the background, output discarded; its pid. */
+static pid_t start_cli(const char *args)
+{
+    return start_cli_logged(args, "/dev/null", 0);
 }
 
 static int wait_cli(pid_t pid, bool *killed)
@@ -581,4 +601,233 @@ Test(render_state, bad_checkpoints_exit_2_and_write_nothing, .timeout = 120)
     cr_assert(strstr(output, "another build of tristim") != NULL, "%s", output);
     cr_assert(!tu_file_exists(out));
     remove(other);
+}
+
+/* ---- faults: failed checkpoint saves, stops in long passes --------------------------------- */
+
+/* The file's bytes (malloc'd, NUL-terminated; NULL when it cannot be read) and their count. */
+static char *read_all(const char *path, size_t *length)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f) {
+        return NULL;
+    }
+    fseek(f, 0, SEEK_END);
+    long n = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    char *data = n >= 0 ? malloc((size_t)n + 1) : NULL;
+    if (data && fread(data, 1, (size_t)n, f) != (size_t)n) {
+        free(data);
+        data = NULL;
+    }
+    fclose(f);
+    if (data) {
+        data[n] = '\0';
+        *length = (size_t)n;
+    }
+    return data;
+}
+
+/* Whether the file at `log` holds `text`. */
+static bool log_has(const char *log, const char *text)
+{
+    size_t n = 0;
+    char *all = read_all(log, &n);
+    bool found = all && strstr(all, text) != NULL;
+    free(all);
+    return found;
+}
+
+/* Wait until `log` holds `text` (true) or the run `pid` has ended (false). */
+static bool wait_for_text(pid_t pid, const char *log, const char *text)
+{
+    int status = 0;
+    while (!log_has(log, text)) {
+        if (waitpid(pid, &status, WNOHANG) == pid) {
+            return false;
+        }
+        sleep_s(0.005);
+    }
+    return true;
+}
+
+/* The count the summary line in `log` gives before `unit` (" spp (interrupted)", " passes
+ * of"), or -1. */
+static int summary_count(const char *log, const char *unit)
+{
+    size_t n = 0;
+    char *all = read_all(log, &n);
+    const char *at = all ? strstr(all, unit) : NULL;
+    int count = -1;
+    if (at) {
+        const char *digits = at;
+        while (digits > all && digits[-1] >= '0' && digits[-1] <= '9') {
+            digits--;
+        }
+        count = digits < at ? atoi(digits) : -1;
+    }
+    free(all);
+    return count;
+}
+
+static void make_dir(const char *path)
+{
+    char command[1024];
+    snprintf(command, sizeof(command), "rm -rf %s && mkdir -p %s", path, path);
+    cr_assert_eq(tu_run(command, output, sizeof(output)), 0, "%s", output);
+}
+
+/* A tmpfs of `bytes` at `dir`, in a mount namespace of this test's process and its children
+ * only, gone when they end. False where the test may not mount (not root, a container). */
+static bool private_small_fs(const char *dir, size_t bytes)
+{
+    char size[64];
+    snprintf(size, sizeof(size), "size=%zu", bytes);
+    return unshare(CLONE_NEWNS) == 0 && mount(NULL, "/", NULL, MS_REC | MS_PRIVATE, NULL) == 0 &&
+           mount("tristim-test", dir, "tmpfs", 0, size) == 0;
+}
+
+/* The checkpoint on a file system that is full: every save of the resumed run fails (a tmpfs
+ * with room for one checkpoint, where the test may mount one; else a file size limit on the
+ * run, the same write failure from the kernel's side), each a warning naming the cause. The
+ * render goes on and writes its image, bit-identical to an uninterrupted render, exits 3 and
+ * counts the failed saves; the checkpoint keeps its last good save byte for byte, and a resume
+ * from it ends bit-identical too. */
+Test(render_state, a_full_file_system_costs_the_checkpoint_not_the_render, .timeout = 120)
+{
+    char full[512], part[512], good[512], dir[512], state[600], log[512], run[4096];
+    tmp(full, sizeof(full), "fullfs_full.exr");
+    tmp(part, sizeof(part), "fullfs_part.exr");
+    tmp(good, sizeof(good), "fullfs_good.st");
+    tmp(log, sizeof(log), "fullfs.log");
+    tu_tmp_path(dir, sizeof(dir), "fullfs_dir");
+    make_dir(dir);
+    const char *args = "--resolution 32x24 --threads 2 --quiet";
+    bool killed = false;
+    snprintf(run, sizeof(run), "render %s %s --spp 6 -o %s", SCENE, args, full);
+    cr_assert_eq(wait_cli(start_cli(run), &killed), 0);
+    snprintf(run, sizeof(run), "render %s %s --spp 2 -o %s --checkpoint %s", SCENE, args, part,
+             good);
+    cr_assert_eq(wait_cli(start_cli(run), &killed), 0);
+    size_t good_length = 0;
+    char *good_bytes = read_all(good, &good_length);
+    cr_assert(good_bytes && good_length > 0);
+    rlim_t file_limit = 0;
+    const char *cause = strerror(ENOSPC);
+    snprintf(state, sizeof(state), "%s/c.st", dir);
+    if (private_small_fs(dir, good_length + good_length / 2)) {
+        cr_log_info("checkpoint on a tmpfs of %zu bytes", good_length + good_length / 2);
+    } else {
+        file_limit = (rlim_t)good_length - 1;   /* the image is smaller */
+        cause = strerror(EFBIG);
+        cr_log_info("no mount here: files limited to %zu bytes", good_length - 1);
+    }
+    snprintf(run, sizeof(run), "cp %s %s", good, state);
+    cr_assert_eq(tu_run(run, output, sizeof(output)), 0, "%s", output);
+    remove(part);
+    snprintf(run, sizeof(run), "render %s %s --spp 6 -o %s --resume %s --checkpoint %s "
+             "--checkpoint-every 0", SCENE, args, part, state, state);
+    cr_assert_eq(wait_cli(start_cli_logged(run, log, file_limit), &killed), 3,
+                 "a failed save exits 3");
+    cr_assert(log_has(log, "checkpoint not saved after 3 spp"), "no warning in the log");
+    cr_assert(log_has(log, cause), "the warning does not name '%s'", cause);
+    cr_assert(log_has(log, "6 spp in"), "the render did not go on to 6 spp");
+    cr_assert(log_has(log, "4 checkpoint saves failed"), "the summary does not count them");
+    assert_same_pixels(part, full, "a render with failed saves");
+    size_t kept_length = 0;
+    char *kept = read_all(state, &kept_length);
+    cr_assert(kept && kept_length == good_length && memcmp(kept, good_bytes, good_length) == 0,
+              "the last good checkpoint changed");
+    snprintf(run, sizeof(run), "render %s %s --spp 6 -o %s --resume %s", SCENE, args, part,
+             state);
+    cr_assert_eq(wait_cli(start_cli(run), &killed), 0);
+    assert_same_pixels(part, full, "a resume of the last good save");
+    free(kept);
+    free(good_bytes);
+    if (file_limit == 0) {
+        umount(dir);
+    }
+}
+
+/* The checkpoint's directory removed in the middle of a render, then made again: the saves in
+ * between fail with the cause named, the render goes on, the next save after the directory is
+ * back succeeds; a stop then writes the image and the checkpoint of the last whole pass (exit
+ * 143 even with failed saves), and a resume from it to more samples ends bit-identical to an
+ * uninterrupted render of those samples. */
+Test(render_state, a_removed_checkpoint_directory_is_retried, .timeout = 120)
+{
+    char dir[512], state[600], part[512], full[512], log[512], run[4096];
+    tu_tmp_path(dir, sizeof(dir), "gone_dir");
+    make_dir(dir);
+    snprintf(state, sizeof(state), "%s/c.st", dir);
+    tmp(part, sizeof(part), "gone_part.exr");
+    tmp(full, sizeof(full), "gone_full.exr");
+    tmp(log, sizeof(log), "gone.log");
+    const char *args = "--resolution 16x12 --threads 2 --quiet";
+    snprintf(run, sizeof(run), "render %s %s --spp 1000000 -o %s --checkpoint %s "
+             "--checkpoint-every 0", SCENE, args, part, state);
+    pid_t pid = start_cli_logged(run, log, 0);
+    int status = 0;
+    cr_assert(wait_for_save(pid, state, 0.0, &status), "the run ended before its first save");
+    char command[1024];
+    snprintf(command, sizeof(command), "rm -rf %s", dir);
+    cr_assert_eq(tu_run(command, output, sizeof(output)), 0);
+    cr_assert(wait_for_text(pid, log, "checkpoint not saved"), "the run ended: %d", status);
+    cr_assert(log_has(log, "does not exist"), "the warning does not name the cause");
+    make_dir(dir);
+    cr_assert(wait_for_save(pid, state, 0.0, &status), "no save after the directory came back");
+    kill(pid, SIGTERM);
+    bool killed = false;
+    cr_assert_eq(wait_cli(pid, &killed), 128 + SIGTERM, "a stopped render exits 143");
+    cr_assert(log_has(log, "checkpoint saves failed") || log_has(log, "checkpoint save failed"),
+              "the summary does not count the failed saves");
+    int spp = summary_count(log, " spp (interrupted)");
+    cr_assert_gt(spp, 0, "no sample count in the summary");
+    snprintf(run, sizeof(run), "render %s %s --spp %d -o %s", SCENE, args, spp + 3, full);
+    cr_assert_eq(wait_cli(start_cli(run), &killed), 0);
+    snprintf(run, sizeof(run), "render %s %s --spp %d -o %s --resume %s", SCENE, args, spp + 3,
+             part, state);
+    cr_assert_eq(wait_cli(start_cli(run), &killed), 0);
+    assert_same_pixels(part, full, "a resume after the directory came back");
+    cr_log_info("checkpoint directory removed and made again: stopped at %d spp, resumed", spp);
+}
+
+/* Without a checkpoint, a stop in the middle of a photon pass that would take minutes is
+ * answered at once (well under the bound), exits 143 and, with no whole pass, writes no image
+ * and says so. A stop after a few passes writes the image of the last whole pass, bit-identical
+ * to a render of that many passes. */
+Test(render_state, a_stop_in_a_long_photon_pass_is_answered_at_once, .timeout = 120)
+{
+    char out[512], log[512], full[512], run[4096];
+    tmp(out, sizeof(out), "long_pass.exr");
+    tmp(log, sizeof(log), "long_pass.log");
+    tmp(full, sizeof(full), "long_pass_full.exr");
+    const char *args = "--resolution 24x18 --integrator ppm --threads 2 --quiet";
+    snprintf(run, sizeof(run), "render %s %s --passes 1 --photons 200000000 -o %s", SCENE, args,
+             out);
+    pid_t pid = start_cli_logged(run, log, 0);
+    sleep_s(1.5);   /* into the photons */
+    double t0 = now();
+    kill(pid, SIGTERM);
+    bool killed = false;
+    cr_assert_eq(wait_cli(pid, &killed), 128 + SIGTERM, "a stopped render exits 143");
+    double took = now() - t0;
+    cr_assert_lt(took, 5.0, "SIGTERM took %.3f s", took);
+    cr_log_info("SIGTERM in a pass of 200M photons answered in %.3f s", took);
+    cr_assert(!tu_file_exists(out), "an image without a whole pass");
+    cr_assert(log_has(log, "before the first whole pass: no image written"), "not said");
+
+    snprintf(run, sizeof(run), "render %s %s --passes 0 --time 1000 --photons 5000 -o %s", SCENE,
+             args, out);
+    pid = start_cli_logged(run, log, 0);
+    sleep_s(2.5);
+    kill(pid, SIGTERM);
+    cr_assert_eq(wait_cli(pid, &killed), 128 + SIGTERM);
+    int passes = summary_count(log, " passes of");
+    cr_assert_gt(passes, 0, "no whole pass in 2.5 s");
+    snprintf(run, sizeof(run), "render %s %s --passes %d --photons 5000 -o %s", SCENE, args,
+             passes, full);
+    cr_assert_eq(wait_cli(start_cli(run), &killed), 0);
+    assert_same_pixels(out, full, "a stop after whole passes");
+    cr_log_info("stopped after %d whole passes: the image of %d passes", passes, passes);
 }
