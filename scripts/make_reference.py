@@ -169,7 +169,8 @@ def main():
             print("stopped: %s holds range %d's last whole pass; run again to resume" % (state,
                                                                                        i + 1))
             return 130
-        if rc != 0:
+        # 3: the range's image is written, only a checkpoint save failed on the way.
+        if rc not in (0, 3):
             return rc
         open(os.path.join(parts, "part_%d.done" % i), "w").close()
         os.remove(state)

@@ -62,7 +62,8 @@ while kill -0 $child 2>/dev/null; do
     wait $child || rc=$?
 done
 case $rc in
-0)
+0|3)  # 3: the image is written, only a checkpoint save failed on the way
+    rc=0
     touch "$DIR/part_$i.done"
     rm -f "$state"
     echo "task $i: [$first, $end) done"
