@@ -307,7 +307,10 @@ bool integ_run_passes(const RenderJob *job, const PassLoop *loop, RenderStats *s
             /* The pass may be incomplete: back to the last whole one (with none, ls.done stays
              * 0 and the integrator's half-updated state is no estimate). */
             stats->stopped = true;
-            if (whole) {
+            if (whole && whole->failed) {
+                ok = diag_runtime(diag, NULL, "out of memory keeping the state of the last "
+                                  "whole pass: the stopped render has no image");
+            } else if (whole) {
                 ok = load_state(job, loop, whole, true, &ls, diag);
             }
             break;

@@ -172,7 +172,17 @@ bool render_image(RenderContext *ctx, const Scene *scene, const RenderOptions *o
     if (ok && resume && render_state_find(resume, AUTO_TAG, NULL)) {
         ok = render_state_get(resume, AUTO_TAG, &report, sizeof(report), diag);
     } else if (ok) {
+        /* A stop cancels the pilot's renders as it does the render's passes; their
+         * measurements are then dropped with the render, which has no whole pass. */
+        const volatile sig_atomic_t *stop = hooks ? hooks->stop : NULL;
+        par_set_cancel(ctx->pool, stop);
         ok = wl_pilot_choose(&setup, scene, options, &report, diag);
+        par_set_cancel(ctx->pool, NULL);
+        if (ok && stop && *stop) {
+            render_setup_free(&setup);
+            stats->stopped = true;
+            return image_init(image, options->width, options->height, diag);
+        }
     }
     if (ok) {
         /* The render's options say the mode chosen; the checkpoint's identity, auto. */

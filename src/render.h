@@ -70,7 +70,8 @@ bool render_choose_wavelengths(RenderContext *ctx, const struct Scene *scene,
                                struct Diag *diag);
 
 /* Render with `hooks` (NULL: none). On success `image` holds the mean XYZ per pixel (of the
- * last whole pass when stopped; all zero, with stats->passes 0, when stopped before one). With
+ * last whole pass when stopped; all zero, with stats->passes 0, when stopped before one, or
+ * during the pilot, whose renders hooks->stop cancels too). With
  * wavelengths auto it runs the pilot first (or, resuming, takes the choice the checkpoint
  * recorded), renders with the chosen mode and puts the pilot's report into
  * stats->wavelengths_auto; a time limit then covers the pilot too. */

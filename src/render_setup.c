@@ -136,7 +136,10 @@ bool render_setup_run(const RenderSetup *setup, const Scene *scene, const Render
     /* The output image is allocated first, so a render that could not hand its result over
      * fails before it starts, not after it has run. */
     bool ok = image_init(image, width, height, diag);
-    if (ok) {
+    if (ok && par_cancelled(setup->pool)) {
+        /* Stopped before it began (a pilot's later candidates): no pass, a zero image. */
+        stats->stopped = true;
+    } else if (ok) {
         stats->threads = par_thread_count(setup->pool);
         stats->lanes = job.sampler.lane_count;
         stats->primitives = geom_primitive_count(setup->geom);

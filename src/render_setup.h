@@ -78,7 +78,8 @@ typedef struct RenderRun {
 
 /* One render on `setup` (made for a mode of the sampler's kind of curves) with `options` (their
  * wavelengths the mode sampled). On success `image` (the caller's to free) holds the mean XYZ
- * per pixel; `stats` is filled either way. */
+ * per pixel; `stats` is filled either way. When the pool is cancelled already (a stop during
+ * --wavelengths auto's pilot) nothing is rendered: stats->stopped, no pass, a zero image. */
 bool render_setup_run(const RenderSetup *setup, const struct Scene *scene,
                       const RenderOptions *options, const RenderRun *run, struct Image *image,
                       RenderStats *stats, struct Diag *diag);
