@@ -230,7 +230,8 @@ static void warn_failed_save(const RenderJob *job, int passes, const Diag *why, 
     char text[DIAG_MSG_LEN];
     snprintf(text, sizeof(text), "checkpoint not saved after %d %s: %s; rendering goes on, the "
              "checkpoint file keeps the last good save, and the next save is tried as scheduled",
-             passes, job->options->integrator == INTEGRATOR_PPM ? "passes" : "spp",
+             passes,
+             job->options->integrator != INTEGRATOR_PPM ? "spp" : passes == 1 ? "pass" : "passes",
              diag_error_text(why));
     if (hooks->warning) {
         hooks->warning(text, hooks->warning_user);
