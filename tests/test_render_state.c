@@ -794,8 +794,8 @@ Test(render_state, a_removed_checkpoint_directory_is_retried, .timeout = 120)
 
 /* Without a checkpoint, a stop in the middle of a photon pass that would take minutes is
  * answered at once (well under the bound), exits 143 and, with no whole pass, writes no image
- * and says so. A stop after a few passes writes the image of the last whole pass, bit-identical
- * to a render of that many passes. */
+ * and says so; a second signal ends the process. A stop after a few passes writes the image of
+ * the last whole pass, bit-identical to a render of that many passes. */
 Test(render_state, a_stop_in_a_long_photon_pass_is_answered_at_once, .timeout = 120)
 {
     char out[512], log[512], full[512], run[4096];
@@ -816,15 +816,25 @@ Test(render_state, a_stop_in_a_long_photon_pass_is_answered_at_once, .timeout = 
     cr_log_info("SIGTERM in a pass of 200M photons answered in %.3f s", took);
     cr_assert(!tu_file_exists(out), "an image without a whole pass");
     cr_assert(log_has(log, "before the first whole pass: no image written"), "not said");
+    /* A second signal, of either kind, ends the process at once (once the first one's handler
+     * has run: two sent together may reach two threads while both are still handled). */
+    pid = start_cli_logged(run, log, 0);
+    sleep_s(1.0);
+    kill(pid, SIGINT);
+    sleep_s(0.05);
+    kill(pid, SIGTERM);
+    wait_cli(pid, &killed);
+    cr_assert(killed, "a second signal did not end the process");
+    cr_assert(!tu_file_exists(out));
 
     snprintf(run, sizeof(run), "render %s %s --passes 0 --time 1000 --photons 5000 -o %s", SCENE,
              args, out);
     pid = start_cli_logged(run, log, 0);
-    sleep_s(2.5);
+    sleep_s(2.0);
     kill(pid, SIGTERM);
     cr_assert_eq(wait_cli(pid, &killed), 128 + SIGTERM);
     int passes = summary_count(log, " passes of");
-    cr_assert_gt(passes, 0, "no whole pass in 2.5 s");
+    cr_assert_gt(passes, 0, "no whole pass in 2 s");
     snprintf(run, sizeof(run), "render %s %s --passes %d --photons 5000 -o %s", SCENE, args,
              passes, full);
     cr_assert_eq(wait_cli(start_cli(run), &killed), 0);
