@@ -67,8 +67,9 @@ typedef struct RenderHooks {
                                            and the render ends with the state of the last
                                            whole pass, which the loop keeps a copy of after
                                            every pass (as large as a checkpoint file: 24 B a
-                                           pixel for pt, 64 for ppm); with no whole pass,
-                                           stats.passes is 0 and the image is no estimate */
+                                           pixel for pt, 64 for ppm); with no whole pass
+                                           (or during --wavelengths auto's pilot),
+                                           stats.passes is 0 and the image all zero */
     RenderWarningFn warning;    /* may be NULL: called with a warning's text (no "warning: ")
                                    when it happens, e.g. a checkpoint save that failed; NULL:
                                    the warning goes into the render's Diag */
