@@ -550,8 +550,8 @@ static int run_render(const CliArgs *cli)
     } else if (c->dry_run) {
         print_resolved(&cmd);
     } else if (cmd.stats.stopped && cmd.stats.passes == 0) {
-        fprintf(stderr, "tristim: %s: stopped by signal %d before the first whole %s: no image "
-                "written\n", cmd.scene_path, (int)interrupted,
+        fprintf(stderr, "tristim: %s: stopped by %s before the first whole %s: no image "
+                "written\n", cmd.scene_path, interrupted == SIGINT ? "SIGINT" : "SIGTERM",
                 cmd.options.integrator == INTEGRATOR_PPM ? "pass" : "sample per pixel");
         status = 128 + (int)interrupted;
     } else {
