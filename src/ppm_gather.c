@@ -523,7 +523,6 @@ bool ppm_gather_pass(PpmGather *g, size_t *bytes_out)
 {
     Ppm *ppm = g->ppm;
     const RenderJob *job = ppm->job;
-    size_t pixels = (size_t)ppm->width * (size_t)ppm->height;
     par_for(job->pool, ppm->height, PPM_ROWS_PER_CHUNK, clear_rows, g);
     int batch = photon_batch_chunks(ppm);
     double lookup = 0.0;
