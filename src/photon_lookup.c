@@ -425,26 +425,38 @@ static bool scatter_parts(GridJob *job, ParPool *pool)
 {
     size_t point_bytes = 3 * sizeof(float) + job->lookup->payload_bytes;
     size_t fit = PLOOK_PART_BYTES / point_bytes;
-    job->part_points = fit < (size_t)INT32_MAX ? (int)fit : INT32_MAX;
+    int fit_points = fit < (size_t)INT32_MAX ? (int)fit : INT32_MAX;
     int workers = pool ? par_thread_count(pool) : 1;
     const PlookGrid *grid = &job->lookup->grid;
     job->part_first = malloc(sizeof(int) * ((size_t)job->parts + 1));
     job->cursor = malloc(sizeof(int) * job->parts);
-    job->buffers = job->part_points > 0
-                       ? malloc(point_bytes * (size_t)job->part_points * (size_t)workers)
-                       : NULL;
-    bool ok = job->part_first && job->cursor && (job->buffers || job->part_points == 0);
+    job->buffers = NULL;
+    bool ok = job->part_first && job->cursor;
     if (ok) {
         for (uint32_t part = 0; part < job->parts; part++) {
             job->part_first[part] = grid->start[part * job->part_buckets];
         }
         job->part_first[job->parts] = job->count;
+        /* Buffers as large as the largest part that fits, not the bound: a pass of a few
+         * photons then allocates a few bytes, not a megabyte a worker. */
+        job->part_points = 0;
         for (uint32_t part = 0; part < job->parts; part++) {
             int first;
             int end;
             part_slots(job, part, &first, &end);
-            job->cursor[part] = end - first <= job->part_points ? first : -1;
+            bool fits = end - first <= fit_points;
+            job->cursor[part] = fits ? first : -1;
+            if (fits && end - first > job->part_points) {
+                job->part_points = end - first;
+            }
         }
+        if (job->part_points == 0) {
+            job->part_points = 1;   /* never a null buffer, even when every part is empty */
+        }
+        job->buffers = malloc(point_bytes * (size_t)job->part_points * (size_t)workers);
+        ok = job->buffers != NULL;
+    }
+    if (ok) {
         run_segments(pool, job->ranges, range_scatter, job);
         run_segments(pool, (int)job->parts, parts_scatter, job);
     }
