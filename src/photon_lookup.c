@@ -183,6 +183,36 @@ static inline int64_t grid_coord(const PlookGrid *grid, float x, int axis)
     return (double)t > c ? t - 1 : t;
 }
 
+/* A cell coordinate range along one axis that holds [floor((lo - origin) / cell),
+ * floor((hi - origin) / cell)] (grid_coord's), by one multiplication each instead of a
+ * division: the product's relative error is far below `slack`, so the range is never short;
+ * it is one cell longer only where a bound lies within slack of a cell boundary, which adds
+ * candidates that the exact test drops. Clamped as grid_coord. */
+static inline void query_coords(const PlookGrid *grid, double inverse_cell, float lo, float hi,
+                                int axis, int64_t *first, int64_t *last)
+{
+    double slack = 0x1p-40;
+    double origin = (double)grid->origin[axis];
+    double c_lo = ((double)lo - origin) * inverse_cell;
+    double c_hi = ((double)hi - origin) * inverse_cell;
+    c_lo -= slack * (1.0 + fabs(c_lo));
+    c_hi += slack * (1.0 + fabs(c_hi));
+    double c[2] = {c_lo, c_hi};
+    int64_t out[2];
+    for (int k = 0; k < 2; k++) {
+        if (!(c[k] < 4e15)) {
+            out[k] = (int64_t)4e15;
+        } else if (!(c[k] > -4e15)) {
+            out[k] = -(int64_t)4e15;
+        } else {
+            int64_t t = (int64_t)c[k];
+            out[k] = (double)t > c[k] ? t - 1 : t;
+        }
+    }
+    *first = out[0];
+    *last = out[1];
+}
+
 static inline uint32_t point_bucket(const PlookGrid *grid, const float *p)
 {
     return grid_bucket(grid, grid_coord(grid, p[0], 0), grid_coord(grid, p[1], 1),
@@ -668,18 +698,81 @@ static bool point_within(const PhotonLookup *lookup, int i, const float query[3]
     return distance2(lookup, i, query) < r2;
 }
 
+/* The float pre-test of search_grid: squared distances below `inside` are within the radius,
+ * above `outside` beyond it; between them (or NaN) the exact test decides. */
+typedef struct FloatTest {
+    float q[3];
+    float inside, outside;
+    double r2;             /* the exact test's squared radius */
+} FloatTest;
+
+static inline float float_distance2(const float *pt, const float q[3])
+{
+    float dx = pt[0] - q[0];
+    float dy = pt[1] - q[1];
+    float dz = pt[2] - q[2];
+    return dx * dx + dy * dy + dz * dz;
+}
+
+/* Appends `slot` to result[*total] when it is within the radius, given its float squared
+ * distance d2: written always, kept when inside; one branch, on the rare candidate within the
+ * margin. */
+static inline void keep_within(const PhotonLookup *lookup, const FloatTest *t, int slot,
+                               float d2, int *result, int *total)
+{
+    bool in = d2 < t->inside;
+    bool margin = !(d2 < t->inside) & !(d2 > t->outside);
+    if (margin) {
+        in = point_within(lookup, slot, t->q, t->r2);
+    }
+    result[*total] = slot;
+    *total += in;
+}
+
+/* The slots in [first, end) within the radius, ascending, appended at result[total]; returns
+ * the new total. Most candidates are clearly outside: four at a time are computed and, when
+ * none of them could be within, passed over together. */
+static int test_run(const PhotonLookup *lookup, const FloatTest *t, int first, int end,
+                    int *result, int total)
+{
+    const float *points = lookup->grid.points;
+    int slot = first;
+    for (; slot + 4 <= end; slot += 4) {
+        const float *pt = points + 3 * (size_t)slot;
+        float d0 = float_distance2(pt, t->q);
+        float d1 = float_distance2(pt + 3, t->q);
+        float d2 = float_distance2(pt + 6, t->q);
+        float d3 = float_distance2(pt + 9, t->q);
+        /* Not "<= outside": a NaN goes to the exact test. */
+        bool beyond = (d0 > t->outside) & (d1 > t->outside) & (d2 > t->outside) &
+                      (d3 > t->outside);
+        if (!beyond) {
+            keep_within(lookup, t, slot, d0, result, &total);
+            keep_within(lookup, t, slot + 1, d1, result, &total);
+            keep_within(lookup, t, slot + 2, d2, result, &total);
+            keep_within(lookup, t, slot + 3, d3, result, &total);
+        }
+    }
+    for (; slot < end; slot++) {
+        keep_within(lookup, t, slot, float_distance2(points + 3 * (size_t)slot, t->q), result,
+                    &total);
+    }
+    return total;
+}
+
 /* The grid's answer: every bucket of the cells the query's ball touches, visited once each in
  * ascending bucket order, and within each bucket its slots in order (ascending global index),
- * through the exact test. */
+ * through the exact test. Runs of consecutive buckets are consecutive slots, read as one. */
 static int search_grid(const PhotonLookup *lookup, const float query[3], float radius,
                        PlookScratch *scratch)
 {
     const PlookGrid *grid = &lookup->grid;
     int64_t lo[3];
     int64_t hi[3];
+    double inverse_cell = 1.0 / (double)grid->cell;
     for (int k = 0; k < 3; k++) {
-        lo[k] = grid_coord(grid, query[k] - radius, k);
-        hi[k] = grid_coord(grid, query[k] + radius, k);
+        query_coords(grid, inverse_cell, query[k] - radius, query[k] + radius, k, &lo[k],
+                     &hi[k]);
     }
     int64_t cells = 1;
     for (int k = 0; k < 3 && cells <= PLOOK_MAX_CELLS; k++) {
@@ -705,8 +798,15 @@ static int search_grid(const PhotonLookup *lookup, const float query[3], float r
      * test's. Not where the squares could leave float's normal range. */
     float r2f = (float)r2;
     bool prefilter = r2f > PLOOK_FLOAT_MIN_R2 && r2f < PLOOK_FLOAT_MAX_R2;
-    float inside = r2f * (1.0f - PLOOK_FLOAT_MARGIN);
-    float outside = r2f * (1.0f + PLOOK_FLOAT_MARGIN);
+    FloatTest test = {{query[0], query[1], query[2]},
+                      r2f * (1.0f - PLOOK_FLOAT_MARGIN),
+                      r2f * (1.0f + PLOOK_FLOAT_MARGIN),
+                      r2};
+    if (!prefilter) {
+        /* Every candidate to the exact test. */
+        test.inside = -INFINITY;
+        test.outside = INFINITY;
+    }
     /* The distinct buckets of the cells, ascending (so the runs are read in memory order). */
     uint32_t buckets[PLOOK_MAX_CELLS];
     int n = 0;
@@ -722,38 +822,19 @@ static int search_grid(const PhotonLookup *lookup, const float query[3], float r
             }
         }
     }
-    for (int i = 0; i < n; i++) {
-        uint32_t b = buckets[i];
-        if (i > 0 && b == buckets[i - 1]) {
-            continue;
+    for (int i = 0; i < n;) {
+        /* buckets[i] .. buckets[j - 1]: one run of consecutive (or repeated) buckets. */
+        int j = i + 1;
+        while (j < n && buckets[j] - buckets[j - 1] <= 1u) {
+            j++;
         }
-        int first = grid->start[b];
-        int end = grid->start[b + 1];
+        int first = grid->start[buckets[i]];
+        int end = grid->start[buckets[j - 1] + 1];
+        i = j;
         if (!reserve_result(scratch, (int64_t)total + (end - first))) {
             return -1;
         }
-        int *result = scratch->result;
-        for (int slot = first; slot < end; slot++) {
-            const float *pt = grid->points + 3 * (size_t)slot;
-            bool in;
-            if (prefilter) {
-                float dx = pt[0] - query[0];
-                float dy = pt[1] - query[1];
-                float dz = pt[2] - query[2];
-                float d2 = dx * dx + dy * dy + dz * dz;
-                in = d2 < inside;
-                /* One branch, on the rare candidate within the margin; the answer itself is
-                 * not branched on (the slot is written always, kept when inside). */
-                bool margin = !(d2 < inside) & !(d2 > outside);
-                if (margin) {
-                    in = point_within(lookup, slot, query, r2);
-                }
-            } else {
-                in = point_within(lookup, slot, query, r2);
-            }
-            result[total] = slot;
-            total += in;
-        }
+        total = test_run(lookup, &test, first, end, scratch->result, total);
     }
     return total;
 }
