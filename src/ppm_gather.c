@@ -109,6 +109,35 @@ static Vec3 decode_direction(const int16_t in[2])
     return v3_normalize(d);
 }
 
+/* Whether the encoded direction `in` points to n's side: v3_dot(decode_direction(in), n) > 0,
+ * the same answer, decided without the divisions and the square root where the sign is clear.
+ * The encoded integers are the decoded direction times 32767 (folded the same way; at the fold
+ * both forms agree) to within 1e-6 a component, with an L1 norm of 32767, and normalizing only
+ * scales the dot by at least 1: where this dot is beyond 1e-3 of its largest magnitude, the
+ * decoded one has its sign, far outside its own rounding. The rest (about 0.1 % of the
+ * records, and any NaN) take the decoded test itself. */
+static bool arrives_on_side(const int16_t in[2], Vec3 n)
+{
+    float a = (float)in[0];
+    float b = (float)in[1];
+    float c = 32767.0f - fabsf(a) - fabsf(b);   /* exact: integers */
+    if (c < 0.0f) {
+        float x = (32767.0f - fabsf(b)) * (a >= 0.0f ? 1.0f : -1.0f);
+        float y = (32767.0f - fabsf(a)) * (b >= 0.0f ? 1.0f : -1.0f);
+        a = x;
+        b = y;
+    }
+    float dot = a * n.x + b * n.y + c * n.z;
+    float clear = 32767.0f * 1e-3f * (fabsf(n.x) + fabsf(n.y) + fabsf(n.z));
+    if (dot > clear) {
+        return true;
+    }
+    if (dot < -clear) {
+        return false;
+    }
+    return v3_dot(decode_direction(in), n) > 0.0f;
+}
+
 /* ---- storing the records --------------------------------------------------------------------- */
 
 static bool chunk_reserve(GatherChunk *c, int lanes)
@@ -346,7 +375,7 @@ static bool gather_point(const PpmGather *g, const HitPoint *hp, const float *re
         const PhotonRecord *rec = plook_payload(g->lookup, found_index[k]);
         /* A photon counts where the Lambertian f is non-zero: arriving on the eye's side of
          * the surface. */
-        if (v3_dot(decode_direction(rec->wi), hp->n) <= 0.0f) {
+        if (!arrives_on_side(rec->wi, hp->n)) {
             continue;
         }
         (*m)++;
