@@ -4,7 +4,7 @@
  *   1. The path tracer against bare Embree on the same geometry: camera samples and rays per
  *      second (wall and CPU), next to the raw rtcIntersect1 rate of random rays on the same
  *      Embree scene, on one thread; the ratio of the per-CPU-second rates is the share of bare
- *      ray-casting speed the renderer keeps.
+ *      ray-casting speed the renderer keeps, per mode the median over three rounds.
  *   2. Every wavelength mode's cost per camera sample relative to rgb (the paper's "costs about
  *      as much as RGB", measured).
  *   3. The wavelength part of the error alone, per mode, on measured spectra (the worked
@@ -124,8 +124,9 @@ static void ppm_run(RenderOptions *opt, int passes, int64_t photons, int width, 
 }
 
 /* Bare Embree on `scene`'s geometry (its own 1-thread device): rtcIntersect1 rays per
- * CPU-second of random rays in the scene bounds, printed; 0 with a Diag error. */
-static double raw_ray_rate(const Scene *scene, Diag *diag)
+ * CPU-second of random rays in the scene bounds (`seed` picks them), printed; 0 with a Diag
+ * error. */
+static double raw_ray_rate(const Scene *scene, uint64_t seed, Diag *diag)
 {
     GeomDevice *device = geom_device_create(1, diag);
     Geometry *geom = device ? geom_create(device, scene, diag) : NULL;
@@ -135,7 +136,7 @@ static double raw_ray_rate(const Scene *scene, Diag *diag)
     }
     long hits = 0;
     const long raw_rays = 4000000;
-    double raw_rate = geom_bench_raw_rays(geom, raw_rays, 1, &hits);
+    double raw_rate = geom_bench_raw_rays(geom, raw_rays, seed, &hits);
     printf("raw rtcIntersect1, random rays in the scene bounds, 1 thread: %.2f Mrays per "
            "CPU-second (%ld rays, %.0f%% hit)\n", raw_rate * 1e-6, raw_rays,
            100.0 * (double)hits / (double)raw_rays);
@@ -144,37 +145,62 @@ static double raw_ray_rate(const Scene *scene, Diag *diag)
     return raw_rate;
 }
 
+static int compare_doubles(const void *a, const void *b)
+{
+    double x = *(const double *)a;
+    double y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+#define THROUGHPUT_ROUNDS 3
+
+/* Section 1. One timing of bare Embree lasts about half a second on one thread and swings with
+ * the machine's other load, so the section runs THROUGHPUT_ROUNDS rounds, each a bare timing
+ * followed by every mode's render, and reports per mode the median of the rounds' ratios (each
+ * ratio against its own round's bare rate) and their range. */
 static int bench_throughput(RenderContext *ctx, const Scene *scene, const char *scene_path,
                             Diag *diag)
 {
-    printf("== 1. renderer against bare Embree: %s, %d threads\n", scene_path,
-           render_context_threads(ctx));
-    double raw_rate = raw_ray_rate(scene, diag);
-    if (!(raw_rate > 0.0)) {
-        return fail(diag);
-    }
-    printf("%-16s %6s %6s %12s %14s %12s %12s %8s\n", "mode", "spp", "lanes", "samples/s",
-           "samples/cpu-s", "rays/s", "rays/cpu-s", "ratio");
+    printf("== 1. renderer against bare Embree: %s, %d threads, %d rounds\n", scene_path,
+           render_context_threads(ctx), THROUGHPUT_ROUNDS);
     struct {
         const char *mode;
         int spp;
-    } runs[] = {{"tristimulus:1", 16}, {"spectral:400", 6}};
-    int status = 0;
-    for (size_t i = 0; i < sizeof(runs) / sizeof(runs[0]); i++) {
-        RenderStats st;
-        if (!timed_render(ctx, scene, runs[i].mode, runs[i].spp, &st, diag)) {
-            status = fail(diag);
-            break;
+    } runs[] = {{"tristimulus:1", 16}, {"tristimulus:5", 16}, {"hero:3", 16},
+                {"spectral:16", 8},    {"spectral:400", 6}};
+    enum { MODES = sizeof(runs) / sizeof(runs[0]) };
+    double ratio[MODES][THROUGHPUT_ROUNDS];
+    for (int round = 0; round < THROUGHPUT_ROUNDS; round++) {
+        double raw_rate = raw_ray_rate(scene, (uint64_t)round + 1, diag);
+        if (!(raw_rate > 0.0)) {
+            return fail(diag);
         }
-        double paths = (double)st.counters.paths;
-        double rays = (double)st.counters.rays;
-        double rays_per_cpu = rays / st.cpu_seconds;
-        printf("%-16s %6d %6d %12.0f %14.0f %12.0f %12.0f %7.1f%%\n", runs[i].mode, st.passes,
-               st.lanes, paths / st.seconds, paths / st.cpu_seconds, rays / st.seconds,
-               rays_per_cpu, 100.0 * rays_per_cpu / raw_rate);
+        printf("%-16s %6s %6s %12s %14s %12s %12s %8s\n", "mode", "spp", "lanes", "samples/s",
+               "samples/cpu-s", "rays/s", "rays/cpu-s", "ratio");
+        for (int i = 0; i < MODES; i++) {
+            RenderStats st;
+            if (!timed_render(ctx, scene, runs[i].mode, runs[i].spp, &st, diag)) {
+                return fail(diag);
+            }
+            double paths = (double)st.counters.paths;
+            double rays = (double)st.counters.rays;
+            double rays_per_cpu = rays / st.cpu_seconds;
+            ratio[i][round] = rays_per_cpu / raw_rate;
+            printf("%-16s %6d %6d %12.0f %14.0f %12.0f %12.0f %7.1f%%\n", runs[i].mode,
+                   st.passes, st.lanes, paths / st.seconds, paths / st.cpu_seconds,
+                   rays / st.seconds, rays_per_cpu, 100.0 * ratio[i][round]);
+        }
     }
-    printf("ratio = renderer rays per CPU-second / raw rtcIntersect1 rays per CPU-second\n\n");
-    return status;
+    printf("ratio = renderer rays per CPU-second / raw rtcIntersect1 rays per CPU-second; "
+           "per mode, the median of the rounds (range):\n");
+    for (int i = 0; i < MODES; i++) {
+        qsort(ratio[i], THROUGHPUT_ROUNDS, sizeof(double), compare_doubles);
+        printf("  %-16s %5.1f%% (%.1f-%.1f%%)\n", runs[i].mode,
+               100.0 * ratio[i][THROUGHPUT_ROUNDS / 2], 100.0 * ratio[i][0],
+               100.0 * ratio[i][THROUGHPUT_ROUNDS - 1]);
+    }
+    printf("\n");
+    return 0;
 }
 
 /* Section 8: photon tracing against bare Embree on the dispersion scene. A ppm render of 8x6
@@ -190,7 +216,7 @@ static int bench_photon_throughput(RenderContext *ctx, const char *data_dir, Dia
     }
     printf("== 8. photon tracing against bare Embree: %s, %d threads\n", path,
            render_context_threads(ctx));
-    double raw_rate = raw_ray_rate(scene, diag);
+    double raw_rate = raw_ray_rate(scene, 1, diag);
     RenderOptions opt;
     bool ok = raw_rate > 0.0 && render_options_init(&opt, scene, diag);
     RenderStats st;
