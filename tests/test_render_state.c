@@ -769,9 +769,15 @@ Test(render_state, a_removed_checkpoint_directory_is_retried, .timeout = 120)
     pid_t pid = start_cli_logged(run, log, 0);
     int status = 0;
     cr_assert(wait_for_save(pid, state, 0.0, &status), "the run ended before its first save");
-    char command[1024];
-    snprintf(command, sizeof(command), "rm -rf %s", dir);
-    cr_assert_eq(tu_run(command, output, sizeof(output)), 0);
+    /* Renamed away first, in one step: `rm -rf` of the live directory races with the saves,
+     * which keep making temporary files in it while rm empties it. */
+    char gone[620];
+    snprintf(gone, sizeof(gone), "%s.gone", dir);
+    char command[1300];
+    snprintf(command, sizeof(command), "rm -rf %s", gone);   /* a previous run's */
+    cr_assert_eq(tu_run(command, output, sizeof(output)), 0, "%s", output);
+    cr_assert_eq(rename(dir, gone), 0, "%s: %s", dir, strerror(errno));
+    cr_assert_eq(tu_run(command, output, sizeof(output)), 0, "%s", output);
     cr_assert(wait_for_text(pid, log, "checkpoint not saved"), "the run ended: %d", status);
     cr_assert(log_has(log, "does not exist"), "the warning does not name the cause");
     make_dir(dir);
@@ -817,15 +823,23 @@ Test(render_state, a_stop_in_a_long_photon_pass_is_answered_at_once, .timeout = 
     cr_assert(!tu_file_exists(out), "an image without a whole pass");
     cr_assert(log_has(log, "before the first whole pass: no image written"), "not said");
     /* A second signal, of either kind, ends the process at once (once the first one's handler
-     * has run: two sent together may reach two threads while both are still handled). */
-    pid = start_cli_logged(run, log, 0);
-    sleep_s(1.0);
-    kill(pid, SIGINT);
-    sleep_s(0.05);
-    kill(pid, SIGTERM);
-    wait_cli(pid, &killed);
-    cr_assert(killed, "a second signal did not end the process");
-    cr_assert(!tu_file_exists(out));
+     * has run: two sent together may reach two threads while both are still handled). The
+     * stop itself can be over before the second signal arrives (it exits 130 then), so the
+     * pair is sent up to 8 times, the gap shrinking; one must end in the kill. */
+    bool second_killed = false;
+    double gap = 0.05;
+    for (int attempt = 0; attempt < 8 && !second_killed; attempt++, gap *= 0.5) {
+        pid = start_cli_logged(run, log, 0);
+        sleep_s(1.0);
+        kill(pid, SIGINT);
+        sleep_s(gap);
+        kill(pid, SIGTERM);
+        int code = wait_cli(pid, &killed);
+        cr_assert(killed || code == 128 + SIGINT, "exit %d after SIGINT and SIGTERM", code);
+        second_killed = killed;
+        cr_assert(!tu_file_exists(out));
+    }
+    cr_assert(second_killed, "a second signal did not end the process");
 
     snprintf(run, sizeof(run), "render %s %s --passes 0 --time 1000 --photons 5000 -o %s", SCENE,
              args, out);
