@@ -14,6 +14,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/mount.h>
+#include <sys/prctl.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
@@ -325,8 +326,14 @@ static pid_t start_cli_logged(const char *args, const char *log, rlim_t file_lim
     char command[4096];
     snprintf(command, sizeof(command), "exec env TRISTIM_DATA_DIR=cmf %s %s >%s 2>&1",
              tu_cli(), args, log);
+    pid_t parent = getpid();
     pid_t pid = fork();
     if (pid == 0) {
+        /* Killed with the test: a failed assertion ends the test's process before it reaps its
+         * renders, and a render of a million samples would run on for hours. */
+        if (prctl(PR_SET_PDEATHSIG, SIGKILL) != 0 || getppid() != parent) {
+            _exit(127);
+        }
         if (file_limit > 0) {
             struct rlimit limit = {file_limit, file_limit};
             signal(SIGXFSZ, SIG_IGN);
