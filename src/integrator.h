@@ -101,6 +101,16 @@ static inline int integ_first_vertex_dim(const RenderJob *job)
     return SAMPLE_DIM_CAMERA_END + wavelength_dims;
 }
 
+/* Whether a path draws from its sample's own random stream (sampler.h's `rng`): with the random
+ * sampler always, and with the random wavelength sequence where the path draws its own
+ * wavelengths (pt's camera paths, not ppm's photons, which take the pass's). Where it does not,
+ * the stream is left unseeded (RNG_UNSEEDED). */
+static inline bool integ_draws_own_stream(const RenderJob *job, bool own_wavelengths)
+{
+    return job->options->sampler == SAMPLER_RANDOM ||
+           (own_wavelengths && job->sampler.sequence == WL_SEQ_RANDOM);
+}
+
 typedef bool (*IntegratorFn)(const RenderJob *job, struct Image *image, RenderStats *stats,
                              struct Diag *diag);
 

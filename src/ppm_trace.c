@@ -94,9 +94,7 @@ void ppm_trace_chunk(const Ppm *ppm, int chunk, PhotonSink *sink, PathCounters *
     /* The chunk's photons are consecutive points of one sequence: each takes its unscrambled
      * points from the last photon's (sampler.h). */
     SamplerPointCache points = {{0}, {0}};
-    /* Only the random sampler draws from a photon's own stream (its wavelengths are the
-     * pass's), so the Sobol' sampler's photons leave it unseeded. */
-    bool seeded = job->options->sampler == SAMPLER_RANDOM;
+    bool seeded = integ_draws_own_stream(job, false);   /* a photon's wavelengths are the pass's */
     /* After a failed allocation the pass fails: the chunk's other photons would each retry it,
      * so they are not traced. */
     for (int64_t j = first; j < last && !sink->failed; j++) {

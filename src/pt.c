@@ -209,8 +209,7 @@ bool pt_render(const RenderJob *job, Image *image, RenderStats *stats, Diag *dia
         free(counters);
         return false;
     }
-    bool seeded = job->options->sampler == SAMPLER_RANDOM ||
-                  job->sampler.sequence == WL_SEQ_RANDOM;
+    bool seeded = integ_draws_own_stream(job, true);
     PtPass pass = {job, &film, counters, 0, integ_first_vertex_dim(job),
                    wl_mode_inverted_lanes(&job->sampler.mode), seeded, {0}};
     uint64_t per_pass = (uint64_t)film.width * (uint64_t)film.height;
