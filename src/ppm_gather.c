@@ -95,18 +95,22 @@ static void encode_direction(Vec3 d, int16_t out[2])
     out[1] = (int16_t)lrintf(clampf(v, -1.0f, 1.0f) * 32767.0f);
 }
 
+/* The octahedral map's unfolding at scale `one` (1, or 32767 for the encoded integers): the
+ * direction (x, y, z) before normalizing, from the encoded (x, y); the lower half folded back. */
+static inline Vec3 octahedral_unfold(float x, float y, float one)
+{
+    Vec3 d = v3(x, y, one - fabsf(x) - fabsf(y));
+    if (d.z < 0.0f) {
+        d.x = (one - fabsf(y)) * (x >= 0.0f ? 1.0f : -1.0f);
+        d.y = (one - fabsf(x)) * (y >= 0.0f ? 1.0f : -1.0f);
+    }
+    return d;
+}
+
 static Vec3 decode_direction(const int16_t in[2])
 {
-    float u = (float)in[0] / 32767.0f;
-    float v = (float)in[1] / 32767.0f;
-    Vec3 d = v3(u, v, 1.0f - fabsf(u) - fabsf(v));
-    if (d.z < 0.0f) {
-        float x = (1.0f - fabsf(v)) * (u >= 0.0f ? 1.0f : -1.0f);
-        float y = (1.0f - fabsf(u)) * (v >= 0.0f ? 1.0f : -1.0f);
-        d.x = x;
-        d.y = y;
-    }
-    return v3_normalize(d);
+    return v3_normalize(
+        octahedral_unfold((float)in[0] / 32767.0f, (float)in[1] / 32767.0f, 1.0f));
 }
 
 /* Whether the encoded direction `in` points to n's side: v3_dot(decode_direction(in), n) > 0,
@@ -118,16 +122,8 @@ static Vec3 decode_direction(const int16_t in[2])
  * records, and any NaN) take the decoded test itself. */
 static bool arrives_on_side(const int16_t in[2], Vec3 n)
 {
-    float a = (float)in[0];
-    float b = (float)in[1];
-    float c = 32767.0f - fabsf(a) - fabsf(b);   /* exact: integers */
-    if (c < 0.0f) {
-        float x = (32767.0f - fabsf(b)) * (a >= 0.0f ? 1.0f : -1.0f);
-        float y = (32767.0f - fabsf(a)) * (b >= 0.0f ? 1.0f : -1.0f);
-        a = x;
-        b = y;
-    }
-    float dot = a * n.x + b * n.y + c * n.z;
+    Vec3 d = octahedral_unfold((float)in[0], (float)in[1], 32767.0f);   /* exact: integers */
+    float dot = d.x * n.x + d.y * n.y + d.z * n.z;
     float clear = 32767.0f * 1e-3f * (fabsf(n.x) + fabsf(n.y) + fabsf(n.z));
     if (dot > clear) {
         return true;
