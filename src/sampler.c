@@ -31,7 +31,31 @@ void sampler_points(uint32_t index, uint32_t points[SOBOL_DIMS])
     }
 }
 
-void sampler_get2(Sampler *s, int dim, float *u, float *v)
+float sampler_get_general(Sampler *s, int dim)
+{
+    if (s->kind == SAMPLER_RANDOM) {
+        return rng_uniform(&s->rng);
+    }
+    if (dim >= SOBOL_DIMS) {
+        /* Past the table: a hash of the sequence, the index and the dimension. */
+        uint32_t h = sampler_dimension_seed(s, dim);
+        return sobol_to_float(sampler_hash32(h ^ sampler_hash32(s->index ^ 0x85EBCA6Bu)));
+    }
+    uint32_t x;
+    if (s->points) {
+        x = s->points[dim];
+    } else if (s->cache) {
+        SamplerPointCache *c = s->cache;
+        x = c->point[dim] ^ sobol_u32_reversed(c->index[dim] ^ s->index, dim);
+        c->index[dim] = s->index;
+        c->point[dim] = x;
+    } else {
+        x = sobol_u32_reversed(s->index, dim);
+    }
+    return sampler_scrambled(s, x, dim);
+}
+
+void sampler_get2_general(Sampler *s, int dim, float *u, float *v)
 {
     if (s->kind == SAMPLER_RANDOM || dim + 1 >= SOBOL_DIMS || s->points || s->cache) {
         *u = sampler_get(s, dim);
@@ -48,8 +72,6 @@ void sampler_get2(Sampler *s, int dim, float *u, float *v)
         x ^= *a & mask;
         y ^= *b & mask;
     }
-    *u = sampler_reversed_to_float(
-        sobol_owen_permute_reversed(x, sampler_dimension_seed(s, dim)));
-    *v = sampler_reversed_to_float(
-        sobol_owen_permute_reversed(y, sampler_dimension_seed(s, dim + 1)));
+    *u = sampler_scrambled(s, x, dim);
+    *v = sampler_scrambled(s, y, dim + 1);
 }

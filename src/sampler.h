@@ -145,29 +145,24 @@ static inline float sampler_reversed_to_float(uint32_t r)
     return (float)top24 * 0x1p-24f;
 }
 
+/* The value in table dimension `dim` from its unscrambled point `x` (bit-reversed). */
+static inline float sampler_scrambled(const Sampler *s, uint32_t x, int dim)
+{
+    uint32_t seed = sampler_dimension_seed(s, dim);
+    return sampler_reversed_to_float(sobol_owen_permute_reversed(x, seed));
+}
+
+/* sampler_get for every case but the common one (a Sobol' table dimension with the pass's
+ * `points`), out of line so that the inline part stays small. */
+float sampler_get_general(Sampler *s, int dim);
+
 /* The sample's value in dimension `dim`, in [0, 1). Inline: a path asks a few dozen times. */
 static inline float sampler_get(Sampler *s, int dim)
 {
-    if (s->kind == SAMPLER_RANDOM) {
-        return rng_uniform(&s->rng);
+    if (s->kind == SAMPLER_SOBOL && s->points && dim < SOBOL_DIMS) {
+        return sampler_scrambled(s, s->points[dim], dim);
     }
-    uint32_t h = sampler_dimension_seed(s, dim);
-    if (dim < SOBOL_DIMS) {
-        uint32_t x;
-        if (s->points) {
-            x = s->points[dim];
-        } else if (s->cache) {
-            SamplerPointCache *c = s->cache;
-            x = c->point[dim] ^ sobol_u32_reversed(c->index[dim] ^ s->index, dim);
-            c->index[dim] = s->index;
-            c->point[dim] = x;
-        } else {
-            x = sobol_u32_reversed(s->index, dim);
-        }
-        return sampler_reversed_to_float(sobol_owen_permute_reversed(x, h));
-    }
-    /* Past the table: a hash of the sequence, the index and the dimension. */
-    return sobol_to_float(sampler_hash32(h ^ sampler_hash32(s->index ^ 0x85EBCA6Bu)));
+    return sampler_get_general(s, dim);
 }
 
 /* sampler_get where `needed`; elsewhere 0, not computed by the Sobol' sampler (a number that
@@ -178,9 +173,20 @@ static inline float sampler_get_if(Sampler *s, int dim, bool needed)
     return needed || s->kind == SAMPLER_RANDOM ? sampler_get(s, dim) : 0.0f;
 }
 
+/* sampler_get2 for every case but the common one, out of line. */
+void sampler_get2_general(Sampler *s, int dim, float *u, float *v);
+
 /* Dimensions `dim` and `dim + 1` at once (the same numbers as two sampler_get calls, in that
  * order, for less work). */
-void sampler_get2(Sampler *s, int dim, float *u, float *v);
+static inline void sampler_get2(Sampler *s, int dim, float *u, float *v)
+{
+    if (s->kind == SAMPLER_SOBOL && s->points && dim + 1 < SOBOL_DIMS) {
+        *u = sampler_scrambled(s, s->points[dim], dim);
+        *v = sampler_scrambled(s, s->points[dim + 1], dim + 1);
+        return;
+    }
+    sampler_get2_general(s, dim, u, v);
+}
 
 /* The value of `slot` at the path's vertex `depth` (surface interactions before it). */
 static inline float sampler_vertex(Sampler *s, int depth, SampleSlot slot)
