@@ -143,8 +143,7 @@ float mat_eval(const Bsdf *bsdf, Vec3 wo, Vec3 wi, Spec *f)
         return 0.0f;
     }
     /* Lambertian: f = albedo / pi. */
-    spec_copy(f, &bsdf->albedo);
-    spec_scale(f, cos_i * INV_PI_F);
+    spec_scaled(f, &bsdf->albedo, cos_i * INV_PI_F);
     return smp_cosine_hemisphere_pdf(cos_i);
 }
 

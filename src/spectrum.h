@@ -249,6 +249,14 @@ static inline void spec_copy(Spec *dst, const Spec *src)
         dst->v[i] = src->v[i];
     }
 }
+/* out = a * s (out may not alias a) */
+static inline void spec_scaled(Spec *out, const Spec *a, float s)
+{
+    out->count = a->count;
+    for (int i = 0; i < a->count; i++) {
+        out->v[i] = a->v[i] * s;
+    }
+}
 /* a *= b */
 static inline void spec_mul(Spec *a, const Spec *b)
 {
