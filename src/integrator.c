@@ -57,9 +57,24 @@ bool integ_continue(PathState *st, Spec *beta, const Hit *hit, const BsdfSample 
     return !spec_is_black(beta);
 }
 
+/* The radiance of `emitter` (-1: the background) at the lanes of `wl`, through the memo. */
+static const Spec *emission(const RenderJob *job, const Wavelengths *wl, int emitter,
+                            EmissionMemo *memo)
+{
+    if (memo->emitter != emitter) {
+        if (emitter >= 0) {
+            light_emission(&job->lights, emitter, &job->curves, wl, &memo->value);
+        } else {
+            light_background(&job->lights, &job->curves, wl, &memo->value);
+        }
+        memo->emitter = emitter;
+    }
+    return &memo->value;
+}
+
 PathEvent integ_follow(const RenderJob *job, const Wavelengths *wl, PathState *st, Spec *beta,
                        const Hit *known, TransportMode mode, Sampler *smp, Hit *hit, Bsdf *bsdf,
-                       Spec *L, PathCounters *counters)
+                       Spec *L, EmissionMemo *memo, PathCounters *counters)
 {
     const Scene *scene = job->scene;
     const LightSet *lights = &job->lights;
@@ -80,8 +95,7 @@ PathEvent integ_follow(const RenderJob *job, const Wavelengths *wl, PathState *s
                 float w = st->prev_delta
                               ? 1.0f
                               : smp_power_heuristic(st->prev_pdf, light_background_pdf(lights));
-                light_background(lights, &job->curves, wl, &scratch);
-                spec_add_product(L, beta, &scratch, w);
+                spec_add_product(L, beta, emission(job, wl, -1, memo), w);
             }
             return PATH_END;
         }
@@ -92,8 +106,7 @@ PathEvent integ_follow(const RenderJob *job, const Wavelengths *wl, PathState *s
                                          : smp_power_heuristic(st->prev_pdf,
                                                                light_pdf(lights, hit->light,
                                                                          st->prev_p, hit->p));
-                light_emission(lights, hit->light, &job->curves, wl, &scratch);
-                spec_add_product(L, beta, &scratch, w);
+                spec_add_product(L, beta, emission(job, wl, hit->light, memo), w);
             }
             return PATH_END;
         }
@@ -127,7 +140,7 @@ PathEvent integ_follow(const RenderJob *job, const Wavelengths *wl, PathState *s
 
 void integ_sample_light(const RenderJob *job, const Wavelengths *wl, const Hit *hit,
                         const Bsdf *bsdf, Vec3 wo, const Spec *beta, Sampler *smp, int depth,
-                        bool mis, PathCounters *counters, Spec *L)
+                        bool mis, PathCounters *counters, EmissionMemo *memo, Spec *L)
 {
     const LightSet *lights = &job->lights;
     float u_light = sampler_vertex_if(smp, depth, SLOT_LIGHT_CHOICE,
@@ -152,15 +165,9 @@ void integ_sample_light(const RenderJob *job, const Wavelengths *wl, const Hit *
     if (blocked) {
         return;
     }
-    Spec le;
-    if (ls.emitter >= 0) {
-        light_emission(lights, ls.emitter, &job->curves, wl, &le);
-    } else {
-        light_background(lights, &job->curves, wl, &le);
-    }
-    spec_mul(&le, &f);
+    spec_mul(&f, emission(job, wl, ls.emitter, memo));
     float weight = mis ? smp_power_heuristic(ls.pdf, bsdf_pdf) : 1.0f;
-    spec_add_product(L, beta, &le, weight / ls.pdf);
+    spec_add_product(L, beta, &f, weight / ls.pdf);
 }
 
 static double now_seconds(clockid_t clock)

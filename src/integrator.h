@@ -144,16 +144,36 @@ typedef enum PathEvent {
     PATH_EVENT_COUNT
 } PathEvent;
 
+/* The radiance of the last emitter a path asked for, at the path's lanes: the lanes keep their
+ * wavelengths along a path, so every vertex that sees the same emitter (light sampling, a
+ * light hit, the background) reads it from here instead of evaluating the emitter's curve
+ * again. One per path, on its stack; a split part (other lanes) needs its own. */
+typedef struct EmissionMemo {
+    int emitter;                 /* whose radiance `value` holds: an emitter, -1 for the
+                                    background, INTEG_MEMO_EMPTY for none */
+    Spec value;
+} EmissionMemo;
+
+#define INTEG_MEMO_EMPTY (-2)
+
+/* A memo holding nothing (only the tag is written: `value` is a large array). */
+static inline void integ_memo_clear(EmissionMemo *memo)
+{
+    memo->emitter = INTEG_MEMO_EMPTY;
+}
+
 /* Follow the path from st's next ray through delta interactions (specular reflection and
  * refraction, Russian roulette included) until one of the events above. `known`, when not
  * NULL, is the first ray's hit (a split bundle resumes where it split). When `L` is not NULL,
  * emission found on the way (the background, the front of a light) is added to it with its MIS
- * weight against light sampling at the last non-delta vertex (1 after a delta one). This is
+ * weight against light sampling at the last non-delta vertex (1 after a delta one), the
+ * emitters' radiance looked up through `memo` (the path's; unused, and may be NULL, without
+ * `L`). This is
  * the camera path up to the first non-specular hit shared by pt and ppm, and the photon path
  * between two stored photons. */
 PathEvent integ_follow(const RenderJob *job, const Wavelengths *wl, PathState *st, Spec *beta,
                        const Hit *known, TransportMode mode, Sampler *smp, Hit *hit, Bsdf *bsdf,
-                       Spec *L, PathCounters *counters);
+                       Spec *L, EmissionMemo *memo, PathCounters *counters);
 
 /* Continue from the vertex at `hit` along a BSDF sample with throughput weight `weight`:
  * updates beta and st, applies Russian roulette (after INTEG_RR_START_DEPTH interactions, with
@@ -164,10 +184,11 @@ bool integ_continue(PathState *st, Spec *beta, const Hit *hit, const BsdfSample 
 /* Next-event estimation at the non-delta vertex `depth` (at `hit`, BSDF set up for `wo`): one
  * light sample from the vertex's three light slots, added to L times beta. With `mis` it is
  * weighted against BSDF sampling (power heuristic; the path goes on and may find the light
- * itself), without it the sample is the whole direct-light estimate (ppm's hit points). */
+ * itself), without it the sample is the whole direct-light estimate (ppm's hit points). The
+ * light's radiance comes through the path's `memo`. */
 void integ_sample_light(const RenderJob *job, const Wavelengths *wl, const Hit *hit,
                         const Bsdf *bsdf, Vec3 wo, const Spec *beta, Sampler *smp, int depth,
-                        bool mis, PathCounters *counters, Spec *L);
+                        bool mis, PathCounters *counters, EmissionMemo *memo, Spec *L);
 
 /* The integrator for `kind`, or NULL when it is not available in this build. */
 IntegratorFn integrator_find(IntegratorKind kind);

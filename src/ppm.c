@@ -135,10 +135,12 @@ static void eye_follow(Ppm *ppm, int pixel, const Wavelengths *wl, PathState st,
     const RenderJob *job = ppm->job;
     Spec L;
     spec_fill(&L, wl->count, 0.0f);
+    EmissionMemo memo;
+    integ_memo_clear(&memo);
     Hit hit;
     Bsdf bsdf;
     PathEvent event = integ_follow(job, wl, &st, beta, known, TRANSPORT_RADIANCE, smp, &hit,
-                                   &bsdf, &L, counters);
+                                   &bsdf, &L, &memo, counters);
     if (event == PATH_SPLIT) {
         add_direct(&ppm->stats[pixel], wl, &L);
         counters->splits++;
@@ -162,7 +164,7 @@ static void eye_follow(Ppm *ppm, int pixel, const Wavelengths *wl, PathState st,
         /* Direct light by light sampling: photons that arrive straight from a light are not
          * stored, so this sample is the hit point's whole direct term (no MIS). */
         integ_sample_light(job, wl, &hit, &bsdf, v3_neg(st.dir), beta, smp, st.depth, false,
-                           counters, &L);
+                           counters, &memo, &L);
     }
     add_direct(&ppm->stats[pixel], wl, &L);
     if (event == PATH_SURFACE) {

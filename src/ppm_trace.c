@@ -53,7 +53,7 @@ static void trace_photon(const Ppm *ppm, PhotonSink *sink, const Wavelengths *wl
         Hit hit;
         Bsdf bsdf;
         PathEvent event = integ_follow(job, wl, &st, power, known, TRANSPORT_IMPORTANCE, smp,
-                                       &hit, &bsdf, NULL, counters);
+                                       &hit, &bsdf, NULL, NULL, counters);
         known = NULL;
         if (event == PATH_END) {
             return;

@@ -79,12 +79,14 @@ static void trace_path(const RenderJob *job, const Wavelengths *wl, PathState st
 {
     Spec L;
     Spec weight;
+    EmissionMemo memo;
+    integ_memo_clear(&memo);
     spec_fill(&L, wl->count, 0.0f);
     for (;;) {
         Hit hit;
         Bsdf bsdf;
         PathEvent event = integ_follow(job, wl, &st, beta, known, TRANSPORT_RADIANCE, smp, &hit,
-                                       &bsdf, &L, counters);
+                                       &bsdf, &L, &memo, counters);
         known = NULL;
         if (event == PATH_SPLIT) {
             flush(wl, &L, xyz);
@@ -95,7 +97,8 @@ static void trace_path(const RenderJob *job, const Wavelengths *wl, PathState st
             break;
         }
         Vec3 wo = v3_neg(st.dir);
-        integ_sample_light(job, wl, &hit, &bsdf, wo, beta, smp, st.depth, true, counters, &L);
+        integ_sample_light(job, wl, &hit, &bsdf, wo, beta, smp, st.depth, true, counters, &memo,
+                           &L);
         float u1;
         float u2;
         sampler_vertex2(smp, st.depth, SLOT_BSDF_U, &u1, &u2);
