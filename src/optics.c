@@ -40,6 +40,16 @@ static inline double complex cplx(double re, double im)
     return z + im * (double complex)I;
 }
 
+/* re + i im with both parts exactly as given, a signed zero included (a complex number is laid
+ * out as two doubles, C99 6.2.5). */
+static inline double complex from_parts(double re, double im)
+{
+    double complex z;
+    ((double *)&z)[0] = re;
+    ((double *)&z)[1] = im;
+    return z;
+}
+
 /* i z, exactly. */
 static inline double complex times_i(double complex z)
 {
@@ -240,7 +250,9 @@ double optics_fresnel_conductor(double cos_i, double eta_i, double eta, double k
 /* sin(x) / x, 1 at 0, given sin_x = csin(x). */
 static double complex sinc(double complex x, double complex sin_x)
 {
-    if (cabs(x) < 1e-3) {
+    /* |x|: hypot(a, 0) is fabs(a) exactly (C99 F.9.4.3), so a real phase skips the hypot. */
+    double size = cimag(x) == 0.0 ? fabs(creal(x)) : cabs(x);
+    if (size < 1e-3) {
         /* Taylor series; the first omitted term, x^6 / 5040, is below 2e-22. */
         double complex x2 = x * x;
         return 1.0 - x2 / 6.0 * (1.0 - x2 / 20.0);
@@ -262,8 +274,19 @@ static FilmPhase film_phase(double complex delta)
     FilmPhase ph;
     ph.thick = !(cimag(delta) <= 1.0);
     if (!ph.thick) {
-        ph.cos_d = ccos(delta);
-        ph.sin_d = csin(delta);
+        if (cimag(delta) == 0.0 && creal(delta) != 0.0) {
+            /* A propagating film's phase is real: ccos and csin of x + 0i are cos x - 0i sin x
+             * and sin x + 0i cos x, the same values (signed zeros included) without the
+             * hyperbolic half of their work. */
+            double x = creal(delta);
+            double cos_x = cos(x);
+            double sin_x = sin(x);
+            ph.cos_d = from_parts(cos_x, -0.0 * sin_x);
+            ph.sin_d = from_parts(sin_x, 0.0 * cos_x);
+        } else {
+            ph.cos_d = ccos(delta);
+            ph.sin_d = csin(delta);
+        }
         ph.sinc_d = sinc(delta, ph.sin_d);
         ph.e = 0.0;
     } else {
