@@ -21,19 +21,22 @@
 /* The radius index: a hash grid of cubic cells of side `cell`. A point's cell (ix, iy, iz) is
  * floor((p - origin) / cell) per axis; cells hash into `bucket_count` (a power of two) buckets.
  * The points are stored again in bucket order (counting sort, stable): bucket b's points are
- * the slots start[b] .. start[b + 1), ascending in global index, with their positions and
- * payloads at those slots, so a query reads each bucket as one run. Distinct cells
- * may share a bucket: that only adds candidates, which the exact test drops. */
+ * the slots start[b] .. start[b + 1), ascending in global index, so a query reads each bucket
+ * as one run. A slot holds its point and its payload side by side (`stride` bytes), so the
+ * payload of a point the query keeps is read from the lines its position test just loaded, and
+ * the sort writes one stream per bucket range, not two. Distinct cells may share a bucket: that
+ * only adds candidates, which the exact test drops. */
 typedef struct PlookGrid {
     float origin[3];
     float cell;
     uint32_t bucket_count;
     int *start;            /* bucket_count + 1 */
-    float *points;         /* 3 per slot */
-    unsigned char *payload; /* payload_bytes per slot */
+    unsigned char *slots;  /* per slot: x y z (floats), then the payload; stride bytes */
+    size_t stride;         /* slot_stride(payload_bytes) */
     size_t capacity;       /* buckets start[] holds room for */
-    int slot_capacity;
-    size_t payload_capacity;   /* bytes */
+    size_t slot_capacity;  /* bytes slots[] holds */
+    float *tree_points;    /* the flann kind: the slots' points alone, 3 floats each */
+    int tree_capacity;
     int *bucket_of;        /* build scratch: each point's bucket until the scatter */
     int bucket_of_capacity;
 } PlookGrid;
@@ -43,12 +46,11 @@ const char *const plook_kind_names[PLOOK_KIND_COUNT] = {
     [PLOOK_FLANN] = "flann",
 };
 
-/* The slot order (grid.points, grid.payload) is built for both kinds; `tree` indexes it for
- * the flann kind. */
+/* The slot order (grid.slots) is built for both kinds; `tree` indexes it for the flann kind. */
 struct PhotonLookup {
     PlookGrid grid;
     PlookKind kind;         /* of the builds (plook_set_kind) */
-    KdTree *tree;           /* the flann kind's trees over grid.points (empty otherwise) */
+    KdTree *tree;           /* the flann kind's trees over grid.tree_points (empty otherwise) */
     float *points;          /* plook_fill's buffer: 3 floats per point, in global index order */
     unsigned char *payload; /* payload_bytes per point, in global index order */
     size_t payload_bytes;
@@ -58,12 +60,24 @@ struct PhotonLookup {
     int filled;             /* points written since plook_fill, awaiting plook_build */
 };
 
+/* The buckets of a grid query's cells, as runs of consecutive buckets, ascending: a function
+ * of the cells' coordinate range and the bucket count alone (grid_bucket), so a query whose
+ * range is the last one's (neighbouring hit points mostly share one) reuses them. */
+typedef struct PlookRuns {
+    int64_t lo[3], hi[3];  /* the cell range they are of */
+    uint32_t bucket_count; /* of the grid they were found in; 0: none yet */
+    int count;
+    uint32_t first[PLOOK_MAX_CELLS];   /* run r: buckets first[r] .. last[r] */
+    uint32_t last[PLOOK_MAX_CELLS];
+} PlookRuns;
+
 /* The grid's answer is built in `result`; the trees' lives in `kd`. */
 struct PlookScratch {
     int *result;           /* the grid's answer: slots, ascending */
     int result_capacity;
     double *distances;     /* kth_distance_grid: squared distances within the cap */
     int distance_capacity;
+    PlookRuns runs;        /* the last grid query's */
     KdScratch *kd;
 };
 
@@ -105,8 +119,8 @@ void plook_destroy(PhotonLookup *lookup)
     free(lookup->points);
     free(lookup->payload);
     free(lookup->grid.start);
-    free(lookup->grid.points);
-    free(lookup->grid.payload);
+    free(lookup->grid.slots);
+    free(lookup->grid.tree_points);
     free(lookup->grid.bucket_of);
     free(lookup);
 }
@@ -219,6 +233,19 @@ static inline uint32_t point_bucket(const PlookGrid *grid, const float *p)
                        grid_coord(grid, p[2], 2));
 }
 
+/* The bytes of a slot: its point and a payload of `payload_bytes`, rounded up to whole floats
+ * (so every slot's point is aligned). */
+static size_t slot_stride(size_t payload_bytes)
+{
+    return 3 * sizeof(float) + (payload_bytes + sizeof(float) - 1) / sizeof(float) * sizeof(float);
+}
+
+/* The point of slot `slot` (3 floats) and its payload. */
+static inline const float *slot_point(const PlookGrid *grid, int slot)
+{
+    return (const float *)(const void *)(grid->slots + grid->stride * (size_t)slot);
+}
+
 static bool reserve_grid(PlookGrid *grid, uint32_t buckets, int count, size_t payload_bytes)
 {
     if ((size_t)buckets + 1 > grid->capacity) {
@@ -226,23 +253,22 @@ static bool reserve_grid(PlookGrid *grid, uint32_t buckets, int count, size_t pa
         grid->start = malloc(sizeof(int) * ((size_t)buckets + 1));
         grid->capacity = grid->start ? (size_t)buckets + 1 : 0;
     }
-    if (count > grid->slot_capacity || !grid->points) {
-        free(grid->points);
-        grid->points = malloc(sizeof(float) * 3 * ((size_t)count + 1));   /* + 1: never 0 */
-        grid->slot_capacity = grid->points ? count : 0;
+    grid->stride = slot_stride(payload_bytes);
+    size_t bytes = grid->stride * ((size_t)count + 1);   /* + 1: never 0 */
+    if (bytes / grid->stride != (size_t)count + 1) {
+        return false;
     }
-    size_t bytes = payload_bytes * (size_t)count;
-    if (bytes > grid->payload_capacity || !grid->payload) {
-        free(grid->payload);
-        grid->payload = malloc(bytes + 1);
-        grid->payload_capacity = grid->payload ? bytes : 0;
+    if (bytes > grid->slot_capacity || !grid->slots) {
+        free(grid->slots);
+        grid->slots = malloc(bytes);
+        grid->slot_capacity = grid->slots ? bytes : 0;
     }
     if (count > grid->bucket_of_capacity || !grid->bucket_of) {
         free(grid->bucket_of);
         grid->bucket_of = malloc(sizeof(int) * ((size_t)count + 1));
         grid->bucket_of_capacity = grid->bucket_of ? count : 0;
     }
-    return grid->start && grid->slot_capacity >= count && grid->payload &&
+    return grid->start && grid->slot_capacity >= bytes &&
            grid->bucket_of_capacity >= count;
 }
 
@@ -322,18 +348,28 @@ static void bucket_range(const GridJob *job, int r, uint32_t *lo, uint32_t *hi)
     *hi = (uint32_t)(parts * (uint64_t)(r + 1) / (uint64_t)job->ranges) * job->part_buckets;
 }
 
-/* Moves one point and its payload (payload_bytes `pb`). */
-static void copy_point(float *to_point, unsigned char *to_payload, const float *point,
+/* Writes one slot (`stride` bytes at `to`): a point and its payload (payload_bytes `pb`). */
+static void copy_point(unsigned char *to, size_t stride, const float *point,
                        const unsigned char *payload, size_t pb)
 {
-    memcpy(to_point, point, 3 * sizeof(float));
+    memcpy(to, point, 3 * sizeof(float));
+    unsigned char *to_payload = to + 3 * sizeof(float);
     if (pb % 4 != 0) {
         memcpy(to_payload, payload, pb);
+        memset(to_payload + pb, 0, stride - 3 * sizeof(float) - pb);
         return;
     }
     /* Word by word: inlined moves where a memcpy of a run-time size is a call. */
     for (size_t w = 0; w < pb; w += 4) {
         memcpy(to_payload + w, payload + w, 4);
+    }
+}
+
+/* Moves one slot (`stride` bytes, a multiple of 4) from `from` to `to`. */
+static void move_slot(unsigned char *to, const unsigned char *from, size_t stride)
+{
+    for (size_t w = 0; w < stride; w += 4) {
+        memcpy(to + w, from + w, 4);
     }
 }
 
@@ -374,7 +410,7 @@ static void sort_range(GridJob *job, int r, bool scatter)
             }
             int *cursor = &job->cursor[b >> shift];
             int slot = *cursor >= 0 ? (*cursor)++ : grid->start[b]++;
-            copy_point(grid->points + 3 * (size_t)slot, grid->payload + pb * (size_t)slot,
+            copy_point(grid->slots + grid->stride * (size_t)slot, grid->stride,
                        span->points + 3 * (size_t)j, payload + pb * (size_t)j, pb);
         }
     }
@@ -404,10 +440,8 @@ static void parts_scatter(void *ctx, int begin, int end, int worker)
     GridJob *job = ctx;
     PhotonLookup *lookup = job->lookup;
     PlookGrid *grid = &lookup->grid;
-    size_t pb = lookup->payload_bytes;
-    float *points = (float *)(void *)(job->buffers + (size_t)worker * (size_t)job->part_points *
-                                                         (3 * sizeof(float) + pb));
-    unsigned char *payload = (unsigned char *)(points + 3 * (size_t)job->part_points);
+    size_t stride = grid->stride;
+    unsigned char *buffer = job->buffers + (size_t)worker * (size_t)job->part_points * stride;
     for (uint32_t part = (uint32_t)begin; part < (uint32_t)end; part++) {
         if (job->cursor[part] < 0) {
             continue;
@@ -416,13 +450,12 @@ static void parts_scatter(void *ctx, int begin, int end, int worker)
         int last;
         part_slots(job, part, &first, &last);
         int n = last - first;
-        memcpy(points, grid->points + 3 * (size_t)first, 3 * sizeof(float) * (size_t)n);
-        memcpy(payload, grid->payload + pb * (size_t)first, pb * (size_t)n);
+        memcpy(buffer, grid->slots + stride * (size_t)first, stride * (size_t)n);
         for (int j = 0; j < n; j++) {
-            uint32_t b = point_bucket(grid, points + 3 * (size_t)j);
+            const unsigned char *from = buffer + stride * (size_t)j;
+            uint32_t b = point_bucket(grid, (const float *)(const void *)from);
             int slot = grid->start[b]++;
-            copy_point(grid->points + 3 * (size_t)slot, grid->payload + pb * (size_t)slot,
-                       points + 3 * (size_t)j, payload + pb * (size_t)j, pb);
+            move_slot(grid->slots + stride * (size_t)slot, from, stride);
         }
     }
 }
@@ -453,7 +486,7 @@ static void release_fill(PhotonLookup *lookup)
  * own. Either way a point's slot is its bucket's first plus its rank there in index order. */
 static bool scatter_parts(GridJob *job, ParPool *pool)
 {
-    size_t point_bytes = 3 * sizeof(float) + job->lookup->payload_bytes;
+    size_t point_bytes = slot_stride(job->lookup->payload_bytes);
     size_t fit = PLOOK_PART_BYTES / point_bytes;
     int fit_points = fit < (size_t)INT32_MAX ? (int)fit : INT32_MAX;
     int workers = pool ? par_thread_count(pool) : 1;
@@ -605,8 +638,23 @@ static bool build_grid_filled(PhotonLookup *lookup, ParPool *pool, float cell, D
  * thread of `pool`. */
 static bool build_trees(PhotonLookup *lookup, ParPool *pool, Diag *diag)
 {
+    PlookGrid *grid = &lookup->grid;
+    if (lookup->count > grid->tree_capacity || !grid->tree_points) {
+        free(grid->tree_points);
+        grid->tree_points = malloc(sizeof(float) * 3 * ((size_t)lookup->count + 1));
+        grid->tree_capacity = grid->tree_points ? lookup->count : 0;
+        if (!grid->tree_points) {
+            diag_runtime(diag, NULL, "out of memory (photon trees over %d points)",
+                         lookup->count);
+            lookup->count = 0;
+            return false;
+        }
+    }
+    for (int i = 0; i < lookup->count; i++) {
+        memcpy(grid->tree_points + 3 * (size_t)i, slot_point(grid, i), 3 * sizeof(float));
+    }
     const int first[2] = {0, lookup->count};
-    if (!kdtree_build(lookup->tree, pool, lookup->grid.points, first, 1, diag)) {
+    if (!kdtree_build(lookup->tree, pool, grid->tree_points, first, 1, diag)) {
         lookup->count = 0;
         return false;
     }
@@ -702,7 +750,7 @@ static inline bool reserve_result(PlookScratch *s, int64_t needed)
  * copy both kinds answer from. */
 static double distance2(const PhotonLookup *lookup, int slot, const float query[3])
 {
-    return kdtree_distance2(lookup->grid.points + 3 * (size_t)slot, query);
+    return kdtree_distance2(slot_point(&lookup->grid, slot), query);
 }
 
 static bool point_within(const PhotonLookup *lookup, int i, const float query[3], double r2)
@@ -747,14 +795,15 @@ static inline void keep_within(const PhotonLookup *lookup, const FloatTest *t, i
 static int test_run(const PhotonLookup *lookup, const FloatTest *t, int first, int end,
                     int *result, int total)
 {
-    const float *points = lookup->grid.points;
+    const PlookGrid *grid = &lookup->grid;
+    size_t step = grid->stride / sizeof(float);   /* floats from one slot's point to the next */
     int slot = first;
     for (; slot + 4 <= end; slot += 4) {
-        const float *pt = points + 3 * (size_t)slot;
+        const float *pt = slot_point(grid, slot);
         float d0 = float_distance2(pt, t->q);
-        float d1 = float_distance2(pt + 3, t->q);
-        float d2 = float_distance2(pt + 6, t->q);
-        float d3 = float_distance2(pt + 9, t->q);
+        float d1 = float_distance2(pt + step, t->q);
+        float d2 = float_distance2(pt + 2 * step, t->q);
+        float d3 = float_distance2(pt + 3 * step, t->q);
         /* Not "<= outside": a NaN goes to the exact test. */
         bool beyond = (d0 > t->outside) & (d1 > t->outside) & (d2 > t->outside) &
                       (d3 > t->outside);
@@ -766,10 +815,55 @@ static int test_run(const PhotonLookup *lookup, const FloatTest *t, int first, i
         }
     }
     for (; slot < end; slot++) {
-        keep_within(lookup, t, slot, float_distance2(points + 3 * (size_t)slot, t->q), result,
+        keep_within(lookup, t, slot, float_distance2(slot_point(grid, slot), t->q), result,
                     &total);
     }
     return total;
+}
+
+/* Whether `runs` are those of the cells lo .. hi (per axis, inclusive) in `grid`. */
+static inline bool same_range(const PlookRuns *runs, const PlookGrid *grid, const int64_t lo[3],
+                              const int64_t hi[3])
+{
+    return runs->bucket_count == grid->bucket_count && runs->lo[0] == lo[0] &&
+           runs->hi[0] == hi[0] && runs->lo[1] == lo[1] && runs->hi[1] == hi[1] &&
+           runs->lo[2] == lo[2] && runs->hi[2] == hi[2];
+}
+
+/* The distinct buckets of the cells lo .. hi (at most PLOOK_MAX_CELLS), ascending (so the runs
+ * are read in memory order), as runs of consecutive buckets, into `runs`. */
+static void find_runs(const PlookGrid *grid, const int64_t lo[3], const int64_t hi[3],
+                      PlookRuns *runs)
+{
+    uint32_t buckets[PLOOK_MAX_CELLS];
+    int n = 0;
+    for (int64_t z = lo[2]; z <= hi[2]; z++) {
+        for (int64_t y = lo[1]; y <= hi[1]; y++) {
+            for (int64_t x = lo[0]; x <= hi[0]; x++) {
+                uint32_t b = grid_bucket(grid, x, y, z);
+                int at = n++;
+                for (; at > 0 && buckets[at - 1] > b; at--) {
+                    buckets[at] = buckets[at - 1];
+                }
+                buckets[at] = b;
+            }
+        }
+    }
+    runs->count = 0;
+    for (int i = 0; i < n;) {
+        /* buckets[i] .. buckets[j - 1]: one run of consecutive (or repeated) buckets. */
+        int j = i + 1;
+        while (j < n && buckets[j] - buckets[j - 1] <= 1u) {
+            j++;
+        }
+        runs->first[runs->count] = buckets[i];
+        runs->last[runs->count] = buckets[j - 1];
+        runs->count++;
+        i = j;
+    }
+    memcpy(runs->lo, lo, sizeof(runs->lo));
+    memcpy(runs->hi, hi, sizeof(runs->hi));
+    runs->bucket_count = grid->bucket_count;
 }
 
 /* The grid's answer: every bucket of the cells the query's ball touches, visited once each in
@@ -819,30 +913,13 @@ static int search_grid(const PhotonLookup *lookup, const float query[3], float r
         test.inside = -INFINITY;
         test.outside = INFINITY;
     }
-    /* The distinct buckets of the cells, ascending (so the runs are read in memory order). */
-    uint32_t buckets[PLOOK_MAX_CELLS];
-    int n = 0;
-    for (int64_t z = lo[2]; z <= hi[2]; z++) {
-        for (int64_t y = lo[1]; y <= hi[1]; y++) {
-            for (int64_t x = lo[0]; x <= hi[0]; x++) {
-                uint32_t b = grid_bucket(grid, x, y, z);
-                int at = n++;
-                for (; at > 0 && buckets[at - 1] > b; at--) {
-                    buckets[at] = buckets[at - 1];
-                }
-                buckets[at] = b;
-            }
-        }
+    PlookRuns *runs = &scratch->runs;
+    if (!same_range(runs, grid, lo, hi)) {
+        find_runs(grid, lo, hi, runs);
     }
-    for (int i = 0; i < n;) {
-        /* buckets[i] .. buckets[j - 1]: one run of consecutive (or repeated) buckets. */
-        int j = i + 1;
-        while (j < n && buckets[j] - buckets[j - 1] <= 1u) {
-            j++;
-        }
-        int first = grid->start[buckets[i]];
-        int end = grid->start[buckets[j - 1] + 1];
-        i = j;
+    for (int r = 0; r < runs->count; r++) {
+        int first = grid->start[runs->first[r]];
+        int end = grid->start[runs->last[r] + 1];
         if (!reserve_result(scratch, (int64_t)total + (end - first))) {
             return -1;
         }
@@ -917,10 +994,10 @@ size_t plook_bytes_per_point(PlookKind kind, size_t payload_bytes)
 {
     /* The caller's (or plook_fill's) copy and its payload, the slot-ordered copy of both, a
      * point's bucket while it is sorted and (at most one) bucket start; with the flann kind,
-     * the trees too. */
+     * the points' copy the trees index and the trees. */
     size_t own = 3 * sizeof(float) + payload_bytes;
-    size_t grid = own + own + 2 * sizeof(int);
-    return kind == PLOOK_FLANN ? grid + KDTREE_BYTES_PER_POINT : grid;
+    size_t grid = own + slot_stride(payload_bytes) + 2 * sizeof(int);
+    return kind == PLOOK_FLANN ? grid + 3 * sizeof(float) + KDTREE_BYTES_PER_POINT : grid;
 }
 
 size_t plook_bytes(const PhotonLookup *lookup)
@@ -930,5 +1007,5 @@ size_t plook_bytes(const PhotonLookup *lookup)
 
 const void *plook_payload(const PhotonLookup *lookup, int slot)
 {
-    return lookup->grid.payload + lookup->payload_bytes * (size_t)slot;
+    return lookup->grid.slots + lookup->grid.stride * (size_t)slot + 3 * sizeof(float);
 }
