@@ -55,6 +55,9 @@
  * is lowest near 256 (docs/measurements.md, initial radius photons). */
 #define PPM_MIN_RADIUS_PHOTONS 16.0
 #define PPM_MAX_RADIUS_PHOTONS 256.0
+/* ppm_choose_k counts the photon counts below this many in bins (its median is almost always
+ * there) and sorts them only when it is not. */
+#define PPM_COUNT_BINS 1024
 
 /* ---- eye pass -------------------------------------------------------------------------------- */
 
@@ -232,6 +235,26 @@ static int compare_counts(const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
+/* The count an ascending sort of counts[0 .. n) (each >= 0, n > rank) would put at index
+ * `rank`: from a histogram when that count is below PPM_COUNT_BINS - 1, by the sort otherwise
+ * (counts is then sorted). */
+static int count_at_rank(int *counts, size_t n, size_t rank)
+{
+    size_t bins[PPM_COUNT_BINS] = {0};
+    for (size_t i = 0; i < n; i++) {
+        bins[counts[i] < PPM_COUNT_BINS - 1 ? counts[i] : PPM_COUNT_BINS - 1]++;
+    }
+    size_t below = 0;   /* counts smaller than b */
+    for (int b = 0; b < PPM_COUNT_BINS - 1; b++) {
+        below += bins[b];
+        if (below > rank) {
+            return b;
+        }
+    }
+    qsort(counts, n, sizeof(int), compare_counts);
+    return counts[rank];
+}
+
 /* The median of the counts of the pixels that have one (-1: no new hit point at that pixel),
  * within [PPM_MIN_RADIUS_PHOTONS, PPM_MAX_RADIUS_PHOTONS]. */
 void ppm_choose_k(Ppm *ppm, size_t pixels)
@@ -243,8 +266,8 @@ void ppm_choose_k(Ppm *ppm, size_t pixels)
         }
     }
     if (valid > 0) {
-        qsort(ppm->crowd, valid, sizeof(int), compare_counts);
-        double k = ceil(ppm->radius_adapt * (double)ppm->crowd[valid / 2]);
+        int median = count_at_rank(ppm->crowd, valid, valid / 2);
+        double k = ceil(ppm->radius_adapt * (double)median);
         ppm->radius_photons = (int)fmin(fmax(k, PPM_MIN_RADIUS_PHOTONS), PPM_MAX_RADIUS_PHOTONS);
     }
 }
