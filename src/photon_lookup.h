@@ -5,13 +5,13 @@
  * reads back with the answer (photon mapping: a photon's direction and power). Callers number
  * the points 0..count-1 (global indices) in the order they write them. Every build first sorts
  * the points into the grid's slot order (a stable counting sort by the hash bucket of their cell
- * of side max_radius: see plook_build) and stores points and payloads again in that order, so a
- * query and the reads of its answer run through contiguous memory; queries answer with slots,
+ * of side max_radius: see plook_build) and stores points and payloads again in that order, each
+ * point beside its payload, so a query and the reads of its answer run through contiguous memory; queries answer with slots,
  * positions in that order, which plook_payload maps to payloads (a caller that needs a point's
  * identity puts it there). The lookup's kind (plook_set_kind) then decides what answers a
  * query:
  *   - PLOOK_GRID: the grid's buckets (a query visits those of the cells its ball touches);
- *   - PLOOK_FLANN: FLANN's exact kd-trees (kdtree.h) over the slot-ordered copy, one per part of
+ *   - PLOOK_FLANN: FLANN's exact kd-trees (kdtree.h) over the slot-ordered points, one per part of
  *     consecutive slots, one part per thread of the build's pool, built in parallel.
  *
  * Building a point set, per pass: plook_fill returns the lookup's buffers for `count` points
@@ -143,8 +143,8 @@ bool plook_kth_distance(const PhotonLookup *lookup, const float query[3], int k,
                         PlookScratch *scratch, double *distance);
 
 /* Bytes the lookup holds for its current point set (its point copies and the grid's buckets,
- * and with the flann kind FLANN's reordered copy, permutation and nodes: an estimate), for
- * statistics. */
+ * and with the flann kind the points' copy the trees index and FLANN's reordered copy,
+ * permutation and nodes: an estimate), for statistics. */
 size_t plook_bytes(const PhotonLookup *lookup);
 /* The same per point for an index of `kind` over points with payloads of `payload_bytes`:
  * plook_bytes(l) == plook_count(l) * plook_bytes_per_point(kind, bytes). */

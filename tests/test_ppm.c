@@ -428,10 +428,12 @@ Test(ppm, flann_lookup_gives_the_grids_image_bit_for_bit, .timeout = 300)
                 render_context_destroy(ctx);
             }
             for (int run = 1; run < 3; run++) {
-                /* A record costs the trees' bytes too, and the index the trees did answer
-                 * held them (not the grid's buckets or listings) at its peak. */
+                /* A record costs the trees' bytes and the copy of its point they index too,
+                 * and the index the trees did answer held them (not the grid's buckets or
+                 * listings) at its peak. */
                 cr_assert_eq(stats[run].bytes_per_photon,
-                             stats[0].bytes_per_photon + KDTREE_BYTES_PER_POINT);
+                             stats[0].bytes_per_photon + 3 * sizeof(float) +
+                                 KDTREE_BYTES_PER_POINT);
                 cr_assert_neq(stats[run].peak_bytes, stats[0].peak_bytes);
                 cr_assert_eq(stats[run].hit_index_passes, stats[0].hit_index_passes);
                 cr_assert_eq(memcmp(images[0].xyz, images[run].xyz, sizeof(float) * 3 * 32 * 24),
