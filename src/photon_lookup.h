@@ -6,10 +6,10 @@
  * the points 0..count-1 (global indices) in the order they write them. Every build first sorts
  * the points into the grid's slot order (a stable counting sort by the hash bucket of their cell
  * of side max_radius: see plook_build) and stores points and payloads again in that order, each
- * point beside its payload, so a query and the reads of its answer run through contiguous memory; queries answer with slots,
- * positions in that order, which plook_payload maps to payloads (a caller that needs a point's
- * identity puts it there). The lookup's kind (plook_set_kind) then decides what answers a
- * query:
+ * point beside its payload, so a query and the reads of its answer run through contiguous
+ * memory; queries answer with slots, positions in that order, which plook_payload maps to
+ * payloads (a caller that needs a point's identity puts it there). The lookup's kind
+ * (plook_set_kind) then decides what answers a query:
  *   - PLOOK_GRID: the grid's buckets (a query visits those of the cells its ball touches);
  *   - PLOOK_FLANN: FLANN's exact kd-trees (kdtree.h) over the slot-ordered points, one per part of
  *     consecutive slots, one part per thread of the build's pool, built in parallel.
