@@ -71,4 +71,9 @@ for scene in scenes/*.yaml; do
         --spp 3 --seed 11 --threads 1 --max-depth 5 --range 400:700
 done
 echo "$passed passed, $failed failed"
+if [ "$failed" -ne 0 ]; then
+    # Stored references (make experiments) are keyed by this number, not by the binary.
+    echo "images changed: the change must add one to TRISTIM_RENDERING_VERSION (src/common.h;" \
+        "docs/testing.md), unless NEW_ARGS selects an old default"
+fi
 [ "$failed" -eq 0 ]

@@ -16,6 +16,13 @@
 
 #define TRISTIM_VERSION "0.1.0"
 
+/* The rendering version: what the images are. It changes exactly when some render's image
+ * changes (scripts/check_identical.sh against the previous binary fails), and only then; a
+ * change that keeps every image bit-identical keeps it. `tristim --version` prints it, and
+ * `make experiments` keys its stored references by it instead of by the binary, so refactors
+ * keep hours of references (docs/testing.md). */
+#define TRISTIM_RENDERING_VERSION 1
+
 #define ARRAY_LEN(a) (sizeof(a) / sizeof((a)[0]))
 
 #ifdef TRISTIM_ASSERTS

@@ -74,7 +74,7 @@ static const char *const HELP_OVERVIEW[] = {
     "\n"
     "Options\n"
     "  -h, --help               this text\n"
-    "  --version                version and library versions\n"
+    "  --version                version, rendering version and library versions\n"
     "\n"
     "Environment\n"
     "  TRISTIM_DATA_DIR         directory of the spectral tables (default: found beside the\n"
@@ -509,20 +509,24 @@ static void render_command_summary(const RenderCommand *cmd)
     }
 }
 
-/* --explain-wavelengths: auto's table on stdout (or why there is none). */
+/* --explain-wavelengths: auto's table on stdout (or why there is none), then the render's
+ * counted work priced by auto's cost model. */
 static void explain_wavelengths(const RenderCommand *cmd)
 {
     const WlAutoReport *report = &cmd->stats.wavelengths_auto;
+    char text[4096];
     if (report->count == 0) {
-        char mode[64];
-        options_format_value(&cmd->options, OPT_WAVELENGTHS, mode, sizeof(mode));
+        options_format_value(&cmd->options, OPT_WAVELENGTHS, text, sizeof(text));
         printf("wavelengths %s: a fixed mode, nothing was chosen (--wavelengths auto "
-               "chooses)\n", mode);
-        return;
+               "chooses)\n", text);
+    } else {
+        wl_auto_format_table(report, text, sizeof(text));
+        fputs(text, stdout);
     }
-    char table[4096];
-    wl_auto_format_table(report, table, sizeof(table));
-    fputs(table, stdout);
+    WlCosts costs = wl_auto_costs(cmd->options.auto_lane_cost);
+    WlWork work = wl_auto_work(&cmd->stats.counters, cmd->stats.primitives);
+    wl_auto_format_work(&costs, &work, cmd->stats.cpu_seconds, text, sizeof(text));
+    fputs(text, stdout);
 }
 
 /* --dry-run: every option's value and origin, one per line, on stdout. */
@@ -709,8 +713,9 @@ int main(int argc, char **argv)
                                  argv[2]);
     }
     if (strcmp(argv[1], "--version") == 0) {
-        printf("tristim %s (Embree 3, OpenEXR 3 C API, FLANN, libyaml, libpng, Assimp)\n",
-               TRISTIM_VERSION);
+        printf("tristim %s, rendering version %d (Embree 3, OpenEXR 3 C API, FLANN, libyaml, "
+               "libpng, Assimp)\n",
+               TRISTIM_VERSION, TRISTIM_RENDERING_VERSION);
         return 0;
     }
     if (strcmp(argv[1], "render") == 0) {

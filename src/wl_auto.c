@@ -218,3 +218,21 @@ void wl_auto_format_table(const WlAutoReport *report, char *out, size_t cap)
         used += n > 0 ? (size_t)n : 0;
     }
 }
+
+void wl_auto_format_work(const WlCosts *costs, const WlWork *work, double cpu_seconds,
+                         char *out, size_t cap)
+{
+    size_t used = 0;
+    str_appendf(out, cap, &used, "counted work:");
+#define FORMAT_TERM(name, price_ns, level_price_ns)                                           \
+    if (costs->per_unit.name != 0.0 || costs->per_level.name != 0.0) {                        \
+        str_appendf(out, cap, &used, " %s %llu x %.4g ns,", #name,                            \
+                    (unsigned long long)work->counts.name,                                    \
+                    costs->per_unit.name + costs->per_level.name * work->bvh_levels);          \
+    }
+    PATH_COUNTERS(FORMAT_TERM)
+#undef FORMAT_TERM
+    str_appendf(out, cap, &used, " paths %llu (BVH levels %.3f); modelled %.4g s, measured CPU "
+                "%.4g s\n", (unsigned long long)work->counts.paths, work->bvh_levels,
+                1e-9 * wl_auto_cost(costs, work), cpu_seconds);
+}

@@ -174,4 +174,10 @@ void wl_auto_format_line(const WlAutoReport *report, char *out, size_t cap);
  * pilot's size. */
 void wl_auto_format_table(const WlAutoReport *report, char *out, size_t cap);
 
+/* One line, the counted work of a render priced by `costs`: "counted work: NAME COUNT x PRICE
+ * ns, ... (BVH levels L); modelled S s, measured CPU C s", a term per priced counter with its
+ * price for this scene (per unit plus per level times the levels), then the paths. */
+void wl_auto_format_work(const WlCosts *costs, const WlWork *work, double cpu_seconds,
+                         char *out, size_t cap);
+
 #endif

@@ -72,6 +72,9 @@ Test(cli, help_and_version)
     cr_assert(strstr(output, "unknown command 'bogus'") != NULL, "%s", output);
     cr_assert_eq(run_cli("--version"), 0);
     cr_assert(strncmp(output, "tristim ", 8) == 0, "%s", output);
+    char rendering[64];
+    snprintf(rendering, sizeof(rendering), ", rendering version %d ", TRISTIM_RENDERING_VERSION);
+    cr_assert(strstr(output, rendering) != NULL, "%s", output);
     cr_assert_eq(run_cli(""), 2);
     cr_assert(strstr(output, "usage:") != NULL);
 }
@@ -357,4 +360,28 @@ Test(cli, every_bad_scene_exits_2_without_output, .timeout = 300)
     }
     closedir(dir);
     cr_assert_geq(cases, 30);
+}
+
+/* --explain-wavelengths on a fixed mode: no table, but the render's counted work, each priced
+ * counter with its price, and the modelled and measured seconds (make experiments' cost
+ * ratio). */
+Test(cli, explain_fixed_mode_counts_work)
+{
+    char scene[512];
+    char out[512];
+    write_good_scene(scene, sizeof(scene), "cli_explain.yaml");
+    tmp(out, sizeof(out), "cli_explain.exr");
+    char args[2048];
+    snprintf(args, sizeof(args),
+             "render %s --wavelengths spectral:16 --spp 2 --threads 1 --quiet "
+             "--explain-wavelengths -o %s", scene, out);
+    cr_assert_eq(run_cli(args), 0, "%s", output);
+    cr_assert(strstr(output, "a fixed mode, nothing was chosen") != NULL, "%s", output);
+    /* 12 x 8 pixels, 2 samples each: 192 paths, each a camera ray at least. */
+    cr_assert(strstr(output, "counted work: rays ") != NULL, "%s", output);
+    cr_assert(strstr(output, " paths 192 ") != NULL, "%s", output);
+    cr_assert(strstr(output, " lanes ") != NULL && strstr(output, "modelled ") != NULL &&
+                  strstr(output, "measured CPU ") != NULL,
+              "%s", output);
+    remove(out);
 }
