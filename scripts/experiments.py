@@ -1,97 +1,170 @@
 #!/usr/bin/env python3
 """The steps of `make experiments` (scripts/experiments/Makefile): the paper's figures 5, 8, 9
-and 11 and a time-to-error table, from make.
+and 11, a time-to-error table, the stall levels of the biased modes, the cost ratio and the idle
+guard, from make.
 
-    experiments.py key SCENE TRISTIM WORD...        print the reference key (12 hex digits)
-    experiments.py half SCENE OUT.exr --integrator pt|ppm --mode M --total N --index 0|1
-                        [--resolution WxH] [--photons P] [--tristim BIN] [--threads T]
+    experiments.py key SCENE TRISTIM WORD...    print the key of a stored render (12 hex digits)
+    experiments.py part SCENE OUT.exr --integrator pt|ppm --mode M
+                        (--total N --index 0|1 | --count C) [--seed S] [--resolution WxH]
+                        [--photons P] [--parts DIR] [--tristim BIN] [--threads T]
     experiments.py referr SCENE HALF0.exr HALF1.exr OUT.json [--tristim BIN]
-    experiments.py report --scale S --out DIR --scene NAME=RUNDIR:REFDIR... --time SEC
-                        [--tristim BIN]
+    experiments.py stall SCENE REF_DIR A.exr B.exr OUT.json [--tristim BIN]
+    experiments.py refbias SCENE REF_DIR SHORT0.exr SHORT1.exr OUT.json --passes N --short M
+                        [--alpha A] [--tristim BIN]
+    experiments.py calibrate OUT.json [--max-load L] [--wait SEC] -- TRISTIM render ...
+    experiments.py run OUT.json -- TRISTIM render ...
+    experiments.py report ...                   (scripts/experiments_report.py)
     experiments.py png IMAGE.exr OUT.png [--exposure EV]
 
-key: a hash of the tristim binary, the scene file, every mesh file it names and the words (the
-reference's options). A reference lives in a directory named by it, so it is reused while the
-scene, its meshes, the binary and the options are unchanged, and made anew otherwise.
+key: a hash of what determines the image — the scene file's bytes, every file its loader reads
+(scene_inputs: the meshes and spectrum files it names, the data files of the built-in spectra
+it uses, the colour-matching functions), the words (the render's settings) and the binary's
+rendering version (`tristim --version`; src/common.h: it changes only when some image changes,
+kept honest by scripts/check_identical.sh) — not the binary's bytes, so a rebuild that leaves
+the images unchanged keeps the stored renders. A binary that prints no rendering version is
+keyed by its bytes.
 
-half: samples (pt) or passes (ppm, global radius schedule) [i N/2, (i + 1) N/2) of the
-reference's one sequence, with a checkpoint: an interrupted half resumes where it stopped. The
-two halves are independent estimates, their `tristim merge` is the N-sample reference (to
-1 ulp), and their difference is its error estimate (referr).
+part: with --total N --index i, samples (pt) or passes (ppm, global radius schedule) [i N/2,
+(i + 1) N/2) of one sequence: a reference's half. The two halves are independent, their
+`tristim merge` is the N-sample reference (to 1 ulp), their difference its error estimate
+(referr). With --count C: samples or passes [0, C) with the scene's own radius schedule (a
+method's long render, for its stall level). Either way checkpointed: an interrupted part
+resumes where it stopped. --parts DIR: where a Slurm array (scripts/slurm/submit.sh) or
+scripts/make_reference.py rendered the whole reference as ranges (DIR/part_K.exr, finished ones
+marked part_K.done); when the ranges that make up this half are finished, the half is their
+merge and nothing is rendered.
 
 referr: the RMSE of eq. 12 between the halves, whole image and each region, over 2: the
-expected RMSE of the merged reference against the converged image, from its noise. (In ppm the
-halves also differ in radius bias, the first half's radii being larger, so this over-estimates
-the noise; the reference's own radius bias is not measured.)
+expected RMSE of the merged reference against its own expectation, from its noise. (In ppm the
+halves also differ in radius bias, which makes it larger, not smaller.)
 
-report: from every method's error curve (tristim render --curve), draws the figures as SVG
-(scripts/svgplot.py), the error maps of fig. 9 with `tristim compare --error-map` on one colour
-scale, and writes table.md / table.csv (time to given RMSEs per method, speed-up over
-Spectral) and report.md. A figure whose smallest plotted error is under 5 times its
-reference's error estimate says so on the figure and in the report.
+stall: the squared bias of a method (two independent long renders A, B of it) against the
+reference (its halves), per region, with its standard error (experiment_stats.py): the level its
+error curve stalls at.
+
+refbias: ppm: the reference's own radius bias, from a second, shorter reference of another seed
+(experiment_stats.py).
+
+calibrate: wait until the 1-minute load average is at most L (up to SEC seconds), then run the
+command (a method's render for a fixed time, with --explain-wavelengths) and record its samples
+per CPU-second, the load averages before and after, and its counted work: the idle rate a
+method's run is checked against, and the counts of the cost ratio.
+
+run: run a method's render and record its wall and CPU seconds and the load averages before and
+after (the idle guard's data).
+
 png: an sRGB preview of an EXR (XYZ to linear sRGB by paper eq. 5, times 2^EV, clamped, the
 sRGB curve), for pictures of finished references.
 Python 3's standard library only; never used by the build or the tests.
 """
 import argparse
-import csv
+import glob
 import hashlib
 import json
-import math
 import os
 import re
+import resource
 import struct
 import subprocess
 import sys
+import time
 import zlib
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-from exr import read_xyz  # noqa: E402
-from svgplot import loglog  # noqa: E402
+import experiment_stats as stats  # noqa: E402
+from exr import read_attributes, read_xyz  # noqa: E402
 
-# The methods in plotting order: the paper's five, then tristim's own.
-PAPER = ["rgb", "xyz", "spectral:400", "tristimulus:1", "tristimulus:5"]
-LABELS = {"rgb": "RGB", "xyz": "XYZ", "spectral:400": "Spectral (spectral:400)",
-          "tristimulus:1": "Proposed(1) (tristimulus:1)",
-          "tristimulus:5": "Proposed(5) (tristimulus:5)"}
-# What each paper scene is and which figures it gives: (figure, curve column, what).
-FIGURES = {
-    "dispersion": [("fig5a", "rmse", "scene 1 (dispersion), whole image"),
-                   ("fig5b", "rmse_polyhedron", "scene 1 (dispersion), polyhedron region"),
-                   ("fig5c", "rmse_floor", "scene 1 (dispersion), floor region")],
-    "cornell": [("fig8", "rmse", "scene 2 (diffuse box), whole image")],
-    "thinfilm": [("fig11", "rmse", "scene 3 (thin films under F12), whole image")],
-}
-ERROR_MAP_SCENE = "cornell"    # fig. 9: scene 2's error maps at equal time
-RULE = 5.0                     # a reference's error must be <= 1/RULE of the smallest plotted
+KEY_FORMAT = "tristim experiments key 2"
+CMF_FILE = "cie1931_2deg_1nm.csv"          # src/color.h COLOR_CMF_FILE, always read
+BUILTIN_TABLE = os.path.join(HERE, "..", "src", "spectra_builtin.c")
 
 
-def safe(mode):
-    return mode.replace(":", "_")
-
-
-def label(mode):
-    return LABELS.get(mode, mode)
+def write_json(path, value):
+    with open(path + ".tmp", "w") as f:
+        json.dump(value, f, indent=1)
+    os.replace(path + ".tmp", path)
 
 
 # ---- key -------------------------------------------------------------------------------------
 
-def scene_files(scene):
-    """The scene file and every `file:` it names that exists (meshes, CSV spectra)."""
-    files = [scene]
+def data_dir(tristim):
+    """The data directory the binary reads, found as src/datadir.h finds it."""
+    env = os.environ.get("TRISTIM_DATA_DIR")
+    if env:
+        return env
+    exe = os.path.dirname(os.path.realpath(tristim))
+    for rel in ("../share/tristim/cmf", "../cmf", "../../cmf", "../../../cmf"):
+        d = os.path.normpath(os.path.join(exe, rel))
+        if os.path.exists(os.path.join(d, CMF_FILE)):
+            return d
+    return "cmf"
+
+
+def builtin_spectra():
+    """{name: data file} of the built-in spectra, from src/spectra_builtin.c's table; None when
+    the source is not there."""
+    if not os.path.exists(BUILTIN_TABLE):
+        return None
+    with open(BUILTIN_TABLE) as f:
+        return dict(re.findall(r'\{"(\w+)",\s*BUILTIN_\w+,\s*"([^"]+)"', f.read()))
+
+
+def uncommented(text):
+    """The scene's YAML without comments (a # at a line's start or after a blank)."""
+    return "\n".join(re.sub(r"(^|\s)#.*$", "", line) for line in text.split("\n"))
+
+
+def scene_inputs(scene, data):
+    """Every file the scene loader reads for `scene`, in a fixed order: the scene, each `file:`
+    it names (meshes: beside the scene; spectrum files: beside the scene, else in the data
+    directory, as src/scene_yaml.c resolves them), the data file of each built-in spectrum it
+    names (all of the data directory's CSV files when the built-in table cannot be read), and
+    the colour-matching functions. A named file that is in neither place is an error."""
     with open(scene) as f:
-        text = f.read()
-    for name in re.findall(r"\bfile:\s*([^,}\s]+)", text):
-        path = name if os.path.isabs(name) else os.path.join(os.path.dirname(scene), name)
-        if os.path.exists(path):
-            files.append(path)
-    return files
+        text = uncommented(f.read())
+    files = [scene]
+    base = os.path.dirname(scene)
+    for quoted, plain in re.findall(r"\bfile:\s*(?:[\"']([^\"']*)[\"']|([^,}\]\s]+))", text):
+        name = quoted or plain
+        here = name if os.path.isabs(name) else os.path.join(base, name)
+        there = os.path.join(data, name)
+        if os.path.exists(here):
+            files.append(here)
+        elif not os.path.isabs(name) and os.path.exists(there):
+            files.append(there)
+        else:
+            raise SystemExit("experiments.py key: %s names '%s', found neither at %s nor at %s"
+                             % (scene, name, here, there))
+    builtins = builtin_spectra()
+    if builtins is None:
+        files += sorted(glob.glob(os.path.join(data, "*.csv")))
+    else:
+        words = set(re.findall(r"[A-Za-z_][\w]*", text))
+        files += [os.path.join(data, f) for f in
+                  sorted({builtins[n] for n in builtins if n in words})]
+    files.append(os.path.join(data, CMF_FILE))
+    return list(dict.fromkeys(files))
+
+
+def rendering_version(tristim):
+    out = subprocess.run([tristim, "--version"], check=True, stdout=subprocess.PIPE,
+                         text=True).stdout
+    m = re.search(r"rendering version (\d+)", out)
+    return m.group(1) if m else None
 
 
 def cmd_key(a):
-    h = hashlib.sha256()
-    for path in [a.tristim] + scene_files(a.scene):
+    h = hashlib.sha256(KEY_FORMAT.encode() + b"\0")
+    version = rendering_version(a.tristim)
+    if version is None:
+        sys.stderr.write("experiments.py key: %s prints no rendering version: keyed by its "
+                         "bytes\n" % a.tristim)
+        with open(a.tristim, "rb") as f:
+            h.update(b"binary " + hashlib.sha256(f.read()).digest())
+    else:
+        h.update(("rendering version %s\0" % version).encode())
+    for path in scene_inputs(a.scene, data_dir(a.tristim)):
         with open(path, "rb") as f:
             h.update(hashlib.sha256(f.read()).digest())
     h.update(" ".join(a.words).encode())
@@ -99,19 +172,53 @@ def cmd_key(a):
     return 0
 
 
-# ---- half ------------------------------------------------------------------------------------
+# ---- part ------------------------------------------------------------------------------------
 
-def cmd_half(a):
-    first, count = a.index * a.total // 2, (a.index + 1) * a.total // 2 - a.index * a.total // 2
+def merge_from_parts(a, first, count):
+    """Make a.output from the finished ranges of a.parts (a.tasks ranges of [0, a.total)) that
+    make up [first, first + count); False when there is no such directory."""
+    if not a.parts or not os.path.isdir(a.parts):
+        return False
+    if not a.tasks or a.total is None:
+        raise SystemExit("experiments.py part: --parts needs --tasks and --total")
+    edges = [i * a.total // a.tasks for i in range(a.tasks + 1)]
+    picked = [i for i in range(a.tasks) if first <= edges[i] < first + count]
+    if not picked or edges[picked[0]] != first or edges[picked[-1] + 1] != first + count:
+        raise SystemExit("experiments.py part: %s's %d ranges of [0, %d) do not make up [%d, "
+                         "%d)" % (a.parts, a.tasks, a.total, first, first + count))
+    missing = [i for i in picked
+               if not os.path.exists(os.path.join(a.parts, "part_%d.done" % i))]
+    if missing:
+        raise SystemExit("experiments.py part: %s: ranges %s are not finished (is the Slurm "
+                         "array still running? squeue; or remove the directory to render "
+                         "here)" % (a.parts, " ".join(map(str, missing))))
+    subprocess.run([a.tristim, "merge", a.output] +
+                   [os.path.join(a.parts, "part_%d.exr" % i) for i in picked], check=True)
+    return True
+
+
+def cmd_part(a):
+    if a.count is not None:
+        first, count = 0, a.count
+    elif a.total is not None and a.index is not None:
+        first = a.index * a.total // 2
+        count = (a.index + 1) * a.total // 2 - first
+    else:
+        raise SystemExit("experiments.py part: give --count, or --total and --index")
+    if merge_from_parts(a, first, count):
+        return 0
     state = a.output + ".state"
     # Rendered beside the output and renamed when complete: a stopped render writes its image
-    # so far, which must not pass for the finished half.
+    # so far, which must not pass for the finished part.
     partial = a.output + ".partial.exr"
     cmd = [a.tristim, "render", a.scene, "--integrator", a.integrator, "--wavelengths", a.mode,
            "--threads", str(a.threads), "--checkpoint", state, "-o", partial, "--quiet"]
+    if a.seed is not None:
+        cmd += ["--seed", str(a.seed)]
     if a.integrator == "ppm":
-        cmd += ["--radius-schedule", "global", "--first-pass", str(first), "--passes",
-                str(count)]
+        if a.count is None:
+            cmd += ["--radius-schedule", "global"]
+        cmd += ["--first-pass", str(first), "--passes", str(count)]
         if a.photons:
             cmd += ["--photons", str(a.photons)]
     else:
@@ -128,176 +235,109 @@ def cmd_half(a):
     return rc
 
 
-# ---- referr ----------------------------------------------------------------------------------
+# ---- referr, stall, refbias ------------------------------------------------------------------
 
 def compare_json(tristim, image, reference, scene):
+    # Its warnings (other options, other seeds) are what these comparisons expect.
     out = subprocess.run([tristim, "compare", image, reference, "--regions-from", scene,
-                          "--json"], check=True, stdout=subprocess.PIPE).stdout
+                          "--json"], check=True, stdout=subprocess.PIPE,
+                         stderr=subprocess.DEVNULL).stdout
     return json.loads(out)
+
+
+def samples_of(image):
+    """Samples per pixel (pt) or passes (ppm) of a tristim EXR (its tristim.* attributes)."""
+    attrs = read_attributes(image)
+    return int(attrs.get("tristim.spp") or attrs["tristim.passes"])
+
+
+def column(name):
+    """The curve's column of a region (tristim render --curve)."""
+    return "rmse" if name == "all" else "rmse_" + name
 
 
 def cmd_referr(a):
     r = compare_json(a.tristim, a.half0, a.half1, a.scene)
-    est = {("rmse" if reg["name"] == "all" else "rmse_" + reg["name"]): reg["rmse"] / 2.0
-           for reg in r["regions"]}
-    with open(a.output + ".tmp", "w") as f:
-        json.dump({"halves": [a.half0, a.half1], "estimate": est}, f, indent=1)
-    os.replace(a.output + ".tmp", a.output)
+    est = {column(reg["name"]): reg["rmse"] / 2.0 for reg in r["regions"]}
+    write_json(a.output, {"halves": [a.half0, a.half1], "estimate": est})
     return 0
 
 
-# ---- report ----------------------------------------------------------------------------------
-
-def read_curve(path):
-    with open(path) as f:
-        rows = list(csv.reader(f))
-    header = rows[0]
-    body = [[float(x) for x in r] for r in rows[1:] if r]
-    return {name: [r[i] for r in body] for i, name in enumerate(header)}
+def regions_of(tristim, image, scene):
+    """{curve column: rect} of the scene's regions at the image's size (compare's scaling)."""
+    return {column(r["name"]): r["rect"] for r in compare_json(tristim, image, image,
+                                                               scene)["regions"]}
 
 
-def time_to(ts, es, target):
-    """First time the error reaches `target`, interpolated linearly in log-log; None if never."""
-    prev = None
-    for t, e in zip(ts, es):
-        if e <= target:
-            if prev is None or t <= 0 or prev[0] <= 0 or prev[1] <= target:
-                return t
-            f = (math.log(target) - math.log(prev[1])) / (math.log(e) - math.log(prev[1]))
-            return math.exp(math.log(prev[0]) + f * (math.log(t) - math.log(prev[0])))
-        prev = (t, e)
-    return None
-
-
-def nice_targets(final_errors):
-    """Three RMSE targets: about 4x, 2x and 1.25x the best final error, rounded to 2 digits."""
-    best = min(final_errors)
-    return [float("%.2g" % (best * k)) for k in (4.0, 2.0, 1.25)]
-
-
-def fmt_s(t):
-    return "—" if t is None else ("%.3g s" % t)
-
-
-def scene_report(a, name, run_dir, ref_dir, md, table_rows):
-    with open(os.path.join(ref_dir, "referr.json")) as f:
-        referr = json.load(f)["estimate"]
-    with open(os.path.join(run_dir, "methods.txt")) as f:
-        modes = f.read().split()
-    curves = {m: read_curve(os.path.join(run_dir, safe(m) + ".csv")) for m in modes}
-    md.append("### %s (`scenes/%s.yaml`)\n" % (FIGURES[name][0][2].split(",")[0], name))
-    with open(os.path.join(run_dir, "command.txt")) as f:
-        md.append("Each method: `%s`\n" % f.read().strip())
-    with open(os.path.join(ref_dir, "plan.txt")) as f:
-        md.append("Reference: %s\n" % f.read().strip())
-    warnings = []
-    for fig, column, what in FIGURES[name]:
-        series, smallest = [], float("inf")
-        for m in modes:
-            c = curves[m]
-            if column not in c:
-                raise SystemExit("experiments.py: %s has no column %s" % (m, column))
-            series.append((label(m), c["seconds"], c[column]))
-            smallest = min([smallest] + [e for e in c[column] if e > 0])
-        est = referr.get(column, 0.0)
-        notes = []
-        if est > smallest / RULE:
-            notes.append("reference error estimate %.3g > 1/%g of the smallest plotted error "
-                         "%.3g: errors below ~%.2g are not measured" % (est, RULE, smallest,
-                                                                       RULE * est))
-            warnings.append("%s: %s" % (fig, notes[-1]))
-        loglog(os.path.join(a.out, fig + ".svg"), "%s: %s" % (fig, what), "rendering time (s)",
-               "RMSE (paper eq. 12)", series,
-               hlines=[("reference error (halves)", est)], notes=notes)
-        md.append("![%s](%s.svg)\n" % (fig, fig))
-        md.append("%s: smallest plotted error %.4g, reference error estimate %.3g (%s).\n"
-                  % (fig, smallest, est, "ratio %.1f" % (smallest / est) if est > 0 else "—"))
-    # Time to target RMSEs (whole image) and speed-up over Spectral.
-    finals = {m: curves[m]["rmse"][-1] for m in modes}
-    targets = nice_targets(list(finals.values()))
-    spectral = "spectral:400"
-    header = ("| method | " + " | ".join("t(RMSE %.2g)" % t for t in targets) +
-              " | RMSE at %g s | samples at end | speed-up over Spectral at RMSE %.2g |"
-              % (curves[modes[0]]["seconds"][-1], targets[0]))
-    md.append(header)
-    md.append("|" + "---|" * (len(targets) + 4))
-    t_spec = time_to(curves[spectral]["seconds"], curves[spectral]["rmse"], targets[0]) \
-        if spectral in curves else None
-    for m in modes:
-        c = curves[m]
-        reach = [time_to(c["seconds"], c["rmse"], t) for t in targets]
-        if reach[0] is None:
-            speed = "—"
-        elif t_spec is not None:
-            speed = "%.2f×" % (t_spec / reach[0])
-        else:
-            speed = "> %.2f× (Spectral did not reach it)" % (c["seconds"][-1] / reach[0])
-        md.append("| %s | %s | %.4g | %d | %s |" % (label(m), " | ".join(fmt_s(r) for r in reach),
-                                                  finals[m], c["samples"][-1], speed))
-        table_rows.append([name, m] + ["" if r is None else "%.4g" % r for r in reach] +
-                          ["%.6g" % finals[m], "%d" % c["samples"][-1], speed,
-                           ";".join("%.2g" % t for t in targets)])
-    md.append("")
-    if name == ERROR_MAP_SCENE:
-        scale = 3.0 * max(finals.values())
-        md.append("fig9: error maps at equal time (%g s), one colour scale 0–%.3g "
-                  "(3 × the largest final RMSE):\n" % (curves[modes[0]]["seconds"][-1], scale))
-        cells = []
-        for m in modes:
-            png = "fig9_%s.png" % safe(m)
-            subprocess.run([a.tristim, "compare", os.path.join(run_dir, safe(m) + ".exr"),
-                            os.path.join(ref_dir, "ref.exr"), "--error-map",
-                            os.path.join(a.out, png), "--error-max", "%.6g" % scale],
-                           check=True, stdout=subprocess.DEVNULL)
-            cells.append((label(m), png))
-        md.append("| " + " | ".join(c[0] for c in cells) + " |")
-        md.append("|" + "---|" * len(cells))
-        md.append("| " + " | ".join("![%s](%s)" % c for c in cells) + " |\n")
-    rainbow = os.path.join(ref_dir, "rainbow.json")
-    if os.path.exists(rainbow):
-        with open(rainbow) as f:
-            r = json.load(f)
-        md.append("Rainbow check on the reference (`scripts/rainbow_check.py`): %d bright floor "
-                  "pixels, %.1f %% with C*ab >= 40, hue sectors (0-60-...-360°) %s: %d "
-                  "occupied: **%s**.\n"
-                  % (r["bright"], 100 * r["chromatic_share"],
-                     " ".join("%.1f%%" % (100 * s) for s in r["sector_shares"]), r["sectors"],
-                     "PASS" if r["pass"] else "FAIL"))
-    return warnings
-
-
-def cmd_report(a):
-    os.makedirs(a.out, exist_ok=True)
-    md = ["# Experiments, scale `%s`\n" % a.scale,
-          "Written by `make experiments SCALE=%s` (`scripts/experiments.py report`). Every "
-          "method renders for the same wall time (%g s) on one thread; the curves are the "
-          "RMSE of paper eq. 12 against the scene's reference as the render runs (time spent "
-          "measuring excluded). The dashed line is the reference's own error estimated from "
-          "its two independent halves.\n" % (a.scale, a.time)]
-    rows, warnings = [], []
-    for spec in a.scene:
-        name, dirs = spec.split("=", 1)
-        run_dir, ref_dir = dirs.split(":", 1)
-        warnings += scene_report(a, name, run_dir, ref_dir, md, rows)
-    md.append("## The 1/5 rule\n")
-    if warnings:
-        md += ["- " + w for w in warnings]
-    else:
-        md.append("Every reference's error estimate is at most 1/5 of the smallest error "
-                  "plotted against it.")
-    md.append("")
-    with open(os.path.join(a.out, "report.md.tmp"), "w") as f:
-        f.write("\n".join(md) + "\n")
-    os.replace(os.path.join(a.out, "report.md.tmp"), os.path.join(a.out, "report.md"))
-    with open(os.path.join(a.out, "table.csv.tmp"), "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["scene", "method", "seconds_to_target_1", "seconds_to_target_2",
-                    "seconds_to_target_3", "rmse_at_end", "samples_at_end",
-                    "speedup_over_spectral_at_target_1", "targets"])
-        w.writerows(rows)
-    os.replace(os.path.join(a.out, "table.csv.tmp"), os.path.join(a.out, "table.csv"))
-    print("wrote %s/report.md, table.csv and the figures" % a.out)
+def cmd_stall(a):
+    h0, h1 = (os.path.join(a.ref_dir, "half%d.exr" % i) for i in (0, 1))
+    regions = regions_of(a.tristim, a.a, a.scene)
+    est = stats.stall(regions, a.a, a.b, h0, h1)
+    out = {}
+    for name, (b2, se) in est.items():
+        v, vse, bound = stats.root(b2, se)
+        out[name] = {"bias2": b2, "bias2_se": se, "bias": v, "bias_se": vse, "bound": bound}
+    write_json(a.output, {"renders": [a.a, a.b], "reference": a.ref_dir,
+                          "samples": [samples_of(p) for p in (a.a, a.b)], "stall": out})
     return 0
+
+
+def cmd_refbias(a):
+    h0, h1 = (os.path.join(a.ref_dir, "half%d.exr" % i) for i in (0, 1))
+    regions = regions_of(a.tristim, h0, a.scene)
+    out = {}
+    for p in (2, 1):
+        est = stats.radius_bias(regions, h0, h1, a.short0, a.short1, a.passes, a.short, a.alpha,
+                                p)
+        out["p%d" % p] = {name: {"bias": v, "bias_se": se, "bound": bound}
+                          for name, (v, se, bound) in est.items()}
+    write_json(a.output, {"passes": a.passes, "short_passes": a.short, "alpha": a.alpha,
+                          "short": [a.short0, a.short1], "radius_bias": out})
+    return 0
+
+
+# ---- calibrate, run --------------------------------------------------------------------------
+
+def timed(command, stdout=None):
+    """Run command; (status, wall s, CPU s of it, load averages before and after, its stdout)."""
+    load0 = os.getloadavg()
+    usage0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.monotonic()
+    proc = subprocess.run(command, stdout=subprocess.PIPE, text=True)
+    wall = time.monotonic() - t0
+    usage1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (usage1.ru_utime - usage0.ru_utime) + (usage1.ru_stime - usage0.ru_stime)
+    sys.stdout.write(proc.stdout)
+    return proc.returncode, wall, cpu, list(load0), list(os.getloadavg()), proc.stdout
+
+
+def output_of(command):
+    return command[command.index("-o") + 1]
+
+
+def cmd_calibrate(a):
+    t0 = time.monotonic()
+    while os.getloadavg()[0] > a.max_load and time.monotonic() - t0 < a.wait:
+        time.sleep(5)
+    waited = time.monotonic() - t0
+    rc, wall, cpu, load0, load1, out = timed(a.command)
+    if rc != 0:
+        return rc
+    samples = samples_of(output_of(a.command))
+    write_json(a.output, {"command": a.command, "samples": samples, "wall_s": wall,
+                          "cpu_s": cpu, "rate_cpu": samples / cpu if cpu > 0 else None,
+                          "load_before": load0, "load_after": load1, "waited_s": waited,
+                          "max_load": a.max_load, "idle": load0[0] <= a.max_load,
+                          "work": stats.parse_work(out)})
+    return 0
+
+
+def cmd_run(a):
+    rc, wall, cpu, load0, load1, _ = timed(a.command)
+    if rc == 0:
+        write_json(a.output, {"command": a.command, "wall_s": wall, "cpu_s": cpu,
+                              "load_before": load0, "load_after": load1})
+    return rc
 
 
 # ---- png -------------------------------------------------------------------------------------
@@ -335,39 +375,65 @@ def cmd_png(a):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
+    default_tristim = os.path.join(HERE, "..", "bin", "tristim")
     k = sub.add_parser("key")
     k.add_argument("scene")
     k.add_argument("tristim")
     k.add_argument("words", nargs="*")
-    h = sub.add_parser("half")
+    h = sub.add_parser("part")
     h.add_argument("scene")
     h.add_argument("output")
     h.add_argument("--integrator", choices=("pt", "ppm"), required=True)
     h.add_argument("--mode", required=True)
-    h.add_argument("--total", type=int, required=True)
-    h.add_argument("--index", type=int, choices=(0, 1), required=True)
+    h.add_argument("--total", type=int)
+    h.add_argument("--index", type=int, choices=(0, 1))
+    h.add_argument("--count", type=int)
+    h.add_argument("--seed", type=int)
     h.add_argument("--resolution")
     h.add_argument("--photons", type=int)
+    h.add_argument("--parts")
+    h.add_argument("--tasks", type=int)
     h.add_argument("--threads", type=int, default=1)
-    h.add_argument("--tristim", default=os.path.join(HERE, "..", "bin", "tristim"))
+    h.add_argument("--tristim", default=default_tristim)
     r = sub.add_parser("referr")
-    r.add_argument("scene")
-    r.add_argument("half0")
-    r.add_argument("half1")
-    r.add_argument("output")
-    r.add_argument("--tristim", default=os.path.join(HERE, "..", "bin", "tristim"))
-    p = sub.add_parser("report")
-    p.add_argument("--scale", required=True)
-    p.add_argument("--out", required=True)
-    p.add_argument("--scene", action="append", required=True)
-    p.add_argument("--time", type=float, required=True)
-    p.add_argument("--tristim", default=os.path.join(HERE, "..", "bin", "tristim"))
+    for name in ("scene", "half0", "half1", "output"):
+        r.add_argument(name)
+    r.add_argument("--tristim", default=default_tristim)
+    s = sub.add_parser("stall")
+    for name in ("scene", "ref_dir", "a", "b", "output"):
+        s.add_argument(name)
+    s.add_argument("--tristim", default=default_tristim)
+    b = sub.add_parser("refbias")
+    for name in ("scene", "ref_dir", "short0", "short1", "output"):
+        b.add_argument(name)
+    b.add_argument("--passes", type=int, required=True)
+    b.add_argument("--short", type=int, required=True)
+    b.add_argument("--alpha", type=float, default=0.7)
+    b.add_argument("--tristim", default=default_tristim)
+    c = sub.add_parser("calibrate")
+    c.add_argument("output")
+    c.add_argument("--max-load", type=float, default=1.5)
+    c.add_argument("--wait", type=float, default=120.0)
+    u = sub.add_parser("run")
+    u.add_argument("output")
+    sub.add_parser("report", add_help=False)
     g = sub.add_parser("png")
     g.add_argument("image")
     g.add_argument("output")
     g.add_argument("--exposure", type=float, default=0.0)
-    a = ap.parse_args()
-    return {"key": cmd_key, "half": cmd_half, "referr": cmd_referr, "report": cmd_report,
+    if len(sys.argv) > 1 and sys.argv[1] == "report":
+        import experiments_report
+        return experiments_report.main(sys.argv[2:])
+    argv = sys.argv[1:]
+    command = []
+    if argv[:1] in (["calibrate"], ["run"]):
+        if "--" not in argv:
+            ap.error("%s: the command to run goes after --" % argv[0])
+        argv, command = argv[:argv.index("--")], argv[argv.index("--") + 1:]
+    a = ap.parse_args(argv)
+    a.command = command
+    return {"key": cmd_key, "part": cmd_part, "referr": cmd_referr, "stall": cmd_stall,
+            "refbias": cmd_refbias, "calibrate": cmd_calibrate, "run": cmd_run,
             "png": cmd_png}[a.cmd](a)
 
 

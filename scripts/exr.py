@@ -2,6 +2,7 @@
 
     from exr import read_xyz
     width, height, xyz = read_xyz("out/image.exr")   # xyz[3 * (y * width + x) + c], floats
+    attrs = read_attributes("out/image.exr")        # {"tristim.spp": "64", ...}: the strings
 
 Reads what tristim writes (src/image_exr.c): a scanline image with FLOAT X, Y, Z channels (and
 HALF R, G, B, skipped), compressed with NONE, ZIPS or ZIP. Anything else raises ValueError
@@ -53,6 +54,14 @@ def _unzip(block, expected):
     out[0::2] = t[:half]
     out[1::2] = t[half:]
     return bytes(out)
+
+
+def read_attributes(path):
+    """The header's string attributes (tristim.* among them), name -> text."""
+    with open(path, "rb") as f:
+        data = f.read(1 << 16)
+    attrs, _ = _header(data)
+    return {name: value.decode() for name, (kind, value) in attrs.items() if kind == "string"}
 
 
 def read_xyz(path):

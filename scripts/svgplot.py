@@ -2,10 +2,12 @@
 
     from svgplot import loglog
     loglog("out.svg", "title", "time (s)", "RMSE", [("rgb", xs, ys), ...],
-           hlines=[("reference error", 0.001)], notes=["a line under the plot"])
+           hlines=[("reference error", 0.001)], notes=["a warning under the plot"],
+           captions=["a plain line under the plot"])
 
 Each series is (label, xs, ys); points with x <= 0 or y <= 0 are dropped (log axes). `hlines`
-are dashed horizontal lines (label, y). `notes` are lines of text under the plot (warnings). The
+are dashed horizontal lines (label, y) or (label, y, colour), black by default. `notes` are
+lines of text under the plot in red (warnings), `captions` in black after them. The
 axes span the data (and the lines) rounded out to powers of ten or their 2x and 5x steps. For
 scripts only: the build and the renderer never use it.
 """
@@ -65,16 +67,19 @@ def _wrap(text, width=105):
     return lines + ([line] if line else [])
 
 
-def loglog(path, title, xlabel, ylabel, series, hlines=(), notes=(), width=720, height=480):
-    notes = [w for n in notes for w in _wrap(n)]
+def loglog(path, title, xlabel, ylabel, series, hlines=(), notes=(), captions=(), width=720,
+           height=480):
+    lines = [(w, "#B00000") for n in notes for w in _wrap(n)] + \
+        [(w, "black") for n in captions for w in _wrap(n)]
+    hlines = [(h[0], h[1], h[2] if len(h) > 2 else "black") for h in hlines]
     pts = [(x, y) for _, xs, ys in series for x, y in zip(xs, ys) if x > 0 and y > 0]
     if not pts:
         raise ValueError("%s: nothing to plot" % path)
-    ys_all = [p[1] for p in pts] + [y for _, y in hlines if y > 0]
+    ys_all = [p[1] for p in pts] + [y for _, y, _ in hlines if y > 0]
     x0, x1 = _round_out(min(p[0] for p in pts), max(p[0] for p in pts))
     y0, y1 = _round_out(min(ys_all), max(ys_all))
     left, right, top = 70, 200, 34
-    bottom = 46 + 14 * len(notes)
+    bottom = 46 + 14 * len(lines)
     pw, ph = width - left - right, height - top - bottom
 
     def px(x):
@@ -116,19 +121,19 @@ def loglog(path, title, xlabel, ylabel, series, hlines=(), notes=(), width=720, 
         out.append('<text x="%d" y="%d">%s</text>' % (left + pw + 40, legend_y + 4,
                                                       escape(label)))
         legend_y += 16
-    for label, y in hlines:
+    for label, y, colour in hlines:
         if y > 0:
-            out.append('<line x1="%d" y1="%.1f" x2="%d" y2="%.1f" stroke="black" '
-                       'stroke-dasharray="5,4"/>' % (left, py(y), left + pw, py(y)))
-            out.append('<line x1="%d" y1="%d" x2="%d" y2="%d" stroke="black" '
+            out.append('<line x1="%d" y1="%.1f" x2="%d" y2="%.1f" stroke="%s" '
+                       'stroke-dasharray="5,4"/>' % (left, py(y), left + pw, py(y), colour))
+            out.append('<line x1="%d" y1="%d" x2="%d" y2="%d" stroke="%s" '
                        'stroke-dasharray="5,4"/>'
-                       % (left + pw + 12, legend_y, left + pw + 36, legend_y))
+                       % (left + pw + 12, legend_y, left + pw + 36, legend_y, colour))
             out.append('<text x="%d" y="%d">%s</text>' % (left + pw + 40, legend_y + 4,
                                                           escape(label)))
             legend_y += 16
-    for i, note in enumerate(notes):
-        out.append('<text x="%d" y="%d" fill="#B00000">%s</text>'
-                   % (left, top + ph + 46 + 14 * i, escape(note)))
+    for i, (line, colour) in enumerate(lines):
+        out.append('<text x="%d" y="%d" fill="%s">%s</text>'
+                   % (left, top + ph + 46 + 14 * i, colour, escape(line)))
     out.append("</svg>")
     with open(path + ".tmp", "w") as f:
         f.write("\n".join(out) + "\n")

@@ -232,7 +232,7 @@ void wl_auto_format_work(const WlCosts *costs, const WlWork *work, double cpu_se
     }
     PATH_COUNTERS(FORMAT_TERM)
 #undef FORMAT_TERM
-    str_appendf(out, cap, &used, " paths %llu (BVH levels %.3f); modelled %.4g s, measured CPU "
-                "%.4g s\n", (unsigned long long)work->counts.paths, work->bvh_levels,
+    str_appendf(out, cap, &used, " paths %llu (BVH levels %.3f); modelled %.6g s, measured CPU "
+                "%.6g s\n", (unsigned long long)work->counts.paths, work->bvh_levels,
                 1e-9 * wl_auto_cost(costs, work), cpu_seconds);
 }
