@@ -15,8 +15,9 @@
 #   make reference  SCENE=... [MODE=...] [SLURM=1]: a reference in checkpointed ranges
 #                   (make_reference.py); in the scene's wavelength mode unless MODE= is given
 #   make slurm-check  as root: a one-node Slurm, 4-task arrays, merges against local runs
-#   make experiments  [SCALE=full|quick] [-j2]: the paper's figures 5, 8, 9 and 11 and the
-#                   time-to-error table into out/experiments/ (scripts/experiments/Makefile)
+#   make experiments  [SCALE=full|paper|quick] [RES=WxH] [TIME=SEC] [-j2]: the paper's figures
+#                   5, 8, 9 and 11, the time-to-error table, stall levels, cost ratios and the
+#                   idle guard into out/experiments/ (scripts/experiments/Makefile)
 #   make fuzz       FUZZ_SECONDS=60 FUZZ_TARGETS="scene ...": clang's libFuzzer on every parser
 #   make fuzz-merge minimize build/fuzz/found/ into the committed corpora (tests/fuzz/corpus/)
 #   make clean      remove build/, bin/ and out/
@@ -143,8 +144,10 @@ slurm-check:
 	sh scripts/slurm/local_test.sh
 
 # The paper's experiments (docs/experiments.md): references, every method for equal time, the
-# figures and tables. SCALE=full (640x480, the default) or quick (160x120, minutes); run with
-# -j2 to render two at a time. Python 3's standard library draws the plots (SVG).
+# figures and tables. SCALE=full (640x480, the default), paper (160x120 at the paper's
+# per-pixel budget, hours) or quick (160x120, minutes); RES= and TIME= reach the sub-make on
+# the command line; run with -j2 to render two at a time. Python 3's standard library draws
+# the plots (SVG).
 experiments: deps
 	$(Q)$(MAKE) --no-print-directory all
 	$(Q)$(MAKE) --no-print-directory -f scripts/experiments/Makefile $(if $(SCALE),SCALE=$(SCALE))
