@@ -6,7 +6,8 @@ guard, from make.
     experiments.py key SCENE TRISTIM WORD...    print the key of a stored render (12 hex digits)
     experiments.py part SCENE OUT.exr --integrator pt|ppm --mode M
                         (--total N --index 0|1 | --count C) [--seed S] [--resolution WxH]
-                        [--photons P] [--parts DIR] [--tristim BIN] [--threads T]
+                        [--photons P] [--radius R] [--parts DIR --tasks K] [--tristim BIN]
+                        [--threads T]
     experiments.py referr SCENE HALF0.exr HALF1.exr OUT.json [--tristim BIN]
     experiments.py stall SCENE REF_DIR A.exr B.exr OUT.json [--tristim BIN]
     experiments.py refbias SCENE REF_DIR SHORT0.exr SHORT1.exr OUT.json --passes N --short M
@@ -215,6 +216,8 @@ def cmd_part(a):
            "--threads", str(a.threads), "--checkpoint", state, "-o", partial, "--quiet"]
     if a.seed is not None:
         cmd += ["--seed", str(a.seed)]
+    if a.radius is not None:
+        cmd += ["--radius", repr(a.radius)]
     if a.integrator == "ppm":
         if a.count is None:
             cmd += ["--radius-schedule", "global"]
@@ -225,10 +228,15 @@ def cmd_part(a):
         cmd += ["--first-sample", str(first), "--spp", str(count)]
     if a.resolution:
         cmd += ["--resolution", a.resolution]
-    if os.path.exists(state):
+    resumed = os.path.exists(state)
+    if resumed:
         cmd += ["--resume", state]
-    rc = subprocess.call(cmd)
+    rc, wall, cpu, load0, load1, _ = timed(cmd)
     if rc == 0:
+        # What this part cost (the last stretch only, when it resumed a checkpoint).
+        write_json(os.path.splitext(a.output)[0] + ".run.json",
+                   {"command": cmd, "wall_s": wall, "cpu_s": cpu, "resumed": resumed,
+                    "load_before": load0, "load_after": load1})
         os.replace(partial, a.output)
         if os.path.exists(state):
             os.remove(state)
@@ -391,6 +399,7 @@ def main():
     h.add_argument("--seed", type=int)
     h.add_argument("--resolution")
     h.add_argument("--photons", type=int)
+    h.add_argument("--radius", type=float)
     h.add_argument("--parts")
     h.add_argument("--tasks", type=int)
     h.add_argument("--threads", type=int, default=1)

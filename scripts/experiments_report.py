@@ -401,7 +401,14 @@ def scene_report(a, sc, md, table_rows, summary):
     with open(os.path.join(sc.run_dir, "command.txt")) as f:
         md.append("Each method: `%s`\n" % f.read().strip())
     with open(os.path.join(sc.ref_dir, "plan.txt")) as f:
-        md.append("Reference: %s\n" % f.read().strip())
+        plan = f.read().strip()
+    costs = [os.path.join(sc.ref_dir, "half%d.run.json" % i) for i in (0, 1)]
+    if all(os.path.exists(p) for p in costs):
+        runs = [read_json(p) for p in costs]
+        plan += " The halves took %s CPU-s%s." % (
+            " and ".join("%.0f" % r["cpu_s"] for r in runs),
+            " (the last stretch: resumed)" if any(r["resumed"] for r in runs) else "")
+    md.append("Reference: %s\n" % plan)
     contaminated = guard_section(sc, a, md)
     failures = [f for f in (figure(sc, a, md, fig, col, what, contaminated)
                             for fig, col, what in FIGURES[sc.name]) if f]

@@ -54,15 +54,18 @@ SCALE_TIME := $(call pick,5,37.5,30)
 RES := $(SCALE_RES)
 TIME := $(SCALE_TIME)
 # Samples (pt) or passes (ppm) of each reference: docs/experiments.md, "References".
-REF_N_dispersion := $(call pick,1000,24000,4500)
-REF_N_cornell := $(call pick,2048,16384,2048)
+REF_N_dispersion := $(call pick,1000,64000,4500)
+REF_N_cornell := $(call pick,2048,24576,2048)
 REF_N_thinfilm := $(call pick,1536,32768,1024)
 PHOTONS_dispersion := $(call pick,50000,50000,200000)
+# The ppm reference's first radius (empty: tristim's default, 3 pixel footprints; 0.183 at
+# 160x120): at paper scale half of it, since its radius bias, not its noise, is what limits it.
+REF_RADIUS_dispersion := $(call pick,,0.0915,)
 # Samples (passes) of each of the biased modes' two long renders: together about 4 (quick) or
 # 16 (paper, full) times what the method reaches in TIME on an idle core.
-BIAS_N_dispersion := $(call pick,200,6000,120)
-BIAS_N_cornell := $(call pick,250,8192,160)
-BIAS_N_thinfilm := $(call pick,500,16384,320)
+BIAS_N_dispersion := $(call pick,200,8000,480)
+BIAS_N_cornell := $(call pick,250,6000,280)
+BIAS_N_thinfilm := $(call pick,500,7200,360)
 # Seeds: the references use the scene's (1); the methods and their calibrations 2; the long
 # renders 3 and 4; the second (short) ppm reference 5. Renders of one seed share pixel
 # positions whatever their mode, so nothing is compared with a render of its own seed.
@@ -90,17 +93,19 @@ OUT := out/experiments/$(SCALE)$(if $(filter-out $(SCALE_RES)@$(SCALE_TIME),$(RE
 .PHONY: all slurm-refs
 .DEFAULT_GOAL := all
 
+comma := ,
 limit_pt := --spp 0
 limit_ppm := --passes 0
 
 # $(call scene_rules,NAME): the reference, its error estimates and the method renders of NAME.
 define scene_rules
 $(1)_PHOTONS := $$(if $$(PHOTONS_$(1)),--photons $$(PHOTONS_$(1)),)
+$(1)_REF_RADIUS := $$(if $$(REF_RADIUS_$(1)),--radius $$(REF_RADIUS_$(1)),)
 $(1)_SHORT_N := $$(shell expr $$(REF_N_$(1)) / 4)
-$(1)_KEY := $$(shell $(PY) key scenes/$(1).yaml $(TRISTIM) $(RES) $$(INTEGRATOR_$(1)) \
-    $$(REFMODE_$(1)) $$(REF_N_$(1)) $$(PHOTONS_$(1)) \
-    $$(if $$(filter ppm,$$(INTEGRATOR_$(1))),short $$($(1)_SHORT_N) seed $(SEED_SHORT)) || \
-    echo KEY-FAILED)
+$(1)_KEY := $$(shell $(PY) key scenes/$(1).yaml $(TRISTIM) -- $(RES) $$(INTEGRATOR_$(1)) \
+    $$(REFMODE_$(1)) $$(REF_N_$(1)) $$(PHOTONS_$(1)) $$($(1)_REF_RADIUS) \
+    $$(if $$(filter ppm,$$(INTEGRATOR_$(1))),short $$($(1)_SHORT_N) seed $(SEED_SHORT)))
+$$(if $$($(1)_KEY),,$$(error no key for scenes/$(1).yaml: see the message above))
 $(1)_REF := $(REFS)/$(1)-$$($(1)_KEY)
 $(1)_RUN := $(OUT)/runs/$(1)-$$($(1)_KEY)-$(TIME)s
 $(1)_PART := $(PY) part scenes/$(1).yaml --integrator $$(INTEGRATOR_$(1)) --resolution $(RES) \
@@ -108,18 +113,19 @@ $(1)_PART := $(PY) part scenes/$(1).yaml --integrator $$(INTEGRATOR_$(1)) --reso
 
 $$($(1)_REF)/half%.exr:
 	@mkdir -p $$(@D)
-	$$($(1)_PART) $$@ --mode $$(REFMODE_$(1)) \
+	$$($(1)_PART) $$@ --mode $$(REFMODE_$(1)) $$($(1)_REF_RADIUS) \
 	    --total $$(REF_N_$(1)) --index $$* --parts $$(@D)/ref.exr.parts --tasks $(SLURM_TASKS)
 
 $$($(1)_REF)/short%.exr:
 	@mkdir -p $$(@D)
-	$$($(1)_PART) $$@ --mode $$(REFMODE_$(1)) --total $$($(1)_SHORT_N) --index $$* \
-	    --seed $(SEED_SHORT)
+	$$($(1)_PART) $$@ --mode $$(REFMODE_$(1)) $$($(1)_REF_RADIUS) \
+	    --total $$($(1)_SHORT_N) --index $$* --seed $(SEED_SHORT)
 
 $$($(1)_REF)/ref.exr: $$($(1)_REF)/half0.exr $$($(1)_REF)/half1.exr
 	$(TRISTIM) merge $$@ $$^
 	@echo "$$(REF_N_$(1)) $$(if $$(filter ppm,$$(INTEGRATOR_$(1))),passes of \
-	    $$(PHOTONS_$(1)) photons (global radius schedule),samples per pixel) of \
+	    $$(PHOTONS_$(1)) photons (global radius schedule$$(if $$(REF_RADIUS_$(1)),$$(comma) \
+	    first radius $$(REF_RADIUS_$(1)))),samples per pixel) of \
 	    \`$$(REFMODE_$(1))\` ($$(INTEGRATOR_$(1))) at $(RES), in two halves of \
 	    $$$$(($$(REF_N_$(1)) / 2)); \`$$(@D)\`." > $$(@D)/plan.txt
 
@@ -165,8 +171,9 @@ endef
 # $(call long_rules,SCENE,MODE): MODE's two long renders on SCENE (the method's settings, other
 # seeds) and its stall level against SCENE's reference.
 define long_rules
-$(1)_$(2)_KEY := $$(shell $(PY) key scenes/$(1).yaml $(TRISTIM) $(RES) $$(INTEGRATOR_$(1)) \
-    $(2) $$(BIAS_N_$(1)) $$(PHOTONS_$(1)) seeds $(SEED_LONG0) $(SEED_LONG1) || echo KEY-FAILED)
+$(1)_$(2)_KEY := $$(shell $(PY) key scenes/$(1).yaml $(TRISTIM) -- $(RES) $$(INTEGRATOR_$(1)) \
+    $(2) $$(BIAS_N_$(1)) $$(PHOTONS_$(1)) seeds $(SEED_LONG0) $(SEED_LONG1))
+$$(if $$($(1)_$(2)_KEY),,$$(error no key for scenes/$(1).yaml, $(2): see the message above))
 $(1)_$(2)_LONG := $(REFS)/$(1)-long-$(2)-$$($(1)_$(2)_KEY)
 
 $$($(1)_$(2)_LONG)/long%.exr:
@@ -214,4 +221,5 @@ slurm-refs:
 	$(foreach s,$(SCENES),mkdir -p $($(s)_REF) && TRISTIM=$(abspath $(TRISTIM)) \
 	    SBATCH_ARGS='$(SBATCH_ARGS)' scripts/slurm/submit.sh scenes/$(s).yaml \
 	    $($(s)_REF)/ref.exr $(REF_N_$(s)) $(SLURM_TASKS) $(INTEGRATOR_$(s)) \
-	    --wavelengths $(REFMODE_$(s)) --resolution $(RES) $($(s)_PHOTONS) &&) true
+	    --wavelengths $(REFMODE_$(s)) --resolution $(RES) $($(s)_PHOTONS) $($(s)_REF_RADIUS) &&) \
+	    true
