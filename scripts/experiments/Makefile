@@ -6,7 +6,7 @@
 #   make experiments SCALE=paper     160x120 at the paper's per-pixel budget, 37.5 s a method
 #   make experiments SCALE=quick     160x120 and 5 s: the whole pipeline in minutes
 #   ... RES=WxH TIME=SEC             override the scale's resolution and time per method
-#   make -j2 experiments ...         independent renders in parallel (each on one thread)
+#   make -j2 experiments ...         references and long renders two at a time (one thread each)
 #   make -f scripts/experiments/Makefile slurm-refs SCALE=... [SLURM_TASKS=8] [SBATCH_ARGS=...]
 #                                    the references as Slurm arrays; then `make experiments`
 #
@@ -15,13 +15,13 @@
 # estimate from the halves' difference (ppm: also its radius bias, from a second reference of
 # N/4 passes and another seed); two independent long renders of each biased mode (RGB, XYZ),
 # whose products against the halves give its stall level; then, one at a time and alone, an
-# idle calibration of every method; then every method for the same wall time with its error
-# curve and its CPU time and load; then scripts/experiments.py report draws the figures and
-# tables into $(OUT). References and long renders live in out/experiments/refs/, named by a
-# key of what determines their image (scripts/experiments.py key: the scene's files, the
-# settings, the binary's rendering version), so a rebuild that changes no image keeps them;
-# calibrations and method runs are made again whenever bin/tristim is rebuilt (they measure
-# its speed). Nothing here is part of the build or of make test.
+# idle calibration of every method; then, one at a time and alone too, every method for the
+# same wall time with its error curve and its CPU time and load; then scripts/experiments.py
+# report draws the figures and tables into $(OUT). References and long renders live in
+# out/experiments/refs/, named by a key of what determines their image (scripts/experiments.py key:
+# the scene's files, the settings, the binary's rendering version), so a rebuild that changes no
+# image keeps them; calibrations and method runs are made again whenever bin/tristim is rebuilt
+# (they measure its speed). Nothing here is part of the build or of make test.
 
 SCALE ?= full
 TRISTIM := bin/tristim
@@ -201,12 +201,15 @@ $(dispersion_REF)/rainbow.json: $(dispersion_REF)/ref.exr
 	    test $$? -eq 1
 
 # The calibrations run one at a time, after every reference and long render, and the methods
-# after them: nothing of this make runs beside a calibration.
+# after them, one at a time too: nothing of this make runs beside a calibration or a method.
+# A method beside another ran 74-89 % as fast as its calibration alone (the two share the
+# cache and the memory bus), which the idle guard would take for somebody else's load.
 PRE_CAL := $(foreach s,$(SCENES),$($(s)_PRE_CAL)) $(dispersion_REF)/rainbow.json
 $(firstword $(CALS)): | $(PRE_CAL)
 # $(call chain,A B C ...): B waits for A, C for B, ...
 chain = $(if $(word 2,$(1)),$(eval $(word 2,$(1)): | $(word 1,$(1)))$(call chain,$(wordlist 2,$(words $(1)),$(1))))
-$(call chain,$(CALS))
+METHOD_RUNS := $(foreach s,$(SCENES),$(patsubst %,$($(s)_RUN)/%.csv,$(METHODS)))
+$(call chain,$(CALS) $(METHOD_RUNS))
 
 $(OUT)/report.md: $(foreach s,$(SCENES),$($(s)_OUTPUTS)) $(PRE_CAL) $(CALS)
 	$(PY) report --scale $(SCALE) --out $(OUT) --time $(TIME) --tristim $(TRISTIM) \
