@@ -126,6 +126,11 @@ class Scene:
         for m in self.modes:
             path = os.path.join(a.calib, "%s-%s.json" % (name, safe(m))) if a.calib else ""
             self.calib[m] = read_json(path) if path and os.path.exists(path) else None
+            curve = path[:-len(".json")] + ".csv" if path else ""
+            if self.calib[m] is not None and os.path.exists(curve):
+                c = read_curve(curve)
+                self.calib[m]["rate_wall"] = (c["samples"][-1] / c["seconds"][-1]
+                                              if c["seconds"] and c["seconds"][-1] > 0 else None)
         self.stalls = {}
         for spec in a.stall or []:
             key, path = spec.split("=", 1)
@@ -148,16 +153,21 @@ class Scene:
         return math.hypot(noise, b["bias"]), noise, b["bias"], b["bias_se"], b["bound"]
 
     def guard(self, m, threshold):
-        """(samples/CPU-s, samples/wall-s, calibration samples/CPU-s, ratio, contaminated)."""
+        """(samples/CPU-s, samples/wall-s, the calibration's two, ratio, contaminated). Each
+        rate against the calibration's of the same kind: per CPU-second of the process, and per
+        wall-second of rendering (the curve's clock); the ratio is the smaller of the two."""
         c, run, cal = self.curves[m], self.runs[m], self.calib[m]
         samples, seconds = c["samples"][-1], c["seconds"][-1]
         rate_wall = samples / seconds if seconds > 0 else None
         rate_cpu = samples / run["cpu_s"] if run and run["cpu_s"] > 0 else None
-        rate_cal = cal["rate_cpu"] if cal else None
-        if rate_cal is None or rate_wall is None:
-            return rate_cpu, rate_wall, rate_cal, None, False
-        ratio = min(r for r in (rate_cpu, rate_wall) if r is not None) / rate_cal
-        return rate_cpu, rate_wall, rate_cal, ratio, ratio < threshold
+        cal_cpu = cal["rate_cpu"] if cal else None
+        cal_wall = cal.get("rate_wall") if cal else None
+        ratios = [r / k for r, k in ((rate_cpu, cal_cpu), (rate_wall, cal_wall))
+                  if r is not None and k]
+        if not ratios:
+            return rate_cpu, rate_wall, cal_cpu, cal_wall, None, False
+        ratio = min(ratios)
+        return rate_cpu, rate_wall, cal_cpu, cal_wall, ratio, ratio < threshold
 
 
 def guard_section(sc, a, md):
@@ -166,24 +176,26 @@ def guard_section(sc, a, md):
               "alone, for a fixed time); below %d %% of it the run is **contaminated**.\n"
               % round(100 * a.guard))
     md.append("| method | load at start | load at end | samples/CPU-s | samples/wall-s | "
-              "calibration samples/CPU-s (load at its start) | ratio | verdict |")
-    md.append("|---|---|---|---|---|---|---|---|")
+              "calibration samples/CPU-s | calibration samples/wall-s (load at its start) | "
+              "ratio | verdict |")
+    md.append("|---|---|---|---|---|---|---|---|---|")
     contaminated = {}
     for m in sc.modes:
-        rate_cpu, rate_wall, rate_cal, ratio, bad = sc.guard(m, a.guard)
+        rate_cpu, rate_wall, rate_cal, cal_wall, ratio, bad = sc.guard(m, a.guard)
         run, cal = sc.runs[m], sc.calib[m]
         if bad:
             contaminated[m] = ratio
         verdict = "—" if ratio is None else ("**contaminated**" if bad else "ok")
         if cal and not cal["idle"]:
             verdict += " (calibration under load %.2f)" % cal["load_before"][0]
-        md.append("| %s | %s | %s | %s | %s | %s | %s | %s |"
+        md.append("| %s | %s | %s | %s | %s | %s | %s | %s | %s |"
                   % (label(m), fmt_load(run and run["load_before"]),
                      fmt_load(run and run["load_after"]),
                      "—" if rate_cpu is None else "%.4g" % rate_cpu,
                      "—" if rate_wall is None else "%.4g" % rate_wall,
-                     "—" if rate_cal is None else "%.4g (%s)" % (rate_cal,
-                                                                 fmt_load(cal["load_before"])),
+                     "—" if rate_cal is None else "%.4g" % rate_cal,
+                     "—" if not cal_wall else "%.4g (%s)" % (cal_wall,
+                                                            fmt_load(cal["load_before"])),
                      "—" if ratio is None else "%.0f %%" % (100 * ratio), verdict))
     md.append("")
     return contaminated

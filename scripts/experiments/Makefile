@@ -74,11 +74,12 @@ SEED_LONG0 := 3
 SEED_LONG1 := 4
 SEED_SHORT := 5
 ALPHA := 0.7
-# Idle calibration: a method's render alone for CAL_TIME_pt (CAL_TIME_ppm: ppm's passes get
-# cheaper as the radius shrinks, so the whole TIME), once the 1-minute load average is at most
-# CAL_MAX_LOAD, waiting up to CAL_WAIT seconds for it (and recording it either way).
-CAL_TIME_pt := $(shell python3 -c 'print(max($(TIME) / 4, 1))')
-CAL_TIME_ppm := $(TIME)
+# Idle calibration: a method's render alone, the run's command for the same TIME (its error
+# curve every EVERY seconds included), once the 1-minute load average is at most CAL_MAX_LOAD,
+# waiting up to CAL_WAIT seconds for it (and recording it either way). The same command,
+# because the curve's evaluations cost a 160x120 pt render about an eighth of its samples and
+# a render's first second (loading, the first samples) is dearer than the rest: a shorter or
+# uninstrumented calibration made runs on an idle machine look 80-220 % as fast as it.
 CAL_MAX_LOAD ?= 1.5
 CAL_WAIT ?= $(call pick,5,300,300)
 GUARD ?= 0.9
@@ -147,11 +148,11 @@ $$($(1)_RUN)/%.csv: $$($(1)_REF)/ref.exr $(TRISTIM) | $$(lastword $$(CALS))
 	    --curve $$@.part --curve-every $(EVERY) -o $$(basename $$@).exr --quiet
 	@mv $$@.part $$@
 
-$(OUT)/calib/$(1)-%.json: $(TRISTIM)
+$(OUT)/calib/$(1)-%.json: $$($(1)_REF)/ref.exr $(TRISTIM)
 	@mkdir -p $$(@D)
 	$(PY) calibrate $$@ --max-load $(CAL_MAX_LOAD) --wait $(CAL_WAIT) -- $$($(1)_RENDER) \
-	    --time $$(CAL_TIME_$$(INTEGRATOR_$(1))) --explain-wavelengths \
-	    -o $$(basename $$@).exr --quiet
+	    --time $(TIME) --explain-wavelengths --reference $$< \
+	    --curve $$(basename $$@).csv --curve-every $(EVERY) -o $$(basename $$@).exr --quiet
 
 $$($(1)_RUN)/methods.txt:
 	@mkdir -p $$(@D)
