@@ -202,9 +202,9 @@ $(dispersion_REF)/rainbow.json: $(dispersion_REF)/ref.exr
 	    test $$? -eq 1
 
 # The calibrations run one at a time, after every reference and long render, and the methods
-# after them, one at a time too: nothing of this make runs beside a calibration or a method.
-# A method beside another ran 74-89 % as fast as its calibration alone (the two share the
-# cache and the memory bus), which the idle guard would take for somebody else's load.
+# after them, one at a time too: nothing of this make runs beside a calibration or a method,
+# so a method's speed is its own (two renders side by side share the cache and the memory bus)
+# and the guard compares it with a calibration made the same way.
 PRE_CAL := $(foreach s,$(SCENES),$($(s)_PRE_CAL)) $(dispersion_REF)/rainbow.json
 $(firstword $(CALS)): | $(PRE_CAL)
 # $(call chain,A B C ...): B waits for A, C for B, ...
