@@ -64,6 +64,9 @@ typedef struct PpmGather {
     PhotonLookup *lookup;        /* the batch's photon positions, by global photon index */
     PhotonLookup *first_lookup;  /* the first batch's (PPM_BATCH_CHUNKS chunks), which set
                                     initial radii, in passes that have new pixels */
+    int *first_counts;           /* per pixel, from K's choice (choose_radius_photons) to the
+                                    end of that batch's gather: the first lookup's photons
+                                    within r0 (-1: not counted); NULL otherwise */
     PlookScratch **scratch;      /* one per worker */
 } PpmGather;
 
@@ -281,13 +284,18 @@ static bool batch_spans(PpmGather *g, int first_chunk, int chunks)
  * caustic's focus) the gather starts small, so its blur is small; elsewhere it starts at r0.
  * The K-th photon lies on the radius and is not counted (strictly within), so this pass's
  * estimate is the (K - 1) / area one, unbiased for a uniform density. */
-static bool initial_radius(const PpmGather *g, const HitPoint *hp, PixelStat *stat,
+static bool initial_radius(const PpmGather *g, int pixel, const HitPoint *hp, PixelStat *stat,
                            PlookScratch *scratch)
 {
     const Ppm *ppm = g->ppm;
     double distance = INFINITY;
     float q[3] = {hp->p.x, hp->p.y, hp->p.z};
-    if (ppm->radius_photons > 0 &&
+    /* Fewer than K photons of the first lookup within r0 (counted by count_rows, the same
+     * query): the K-th nearest lies at r0 or beyond, as plook_kth_distance would find. With
+     * K twice the median count (the default) that is most pixels. */
+    bool too_few = g->first_counts && g->first_counts[pixel] >= 0 &&
+                   g->first_counts[pixel] < ppm->radius_photons;
+    if (ppm->radius_photons > 0 && !too_few &&
         !plook_kth_distance(g->first_lookup, q, ppm->radius_photons, (float)ppm->r0, scratch,
                             &distance)) {
         return false;
@@ -340,6 +348,12 @@ static bool choose_radius_photons(PpmGather *g)
     par_for(ppm->job->pool, ppm->height, PPM_ROWS_PER_CHUNK, count_rows, g);
     bool ok = !ppm->failed;
     if (ok && !par_cancelled(ppm->job->pool)) {   /* cancelled: counts are missing */
+        /* Kept per pixel for initial_radius (ppm_choose_k reorders ppm->crowd); without the
+         * memory for them every initial radius takes its search. */
+        g->first_counts = malloc(sizeof(int) * pixels);
+        if (g->first_counts) {
+            memcpy(g->first_counts, ppm->crowd, sizeof(int) * pixels);
+        }
         ppm_choose_k(ppm, pixels);
     }
     free(ppm->crowd);
@@ -433,7 +447,7 @@ static void gather_pixel(PpmGather *g, int pixel, const LaneHits *row, int *next
         return;
     }
     bool global = ppm->job->options->radius_schedule == RADIUS_GLOBAL;
-    if (!global && stat->gather.radius == 0.0 && !initial_radius(g, hp, stat, scratch)) {
+    if (!global && stat->gather.radius == 0.0 && !initial_radius(g, pixel, hp, stat, scratch)) {
         ppm->failed = true;   /* out of memory; reported after the pass */
         return;
     }
@@ -594,6 +608,8 @@ bool ppm_gather_pass(PpmGather *g, size_t *bytes_out)
         }
         int tiles = tile_columns(ppm) * ((ppm->height + PPM_GATHER_TILE - 1) / PPM_GATHER_TILE);
         par_for(job->pool, tiles, 1, gather_tiles, g);
+        free(g->first_counts);   /* the initial radii of this pass are set */
+        g->first_counts = NULL;
         lookup += ppm_now_seconds() - t0;
         if (ppm->failed) {
             diag_runtime(ppm->diag, NULL, "out of memory in the photon gather");
@@ -670,5 +686,6 @@ void ppm_gather_destroy(PpmGather *g)
     free(g->spans);
     plook_destroy(g->lookup);
     plook_destroy(g->first_lookup);
+    free(g->first_counts);
     free(g);
 }
