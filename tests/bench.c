@@ -126,7 +126,7 @@ static void ppm_run(RenderOptions *opt, int passes, int64_t photons, int width, 
 /* Bare Embree on `scene`'s geometry (its own 1-thread device): rtcIntersect1 rays per
  * CPU-second of random rays in the scene bounds (`seed` picks them), printed; 0 with a Diag
  * error. */
-static double raw_ray_rate(const Scene *scene, uint64_t seed, Diag *diag)
+static double raw_ray_rate(const Scene *scene, uint64_t seed, bool verbose, Diag *diag)
 {
     GeomDevice *device = geom_device_create(1, diag);
     Geometry *geom = device ? geom_create(device, scene, diag) : NULL;
@@ -137,9 +137,11 @@ static double raw_ray_rate(const Scene *scene, uint64_t seed, Diag *diag)
     long hits = 0;
     const long raw_rays = 4000000;
     double raw_rate = geom_bench_raw_rays(geom, raw_rays, seed, &hits);
-    printf("raw rtcIntersect1, random rays in the scene bounds, 1 thread: %.2f Mrays per "
-           "CPU-second (%ld rays, %.0f%% hit)\n", raw_rate * 1e-6, raw_rays,
-           100.0 * (double)hits / (double)raw_rays);
+    if (verbose) {
+        printf("raw rtcIntersect1, random rays in the scene bounds, 1 thread: %.2f Mrays per "
+               "CPU-second (%ld rays, %.0f%% hit)\n", raw_rate * 1e-6, raw_rays,
+               100.0 * (double)hits / (double)raw_rays);
+    }
     geom_destroy(geom);
     geom_device_destroy(device);
     return raw_rate;
@@ -152,12 +154,13 @@ static int compare_doubles(const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
-#define THROUGHPUT_ROUNDS 3
+#define THROUGHPUT_ROUNDS 5
 
 /* Section 1. One timing of bare Embree lasts about half a second on one thread and swings with
- * the machine's other load, so the section runs THROUGHPUT_ROUNDS rounds, each a bare timing
- * followed by every mode's render, and reports per mode the median of the rounds' ratios (each
- * ratio against its own round's bare rate) and their range. */
+ * the machine's other load (on a shared virtual machine by a quarter from one timing to the
+ * next), so every mode's render lies between two bare timings and its ratio is against their
+ * mean; the section runs THROUGHPUT_ROUNDS rounds of every mode and reports per mode the median
+ * of the rounds' ratios and their range. */
 static int bench_throughput(RenderContext *ctx, const Scene *scene, const char *scene_path,
                             Diag *diag)
 {
@@ -170,29 +173,36 @@ static int bench_throughput(RenderContext *ctx, const Scene *scene, const char *
                 {"spectral:16", 8},    {"spectral:400", 6}};
     enum { MODES = sizeof(runs) / sizeof(runs[0]) };
     double ratio[MODES][THROUGHPUT_ROUNDS];
+    uint64_t bare_seed = 1;
+    double raw_before = raw_ray_rate(scene, bare_seed++, true, diag);
     for (int round = 0; round < THROUGHPUT_ROUNDS; round++) {
-        double raw_rate = raw_ray_rate(scene, (uint64_t)round + 1, diag);
-        if (!(raw_rate > 0.0)) {
-            return fail(diag);
-        }
-        printf("%-16s %6s %6s %12s %14s %12s %12s %8s\n", "mode", "spp", "lanes", "samples/s",
-               "samples/cpu-s", "rays/s", "rays/cpu-s", "ratio");
+        printf("%-16s %6s %6s %12s %14s %12s %12s %11s %8s\n", "mode", "spp", "lanes",
+               "samples/s", "samples/cpu-s", "rays/s", "rays/cpu-s", "bare Mray/s", "ratio");
         for (int i = 0; i < MODES; i++) {
             RenderStats st;
-            if (!timed_render(ctx, scene, runs[i].mode, runs[i].spp, &st, diag)) {
+            if (!(raw_before > 0.0) ||
+                !timed_render(ctx, scene, runs[i].mode, runs[i].spp, &st, diag)) {
                 return fail(diag);
             }
+            double raw_after = raw_ray_rate(scene, bare_seed++, false, diag);
+            if (!(raw_after > 0.0)) {
+                return fail(diag);
+            }
+            double raw_rate = 0.5 * (raw_before + raw_after);
             double paths = (double)st.counters.paths;
             double rays = (double)st.counters.rays;
             double rays_per_cpu = rays / st.cpu_seconds;
             ratio[i][round] = rays_per_cpu / raw_rate;
-            printf("%-16s %6d %6d %12.0f %14.0f %12.0f %12.0f %7.1f%%\n", runs[i].mode,
-                   st.passes, st.lanes, paths / st.seconds, paths / st.cpu_seconds,
-                   rays / st.seconds, rays_per_cpu, 100.0 * ratio[i][round]);
+            printf("%-16s %6d %6d %12.0f %14.0f %12.0f %12.0f %5.2f-%5.2f %7.1f%%\n",
+                   runs[i].mode, st.passes, st.lanes, paths / st.seconds, paths / st.cpu_seconds,
+                   rays / st.seconds, rays_per_cpu, 1e-6 * raw_before, 1e-6 * raw_after,
+                   100.0 * ratio[i][round]);
+            raw_before = raw_after;
         }
     }
-    printf("ratio = renderer rays per CPU-second / raw rtcIntersect1 rays per CPU-second; "
-           "per mode, the median of the rounds (range):\n");
+    printf("ratio = renderer rays per CPU-second / the mean of the raw rtcIntersect1 rays per "
+           "CPU-second just before and just after it; per mode, the median of the rounds "
+           "(range):\n");
     for (int i = 0; i < MODES; i++) {
         qsort(ratio[i], THROUGHPUT_ROUNDS, sizeof(double), compare_doubles);
         printf("  %-16s %5.1f%% (%.1f-%.1f%%)\n", runs[i].mode,
@@ -216,7 +226,7 @@ static int bench_photon_throughput(RenderContext *ctx, const char *data_dir, Dia
     }
     printf("== 8. photon tracing against bare Embree: %s, %d threads\n", path,
            render_context_threads(ctx));
-    double raw_rate = raw_ray_rate(scene, 1, diag);
+    double raw_rate = raw_ray_rate(scene, 1, true, diag);
     RenderOptions opt;
     bool ok = raw_rate > 0.0 && render_options_init(&opt, scene, diag);
     RenderStats st;
