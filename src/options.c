@@ -400,11 +400,11 @@ static const OptionField FIELDS[OPTION_ROW_COUNT] = {
         .default_text = "auto",
         .section = PHOTONS,
         .help = "which set a pass indexes: photons (records, looked up by\n"
-                "each hit point, in batches of about 256 MB; faster with many\n"
-                "pixels), hit-points (photons look up the hit points as they\n"
-                "are traced: no records, the least memory), or auto (default):\n"
-                "hit-points from 64 photons a pixel on. The images agree up\n"
-                "to rounding",
+                "each hit point, in batches of 256 MB or half a photon a\n"
+                "pixel; faster with many pixels), hit-points (photons look up\n"
+                "the hit points as they are traced: no records, the least\n"
+                "memory), or auto (default): hit-points from 64 photons a\n"
+                "pixel on. The images agree up to rounding",
     },
     {
         .id = OPT_PPM_LOOKUP,

@@ -18,8 +18,14 @@
 #include "photon_lookup.h"
 
 /* A pass traces its photons in batches whose records, at this many per photon (a white closed
- * box stores about 12), fit in this many bytes with the lookup's copies (photon_batch_chunks). */
+ * box stores about 12), fit in this many bytes with the lookup's copies (photon_batch_chunks),
+ * or of at least this many photons a pixel when that is more: every batch is a query for each
+ * hit point, so below about half a photon a pixel the queries cost more than the records they
+ * find (at 1920x1080 with 10^6 photons a pass, five batches of 256 MB took 15 % more CPU time
+ * than one; docs/measurements.md, lookup share as the work grows). The index's memory then
+ * grows with the image as the hit points' does. */
 #define PPM_PHOTON_INDEX_BYTES (256.0 * 1048576.0)
+#define PPM_BATCH_PHOTONS_PER_PIXEL 0.5
 #define PPM_RECORDS_PER_PHOTON 16.0
 /* The photon index's cells, in largest gather radii: larger cells mean fewer buckets a query
  * visits (each a cache miss), smaller ones fewer records that miss its ball. One radius is
@@ -528,8 +534,9 @@ static void finish_rows(void *ctx, int begin, int end, int worker)
 /* ---- the pass -------------------------------------------------------------------------------- */
 
 /* The chunks per batch: as many as PPM_RECORDS_PER_PHOTON records a photon would fit in
- * PPM_PHOTON_INDEX_BYTES with the grid's copies, and at least the first batch that sets
- * initial radii. A function of the options alone, and the same for either lookup kind (a
+ * PPM_PHOTON_INDEX_BYTES with the grid's copies, or PPM_BATCH_PHOTONS_PER_PIXEL photons a
+ * pixel if more, and at least the first batch that sets initial radii. A function of the
+ * options alone, and the same for either lookup kind (a
  * batch's sums round the same way, so the images are bit-identical): the flann kind's trees
  * come on top of that bound (plook_bytes counts them in the peak). */
 static int photon_batch_chunks(const Ppm *ppm)
@@ -537,6 +544,8 @@ static int photon_batch_chunks(const Ppm *ppm)
     double chunk = PPM_PHOTON_CHUNK * PPM_RECORDS_PER_PHOTON *
                    (double)plook_bytes_per_point(PLOOK_GRID, record_bytes(ppm->lanes));
     double chunks = floor(PPM_PHOTON_INDEX_BYTES / chunk);
+    double pixels = (double)ppm->width * (double)ppm->height;
+    chunks = fmax(chunks, ceil(PPM_BATCH_PHOTONS_PER_PIXEL * pixels / PPM_PHOTON_CHUNK));
     return chunks > PPM_BATCH_CHUNKS ? (int)fmin(chunks, INT32_MAX) : PPM_BATCH_CHUNKS;
 }
 
