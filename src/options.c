@@ -25,6 +25,11 @@ const char *const ppm_direct_names[PPM_DIRECT_COUNT] = {
     [PPM_DIRECT_PHOTONS] = "photons",
 };
 
+const char *const ppm_caustics_names[PPM_CAUSTICS_COUNT] = {
+    [PPM_CAUSTICS_CONNECT] = "connect",
+    [PPM_CAUSTICS_GATHER] = "gather",
+};
+
 const char *const ppm_index_names[PPM_INDEX_COUNT] = {
     [PPM_INDEX_AUTO] = "auto",
     [PPM_INDEX_HIT_POINTS] = "hit-points",
@@ -386,6 +391,24 @@ static const OptionField FIELDS[OPTION_ROW_COUNT] = {
         .help = "direct light at the hit points: sample (default), by light\n"
                 "sampling, photons counting from their second vertex on (as\n"
                 "SPPM); photons: gathered from every photon, as in the paper",
+    },
+    {
+        .id = OPT_PPM_CAUSTICS,
+        .scene_path = "render.ppm_caustics",
+        .flag = "--ppm-caustics",
+        .metavar = "connect|gather",
+        .type = OPTION_CHOICE,
+        .offset = OFFSET(ppm_caustics),
+        .what = "caustic estimate",
+        .names = ppm_caustics_names,
+        .name_count = PPM_CAUSTICS_COUNT,
+        .default_text = "connect",
+        .section = PHOTONS,
+        .help = "caustics on surfaces seen directly: connect (default), each\n"
+                "photon that reached a diffuse surface through specular ones\n"
+                "goes to the pixel it projects into (one shadow ray), averaged\n"
+                "over the whole pixel; gather: by the hit points' gathers, as\n"
+                "in the paper",
     },
     {
         .id = OPT_PPM_INDEX,

@@ -56,6 +56,18 @@ typedef enum PpmDirect {
 
 extern const char *const ppm_direct_names[PPM_DIRECT_COUNT];
 
+/* How photon mapping estimates a caustic on a surface the camera sees directly (a photon that
+ * reached a diffuse surface through specular surfaces only). */
+typedef enum PpmCaustics {
+    PPM_CAUSTICS_CONNECT,  /* the photon is connected to the camera (one shadow ray) and added
+                              to the pixel its position projects into; the hit points seen
+                              directly leave such photons out of their gathers */
+    PPM_CAUSTICS_GATHER,   /* every hit point gathers every photon (Hachisuka et al. 2008) */
+    PPM_CAUSTICS_COUNT
+} PpmCaustics;
+
+extern const char *const ppm_caustics_names[PPM_CAUSTICS_COUNT];
+
 /* Which set of a photon-mapping pass is indexed (ppm.c): the hit points, which photons look up
  * as they are traced (no photon records), or the photon records, which each hit point looks up
  * after the photon pass. auto: the hit points when a pass traces at least 64 photons a pixel
@@ -116,6 +128,7 @@ typedef enum OptionId {
     OPT_RADIUS_ADAPT,
     OPT_RADIUS_SCHEDULE,
     OPT_PPM_DIRECT,
+    OPT_PPM_CAUSTICS,
     OPT_PPM_INDEX,
     OPT_PPM_LOOKUP,
     OPT_AUTO_LANE_COST,
@@ -220,6 +233,7 @@ typedef struct RenderOptions {
                                    footprint radius everywhere */
     RadiusSchedule radius_schedule;
     PpmDirect ppm_direct;
+    PpmCaustics ppm_caustics;
     PpmIndex ppm_index;
     PpmLookup ppm_lookup;
     double auto_lane_cost;      /* wavelengths auto: ns per lane shaded; 0 = the measured

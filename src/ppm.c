@@ -26,9 +26,12 @@
  *          global:       one radius r_i = r_1 i^((alpha - 1)/2) for pass i; each pass adds its
  *                        own estimate Phi / (pi r_i^2 photons)
  *      with Phi = sum over the photons of f * power, turned into XYZ with the pass's lane
- *      weights (so accumulators never mix wavelengths of different passes).
+ *      weights (so accumulators never mix wavelengths of different passes);
+ *   5. with ppm_caustics: connect, adds the pass's camera splats (ppm_trace.c: caustic photons
+ *      connected to the camera, which the hit points seen directly leave out of their gathers)
+ *      to each pixel's `connected` sum, chunk by chunk.
  * Pixel value: direct / P + tau / (pi R^2 N_emitted) (progressive) or the mean of the pass
- * estimates (global), resolved straight into the output image. Accumulators are double, photon
+ * estimates (global), plus connected / N_emitted, resolved straight into the output image. Accumulators are double, photon
  * counts 64-bit. Photons are traced in fixed chunks whose records are numbered in chunk order,
  * and a pixel sums its photons in an order fixed by the records alone (the lookup's order;
  * chunk order for deposits), so the image is bit-identical for any thread count. */
@@ -102,9 +105,9 @@ static bool lane_hits_reserve(LaneHits *row)
  * `scale`, a split's weight), in the pass bundle's lane order (the gather weighs it with the
  * pass bundle's XYZ weights). `lane` is -1 for the whole bundle, else the single lane. */
 static void record_hit(Ppm *ppm, int pixel, int lane, float scale, const Hit *hit,
-                       const Bsdf *bsdf, const Spec *beta, LaneHits *row)
+                       const Bsdf *bsdf, const Spec *beta, bool seen_directly, LaneHits *row)
 {
-    HitPoint point = {true, lane, hit->p, bsdf->frame.n};
+    HitPoint point = {true, seen_directly && ppm->connect_caustics, lane, hit->p, bsdf->frame.n};
     HitPoint *hp = &ppm->hits[pixel];
     float *resp = ppm->hp_response + (size_t)pixel * (size_t)ppm->lanes;
     if (lane < 0) {
@@ -171,7 +174,8 @@ static void eye_follow(Ppm *ppm, int pixel, const Wavelengths *wl, PathState st,
     }
     add_direct(&ppm->stats[pixel], wl, &L);
     if (event == PATH_SURFACE) {
-        record_hit(ppm, pixel, lane, scale, &hit, &bsdf, beta, row);
+        /* No specular surface on the way: the camera sees the hit point directly. */
+        record_hit(ppm, pixel, lane, scale, &hit, &bsdf, beta, st.depth == 0, row);
     }
 }
 
@@ -326,6 +330,30 @@ PlookKind ppm_lookup_kind(const RenderOptions *options)
     return PLOOK_GRID;
 }
 
+/* The pass's camera splats into the pixels, chunk by chunk in chunk order (the same sums for
+ * any thread count); their memory into *bytes. False (with ppm->failed and a Diag error) when a
+ * chunk ran out of memory. */
+static bool add_splats(Ppm *ppm, size_t *bytes)
+{
+    for (int c = 0; c < ppm->chunk_count; c++) {
+        const SplatList *list = &ppm->splats[c];
+        if (list->failed) {
+            ppm->failed = true;
+            return diag_runtime(ppm->diag, NULL, "out of memory connecting caustics to the "
+                                "camera");
+        }
+        *bytes += sizeof(CameraSplat) * (size_t)list->capacity;
+        for (int k = 0; k < list->count; k++) {
+            const CameraSplat *sp = &list->splats[k];
+            double *sum = ppm->connected + 3 * (size_t)sp->pixel;
+            for (int ch = 0; ch < 3; ch++) {
+                sum[ch] += (double)sp->xyz[ch];
+            }
+        }
+    }
+    return true;
+}
+
 static void ppm_pass(void *ctx, int pass)
 {
     Ppm *ppm = ctx;
@@ -369,7 +397,8 @@ static void ppm_pass(void *ctx, int pass)
         lane_hit_count += (size_t)ppm->lane_hits[y].count;
     }
     size_t bytes = (size_t)ppm->width * (size_t)ppm->height *
-                       (sizeof(HitPoint) + sizeof(PixelStat) + sizeof(float) * (size_t)ppm->lanes) +
+                       (sizeof(HitPoint) + sizeof(PixelStat) + sizeof(float) * (size_t)ppm->lanes +
+                        (ppm->connected ? 3 * sizeof(double) : 0)) +
                    lane_hit_count * (sizeof(int) + sizeof(HitPoint) + sizeof(float));
     size_t index_bytes = 0;
     if (ppm->deposit) {
@@ -378,6 +407,9 @@ static void ppm_pass(void *ctx, int pass)
             return;
         }
     } else if (!ppm_gather_pass(ppm->gather, &index_bytes)) {
+        return;
+    }
+    if (ppm->splats && !add_splats(ppm, &bytes)) {
         return;
     }
     bytes += index_bytes;
@@ -404,7 +436,11 @@ static void ppm_resolve(void *ctx, Image *image)
             } else {
                 indirect = 0.0;   /* no hit point yet */
             }
-            double v = s->direct[c] / passes + indirect;
+            double connected = ppm->connected && ppm->photons_emitted > 0
+                                   ? ppm->connected[3 * (size_t)i + (size_t)c] /
+                                         (double)ppm->photons_emitted
+                                   : 0.0;
+            double v = s->direct[c] / passes + indirect + connected;
             image->xyz[3 * (size_t)i + (size_t)c] = isfinite(v) ? (float)v : 0.0f;
         }
     }
@@ -440,7 +476,8 @@ typedef struct PpmScalars {
 } PpmScalars;
 
 /* The one place that says what a checkpoint of photon mapping holds: the per-pixel statistics
- * (N, R, tau, the direct sums; R = 0 until a pixel's first hit point), the adaptive radius's K,
+ * (N, R, tau, the direct sums; R = 0 until a pixel's first hit point) and, where caustics are
+ * connected, the connected sums, the adaptive radius's K,
  * the pass index (the position in every sequence: wavelengths,
  * eye paths and photons are functions of it), the photon totals and the counters. Hit points
  * and photons live within a pass and are not saved. */
@@ -453,6 +490,9 @@ static void ppm_state_save(void *ctx, RenderState *state)
     size_t pixels = (size_t)ppm->width * (size_t)ppm->height;
     render_state_put(state, "ppm.pixels", ppm->stats, pixels * sizeof(PixelStat));
     render_state_put(state, "ppm.scalars", &sc, sizeof(sc));
+    if (ppm->connected) {
+        render_state_put(state, "ppm.connected", ppm->connected, 3 * pixels * sizeof(double));
+    }
     integ_save_counters(ppm->counters, par_thread_count(ppm->job->pool), "ppm.counters", state);
 }
 
@@ -463,6 +503,8 @@ static bool ppm_state_load(void *ctx, const RenderState *state, Diag *diag)
     size_t pixels = (size_t)ppm->width * (size_t)ppm->height;
     if (!render_state_get(state, "ppm.pixels", ppm->stats, pixels * sizeof(PixelStat), diag) ||
         !render_state_get(state, "ppm.scalars", &sc, sizeof(sc), diag) ||
+        (ppm->connected && !render_state_get(state, "ppm.connected", ppm->connected,
+                                             3 * pixels * sizeof(double), diag)) ||
         !integ_load_counters(ppm->counters, par_thread_count(ppm->job->pool), "ppm.counters",
                              state, diag)) {
         return false;
@@ -479,6 +521,11 @@ static bool ppm_state_load(void *ctx, const RenderState *state, Diag *diag)
 
 static void ppm_free(Ppm *ppm)
 {
+    for (int c = 0; c < ppm->chunk_count && ppm->splats; c++) {
+        free(ppm->splats[c].splats);
+    }
+    free(ppm->splats);
+    free(ppm->connected);
     ppm_gather_destroy(ppm->gather);
     ppm_deposit_destroy(ppm->deposit);
     free(ppm->counters);
@@ -516,7 +563,14 @@ bool ppm_render(const RenderJob *job, Image *image, RenderStats *stats, Diag *di
     ppm.hp_response = calloc(pixels * (size_t)ppm.lanes, sizeof(float));
     ppm.lane_hits = calloc((size_t)ppm.height, sizeof(LaneHits));
     ppm.counters = calloc((size_t)workers, sizeof(PathCounters));
-    if (!ppm.stats || !ppm.hits || !ppm.hp_response || !ppm.lane_hits || !ppm.counters) {
+    ppm.connect_caustics = job->options->ppm_caustics == PPM_CAUSTICS_CONNECT &&
+                           scene_has_specular(job->scene);
+    if (ppm.connect_caustics) {
+        ppm.splats = calloc((size_t)ppm.chunk_count, sizeof(SplatList));
+        ppm.connected = calloc(3 * pixels, sizeof(double));
+    }
+    if (!ppm.stats || !ppm.hits || !ppm.hp_response || !ppm.lane_hits || !ppm.counters ||
+        (ppm.connect_caustics && (!ppm.splats || !ppm.connected))) {
         ppm_free(&ppm);
         return diag_runtime(diag, NULL, "out of memory for photon mapping at %dx%d",
                             ppm.width, ppm.height);
@@ -557,7 +611,8 @@ bool ppm_render(const RenderJob *job, Image *image, RenderStats *stats, Diag *di
         }
     }
     stats->bytes_per_hit_point =
-        sizeof(HitPoint) + sizeof(PixelStat) + sizeof(float) * (size_t)ppm.lanes;
+        sizeof(HitPoint) + sizeof(PixelStat) + sizeof(float) * (size_t)ppm.lanes +
+        (ppm.connected ? 3 * sizeof(double) : 0);
     stats->bytes_per_photon =
         ppm_gather_bytes_per_photon(ppm.lanes, ppm_lookup_kind(job->options));
     stats->peak_bytes = ppm.peak_bytes;

@@ -33,6 +33,7 @@ typedef struct Target {
     int16_t lane;        /* -1: every lane; else the one lane */
     bool late;           /* its pixel has no radius yet: the ball is r0 and every photon within
                             it is kept, both sides, until settle_late picks the radius */
+    bool connected;      /* the hit point's (HitPoint): caustic records are left out */
     float rw[];          /* per lane (one for a single-lane target), the response times the
                             lane's XYZ weights: 3 floats each */
 } Target;
@@ -117,7 +118,7 @@ static bool pair_list_push(PairList *list, const Pair *pair)
 static void deposit_into(const PpmDeposit *d, DepositChunk *chunk, const HgridItem *items,
                          const int *balls, const uint64_t *tags, uint64_t tag, int count,
                          const float q[3], Vec3 dir, int lane, const Spec *power,
-                         PathCounters *counters)
+                         bool caustic, PathCounters *counters)
 {
     for (int k = 0; k < count; k++) {
         const HgridItem *item = &items[k];
@@ -131,7 +132,9 @@ static void deposit_into(const PpmDeposit *d, DepositChunk *chunk, const HgridIt
         }
         int t = balls[k];
         const Target *tg = target_of(d, t);
-        bool front = v3_dot(dir, tg->n) < 0.0f;
+        /* A caustic record at a connected hit point is the camera's splat; a late target keeps
+         * it for its radius only, as the photon index's initial radius counts every record. */
+        bool front = v3_dot(dir, tg->n) < 0.0f && !(caustic && tg->connected);
         if (!front && !tg->late) {
             continue;
         }
@@ -171,7 +174,7 @@ static void deposit_into(const PpmDeposit *d, DepositChunk *chunk, const HgridIt
 }
 
 bool ppm_deposit_photon(const PpmDeposit *d, DepositChunk *chunk, const Hit *hit, Vec3 dir,
-                        int lane, const Spec *power, PathCounters *counters)
+                        int lane, const Spec *power, bool caustic, PathCounters *counters)
 {
     chunk->count++;   /* records, for the statistics */
     bool timed = chunk->ticks++ % PPM_TIMING_STRIDE == 0;
@@ -183,9 +186,9 @@ bool ppm_deposit_photon(const PpmDeposit *d, DepositChunk *chunk, const Hit *hit
         return false;
     }
     deposit_into(d, chunk, c.cell, c.cell_ball, c.cell_tag, c.tag, c.cell_count, q, dir, lane,
-                 power, counters);
+                 power, caustic, counters);
     deposit_into(d, chunk, c.wide, c.wide_ball, NULL, 0, c.wide_count, q, dir, lane, power,
-                 counters);
+                 caustic, counters);
     if (timed) {
         chunk->deposit_seconds += (ppm_now_seconds() - t0) * PPM_TIMING_STRIDE;
     }
@@ -205,7 +208,7 @@ static void deposit_chunks(void *ctx, int begin, int end, int worker)
         local.scratch = d->scratch[worker];
         local.count = 0;
         local.lists = d->pair_lists + (size_t)(c - d->batch_first) * PPM_RANGES;
-        PhotonSink sink = {NULL, &local, local.failed};
+        PhotonSink sink = {NULL, &local, local.failed, NULL};
         ppm_trace_chunk(d->ppm, c, &sink, &counters);
         d->chunks[c] = local;
     }
@@ -261,6 +264,7 @@ static void add_target(PpmDeposit *d, int t, const HitPoint *hp, const float *re
     tg->n = hp->n;
     tg->lane = (int16_t)hp->lane;
     tg->late = late;
+    tg->connected = hp->connected;
     float *rw = tg->rw;
     int lanes = hp->lane >= 0 ? 1 : wl->count;
     for (int i = 0; i < lanes; i++) {

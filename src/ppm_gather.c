@@ -39,7 +39,7 @@
 typedef struct PhotonRecord {
     int16_t wi[2];       /* toward where it came from, octahedral encoding (~1e-4 rad) */
     int16_t lane;        /* -1: every lane; otherwise the one lane it carries */
-    int16_t unused;
+    int16_t caustic;     /* 1: a caustic record, left out by connected hit points */
     float power[];       /* per lane, split weights included (0 but for `lane` if single) */
 } PhotonRecord;
 
@@ -186,7 +186,7 @@ static void chunk_hand_over(GatherChunk *from, GatherChunk *to)
 }
 
 bool ppm_gather_store(GatherChunk *c, int lanes, const Hit *hit, Vec3 dir, int lane,
-                      const Spec *power)
+                      const Spec *power, bool caustic)
 {
     if (c->failed || !chunk_reserve(c, lanes)) {
         return false;
@@ -198,7 +198,7 @@ bool ppm_gather_store(GatherChunk *c, int lanes, const Hit *hit, Vec3 dir, int l
     PhotonRecord *rec = (PhotonRecord *)(void *)(c->records + record_bytes(lanes) * (size_t)k);
     encode_direction(v3_neg(dir), rec->wi);
     rec->lane = (int16_t)lane;
-    rec->unused = 0;
+    rec->caustic = caustic;
     if (lane < 0) {
         for (int i = 0; i < lanes; i++) {
             rec->power[i] = power->v[i];
@@ -222,7 +222,7 @@ static void store_chunks(void *ctx, int begin, int end, int worker)
     for (int c = g->batch_first + begin; c < g->batch_first + end; c++) {
         GatherChunk local = g->chunks[c];
         local.count = 0;
-        PhotonSink sink = {&local, NULL, local.failed};
+        PhotonSink sink = {&local, NULL, local.failed, NULL};
         ppm_trace_chunk(g->ppm, c, &sink, &counters);
         g->chunks[c] = local;
     }
@@ -391,8 +391,8 @@ static bool gather_point(const PpmGather *g, const HitPoint *hp, const float *re
         const PhotonRecord *rec = plook_payload(g->lookup, found_index[k]);
         /* A photon counts where the Lambertian f is non-zero: arriving on the eye's side of
          * the surface. */
-        if (!arrives_on_side(rec->wi, hp->n)) {
-            continue;
+        if (!arrives_on_side(rec->wi, hp->n) || (rec->caustic && hp->connected)) {
+            continue;   /* a caustic photon of a surface seen directly: the camera's splat */
         }
         (*m)++;
         if (hp->lane >= 0 && rec->lane >= 0 && hp->lane != rec->lane) {

@@ -72,6 +72,8 @@ typedef struct PixelStat {
  * Lambertian f, including any split weight) is hp_response[pixel * lanes + i]. */
 typedef struct HitPoint {
     bool valid;
+    bool connected;      /* seen directly, its caustic photons come by the camera connection
+                            (ppm_caustics: connect): its gather leaves them out */
     int lane;            /* -1: every lane of the pass bundle; otherwise the one lane kept */
     Vec3 p;
     Vec3 n;              /* unit normal on the eye's side */
@@ -89,6 +91,20 @@ typedef struct LaneHits {
     bool failed;         /* out of memory (reported after the pass) */
 } LaneHits;
 
+/* A caustic photon's flux toward the pixel its position projects into (ppm_caustics:
+ * connect), as XYZ. */
+typedef struct CameraSplat {
+    int pixel;
+    float xyz[3];
+} CameraSplat;
+
+/* The camera splats one chunk of photons made, in tracing order. */
+typedef struct SplatList {
+    int count, capacity;
+    CameraSplat *splats;
+    bool failed;         /* out of memory (reported after the pass) */
+} SplatList;
+
 /* A render's state between passes and within one (ppm.c's ppm_render owns it). */
 typedef struct Ppm {
     const RenderJob *job;
@@ -98,6 +114,11 @@ typedef struct Ppm {
     float *hp_response;
     LaneHits *lane_hits;         /* one per row */
     int chunk_count;             /* photon chunks per pass */
+    bool connect_caustics;       /* ppm_caustics: connect, in a scene with specular surfaces */
+    SplatList *splats;           /* per chunk of the pass (connect_caustics), else NULL */
+    double *connected;           /* 3 per pixel (connect_caustics), else NULL: the flux toward
+                                    the pixel of the caustic photons connected to the camera,
+                                    summed over the passes (XYZ) */
     /* The render's index kind: exactly one is set (index_hit_points). */
     struct PpmGather *gather;    /* photon records indexed, hit points gather */
     struct PpmDeposit *deposit;  /* hit points indexed, photons deposit */
@@ -129,6 +150,7 @@ typedef struct PhotonSink {
     struct DepositChunk *deposit;  /* hit-point passes: deposited (ppm_deposit_photon) */
     bool failed;                   /* a record could not be kept (out of memory): the chunk's
                                       further photons are not traced */
+    SplatList *splats;             /* the chunk's camera splats (set by ppm_trace_chunk) */
 } PhotonSink;
 
 /* Monotonic wall time in seconds, for the lookup's share of a pass. */
@@ -162,7 +184,10 @@ void ppm_update_pixel(const Ppm *ppm, PixelStat *stat, const double phi[3], doub
 /* ---- ppm_trace.c: photon paths --------------------------------------------------------------- */
 
 /* Traces the photons of chunk `chunk` of the pass (PPM_PHOTON_CHUNK of them, fewer in the last)
- * from the lights, with the pass's bundle, handing every record to `sink` in tracing order. */
+ * from the lights, with the pass's bundle, handing every record to `sink` in tracing order.
+ * A record is caustic where the photon reached its diffuse surface through specular surfaces
+ * only and connect_caustics is set; each caustic record seen by the camera also makes a camera
+ * splat, in the chunk's list ppm->splats[chunk]. */
 void ppm_trace_chunk(const Ppm *ppm, int chunk, PhotonSink *sink, PathCounters *counters);
 
 /* ---- ppm_gather.c: photon records indexed, hit points gather --------------------------------- */
@@ -179,9 +204,10 @@ void ppm_gather_destroy(struct PpmGather *gather);
 bool ppm_gather_pass(struct PpmGather *gather, size_t *bytes);
 
 /* Keeps a record of the photon at `hit` (arriving along `dir`, lane `lane`, -1 for all, with
- * `power`) in the chunk. False once the chunk is out of memory. */
+ * `power`; `caustic`: left out by connected hit points) in the chunk. False once the chunk is
+ * out of memory. */
 bool ppm_gather_store(struct GatherChunk *chunk, int lanes, const Hit *hit, Vec3 dir, int lane,
-                      const Spec *power);
+                      const Spec *power, bool caustic);
 
 /* The photon index's bytes per record at `lanes` lanes with a lookup of `kind` (the record, the
  * lookup's copy and, for PLOOK_FLANN, its trees). */
@@ -202,10 +228,11 @@ void ppm_deposit_destroy(struct PpmDeposit *deposit);
 bool ppm_deposit_pass(struct PpmDeposit *deposit, size_t lane_hit_count, size_t *bytes);
 
 /* Deposits the photon record at `hit` (arriving along `dir`, lane `lane`, -1 for all, with
- * `power`) into the pass's hit points whose ball holds it, in the chunk's lists. False once the
- * chunk is out of memory. */
+ * `power`) into the pass's hit points whose ball holds it, in the chunk's lists; a `caustic`
+ * one not into connected hit points (only, where their radius is not set yet, for it). False
+ * once the chunk is out of memory. */
 bool ppm_deposit_photon(const struct PpmDeposit *deposit, struct DepositChunk *chunk,
-                        const Hit *hit, Vec3 dir, int lane, const Spec *power,
+                        const Hit *hit, Vec3 dir, int lane, const Spec *power, bool caustic,
                         PathCounters *counters);
 
 #endif

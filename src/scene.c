@@ -300,6 +300,17 @@ bool scene_splits_lanes(const Scene *scene, float lo, float hi)
     return false;
 }
 
+bool scene_has_specular(const Scene *scene)
+{
+    for (int i = 0; i < scene->object_count; i++) {
+        int material = scene->objects[i].material;
+        if (material >= 0 && scene->materials[material].kind != MAT_DIFFUSE) {
+            return true;
+        }
+    }
+    return false;
+}
+
 /* ---- bounds ---------------------------------------------------------------------------------- */
 
 static void grow(Vec3 *lo, Vec3 *hi, bool *any, Vec3 p)

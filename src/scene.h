@@ -167,6 +167,10 @@ bool scene_check_range(const Scene *scene, float lo, float hi, struct Diag *diag
  * of refraction is not constant there (its lanes refract apart: spectrum.h's split). */
 bool scene_splits_lanes(const Scene *scene, float lo, float hi);
 
+/* Whether some object's material is specular (not diffuse): only then can light reach a diffuse
+ * surface through specular ones (a caustic). */
+bool scene_has_specular(const Scene *scene);
+
 /* Axis-aligned bounds of all objects and lights (world space). False when the scene is empty. */
 bool scene_bounds(const Scene *scene, Vec3 *lo, Vec3 *hi);
 

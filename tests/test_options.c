@@ -338,6 +338,9 @@ static const LimitCase LIMITS[] = {
     {"ppm_direct: sample", "--ppm-direct sample", true},
     {"ppm_direct: photons", "--ppm-direct photons", true},
     {"ppm_direct: nee", "--ppm-direct nee", false},
+    {"ppm_caustics: connect", "--ppm-caustics connect", true},
+    {"ppm_caustics: gather", "--ppm-caustics gather", true},
+    {"ppm_caustics: splat", "--ppm-caustics splat", false},
 };
 
 static const char *const BASE_CAMERA =

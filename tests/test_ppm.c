@@ -243,14 +243,21 @@ static double region_y(const Image *image, int x0, int y0, int x1, int y1)
 /* The initial radius adapts where photons crowd (render.radius_adapt, on by default): against
  * `fixed`, the same render with every pixel starting at the footprint radius, the error at the
  * caustic's focus (the pixels above half the reference's brightest) is at most 0.6 times, and
- * the whole image's RMSE no larger. */
+ * the whole image's RMSE no larger. The focus is gathered (ppm_caustics: gather), as it is
+ * wherever a caustic is seen through specular surfaces: seen directly, as here, it is by
+ * default the camera connection's, which no radius touches. */
 static void check_adaptive_radius(RenderContext *ctx, const Scene *scene, const Image *reference,
-                                  const Image *fixed, const char *ior)
+                                  const char *ior)
 {
     RenderOptions opt = ppm_options(scene, "tristimulus:1", 64, 20000, 31);
+    opt.ppm_caustics = PPM_CAUSTICS_GATHER;
     Image adapted;
     RenderStats stats;
     render_with(ctx, scene, &opt, &adapted, &stats);
+    opt.radius_adapt = 0.0f;
+    Image fixed_image;
+    render_with(ctx, scene, &opt, &fixed_image, &stats);
+    const Image *fixed = &fixed_image;
     float peak = 0.0f;
     for (int i = 0; i < 32 * 24; i++) {
         peak = fmaxf(peak, reference->xyz[3 * i + 1]);
@@ -276,6 +283,74 @@ static void check_adaptive_radius(RenderContext *ctx, const Scene *scene, const 
                  "error", ior);
     cr_assert_leq(whole[0], whole[1]);
     image_free(&adapted);
+    image_free(&fixed_image);
+}
+
+/* Squared error of Y over the whole image. */
+static double squared_error_y(const Image *image, const Image *reference)
+{
+    double se = 0.0;
+    for (int i = 0; i < image->width * image->height; i++) {
+        double d = (double)image->xyz[3 * i + 1] - (double)reference->xyz[3 * i + 1];
+        se += d * d;
+    }
+    return se;
+}
+
+/* The caustic seen directly, connected to the camera (ppm_caustics: connect, the default)
+ * against gathered, same passes, photons and seeds (the connection costs a shadow ray per
+ * caustic record, about what the gathers it replaces cost): over 4 seeds the whole image's RMSE
+ * against the reference is at most 0.6 times the gather's (about 0.35 measured, most of the
+ * rest the 16384-spp reference's own error; against a 524288-spp one, 0.25), and the mean of
+ * the connected images is within 5 % of the reference at the focus (the pixels above half the
+ * reference's brightest), where the gathers' mean reads low. */
+static void check_connection(RenderContext *ctx, const Scene *scene, const Image *reference,
+                             const char *ior)
+{
+    const int seeds = 4;
+    int pixels = reference->width * reference->height;
+    double se[2] = {0.0, 0.0};
+    double *mean = calloc((size_t)pixels, sizeof(double));
+    cr_assert_not_null(mean);
+    for (int s = 0; s < seeds; s++) {
+        for (int k = 0; k < 2; k++) {
+            RenderOptions opt = ppm_options(scene, "tristimulus:1", 64, 20000, 41 + (uint64_t)s);
+            opt.ppm_caustics = k == 0 ? PPM_CAUSTICS_CONNECT : PPM_CAUSTICS_GATHER;
+            Image image;
+            RenderStats stats;
+            render_with(ctx, scene, &opt, &image, &stats);
+            for (int i = 0; i < 3 * pixels; i++) {
+                cr_assert(isfinite(image.xyz[i]));
+            }
+            se[k] += squared_error_y(&image, reference);
+            for (int i = 0; k == 0 && i < pixels; i++) {
+                mean[i] += (double)image.xyz[3 * i + 1] / seeds;
+            }
+            image_free(&image);
+        }
+    }
+    float peak = 0.0f;
+    for (int i = 0; i < pixels; i++) {
+        peak = fmaxf(peak, reference->xyz[3 * i + 1]);
+    }
+    double focus_mean = 0.0;
+    double focus_ref = 0.0;
+    for (int i = 0; i < pixels; i++) {
+        if (reference->xyz[3 * i + 1] > 0.5f * peak) {
+            focus_mean += mean[i];
+            focus_ref += (double)reference->xyz[3 * i + 1];
+        }
+    }
+    free(mean);
+    double ratio = sqrt(se[0] / se[1]);
+    printf("caustic %s: connected to the camera: whole-image rmse %.4f vs %.4f gathered (%.2fx);"
+           " focus mean %+.1f %% from the reference\n", ior, sqrt(se[0] / (seeds * pixels)),
+           sqrt(se[1] / (seeds * pixels)), ratio, 100.0 * (focus_mean / focus_ref - 1.0));
+    fflush(stdout);
+    cr_assert_leq(ratio, 0.6, "%s: the connection's error is %.2f times the gather's", ior,
+                  ratio);
+    cr_assert_float_eq(focus_mean, focus_ref, 0.05 * focus_ref, "%s: focus %.4f vs %.4f", ior,
+                       focus_mean, focus_ref);
 }
 
 /* The caustic under a glass ball of index `ior` (a number or a catalogue glass), through ppm in
@@ -325,11 +400,13 @@ static void check_caustic(const char *ior)
     double quick_y = region_y(&quick, bx, by, bx + 6, by + 4);
     image_free(&quick);
     for (int m = 0; m < 3; m++) {
-        /* One initial radius everywhere: the gather then only moves light between nearby
-         * pixels, so the block's mean is the caustic's flux, blur or not. An adaptive radius
-         * makes the focus sharp while its neighbours' wider gathers still take in some of its
-         * light, which adds to a block's mean (+7 to +20 % here) while every pixel's error
-         * drops; check_adaptive_radius tests that. */
+        /* The block's floor is seen directly, so its caustic is the camera connection's (the
+         * default), and the sphere's pixels gather what they see through the glass. One
+         * initial radius everywhere: the gathers then only move light between nearby pixels,
+         * so the block's mean is the caustic's flux, blur or not. An adaptive radius makes a
+         * focus sharp while its neighbours' wider gathers still take in some of its light,
+         * which adds to a block's mean while every pixel's error drops;
+         * check_adaptive_radius tests that. */
         RenderOptions opt = ppm_options(scene, modes[m], 64, 20000, 31);
         opt.radius_adapt = 0.0f;
         Image image;
@@ -344,7 +421,8 @@ static void check_caustic(const char *ior)
         cr_assert_float_eq(got, best, 0.08 * best, "%s %s: caustic %.4f vs pt %.4f", ior,
                            modes[m], got, best);
         if (m == 0) {
-            check_adaptive_radius(ctx, scene, &reference, &image, ior);
+            check_adaptive_radius(ctx, scene, &reference, ior);
+            check_connection(ctx, scene, &reference, ior);
         }
         image_free(&image);
     }

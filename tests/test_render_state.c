@@ -406,7 +406,7 @@ static bool wait_for_save(pid_t pid, const char *state, double before, int *stat
  * or 2 at random). Every other kill comes at a random moment
  * of the whole run (start-up, a pass, a save), the others at a random moment after the run has
  * saved a checkpoint, so that most resumes continue a checkpoint of a resumed run. */
-static void kill_and_resume(const char *name, const char *args, int kills)
+static void kill_and_resume(const char *name, const char *scene, const char *args, int kills)
 {
     char full[512], part[512], state[512], run[4096];
     char full_name[64], part_name[64], state_name[64];
@@ -416,7 +416,7 @@ static void kill_and_resume(const char *name, const char *args, int kills)
     tmp(full, sizeof(full), full_name);
     tmp(part, sizeof(part), part_name);
     tmp(state, sizeof(state), state_name);
-    snprintf(run, sizeof(run), "render %s %s --threads 2 --quiet -o %s", SCENE, args, full);
+    snprintf(run, sizeof(run), "render %s %s --threads 2 --quiet -o %s", scene, args, full);
     bool killed = false;
     double t0 = now();
     cr_assert_eq(wait_cli(start_cli(run), &killed), 0);
@@ -430,7 +430,7 @@ static void kill_and_resume(const char *name, const char *args, int kills)
         bool have_state = tu_file_exists(state);
         /* Any thread count: a resume need not use the killed run's. */
         snprintf(run, sizeof(run), "render %s %s --threads %d --quiet -o %s --checkpoint %s "
-                 "--checkpoint-every 0 %s%s", SCENE, args, 1 + rand() % 2, part, state,
+                 "--checkpoint-every 0 %s%s", scene, args, 1 + rand() % 2, part, state,
                  have_state ? "--resume " : "", have_state ? state : "");
         double before = mtime_of(state);
         pid_t pid = start_cli(run);
@@ -475,13 +475,22 @@ static void kill_and_resume(const char *name, const char *args, int kills)
 
 Test(render_state, pt_killed_at_random_moments_resumes_bit_identical, .timeout = 240)
 {
-    kill_and_resume("kill_pt", "--resolution 32x24 --spp 160", 12);
+    kill_and_resume("kill_pt", SCENE, "--resolution 32x24 --spp 160", 12);
 }
 
 Test(render_state, ppm_killed_at_random_moments_resumes_bit_identical, .timeout = 240)
 {
-    kill_and_resume("kill_ppm", "--resolution 24x18 --integrator ppm --passes 24 "
+    kill_and_resume("kill_ppm", SCENE, "--resolution 24x18 --integrator ppm --passes 24 "
                     "--photons 2000", 12);
+}
+
+/* The dispersion scene's caustics are connected to the camera (ppm_caustics: connect): their
+ * sums are part of the checkpoint. */
+Test(render_state, ppm_with_connected_caustics_killed_at_random_moments_resumes_bit_identical,
+     .timeout = 240)
+{
+    kill_and_resume("kill_ppm_caustics", "scenes/dispersion.yaml",
+                    "--resolution 24x18 --integrator ppm --passes 24 --photons 4000", 8);
 }
 
 /* SIGTERM in the middle of a long photon pass (seconds under the sanitizers): the image and
