@@ -11,7 +11,8 @@ with fireflies make one seed's error a lottery); the time to the target is
 interpolated log-log between the two renders that bracket it; the target is the lowest RMSE a
 fixed mode reaches at the middle count (64). The reference is a long render of the same
 integrator (ppm: its progressive radius converges; pt: unbiased), cached under
-build/auto_acceptance/ by scene, integrator, resolution, mode, length and photons. For auto it
+build/auto_acceptance/ by scene, integrator, resolution, mode, length, photons and the
+binary's rendering version (`tristim --version`), so a change of images renders it anew. For auto it
 also reports the pilot's CPU share: the pilot's CPU seconds (--explain-wavelengths) over the
 whole run's user CPU, at each count. Prints a Markdown table.
 
@@ -116,6 +117,13 @@ def from_log(path):
             print(table_row(name, "?", curves, "?", []))
 
 
+def rendering_version(tristim):
+    """The rendering version `tristim --version` prints ("0" for a binary without one)."""
+    out = subprocess.run([tristim, "--version"], capture_output=True, text=True).stdout
+    m = re.search(r"rendering version (\d+)", out)
+    return m.group(1) if m else "0"
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("scenes", nargs="*")
@@ -152,6 +160,7 @@ def main():
             key += "-%d" % args.photons
         if args.extra:
             key += "-" + re.sub(r"[^A-Za-z0-9_.]+", "_", "".join(args.extra))
+        key += "-v" + rendering_version(args.tristim)
         ref = os.path.join(CACHE, key + ".exr")
         if not os.path.exists(ref):
             render(args, scene, args.ref_mode, args.ref_n, 999, ref + ".tmp.exr")
