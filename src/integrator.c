@@ -170,6 +170,38 @@ void integ_sample_light(const RenderJob *job, const Wavelengths *wl, const Hit *
     spec_add_product(L, beta, &f, weight / ls.pdf);
 }
 
+void integ_emission_by_bsdf(const RenderJob *job, const Wavelengths *wl, const Hit *hit,
+                            const Bsdf *bsdf, Vec3 wo, const Spec *beta, Sampler *smp, int depth,
+                            PathCounters *counters, EmissionMemo *memo, Spec *L)
+{
+    const LightSet *lights = &job->lights;
+    float u1;
+    float u2;
+    sampler_vertex2(smp, depth, SLOT_BSDF_U, &u1, &u2);
+    BsdfSample bs;
+    Spec weight;
+    if (!mat_sample(bsdf, wo, u1, u2, TRANSPORT_RADIANCE, &bs, &weight) || bs.is_delta) {
+        return;
+    }
+    Vec3 origin = geom_spawn(hit, bs.wi);
+    Hit next;
+    counters->rays++;
+    counters->lanes += (uint64_t)wl->count;
+    if (!geom_intersect(job->geom, origin, bs.wi, INFINITY, &next)) {
+        if (lights->has_background) {
+            float w = smp_power_heuristic(bs.pdf, light_background_pdf(lights));
+            spec_mul(&weight, beta);
+            spec_add_product(L, &weight, emission(job, wl, -1, memo), w);
+        }
+        return;
+    }
+    if (next.light >= 0 && light_is_front(bs.wi, next.ng)) {
+        float w = smp_power_heuristic(bs.pdf, light_pdf(lights, next.light, hit->p, next.p));
+        spec_mul(&weight, beta);
+        spec_add_product(L, &weight, emission(job, wl, next.light, memo), w);
+    }
+}
+
 static double now_seconds(clockid_t clock)
 {
     struct timespec ts;

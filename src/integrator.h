@@ -190,6 +190,17 @@ void integ_sample_light(const RenderJob *job, const Wavelengths *wl, const Hit *
                         const Bsdf *bsdf, Vec3 wo, const Spec *beta, Sampler *smp, int depth,
                         bool mis, PathCounters *counters, EmissionMemo *memo, Spec *L);
 
+/* The other half of integ_sample_light's MIS at the non-delta vertex `depth` (at `hit`, BSDF set
+ * up for `wo`): one BSDF sample from the vertex's two BSDF slots and one ray along it; where the
+ * ray meets emission at once (the front of a light, or the background where it escapes), that
+ * emission times beta, the BSDF weight and its power-heuristic weight against light sampling is
+ * added to L. Emission beyond the first surface it meets is not looked for. With
+ * integ_sample_light(mis = true) it estimates a vertex's direct light as pt's paths do
+ * (ppm's hit points: large lights and the sky, which light sampling alone finds poorly). */
+void integ_emission_by_bsdf(const RenderJob *job, const Wavelengths *wl, const Hit *hit,
+                            const Bsdf *bsdf, Vec3 wo, const Spec *beta, Sampler *smp, int depth,
+                            PathCounters *counters, EmissionMemo *memo, Spec *L);
+
 /* The integrator for `kind`, or NULL when it is not available in this build. */
 IntegratorFn integrator_find(IntegratorKind kind);
 

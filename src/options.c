@@ -388,9 +388,10 @@ static const OptionField FIELDS[OPTION_ROW_COUNT] = {
         .name_count = PPM_DIRECT_COUNT,
         .default_text = "sample",
         .section = PHOTONS,
-        .help = "direct light at the hit points: sample (default), by light\n"
-                "sampling, photons counting from their second vertex on (as\n"
-                "SPPM); photons: gathered from every photon, as in the paper",
+        .help = "direct light at the hit points: sample (default), a light\n"
+                "sample and a BSDF sample with MIS as pt takes it, photons\n"
+                "counting from their second vertex on (as SPPM); photons:\n"
+                "gathered from every photon, as in the paper",
     },
     {
         .id = OPT_PPM_CAUSTICS,

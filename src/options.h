@@ -48,8 +48,9 @@ extern const char *const radius_schedule_names[RADIUS_SCHEDULE_COUNT];
 
 /* Where photon mapping's direct light at the hit points comes from. */
 typedef enum PpmDirect {
-    PPM_DIRECT_SAMPLE,   /* light sampling at each hit point; photons count from their second
-                            vertex on (as SPPM in pbrt-v4): no radius blur of direct light */
+    PPM_DIRECT_SAMPLE,   /* sampled at each hit point as pt samples a vertex (a light sample
+                            and a BSDF sample, MIS); photons count from their second vertex on
+                            (as SPPM in pbrt-v4): no radius blur of direct light */
     PPM_DIRECT_PHOTONS,  /* every photon, the first vertex included (Hachisuka et al. 2008) */
     PPM_DIRECT_COUNT
 } PpmDirect;

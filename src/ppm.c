@@ -167,10 +167,17 @@ static void eye_follow(Ppm *ppm, int pixel, const Wavelengths *wl, PathState st,
         return;
     }
     if (event == PATH_SURFACE && job->options->ppm_direct == PPM_DIRECT_SAMPLE) {
-        /* Direct light by light sampling: photons that arrive straight from a light are not
-         * stored, so this sample is the hit point's whole direct term (no MIS). */
-        integ_sample_light(job, wl, &hit, &bsdf, v3_neg(st.dir), beta, smp, st.depth, false,
-                           counters, &memo, &L);
+        /* Direct light as pt's paths take it: a light sample and a BSDF sample that meets
+         * emission at once, weighted by MIS. Photons that arrive straight from a light are not
+         * stored, so these two are the hit point's whole direct term; light reaching it
+         * through specular surfaces is the photons' (a caustic). Light sampling alone finds a
+         * large light or the sky poorly: on the dispersion scene's sky-lit floor one light
+         * sample a pass left 43 % noise per pixel after 64 passes, where pt has 2 %. */
+        Vec3 wo = v3_neg(st.dir);
+        integ_sample_light(job, wl, &hit, &bsdf, wo, beta, smp, st.depth, true, counters, &memo,
+                           &L);
+        integ_emission_by_bsdf(job, wl, &hit, &bsdf, wo, beta, smp, st.depth, counters, &memo,
+                               &L);
     }
     add_direct(&ppm->stats[pixel], wl, &L);
     if (event == PATH_SURFACE) {

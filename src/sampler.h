@@ -7,7 +7,9 @@
  *
  *     camera paths (pt):  0, 1 pixel jitter; 2 .. 2+W-1 the W wavelength numbers (when the
  *                         wavelength sequence is `sampler`); then per vertex
- *     ppm eye paths:      0, 1 pixel jitter (wavelengths are per pass); then per vertex
+ *     ppm eye paths:      0, 1 pixel jitter (wavelengths are per pass); then per vertex,
+ *                         from pt's first vertex dimension (integ_first_vertex_dim: the W
+ *                         wavelength dimensions stay unused)
  *     ppm photons:        0 light choice, 1-2 point on the light, 3-4 emitted direction; then
  *                         per vertex
  *     per vertex k:       first + k * SLOT_COUNT + slot, the slots below

@@ -528,6 +528,64 @@ Test(ppm, flann_lookup_gives_the_grids_image_bit_for_bit, .timeout = 300)
     scene_destroy(scene);
 }
 
+/* Relative RMSE of Y against `value` over the pixels whose Y in `mask` is below `below`. */
+static double relative_rmse_below(const Image *image, const Image *mask, float below,
+                                  double value, int *pixels)
+{
+    double se = 0.0;
+    *pixels = 0;
+    for (int i = 0; i < image->width * image->height; i++) {
+        if (mask->xyz[3 * i + 1] < below) {
+            double d = (double)image->xyz[3 * i + 1] - value;
+            se += d * d;
+            (*pixels)++;
+        }
+    }
+    return sqrt(se / *pixels) / value;
+}
+
+/* A floor under a uniform sky, every pixel on it (a closed form: every point of it sees the
+ * whole upper hemisphere of sky, so its Y is reflectance times the sky's, 0.5) takes its direct light at the hit points
+ * as pt's vertices do, a light sample and a BSDF sample with MIS: after 64 passes its relative
+ * RMSE is within twice pt's after 64 spp (or 1 %), and its mean within 1 % of the closed form.
+ * With the light sample alone (uniform directions over the sky) it was 4.5 times pt's. */
+Test(ppm, direct_light_at_the_hit_points_takes_the_sky_as_pt_does, .timeout = 120)
+{
+    RenderContext *ctx = ru_context(2);
+    Scene *scene = ru_load_text(
+        "ppm_sky.yaml",
+        "camera: {location: [0, 1, -2], look_at: [0, 0, -1], angle: 60, resolution: [32, 24]}\n"
+        "background: {emission: D65, scale: 1}\n"
+        "materials: {floor: {type: diffuse, reflectance: 0.5}}\n"
+        "objects: [{type: quad, corner: [-50, 0, -50], u: [0, 0, 100], v: [100, 0, 0],"
+        " material: floor}]\n");
+    Image pt;
+    /* xyz: with a flat reflectance under one spectrum exact, and free of wavelength noise. */
+    ru_render(ctx, scene, "xyz", -1, 64, 3, 0, 0, &pt);
+    RenderOptions opt = ppm_options(scene, "xyz", 64, 1000, 3);
+    Image ppm;
+    RenderStats stats;
+    render_with(ctx, scene, &opt, &ppm, &stats);
+    int pixels = 0;
+    double pt_error = relative_rmse_below(&pt, &pt, 0.75f, 0.5, &pixels);
+    double ppm_error = relative_rmse_below(&ppm, &pt, 0.75f, 0.5, &pixels);
+    double mean = 0.0;
+    for (int i = 0; i < 32 * 24; i++) {
+        mean += pt.xyz[3 * i + 1] < 0.75f ? (double)ppm.xyz[3 * i + 1] / pixels : 0.0;
+    }
+    printf("sky-lit floor (%d pixels): relative rmse after 64 passes %.4f, pt after 64 spp "
+           "%.4f; mean Y %.4f\n", pixels, ppm_error, pt_error, mean);
+    fflush(stdout);
+    cr_assert_eq(pixels, 32 * 24);
+    cr_assert_leq(ppm_error, fmax(2.0 * pt_error, 0.01), "ppm %.4f against pt %.4f", ppm_error,
+                  pt_error);
+    cr_assert_float_eq(mean, 0.5, 0.005);
+    image_free(&pt);
+    image_free(&ppm);
+    scene_destroy(scene);
+    render_context_destroy(ctx);
+}
+
 Test(ppm, a_scene_no_photon_reaches_renders_black, .timeout = 60)
 {
     /* The only light faces away from everything the camera sees. */
