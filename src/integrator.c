@@ -72,6 +72,20 @@ static const Spec *emission(const RenderJob *job, const Wavelengths *wl, int emi
     return &memo->value;
 }
 
+/* The MIS weight of emission a BSDF-sampled ray met (at `hit`'s light, or the background for
+ * NULL) from the vertex at `prev_p` whose sample had solid-angle pdf `prev_pdf`, against light
+ * sampling there: 1 after a delta vertex, which light sampling cannot reach. */
+static float emission_weight(const LightSet *lights, bool prev_delta, float prev_pdf, Vec3 prev_p,
+                             const Hit *hit)
+{
+    if (prev_delta) {
+        return 1.0f;
+    }
+    float light = hit ? light_pdf(lights, hit->light, prev_p, hit->p)
+                      : light_background_pdf(lights);
+    return smp_power_heuristic(prev_pdf, light);
+}
+
 PathEvent integ_follow(const RenderJob *job, const Wavelengths *wl, PathState *st, Spec *beta,
                        const Hit *known, TransportMode mode, Sampler *smp, Hit *hit, Bsdf *bsdf,
                        Spec *L, EmissionMemo *memo, PathCounters *counters)
@@ -92,9 +106,7 @@ PathEvent integ_follow(const RenderJob *job, const Wavelengths *wl, PathState *s
         counters->lanes += (uint64_t)wl->count;
         if (!found) {
             if (L && lights->has_background) {
-                float w = st->prev_delta
-                              ? 1.0f
-                              : smp_power_heuristic(st->prev_pdf, light_background_pdf(lights));
+                float w = emission_weight(lights, st->prev_delta, st->prev_pdf, st->prev_p, NULL);
                 spec_add_product(L, beta, emission(job, wl, -1, memo), w);
             }
             return PATH_END;
@@ -102,10 +114,7 @@ PathEvent integ_follow(const RenderJob *job, const Wavelengths *wl, PathState *s
         if (hit->light >= 0) {
             /* Lights emit and absorb; they do not reflect. */
             if (L && light_is_front(st->dir, hit->ng)) {
-                float w = st->prev_delta ? 1.0f
-                                         : smp_power_heuristic(st->prev_pdf,
-                                                               light_pdf(lights, hit->light,
-                                                                         st->prev_p, hit->p));
+                float w = emission_weight(lights, st->prev_delta, st->prev_pdf, st->prev_p, hit);
                 spec_add_product(L, beta, emission(job, wl, hit->light, memo), w);
             }
             return PATH_END;
@@ -187,18 +196,11 @@ void integ_emission_by_bsdf(const RenderJob *job, const Wavelengths *wl, const H
     Hit next;
     counters->rays++;
     counters->lanes += (uint64_t)wl->count;
-    if (!geom_intersect(job->geom, origin, bs.wi, INFINITY, &next)) {
-        if (lights->has_background) {
-            float w = smp_power_heuristic(bs.pdf, light_background_pdf(lights));
-            spec_mul(&weight, beta);
-            spec_add_product(L, &weight, emission(job, wl, -1, memo), w);
-        }
-        return;
-    }
-    if (next.light >= 0 && light_is_front(bs.wi, next.ng)) {
-        float w = smp_power_heuristic(bs.pdf, light_pdf(lights, next.light, hit->p, next.p));
+    bool found = geom_intersect(job->geom, origin, bs.wi, INFINITY, &next);
+    if (found ? next.light >= 0 && light_is_front(bs.wi, next.ng) : lights->has_background) {
+        float w = emission_weight(lights, false, bs.pdf, hit->p, found ? &next : NULL);
         spec_mul(&weight, beta);
-        spec_add_product(L, &weight, emission(job, wl, next.light, memo), w);
+        spec_add_product(L, &weight, emission(job, wl, found ? next.light : -1, memo), w);
     }
 }
 

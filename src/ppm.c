@@ -31,10 +31,11 @@
  *      connected to the camera, which the hit points seen directly leave out of their gathers)
  *      to each pixel's `connected` sum, chunk by chunk.
  * Pixel value: direct / P + tau / (pi R^2 N_emitted) (progressive) or the mean of the pass
- * estimates (global), plus connected / N_emitted, resolved straight into the output image. Accumulators are double, photon
- * counts 64-bit. Photons are traced in fixed chunks whose records are numbered in chunk order,
- * and a pixel sums its photons in an order fixed by the records alone (the lookup's order;
- * chunk order for deposits), so the image is bit-identical for any thread count. */
+ * estimates (global), plus connected / N_emitted, resolved straight into the output image.
+ * Accumulators are double, photon counts 64-bit. Photons are traced in fixed chunks whose
+ * records are numbered in chunk order, and a pixel sums its photons in an order fixed by the
+ * records alone (the lookup's order; chunk order for deposits), so the image is bit-identical
+ * for any thread count. */
 
 #include "ppm_internal.h"
 

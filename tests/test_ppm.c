@@ -545,9 +545,10 @@ static double relative_rmse_below(const Image *image, const Image *mask, float b
 }
 
 /* A floor under a uniform sky, every pixel on it (a closed form: every point of it sees the
- * whole upper hemisphere of sky, so its Y is reflectance times the sky's, 0.5) takes its direct light at the hit points
- * as pt's vertices do, a light sample and a BSDF sample with MIS: after 64 passes its relative
- * RMSE is within twice pt's after 64 spp (or 1 %), and its mean within 1 % of the closed form.
+ * whole upper hemisphere of sky, so its Y is reflectance times the sky's, 0.5) takes its direct
+ * light at the hit points as pt's vertices do, a light sample and a BSDF sample with MIS: after
+ * 64 passes its relative RMSE is within twice pt's after 64 spp (or 1 %), and its mean within
+ * 1 % of the closed form.
  * With the light sample alone (uniform directions over the sky) it was 4.5 times pt's. */
 Test(ppm, direct_light_at_the_hit_points_takes_the_sky_as_pt_does, .timeout = 120)
 {
