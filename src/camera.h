@@ -30,4 +30,13 @@ Camera cam_create(const struct SceneCamera *scene_camera, int width, int height)
  * [i, i + 1) x [j, j + 1)). */
 Vec3 cam_direction(const Camera *camera, float px, float py);
 
+/* The inverse of cam_direction: the pixel (*x, *y) whose square the unit direction `dir` (from
+ * the camera outward) passes through, and *cos_view, its cosine to the view direction. False
+ * when it points behind the camera or outside the image. */
+bool cam_pixel_of(const Camera *camera, Vec3 dir, int *x, int *y, float *cos_view);
+
+/* A pixel's area on the image plane at distance 1 along the view, the plane cam_direction
+ * spans: an image-plane area A there is the solid angle A cos^3 theta at view angle theta. */
+float cam_pixel_area(const Camera *camera);
+
 #endif

@@ -74,32 +74,18 @@ static void connect_to_camera(const Ppm *ppm, SplatList *list, const Hit *hit, c
     if (!(cos_x > 0.0f) || !(v3_dot(w, bsdf->frame.n) > 0.0f)) {
         return;
     }
-    Vec3 v = v3_neg(w);   /* camera to photon */
-    float cos_c = v3_dot(v, cam->forward);
-    if (!(cos_c > 0.0f)) {
+    int x;
+    int y;
+    float cos_c;
+    if (!cam_pixel_of(cam, v3_neg(w), &x, &y, &cos_c)) {
         return;
-    }
-    float sx = v3_dot(v, cam->right) / (cos_c * cam->tan_half_x);
-    float sy = v3_dot(v, cam->up) / (cos_c * cam->tan_half_y);
-    float px = 0.5f * (sx + 1.0f) * (float)cam->width;
-    float py = 0.5f * (1.0f - sy) * (float)cam->height;
-    if (!(px >= 0.0f && px < (float)cam->width && py >= 0.0f && py < (float)cam->height)) {
-        return;
-    }
-    int x = (int)px;
-    int y = (int)py;
-    if (x >= cam->width || y >= cam->height) {
-        return;   /* rounding at the far edge */
     }
     Vec3 origin = geom_spawn(hit, w);
     counters->rays++;
     if (geom_occluded(ppm->job->geom, origin, v3_sub(cam->origin, origin), 1.0f)) {
         return;
     }
-    /* The pixel's area on the image plane at distance 1. */
-    float pixel_area = (2.0f * cam->tan_half_x / (float)cam->width) *
-                       (2.0f * cam->tan_half_y / (float)cam->height);
-    float g = cos_x / (pixel_area * d2 * cos_c * cos_c * cos_c) * INV_PI_F;
+    float g = cos_x / (cam_pixel_area(cam) * d2 * cos_c * cos_c * cos_c) * INV_PI_F;
     const Wavelengths *wl = &ppm->wl;
     float xyz[3] = {0.0f, 0.0f, 0.0f};
     int lanes = lane >= 0 ? 1 : wl->count;

@@ -5,6 +5,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 
+#include "camera.h"
 #include "diag.h"
 #include "geometry.h"
 #include "rng.h"
@@ -378,4 +379,37 @@ Test(geometry, degenerate_vertex_normals_fall_back_to_the_face)
         geom_destroy(g);
         scene_destroy(scene);
     }
+}
+
+/* cam_pixel_of inverts cam_direction: every point of every pixel's square maps back to that
+ * pixel, with the cosine to the view direction; behind the camera and outside the image is no
+ * pixel. */
+Test(camera, pixel_of_inverts_direction)
+{
+    SceneCamera sc = {v3(0.3f, 1.2f, -1.6f), v3(0.0f, 0.0f, 0.1f), v3(0.0f, 1.0f, 0.0f), 50.0f,
+                      {0}};
+    Camera cam = cam_create(&sc, 32, 24);
+    const float offsets[3] = {0.01f, 0.5f, 0.99f};
+    for (int y = 0; y < 24; y++) {
+        for (int x = 0; x < 32; x++) {
+            for (int k = 0; k < 9; k++) {
+                Vec3 d = cam_direction(&cam, (float)x + offsets[k % 3], (float)y + offsets[k / 3]);
+                int px = -1;
+                int py = -1;
+                float cos_view = 0.0f;
+                cr_assert(cam_pixel_of(&cam, d, &px, &py, &cos_view));
+                cr_assert_eq(px, x);
+                cr_assert_eq(py, y);
+                cr_assert_float_eq(cos_view, v3_dot(d, cam.forward), 1e-6f);
+            }
+        }
+    }
+    int px;
+    int py;
+    float cos_view;
+    cr_assert_not(cam_pixel_of(&cam, v3_neg(cam.forward), &px, &py, &cos_view));
+    cr_assert_not(cam_pixel_of(&cam, cam.right, &px, &py, &cos_view));
+    /* The pixels tile the image plane at distance 1. */
+    cr_assert_float_eq(cam_pixel_area(&cam) * 32.0f * 24.0f,
+                       4.0f * cam.tan_half_x * cam.tan_half_y, 1e-6f);
 }
