@@ -82,7 +82,7 @@ static float emission_weight(const LightSet *lights, bool prev_delta, float prev
         return 1.0f;
     }
     float light = hit ? light_pdf(lights, hit->light, prev_p, hit->p)
-                      : light_background_pdf(lights);
+                      : light_background_pdf(lights, prev_p);
     return smp_power_heuristic(prev_pdf, light);
 }
 

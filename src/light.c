@@ -50,6 +50,7 @@ bool light_set_init(LightSet *set, const Scene *scene, const Curve *curves, cons
             e->offset = extent * LIGHT_OFFSET_RELATIVE;
         }
         double luminance = color_luminance(color, &curves[e->spectrum], lo, hi);
+        e->brightness = (double)e->scale * fmax(luminance, 0.0);
         power[i] = (double)PI_F * (double)e->area * (double)e->scale * fmax(luminance, 0.0);
     }
     int entries = n;
@@ -66,6 +67,7 @@ bool light_set_init(LightSet *set, const Scene *scene, const Curve *curves, cons
         set->background_spectrum = scene->background.emission.spectrum;
         set->background_scale = scene->background.scale;
         double luminance = color_luminance(color, &curves[set->background_spectrum], lo, hi);
+        set->background_brightness = (double)set->background_scale * fmax(luminance, 0.0);
         power[n] = 4.0 * (double)PI_F * (double)PI_F * radius * radius *
                    (double)set->background_scale * fmax(luminance, 0.0);
         entries = n + 1;
@@ -74,8 +76,10 @@ bool light_set_init(LightSet *set, const Scene *scene, const Curve *curves, cons
     free(power);
     if (!ok) {
         light_set_free(set);
+        return false;
     }
-    return ok;
+    set->choose_locally = set->select.count > 1 && entries <= LIGHT_LOCAL_MAX;
+    return true;
 }
 
 void light_set_free(LightSet *set)
@@ -94,6 +98,90 @@ static float sphere_cone_one_minus_cos(float r, float d)
     return sin2 / (1.0f + cos_max);
 }
 
+float light_reach_at(const Emitter *e, Vec3 p)
+{
+    if (e->is_sphere) {
+        float d = v3_length(v3_sub(e->center, p));
+        if (!(d > e->radius * (1.0f + 1e-6f))) {
+            return 0.0f;
+        }
+        return sphere_cone_one_minus_cos(e->radius, d);
+    }
+    float h = v3_dot(v3_sub(p, e->corner), e->normal);
+    if (!(h > 0.0f)) {
+        return 0.0f;  /* behind the emitting side, or in its plane */
+    }
+    Vec3 to_centre = v3_sub(v3_madd(v3_madd(e->corner, e->u, 0.5f), e->v, 0.5f), p);
+    float d2 = v3_dot(to_centre, to_centre);
+    /* A disk of area A seen at distance d and tilt cos = h / d covers 1 - 1/sqrt(1 + x) of the
+     * hemisphere, x = A cos / (pi d^2), written without the cancellation for small x. */
+    float x = e->area * h / (PI_F * d2 * sqrtf(d2));
+    if (!(x < 1e30f)) {
+        return 1.0f;
+    }
+    float s = sqrtf(1.0f + x);
+    return x / (s * (s + 1.0f));
+}
+
+/* Next-event estimation's weights of the entries at p into w (in double: luminance scales may
+ * be enormous or tiny); returns their sum. The same operations in the same order for sampling
+ * and for the pdfs, so both see the same probabilities. */
+static double local_weights(const LightSet *set, Vec3 p, double w[LIGHT_LOCAL_MAX])
+{
+    double total = 0.0;
+    for (int i = 0; i < set->count; i++) {
+        const Emitter *e = &set->emitters[i];
+        w[i] = e->brightness * (double)light_reach_at(e, p);
+        total += w[i];
+    }
+    if (set->has_background) {
+        w[set->count] = set->background_brightness;
+        total += w[set->count];
+    }
+    return total;
+}
+
+/* Choose an entry for p with u in [0, 1): -1 when none can give p light. */
+static int choose_entry(const LightSet *set, Vec3 p, float u, float *pmf)
+{
+    if (!set->choose_locally) {
+        return discrete_sample(&set->select, u, pmf);
+    }
+    double w[LIGHT_LOCAL_MAX];
+    double total = local_weights(set, p, w);
+    if (!(total > 0.0) || !isfinite(total)) {
+        return -1;
+    }
+    int entries = set->count + (set->has_background ? 1 : 0);
+    double target = (double)u * total;
+    double below = 0.0;
+    int chosen = -1;
+    for (int i = 0; i < entries; i++) {
+        if (w[i] > 0.0) {
+            chosen = i;  /* rounding that leaves target above the last sum takes the last */
+            below += w[i];
+            if (target < below) {
+                break;
+            }
+        }
+    }
+    *pmf = (float)(w[chosen] / total);
+    return chosen;
+}
+
+float light_choice_pmf(const LightSet *set, int entry, Vec3 p)
+{
+    if (!set->choose_locally) {
+        return discrete_pmf(&set->select, entry);
+    }
+    double w[LIGHT_LOCAL_MAX];
+    double total = local_weights(set, p, w);
+    if (!(total > 0.0) || !isfinite(total)) {
+        return 0.0f;
+    }
+    return (float)(w[entry] / total);
+}
+
 bool light_sample(const LightSet *set, Vec3 p, float u_select, float u1, float u2,
                   LightSample *sample)
 {
@@ -101,7 +189,10 @@ bool light_sample(const LightSet *set, Vec3 p, float u_select, float u1, float u
         return false;
     }
     float pmf;
-    int index = discrete_sample(&set->select, u_select, &pmf);
+    int index = choose_entry(set, p, u_select, &pmf);
+    if (index < 0 || !(pmf > 0.0f)) {
+        return false;
+    }
     if (index == set->count) {
         sample->emitter = -1;
         sample->wi = smp_uniform_sphere(u1, u2);
@@ -207,7 +298,7 @@ bool light_sample_emission(const LightSet *set, float u_select, float u1, float 
 float light_pdf(const LightSet *set, int emitter, Vec3 p, Vec3 q)
 {
     const Emitter *e = &set->emitters[emitter];
-    float pmf = discrete_pmf(&set->select, emitter);
+    float pmf = light_choice_pmf(set, emitter, p);
     if (pmf <= 0.0f) {
         return 0.0f;
     }
@@ -227,12 +318,12 @@ float light_pdf(const LightSet *set, int emitter, Vec3 p, Vec3 q)
     return pmf * dist2 / (e->area * cos_light);
 }
 
-float light_background_pdf(const LightSet *set)
+float light_background_pdf(const LightSet *set, Vec3 p)
 {
     if (!set->has_background) {
         return 0.0f;
     }
-    return discrete_pmf(&set->select, set->count) * SMP_UNIFORM_SPHERE_PDF;
+    return light_choice_pmf(set, set->count, p) * SMP_UNIFORM_SPHERE_PDF;
 }
 
 void light_emission(const LightSet *set, int emitter, const CurveSet *curves,

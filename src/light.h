@@ -3,11 +3,19 @@
  *
  * Contract: a LightSet is built once per render from the Scene (light_set_init) and is
  * read-only afterwards (thread-safe). Emitter i is Scene.lights[i]; the background, when the
- * scene has one, is selection index `count`. Lights are chosen with probability proportional to
- * their power (luminance x area x pi; background: luminance x 4 pi^2 R^2 for the scene's
- * bounding radius R). Quad lights emit on the u x v side only, sphere lights outward; both are
- * Lambertian with radiance scale * emission(lambda). All pdfs are per unit solid angle at the
- * shading point and include the selection probability.
+ * scene has one, is selection index `count`. Quad lights emit on the u x v side only, sphere
+ * lights outward; both are Lambertian with radiance scale * emission(lambda).
+ *
+ * Two choices of an emitter. Photons (light_sample_emission) choose by power (luminance x area
+ * x pi; background: luminance x 4 pi^2 R^2 for the scene's bounding radius R), so that every
+ * photon carries the same luminous power. Next-event estimation (light_sample) chooses by what
+ * each emitter can give the shading point p: its luminance times the share of p's hemisphere it
+ * covers (light_reach_at), zero where p cannot see its emitting side, the background's the
+ * whole hemisphere. By power, a sky that surrounds a large scene takes nearly every sample (its
+ * R^2 dwarfs any lamp) while the lamps give most of the light. With up to LIGHT_LOCAL_MAX
+ * entries the choice is made afresh at each point (O(entries) work); with more, by power. All
+ * pdfs are per unit solid angle at the shading point and include the selection probability, so
+ * light_pdf and light_background_pdf take p as well.
  */
 #ifndef SRC_LIGHT_H
 #define SRC_LIGHT_H
@@ -30,8 +38,13 @@ typedef struct Emitter {
     float area;
     int spectrum;            /* index into the render's curves */
     float scale;
+    double brightness;       /* luminance x scale, in double as scales may be enormous: the
+                                weight light_reach_at's share is multiplied by */
     float offset;            /* spawn distance off the emitter's surface */
 } Emitter;
+
+/* Above this many entries (lights plus background) next-event estimation chooses by power. */
+#define LIGHT_LOCAL_MAX 16
 
 typedef struct LightSet {
     Emitter *emitters;       /* owned */
@@ -39,7 +52,11 @@ typedef struct LightSet {
     bool has_background;
     int background_spectrum;
     float background_scale;
-    DiscreteDist select;     /* count (+1 with a background) entries; empty: nothing emits */
+    double background_brightness;  /* luminance x scale */
+    DiscreteDist select;     /* by power, count (+1 with a background) entries; empty: nothing
+                                emits */
+    bool choose_locally;     /* next-event estimation chooses per point: 2..LIGHT_LOCAL_MAX
+                                entries */
     Vec3 scene_center;       /* bounding sphere of the scene, for photons from the background */
     float scene_radius;
 } LightSet;
@@ -71,8 +88,9 @@ typedef struct LightSample {
     float pdf;               /* solid angle, includes selection */
 } LightSample;
 
-/* Sample a light seen from `p` with uniforms (u_select, u1, u2). False when the sample carries
- * no light (back side of a quad, point inside a sphere light, nothing to sample). */
+/* Sample a light seen from `p` with uniforms (u_select, u1, u2): the emitter chosen for p (see
+ * the contract), then a point on it. False when the sample carries no light (back side of a
+ * quad, point inside a sphere light, nothing to sample). */
 bool light_sample(const LightSet *set, Vec3 p, float u_select, float u1, float u2,
                   LightSample *sample);
 
@@ -103,8 +121,18 @@ double light_set_power(const LightSet *set);
  * per unit solid angle. */
 float light_pdf(const LightSet *set, int emitter, Vec3 p, Vec3 q);
 
-/* Pdf that light_sample picks the background in direction wi (per unit solid angle). */
-float light_background_pdf(const LightSet *set);
+/* Pdf that light_sample from `p` picks the background in a given direction (per unit solid
+ * angle; the same for every direction). */
+float light_background_pdf(const LightSet *set, Vec3 p);
+
+/* The probability that light_sample from `p` chooses entry `entry` (an emitter's index, or
+ * `count` for the background). */
+float light_choice_pmf(const LightSet *set, int entry, Vec3 p);
+
+/* What emitter `emitter` can give point p, as the share of p's hemisphere its emitting side
+ * covers (for a quad: that of a disk of its area, facing p as the quad's centre does; 0 where p
+ * is behind or in its plane; for a sphere: its cone's, 0 inside). In [0, 1]. */
+float light_reach_at(const Emitter *e, Vec3 p);
 
 /* Radiance of emitter `emitter` per lane (the caller checks the front side). */
 void light_emission(const LightSet *set, int emitter, const CurveSet *curves,

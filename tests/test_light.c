@@ -156,12 +156,100 @@ Test(light, background_and_selection_by_power)
     cr_assert(f.set.has_background);
     float pb = discrete_pmf(&f.set.select, 2);
     cr_assert_float_eq(p0 + p1 + pb, 1.0f, 1e-6f);
-    cr_assert_float_eq(light_background_pdf(&f.set), pb / (4.0f * 3.14159265f), 1e-6f);
+    /* Next-event estimation from above the quads (their backs) chooses the background only. */
+    Vec3 above = v3(0, 10, 0);
+    cr_assert_eq(light_choice_pmf(&f.set, 0, above), 0.0f);
+    cr_assert_eq(light_choice_pmf(&f.set, 1, above), 0.0f);
+    cr_assert_float_eq(light_background_pdf(&f.set, above), 1.0f / (4.0f * 3.14159265f), 1e-6f);
     /* Irradiance from a uniform background of radiance 1 on a surface is pi (plus the
      * quads, below the horizon here: facing down at y = -1 they are behind the surface). */
     double mean, se;
     estimate_irradiance(&f, v3(0, 10, 0), v3(0, 1, 0), 200000, &mean, &se);
     cr_assert_float_eq(mean, 3.141592653589793, 4.0 * se, "%.5f (se %.2g)", mean, se);
+    free_fixture(&f);
+}
+
+Test(light, the_choice_follows_what_each_light_gives_the_point)
+{
+    /* Two equal 1 x 1 quads facing down, at heights 2 and 8 above a corner, and a uniform sky:
+     * at the origin the near quad gives more than twice the sky's irradiance and the far one
+     * a sixteenth of the near one's. Light sampling there chooses the near quad most, and its
+     * estimate of the irradiance (the pdfs include the point's own choice) is the closed
+     * form's sum. */
+    Light l[2];
+    memset(l, 0, sizeof(l));
+    for (int i = 0; i < 2; i++) {
+        l[i].shape.kind = SHAPE_QUAD;
+        l[i].shape.corner = v3(0, i == 0 ? 2.0f : 8.0f, 0);
+        l[i].shape.u = v3(1, 0, 0);
+        l[i].shape.v = v3(0, 0, 1);
+        l[i].scale = 40.0f;
+    }
+    Fixture f;
+    make_fixture(&f, l, 2, true);
+    cr_assert(f.set.choose_locally);
+    Vec3 p = v3(0, 0, 0);
+    float near = light_choice_pmf(&f.set, 0, p);
+    float far = light_choice_pmf(&f.set, 1, p);
+    float sky = light_choice_pmf(&f.set, 2, p);
+    cr_assert_float_eq(near + far + sky, 1.0f, 1e-6f);
+    cr_assert_gt(near, sky, "near %g sky %g", (double)near, (double)sky);
+    cr_assert_gt(near, 10.0f * far, "near %g far %g", (double)near, (double)far);
+    /* By power the two quads would be chosen alike, and the sky (R^2) most. */
+    cr_assert_float_eq(discrete_pmf(&f.set.select, 0), discrete_pmf(&f.set.select, 1), 1e-6f);
+    double mean, se;
+    estimate_irradiance(&f, p, v3(0, 1, 0), 200000, &mean, &se);
+    double expected = 40.0 * (corner_rectangle_irradiance(1.0, 1.0, 2.0) +
+                              corner_rectangle_irradiance(1.0, 1.0, 8.0)) +
+                      3.141592653589793;
+    cr_assert_float_eq(mean, expected, 4.0 * se, "%.5f vs %.5f (se %.2g)", mean, expected, se);
+    free_fixture(&f);
+}
+
+Test(light, the_choice_is_finite_at_extreme_scales_and_points)
+{
+    /* A lamp of scale 1e30 beside one of 1e-30 and a sky: every probability stays finite and
+     * they sum to 1, also at a point on a quad's plane, at its centre and far away. */
+    Light l[2];
+    memset(l, 0, sizeof(l));
+    for (int i = 0; i < 2; i++) {
+        l[i].shape.kind = SHAPE_QUAD;
+        l[i].shape.corner = v3((float)(3 * i), 1, 0);
+        l[i].shape.u = v3(1, 0, 0);
+        l[i].shape.v = v3(0, 0, 1);
+    }
+    l[0].scale = 1e30f;
+    l[1].scale = 1e-30f;
+    Fixture f;
+    make_fixture(&f, l, 2, true);
+    const Vec3 points[4] = {v3(0.5f, 0, 0.5f), v3(0.5f, 1, 0.5f), v3(0.5f, 1 - 1e-7f, 0.5f),
+                            v3(1e20f, -1e20f, 0)};
+    for (int k = 0; k < 4; k++) {
+        double sum = 0.0;
+        for (int e = 0; e < 3; e++) {
+            float pmf = light_choice_pmf(&f.set, e, points[k]);
+            cr_assert(isfinite(pmf) && pmf >= 0.0f && pmf <= 1.0f, "point %d entry %d: %g", k,
+                      e, (double)pmf);
+            sum += (double)pmf;
+        }
+        cr_assert_float_eq(sum, 1.0, 1e-6, "point %d: %g", k, sum);
+        LightSample ls;
+        for (int i = 0; i < 16; i++) {
+            float u = i == 15 ? 0x1.fffffep-1f : (float)i / 15.0f;
+            if (light_sample(&f.set, points[k], u, 0.5f, 0.5f, &ls)) {
+                cr_assert(isfinite(ls.pdf) && ls.pdf > 0.0f, "point %d u %g: pdf %g", k,
+                          (double)u, (double)ls.pdf);
+            }
+        }
+    }
+    /* In the bright quad's plane it gives nothing; just below it, nearly everything. */
+    cr_assert_eq(light_choice_pmf(&f.set, 0, points[1]), 0.0f);
+    cr_assert_gt(light_choice_pmf(&f.set, 0, points[2]), 0.999f);
+    for (int e = 0; e < 2; e++) {
+        cr_assert_eq(light_reach_at(&f.set.emitters[e], points[1]), 0.0f);
+        float reach = light_reach_at(&f.set.emitters[e], points[2]);
+        cr_assert(reach >= 0.0f && reach <= 1.0f, "%g", (double)reach);
+    }
     free_fixture(&f);
 }
 

@@ -466,27 +466,37 @@ Test(wl_auto, a_lattice_render_is_the_full_render_at_its_pixels, .timeout = 120)
 /* On a scene where many lanes pay at the render's sample count and not at 2 samples a pixel
  * (thin-film interference: Sobol' points stratify 16 lanes' wavelengths much better), the
  * pilot's second round, at the render's samples, picks a 16-lane mode; its first round, at 2
- * samples, would not. */
-Test(wl_auto, thin_film_at_the_render_sample_count_picks_many_lanes, .timeout = 120)
+ * samples, would not. The second round sees a lattice of about 70 pixels, and a few pixels
+ * (the films' highlights) hold much of a few-lane mode's variance, so one seed's pilot can
+ * miss them: measured over the whole frame at 128 spp, spectral:16 reaches an error 2.2x
+ * sooner than tristimulus-mis:1, yet one lattice in the seven seeds tried ranked them the
+ * other way. So most of three seeds must pick many lanes. */
+Test(wl_auto, thin_film_at_the_render_sample_count_picks_many_lanes, .timeout = 180)
 {
     RenderContext *ctx = ru_context(2);
     Scene *scene = ru_load_file("scenes/thinfilm.yaml");
-    RenderOptions opt = options_for(scene, "auto", 128, 1, 160, 120);
-    opt.integrator = INTEGRATOR_PT;
-    /* Sobol' points are what make many lanes pay (with random numbers 3-lane modes win). */
-    opt.sampler = SAMPLER_SOBOL;
-    opt.sequence = WL_SEQ_SAMPLER;
-    WlAutoReport report;
-    Diag diag;
-    diag_init(&diag);
-    cr_assert(render_choose_wavelengths(ctx, scene, &opt, &report, &diag), "%s", diag.error);
-    char table[4096];
-    wl_auto_format_table(&report, table, sizeof(table));
-    cr_assert_eq(report.rounds, 2, "%s", table);
-    cr_assert_gt(report.pilot_step[1], 1, "%s", table);
-    cr_assert_eq(report.pilot_samples[1], 128, "%s", table);
-    cr_assert_geq(wl_mode_lane_count(wl_auto_chosen(&report)), 15, "%s", table);
-    cr_assert_leq(report.pilot_share, 0.10, "%s", table);
+    int many = 0;
+    char tables[3][4096];
+    for (int seed = 1; seed <= 3; seed++) {
+        RenderOptions opt = options_for(scene, "auto", 128, (uint64_t)seed, 160, 120);
+        opt.integrator = INTEGRATOR_PT;
+        /* Sobol' points are what make many lanes pay (with random numbers 3-lane modes win). */
+        opt.sampler = SAMPLER_SOBOL;
+        opt.sequence = WL_SEQ_SAMPLER;
+        WlAutoReport report;
+        Diag diag;
+        diag_init(&diag);
+        cr_assert(render_choose_wavelengths(ctx, scene, &opt, &report, &diag), "%s", diag.error);
+        char *table = tables[seed - 1];
+        wl_auto_format_table(&report, table, sizeof(tables[0]));
+        cr_assert_eq(report.rounds, 2, "%s", table);
+        cr_assert_gt(report.pilot_step[1], 1, "%s", table);
+        cr_assert_eq(report.pilot_samples[1], 128, "%s", table);
+        cr_assert_leq(report.pilot_share, 0.10, "%s", table);
+        many += wl_mode_lane_count(wl_auto_chosen(&report)) >= 15;
+    }
+    cr_assert_geq(many, 2, "%d of 3 seeds chose many lanes:\n%s\n%s\n%s", many, tables[0],
+                  tables[1], tables[2]);
     scene_destroy(scene);
     render_context_destroy(ctx);
 }
