@@ -14,9 +14,9 @@
 # one sequence, each checkpointed, so a stopped run resumes), merged exactly, with its error
 # estimate from the halves' difference (ppm: also its radius bias, from a second reference of
 # N/4 passes and another seed); two independent long renders of each biased mode (RGB, XYZ),
-# whose products against the halves give its stall level; then, one at a time and alone, an
-# idle calibration of every method; then, one at a time and alone too, every method for the
-# same wall time with its error curve and its CPU time and load; then scripts/experiments.py
+# whose products against the halves give its stall level; then, one at a time and alone, for
+# each method an idle calibration and right after it the method for the same wall time with its
+# error curve and its CPU time and load; then scripts/experiments.py
 # report draws the figures and tables into $(OUT). References and long renders live in
 # out/experiments/refs/, named by a key of what determines their image (scripts/experiments.py key:
 # the scene's files, the settings, the binary's rendering version), so a rebuild that changes no
@@ -142,7 +142,7 @@ $(1)_RENDER = $(TRISTIM) render scenes/$(1).yaml --integrator $$(INTEGRATOR_$(1)
     $$(limit_$$(INTEGRATOR_$(1))) --wavelengths $$(subst _,:,$$*) --threads 1 \
     --resolution $(RES) --seed $(SEED_METHODS) $$($(1)_PHOTONS)
 
-$$($(1)_RUN)/%.csv: $$($(1)_REF)/ref.exr $(TRISTIM) | $$(lastword $$(CALS))
+$$($(1)_RUN)/%.csv: $$($(1)_REF)/ref.exr $(TRISTIM) | $(OUT)/calib/$(1)-%.json
 	@mkdir -p $$(@D)
 	$(PY) run $$(basename $$@).run.json -- $$($(1)_RENDER) --time $(TIME) --reference $$< \
 	    --curve $$@.part --curve-every $(EVERY) -o $$(basename $$@).exr --quiet
@@ -201,16 +201,19 @@ $(dispersion_REF)/rainbow.json: $(dispersion_REF)/ref.exr
 	python3 scripts/rainbow_check.py $< --scene scenes/dispersion.yaml --json $@ || \
 	    test $$? -eq 1
 
-# The calibrations run one at a time, after every reference and long render, and the methods
-# after them, one at a time too: nothing of this make runs beside a calibration or a method,
-# so a method's speed is its own (two renders side by side share the cache and the memory bus)
-# and the guard compares it with a calibration made the same way.
+# After every reference and long render, each method's calibration and then at once its run,
+# method after method, one render at a time: nothing of this make runs beside a calibration or
+# a method, so a method's speed is its own (two renders side by side share the cache and the
+# memory bus), and the guard compares it with a calibration made the same way a minute before
+# (on a shared virtual machine the host's own speed drifts over half an hour by more than the
+# guard allows).
 PRE_CAL := $(foreach s,$(SCENES),$($(s)_PRE_CAL)) $(dispersion_REF)/rainbow.json
 $(firstword $(CALS)): | $(PRE_CAL)
 # $(call chain,A B C ...): B waits for A, C for B, ...
 chain = $(if $(word 2,$(1)),$(eval $(word 2,$(1)): | $(word 1,$(1)))$(call chain,$(wordlist 2,$(words $(1)),$(1))))
-METHOD_RUNS := $(foreach s,$(SCENES),$(patsubst %,$($(s)_RUN)/%.csv,$(METHODS)))
-$(call chain,$(CALS) $(METHOD_RUNS))
+CALS_AND_RUNS := $(foreach s,$(SCENES),$(foreach m,$(METHODS),$(OUT)/calib/$(s)-$(m).json \
+    $($(s)_RUN)/$(m).csv))
+$(call chain,$(CALS_AND_RUNS))
 
 $(OUT)/report.md: $(foreach s,$(SCENES),$($(s)_OUTPUTS)) $(PRE_CAL) $(CALS)
 	$(PY) report --scale $(SCALE) --out $(OUT) --time $(TIME) --tristim $(TRISTIM) \
