@@ -48,6 +48,19 @@ static void free_fixture(Fixture *f)
     color_destroy(f->color);
 }
 
+/* A 1 x 1 quad light at `corner`, spanning +x and +z, facing down (u x v = -y). */
+static Light unit_quad(Vec3 corner, float scale)
+{
+    Light l;
+    memset(&l, 0, sizeof(l));
+    l.shape.kind = SHAPE_QUAD;
+    l.shape.corner = corner;
+    l.shape.u = v3(1, 0, 0);
+    l.shape.v = v3(0, 0, 1);
+    l.scale = scale;
+    return l;
+}
+
 /* Monte Carlo irradiance at p (normal n) from light sampling: mean of Le cos / pdf. */
 static void estimate_irradiance(const Fixture *f, Vec3 p, Vec3 n, int samples, double *mean,
                                 double *se)
@@ -137,16 +150,7 @@ Test(light, sphere_light_irradiance_near_and_far)
 
 Test(light, background_and_selection_by_power)
 {
-    Light l[2];
-    memset(l, 0, sizeof(l));
-    for (int i = 0; i < 2; i++) {
-        l[i].shape.kind = SHAPE_QUAD;
-        l[i].shape.corner = v3((float)(3 * i), 5, 0);
-        l[i].shape.u = v3(1, 0, 0);
-        l[i].shape.v = v3(0, 0, 1);
-    }
-    l[0].scale = 1.0f;
-    l[1].scale = 3.0f;
+    Light l[2] = {unit_quad(v3(0, 5, 0), 1.0f), unit_quad(v3(3, 5, 0), 3.0f)};
     Fixture f;
     make_fixture(&f, l, 2, true);
     /* Power = pi A scale Y: the second light is chosen three times as often as the first. */
@@ -176,15 +180,7 @@ Test(light, the_choice_follows_what_each_light_gives_the_point)
      * a sixteenth of the near one's. Light sampling there chooses the near quad most, and its
      * estimate of the irradiance (the pdfs include the point's own choice) is the closed
      * form's sum. */
-    Light l[2];
-    memset(l, 0, sizeof(l));
-    for (int i = 0; i < 2; i++) {
-        l[i].shape.kind = SHAPE_QUAD;
-        l[i].shape.corner = v3(0, i == 0 ? 2.0f : 8.0f, 0);
-        l[i].shape.u = v3(1, 0, 0);
-        l[i].shape.v = v3(0, 0, 1);
-        l[i].scale = 40.0f;
-    }
+    Light l[2] = {unit_quad(v3(0, 2, 0), 40.0f), unit_quad(v3(0, 8, 0), 40.0f)};
     Fixture f;
     make_fixture(&f, l, 2, true);
     cr_assert(f.set.choose_locally);
@@ -210,16 +206,7 @@ Test(light, the_choice_is_finite_at_extreme_scales_and_points)
 {
     /* A lamp of scale 1e30 beside one of 1e-30 and a sky: every probability stays finite and
      * they sum to 1, also at a point on a quad's plane, at its centre and far away. */
-    Light l[2];
-    memset(l, 0, sizeof(l));
-    for (int i = 0; i < 2; i++) {
-        l[i].shape.kind = SHAPE_QUAD;
-        l[i].shape.corner = v3((float)(3 * i), 1, 0);
-        l[i].shape.u = v3(1, 0, 0);
-        l[i].shape.v = v3(0, 0, 1);
-    }
-    l[0].scale = 1e30f;
-    l[1].scale = 1e-30f;
+    Light l[2] = {unit_quad(v3(0, 1, 0), 1e30f), unit_quad(v3(3, 1, 0), 1e-30f)};
     Fixture f;
     make_fixture(&f, l, 2, true);
     const Vec3 points[4] = {v3(0.5f, 0, 0.5f), v3(0.5f, 1, 0.5f), v3(0.5f, 1 - 1e-7f, 0.5f),
