@@ -33,6 +33,7 @@ typedef struct Emitter {
     bool is_sphere;
     Vec3 corner, u, v;       /* quad */
     Vec3 normal;             /* quad: unit u x v */
+    Vec3 centre;             /* quad: corner + u/2 + v/2 */
     Vec3 center;             /* sphere */
     float radius;
     float area;
