@@ -3,7 +3,7 @@ standard library; for scripts only, never the build or the tests).
 
     stall(scene_regions, a, b, h0, h1)      the squared bias of a method from two independent
                                             renders of it, against the reference's two halves
-    radius_bias(regions, h, s, passes, short, alpha)
+    radius_bias(regions, h0, h1, s0, s1, passes, second, factor, alpha, p)
                                             ppm: the global-schedule reference's own radius bias
     parse_work(line), cost_fit(runs)        the counted work of `--explain-wavelengths` and the
                                             per-scene cost of a ray against a lane
@@ -24,10 +24,13 @@ r_i = r_1 (i + 1)^((alpha - 1) / 2) for pass i; its bias is taken to be c(pass r
 c the mean of (r_i / r_1)^p over the range's passes and B a fixed image (p = 2: the bias of a
 density estimate of radius r is of order r^2 where the density is smooth). A second,
 independent reference of passes [0, M) (another seed; its halves S0 = [0, M/2), S1 =
-[M/2, M)) gives noise-free products E[(S0 - H0)(S1 - H1)] = (c_S0 - c_H0)(c_S1 - c_H1) mean(B^2)
-(and the symmetric one), hence mean(B^2), hence the merged reference's bias c([0, N))
-sqrt(mean(B^2)). The model is an assumption (near caustic edges the bias is closer to order r,
-p = 1, which the report gives beside it).
+[M/2, M)) whose first radius is k r_1 has c multiplied by k^p, and gives noise-free products
+E[(S0 - H0)(S1 - H1)] = (c_S0 - c_H0)(c_S1 - c_H1) mean(B^2) (and the symmetric one), hence
+mean(B^2), hence the merged reference's bias c([0, N)) sqrt(mean(B^2)). A wider second
+reference (k = 2) makes the c differences large, so a short one measures B well; a second
+reference of the same radius can only differ through its fewer passes, whose c differs from
+the reference's by little, and its noise then swamps the estimate. The model is an assumption
+(near caustic edges the bias is closer to order r, p = 1, which the report gives beside it).
 """
 import math
 import re
@@ -109,12 +112,14 @@ def schedule_weight(first, end, alpha, p):
     return sum((i + 1.0) ** e for i in range(first, end)) / (end - first)
 
 
-def radius_bias(regions, h0, h1, s0, s1, passes, short, alpha, p):
+def radius_bias(regions, h0, h1, s0, s1, passes, second, factor, alpha, p):
     """{region: (bias, se, is_bound)} of the N = `passes`-pass reference (halves h0, h1) from the
-    `short`-pass one (halves s0, s1), under the bias model of exponent p (module docstring)."""
+    `second`-pass one of first radius `factor` times the reference's (halves s0, s1), under the
+    bias model of exponent p (module docstring)."""
     c = lambda a, b: schedule_weight(a, b, alpha, p)  # noqa: E731
     ch0, ch1 = c(0, passes // 2), c(passes // 2, passes)
-    cs0, cs1 = c(0, short // 2), c(short // 2, short)
+    wide = factor ** p
+    cs0, cs1 = wide * c(0, second // 2), wide * c(second // 2, second)
     coef = ((cs0 - ch0) * (cs1 - ch1) + (cs0 - ch1) * (cs1 - ch0)) / 2.0
     raw = cross_products([s0, s1, h0, h1], [(0, 2, 1, 3), (0, 3, 1, 2)], regions)
     scale = c(0, passes)

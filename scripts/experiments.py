@@ -10,7 +10,8 @@ guard, from make.
                         [--threads T]
     experiments.py referr SCENE HALF0.exr HALF1.exr OUT.json [--tristim BIN]
     experiments.py stall SCENE REF_DIR A.exr B.exr OUT.json [--tristim BIN]
-    experiments.py refbias SCENE REF_DIR SHORT0.exr SHORT1.exr OUT.json --passes N --short M
+    experiments.py refbias SCENE REF_DIR SECOND0.exr SECOND1.exr OUT.json --passes N --second M
+        --radius-factor K
                         [--alpha A] [--tristim BIN]
     experiments.py calibrate OUT.json [--max-load L] [--wait SEC] -- TRISTIM render ...
     experiments.py run OUT.json -- TRISTIM render ...
@@ -44,6 +45,7 @@ reference (its halves), per region, with its standard error (experiment_stats.py
 error curve stalls at.
 
 refbias: ppm: the reference's own radius bias, from a second, shorter reference of another seed
+and K times the first radius
 (experiment_stats.py).
 
 calibrate: wait until the 1-minute load average is at most L (up to SEC seconds), then run the
@@ -295,12 +297,13 @@ def cmd_refbias(a):
     regions = regions_of(a.tristim, h0, a.scene)
     out = {}
     for p in (2, 1):
-        est = stats.radius_bias(regions, h0, h1, a.short0, a.short1, a.passes, a.short, a.alpha,
-                                p)
+        est = stats.radius_bias(regions, h0, h1, a.second0, a.second1, a.passes, a.second,
+                                a.radius_factor, a.alpha, p)
         out["p%d" % p] = {name: {"bias": v, "bias_se": se, "bound": bound}
                           for name, (v, se, bound) in est.items()}
-    write_json(a.output, {"passes": a.passes, "short_passes": a.short, "alpha": a.alpha,
-                          "short": [a.short0, a.short1], "radius_bias": out})
+    write_json(a.output, {"passes": a.passes, "second_passes": a.second,
+                          "radius_factor": a.radius_factor, "alpha": a.alpha,
+                          "second": [a.second0, a.second1], "radius_bias": out})
     return 0
 
 
@@ -413,10 +416,11 @@ def main():
         s.add_argument(name)
     s.add_argument("--tristim", default=default_tristim)
     b = sub.add_parser("refbias")
-    for name in ("scene", "ref_dir", "short0", "short1", "output"):
+    for name in ("scene", "ref_dir", "second0", "second1", "output"):
         b.add_argument(name)
     b.add_argument("--passes", type=int, required=True)
-    b.add_argument("--short", type=int, required=True)
+    b.add_argument("--second", type=int, required=True)
+    b.add_argument("--radius-factor", type=float, required=True)
     b.add_argument("--alpha", type=float, default=0.7)
     b.add_argument("--tristim", default=default_tristim)
     c = sub.add_parser("calibrate")

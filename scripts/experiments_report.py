@@ -293,8 +293,9 @@ def stall_section(sc, md):
     if sc.refbias:
         rb = sc.refbias
         for p in ("p2", "p1"):
-            md.append("| the reference's radius bias (model r^%s) | %d against %d passes | — | %s |"
-                      % (p[1], rb["short_passes"], rb["passes"],
+            md.append("| the reference's radius bias (model r^%s) | %d passes at %g× the radius, "
+                      "against %d | — | %s |"
+                      % (p[1], rb["second_passes"], rb["radius_factor"], rb["passes"],
                          " | ".join(fmt_est(rb["radius_bias"][p][c]["bias"],
                                             rb["radius_bias"][p][c]["bias_se"],
                                             rb["radius_bias"][p][c]["bound"])

@@ -13,7 +13,7 @@
 # Per scene: a reference in two independent halves (samples or passes [0, N/2) and [N/2, N) of
 # one sequence, each checkpointed, so a stopped run resumes), merged exactly, with its error
 # estimate from the halves' difference (ppm: also its radius bias, from a second reference of
-# N/4 passes and another seed); two independent long renders of each biased mode (RGB, XYZ),
+# N/8 passes, twice the first radius and another seed); two independent long renders of each biased mode (RGB, XYZ),
 # whose products against the halves give its stall level; then, one at a time and alone, for
 # each method an idle calibration and right after it the method for the same wall time with its
 # error curve and its CPU time and load; then scripts/experiments.py
@@ -58,21 +58,24 @@ REF_N_dispersion := $(call pick,1000,64000,4500)
 REF_N_cornell := $(call pick,2048,24576,2048)
 REF_N_thinfilm := $(call pick,1536,32768,1024)
 PHOTONS_dispersion := $(call pick,50000,50000,200000)
-# The ppm reference's first radius (empty: tristim's default, 3 pixel footprints; 0.183 at
-# 160x120): at paper scale half of it, since its radius bias, not its noise, is what limits it.
-REF_RADIUS_dispersion := $(call pick,,0.0915,)
+# The ppm reference's first radius: 3 pixel footprints (tristim's default: 0.183 at 160x120,
+# 0.0458 at 640x480), at paper scale half of it, since its radius bias grows as r^2 while its
+# noise falls only as 1/r. Its second reference (the radius bias's estimate) starts at
+# BIAS_RADIUS_FACTOR times it and takes REF_N / 8 passes.
+REF_RADIUS_dispersion := $(call pick,0.183,0.0915,0.0458)
+BIAS_RADIUS_FACTOR := 2
 # Samples (passes) of each of the biased modes' two long renders: together about 4 (quick) or
 # 16 (paper, full) times what the method reaches in TIME on an idle core.
 BIAS_N_dispersion := $(call pick,200,8000,480)
 BIAS_N_cornell := $(call pick,250,6000,280)
 BIAS_N_thinfilm := $(call pick,500,7200,360)
 # Seeds: the references use the scene's (1); the methods and their calibrations 2; the long
-# renders 3 and 4; the second (short) ppm reference 5. Renders of one seed share pixel
+# renders 3 and 4; the second ppm reference 5. Renders of one seed share pixel
 # positions whatever their mode, so nothing is compared with a render of its own seed.
 SEED_METHODS := 2
 SEED_LONG0 := 3
 SEED_LONG1 := 4
-SEED_SHORT := 5
+SEED_SECOND := 5
 ALPHA := 0.7
 # Idle calibration: a method's render alone, the run's command for the same TIME (its error
 # curve every EVERY seconds included), once the 1-minute load average is at most CAL_MAX_LOAD,
@@ -102,12 +105,17 @@ limit_ppm := --passes 0
 define scene_rules
 $(1)_PHOTONS := $$(if $$(PHOTONS_$(1)),--photons $$(PHOTONS_$(1)),)
 $(1)_REF_RADIUS := $$(if $$(REF_RADIUS_$(1)),--radius $$(REF_RADIUS_$(1)),)
-$(1)_SHORT_N := $$(shell expr $$(REF_N_$(1)) / 4)
+$(1)_SECOND_N := $$(shell expr $$(REF_N_$(1)) / 8)
+$(1)_SECOND_RADIUS := $$(if $$(REF_RADIUS_$(1)),--radius $$(shell python3 -c \
+    'print($$(REF_RADIUS_$(1)) * $(BIAS_RADIUS_FACTOR))'),)
 $(1)_KEY := $$(shell $(PY) key scenes/$(1).yaml $(TRISTIM) -- $(RES) $$(INTEGRATOR_$(1)) \
-    $$(REFMODE_$(1)) $$(REF_N_$(1)) $$(PHOTONS_$(1)) $$($(1)_REF_RADIUS) \
-    $$(if $$(filter ppm,$$(INTEGRATOR_$(1))),short $$($(1)_SHORT_N) seed $(SEED_SHORT)))
+    $$(REFMODE_$(1)) $$(REF_N_$(1)) $$(PHOTONS_$(1)) $$($(1)_REF_RADIUS))
 $$(if $$($(1)_KEY),,$$(error no key for scenes/$(1).yaml: see the message above))
 $(1)_REF := $(REFS)/$(1)-$$($(1)_KEY)
+$(1)_SECOND_KEY := $$(shell $(PY) key scenes/$(1).yaml $(TRISTIM) -- $(RES) \
+    $$(INTEGRATOR_$(1)) $$(REFMODE_$(1)) $$($(1)_SECOND_N) $$(PHOTONS_$(1)) \
+    $$($(1)_SECOND_RADIUS) seed $(SEED_SECOND))
+$(1)_SECOND := $(REFS)/$(1)-second-$$($(1)_SECOND_KEY)
 $(1)_RUN := $(OUT)/runs/$(1)-$$($(1)_KEY)-$(TIME)s
 $(1)_PART := $(PY) part scenes/$(1).yaml --integrator $$(INTEGRATOR_$(1)) --resolution $(RES) \
     $$($(1)_PHOTONS) --tristim $(TRISTIM)
@@ -117,10 +125,10 @@ $$($(1)_REF)/half%.exr:
 	$$($(1)_PART) $$@ --mode $$(REFMODE_$(1)) $$($(1)_REF_RADIUS) \
 	    --total $$(REF_N_$(1)) --index $$* --parts $$(@D)/ref.exr.parts --tasks $(SLURM_TASKS)
 
-$$($(1)_REF)/short%.exr:
+$$($(1)_SECOND)/second%.exr:
 	@mkdir -p $$(@D)
-	$$($(1)_PART) $$@ --mode $$(REFMODE_$(1)) $$($(1)_REF_RADIUS) \
-	    --total $$($(1)_SHORT_N) --index $$* --seed $(SEED_SHORT)
+	$$($(1)_PART) $$@ --mode $$(REFMODE_$(1)) $$($(1)_SECOND_RADIUS) \
+	    --total $$($(1)_SECOND_N) --index $$* --seed $(SEED_SECOND)
 
 $$($(1)_REF)/ref.exr: $$($(1)_REF)/half0.exr $$($(1)_REF)/half1.exr
 	$(TRISTIM) merge $$@ $$^
@@ -133,9 +141,11 @@ $$($(1)_REF)/ref.exr: $$($(1)_REF)/half0.exr $$($(1)_REF)/half1.exr
 $$($(1)_REF)/referr.json: $$($(1)_REF)/ref.exr
 	$(PY) referr scenes/$(1).yaml $$(@D)/half0.exr $$(@D)/half1.exr $$@ --tristim $(TRISTIM)
 
-$$($(1)_REF)/refbias.json: $$($(1)_REF)/ref.exr $$($(1)_REF)/short0.exr $$($(1)_REF)/short1.exr
-	$(PY) refbias scenes/$(1).yaml $$(@D) $$(@D)/short0.exr $$(@D)/short1.exr $$@ \
-	    --passes $$(REF_N_$(1)) --short $$($(1)_SHORT_N) --alpha $(ALPHA) --tristim $(TRISTIM)
+$$($(1)_SECOND)/refbias-$$($(1)_KEY).json: $$($(1)_REF)/ref.exr $$($(1)_SECOND)/second0.exr \
+    $$($(1)_SECOND)/second1.exr
+	$(PY) refbias scenes/$(1).yaml $$($(1)_REF) $$(@D)/second0.exr $$(@D)/second1.exr $$@ \
+	    --passes $$(REF_N_$(1)) --second $$($(1)_SECOND_N) \
+	    --radius-factor $(BIAS_RADIUS_FACTOR) --alpha $(ALPHA) --tristim $(TRISTIM)
 
 # A method's render, its command (for the report) and its idle calibration.
 $(1)_RENDER = $(TRISTIM) render scenes/$(1).yaml --integrator $$(INTEGRATOR_$(1)) \
@@ -163,10 +173,10 @@ $$($(1)_RUN)/methods.txt:
 	    --reference REF.exr --curve MODE.csv --curve-every $(EVERY)" > $$(@D)/command.txt
 
 $(1)_PRE_CAL := $$($(1)_REF)/referr.json \
-    $$(if $$(filter ppm,$$(INTEGRATOR_$(1))),$$($(1)_REF)/refbias.json)
+    $$(if $$(filter ppm,$$(INTEGRATOR_$(1))),$$($(1)_SECOND)/refbias-$$($(1)_KEY).json)
 $(1)_OUTPUTS := $$($(1)_RUN)/methods.txt $$(patsubst %,$$($(1)_RUN)/%.csv,$(METHODS))
 $(1)_REPORT_ARGS := --scene $(1)=$$($(1)_RUN):$$($(1)_REF) \
-    $$(if $$(filter ppm,$$(INTEGRATOR_$(1))),--refbias $(1)=$$($(1)_REF)/refbias.json)
+    $$(if $$(filter ppm,$$(INTEGRATOR_$(1))),--refbias $(1)=$$($(1)_SECOND)/refbias-$$($(1)_KEY).json)
 endef
 
 # $(call long_rules,SCENE,MODE): MODE's two long renders on SCENE (the method's settings, other
