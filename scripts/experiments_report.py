@@ -40,7 +40,8 @@ from svgplot import COLOURS, loglog  # noqa: E402
 PAPER = ["rgb", "xyz", "spectral:400", "tristimulus:1", "tristimulus:5"]
 LABELS = {"rgb": "RGB", "xyz": "XYZ", "spectral:400": "Spectral (spectral:400)",
           "tristimulus:1": "Proposed(1) (tristimulus:1)",
-          "tristimulus:5": "Proposed(5) (tristimulus:5)"}
+          "tristimulus:5": "Proposed(5) (tristimulus:5)",
+          "auto": "auto (tristim's choice of mode)"}
 # The three the paper's cost argument orders.
 COST_MODES = ["spectral:400", "tristimulus:1", "tristimulus:5"]
 # What each paper scene is and which figures it gives: (figure, curve column, what).
@@ -323,6 +324,8 @@ def cost_section(sc, md):
                   "lane_ns": lane_ns, "other_ns": w["modelled_s"] * 1e9 / n - ray_ns - lane_ns,
                   "model_ns": w["modelled_s"] * 1e9 / n, "cpu_ns": w["cpu_s"] * 1e9 / n}
     ray_price, shade, ratio = stats.model_ratio(works["spectral:400"])
+    # auto's counted work holds its pilot's renders in other modes besides its own.
+    works = {m: w for m, w in works.items() if m != "auto"}
     fit = stats.cost_fit(list(works.values()))
     md.append("Cost ratio: one ray (intersection and hit set-up) against shading one "
               "wavelength at a hit, from the calibrations' counted work (`--explain-wavelengths`) "

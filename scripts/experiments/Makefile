@@ -28,9 +28,10 @@ TRISTIM := bin/tristim
 PY := python3 scripts/experiments.py
 REFS := out/experiments/refs
 SCENES := dispersion cornell thinfilm
-# The paper's RGB, XYZ, Spectral, Proposed(1) and Proposed(5), then tristim's own estimators;
-# `_` stands for `:` in file names.
-METHODS := rgb xyz spectral_400 tristimulus_1 tristimulus_5 tristimulus-mis_1 hero_15
+# The paper's RGB, XYZ, Spectral, Proposed(1) and Proposed(5), then tristim's own estimators
+# (auto: the mode its pilot chooses, the pilot inside the method's time); `_` stands for `:`
+# in file names.
+METHODS := rgb xyz spectral_400 tristimulus_1 tristimulus_5 tristimulus-mis_1 hero_15 auto
 # The biased modes, whose stall level is measured.
 BIASED := rgb xyz
 
@@ -164,7 +165,7 @@ $(OUT)/calib/$(1)-%.json: $$($(1)_REF)/ref.exr $(TRISTIM)
 	    --time $(TIME) --explain-wavelengths --reference $$< \
 	    --curve $$(basename $$@).csv --curve-every $(EVERY) -o $$(basename $$@).exr --quiet
 
-$$($(1)_RUN)/methods.txt:
+$$($(1)_RUN)/methods.txt: scripts/experiments/Makefile
 	@mkdir -p $$(@D)
 	@echo "$(subst _,:,$(METHODS))" > $$@
 	@echo "tristim render scenes/$(1).yaml --integrator $$(INTEGRATOR_$(1)) \
