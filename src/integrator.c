@@ -317,6 +317,8 @@ bool integ_run_passes(const RenderJob *job, const PassLoop *loop, RenderStats *s
     }
     double start = now_seconds(CLOCK_MONOTONIC) - ls.elapsed;
     double cpu_start = now_seconds(CLOCK_PROCESS_CPUTIME_ID) - ls.cpu;
+    /* An estimate's time is what the render has cost so far: auto's pilot ran before it. */
+    double before = job->wavelengths_auto ? job->wavelengths_auto->pilot_seconds : 0.0;
     double excluded = 0.0;       /* wall and CPU time spent in estimates and saves */
     double excluded_cpu = 0.0;
     int limit = loop->limit;
@@ -375,7 +377,7 @@ bool integ_run_passes(const RenderJob *job, const PassLoop *loop, RenderStats *s
         if (hooks->estimate &&
             (last || done == 1 || ls.elapsed - ls.last_estimate >= hooks->estimate_every_s)) {
             loop->resolve(loop->ctx, &estimate);
-            RenderEstimate current = {done, ls.elapsed, &estimate, last};
+            RenderEstimate current = {done, before + ls.elapsed, &estimate, last};
             hooks->estimate(&current, hooks->estimate_user);
             ls.last_estimate = ls.elapsed;
         }

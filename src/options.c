@@ -590,7 +590,8 @@ static const OptionField FIELDS[OPTION_ROW_COUNT] = {
         .section = OPTION_SECTION_ERROR,
         .help = "write rows seconds,samples,rmse,rmse_<region>... as the render\n"
                 "runs (RMSE of paper eq. 12; regions from the scene's regions:,\n"
-                "scaled to the output size); measuring time is excluded",
+                "scaled to the output size); measuring time is excluded,\n"
+                "auto's pilot included",
     },
     {
         .id = OPT_CURVE_EVERY,

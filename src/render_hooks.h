@@ -34,7 +34,8 @@ typedef void (*RenderProgressFn)(const RenderProgress *progress, void *user);
  * against a reference while rendering (error_curve.h). */
 typedef struct RenderEstimate {
     int passes;                 /* samples per pixel (pt) or passes (ppm) so far */
-    double seconds;             /* rendering time so far; time spent in estimates excluded */
+    double seconds;             /* rendering time so far, auto's pilot included; time spent in
+                                   estimates excluded */
     const struct Image *image;  /* mean XYZ per pixel so far (valid during the call only) */
     bool last;                  /* the render ends after this call */
 } RenderEstimate;

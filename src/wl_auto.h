@@ -151,8 +151,8 @@ typedef struct WlAutoReport {
     int pilot_samples[2];       /* samples (ppm: passes) a pixel of each of a candidate's two
                                    images, each round */
     double pilot_share;         /* pilot's counted cost / the final render's */
-    double pilot_seconds;       /* the pilot's wall time (taken off a time limit; never
-                                   decides anything) */
+    double pilot_seconds;       /* the pilot's wall time (taken off a time limit and counted
+                                   in an error curve's time; never decides the image) */
     double pilot_cpu_seconds;   /* its CPU time (reported) */
     WlAutoCandidate candidates[WL_AUTO_MAX_CANDIDATES];
 } WlAutoReport;

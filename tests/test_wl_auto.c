@@ -521,6 +521,51 @@ static void render_auto(int threads, IntegratorKind integrator, Image *image, Wl
     render_context_destroy(ctx);
 }
 
+/* The estimate callback's record: the time of the first estimate. */
+typedef struct FirstEstimate {
+    int calls;
+    double seconds;
+} FirstEstimate;
+
+static void note_first_estimate(const RenderEstimate *estimate, void *user)
+{
+    FirstEstimate *first = user;
+    if (first->calls++ == 0) {
+        first->seconds = estimate->seconds;
+    }
+}
+
+/* An error curve's time is what the render has cost: auto's pilot, which ran before the
+ * render's first pass, is in it, so auto's curve is not drawn earlier than it was paid for. */
+Test(wl_auto, an_error_curve_s_time_holds_the_pilot, .timeout = 60)
+{
+    RenderContext *ctx = ru_context(1);
+    Scene *scene = ru_load_file("tests/scenes/f12_panels.yaml");
+    RenderOptions opt = options_for(scene, "auto", 400, 7, 16, 8);
+    opt.integrator = INTEGRATOR_PT;
+    FirstEstimate first = {0, 0.0};
+    RenderHooks hooks = {0};
+    hooks.estimate = note_first_estimate;
+    hooks.estimate_user = &first;
+    hooks.estimate_every_s = 0.0;
+    Image image;
+    RenderStats st;
+    Diag diag;
+    diag_init(&diag);
+    cr_assert(render_image(ctx, scene, &opt, &hooks, &image, &st, &diag), "%s", diag.error);
+    double pilot = st.wavelengths_auto.pilot_seconds;
+    printf("auto: pilot %.4f s, first estimate at %.4f s, render %.4f s after the pilot\n",
+           pilot, first.seconds, st.seconds);
+    fflush(stdout);
+    cr_assert_eq(first.calls, 400);
+    cr_assert_gt(pilot, 0.0);
+    cr_assert_gt(first.seconds, pilot);
+    cr_assert_lt(first.seconds, pilot + st.seconds);
+    image_free(&image);
+    scene_destroy(scene);
+    render_context_destroy(ctx);
+}
+
 static void check_thread_counts(IntegratorKind integrator)
 {
     Image one;
