@@ -37,6 +37,15 @@ Scene *ru_load_file(const char *path)
     return scene;
 }
 
+RenderHooks ru_estimate_hooks(RenderEstimateFn estimate, void *user)
+{
+    RenderHooks hooks = {0};
+    hooks.estimate = estimate;
+    hooks.estimate_user = user;
+    hooks.estimate_every_s = 0.0;
+    return hooks;
+}
+
 void ru_options(const Scene *scene, RenderOptions *opt)
 {
     Diag diag;

@@ -26,6 +26,9 @@ void ru_options(const Scene *scene, RenderOptions *opt);
 void ru_render(RenderContext *ctx, const Scene *scene, const char *mode, int sequence, int spp,
                uint64_t seed, int width, int height, Image *image);
 
+/* Hooks that hand every pass's estimate to `estimate` (with `user`), and nothing else. */
+RenderHooks ru_estimate_hooks(RenderEstimateFn estimate, void *user);
+
 /* A reference image: the scene file `scene_path` rendered by the release CLI (bin/tristim,
  * built by `make`) with the command-line options `args`, into `image`. A reference is what a
  * test measures against, not what it tests, so the faster release build renders it (~2.5 times

@@ -77,10 +77,7 @@ static void check_cornell_convergence(RenderContext *ctx, const Scene *scene,
     opt.width = 32;
     opt.height = 24;
     CurveLog curve = {reference, 0, {0}, {0}};
-    RenderHooks hooks = {0};
-    hooks.estimate = log_rmse;
-    hooks.estimate_user = &curve;
-    hooks.estimate_every_s = 0.0;
+    RenderHooks hooks = ru_estimate_hooks(log_rmse, &curve);
     Image image;
     RenderStats stats;
     render_hooked(ctx, scene, &opt, &hooks, &image, &stats);

@@ -544,10 +544,7 @@ Test(wl_auto, an_error_curve_s_time_holds_the_pilot, .timeout = 60)
     RenderOptions opt = options_for(scene, "auto", 400, 7, 16, 8);
     opt.integrator = INTEGRATOR_PT;
     FirstEstimate first = {0, 0.0};
-    RenderHooks hooks = {0};
-    hooks.estimate = note_first_estimate;
-    hooks.estimate_user = &first;
-    hooks.estimate_every_s = 0.0;
+    RenderHooks hooks = ru_estimate_hooks(note_first_estimate, &first);
     Image image;
     RenderStats st;
     Diag diag;
