@@ -45,8 +45,7 @@ reference (its halves), per region, with its standard error (experiment_stats.py
 error curve stalls at.
 
 refbias: ppm: the reference's own radius bias, from a second, shorter reference of another seed
-and K times the first radius
-(experiment_stats.py).
+and K times the first radius (experiment_stats.py).
 
 calibrate: wait until the 1-minute load average is at most L (up to SEC seconds), then run the
 command (a method's render for a fixed time, with --explain-wavelengths) and record its samples
