@@ -43,7 +43,7 @@ bool light_set_init(LightSet *set, const Scene *scene, const Curve *curves, cons
             Vec3 c = v3_cross(e->u, e->v);
             e->area = v3_length(c);
             e->normal = v3_scale(c, 1.0f / e->area);
-            e->centre = v3_madd(v3_madd(e->corner, e->u, 0.5f), e->v, 0.5f);
+            e->center = v3_madd(v3_madd(e->corner, e->u, 0.5f), e->v, 0.5f);
             Vec3 far = v3_add(v3_add(e->corner, e->u), e->v);
             float extent = fmaxf(fmaxf(v3_max_abs(e->corner), v3_max_abs(far)),
                                  fmaxf(v3_max_abs(v3_add(e->corner, e->u)),
@@ -112,8 +112,8 @@ float light_reach_at(const Emitter *e, Vec3 p)
     if (!(h > 0.0f)) {
         return 0.0f;  /* behind the emitting side, or in its plane */
     }
-    Vec3 to_centre = v3_sub(e->centre, p);
-    float d2 = v3_dot(to_centre, to_centre);
+    Vec3 to_center = v3_sub(e->center, p);
+    float d2 = v3_dot(to_center, to_center);
     /* A disk of area A seen at distance d and tilt cos = h / d covers 1 - 1/sqrt(1 + x) of the
      * hemisphere, x = A cos / (pi d^2), written without the cancellation for small x. */
     float x = e->area * h / (PI_F * d2 * sqrtf(d2));

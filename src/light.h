@@ -33,8 +33,7 @@ typedef struct Emitter {
     bool is_sphere;
     Vec3 corner, u, v;       /* quad */
     Vec3 normal;             /* quad: unit u x v */
-    Vec3 centre;             /* quad: corner + u/2 + v/2 */
-    Vec3 center;             /* sphere */
+    Vec3 center;             /* sphere; quad: corner + u/2 + v/2 */
     float radius;
     float area;
     int spectrum;            /* index into the render's curves */
