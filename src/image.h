@@ -29,7 +29,8 @@ typedef struct Image {
 bool image_init(Image *image, int width, int height, struct Diag *diag);
 void image_free(Image *image);
 
-#define IMAGE_META_MAX 16
+/* Enough for every attribute render_meta writes (a ppm render with auto writes 19). */
+#define IMAGE_META_MAX 32
 
 /* String attributes stored in the EXR header (key -> value); pointers are borrowed. Keys are at
  * most 31 bytes (OpenEXR's limit) and must not be a standard attribute name of another type

@@ -71,6 +71,13 @@ void render_meta_init(RenderMeta *meta, const Scene *scene, const RenderOptions 
         add(meta, "tristim.passes", "%d", stats->passes);
         add_option(meta, "tristim.photons", options, OPT_PHOTONS);
         add_option(meta, "tristim.radius_schedule", options, OPT_RADIUS_SCHEDULE);
+        /* The radius the render started from, given or derived (3 pixel footprints), as
+         * tristim.initial_radius: older files used tristim.radius for the schedule. */
+        add(meta, "tristim.initial_radius", "%.9g", stats->initial_radius);
+        add_option(meta, "tristim.alpha", options, OPT_ALPHA);
+        if (options->radius <= 0.0f && options->radius_schedule == RADIUS_PROGRESSIVE) {
+            add_option(meta, "tristim.radius_adapt", options, OPT_RADIUS_ADAPT);
+        }
     } else {
         add(meta, "tristim.spp", "%d", stats->passes);
     }
@@ -165,10 +172,34 @@ typedef struct MergeInput {
     double first, end;           /* [first, end): samples or passes */
 } MergeInput;
 
+/* Attributes that files of older versions lack: there a missing one says nothing of the
+ * option, so it counts as different only when both files carry it. */
+static const char *const NEWER[] = {
+    "tristim.initial_radius", "tristim.alpha", "tristim.radius_adapt",
+};
+
+/* Whether attribute `key` tells two files apart: `ha` and `hb` say whether each has it. */
+static bool attribute_differs(const char *key, bool ha, const char *va, bool hb, const char *vb)
+{
+    if (ha && hb) {
+        return strcmp(va, vb) != 0;
+    }
+    if (ha == hb) {
+        return false;
+    }
+    for (size_t i = 0; i < ARRAY_LEN(NEWER); i++) {
+        if (strcmp(key, NEWER[i]) == 0) {
+            return false;
+        }
+    }
+    return true;
+}
+
 /* Attributes that tell a reader why two keys differ, in the order they are named. */
 static const char *const DESCRIPTIVE[] = {
     "tristim.scene", "tristim.integrator", "tristim.wavelengths", "tristim.sequence",
     "tristim.range_nm", "tristim.max_depth", "tristim.photons", "tristim.radius_schedule",
+    "tristim.initial_radius", "tristim.alpha", "tristim.radius_adapt",
 };
 
 static void read_input(const char *path, double weight, MergeInput *in)
@@ -202,7 +233,7 @@ static bool foreign(const char *a, const char *b, const MergeInput *ia, const Me
         char vb[RENDER_META_VALUE_LEN];
         bool ha = read_attribute(a, DESCRIPTIVE[i], va, sizeof(va));
         bool hb = read_attribute(b, DESCRIPTIVE[i], vb, sizeof(vb));
-        if (ha != hb || (ha && strcmp(va, vb) != 0)) {
+        if (attribute_differs(DESCRIPTIVE[i], ha, va, hb, vb)) {
             return diag_input(diag, &at, "not a part of the render '%s' belongs to: %s is '%s' "
                               "there and '%s' here", a, DESCRIPTIVE[i], ha ? va : "",
                               hb ? vb : "");
@@ -459,11 +490,12 @@ static void check_shared_samples(const CompareSide *image, const CompareSide *re
 /* The options the two renders' attributes show differently, beyond those that change the
  * converged image (check_converges_to names those): expected of a reference, but named so that
  * a user sees what was compared with what. An attribute only one file has counts as
- * different ("none" for the other). */
+ * different ("none" for the other), unless older files lack it (NEWER). */
 static const char *const OPTIONS_SHOWN[] = {
     "tristim.integrator", "tristim.wavelengths", "tristim.wavelengths_chosen",
     "tristim.sequence", "tristim.spp", "tristim.passes", "tristim.photons",
-    "tristim.radius_schedule", "tristim.seed", "tristim.first",
+    "tristim.radius_schedule", "tristim.initial_radius", "tristim.alpha",
+    "tristim.radius_adapt", "tristim.seed", "tristim.first",
 };
 
 static void check_other_options(const CompareSide *image, const CompareSide *reference,
@@ -476,7 +508,7 @@ static void check_other_options(const CompareSide *image, const CompareSide *ref
         char vb[RENDER_META_VALUE_LEN];
         bool has_a = read_attribute(image->path, OPTIONS_SHOWN[i], va, sizeof(va));
         bool has_b = read_attribute(reference->path, OPTIONS_SHOWN[i], vb, sizeof(vb));
-        if ((!has_a && !has_b) || (has_a && has_b && strcmp(va, vb) == 0)) {
+        if (!attribute_differs(OPTIONS_SHOWN[i], has_a, va, has_b, vb)) {
             continue;
         }
         str_appendf(list, sizeof(list), &used, "%s%s %s against %s", used ? ", " : "",

@@ -7,7 +7,9 @@
  *     tristim.version, tristim.scene, tristim.integrator, tristim.wavelengths,
  *     tristim.sequence, tristim.range_nm, tristim.seed, tristim.max_depth, tristim.seconds,
  *     and tristim.spp (pt) or tristim.passes, tristim.photons, tristim.radius_schedule (ppm;
- *     files of older versions name it tristim.radius, which merge and compare read too);
+ *     files of older versions name it tristim.radius, which merge and compare read too),
+ *     tristim.initial_radius (the first radius, given or derived, in scene units),
+ *     tristim.alpha and, where it applies (no --radius, progressive), tristim.radius_adapt;
  *     tristim.first (the first sample or pass: the image holds [first, first + spp) of the
  *     sequence); with wavelengths auto tristim.wavelengths_chosen (the mode rendered) and
  *     tristim.wavelengths_auto ("mode efficiency; ..." per candidate, relative to the best),

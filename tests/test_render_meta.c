@@ -3,8 +3,10 @@
  * render to 1 ulp per channel; overlapping ranges and ranges of another render are refused
  * with exit 2; a progressive-radius render refuses to be split. */
 #include <criterion/criterion.h>
+#include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "compare.h"
@@ -204,6 +206,47 @@ Test(render_meta, the_old_radius_attribute_still_merges_and_compares, .timeout =
     cr_assert_eq(run_cli("compare %s %s", a, old), 0, "%s", output);
     cr_assert(strstr(output, "radius") == NULL, "a renamed attribute reported as a difference: %s",
               output);
+}
+
+/* A ppm EXR records the radius it started from (given, or derived as the summary line prints
+ * it), alpha, and the adaptation where it applies; a merge and a compare name a different first
+ * radius. */
+Test(render_meta, ppm_records_its_initial_radius_and_alpha, .timeout = 120)
+{
+    char derived[512], given[512], other[512], merged[512], value[64];
+    const char *base = SCENE " --resolution 24x18 --integrator ppm --photons 2000 "
+                             "--radius-schedule global --passes 2";
+    cr_assert_eq(run_cli("render %s -o %s", base, path_of(derived, "radius_derived.exr")), 0,
+                 "%s", output);
+    const char *printed = strstr(output, "r0 ");
+    cr_assert(printed != NULL, "%s", output);
+    attribute(derived, "tristim.initial_radius", value, sizeof(value));
+    double r0 = strtod(value, NULL);
+    cr_assert(r0 > 0.0 && fabs(r0 - strtod(printed + 3, NULL)) <= 1e-3 * r0,
+              "attribute %s, summary %s", value, printed);
+    attribute(derived, "tristim.alpha", value, sizeof(value));
+    cr_assert_str_eq(value, "0.7");
+    /* The global schedule does not adapt the first radius. */
+    cr_assert(!exr_read_string_attribute(derived, "tristim.radius_adapt", value, sizeof(value)));
+
+    cr_assert_eq(run_cli("render %s --radius 0.25 --alpha 0.5 --first-pass 2 -o %s", base,
+                         path_of(given, "radius_given.exr")), 0, "%s", output);
+    attribute(given, "tristim.initial_radius", value, sizeof(value));
+    cr_assert_str_eq(value, "0.25");
+    attribute(given, "tristim.alpha", value, sizeof(value));
+    cr_assert_str_eq(value, "0.5");
+    cr_assert_eq(run_cli("merge %s %s %s", path_of(merged, "radius_merged.exr"), derived,
+                         given), 2, "%s", output);
+    cr_assert(strstr(output, "tristim.initial_radius is") != NULL, "%s", output);
+    cr_assert_eq(run_cli("compare %s %s", given, derived), 0, "%s", output);
+    cr_assert(strstr(output, "tristim.initial_radius 0.25 against") != NULL, "%s", output);
+    cr_assert(strstr(output, "tristim.alpha 0.5 against 0.7") != NULL, "%s", output);
+
+    /* Progressive without --radius: the adaptation is in effect and recorded. */
+    cr_assert_eq(run_cli("render %s --radius-schedule progressive -o %s", base,
+                         path_of(other, "radius_progressive.exr")), 0, "%s", output);
+    attribute(other, "tristim.radius_adapt", value, sizeof(value));
+    cr_assert_str_eq(value, "2");
 }
 
 /* The progressive radius of a pass depends on every pass before it: no ranges. */
