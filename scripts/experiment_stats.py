@@ -7,6 +7,8 @@ standard library; for scripts only, never the build or the tests).
                                             ppm: the global-schedule reference's own radius bias
     parse_work(line), cost_fit(runs)        the counted work of `--explain-wavelengths` and the
                                             per-scene cost of a ray against a lane
+    read_curve(path), guard_rates(...)      an error curve's columns; the idle guard's rates of
+                                            a method's run against its calibration's
 
 **Products of independent differences.** For four independent images A, B (renders of the
 method, different seeds) and H0, H1 (the reference's halves), each an unbiased estimate of its
@@ -32,6 +34,7 @@ reference of the same radius can only differ through its fewer passes, whose c d
 the reference's by little, and its noise then swamps the estimate. The model is an assumption
 (near caustic edges the bias is closer to order r, p = 1, which the report gives beside it).
 """
+import csv
 import math
 import re
 
@@ -190,3 +193,34 @@ def cost_fit(works):
     a = (sxz * syy - syz * sxy) / det
     b = (syz * sxx - sxz * sxy) / det
     return a, b, (a / b if b > 0 else float("inf"))
+
+
+def read_curve(path):
+    """The columns of an error curve (`tristim render --curve`), by header name."""
+    with open(path) as f:
+        rows = list(csv.reader(f))
+    header = rows[0]
+    body = [[float(x) for x in r] for r in rows[1:] if r]
+    return {name: [r[i] for r in body] for i, name in enumerate(header)}
+
+
+def curve_rate(curve):
+    """Samples (passes) per wall-second of rendering at the curve's last row, or None."""
+    if not curve["seconds"] or not curve["seconds"][-1] > 0:
+        return None
+    return curve["samples"][-1] / curve["seconds"][-1]
+
+
+def guard_rates(curve, run, cal, cal_curve):
+    """The idle guard of a method: (samples/CPU-s of its run, samples/wall-s of its rendering,
+    its calibration's two, the smaller of the two ratios of run to calibration or None). `curve`
+    is the run's error curve, `run` its run.json, `cal` its calibration's JSON, `cal_curve` the
+    calibration's own curve (each may be None but the first)."""
+    samples = curve["samples"][-1]
+    rate_cpu = samples / run["cpu_s"] if run and run["cpu_s"] > 0 else None
+    rate_wall = curve_rate(curve)
+    cal_cpu = cal["rate_cpu"] if cal else None
+    cal_wall = curve_rate(cal_curve) if cal_curve else None
+    ratios = [r / k for r, k in ((rate_cpu, cal_cpu), (rate_wall, cal_wall))
+              if r is not None and k]
+    return rate_cpu, rate_wall, cal_cpu, cal_wall, (min(ratios) if ratios else None)

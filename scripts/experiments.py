@@ -14,7 +14,8 @@ guard, from make.
         --radius-factor K
                         [--alpha A] [--tristim BIN]
     experiments.py calibrate OUT.json [--max-load L] [--wait SEC] -- TRISTIM render ...
-    experiments.py run OUT.json -- TRISTIM render ...
+    experiments.py run OUT.json [--calibration CAL.json --guard G --retries R --wait SEC]
+                        -- TRISTIM render ...
     experiments.py report ...                   (scripts/experiments_report.py)
     experiments.py png IMAGE.exr OUT.png [--exposure EV]
 
@@ -53,7 +54,11 @@ per CPU-second, the load averages before and after, and its counted work: the id
 method's run is checked against, and the counts of the cost ratio.
 
 run: run a method's render and record its wall and CPU seconds and the load averages before and
-after (the idle guard's data).
+after (the idle guard's data). With --calibration CAL.json: when the run's rate is below
+--guard of the calibration's (the report's idle guard), the calibration and then the run are
+made again, up to --retries times (default 1; 0: never), waiting up to --wait seconds for the
+calibration's load; the record keeps the earlier attempts ("earlier": each with its ratio and
+calibration), and the report names a method that needed one.
 
 png: an sRGB preview of an EXR (XYZ to linear sRGB by paper eq. 5, times 2^EV, clamped, the
 sRGB curve), for pictures of finished references.
@@ -325,29 +330,73 @@ def output_of(command):
     return command[command.index("-o") + 1]
 
 
-def cmd_calibrate(a):
+def calibrate(output, command, max_load, wait):
+    """Wait for the load to fall to max_load (up to wait seconds), run command, write its
+    calibration to output; the command's status."""
     t0 = time.monotonic()
-    while os.getloadavg()[0] > a.max_load and time.monotonic() - t0 < a.wait:
+    while os.getloadavg()[0] > max_load and time.monotonic() - t0 < wait:
         time.sleep(5)
     waited = time.monotonic() - t0
-    rc, wall, cpu, load0, load1, out = timed(a.command)
+    rc, wall, cpu, load0, load1, out = timed(command)
     if rc != 0:
         return rc
-    samples = samples_of(output_of(a.command))
-    write_json(a.output, {"command": a.command, "samples": samples, "wall_s": wall,
-                          "cpu_s": cpu, "rate_cpu": samples / cpu if cpu > 0 else None,
-                          "load_before": load0, "load_after": load1, "waited_s": waited,
-                          "max_load": a.max_load, "idle": load0[0] <= a.max_load,
-                          "work": stats.parse_work(out)})
+    samples = samples_of(output_of(command))
+    write_json(output, {"command": command, "samples": samples, "wall_s": wall,
+                        "cpu_s": cpu, "rate_cpu": samples / cpu if cpu > 0 else None,
+                        "load_before": load0, "load_after": load1, "waited_s": waited,
+                        "max_load": max_load, "idle": load0[0] <= max_load,
+                        "work": stats.parse_work(out)})
     return 0
 
 
+def cmd_calibrate(a):
+    return calibrate(a.output, a.command, a.max_load, a.wait)
+
+
+def guard_ratio(run, command, calibration):
+    """The idle guard's ratio of a run (its run.json record and command) to its calibration
+    (that JSON's path; its curve beside it), as the report computes it; None if unknown."""
+    if not calibration or not os.path.exists(calibration):
+        return None
+    cal_curve = calibration[:-len(".json")] + ".csv"
+    with open(calibration) as f:
+        cal = json.load(f)
+    curve = stats.read_curve(command[command.index("--curve") + 1])
+    return stats.guard_rates(curve, run, cal,
+                             stats.read_curve(cal_curve) if os.path.exists(cal_curve)
+                             else None)[4]
+
+
 def cmd_run(a):
-    rc, wall, cpu, load0, load1, _ = timed(a.command)
-    if rc == 0:
-        write_json(a.output, {"command": a.command, "wall_s": wall, "cpu_s": cpu,
-                              "load_before": load0, "load_after": load1})
-    return rc
+    """Run the method; with --calibration, a run below --guard of it is taken as disturbed
+    (the host's speed drifts on a shared machine): up to --retries times the calibration and
+    then the run are made again, and the earlier attempts are kept in the record."""
+    earlier = []
+    while True:
+        rc, wall, cpu, load0, load1, _ = timed(a.command)
+        if rc != 0:
+            return rc
+        record = {"command": a.command, "wall_s": wall, "cpu_s": cpu,
+                  "load_before": load0, "load_after": load1}
+        ratio = guard_ratio(record, a.command, a.calibration)
+        if ratio is None or ratio >= a.guard or len(earlier) >= a.retries:
+            break
+        with open(a.calibration) as f:
+            cal = json.load(f)
+        record["guard_ratio"] = ratio
+        record["calibration"] = cal
+        earlier.append(record)
+        sys.stderr.write("experiments: %s ran at %.0f %% of its calibration (guard %.0f %%): "
+                         "calibrating and running it again (%d of %d)\n"
+                         % (output_of(a.command), 100 * ratio, 100 * a.guard, len(earlier),
+                            a.retries))
+        rc = calibrate(a.calibration, cal["command"], cal["max_load"], a.wait)
+        if rc != 0:
+            return rc
+    if earlier:
+        record["earlier"] = earlier
+    write_json(a.output, record)
+    return 0
 
 
 # ---- png -------------------------------------------------------------------------------------
@@ -428,6 +477,10 @@ def main():
     c.add_argument("--wait", type=float, default=120.0)
     u = sub.add_parser("run")
     u.add_argument("output")
+    u.add_argument("--calibration")
+    u.add_argument("--guard", type=float, default=0.9)
+    u.add_argument("--retries", type=int, default=1)
+    u.add_argument("--wait", type=float, default=120.0)
     sub.add_parser("report", add_help=False)
     g = sub.add_parser("png")
     g.add_argument("image")

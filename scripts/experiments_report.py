@@ -69,12 +69,7 @@ def read_json(path):
         return json.load(f)
 
 
-def read_curve(path):
-    with open(path) as f:
-        rows = list(csv.reader(f))
-    header = rows[0]
-    body = [[float(x) for x in r] for r in rows[1:] if r]
-    return {name: [r[i] for r in body] for i, name in enumerate(header)}
+read_curve = stats.read_curve
 
 
 def time_to(ts, es, target):
@@ -123,15 +118,13 @@ class Scene:
         for m in self.modes:
             path = os.path.join(run_dir, safe(m) + ".run.json")
             self.runs[m] = read_json(path) if os.path.exists(path) else None
-        self.calib = {}
+        self.calib, self.calib_curves = {}, {}
         for m in self.modes:
             path = os.path.join(a.calib, "%s-%s.json" % (name, safe(m))) if a.calib else ""
             self.calib[m] = read_json(path) if path and os.path.exists(path) else None
             curve = path[:-len(".json")] + ".csv" if path else ""
-            if self.calib[m] is not None and os.path.exists(curve):
-                c = read_curve(curve)
-                self.calib[m]["rate_wall"] = (c["samples"][-1] / c["seconds"][-1]
-                                              if c["seconds"] and c["seconds"][-1] > 0 else None)
+            self.calib_curves[m] = (read_curve(curve) if self.calib[m] is not None and
+                                    os.path.exists(curve) else None)
         self.stalls = {}
         for spec in a.stall or []:
             key, path = spec.split("=", 1)
@@ -157,18 +150,10 @@ class Scene:
         """(samples/CPU-s, samples/wall-s, the calibration's two, ratio, contaminated). Each
         rate against the calibration's of the same kind: per CPU-second of the process, and per
         wall-second of rendering (the curve's clock); the ratio is the smaller of the two."""
-        c, run, cal = self.curves[m], self.runs[m], self.calib[m]
-        samples, seconds = c["samples"][-1], c["seconds"][-1]
-        rate_wall = samples / seconds if seconds > 0 else None
-        rate_cpu = samples / run["cpu_s"] if run and run["cpu_s"] > 0 else None
-        cal_cpu = cal["rate_cpu"] if cal else None
-        cal_wall = cal.get("rate_wall") if cal else None
-        ratios = [r / k for r, k in ((rate_cpu, cal_cpu), (rate_wall, cal_wall))
-                  if r is not None and k]
-        if not ratios:
-            return rate_cpu, rate_wall, cal_cpu, cal_wall, None, False
-        ratio = min(ratios)
-        return rate_cpu, rate_wall, cal_cpu, cal_wall, ratio, ratio < threshold
+        rate_cpu, rate_wall, cal_cpu, cal_wall, ratio = stats.guard_rates(
+            self.curves[m], self.runs[m], self.calib[m], self.calib_curves[m])
+        return (rate_cpu, rate_wall, cal_cpu, cal_wall, ratio,
+                ratio is not None and ratio < threshold)
 
 
 def guard_section(sc, a, md):
@@ -189,6 +174,9 @@ def guard_section(sc, a, md):
         verdict = "—" if ratio is None else ("**contaminated**" if bad else "ok")
         if cal and not cal["idle"]:
             verdict += " (calibration under load %.2f)" % cal["load_before"][0]
+        if run and run.get("earlier"):
+            verdict += " (made again: first at %s)" % ", ".join(
+                "%.0f %%" % (100 * e["guard_ratio"]) for e in run["earlier"])
         md.append("| %s | %s | %s | %s | %s | %s | %s | %s | %s |"
                   % (label(m), fmt_load(run and run["load_before"]),
                      fmt_load(run and run["load_after"]),
@@ -436,6 +424,9 @@ def scene_report(a, sc, md, table_rows, summary):
     rainbow(sc, md)
     summary[sc.name] = {"rule_failures": failures,
                         "contaminated": {m: r for m, r in contaminated.items()},
+                        "made_again": {m: [e["guard_ratio"] for e in sc.runs[m]["earlier"]]
+                                       for m in sc.modes
+                                       if sc.runs[m] and sc.runs[m].get("earlier")},
                         "cost": cost,
                         "stall": {m: st["stall"] for m, st in sc.stalls.items()},
                         "refbias": sc.refbias and sc.refbias["radius_bias"]}
@@ -477,6 +468,13 @@ def main(argv):
     md.append("\n## The idle guard\n")
     md += ["- " + w for w in contaminated] if contaminated else [
         "Every method ran at %d %% or more of its idle calibration." % round(100 * a.guard)]
+    again = ["%s: %s (first at %s)" % (name, label(m), ", ".join("%.0f %%" % (100 * r)
+                                                                   for r in ratios))
+             for name, sc_summary in summary.items()
+             for m, ratios in sc_summary["made_again"].items()]
+    if again:
+        md.append("\nMade again with a fresh calibration after a run below %d %% of its "
+                  "calibration: %s." % (round(100 * a.guard), "; ".join(again)))
     md.append("")
     with open(os.path.join(a.out, "report.md.tmp"), "w") as f:
         f.write("\n".join(md) + "\n")

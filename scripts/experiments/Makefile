@@ -87,6 +87,10 @@ ALPHA := 0.7
 CAL_MAX_LOAD ?= 1.5
 CAL_WAIT ?= $(call pick,5,300,300)
 GUARD ?= 0.9
+# A run below GUARD of its calibration is made again, with a fresh calibration first, up to
+# GUARD_RETRIES times (the host's drift over a few minutes spans about 80-120 %); the report
+# names every method that needed it, and flags one still below GUARD.
+GUARD_RETRIES ?= 1
 EVERY := $(shell python3 -c 'print($(TIME) / 40)')
 SLURM_TASKS ?= 8
 SBATCH_ARGS ?=
@@ -155,7 +159,9 @@ $(1)_RENDER = $(TRISTIM) render scenes/$(1).yaml --integrator $$(INTEGRATOR_$(1)
 
 $$($(1)_RUN)/%.csv: $$($(1)_REF)/ref.exr $(TRISTIM) | $(OUT)/calib/$(1)-%.json
 	@mkdir -p $$(@D)
-	$(PY) run $$(basename $$@).run.json -- $$($(1)_RENDER) --time $(TIME) --reference $$< \
+	$(PY) run $$(basename $$@).run.json --calibration $(OUT)/calib/$(1)-$$*.json \
+	    --guard $(GUARD) --retries $(GUARD_RETRIES) --wait $(CAL_WAIT) \
+	    -- $$($(1)_RENDER) --time $(TIME) --reference $$< \
 	    --curve $$@.part --curve-every $(EVERY) -o $$(basename $$@).exr --quiet
 	@mv $$@.part $$@
 
