@@ -14,7 +14,10 @@ integrator (ppm: its progressive radius converges; pt: unbiased), cached under
 build/auto_acceptance/ by scene, integrator, resolution, mode, length, photons and the
 binary's rendering version (`tristim --version`), so a change of images renders it anew. For auto it
 also reports the pilot's CPU share: the pilot's CPU seconds (--explain-wavelengths) over the
-whole run's user CPU, at each count. Prints a Markdown table.
+whole run's user CPU, at each count. The same curves over counted cost (each render's
+modelled time from --explain-wavelengths, plus auto's pilot's) give the ratio a second time,
+free of the host's timing noise, which on renders of a fraction of a second is as large as the
+differences between modes. Prints a Markdown table.
 
     python3 scripts/auto_acceptance.py [--res 48x36] [--integrator pt|ppm] [--ref-n 8192]
                                        [--photons 20000] [--ref-mode hero:15] SCENE.yaml ...
@@ -37,21 +40,23 @@ CACHE = "build/auto_acceptance"
 
 def render(args, scene, mode, n, seed, out, explain=False, repeat=1):
     """Render `repeat` times (the same image); return (the least user CPU seconds of the child,
-    the pilot's CPU seconds in that run or None)."""
+    the pilot's CPU seconds in that run or None, the run's counted cost in seconds: the render's
+    modelled time plus auto's pilot's, from --explain-wavelengths, the same in every repeat)."""
     count = ["--passes", str(n), "--photons", str(args.photons)] if args.integrator == "ppm" \
         else ["--spp", str(n)]
     command = [args.tristim, "render", scene, "--integrator", args.integrator,
                "--wavelengths", mode, "--resolution", args.res, "--seed", str(seed),
                "--threads", "1", "--quiet", "-o", out] + count + args.extra
-    if explain:
-        command.append("--explain-wavelengths")
+    command.append("--explain-wavelengths")
     runs = []
     for _ in range(repeat):
         before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime
         p = subprocess.run(command, capture_output=True, text=True, check=True)
         after = resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime
-        pilot = re.search(r"counted cost, ([0-9.]+) s CPU", p.stdout)
-        runs.append((after - before, float(pilot.group(1)) if pilot else None))
+        pilot = re.search(r"counted cost \(([0-9.e+-]+) s\), ([0-9.]+) s CPU", p.stdout)
+        modelled = re.search(r"modelled ([0-9.e+-]+) s", p.stdout)
+        counted = float(modelled.group(1)) + (float(pilot.group(1)) if pilot else 0.0)
+        runs.append((after - before, float(pilot.group(2)) if pilot else None, counted))
     return min(runs, key=lambda r: r[0])
 
 
@@ -84,37 +89,55 @@ def time_to(points, target):
 
 
 HEADER = ("| scene | integrator, resolution | best fixed mode | its time (s) | auto's choice "
-          "(per count, seed 1) | auto's time (s) | auto / best | target RMSE | pilot CPU share |\n"
-          "|---|---|---|---|---|---|---|---|---|")
+          "(per count, seed 1) | auto's time (s) | auto / best | auto / best, counted cost "
+          "| target RMSE | pilot CPU share |\n"
+          "|---|---|---|---|---|---|---|---|---|---|")
 
 
-def table_row(name, setting, curves, chosen, shares):
-    """The row over the fixed modes rendered (every candidate unless --modes left some out)."""
+def ratio_to_best(curves, target):
+    """(the fixed mode reaching `target` first on these curves, its time, auto / it)."""
+    times = {m: time_to(curves[m], target) for m in curves}
+    best = min((m for m in CANDIDATES if m in curves), key=lambda m: times[m])
+    return best, times[best], times["auto"], times["auto"] / times[best]
+
+
+def table_row(name, setting, curves, chosen, shares, counted=None):
+    """The row over the fixed modes rendered (every candidate unless --modes left some out). The
+    time is CPU time; `counted` (the same curves over counted cost, which no clock moves) gives
+    the ratio again where the host's timing noise is as large as the differences."""
     fixed = [m for m in CANDIDATES if m in curves]
     middle = COUNTS.index(64)
     target = min(curves[m][middle][1] for m in fixed)
-    times = {m: time_to(curves[m], target) for m in curves}
-    best = min(fixed, key=lambda m: times[m])
+    best, best_time, auto_time, ratio = ratio_to_best(curves, target)
+    by_count = "?"
+    if counted:
+        counted_best, _, _, counted_ratio = ratio_to_best(counted, target)
+        by_count = "%.2f (%s)" % (counted_ratio, counted_best)
     share = "%.1f-%.1f %%" % (100 * min(shares), 100 * max(shares)) if shares else "?"
-    return "| %s | %s | %s | %.3f | %s | %.3f | %.2f | %.4g | %s |" % (
-        name, setting, best, times[best], chosen, times["auto"], times["auto"] / times[best],
-        target, share)
+    return "| %s | %s | %s | %.3f | %s | %.3f | %.2f | %s | %.4g | %s |" % (
+        name, setting, best, best_time, chosen, auto_time, ratio, by_count, target, share)
 
 
 def from_log(path):
     """Rows from the stderr of an earlier run (one line per scene and mode)."""
     scenes = {}
+    by_cost = {}
     for line in open(path):
         parts = line.split()
+        is_counted = len(parts) > 3 and parts[2] == "counted:"
+        if is_counted:
+            parts = parts[:1] + [parts[1].rstrip(",")] + parts[3:]
         if len(parts) < 3 or "s:" not in parts[2]:
             continue
         name, mode = parts[0], parts[1].rstrip(":")
         points = [tuple(float(v.rstrip("s")) for v in p.split("s:")) for p in parts[2:]]
-        scenes.setdefault(name, {})[mode] = points
+        (by_cost if is_counted else scenes).setdefault(name, {})[mode] = points
     print(HEADER)
     for name, curves in scenes.items():
         if "auto" in curves and any(m in curves for m in CANDIDATES):
-            print(table_row(name, "?", curves, "?", []))
+            counted = by_cost.get(name)
+            print(table_row(name, "?", curves, "?", [],
+                            counted if counted and counted.keys() == curves.keys() else None))
 
 
 def rendering_version(tristim):
@@ -166,17 +189,21 @@ def main():
             render(args, scene, args.ref_mode, args.ref_n, 999, ref + ".tmp.exr")
             os.rename(ref + ".tmp.exr", ref)
         curves = {}
+        counted = {}
         choices = []
         shares = []
         for mode in args.modes.split(","):
             points = []
+            counted_points = []
             for n in COUNTS:
                 out = os.path.join(tmp, "%s_%s_%d.exr" % (name, mode.replace(":", "_"), n))
                 cpus = []
+                costs = []
                 squares = []
                 for seed in range(1, args.seeds + 1):
-                    cpu, pilot = render(args, scene, mode, n, seed, out, explain=mode == "auto",
-                                        repeat=args.repeat)
+                    cpu, pilot, cost = render(args, scene, mode, n, seed, out,
+                                              repeat=args.repeat)
+                    costs.append(cost)
                     e, c = rmse(args.tristim, out, ref)
                     if c and seed == 1:
                         choices.append(c)
@@ -186,13 +213,18 @@ def main():
                     squares.append(e * e)
                 points.append((max(sum(cpus) / len(cpus), 1e-3),
                                math.sqrt(sum(squares) / len(squares))))
+                counted_points.append((sum(costs) / len(costs), points[-1][1]))
             curves[mode] = points
+            counted[mode] = counted_points
             print("  %s %s: %s" % (name, mode, " ".join("%.3fs:%.4g" % p for p in points)),
+                  file=sys.stderr)
+            print("  %s %s, counted: %s" % (name, mode, " ".join("%.4gs:%.4g" % p
+                                                                for p in counted_points)),
                   file=sys.stderr)
         print("  %s auto chose (seed 1) %s; pilot CPU shares %s" % (
             name, " ".join(choices), " ".join("%.3f" % s for s in shares)), file=sys.stderr)
         if "auto" in curves and any(m in curves for m in CANDIDATES):
-            print(table_row(name, setting, curves, "/".join(choices), shares))
+            print(table_row(name, setting, curves, "/".join(choices), shares, counted))
         sys.stdout.flush()
 
 

@@ -202,9 +202,10 @@ void wl_auto_format_table(const WlAutoReport *report, char *out, size_t cap)
     }
     if (used < cap) {
         n = snprintf(out + used, cap - used,
-                     "; %.1f%% of the render's counted cost, %.3f s CPU\n"
+                     "; %.1f%% of the render's counted cost (%.4g s), %.3f s CPU\n"
                      "  %-18s %5s %14s %12s %11s\n",
-                     100.0 * report->pilot_share, report->pilot_cpu_seconds, "mode", "round",
+                     100.0 * report->pilot_share, report->pilot_counted_seconds,
+                     report->pilot_cpu_seconds, "mode", "round",
                      "variance/sample", "cost/sample", "efficiency");
         used += n > 0 ? (size_t)n : 0;
     }

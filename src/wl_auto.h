@@ -153,6 +153,7 @@ typedef struct WlAutoReport {
     double pilot_share;         /* pilot's counted cost / the final render's */
     double pilot_seconds;       /* the pilot's wall time (taken off a time limit and counted
                                    in an error curve's time; never decides the image) */
+    double pilot_counted_seconds;   /* its counted cost, in seconds of the cost model */
     double pilot_cpu_seconds;   /* its CPU time (reported) */
     WlAutoCandidate candidates[WL_AUTO_MAX_CANDIDATES];
 } WlAutoReport;

@@ -319,6 +319,7 @@ bool wl_pilot_choose(const RenderSetup *setup, const Scene *scene, const RenderO
     }
     double final_cost = report->candidates[report->chosen].cost_ns * render_samples;
     report->pilot_share = final_cost > 0.0 ? spent / final_cost : 0.0;
+    report->pilot_counted_seconds = 1e-9 * spent;
     report->pilot_cpu_seconds = clock_now(CLOCK_PROCESS_CPUTIME_ID) - cpu_start;
     report->pilot_seconds = clock_now(CLOCK_MONOTONIC) - wall_start;
     return true;
