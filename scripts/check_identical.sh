@@ -69,6 +69,11 @@ for scene in scenes/*.yaml; do
         --photons 20000 --seed 3 --threads 2
     run_case "${base}_pt_random" "$scene" --wavelength-sequence random --resolution 40x30 \
         --spp 3 --seed 11 --threads 1 --max-depth 5 --range 400:700
+    # auto: the pilot's choice is part of the image (a small image's pilot, at 64 samples).
+    run_case "${base}_pt_auto" "$scene" --resolution 48x36 --spp 64 --seed 7 \
+        --wavelengths auto --threads 2
+    run_case "${base}_ppm_auto" "$scene" --integrator ppm --resolution 40x30 --passes 4 \
+        --photons 20000 --seed 7 --wavelengths auto --threads 2
 done
 echo "$passed passed, $failed failed"
 if [ "$failed" -ne 0 ]; then

@@ -21,7 +21,7 @@
  * change that keeps every image bit-identical keeps it. `tristim --version` prints it, and
  * `make experiments` keys its stored references by it instead of by the binary, so refactors
  * keep hours of references (docs/testing.md). */
-#define TRISTIM_RENDERING_VERSION 3
+#define TRISTIM_RENDERING_VERSION 4
 
 #define ARRAY_LEN(a) (sizeof(a) / sizeof((a)[0]))
 

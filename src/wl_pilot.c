@@ -55,13 +55,17 @@
  * to PILOT_SMALL_SHARE: round 1 holds PILOT_SMALL_ROUND1_SHARE of the render's samples (its
  * 2-sample ranking on a handful of pixels is what picks each kind's survivor), round 2 keeps
  * the best of round 1 and the best of the other kind only, and renders them at the render's
- * own sample count on PILOT_SMALL_LATTICE_PIXELS pixels where that fits the larger share. */
+ * own sample count on PILOT_SMALL_LATTICE_PIXELS pixels, fewer samples a pixel where the
+ * larger share does not stretch to that: a few-lane mode's error on such images can sit in a
+ * few highlight pixels, which two dozen pixels mostly miss (on the thin-film scene at 48 x 36
+ * 24 pixels made auto choose tristimulus-mis:1 at 1.48 times spectral:16's counted cost, 64
+ * pixels 1.23; docs/measurements.md, auto over counted cost). */
 #define PILOT_SMALL_FRAME (160 * 120)
 #define PILOT_SHORT_NS 3e9
 #define PILOT_SMALL_ROUND1_SHARE 0.03
 #define PILOT_SMALL_SHARE 0.10
 #define PILOT_SMALL_KEEP 1
-#define PILOT_SMALL_LATTICE_PIXELS 24
+#define PILOT_SMALL_LATTICE_PIXELS 64
 /* The budget a pilot assumes when only a time limit bounds the render. */
 #define PILOT_DEFAULT_BUDGET 64
 /* Few-lane modes (at most this many lanes a sample) and many-lane ones: their variances per
