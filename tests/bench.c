@@ -25,13 +25,13 @@
  *      sample; and the time to an error of 1 % of the mean Y, extrapolated along the measured
  *      log-log slope.
  *   6. Auto costs: the per-unit weights of `--wavelengths auto`'s cost model (wl_auto.h). On one
- *      thread, pt renders of cornell, the dispersion scene, the F12 panels and the thin-film
- *      scene (every auto candidate) and ppm renders of cornell, in modes of 3 to 16 lanes; a
- *      least-squares fit of CPU ns = the sum over the path counters the model prices
- *      (path_counters.h: rays, also per BVH level, lanes shaded, lanes drawn by CDF inversion,
- *      thin-film lanes, records stored, records returned by lookups, conductor lanes) of a
- *      weight times the count, next to the constants in wl_auto.h and each run's predicted /
- *      measured time.
+ *      thread, pt renders of cornell, the dispersion scene, the F12 panels, the thin-film
+ *      scene (every auto candidate) and the furnace and ppm renders of cornell, in modes of 3
+ *      to 16 lanes; a least-squares fit of CPU ns = the sum over the path counters the model
+ *      prices (path_counters.h: rays, also per BVH level, lanes shaded, lanes drawn by CDF
+ *      inversion, thin-film lanes, records stored, records returned by lookups, conductor
+ *      lanes), and the camera samples, which it does not, of a weight times the count, next to
+ *      the constants in wl_auto.h and each run's predicted / measured time.
  *   7. Photon mapping at scale: 64x48 to 1280x960 and 10^4 to 10^6 photons a pass, photons per
  *      second, lookup share, bytes per hit point and photon, peak memory, 2- over 1-thread
  *      speed.
@@ -990,12 +990,13 @@ static bool is_priced(const double *prices, int c)
     return prices[c] != 0.0 || prices[level_column(c)] != 0.0;
 }
 
-/* One line: `label`, then the weights x of the counters the model prices, counter by counter. */
+/* One line: `label`, then the weights x of the counters the model prices or x weighs (the fit
+ * also weighs the paths, which the model does not price), counter by counter. */
 static void print_prices(const char *label, const double *x, const double *prices)
 {
     printf("%-12s", label);
     for (int c = 0; c < COUNTERS; c++) {
-        if (is_priced(prices, c)) {
+        if (is_priced(prices, c) || x[c] != 0.0) {
             printf(" %s %.2f", counter_name(c), x[c]);
         }
         if (prices[level_column(c)] != 0.0) {
@@ -1053,6 +1054,11 @@ static int bench_auto_costs(const char *data_dir, Diag *diag)
         {"scenes/thinfilm.yaml", INTEGRATOR_PT, "hero:3", 16, 160, 120, 0},
         {"scenes/thinfilm.yaml", INTEGRATOR_PT, "hero:15", 16, 160, 120, 0},
         {"scenes/thinfilm.yaml", INTEGRATOR_PT, "spectral:16", 16, 160, 120, 0},
+        /* The cheapest scene (one sphere): what a camera sample costs besides its rays and
+         * lanes weighs most here. */
+        {"scenes/furnace.yaml", INTEGRATOR_PT, "tristimulus:1", 16, 160, 120, 0},
+        {"scenes/furnace.yaml", INTEGRATOR_PT, "hero:15", 16, 160, 120, 0},
+        {"scenes/furnace.yaml", INTEGRATOR_PT, "spectral:16", 16, 160, 120, 0},
         {"scenes/cornell.yaml", INTEGRATOR_PPM, "tristimulus:1", 8, 160, 120, 20000},
         {"scenes/cornell.yaml", INTEGRATOR_PPM, "tristimulus:1", 8, 160, 120, 80000},
         {"scenes/cornell.yaml", INTEGRATOR_PPM, "hero:15", 8, 40, 30, 80000},
@@ -1065,7 +1071,7 @@ static int bench_auto_costs(const char *data_dir, Diag *diag)
     };
     enum {
         RUNS = sizeof(runs) / sizeof(runs[0]),
-        PT_RUNS = 16,
+        PT_RUNS = 19,
         PPM_RUNS = 4,
         METAL_FIRST = PT_RUNS + PPM_RUNS,
         COST_REPEATS = 3
@@ -1124,11 +1130,11 @@ static int bench_auto_costs(const char *data_dir, Diag *diag)
     double x[COLUMNS] = {0.0};
     double zero[RUNS] = {0.0};
     double known[RUNS];
-    const int pt_cols[5] = {COLUMN_rays, level_column(COLUMN_rays), COLUMN_lanes,
-                            COLUMN_lanes_drawn, COLUMN_thin_film_lanes};
+    const int pt_cols[6] = {COLUMN_rays, level_column(COLUMN_rays), COLUMN_lanes,
+                            COLUMN_lanes_drawn, COLUMN_thin_film_lanes, COLUMN_paths};
     const int ppm_cols[2] = {COLUMN_photons_stored, COLUMN_lookup_records};
     const int metal_cols[1] = {COLUMN_conductor_lanes};
-    if (!fit_weights(work, ns, zero, 0, PT_RUNS, pt_cols, 5, x)) {
+    if (!fit_weights(work, ns, zero, 0, PT_RUNS, pt_cols, 6, x)) {
         printf("the fit is singular\n\n");
         return 0;
     }
