@@ -57,9 +57,8 @@
  * the best of round 1 and the best of the other kind only, and renders them at the render's
  * own sample count on PILOT_SMALL_LATTICE_PIXELS pixels, fewer samples a pixel where the
  * larger share does not stretch to that: a few-lane mode's error on such images can sit in a
- * few highlight pixels, which two dozen pixels mostly miss (on the thin-film scene at 48 x 36
- * 24 pixels made auto choose tristimulus-mis:1 at 1.48 times spectral:16's counted cost, 64
- * pixels 1.23; docs/measurements.md, auto over counted cost). */
+ * few highlight pixels, which two dozen pixels mostly miss (docs/measurements.md, auto over
+ * counted cost, has the lattice sizes tried). */
 #define PILOT_SMALL_FRAME (160 * 120)
 #define PILOT_SHORT_NS 3e9
 #define PILOT_SMALL_ROUND1_SHARE 0.03
