@@ -38,7 +38,7 @@ COUNTS = [16, 32, 64, 128, 256]
 CACHE = "build/auto_acceptance"
 
 
-def render(args, scene, mode, n, seed, out, explain=False, repeat=1):
+def render(args, scene, mode, n, seed, out, repeat=1):
     """Render `repeat` times (the same image); return (the least user CPU seconds of the child,
     the pilot's CPU seconds in that run or None, the run's counted cost in seconds: the render's
     modelled time plus auto's pilot's, from --explain-wavelengths, the same in every repeat)."""

@@ -354,17 +354,18 @@ def cmd_calibrate(a):
 
 
 def guard_ratio(run, command, calibration):
-    """The idle guard's ratio of a run (its run.json record and command) to its calibration
-    (that JSON's path; its curve beside it), as the report computes it; None if unknown."""
+    """(the idle guard's ratio of a run, its run.json record and command, to its calibration,
+    as the report computes it, or None if unknown; the calibration's record). `calibration`:
+    that JSON's path, its curve beside it."""
     if not calibration or not os.path.exists(calibration):
-        return None
+        return None, None
     cal_curve = calibration[:-len(".json")] + ".csv"
     with open(calibration) as f:
         cal = json.load(f)
     curve = stats.read_curve(command[command.index("--curve") + 1])
     return stats.guard_rates(curve, run, cal,
                              stats.read_curve(cal_curve) if os.path.exists(cal_curve)
-                             else None)[4]
+                             else None)[4], cal
 
 
 def cmd_run(a):
@@ -378,11 +379,9 @@ def cmd_run(a):
             return rc
         record = {"command": a.command, "wall_s": wall, "cpu_s": cpu,
                   "load_before": load0, "load_after": load1}
-        ratio = guard_ratio(record, a.command, a.calibration)
+        ratio, cal = guard_ratio(record, a.command, a.calibration)
         if ratio is None or ratio >= a.guard or len(earlier) >= a.retries:
             break
-        with open(a.calibration) as f:
-            cal = json.load(f)
         record["guard_ratio"] = ratio
         record["calibration"] = cal
         earlier.append(record)

@@ -1130,19 +1130,21 @@ static int bench_auto_costs(const char *data_dir, Diag *diag)
     double x[COLUMNS] = {0.0};
     double zero[RUNS] = {0.0};
     double known[RUNS];
-    const int pt_cols[6] = {COLUMN_rays, level_column(COLUMN_rays), COLUMN_lanes,
+    const int pt_cols[] = {COLUMN_rays, level_column(COLUMN_rays), COLUMN_lanes,
                             COLUMN_lanes_drawn, COLUMN_thin_film_lanes, COLUMN_paths};
-    const int ppm_cols[2] = {COLUMN_photons_stored, COLUMN_lookup_records};
-    const int metal_cols[1] = {COLUMN_conductor_lanes};
-    if (!fit_weights(work, ns, zero, 0, PT_RUNS, pt_cols, 6, x)) {
+    const int ppm_cols[] = {COLUMN_photons_stored, COLUMN_lookup_records};
+    const int metal_cols[] = {COLUMN_conductor_lanes};
+    if (!fit_weights(work, ns, zero, 0, PT_RUNS, pt_cols, (int)ARRAY_LEN(pt_cols), x)) {
         printf("the fit is singular\n\n");
         return 0;
     }
     for (int i = 0; i < RUNS; i++) {
         known[i] = predict(x, work[i]);
     }
-    if (!fit_weights(work, ns, known, PT_RUNS, METAL_FIRST, ppm_cols, 2, x) ||
-        !fit_weights(work, ns, known, METAL_FIRST, RUNS, metal_cols, 1, x)) {
+    if (!fit_weights(work, ns, known, PT_RUNS, METAL_FIRST, ppm_cols,
+                     (int)ARRAY_LEN(ppm_cols), x) ||
+        !fit_weights(work, ns, known, METAL_FIRST, RUNS, metal_cols,
+                     (int)ARRAY_LEN(metal_cols), x)) {
         printf("the fit is singular\n\n");
         return 0;
     }
